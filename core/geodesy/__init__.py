@@ -1,0 +1,1 @@
+"""Geodesy: WGS84 ellipsoid, normal gravity, the local tangent frame m, mission CRS."""

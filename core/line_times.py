@@ -1,0 +1,64 @@
+"""Scan-line timing of a strip (SPEC section 4): line k of every channel at t(k)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+class LineTimes:
+    """Map scan lines to GPS time and back.
+
+    Either regular (``t(k) = t0 + k * dt``) or a table ``line,time``; fractional lines
+    interpolate linearly in time between the table's lines.
+    """
+
+    def __init__(self, t0=None, dt=None, table_lines=None, table_times=None, n_lines=None):
+        if table_times is None:
+            if t0 is None or dt is None:
+                raise ValueError("line_times needs t0 and dt, or a line,time table")
+            if not dt > 0:
+                raise ValueError(f"line_times dt must be positive, got {dt}")
+            self.t0, self.dt = float(t0), float(dt)
+            self.table_lines = self.table_times = None
+        else:
+            lines = np.asarray(table_lines, float)
+            times = np.asarray(table_times, float)
+            if lines.size < 2 or np.any(np.diff(lines) <= 0) or np.any(np.diff(times) <= 0):
+                raise ValueError("line_times table must have increasing lines and times")
+            self.table_lines, self.table_times = lines, times
+            self.t0, self.dt = float(times[0]), float((times[-1] - times[0]) / (lines[-1] - lines[0]))
+        self.n_lines = n_lines
+
+    @property
+    def is_regular(self) -> bool:
+        return self.table_times is None
+
+    def time(self, lines):
+        """GPS time (s) of (fractional) lines."""
+        lines = np.asarray(lines, float)
+        if self.is_regular:
+            return self.t0 + lines * self.dt
+        return _interp_extrap(lines, self.table_lines, self.table_times)
+
+    def line(self, times):
+        """Fractional line of GPS times (inverse of :meth:`time`)."""
+        times = np.asarray(times, float)
+        if self.is_regular:
+            return (times - self.t0) / self.dt
+        return _interp_extrap(times, self.table_times, self.table_lines)
+
+    def time_span(self):
+        """(first, last) time of the strip's lines; needs ``n_lines``."""
+        n = self.n_lines if self.n_lines is not None else (
+            None if self.is_regular else self.table_lines[-1] + 1)
+        if n is None:
+            raise ValueError("number of lines unknown")
+        return float(self.time(0.0)), float(self.time(n - 1.0))
+
+
+def _interp_extrap(x, xp, fp):
+    """Piecewise-linear interpolation, linear extrapolation beyond the ends."""
+    y = np.interp(x, xp, fp)
+    lo, hi = x < xp[0], x > xp[-1]
+    y = np.where(lo, fp[0] + (x - xp[0]) * (fp[1] - fp[0]) / (xp[1] - xp[0]), y)
+    y = np.where(hi, fp[-1] + (x - xp[-1]) * (fp[-1] - fp[-2]) / (xp[-1] - xp[-2]), y)
+    return y

@@ -1,0 +1,198 @@
+"""Image <-> ground for pushbroom strips.
+
+image_to_ground: the ray of (line, sample) (SPEC section 3) intersected with a surface
+(`HorizontalPlane` or `TerrainSurface`, m frame).
+ground_to_image: the scan line in which a ground point is imaged, found by an iterative
+search that drives the point's along-track distance from the CCD line in the focal
+plane to zero (reference paper, section 4.2), then the detector. Vectorized.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+OK = 0
+OUTSIDE = 1          # the solution lies outside the strip's lines or detectors
+HIDDEN = 2           # the terrain occludes the point from that line's perspective centre
+NOT_CONVERGED = 4    # the line search did not converge
+DOUBLE = 8           # imaged more than once by the channel (pitch rate > V/H)
+NO_SOLUTION = 16     # the point is never on the CCD line within the strip's time span
+
+FLAG_NAMES = {OUTSIDE: "outside", HIDDEN: "hidden", NOT_CONVERGED: "not converged",
+              DOUBLE: "double", NO_SOLUTION: "no solution"}
+
+
+def describe_flags(flag: int) -> str:
+    return "ok" if flag == 0 else ", ".join(n for b, n in FLAG_NAMES.items() if flag & b)
+
+
+def image_to_ground(model, channel, lines, samples, surface):
+    """Ground points (N,3) in m of image points and a bool array ``ok`` (hit found)."""
+    X0, d = model.rays_m(channel, lines, samples)
+    return surface.intersect(X0, d)
+
+
+def along_track_offset(model, channel, lines, X_m):
+    """(dx_mm, sample) of ground points X_m (N,3) seen from fractional lines (N,)."""
+    X0, R = model.pose(lines)
+    xc = np.einsum("nji,nj->ni", R, X_m - X0)         # R^T (X - X0): point in c
+    x, y = model.camera.project_c(xc)
+    s, dx = model.camera.detector_from_focal_plane(channel, x, y)
+    return dx, s
+
+
+def ground_to_image(model, channel, X_m, line_guess=None, surface=None, tol_lines=1e-9,
+                    max_iter=30, coarse_step=None, chunk=4000, search=None):
+    """Image coordinates (lines, samples) and flags of ground points X_m (N,3) in m.
+
+    With ``search`` (the default without ``line_guess``) the roots of the along-track
+    offset are bracketed on a coarse grid of lines over the whole strip (every
+    ``coarse_step`` lines, default ~ n_lines/100, at most 25); where a channel sees a
+    point more than once, the root nearest ``line_guess`` (or the first in time) is
+    returned and flagged DOUBLE (SPEC section 4). Without search, Newton iterations
+    start at ``line_guess`` (the fast path for points whose line is known roughly). With ``surface``, points occluded by the terrain
+    are flagged HIDDEN. Lines/samples are NaN where no solution exists.
+    """
+    X_m = np.atleast_2d(np.asarray(X_m, float))
+    n = X_m.shape[0]
+    lines = np.full(n, np.nan)
+    flags = np.zeros(n, np.int64)
+    n_lines = model.n_lines
+    if n_lines is None:
+        raise ValueError("ground_to_image needs the strip's number of lines")
+    guess = None if line_guess is None else np.broadcast_to(np.asarray(line_guess, float), (n,)).copy()
+    if search is None:
+        search = guess is None
+    if search:
+        step = coarse_step or max(1.0, min(25.0, n_lines / 100.0))
+        grid = np.arange(-step, n_lines - 1 + 2 * step, step)
+        X0g, Rg = model.pose(grid)
+        for a in range(0, n, chunk):
+            sl = slice(a, a + chunk)
+            lo, hi, fl = _bracket(model, channel, X_m[sl], grid, X0g, Rg,
+                                  None if guess is None else guess[sl])
+            lines[sl] = _refine(model, channel, X_m[sl], lo, hi, tol_lines, max_iter)
+            flags[sl] |= fl
+    else:
+        lines = _newton(model, channel, X_m, guess, tol_lines, max_iter)
+    dx, samples = along_track_offset(model, channel, np.where(np.isfinite(lines), lines, 0.0), X_m)
+    bad = ~np.isfinite(lines) | ~np.isfinite(dx) | (np.abs(dx) > 1e-6)
+    flags |= np.where(bad & np.isfinite(lines), NOT_CONVERGED, 0)
+    flags |= np.where(~np.isfinite(lines), NO_SOLUTION, 0)
+    samples = np.where(np.isfinite(lines), samples, np.nan)
+    det = model.camera.channel(channel).detectors
+    outside = (lines < -0.5) | (lines > n_lines - 0.5) | (samples < -0.5) | (samples > det - 0.5)
+    flags |= np.where(outside & np.isfinite(lines), OUTSIDE, 0)
+    if surface is not None:
+        flags |= np.where(is_hidden(model, channel, lines, samples, X_m, surface), HIDDEN, 0)
+    return lines, samples, flags
+
+
+def is_hidden(model, channel, lines, samples, X_m, surface, tolerance_m=0.5):
+    """True where the terrain intersects the ray before it reaches X_m."""
+    good = np.isfinite(lines) & np.isfinite(samples)
+    hidden = np.zeros(lines.shape, bool)
+    if not np.any(good):
+        return hidden
+    X0, d = model.rays_m(channel, lines[good], samples[good])
+    hit, ok = surface.intersect(X0, d)
+    dist_hit = np.linalg.norm(hit - X0, axis=1)
+    dist_pt = np.linalg.norm(X_m[good] - X0, axis=1)
+    hidden[good] = ok & (dist_hit < dist_pt - tolerance_m)
+    return hidden
+
+
+def _offsets_on_grid(model, channel, X, X0g, Rg):
+    """Along-track offsets dx (N, M) of N points from M precomputed poses."""
+    diff = X[:, None, :] - X0g[None, :, :]
+    xc = np.einsum("mji,nmj->nmi", Rg, diff)
+    x, y = model.camera.project_c(xc)
+    _, dx = model.camera.detector_from_focal_plane(channel, x, y)
+    return dx
+
+
+def _bracket(model, channel, X, grid, X0g, Rg, guess=None):
+    """Coarse-grid brackets [lo, hi] of the first root, or of the root nearest ``guess``."""
+    dx = _offsets_on_grid(model, channel, X, X0g, Rg)
+    s = np.sign(dx)
+    change = (s[:, :-1] * s[:, 1:] <= 0) & np.isfinite(dx[:, :-1]) & np.isfinite(dx[:, 1:]) \
+        & (s[:, :-1] != 0)
+    count = change.sum(axis=1)
+    if guess is None:
+        first = np.argmax(change, axis=1)
+    else:
+        g = guess[:, None]
+        edge = np.maximum(np.maximum(grid[None, :-1] - g, g - grid[None, 1:]), 0.0)
+        dist = np.where(change, edge, np.inf)
+        first = np.argmin(dist, axis=1)
+    lo = np.where(count > 0, grid[first], np.nan)
+    hi = np.where(count > 0, grid[np.minimum(first + 1, grid.size - 1)], np.nan)
+    # a touch without a sign change (local minimum of |dx| near zero) is a close
+    # double image the grid cannot resolve: flag it too
+    a = np.abs(dx)
+    touch = (a[:, 1:-1] < a[:, :-2]) & (a[:, 1:-1] < a[:, 2:]) & ~change[:, :-1] & ~change[:, 1:] \
+        & (a[:, 1:-1] < 0.5 * model.camera.pixel_size_mm)
+    flags = np.where((count > 1) | ((count > 0) & touch.any(axis=1)), DOUBLE, 0)
+    return lo, hi, flags
+
+
+def _refine(model, channel, X, lo, hi, tol, max_iter):
+    """Root of the along-track offset inside [lo, hi] (Illinois regula falsi + secant)."""
+    out = np.full(X.shape[0], np.nan)
+    k = np.flatnonzero(np.isfinite(lo))
+    if not k.size:
+        return out
+    a, b = lo[k], hi[k]
+    fa, _ = along_track_offset(model, channel, a, X[k])
+    fb, _ = along_track_offset(model, channel, b, X[k])
+    side = np.zeros(k.size)
+    for _ in range(max_iter * 2):
+        denom = fb - fa
+        c = np.where(denom != 0, b - fb * (b - a) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
+        fc, _ = along_track_offset(model, channel, c, X[k])
+        same_a = np.sign(fc) == np.sign(fa)
+        a_n, fa_n = np.where(same_a, c, a), np.where(same_a, fc, fa)
+        b_n, fb_n = np.where(same_a, b, c), np.where(same_a, fb, fc)
+        fb_n = np.where(same_a & (side == 1), fb_n * 0.5, fb_n)
+        fa_n = np.where(~same_a & (side == -1), fa_n * 0.5, fa_n)
+        side = np.where(same_a, 1, -1)
+        a, fa, b, fb = a_n, fa_n, b_n, fb_n
+        if np.all((np.abs(b - a) < tol) | (fc == 0)):
+            break
+    out[k] = np.where(np.abs(fa) < np.abs(fb), a, b)
+    return _newton(model, channel, X, out, tol, 3)
+
+
+def _newton(model, channel, X, lines, tol, max_iter, h=1e-3):
+    """Damped Newton iterations on the line (central-difference derivative).
+
+    A step is halved until |offset| decreases, so the iteration cannot jump to a far
+    root when the offset is not monotonic (strong attitude motion).
+    """
+    lines = lines.copy()
+    active = np.flatnonzero(np.isfinite(lines))
+    f = np.full(lines.shape, np.nan)
+    if active.size:
+        f[active], _ = along_track_offset(model, channel, lines[active], X[active])
+    for _ in range(max_iter):
+        if not active.size:
+            break
+        l, fa = lines[active], f[active]
+        fp, _ = along_track_offset(model, channel, l + h, X[active])
+        fm, _ = along_track_offset(model, channel, l - h, X[active])
+        deriv = (fp - fm) / (2 * h)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            delta = np.clip(fa / deriv, -50.0, 50.0)
+        delta = np.where(np.isfinite(delta), delta, 0.0)
+        new_l = l - delta
+        new_f, _ = along_track_offset(model, channel, new_l, X[active])
+        for _ in range(12):
+            worse = ~(np.abs(new_f) < np.abs(fa)) & (np.abs(delta) > tol)
+            if not worse.any():
+                break
+            delta = np.where(worse, 0.5 * delta, delta)
+            new_l = l - delta
+            nf, _ = along_track_offset(model, channel, new_l[worse], X[active[worse]])
+            new_f[worse] = nf
+        lines[active], f[active] = new_l, new_f
+        active = active[(np.abs(delta) > tol) & (new_f != 0)]
+    return lines

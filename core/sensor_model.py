@@ -1,0 +1,65 @@
+"""Exterior orientation of any (fractional) scan line: SPEC section 3, paper eq. 2 and 3.
+
+    X_P^m = X_gps^m + R_n^m(t) R_b^n(t) [ lambda R_c^b x_c + a_cam - a_gps ]
+
+With the stored trajectory of the IMU centre, X_gps = X_imu + R_n^m R_b^n' a_gps
+(corrected attitude), so the perspective centre is
+    X0 = X_imu + R_b^m' a_cam + d0 + d1 (t - t_ref),   R_c^m = R_n^m R_b^n' R_c^b,
+where R_b^n' is built from the corrected Euler angles r + r0 + r1 (t - t_ref) etc.
+R_n^m is taken at the IMU centre's geodetic position at time t.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .calibration import StripCorrection
+from .rotations import boresight_matrix, rph_to_matrix
+
+
+class PushbroomModel:
+    """Geometry of one strip: camera, line timing, trajectory and calibration."""
+
+    def __init__(self, camera, line_times, interpolator, lever_arm_camera=(0, 0, 0),
+                 lever_arm_gps=(0, 0, 0), boresight=(0, 0, 0), correction: StripCorrection | None = None,
+                 n_lines=None, name="strip"):
+        self.camera = camera
+        self.line_times = line_times
+        self.interpolator = interpolator
+        self.frame = interpolator.frame
+        self.lever_arm_camera = np.asarray(lever_arm_camera, float)
+        self.lever_arm_gps = np.asarray(lever_arm_gps, float)
+        self.boresight = np.asarray(boresight, float)
+        self.R_c_b = boresight_matrix(*self.boresight)
+        self.correction = correction
+        self.n_lines = n_lines if n_lines is not None else line_times.n_lines
+        self.name = name
+
+    def body_attitude(self, t):
+        """(R_b^m, sample) at times t with the strip's INS corrections applied."""
+        s = self.interpolator.at(t)
+        if self.correction is None:
+            R_b_n = s.R_b_n
+        else:
+            rph = s.rph + self.correction.attitude_correction(s.time)
+            R_b_n = rph_to_matrix(rph[:, 0], rph[:, 1], rph[:, 2])
+        return s.R_n_m @ R_b_n, s
+
+    def pose_at_time(self, t):
+        """Perspective centre X0 (N,3) and R_c^m (N,3,3) at GPS times t."""
+        R_b_m, s = self.body_attitude(t)
+        X0 = s.pos_m + R_b_m @ self.lever_arm_camera
+        if self.correction is not None:
+            X0 = X0 + self.correction.gps_correction(s.time)
+        return X0, R_b_m @ self.R_c_b
+
+    def pose(self, lines):
+        """Perspective centre X0 (N,3) and R_c^m (N,3,3) of fractional scan lines."""
+        return self.pose_at_time(self.line_times.time(np.atleast_1d(np.asarray(lines, float))))
+
+    def rays_m(self, channel, lines, samples):
+        """Ray origins X0 (N,3) and directions R_c^m x_c (N,3) (not normalized, m)."""
+        lines, samples = np.broadcast_arrays(np.atleast_1d(np.asarray(lines, float)),
+                                             np.atleast_1d(np.asarray(samples, float)))
+        X0, R = self.pose(lines)
+        d = np.einsum("nij,nj->ni", R, self.camera.ray_c(channel, samples))
+        return X0, d

@@ -1,0 +1,230 @@
+"""Terrain surfaces in the m frame and the intersection of image rays with them.
+
+`Dem` holds a GeoTIFF in its own CRS (ellipsoidal heights, SPEC section 1).
+`TerrainSurface` resamples it once onto a regular grid of the m frame,
+U = g(E, N), rigorously (each node is the DEM surface point whose m-frame horizontal
+coordinates are the node's), so ray casting needs no CRS transforms.
+`HorizontalPlane` is U = const in m.
+"""
+from __future__ import annotations
+
+import numpy as np
+from osgeo import gdal
+
+from .geodesy.crs import MissionCrs
+
+gdal.UseExceptions()
+
+
+class Dem:
+    """A single-band elevation raster: ``array`` (rows, cols) float64 with NaN for nodata,
+    GDAL ``geotransform`` and CRS text (WKT)."""
+
+    def __init__(self, array, geotransform, crs_wkt, path=None):
+        self.array = np.asarray(array, float)
+        self.geotransform = tuple(geotransform)
+        self.crs_wkt = crs_wkt
+        self.path = path
+        if self.geotransform[2] != 0 or self.geotransform[4] != 0:
+            raise ValueError(f"{path or 'DEM'}: rotated geotransforms are not supported")
+
+    @classmethod
+    def open(cls, path):
+        try:
+            ds = gdal.Open(str(path))
+        except RuntimeError as exc:
+            raise ValueError(f"{path}: cannot open DEM: {exc}") from None
+        band = ds.GetRasterBand(1)
+        arr = band.ReadAsArray().astype(float)
+        nodata = band.GetNoDataValue()
+        if nodata is not None:
+            arr[arr == nodata] = np.nan
+        wkt = ds.GetProjection()
+        if not wkt:
+            raise ValueError(f"{path}: DEM has no CRS")
+        return cls(arr, ds.GetGeoTransform(), wkt, path)
+
+    def height_at(self, x, y):
+        """Bilinear height at CRS coordinates (NaN outside)."""
+        gt = self.geotransform
+        col = (np.asarray(x, float) - gt[0]) / gt[1] - 0.5
+        row = (np.asarray(y, float) - gt[3]) / gt[5] - 0.5
+        return bilinear(self.array, row, col)
+
+    def node_coordinates(self):
+        gt = self.geotransform
+        rows, cols = self.array.shape
+        x = gt[0] + (np.arange(cols) + 0.5) * gt[1]
+        y = gt[3] + (np.arange(rows) + 0.5) * gt[5]
+        return x, y
+
+
+def bilinear(grid, row, col):
+    """Bilinear interpolation of ``grid`` at fractional (row, col); NaN outside."""
+    row, col = np.broadcast_arrays(np.asarray(row, float), np.asarray(col, float))
+    nr, nc = grid.shape
+    ok = (row >= 0) & (row <= nr - 1) & (col >= 0) & (col <= nc - 1)
+    r = np.where(ok, row, 0.0)
+    c = np.where(ok, col, 0.0)
+    r0 = np.minimum(np.floor(r).astype(np.int64), nr - 2)
+    c0 = np.minimum(np.floor(c).astype(np.int64), nc - 2)
+    fr, fc = r - r0, c - c0
+    z = (grid[r0, c0] * (1 - fr) * (1 - fc) + grid[r0, c0 + 1] * (1 - fr) * fc
+         + grid[r0 + 1, c0] * fr * (1 - fc) + grid[r0 + 1, c0 + 1] * fr * fc)
+    return np.where(ok, z, np.nan)
+
+
+class HorizontalPlane:
+    """The plane U = height in the m frame."""
+
+    def __init__(self, height):
+        self.height = float(height)
+        self.u_min = self.u_max = self.height
+
+    def height_m(self, e, n):
+        return np.full(np.broadcast(np.asarray(e), np.asarray(n)).shape, self.height)
+
+    def intersect(self, origins, directions):
+        """First intersection of rays with the plane: (X (N,3), ok (N,))."""
+        O, D = np.atleast_2d(origins), np.atleast_2d(directions)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = (self.height - O[:, 2]) / D[:, 2]
+        ok = np.isfinite(lam) & (lam > 0)
+        X = O + np.where(ok, lam, np.nan)[:, None] * D
+        return X, ok
+
+
+class TerrainSurface:
+    """A DEM resampled onto a regular (E, N) grid of the m frame: U = g(E, N).
+
+    ``spacing``: grid step (m); default the DEM's ground resolution. The grid covers
+    the DEM's extent (or ``bounds_m`` = (emin, nmin, emax, nmax)).
+    """
+
+    def __init__(self, dem: Dem, frame, spacing=None, bounds_m=None, iterations=4):
+        self.dem = dem
+        self.frame = frame
+        crs = MissionCrs(dem.crs_wkt, frame)
+        xs, ys = dem.node_coordinates()
+        if spacing is None:
+            spacing = abs(dem.geotransform[1])
+            if crs.is_geographic:
+                spacing *= 111320.0 * np.cos(frame.lat0)
+        self.spacing = float(spacing)
+        if bounds_m is None:
+            X, Y = np.meshgrid(xs[[0, -1]], ys[[0, -1]])
+            corners = crs.crs_to_m(np.column_stack([X.ravel(), Y.ravel(), np.zeros(4)]))
+            # inner bounds so that the grid stays inside the DEM
+            emin, emax = np.sort(corners[:, 0])[[1, 2]]
+            nmin, nmax = np.sort(corners[:, 1])[[1, 2]]
+        else:
+            emin, nmin, emax, nmax = bounds_m
+        self.e0, self.n0 = float(emin), float(nmin)
+        ne = int(np.floor((emax - emin) / self.spacing)) + 1
+        nn = int(np.floor((nmax - nmin) / self.spacing)) + 1
+        E, N = np.meshgrid(self.e0 + np.arange(ne) * self.spacing, self.n0 + np.arange(nn) * self.spacing)
+        e, n = E.ravel(), N.ravel()
+        u = np.zeros_like(e)
+        for _ in range(iterations):
+            lat, lon, h = frame.m_to_geodetic(np.column_stack([e, n, u]))
+            x, y, _ = crs.geodetic_to_crs(lat, lon, h)
+            hd = dem.height_at(x, y)
+            # move along the ellipsoid normal to the DEM height, keep the node's E, N:
+            # the normal's tilt against m changes U by (hd - h) / cos(tilt) ~ (hd - h)
+            u = u + (hd - h) * self._up_cosine(lat, lon)
+        self.grid = u.reshape(nn, ne)
+        self.u_min = float(np.nanmin(self.grid))
+        self.u_max = float(np.nanmax(self.grid))
+
+    def _up_cosine(self, lat, lon):
+        up_e = np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], axis=-1)
+        return 1.0 / (up_e @ self.frame.R_e_m[2])
+
+    @property
+    def shape(self):
+        return self.grid.shape
+
+    def height_m(self, e, n):
+        """U of the terrain at m-frame (E, N) (NaN outside)."""
+        return bilinear(self.grid, (np.asarray(n, float) - self.n0) / self.spacing,
+                        (np.asarray(e, float) - self.e0) / self.spacing)
+
+    def intersect(self, origins, directions, chunk=200_000):
+        """First intersection of rays with the terrain seen from the ray origins.
+
+        March along each ray from where it enters the terrain's height range, with
+        steps of half a grid cell horizontally, to the first sign change of
+        (ray height - terrain height); refine by the Illinois regula falsi to < 1e-6 m.
+        Returns (X (N,3), ok (N,)); rays leaving the grid before a hit are not ok.
+        """
+        O = np.atleast_2d(np.asarray(origins, float))
+        D = np.atleast_2d(np.asarray(directions, float))
+        X = np.full(O.shape, np.nan)
+        ok = np.zeros(O.shape[0], bool)
+        for a in range(0, O.shape[0], chunk):
+            X[a:a + chunk], ok[a:a + chunk] = self._intersect_chunk(O[a:a + chunk], D[a:a + chunk])
+        return X, ok
+
+    def _f(self, O, D, lam):
+        p = O + lam[:, None] * D
+        return p[:, 2] - self.height_m(p[:, 0], p[:, 1])
+
+    def _intersect_chunk(self, O, D):
+        n = O.shape[0]
+        X = np.full((n, 3), np.nan)
+        ok = np.zeros(n, bool)
+        down = D[:, 2] < 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam_top = np.where(O[:, 2] > self.u_max, (self.u_max + 1e-3 - O[:, 2]) / D[:, 2], 0.0)
+            lam_bot = (self.u_min - 1e-3 - O[:, 2]) / D[:, 2]
+        horiz = np.hypot(D[:, 0], D[:, 1])
+        step = np.where(horiz > 0, 0.5 * self.spacing / np.maximum(horiz, 1e-12), np.inf)
+        step = np.minimum(step, np.where(down, lam_bot - lam_top, np.inf))
+        active = down & np.isfinite(lam_bot) & (lam_bot > lam_top)
+        lo = lam_top.copy()
+        f_lo = np.where(active, self._f(O, D, np.where(active, lo, 0.0)), np.nan)
+        # a ray that starts below the terrain or outside the grid has no valid start
+        bad = active & ~(f_lo > 0)
+        start_nan = active & np.isnan(f_lo)
+        active &= ~bad | start_nan
+        hi = lo.copy()
+        f_hi = f_lo.copy()
+        found = np.zeros(n, bool)
+        idx = np.flatnonzero(active)
+        while idx.size:
+            lam = np.minimum(lo[idx] + step[idx], lam_bot[idx])
+            f = self._f(O[idx], D[idx], lam)
+            prev = f_lo[idx]
+            hit = (f <= 0) & np.isfinite(prev)
+            hi[idx[hit]], f_hi[idx[hit]] = lam[hit], f[hit]
+            found[idx[hit]] = True
+            # entering the grid from outside: accept a finite value above ground as new start
+            lo[idx], f_lo[idx] = lam, np.where(np.isnan(prev) & np.isfinite(f) & (f <= 0), np.nan, f)
+            left = np.isnan(f) & np.isfinite(prev)     # ray left the grid: lost
+            done = hit | left | (lam >= lam_bot[idx])
+            idx = idx[~done]
+        # lo/hi bracket: f(lo) > 0 >= f(hi); lo was overwritten on the hit step, restore it
+        k = np.flatnonzero(found)
+        if k.size:
+            a = hi[k] - np.minimum(step[k], hi[k] - lam_top[k])
+            fa = self._f(O[k], D[k], a)
+            b, fb = hi[k], f_hi[k]
+            side = np.zeros(k.size)
+            for _ in range(60):
+                c = b - fb * (b - a) / (fb - fa)
+                fc = self._f(O[k], D[k], c)
+                pos = fc > 0
+                a_new, fa_new = np.where(pos, c, a), np.where(pos, fc, fa)
+                b_new, fb_new = np.where(pos, b, c), np.where(pos, fb, fc)
+                # Illinois: halve the stagnant end's value
+                fb_new = np.where(pos & (side == 1), fb_new * 0.5, fb_new)
+                fa_new = np.where(~pos & (side == -1), fa_new * 0.5, fa_new)
+                side = np.where(pos, 1, -1)
+                a, fa, b, fb = a_new, fa_new, b_new, fb_new
+                if np.all(np.abs(b - a) * np.linalg.norm(D[k], axis=1) < 1e-7):
+                    break
+            lam = np.where(np.abs(fa) < np.abs(fb), a, b)
+            lam = np.where(np.isfinite(lam), lam, b)
+            X[k] = O[k] + lam[:, None] * D[k]
+            ok[k] = np.isfinite(X[k, 2])
+        return X, ok

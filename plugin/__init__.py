@@ -1,0 +1,1 @@
+"""QGIS desktop integration (menu, toolbar, provider registration)."""

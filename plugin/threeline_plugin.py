@@ -1,0 +1,103 @@
+"""The plugin object QGIS creates through ``classFactory``.
+
+``iface`` is None under qgis_process, which only calls ``initProcessing()``.
+"""
+
+import os
+
+from qgis.core import QgsApplication
+from qgis.PyQt.QtCore import QCoreApplication
+from qgis.PyQt.QtGui import QIcon
+from qgis.PyQt.QtWidgets import QAction
+
+from ..processing.provider import PROVIDER_ID, ThreeLineProvider
+
+PLUGIN_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ICON_PATH = os.path.join(PLUGIN_DIR, "icons", "threeline.svg")
+MENU_NAME = "&ThreeLine"
+TOOLBAR_OBJECT_NAME = "ThreeLineToolbar"
+
+
+def tr(text):
+    return QCoreApplication.translate("ThreeLine", text)
+
+
+class ThreeLinePlugin:
+    def __init__(self, iface=None):
+        self.iface = iface
+        self.provider = None
+        self.actions = []
+        self.toolbar = None
+
+    # -- Processing -----------------------------------------------------------
+    def initProcessing(self):  # noqa: N802 (QGIS API name)
+        """Register the provider once; calling it again is a no-op."""
+        registry = QgsApplication.processingRegistry()
+        if self.provider is not None and registry.providerById(PROVIDER_ID) is self.provider:
+            return
+        if registry.providerById(PROVIDER_ID) is not None:
+            # Someone else (another instance of this plugin) owns the id: the
+            # registry would delete a duplicate, so do not add one.
+            return
+        provider = ThreeLineProvider()
+        if registry.addProvider(provider):
+            self.provider = provider
+
+    # -- GUI ------------------------------------------------------------------
+    def initGui(self):  # noqa: N802 (QGIS API name)
+        self.initProcessing()
+        if self.iface is None:
+            return
+        try:
+            self._build_gui()
+        except Exception:
+            # QGIS drops a plugin whose initGui() fails without calling unload()
+            self.unload()
+            raise
+
+    def _build_gui(self):
+        main_window = self.iface.mainWindow()
+        action = QAction(QIcon(ICON_PATH), tr("ThreeLine tools…"), main_window)
+        action.setObjectName("ThreeLineOpenToolbox")
+        action.setToolTip(tr("Open the Processing toolbox on the ThreeLine algorithms"))
+        action.triggered.connect(self.open_toolbox)
+        self.actions.append(action)
+        self.iface.addPluginToRasterMenu(MENU_NAME, action)
+
+        self.toolbar = self.iface.addToolBar(tr("ThreeLine"))
+        self.toolbar.setObjectName(TOOLBAR_OBJECT_NAME)
+        self.toolbar.addAction(action)
+
+    def open_toolbox(self):
+        """Show the Processing toolbox with its search box set to 'threeline'."""
+        try:
+            from qgis.utils import plugins
+        except ImportError:  # pragma: no cover
+            return False
+        processing_plugin = plugins.get("processing")
+        toolbox = getattr(processing_plugin, "toolbox", None)
+        if toolbox is None:
+            return False
+        action = getattr(processing_plugin, "toolboxAction", None)
+        if action is not None:
+            action.setChecked(True)
+        toolbox.setUserVisible(True)
+        toolbox.searchBox.setText(PROVIDER_ID)
+        return True
+
+    def unload(self):
+        if self.iface is not None:
+            for action in self.actions:
+                self.iface.removePluginRasterMenu(MENU_NAME, action)
+                action.deleteLater()
+            if self.toolbar is not None:
+                self.iface.mainWindow().removeToolBar(self.toolbar)
+                self.toolbar.setParent(None)
+                self.toolbar.deleteLater()
+        self.actions = []
+        self.toolbar = None
+        if self.provider is not None:
+            registry = QgsApplication.processingRegistry()
+            if registry.providerById(PROVIDER_ID) is self.provider:
+                registry.removeProvider(self.provider)
+            self.provider = None

@@ -1,0 +1,1 @@
+"""Processing provider and algorithms of the ThreeLine plugin."""

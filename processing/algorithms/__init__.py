@@ -1,0 +1,1 @@
+"""ThreeLine Processing algorithms (one module per algorithm id)."""
