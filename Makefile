@@ -16,7 +16,7 @@ QGIS_CONFIG  := $(BUILD)/qgis-config
 PLUGINS_DIR  := $(QGIS_CONFIG)/profiles/default/python/plugins
 DEMO_DIR     := $(BUILD)/demo
 
-DEB_PACKAGES := qgis python3-qgis qgis-providers python3-gdal python3-scipy xvfb python3-venv
+DEB_PACKAGES := qgis python3-qgis qgis-providers python3-gdal python3-scipy python3-matplotlib xvfb python3-venv
 
 # Environment for every QGIS call: throwaway profile, plugin found through the
 # symlink $(PLUGINS_DIR)/threeline -> repo root, `import threeline` works.

@@ -9,6 +9,7 @@ import os
 from qgis.core import QgsProcessingProvider
 from qgis.PyQt.QtGui import QIcon
 
+from .algorithms.mechanize import MechanizeAlgorithm
 from .algorithms.validate_mission import ValidateMissionAlgorithm
 
 PROVIDER_ID = "threeline"
@@ -16,6 +17,7 @@ ICON_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file_
 
 ALGORITHMS = [
     ValidateMissionAlgorithm,
+    MechanizeAlgorithm,
 ]
 
 

@@ -1,0 +1,172 @@
+"""Per-strip GPS/INS integration driver: IMU + GPS (+ lever arm, + fed-back calibration)
+-> SPEC trajectory of the IMU centre at the IMU rate with sigma_* columns, and the
+exterior orientation of every scan line (paper figure 1: "strapdown INS mechanization
+... supported by the GPS measurement", then "after integration for each scan line k of
+the image strips the parameters of exterior orientation are available").
+
+Methods: ``ekf`` (default; :mod:`.ekf`, forward filter + RTS smoother) and ``reset``
+(the paper's decentralized scheme, :mod:`.reset`). Alignments: ``paper``, ``level``
+(accelerometer levelling) and ``motion`` (levelling, then a second filter pass started
+from the smoothed initial state and sensor errors: in-motion alignment; ekf only).
+"""
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..sensor_model import PushbroomModel
+from ..trajectory import Trajectory, TrajectoryInterpolator
+from .alignment import ALIGNMENTS, Alignment, align_level, align_paper, apply_corrections
+from .ekf import EkfResult, FilterOptions, ImuErrorModel, SensorErrors, run_ekf
+from .mechanization import NavSolution, increments_from_imu
+from .reset import run_reset
+
+METHODS = ("ekf", "reset")
+
+
+@dataclass
+class IntegrationResult:
+    """Result of one strip: ``trajectory`` (SPEC content, IMU centre, IMU rate, sigmas),
+    ``solution`` (NavSolution in e), ``method``, ``alignment``, ``sensor_errors``
+    (SensorErrors or None for reset), ``rejected`` GPS epochs, ``summary`` (JSON-able)."""
+
+    trajectory: Trajectory
+    solution: NavSolution
+    method: str
+    alignment: Alignment
+    sensor_errors: SensorErrors | None = None
+    rejected: list = field(default_factory=list)
+    summary: dict = field(default_factory=dict)
+    ekf: EkfResult | None = None
+
+
+def _check_overlap(t_imu, gps):
+    if len(gps.time) < 5:
+        raise ValueError(f"GPS record has {len(gps.time)} epochs; at least 5 are needed")
+    lo, hi = max(t_imu[0], gps.time[0]), min(t_imu[-1], gps.time[-1])
+    if hi - lo < 2.0:
+        raise ValueError(f"IMU ({t_imu[0]:.3f}..{t_imu[-1]:.3f} s) and GPS ({gps.time[0]:.3f}.."
+                         f"{gps.time[-1]:.3f} s) records do not overlap (time scales?)")
+    return lo, hi
+
+
+def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
+                    options: FilterOptions | None = None, alignment="motion", correction=None,
+                    gyro_bias=None, accel_bias=None, progress=None, is_canceled=None
+                    ) -> IntegrationResult:
+    """Integrate one strip.
+
+    ``imu``: ImuRecord (increments or rates); ``gps``: GpsRecord of the antenna;
+    ``lever_arm_gps`` (3,) m in b; ``method``: "ekf" | "reset"; ``model``: ImuErrorModel
+    or a grade name (default "navigation"); ``alignment``: "paper" | "level" | "motion"
+    ("reset" always uses "paper" unless "level" is asked); ``correction``: a
+    StripCorrection of a previous aerotriangulation (INS offsets and drifts, fed back
+    into the initial attitude and the gyro drift); ``gyro_bias`` / ``accel_bias``: known
+    sensor offsets (rad/s, m/s^2) added to the alignment's. The output covers the
+    IMU epochs inside the GPS time span (the first kept epoch starts the record).
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown METHOD {method!r}; choose one of {', '.join(METHODS)}")
+    if alignment not in ALIGNMENTS:
+        raise ValueError(f"unknown alignment {alignment!r}; choose one of {', '.join(ALIGNMENTS)}")
+    wall = _time.perf_counter()
+    t, dth, dv = increments_from_imu(imu)
+    lo, hi = _check_overlap(t, gps)
+    keep = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+    if keep.sum() < 10:
+        raise ValueError("fewer than 10 IMU epochs inside the GPS time span")
+    t, dth, dv = t[keep], dth[keep].copy(), dv[keep].copy()
+    dth[0] = 0.0
+    dv[0] = 0.0
+    lever = np.asarray(lever_arm_gps, float).reshape(3)
+    if isinstance(model, str) or model is None:
+        model = ImuErrorModel.preset(model or "navigation")
+    sub = (lambda a, b: (lambda f: progress(a + (b - a) * f))) if progress else (lambda a, b: None)
+
+    if method == "reset" or alignment == "paper":
+        al = align_paper(t, dth, dv, gps, lever)
+    else:
+        al = align_level(t, dth, dv, gps, lever)
+    al = apply_corrections(al, correction)
+    if gyro_bias is not None:
+        al.gyro_bias = al.gyro_bias + np.asarray(gyro_bias, float)
+    if accel_bias is not None:
+        al.accel_bias = al.accel_bias + np.asarray(accel_bias, float)
+
+    ekf = None
+    if method == "reset":
+        sol = run_reset(t, dth, dv, gps, lever, al.state, al.gyro_bias, al.accel_bias,
+                        progress=sub(0.0, 1.0), is_canceled=is_canceled)
+        sens, rejected = None, []
+    else:
+        opts = options or FilterOptions()
+        passes = 2 if alignment == "motion" else 1
+        state0, bg0, ba0, sig = al.state, al.gyro_bias, al.accel_bias, dict(al.sigma)
+        for p in range(passes):
+            frac = (p / passes, (p + 1) / passes)
+            ekf = run_ekf(t, dth, dv, gps, lever, state0, model, opts, bg0, ba0, sig,
+                          progress=sub(*frac), is_canceled=is_canceled)
+            if p + 1 < passes:
+                # in-motion alignment: restart from the smoothed initial state; the a priori
+                # sigmas stay wide (no double counting), only the linearization improves
+                state0 = ekf.solution.state(0)
+                bg0 = ekf.sensor_errors.values["gyro_bias"][0]
+                ba0 = ekf.sensor_errors.values["accel_bias"][0]
+                sig = dict(sig)
+                sig["heading"] = max(np.radians(1.0), 10 * float(ekf.solution.sigmas["sigma_heading"][0]))
+        sol, sens, rejected = ekf.solution, ekf.sensor_errors, ekf.rejected
+    traj = sol.to_trajectory()
+    summary = {
+        "method": method, "alignment": al.method, "imu_epochs": int(t.size),
+        "imu_rate_hz": float(1.0 / np.median(np.diff(t))), "gps_epochs": int(len(gps.time)),
+        "time_span": [float(t[0]), float(t[-1])], "lever_arm_gps_m": lever.tolist(),
+        "initial_rph_deg": np.degrees(al.rph).tolist(),
+        "initial_gyro_bias_deg_h": (np.degrees(al.gyro_bias) * 3600).tolist(),
+        "initial_accel_bias_ug": (al.accel_bias / 9.80665e-6).tolist(),
+        "imu_model": model.name if method == "ekf" else None,
+        "rejected_gps_epochs": rejected, "n_rejected": len(rejected),
+        "filter_reinitialized_at": [] if ekf is None else ekf.reinitialized,
+        "runtime_s": round(_time.perf_counter() - wall, 3),
+    }
+    if ekf is not None and ekf.innovations.size:
+        summary["innovation_rms_m"] = np.sqrt(np.mean(ekf.innovations ** 2, axis=0)).tolist()
+    if sens is not None:
+        summary["final_gyro_bias_deg_h"] = (np.degrees(sens.values["gyro_bias"][-1]) * 3600).tolist()
+        summary["final_accel_bias_ug"] = (sens.values["accel_bias"][-1] / 9.80665e-6).tolist()
+    for k in ("sigma_roll", "sigma_pitch", "sigma_heading"):
+        if k in traj.sigmas:
+            summary[f"median_{k}_deg"] = float(np.degrees(np.median(traj.sigmas[k])))
+    for k in ("sigma_n", "sigma_e", "sigma_u"):
+        if k in traj.sigmas:
+            summary[f"median_{k}_m"] = float(np.median(traj.sigmas[k]))
+    return IntegrationResult(traj, sol, method, al, sens, rejected, summary, ekf)
+
+
+def scan_line_orientation(trajectory: Trajectory, strip, frame, calibration=None):
+    """Exterior orientation of every scan line of ``strip`` (a StripDefinition with its
+    camera and ``line_times.n_lines``) from ``trajectory`` through
+    :class:`..sensor_model.PushbroomModel` (SPEC section 3): dict with ``line``, ``time``,
+    ``X0_m`` (N,3) perspective centre in m and ``R_c_m`` (N,3,3). ``calibration``
+    (Calibration or None): boresight, lever arms and the strip's correction override the
+    strip's values. Lines outside the trajectory are dropped."""
+    lt = strip.line_times
+    n_lines = lt.n_lines
+    if n_lines is None:
+        if lt.is_regular:
+            raise ValueError(f"strip {strip.name}: number of scan lines unknown (no image)")
+        n_lines = int(lt.table_lines[-1]) + 1
+    lines = np.arange(n_lines, dtype=float)
+    times = lt.time(lines)
+    inside = (times >= trajectory.time[0]) & (times <= trajectory.time[-1])
+    lines, times = lines[inside], times[inside]
+    la_cam, la_gps, bore, corr = strip.lever_arm_camera, strip.lever_arm_gps, strip.boresight, None
+    if calibration is not None:
+        la_cam, la_gps, bore = (calibration.lever_arm_camera, calibration.lever_arm_gps,
+                                calibration.boresight)
+        corr = calibration.strips.get(strip.name)
+    model = PushbroomModel(strip.camera, lt, TrajectoryInterpolator(trajectory, frame), la_cam,
+                           la_gps, bore, corr, n_lines=n_lines, name=strip.name)
+    X0, R = model.pose(lines)
+    return {"line": lines, "time": times, "X0_m": X0, "R_c_m": R}

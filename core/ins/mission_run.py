@@ -1,0 +1,172 @@
+"""Mechanization of every strip of a mission (behind ``threeline:mechanize``).
+
+For each strip with ``imu`` and ``gps`` (SPEC section 5): integrate
+(:func:`.integration.integrate_strip`), then write into ``OUTPUT_FOLDER/<strip>/``:
+
+* ``trajectory.csv`` (IMU centre at the IMU rate, sigma_* columns) and the SBET copy
+  ``trajectory.out`` (SPEC section 5, core/io/trajectory_io writers);
+* ``sensor_errors.csv``: estimated gyro biases (deg/h) and accelerometer biases
+  (micro-g) with sigmas at the filter nodes (ekf);
+* ``exterior_orientation.csv``: line, time, X0 (m frame, m) and omega/phi/kappa (deg)
+  of R_c^m for every scan line (when the number of lines is known);
+* ``mechanization.png``: trajectory and estimated sensor errors (matplotlib, if
+  installed);
+
+and ``OUTPUT_FOLDER/summary.json`` with the per-strip summaries. Strips holding only an
+external trajectory are skipped (reported). ``calibration``: a calibration.json (or its
+folder) of a previous aerotriangulation: its lever arm of the antenna replaces the
+strip's, and the strip's INS terms are fed back (paper figure 1).
+"""
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from ..io.atomic import atomic_write_text
+from ..io.csv_table import write_csv
+from ..io.trajectory_io import write_sbet, write_trajectory_csv
+from ..rotations import matrix_to_opk
+from .integration import integrate_strip, scan_line_orientation
+
+
+def _jsonable(o):
+    if isinstance(o, dict):
+        return {k: _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    return o
+
+
+def write_sensor_errors(path, sens):
+    """sensor_errors.csv: time, gyro bias (deg/h) and accel bias (micro-g) with sigmas."""
+    cols, header = [sens.time], ["time"]
+    units = {"gyro_bias": np.degrees(1.0) * 3600.0, "accel_bias": 1.0 / 9.80665e-6,
+             "gyro_scale": 1e6, "accel_scale": 1e6, "gps_offset": 1.0}
+    suffix = {"gyro_bias": "deg_h", "accel_bias": "ug", "gyro_scale": "ppm", "accel_scale": "ppm",
+              "gps_offset": "m"}
+    for key, val in sens.values.items():
+        for i, ax in enumerate("xyz"):
+            header.append(f"{key}_{ax}_{suffix[key]}")
+            cols.append(val[:, i] * units[key])
+        for i, ax in enumerate("xyz"):
+            header.append(f"sigma_{key}_{ax}_{suffix[key]}")
+            cols.append(sens.sigmas[key][:, i] * units[key])
+    write_csv(path, header, cols, comments=("estimated sensor errors (core/ins/ekf.py), b frame",))
+
+
+def write_exterior_orientation(path, eo):
+    o, p, k = matrix_to_opk(eo["R_c_m"])
+    X = eo["X0_m"]
+    write_csv(path, ["line", "time", "x_m", "y_m", "z_m", "omega", "phi", "kappa"],
+              [eo["line"], eo["time"], X[:, 0], X[:, 1], X[:, 2], np.degrees(o), np.degrees(p),
+               np.degrees(k)],
+              comments=("exterior orientation of every scan line: perspective centre in the m frame "
+                        "(ENU at the mission origin, m), R_c^m = Rx(omega) Ry(phi) Rz(kappa), deg",))
+
+
+def plot_strip(path, result, frame):
+    """PNG with the trajectory (m frame), attitude and its sigmas, and the estimated
+    sensor errors. Returns False when matplotlib is missing."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    tr = result.trajectory
+    t = tr.time - tr.time[0]
+    xm = frame.geodetic_to_m(tr.lat, tr.lon, tr.h)
+    fig, ax = plt.subplots(2, 2, figsize=(12, 8))
+    ax[0, 0].plot(xm[:, 0], xm[:, 1], lw=0.8)
+    ax[0, 0].set_xlabel("east (m)"), ax[0, 0].set_ylabel("north (m)")
+    ax[0, 0].set_title(f"trajectory ({result.method})"), ax[0, 0].axis("equal")
+    for i, name in enumerate(("roll", "pitch", "heading")):
+        ax[0, 1].plot(t, np.degrees(tr.rph[:, i] - np.median(tr.rph[:, i])), lw=0.6,
+                      label=f"{name} - median")
+    ax[0, 1].set_xlabel("t (s)"), ax[0, 1].set_ylabel("deg"), ax[0, 1].legend(fontsize=8)
+    ax[0, 1].set_title("attitude")
+    for k in ("sigma_roll", "sigma_pitch", "sigma_heading", "sigma_n", "sigma_e", "sigma_u"):
+        if k in tr.sigmas:
+            is_ang = k in ("sigma_roll", "sigma_pitch", "sigma_heading")
+            ax[1, 0].semilogy(t, np.degrees(tr.sigmas[k]) if is_ang else tr.sigmas[k], lw=0.8,
+                       label=k + (" (deg)" if is_ang else " (m)"))
+    ax[1, 0].set_xlabel("t (s)"), ax[1, 0].set_title("a posteriori sigmas"), ax[1, 0].legend(fontsize=7)
+    s = result.sensor_errors
+    if s is not None:
+        ts = s.time - tr.time[0]
+        for i, axn in enumerate("xyz"):
+            ax[1, 1].plot(ts, np.degrees(s.values["gyro_bias"][:, i]) * 3600, lw=0.8, label=f"gyro {axn} (deg/h)")
+        a2 = ax[1, 1].twinx()
+        for i, axn in enumerate("xyz"):
+            a2.plot(ts, s.values["accel_bias"][:, i] / 9.80665e-6, "--", lw=0.8, label=f"accel {axn} (ug)")
+        ax[1, 1].legend(fontsize=7, loc="upper left"), a2.legend(fontsize=7, loc="upper right")
+    else:
+        al = result.alignment
+        ax[1, 1].bar(range(6), np.r_[np.degrees(al.gyro_bias) * 3600, al.accel_bias / 9.80665e-6])
+        ax[1, 1].set_xticks(range(6), ["bg x", "bg y", "bg z", "ba x", "ba y", "ba z"])
+        ax[1, 1].set_ylabel("deg/h | micro-g")
+    ax[1, 1].set_title("estimated sensor errors")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def mechanize_mission(mission_path, output_folder, method="ekf", calibration=None, grade="navigation",
+                      alignment="motion", progress=None, is_canceled=None, log=None):
+    """Integrate all strips of a mission and write the outputs (module docstring).
+    Returns the summary dict (also written as summary.json)."""
+    from ..io.calibration_io import read_calibration
+    from ..io.mission_io import load_mission
+    say = log or (lambda msg: None)
+    mission = load_mission(mission_path)
+    cal = read_calibration(calibration) if calibration else None
+    frame = mission.frame()
+    strips = mission.strips
+    out = {"mission": mission.path, "method": method, "grade": grade, "alignment": alignment,
+           "calibration": None if cal is None else os.path.abspath(os.fspath(calibration)),
+           "strips": {}, "skipped": {}}
+    os.makedirs(output_folder, exist_ok=True)
+    for i, s in enumerate(strips):
+        if is_canceled is not None and is_canceled():
+            raise InterruptedError("canceled")
+        if s.imu_path is None or s.gps_path is None:
+            out["skipped"][s.name] = "no imu/gps (an external trajectory is used as it is)"
+            say(f"{s.name}: skipped (no imu and gps)")
+            continue
+        imu, gps = mission.imu(s.name), mission.gps(s.name)
+        lever = s.lever_arm_gps if cal is None else cal.lever_arm_gps
+        corr = None if cal is None else cal.strips.get(s.name)
+        sub = None if progress is None else (lambda f, i=i: progress((i + f) / len(strips)))
+        say(f"{s.name}: {len(imu.time)} IMU epochs, {len(gps.time)} GPS epochs, METHOD={method}")
+        res = integrate_strip(imu, gps, lever, method, grade, alignment=alignment, correction=corr,
+                              progress=sub, is_canceled=is_canceled)
+        folder = os.path.join(output_folder, s.name)
+        os.makedirs(folder, exist_ok=True)
+        write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,
+                             comments=(f"threeline:mechanize METHOD={method}, IMU centre",))
+        write_sbet(os.path.join(folder, "trajectory.out"), res.trajectory)
+        summ = dict(res.summary)
+        if res.sensor_errors is not None:
+            write_sensor_errors(os.path.join(folder, "sensor_errors.csv"), res.sensor_errors)
+        try:
+            eo = scan_line_orientation(res.trajectory, s, frame, cal)
+            write_exterior_orientation(os.path.join(folder, "exterior_orientation.csv"), eo)
+            summ["scan_lines"] = int(eo["line"].size)
+        except ValueError as exc:
+            summ["scan_lines"] = 0
+            say(f"{s.name}: no scan-line orientation ({exc})")
+        summ["plot"] = plot_strip(os.path.join(folder, "mechanization.png"), res, frame)
+        for r in res.rejected:
+            say(f"{s.name}: GPS epoch t={r['time']:.3f} rejected (NIS {r['nis']:.1f}, "
+                f"|innovation| {r['innovation_m']:.3f} m)")
+        out["strips"][s.name] = summ
+    atomic_write_text(os.path.join(output_folder, "summary.json"),
+                      json.dumps(_jsonable(out), indent=2) + "\n")
+    return out

@@ -1,0 +1,131 @@
+"""threeline:mechanize -- GPS/INS integration of every strip (core/ins/mission_run.py)."""
+
+import os
+import traceback
+
+from qgis.core import (
+    QgsProcessingException,
+    QgsProcessingOutputFile,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterFolderDestination,
+)
+
+from .base import ThreeLineAlgorithm
+from .validate_mission import resolve_mission_path
+
+METHODS = ["ekf", "reset"]
+GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect"]
+ALIGNMENTS = ["motion", "level", "paper"]
+
+
+class MechanizeAlgorithm(ThreeLineAlgorithm):
+    MISSION = "MISSION"
+    METHOD = "METHOD"
+    OUTPUT_FOLDER = "OUTPUT_FOLDER"
+    CALIBRATION = "CALIBRATION"
+    IMU_GRADE = "IMU_GRADE"
+    ALIGNMENT = "ALIGNMENT"
+    SUMMARY = "SUMMARY"
+    N_STRIPS = "N_STRIPS"
+
+    NAME = "mechanize"
+    DISPLAY_NAME = "Mechanize GPS/INS"
+    GROUP = "Orientation"
+    GROUP_ID = "orientation"
+    HELP = (
+        "Strapdown mechanization in the Earth-fixed frame (Wei and Schwarz 1990) of every "
+        "strip's imu.csv, integrated with its gps.csv.\n\n"
+        "METHOD: ekf (default) - loosely coupled error-state Kalman filter with "
+        "Rauch-Tung-Striebel smoother, sigma_* columns in the output; reset - the reference "
+        "paper's scheme, INS positions (and velocities) reset by GPS at every GPS epoch.\n"
+        "CALIBRATION (optional): calibration.json of an aerotriangulation (or its folder); "
+        "its antenna lever arm and the strip's INS offsets and drifts are fed back.\n"
+        "IMU_GRADE: the stochastic model of the IMU; ALIGNMENT: motion (levelling + a second "
+        "smoothed pass), level, or paper (roll = pitch = 0, heading from the GPS track).\n\n"
+        "Writes OUTPUT_FOLDER/<strip>/trajectory.csv (IMU centre, IMU rate), trajectory.out "
+        "(SBET), sensor_errors.csv, exterior_orientation.csv, mechanization.png and "
+        "OUTPUT_FOLDER/summary.json. Rejected GPS epochs are reported."
+    )
+
+    def initAlgorithm(self, config=None):  # noqa: N802
+        self.addParameter(QgsProcessingParameterFile(
+            self.MISSION, self.tr("Mission (mission.json or its folder)"),
+            behavior=QgsProcessingParameterFile.File))
+        p = QgsProcessingParameterEnum(self.METHOD, self.tr("Method"), options=METHODS,
+                                       defaultValue="ekf", usesStaticStrings=True)
+        self.addParameter(p)
+        self.addParameter(QgsProcessingParameterFolderDestination(
+            self.OUTPUT_FOLDER, self.tr("Output folder")))
+        self.addParameter(QgsProcessingParameterFile(
+            self.CALIBRATION, self.tr("Calibration (calibration.json or its folder)"),
+            behavior=QgsProcessingParameterFile.File, optional=True))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.IMU_GRADE, self.tr("IMU grade (stochastic model)"), options=GRADES,
+            defaultValue="navigation", usesStaticStrings=True))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.ALIGNMENT, self.tr("Alignment"), options=ALIGNMENTS, defaultValue="motion",
+            usesStaticStrings=True))
+        self.addOutput(QgsProcessingOutputFile(self.SUMMARY, self.tr("Summary JSON")))
+        self.addOutput(QgsProcessingOutputNumber(self.N_STRIPS, self.tr("Strips mechanized")))
+
+    def checkParameterValues(self, parameters, context):  # noqa: N802
+        """Accept folders for MISSION and CALIBRATION (the File parameter rejects them)."""
+        parameters = dict(parameters)
+        mission = parameters.get(self.MISSION)
+        if isinstance(mission, str) and mission:
+            if not os.path.exists(mission):
+                return False, self.tr("MISSION: {} does not exist").format(mission)
+            if os.path.isdir(mission):
+                resolved = resolve_mission_path(mission)
+                if resolved == mission:
+                    return False, self.tr("MISSION: folder {} holds no mission.json").format(mission)
+                parameters[self.MISSION] = resolved
+        cal = parameters.get(self.CALIBRATION)
+        if isinstance(cal, str) and cal:
+            path = os.path.join(cal, "calibration.json") if os.path.isdir(cal) else cal
+            if not os.path.isfile(path):
+                return False, self.tr("CALIBRATION: {} not found").format(path)
+            parameters[self.CALIBRATION] = path
+        return super().checkParameterValues(parameters, context)
+
+    def _enum(self, parameters, name, options, context):
+        value = parameters.get(name)
+        if isinstance(value, str) and value in options:
+            return value
+        return options[self.parameterAsEnum(parameters, name, context)]
+
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.ins.mission_run import mechanize_mission
+
+        mission = self.parameterAsFile(parameters, self.MISSION, context)
+        if not mission:
+            raise QgsProcessingException(self.tr("No mission given"))
+        mission = resolve_mission_path(mission)
+        method = self._enum(parameters, self.METHOD, METHODS, context)
+        grade = self._enum(parameters, self.IMU_GRADE, GRADES, context)
+        alignment = self._enum(parameters, self.ALIGNMENT, ALIGNMENTS, context)
+        out = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
+        cal = parameters.get(self.CALIBRATION) or None
+        if isinstance(cal, str) and os.path.isdir(cal):
+            cal = os.path.join(cal, "calibration.json")
+        feedback.pushInfo(self.tr("Mechanizing {} (METHOD={}, IMU_GRADE={}, ALIGNMENT={})").format(
+            mission, method, grade, alignment))
+        try:
+            summary = mechanize_mission(mission, out, method, cal, grade, alignment,
+                                        progress=lambda f: feedback.setProgress(100.0 * f),
+                                        is_canceled=feedback.isCanceled, log=feedback.pushInfo)
+        except InterruptedError:
+            raise QgsProcessingException(self.tr("Canceled")) from None
+        except Exception as exc:
+            feedback.pushDebugInfo(traceback.format_exc())
+            raise QgsProcessingException("{}: {}".format(type(exc).__name__, exc)) from None
+        for name, why in summary["skipped"].items():
+            feedback.pushWarning(self.tr("{}: skipped, {}").format(name, why))
+        for name, s in summary["strips"].items():
+            if s["n_rejected"]:
+                feedback.pushWarning(self.tr("{}: {} GPS epoch(s) rejected by the innovation test").format(
+                    name, s["n_rejected"]))
+        return {self.SUMMARY: os.path.join(out, "summary.json"), self.N_STRIPS: len(summary["strips"]),
+                self.OUTPUT_FOLDER: out}

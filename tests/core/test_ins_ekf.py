@@ -1,0 +1,181 @@
+"""GPS/INS integration on simulated 10 km lines (core/ins/ekf.py, reset.py, integration.py):
+accuracy against the simulator's truth, honest covariance, outage bridging, gross
+error rejection."""
+import numpy as np
+import pytest
+
+from threeline.core.geodesy.local_frame import LocalFrame
+from threeline.core.io.gps_io import GpsRecord
+from threeline.core.ins.integration import integrate_strip, scan_line_orientation
+from threeline.core.simulation.flight import straight_line_flight
+from threeline.core.simulation.gps import synthesize_gps
+from threeline.core.simulation.imu import synthesize_imu
+
+LEVER = np.array([0.1, 0.0, -1.2])
+FRAME = LocalFrame(np.radians(48.9), np.radians(8.9), 300.0)
+
+
+def errors(res, fl):
+    """(time, position error (N,3) m in e, attitude error (N,3) rad) on the imaged line."""
+    tr = res.trajectory
+    truth = fl.trajectory(tr.time)
+    st = fl.state(tr.time)
+    d = (tr.rph - truth.rph + np.pi) % (2 * np.pi) - np.pi
+    sel = (tr.time >= fl.t_line_start) & (tr.time <= fl.t_line_end)
+    return tr.time[sel], (res.solution.r - st.pos_e)[sel], d[sel], sel
+
+
+def rms(x):
+    return np.sqrt(np.mean(x ** 2, axis=0))
+
+
+@pytest.fixture(scope="module")
+def line():
+    fl = straight_line_flight(FRAME, (0.0, 0.0), 60.0, 10000.0, 1500.0, 70.0, seed=3)
+    imu = synthesize_imu(fl, 200.0, "navigation", seed=1)
+    sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2)
+    return fl, imu, sg
+
+
+@pytest.fixture(scope="module")
+def nav_ekf(line):
+    fl, imu, sg = line
+    return integrate_strip(imu.to_record(), sg.to_record(), LEVER, "ekf", "navigation")
+
+
+def test_error_free_imu_and_gps_reproduce_truth():
+    """Perfect increments and error-free GPS: 1 mm and 1e-6 rad over a 10 km line, from
+    the real alignment (levelling + GPS track, 3 deg crab) and in-motion refinement."""
+    fl = straight_line_flight(FRAME, (0.0, 0.0), 60.0, 10000.0, 1500.0, 70.0, seed=3)
+    imu = synthesize_imu(fl, 200.0, "perfect", seed=1)
+    sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.0, 0.0, 0.0), seed=2)
+    gps = GpsRecord.from_geodetic(sg.time, sg.lat, sg.lon, sg.h, np.full((sg.time.size, 3), 1e-3))
+    res = integrate_strip(imu.to_record(), gps, LEVER, "ekf", "perfect", alignment="motion")
+    _, dr, da, _ = errors(res, fl)
+    assert np.max(np.linalg.norm(dr, axis=1)) < 1e-3
+    assert np.max(np.abs(da)) < 1e-6
+    assert abs(res.alignment.rph[2] - fl.trajectory([fl.t_start, fl.t_start + 0.01]).rph[0, 2]) > np.radians(2)  # crab
+
+
+def test_navigation_grade_ekf_accuracy_and_honest_heading(nav_ekf, line):
+    fl = line[0]
+    _, dr, da, sel = errors(nav_ekf, fl)
+    pos = np.linalg.norm(rms(dr))
+    att = np.degrees(rms(da))
+    assert pos <= 0.05
+    assert att[0] <= 0.003 and att[1] <= 0.003
+    sig = {k: nav_ekf.trajectory.sigmas[k][sel] for k in ("sigma_roll", "sigma_pitch", "sigma_heading")}
+    # heading weakly observable on a straight line (paper section 2.2): the covariance
+    # says so, and it is honest (the error is within 3 sigma)
+    assert np.median(sig["sigma_heading"]) > 5 * max(np.median(sig["sigma_roll"]), np.median(sig["sigma_pitch"]))
+    assert np.degrees(rms(da))[2] < 3 * np.degrees(np.median(sig["sigma_heading"]))
+    # roll/pitch: error within 3 sigma too
+    for k, i in (("sigma_roll", 0), ("sigma_pitch", 1)):
+        assert rms(da)[i] < 3 * np.median(sig[k])
+    # position sigmas at the cm level and consistent
+    assert np.median(nav_ekf.trajectory.sigmas["sigma_n"][sel]) < 0.02
+    assert nav_ekf.rejected == []
+
+
+def test_reset_method_beside_ekf(nav_ekf, line):
+    """The paper's scheme: positions (and velocities) reset by GPS, attitude with the
+    offsets of the alignment (roll = pitch = 0 at the start, heading = track)."""
+    fl, imu, sg = line
+    res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "reset")
+    _, dr, da, _ = errors(res, fl)
+    _, dr_k, da_k, _ = errors(nav_ekf, fl)
+    assert np.linalg.norm(rms(dr)) < 0.15
+    # attitude carries the alignment offsets: much worse than the filter's, and mostly
+    # an offset + drift per angle (what the aerotriangulation of paper eq. 2 absorbs)
+    assert np.all(rms(da) > 10 * rms(da_k))
+    t = np.arange(len(da))
+    for i in range(3):
+        resid = da[:, i] - np.polyval(np.polyfit(t, da[:, i], 1), t)
+        assert rms(resid) < 0.5 * rms(da[:, i])
+    assert "sigma_n" in res.trajectory.sigmas and "sigma_heading" not in res.trajectory.sigmas
+
+
+def test_outage_bridged_and_blunders_rejected(line):
+    fl, imu, _ = line
+    t_out = fl.t_line_start + 60.0
+    sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2,
+                        outages=[(t_out, t_out + 30.0)])
+    gps = sg.to_record()
+    bad = np.array([50, 51, 200])
+    gps.ecef[bad] += np.array([3.0, -2.0, 4.0])
+    res = integrate_strip(imu.to_record(), gps, LEVER, "ekf", "navigation", alignment="level")
+    rej = sorted(r["time"] for r in res.rejected)
+    assert rej == sorted(gps.time[bad].tolist())
+    tr = res.trajectory
+    st = fl.state(tr.time)
+    err = np.linalg.norm(res.solution.r - st.pos_e, axis=1)
+    inside = (tr.time >= t_out) & (tr.time < t_out + 30.0)
+    assert np.max(err[inside]) <= 0.5
+    s = tr.sigmas["sigma_n"]
+    mid = int(np.argmin(np.abs(tr.time - (t_out + 15.0))))
+    before = int(np.argmin(np.abs(tr.time - (t_out - 20.0))))
+    assert s[mid] > 1.5 * s[before]          # the (smoothed) covariance grows in the outage
+    assert err[mid] < 4 * np.hypot(s[mid], tr.sigmas["sigma_e"][mid]) + 0.01
+    # outside the outage and the blunders the cm level holds
+    _, dr, _, sel = errors(res, fl)
+    keep = ~inside[sel]
+    assert np.linalg.norm(rms(dr[keep])) < 0.05
+
+
+def test_rates_form_ecef_gps_and_scan_line_poses():
+    """SPEC's other file forms (imu rates, gps ECEF) integrate alike; the scan-line
+    exterior orientation comes from the sensor model."""
+    from threeline.core.camera import Camera, Channel
+    from threeline.core.io.strip_io import StripDefinition
+    from threeline.core.line_times import LineTimes
+    fl = straight_line_flight(FRAME, (0.0, 0.0), 60.0, 1500.0, 1500.0, 70.0, seed=5, lead_s=10.0)
+    imu = synthesize_imu(fl, 100.0, "perfect", seed=1, kind="rates")
+    sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.0, 0.0, 0.0), seed=2)
+    g = sg.to_record()
+    gps = GpsRecord.from_ecef(g.time, g.ecef, np.full((g.time.size, 3), 0.005))
+    res = integrate_strip(imu.to_record(), gps, LEVER, "ekf", "perfect", alignment="level")
+    _, dr, da, _ = errors(res, fl)
+    # rate samples integrated trapezoidally: mm-level, not exact; on this short line
+    # (single pass from levelling, 3 deg crab) heading has converged to 0.05 deg only
+    assert np.linalg.norm(rms(dr)) < 0.01
+    assert np.max(np.abs(da[:, :2])) < 2e-5 and np.max(np.abs(da[:, 2])) < 1e-3
+    cam = Camera("c", 60.0, (0.0, 0.0), 0.01, {"nadir": Channel("nadir", 10, 0.0, -0.045, 0.01)})
+    lt = LineTimes(t0=fl.t_line_start, dt=0.01, n_lines=500)
+    strip = StripDefinition("strip.json", "s1", {"nadir": "n.tif"}, lt, camera=cam,
+                            lever_arm_camera=np.array([0.0, 0.0, -0.25]), lever_arm_gps=LEVER)
+    eo = scan_line_orientation(res.trajectory, strip, FRAME)
+    assert eo["X0_m"].shape == (500, 3) and eo["R_c_m"].shape == (500, 3, 3)
+    p, R = fl.pose_m(eo["time"])
+    X0_true = p + R @ np.array([0.0, 0.0, -0.25])
+    assert np.max(np.linalg.norm(eo["X0_m"] - X0_true, axis=1)) < 0.01
+
+
+def test_bad_method_and_disjoint_records(line):
+    fl, imu, sg = line
+    with pytest.raises(ValueError, match="METHOD"):
+        integrate_strip(imu.to_record(), sg.to_record(), LEVER, "kalman")
+    g = sg.to_record()
+    shifted = GpsRecord.from_ecef(g.time + 1e4, g.ecef)
+    with pytest.raises(ValueError, match="overlap"):
+        integrate_strip(imu.to_record(), shifted, LEVER, "ekf")
+
+
+def test_gps_offset_state_is_honestly_unobservable(line):
+    """A constant GPS offset (long-baseline DGPS) shifts the whole strip; GPS/INS alone
+    cannot see it (the paper leaves it to the aerotriangulation). With the offset state
+    the filter says so: the offset sigma stays at its prior, and the position sigma
+    covers the offset; the attitude is unaffected. Scale-factor states run alike."""
+    from threeline.core.ins.ekf import FilterOptions
+    fl, imu, _ = line
+    off = np.array([0.3, -0.2, 0.1])
+    gps = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), offset_m=off, seed=2).to_record()
+    opts = FilterOptions(gps_offset=True, scale_factors=True, gps_offset_sigma=0.5)
+    res = integrate_strip(imu.to_record(), gps, LEVER, "ekf", "navigation", options=opts,
+                          alignment="level")
+    _, dr, da, sel = errors(res, fl)
+    assert abs(np.linalg.norm(rms(dr)) - np.linalg.norm(off)) < 0.05      # shifted by the offset
+    s = res.sensor_errors.sigmas["gps_offset"]
+    assert np.all(s[len(s) // 2] > 0.45)
+    assert np.median(res.trajectory.sigmas["sigma_n"][sel]) > 0.4
+    assert np.all(np.degrees(rms(da[:, :2])) < 0.003)
+    assert "gyro_scale" in res.sensor_errors.values
