@@ -10,7 +10,14 @@ heading with yaw manoeuvres before and after the line (observability).
 
 Scenario: 48.9 N, line heading 60 deg, 1500 m, 70 m/s, default turbulence (3 deg crab),
 200 Hz IMU, GPS 2 Hz with 1 cm / 1 cm / 2 cm (N, E, U) white noise, lever arm
-(0.1, 0, -1.2) m.
+(0.1, 0, -1.2) m. Two flight patterns per grade: "straight" (20 s of the same straight
+flight before and after the line: heading observable by gyrocompassing only) and "turn"
+(a real line: 20 s straight, a 180 deg coordinated procedure turn onto the line at 25 deg
+bank, 20 s run-in, the line, 20 s run-out, a 180 deg racetrack turn out, 20 s straight;
+statistics still over the imaged 10 km only). The paper's reset scheme assumes a
+straight record (its alignment takes the mean acceleration as zero and roll = pitch = 0),
+so on the turning flight it is run on the straight part run-in .. run-out, cut from the
+record as the paper's per-line processing does.
 
 Usage: PYTHONPATH=/tmp/pp .venv/bin/python bench/ins_accuracy.py [--json out.json]
 """
@@ -24,18 +31,37 @@ import numpy as np
 LEVER = np.array([0.1, 0.0, -1.2])
 
 
-def scenario(grade, seed=3, manoeuvres=(), outage=None, lead=20.0):
+TURN = {"lead_turn_deg": 180.0, "turn_bank_deg": 25.0, "run_in_s": 20.0}
+
+
+def scenario(grade, seed=3, manoeuvres=(), outage=None, lead=20.0, turn=False, length=10000.0, lead_out=True):
     from threeline.core.geodesy.local_frame import LocalFrame
     from threeline.core.simulation.flight import straight_line_flight
     from threeline.core.simulation.gps import synthesize_gps
     from threeline.core.simulation.imu import synthesize_imu
     frame = LocalFrame(np.radians(48.9), np.radians(8.9), 300.0)
-    fl = straight_line_flight(frame, (0.0, 0.0), 60.0, 10000.0, 1500.0, 70.0, seed=seed,
-                              lead_s=lead, manoeuvres=manoeuvres)
+    fl = straight_line_flight(frame, (0.0, 0.0), 60.0, length, 1500.0, 70.0, seed=seed,
+                              lead_s=lead, manoeuvres=manoeuvres,
+                              **(dict(TURN, lead_out_turn_deg=None if lead_out else 0.0) if turn else {}))
     imu = synthesize_imu(fl, 200.0, grade, seed=1)
     outages = [] if outage is None else [(fl.t_line_start + outage[0], fl.t_line_start + outage[0] + outage[1])]
     sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2, outages=outages)
     return fl, imu, sg
+
+
+def straight_part(imu, gps, fl):
+    """IMU and GPS records cut to the straight flight of a turning line (run-in, imaged
+    line, run-out): what the paper's per-line processing sees."""
+    from threeline.core.io.gps_io import GpsRecord
+    from threeline.core.io.imu_io import ImuRecord
+    run_in = fl.metadata["turns"]["run_in_s"]
+    lo, hi = fl.t_line_start - run_in, fl.t_line_end + run_in
+    k = (imu.time >= lo) & (imu.time <= hi)
+    ir = ImuRecord(imu.time[k], imu.gyro[k], imu.accel[k], imu.kind)
+    j = (gps.time >= lo) & (gps.time <= hi)
+    sig = None if gps.sigmas is None else gps.sigmas[j]
+    gr = GpsRecord(gps.time[j], gps.lat[j], gps.lon[j], gps.h[j], gps.ecef[j], gps.kind, sig, gps.sigma_frame)
+    return ir, gr
 
 
 def evaluate(res, fl, window=None):
@@ -72,20 +98,38 @@ def main(argv=None):
     from threeline.core.simulation.flight import Manoeuvre
     rows = {}
     for grade in a.grades.split(","):
-        fl, imu, sg = scenario(grade)
-        for method in ("ekf", "reset"):
-            res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, method, grade)
-            rows[f"{grade}/{method}"] = evaluate(res, fl)
-            print(f"{grade}/{method}", json.dumps(rows[f"{grade}/{method}"]), flush=True)
-    # 30 s outage in the line (navigation, ekf)
-    fl, imu, sg = scenario("navigation", outage=(60.0, 30.0))
-    res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "ekf", "navigation")
-    w = (fl.t_line_start + 60.0, fl.t_line_start + 90.0)
-    rows["navigation/ekf outage 30 s (in the outage)"] = evaluate(res, fl, w)
+        for turn in (False, True):
+            fl, imu, sg = scenario(grade, turn=turn)
+            for method in ("ekf", "reset"):
+                ir, gr = imu.to_record(), sg.to_record()
+                if turn and method == "reset":
+                    ir, gr = straight_part(ir, gr, fl)
+                res = integrate_strip(ir, gr, LEVER, method, grade)
+                key = f"{grade}/{method}" + (", turn" if turn else "")
+                rows[key] = evaluate(res, fl)
+                print(key, json.dumps(rows[key]), flush=True)
+    # straight-only record of the turning flight through the ekf: the turns matter
+    fl, imu, sg = scenario("navigation", turn=True)
+    ir, gr = straight_part(imu.to_record(), sg.to_record(), fl)
+    rows["navigation/ekf, turn flight cut to run-in..run-out"] = evaluate(
+        integrate_strip(ir, gr, LEVER, "ekf", "navigation"), fl)
+    print("cut", json.dumps(rows["navigation/ekf, turn flight cut to run-in..run-out"]), flush=True)
+    # lead-in turn only: the line's end left straight (forward filter sees the turn first)
+    fl, imu, sg = scenario("navigation", turn=True, lead_out=False)
+    rows["navigation/ekf, lead-in turn only"] = evaluate(
+        integrate_strip(imu.to_record(), sg.to_record(), LEVER, "ekf", "navigation"), fl)
+    print("lead-in only", json.dumps(rows["navigation/ekf, lead-in turn only"]), flush=True)
+    # 30 s outage in the line (navigation, ekf), both flight patterns
     from types import SimpleNamespace
-    fwd = SimpleNamespace(trajectory=res.ekf.forward.to_trajectory(), solution=res.ekf.forward)
-    rows["navigation/ekf outage 30 s, forward filter only (in the outage)"] = evaluate(fwd, fl, w)
-    print("outage", json.dumps(rows["navigation/ekf outage 30 s (in the outage)"]), flush=True)
+    for turn in (False, True):
+        tag = ", turn" if turn else ""
+        fl, imu, sg = scenario("navigation", outage=(60.0, 30.0), turn=turn)
+        res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "ekf", "navigation")
+        w = (fl.t_line_start + 60.0, fl.t_line_start + 90.0)
+        rows[f"navigation/ekf{tag}, outage 30 s (in the outage)"] = evaluate(res, fl, w)
+        fwd = SimpleNamespace(trajectory=res.ekf.forward.to_trajectory(), solution=res.ekf.forward)
+        rows[f"navigation/ekf{tag}, outage 30 s, forward filter only (in the outage)"] = evaluate(fwd, fl, w)
+        print("outage" + tag, json.dumps(rows[f"navigation/ekf{tag}, outage 30 s (in the outage)"]), flush=True)
     # heading observability: yaw swings of +-30 deg before and after the line
     man = [Manoeuvre("yaw", 30.0, 20.0, -20.0, "swing"), Manoeuvre("yaw", 30.0, 20.0, 10000 / 70 + 20.0, "swing")]
     fl, imu, sg = scenario("navigation", manoeuvres=man, lead=40.0)
@@ -96,20 +140,39 @@ def main(argv=None):
         with open(a.json, "w") as f:
             json.dump(rows, f, indent=2)
     print(markdown(rows))
+    print()
+    print(comparison(rows))
     return rows
 
 
 def markdown(rows):
     """The docs/ins.md table of the figures."""
-    f = lambda v, d=4: "-" if v is None else f"{v:.{d}f}"   # noqa: E731
+    f = lambda v, d=5: "-" if v is None else f"{v:.{d}f}"   # noqa: E731
     lines = ["| case | pos RMS (m) | pos max (m) | roll RMS (deg) | pitch RMS (deg) | heading RMS (deg) "
              "| sigma r/p/h (deg, median) | residual after offset+drift r/p/h (deg) |",
              "|---|---|---|---|---|---|---|---|"]
     for k, r in rows.items():
         sig = "/".join(f(r[f"{n}_sigma_deg"]) for n in ("roll", "pitch", "heading"))
         res = "/".join(f(r[f"{n}_resid_after_offset_drift_deg"]) for n in ("roll", "pitch", "heading"))
-        lines.append(f"| {k} | {f(r['pos_rms_m'])} | {f(r['pos_max_m'])} | {f(r['roll_rms_deg'])} | "
+        lines.append(f"| {k} | {f(r['pos_rms_m'], 4)} | {f(r['pos_max_m'], 4)} | {f(r['roll_rms_deg'])} | "
                      f"{f(r['pitch_rms_deg'])} | {f(r['heading_rms_deg'])} | {sig} | {res} |")
+    return "\n".join(lines)
+
+
+def comparison(rows):
+    """Straight-only vs with turns, per grade and method: RMS (and median sigma) of the
+    imaged line."""
+    f = lambda v, d=5: "-" if v is None else f"{v:.{d}f}"   # noqa: E731
+    lines = ["| grade/method | pos RMS (m) straight / turn | roll RMS (deg) straight / turn "
+             "| pitch RMS (deg) straight / turn | heading RMS (deg) straight / turn "
+             "| sigma heading (deg) straight / turn |", "|---|---|---|---|---|---|"]
+    for k, a in rows.items():
+        b = rows.get(k + ", turn")
+        if b is None or "," in k:
+            continue
+        cell = lambda key, d=5: f"{f(a[key], d)} / {f(b[key], d)}"   # noqa: E731
+        lines.append(f"| {k} | {cell('pos_rms_m', 4)} | {cell('roll_rms_deg')} | {cell('pitch_rms_deg')} | "
+                     f"{cell('heading_rms_deg')} | {cell('heading_sigma_deg')} |")
     return "\n".join(lines)
 
 

@@ -161,7 +161,23 @@ def align_paper(time, dtheta, dv, gps, lever_arm_gps=(0, 0, 0), window_s=None,
     return Alignment(state, bg, ba, rph,
                      {"position": 0.1, "velocity": 0.1, "roll": np.radians(5.0),
                       "pitch": np.radians(5.0), "heading": np.radians(5.0)}, "paper",
-                     {"mean_track_deg": float(np.degrees(hm)), "window_s": float(T)})
+                     {"mean_track_deg": float(np.degrees(hm)), "window_s": float(T),
+                      "track_range_deg": _track_range_deg(gps, time[0], end)})
+
+
+def _track_range_deg(gps, t0, t1):
+    """Range (deg) of the GPS track direction over [t0, t1] (from position differences):
+    the paper's straight-line assumption holds only when it is small (turns violate it)."""
+    sel = np.flatnonzero((gps.time >= t0) & (gps.time <= t1))
+    if sel.size < 3:
+        return 0.0
+    R_e_n = ned_to_ecef_matrix(gps.lat[sel[0]], gps.lon[sel[0]]).T
+    d = np.diff(gps.ecef[sel], axis=0) @ R_e_n.T
+    moving = np.hypot(d[:, 0], d[:, 1]) > 5.0 * np.diff(gps.time[sel])      # flying, > 5 m/s
+    if moving.sum() < 2:
+        return 0.0
+    tr = np.unwrap(np.arctan2(d[moving, 1], d[moving, 0]))
+    return float(np.degrees(np.ptp(tr)))
 
 
 def _ecef_state(lat, lon, h, v_ned, rph):

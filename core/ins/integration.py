@@ -24,6 +24,7 @@ from .mechanization import NavSolution, increments_from_imu
 from .reset import run_reset
 
 METHODS = ("ekf", "reset")
+STRAIGHT_TRACK_DEG = 10.0     # GPS track range beyond which the paper's alignment is warned about
 
 
 @dataclass
@@ -130,6 +131,13 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
         "filter_reinitialized_at": [] if ekf is None else ekf.reinitialized,
         "runtime_s": round(_time.perf_counter() - wall, 3),
     }
+    track_range = al.info.get("track_range_deg", 0.0)
+    summary["warnings"] = []
+    if al.method == "paper" and track_range > STRAIGHT_TRACK_DEG:
+        # the paper's alignment takes the mean acceleration as zero: false across turns
+        summary["warnings"].append(
+            f"the paper's alignment assumes a straight line, but the GPS track turns by {track_range:.0f} deg "
+            "in this record: cut the strip to its straight part or use METHOD=ekf")
     if ekf is not None and ekf.innovations.size:
         summary["innovation_rms_m"] = np.sqrt(np.mean(ekf.innovations ** 2, axis=0)).tolist()
     if sens is not None:

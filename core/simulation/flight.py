@@ -31,6 +31,14 @@ tangent plane falls away by d^2 / 2R, 7.8 m at 10 km); the m-frame up coordinate
 nominal line is a degree-8 polynomial in the along-track distance fitted to that height
 (residual reported in ``height_fit_residual_m``, sub-micrometre), and the truth is the
 polynomial itself, so derivatives stay analytic.
+
+Lead-in / lead-out turns (optional, ``straight_line_flight(..., lead_turn_deg=180)``): a
+coordinated turn onto the line and off it, bank and turn rate tied by
+tan(bank) = V chi' / g (e.g. Stevens & Lewis, Aircraft Control and Simulation, 2003,
+sec. 2.6, the coordinated level turn); the track direction chi is analytic (smooth C^4
+roll-in, :class:`TurnRate`), the horizontal position its exact integral by Gauss-Legendre
+quadrature (:class:`CoordinatedTurnPath`), the nominal height a 2-D polynomial of the
+horizontal position.
 """
 from __future__ import annotations
 
@@ -164,6 +172,135 @@ class Bump:
         inside = (u > 0) & (u < 1)
         val = self._g(np.where(inside, u, 0.0), order) * self._norm * self.amplitude / self.duration ** order
         return np.where(inside, val, 0.0)
+
+
+# --------------------------------------------------------------------------- turns
+def _ramp(u, order):
+    """Smooth step w(u) from 0 to 1 over u in [0, 1], its integral and derivatives:
+    w' = sin^4(pi u) / (3/8), so w' and its first three derivatives vanish at both ends
+    (w is C^4 against the constants it joins). order -1: integral of w from 0; 0: w;
+    1, 2: derivatives with respect to u."""
+    tp = 2 * np.pi * u
+    if order == -1:
+        return (0.5 * u ** 2 + (np.cos(tp) - 1) / (3 * np.pi ** 2)
+                - (np.cos(2 * tp) - 1) / (48 * np.pi ** 2))
+    if order == 0:
+        return u - 2 / (3 * np.pi) * np.sin(tp) + np.sin(2 * tp) / (12 * np.pi)
+    if order == 1:
+        return 8.0 / 3.0 * np.sin(np.pi * u) ** 4
+    if order == 2:
+        return 32.0 * np.pi / 3.0 * np.sin(np.pi * u) ** 3 * np.cos(np.pi * u)
+    raise ValueError(f"ramp order {order} not available")
+
+
+class TurnRate:
+    """Normalized turn-rate profile of one turn: W(tau) rises smoothly from 0 to 1 over
+    ``roll_s`` (roll-in, :func:`_ramp`), holds 1 for ``hold_s``, falls back to 0 over
+    ``roll_s`` (roll-out), starting at ``t_start`` (s, flight-relative time).
+    ``__call__(tau, order)`` gives G = integral of W from -inf (order -1), W (0) and its
+    first two derivatives (1, 2); G ends at ``area`` = roll_s + hold_s."""
+
+    def __init__(self, t_start, roll_s, hold_s):
+        if roll_s <= 0 or hold_s < 0:
+            raise ValueError(f"turn: roll-in time must be > 0 and hold >= 0 (got {roll_s}, {hold_s})")
+        self.t_start, self.roll_s, self.hold_s = float(t_start), float(roll_s), float(hold_s)
+        self.t_end = self.t_start + 2 * self.roll_s + self.hold_s
+        self.area = self.roll_s + self.hold_s
+
+    def knots(self):
+        a, r, h = self.t_start, self.roll_s, self.hold_s
+        return [a, a + r, a + r + h, a + 2 * r + h]
+
+    def __call__(self, tau, order):
+        tau = np.asarray(tau, float)
+        r, h = self.roll_s, self.hold_s
+        x = tau - self.t_start
+        up = (x > 0) & (x < r)
+        hold = (x >= r) & (x <= r + h)
+        down = (x > r + h) & (x < 2 * r + h)
+        u1 = np.clip(x / r, 0.0, 1.0)
+        u2 = np.clip((x - r - h) / r, 0.0, 1.0)
+        out = np.zeros_like(x)
+        if order == -1:
+            out = np.where(up, r * _ramp(u1, -1), out)
+            out = np.where(hold, 0.5 * r + (x - r), out)
+            out = np.where(down, 0.5 * r + h + r * (u2 - _ramp(u2, -1)), out)
+            return np.where(x >= 2 * r + h, self.area, out)
+        if order == 0:
+            out = np.where(up, _ramp(u1, 0), out)
+            out = np.where(hold, 1.0, out)
+            return np.where(down, 1.0 - _ramp(u2, 0), out)
+        sc = r ** -order
+        out = np.where(up, _ramp(u1, order) * sc, out)
+        return np.where(down, -_ramp(u2, order) * sc, out)
+
+
+class CoordinatedTurnPath:
+    """Horizontal nominal path of a line flown with coordinated turns before and/or after
+    it, at constant ground speed V (m frame, east/north).
+
+    Track direction (rad, clockwise from the m north axis; tau relative to the start of
+    the imaged line): chi(tau) = chi_line + side r_max (G_out(tau) - (A_in - G_in(tau))),
+    with :class:`TurnRate` profiles G and r_max = g tan(bank) / V, so that the bank of a
+    coordinated turn, tan(phi) = V chi' / g (no lateral specific force in still air),
+    reaches ``bank`` on the constant-rate part. Position:
+    P(tau) = p0 + integral_0^tau V (sin chi, cos chi) dtau', by 16-point Gauss-Legendre
+    quadrature on pieces of <= 2 s between precomputed knots (the integrand is analytic
+    on every piece: rounding-level error); velocity V (sin chi, cos chi) and acceleration
+    V chi' (cos chi, -sin chi) are exact.
+    """
+
+    GL_X, GL_W = np.polynomial.legendre.leggauss(16)
+
+    def __init__(self, p0_en, chi_line, speed, turns, side, g, tau_lo, tau_hi):
+        self.p0 = np.asarray(p0_en, float)[:2]
+        self.chi_line, self.V, self.side, self.g = float(chi_line), float(speed), float(side), float(g)
+        self.turns = list(turns)               # [(TurnRate, r_max, is_lead_in)]
+        self.offset = sum(r * tr.area for tr, r, lead_in in self.turns if lead_in)
+        brk = sorted({0.0, float(tau_lo), float(tau_hi), *[k for tr, _, _ in self.turns for k in tr.knots()]})
+        knots = [brk[0]]
+        for a, b in zip(brk[:-1], brk[1:]):
+            m = max(1, int(np.ceil((b - a) / 2.0)))
+            knots.extend(np.linspace(a, b, m + 1)[1:].tolist())
+        self.knots = np.array(knots)
+        i0 = int(np.argmin(np.abs(self.knots)))
+        self.knots[i0] = 0.0
+        seg = self._integral(self.knots[:-1], self.knots[1:])
+        P = np.zeros((self.knots.size, 2))
+        P[i0 + 1:] = np.cumsum(seg[i0:], axis=0)
+        P[:i0] = -np.cumsum(seg[:i0][::-1], axis=0)[::-1]
+        self.P_knots = P + self.p0
+
+    def chi(self, tau, order=0):
+        """d^order chi / dtau^order (rad, rad/s^order), order 0..3."""
+        tau = np.asarray(tau, float)
+        out = np.full(tau.shape, self.chi_line - self.side * self.offset) if order == 0 else np.zeros(tau.shape)
+        for tr, r, _ in self.turns:
+            out = out + self.side * r * tr(tau, order - 1)
+        return out
+
+    def _integral(self, a, b):
+        """integral_a^b V (sin chi, cos chi) dtau (N,2); [a, b] inside one analytic piece."""
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        half = 0.5 * (b - a)
+        tt = 0.5 * (a + b)[:, None] + half[:, None] * self.GL_X[None, :]
+        c = self.chi(tt)
+        return self.V * half[:, None] * np.stack([np.sin(c) @ self.GL_W, np.cos(c) @ self.GL_W], axis=-1)
+
+    def position(self, tau):
+        """P(tau) (N,2) m: east, north."""
+        tau = np.atleast_1d(np.asarray(tau, float))
+        k = np.clip(np.searchsorted(self.knots, tau, side="right") - 1, 0, self.knots.size - 2)
+        return self.P_knots[k] + self._integral(self.knots[k], tau)
+
+    def bank(self, tau):
+        """Coordinated-turn bank phi = atan(V chi' / g) (rad) and its first two time
+        derivatives."""
+        c1, c2, c3 = self.chi(tau, 1), self.chi(tau, 2), self.chi(tau, 3)
+        k = self.V * c1 / self.g
+        k1, k2 = self.V * c2 / self.g, self.V * c3 / self.g
+        d = 1.0 + k * k
+        return np.arctan(k), k1 / d, k2 / d - 2.0 * k * k1 ** 2 / d ** 2
 
 
 # --------------------------------------------------------------------------- parameters
@@ -394,7 +531,8 @@ def _as_manoeuvre(m):
 
 def straight_line_flight(frame: LocalFrame, start_en_m, heading_deg, length_m, height_m, speed_m_s,
                          turbulence: Turbulence | None = None, seed=0, t0=302400.0, lead_s=20.0,
-                         roll_manoeuvre=None, manoeuvres=()) -> TrueFlight:
+                         roll_manoeuvre=None, manoeuvres=(), lead_turn_deg=0.0, lead_out_turn_deg=None,
+                         turn_bank_deg=25.0, turn_roll_s=8.0, run_in_s=20.0, turn_side=1) -> TrueFlight:
     """A straight flight line with realistic motion (see :class:`Turbulence`).
 
     The imaged part starts at the m-frame horizontal position ``start_en_m`` (east,
@@ -406,9 +544,31 @@ def straight_line_flight(frame: LocalFrame, start_en_m, heading_deg, length_m, h
     ellipsoidal height. ``roll_manoeuvre``: a :class:`Manoeuvre`, a peak roll in deg
     (a +A/-A swing of 20 s in the middle of the line) or None; ``manoeuvres``: more.
     Deterministic for a given ``seed`` (numpy default_rng).
+
+    Lead-in / lead-out turns (a real mission turns onto every line; the turns make the
+    heading of a GPS/INS observable): ``lead_turn_deg`` > 0 adds a coordinated turn of
+    that angle onto the line (e.g. 180: the procedure turn from the previous, reversed
+    line), ending ``run_in_s`` of straight flight before the imaged part; after the line
+    and the same run-out a turn of ``lead_out_turn_deg`` (None: the same angle, 0: none)
+    leaves it, both to the ``turn_side`` (+1 right, -1 left: racetrack). Bank
+    ``turn_bank_deg`` on the constant-rate part with tan(bank) = V chi' / g (coordinated:
+    g normal gravity at the line; 25 deg at 70 m/s is 3.7 deg/s, a 180 deg turn of
+    radius 1.07 km and 56 s); roll-in and roll-out take ``turn_roll_s`` each (smooth, see
+    :class:`TurnRate`; peak roll rate 2.7 bank / turn_roll_s). The record then spans
+    ``lead_s`` straight, the turn, the run-in, the line, the run-out, the turn and
+    ``lead_s`` straight; ``t0`` is its start. With turns the turbulence's wander and gusts
+    act along and across the local track, the crab angle follows a crosswind
+    perpendicular to the line (crab_deg cos(chi - chi_line): reversed on the reciprocal
+    track) and the nominal height is a 2-D polynomial of the horizontal position fitted
+    to the constant ellipsoidal height. ``lead_turn_deg=0`` (default): the straight
+    flight above, unchanged.
     """
     if speed_m_s <= 0 or length_m <= 0 or lead_s < 0:
         raise ValueError("speed and length must be positive and lead_s non-negative")
+    turn_in = float(lead_turn_deg or 0.0)
+    turn_out = turn_in if lead_out_turn_deg is None else float(lead_out_turn_deg)
+    if turn_in < 0 or turn_out < 0 or not (np.isfinite(turn_in) and np.isfinite(turn_out)):
+        raise ValueError(f"turn angles must be finite and >= 0, got {lead_turn_deg!r}, {lead_out_turn_deg!r}")
     turb = Turbulence() if turbulence is None else turbulence
     rng = np.random.default_rng(seed)
     n = int(turb.n_components)
@@ -463,6 +623,10 @@ def straight_line_flight(frame: LocalFrame, start_en_m, heading_deg, length_m, h
     dz, ddz = zpoly.deriv(1), zpoly.deriv(2)
 
     bank = SineBank([roll_s, pitch_s, yaw_s, cross_s + cross_g, along_s + along_g, vert_s + vert_g])
+    if turn_in > 0 or turn_out > 0:
+        return _turning_line_flight(frame, p0, hd, length_m, height_m, speed_m_s, turb, seed, float(t0), lead_s,
+                                    man, bumps, bank, pitch0, turn_in, turn_out, turn_bank_deg, turn_roll_s,
+                                    run_in_s, turn_side)
 
     def kinematics(tau):
         x0, x1, x2 = bank(tau)
@@ -492,4 +656,143 @@ def straight_line_flight(frame: LocalFrame, start_en_m, heading_deg, length_m, h
             "manoeuvres": [vars(m) for m in man], "height_fit_residual_m": fit_res}
     fl = TrueFlight(frame, t0, t_line + line_s + lead_s, t_line, kinematics, meta, t_line, t_line + line_s)
     fl.height_fit_residual_m = fit_res
+    return fl
+
+
+def _height_surface(frame, xy_lo, xy_hi, height_m, deg=6, n=41):
+    """2-D polynomial z(x, y) (m frame up) of the surface of constant ellipsoidal height
+    over the box [xy_lo, xy_hi] (fitted on an n x n grid, tensor degree ``deg``, scaled
+    coordinates): returns (value, gradient, Hessian) callables and the max fit residual
+    in height (m) on a finer grid."""
+    from numpy.polynomial import polynomial as P
+    c0 = 0.5 * (np.asarray(xy_lo) + np.asarray(xy_hi))
+    half = np.maximum(0.5 * (np.asarray(xy_hi) - np.asarray(xy_lo)), 1.0)
+
+    def solve_z(x, y):
+        z = np.full(x.size, float(height_m) - frame.h0)
+        for _ in range(6):
+            _, _, hh = frame.m_to_geodetic(np.column_stack([x, y, z]))
+            z = z + (height_m - hh)
+        return z
+
+    gx, gy = np.meshgrid(np.linspace(-1, 1, n), np.linspace(-1, 1, n))
+    gx, gy = gx.ravel(), gy.ravel()
+    z = solve_z(c0[0] + half[0] * gx, c0[1] + half[1] * gy)
+    V = P.polyvander2d(gx, gy, [deg, deg])
+    coef = np.linalg.lstsq(V, z, rcond=None)[0].reshape(deg + 1, deg + 1)
+    cx, cy = P.polyder(coef, 1, axis=0), P.polyder(coef, 1, axis=1)
+    cxx, cxy, cyy = P.polyder(cx, 1, axis=0), P.polyder(cx, 1, axis=1), P.polyder(cy, 1, axis=1)
+
+    def uv(x, y):
+        return (x - c0[0]) / half[0], (y - c0[1]) / half[1]
+
+    def value(x, y):
+        return P.polyval2d(*uv(x, y), coef)
+
+    def grad(x, y):
+        u, v = uv(x, y)
+        return P.polyval2d(u, v, cx) / half[0], P.polyval2d(u, v, cy) / half[1]
+
+    def hess(x, y):
+        u, v = uv(x, y)
+        return (P.polyval2d(u, v, cxx) / half[0] ** 2, P.polyval2d(u, v, cxy) / (half[0] * half[1]),
+                P.polyval2d(u, v, cyy) / half[1] ** 2)
+
+    fx, fy = np.meshgrid(np.linspace(-1, 1, 2 * n + 3), np.linspace(-1, 1, 2 * n + 3))
+    x, y = c0[0] + half[0] * fx.ravel(), c0[1] + half[1] * fy.ravel()
+    _, _, hh = frame.m_to_geodetic(np.column_stack([x, y, value(x, y)]))
+    return value, grad, hess, float(np.max(np.abs(hh - height_m)))
+
+
+def _turning_line_flight(frame, p0, hd, length_m, height_m, speed_m_s, turb, seed, t0, lead_s, man, bumps,
+                         bank, pitch0, turn_in, turn_out, turn_bank_deg, turn_roll_s, run_in_s, turn_side):
+    """:func:`straight_line_flight` with coordinated lead-in / lead-out turns
+    (:class:`CoordinatedTurnPath`); same turbulence signals, applied in the track frame."""
+    from ..geodesy.gravity import normal_gravity
+    if not (0 < turn_bank_deg < 60):
+        raise ValueError(f"turn_bank_deg must be in (0, 60) deg, got {turn_bank_deg!r}")
+    if turn_roll_s <= 0 or run_in_s < 0:
+        raise ValueError("turn_roll_s must be positive and run_in_s non-negative")
+    if turn_side not in (1, -1):
+        raise ValueError(f"turn_side must be +1 (right) or -1 (left), got {turn_side!r}")
+    deg = np.radians
+    line_s = length_m / speed_m_s
+    g = float(normal_gravity(frame.lat0, height_m))
+    r_max = g * np.tan(deg(turn_bank_deg)) / speed_m_s
+    turns, lo, hi = [], -run_in_s, line_s + run_in_s
+    for angle, lead_in in ((turn_in, True), (turn_out, False)):
+        if angle <= 0:
+            continue
+        hold = deg(angle) / r_max - turn_roll_s
+        if hold < 0:
+            raise ValueError(f"a {angle} deg turn at {turn_bank_deg} deg bank is shorter than its roll-in and "
+                             f"roll-out (turn_roll_s={turn_roll_s}); reduce turn_roll_s")
+        dur = 2 * turn_roll_s + hold
+        tr = TurnRate(lo - dur if lead_in else hi, turn_roll_s, hold)
+        turns.append((tr, r_max, lead_in))
+        lo, hi = (lo - dur, hi) if lead_in else (lo, hi + dur)
+    tau_start, tau_end = lo - lead_s, hi + lead_s
+    path = CoordinatedTurnPath(p0[:2], hd, speed_m_s, turns, turn_side, g, tau_start - 5.0, tau_end + 5.0)
+    crab = deg(turb.crab_deg)
+
+    # nominal height surface over the flown area (+ margin for the wander)
+    tt = np.linspace(tau_start - 5.0, tau_end + 5.0, 2001)
+    pp = path.position(tt)
+    zval, zgrad, zhess, fit_res = _height_surface(frame, pp.min(axis=0) - 300.0, pp.max(axis=0) + 300.0, height_m)
+
+    def kinematics(tau):
+        x0, x1, x2 = bank(tau)
+        c, dc, ddc = x0[:, 3], x1[:, 3], x2[:, 3]
+        a, da, dda = x0[:, 4], x1[:, 4], x2[:, 4]
+        w, dw, ddw = x0[:, 5], x1[:, 5], x2[:, 5]
+        chi, k1, k2 = path.chi(tau, 0), path.chi(tau, 1), path.chi(tau, 2)
+        t_ = np.column_stack([np.sin(chi), np.cos(chi)])            # along track
+        n_ = np.column_stack([np.cos(chi), -np.sin(chi)])           # right of track
+        V = speed_m_s
+        ph = path.position(tau) + a[:, None] * t_ + c[:, None] * n_
+        # t' = chi' n, n' = -chi' t
+        vh = ((V + da - c * k1)[:, None] * t_ + (dc + a * k1)[:, None] * n_)
+        ah = ((dda - a * k1 ** 2 - 2 * dc * k1 - c * k2)[:, None] * t_
+              + (V * k1 + 2 * da * k1 + a * k2 + ddc - c * k1 ** 2)[:, None] * n_)
+        zx, zy = zgrad(ph[:, 0], ph[:, 1])
+        hxx, hxy, hyy = zhess(ph[:, 0], ph[:, 1])
+        z = zval(ph[:, 0], ph[:, 1]) + w
+        vz = zx * vh[:, 0] + zy * vh[:, 1] + dw
+        az = (hxx * vh[:, 0] ** 2 + 2 * hxy * vh[:, 0] * vh[:, 1] + hyy * vh[:, 1] ** 2
+              + zx * ah[:, 0] + zy * ah[:, 1] + ddw)
+        pos = np.column_stack([ph, z])
+        vel = np.column_stack([vh, vz])
+        acc = np.column_stack([ah, az])
+        ang, dang, ddang = x0[:, :3].copy(), x1[:, :3].copy(), x2[:, :3].copy()
+        for j, axis in enumerate(("roll", "pitch", "yaw")):
+            for b in bumps[axis]:
+                ang[:, j] += b(tau, 0)
+                dang[:, j] += b(tau, 1)
+                ddang[:, j] += b(tau, 2)
+        phi, dphi, ddphi = path.bank(tau)
+        ang[:, 0] += phi
+        dang[:, 0] += dphi
+        ddang[:, 0] += ddphi
+        ang[:, 1] += pitch0
+        # yaw = chi + crab cos(chi - chi_line): crosswind perpendicular to the line
+        dl = chi - hd
+        sn, cs = np.sin(dl), np.cos(dl)
+        ang[:, 2] += chi + crab * cs
+        dang[:, 2] += k1 * (1 - crab * sn)
+        ddang[:, 2] += k2 * (1 - crab * sn) - crab * cs * k1 ** 2
+        return pos, vel, acc, ang, dang, ddang
+
+    t_line = t0 - tau_start
+    meta = {"kind": "straight_line", "start_en_m": [float(p0[0]), float(p0[1])],
+            "heading_deg": float(np.degrees(hd)), "length_m": float(length_m), "height_m": float(height_m),
+            "speed_m_s": float(speed_m_s), "seed": seed, "t0": float(t0), "lead_s": float(lead_s),
+            "t_line_start": t_line, "t_line_end": t_line + line_s, "turbulence": turb.to_dict(),
+            "manoeuvres": [vars(m) for m in man], "height_fit_residual_m": fit_res,
+            "turns": {"lead_turn_deg": turn_in, "lead_out_turn_deg": turn_out, "bank_deg": float(turn_bank_deg),
+                      "roll_s": float(turn_roll_s), "run_in_s": float(run_in_s), "side": int(turn_side),
+                      "turn_rate_deg_s": float(np.degrees(r_max)), "radius_m": float(speed_m_s / r_max),
+                      "intervals": [[t_line + tr.t_start, t_line + tr.t_end] for tr, _, _ in turns]}}
+    fl = TrueFlight(frame, t0, t_line + tau_end, t_line, kinematics, meta, t_line, t_line + line_s)
+    fl.height_fit_residual_m = fit_res
+    fl.path = path
     return fl

@@ -127,5 +127,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
             if s["n_rejected"]:
                 feedback.pushWarning(self.tr("{}: {} GPS epoch(s) rejected by the innovation test").format(
                     name, s["n_rejected"]))
+            for w in s.get("warnings", ()):
+                feedback.pushWarning("{}: {}".format(name, w))
         return {self.SUMMARY: os.path.join(out, "summary.json"), self.N_STRIPS: len(summary["strips"]),
                 self.OUTPUT_FOLDER: out}

@@ -77,6 +77,46 @@ def test_navigation_grade_ekf_accuracy_and_honest_heading(nav_ekf, line):
     assert nav_ekf.rejected == []
 
 
+@pytest.fixture(scope="module")
+def turn_line():
+    """A line flown as in a mission, shortened to 4 km (the full 10 km case runs with
+    THREELINE_SLOW=1 in test_ins_grades.py and in bench/ins_accuracy.py): 10 s straight,
+    a 180 deg coordinated procedure turn onto the line (25 deg bank), 10 s run-in, the
+    line, 10 s run-out, a 180 deg racetrack turn out, 10 s straight (209 s of flight,
+    about 5 s for synthesis + filter on an idle core)."""
+    fl = straight_line_flight(FRAME, (0.0, 0.0), 60.0, 4000.0, 1500.0, 70.0, seed=3, lead_s=10.0,
+                              lead_turn_deg=180.0, turn_bank_deg=25.0, run_in_s=10.0)
+    imu = synthesize_imu(fl, 200.0, "navigation", seed=1)
+    sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2)
+    res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "ekf", "navigation")
+    return fl, res
+
+
+def test_navigation_grade_with_turns_meets_heading_target(turn_line, nav_ekf, line):
+    """Issue 4's must-show on a line with its lead-in and lead-out turns: position
+    <= 5 cm, roll/pitch <= 0.003 deg, heading <= 0.008 deg RMS over the imaged line.
+    The turns' 4.6 m/s^2 horizontal specific force makes heading observable (-[f x] psi
+    in the velocity error), the navigation-grade gyro keeps it over the 3 min between
+    them; the covariance says so, and on the straight-only flight it honestly reports
+    a heading sigma an order of magnitude larger."""
+    fl, res = turn_line
+    _, dr, da, sel = errors(res, fl)
+    assert np.linalg.norm(rms(dr)) <= 0.05
+    att = np.degrees(rms(da))
+    assert att[0] <= 0.003 and att[1] <= 0.003
+    assert att[2] <= 0.008
+    sig = {k: np.median(res.trajectory.sigmas[k][sel]) for k in ("sigma_roll", "sigma_pitch", "sigma_heading")}
+    for k, i in (("sigma_roll", 0), ("sigma_pitch", 1), ("sigma_heading", 2)):
+        assert rms(da)[i] < 3 * sig[k]                          # honest within 3 sigma
+    assert np.degrees(sig["sigma_heading"]) < 0.004             # the filter knows the target is met
+    # straight-only flight of the same line: heading far worse, and its sigma says so
+    _, _, da_s, sel_s = errors(nav_ekf, line[0])
+    sig_s = np.median(nav_ekf.trajectory.sigmas["sigma_heading"][sel_s])
+    assert sig_s > 10 * sig["sigma_heading"]
+    assert rms(da_s)[2] > 10 * rms(da)[2]
+    assert res.rejected == []
+
+
 def test_reset_method_beside_ekf(nav_ekf, line):
     """The paper's scheme: positions (and velocities) reset by GPS, attitude with the
     offsets of the alignment (roll = pitch = 0 at the start, heading = track)."""
@@ -179,3 +219,21 @@ def test_gps_offset_state_is_honestly_unobservable(line):
     assert np.median(res.trajectory.sigmas["sigma_n"][sel]) > 0.4
     assert np.all(np.degrees(rms(da[:, :2])) < 0.003)
     assert "gyro_scale" in res.sensor_errors.values
+
+
+def test_reset_on_a_record_with_turns_is_warned_about():
+    """The paper's alignment assumes a straight line (zero mean acceleration, roll =
+    pitch = 0): on a record with a 180 deg turn it is wrong, and the summary says so;
+    the straight record raises no warning."""
+    fl = straight_line_flight(FRAME, (0.0, 0.0), 60.0, 1000.0, 1500.0, 70.0, seed=3, lead_s=5.0,
+                              lead_turn_deg=180.0, lead_out_turn_deg=0.0, run_in_s=5.0)
+    imu = synthesize_imu(fl, 100.0, "navigation", seed=1)
+    sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2)
+    res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "reset")
+    assert 170 < res.alignment.info["track_range_deg"] < 190
+    assert any("straight" in w for w in res.summary["warnings"])
+    ok = straight_line_flight(FRAME, (0.0, 0.0), 60.0, 1000.0, 1500.0, 70.0, seed=3, lead_s=5.0)
+    imu = synthesize_imu(ok, 100.0, "navigation", seed=1)
+    sg = synthesize_gps(ok, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2)
+    res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "reset")
+    assert res.alignment.info["track_range_deg"] < 5 and res.summary["warnings"] == []

@@ -41,3 +41,38 @@ def test_lower_grades(grade):
     assert pos_r < 0.15
     # the paper's scheme: attitude error mostly a per-strip offset + drift
     assert np.all(resid_r < 0.2 * att_r)
+
+
+def _ekf_line(grade, turn):
+    frame = LocalFrame(np.radians(48.9), np.radians(8.9), 300.0)
+    kw = dict(lead_turn_deg=180.0, turn_bank_deg=25.0, run_in_s=20.0) if turn else {}
+    fl = straight_line_flight(frame, (0.0, 0.0), 60.0, 10000.0, 1500.0, 70.0, seed=3, **kw)
+    imu = synthesize_imu(fl, 200.0, grade, seed=1)
+    gps = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2).to_record()
+    res = integrate_strip(imu.to_record(), gps, LEVER, "ekf", grade)
+    tr = res.trajectory
+    sel = (tr.time >= fl.t_line_start) & (tr.time <= fl.t_line_end)
+    dr = (res.solution.r - fl.state(tr.time).pos_e)[sel]
+    da = ((tr.rph - fl.trajectory(tr.time).rph + np.pi) % (2 * np.pi) - np.pi)[sel]
+    sig = np.array([np.median(tr.sigmas[k][sel]) for k in ("sigma_roll", "sigma_pitch", "sigma_heading")])
+    return np.sqrt(np.mean(np.sum(dr ** 2, axis=1))), np.sqrt(np.mean(da ** 2, axis=0)), sig
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("THREELINE_SLOW"), reason="slow: set THREELINE_SLOW=1")
+@pytest.mark.parametrize("grade", ["navigation", "sagem", "sagem-faulty", "tactical"])
+def test_turns_make_heading_observable(grade):
+    """The full 10 km line with its 180 deg lead-in and lead-out turns against the
+    straight-only flight (bench/ins_accuracy.py's comparison table): for every grade the
+    heading error and its sigma drop by an order of magnitude or more, the straight
+    case honestly reporting its larger sigma; the navigation grade meets issue 4's
+    0.008 deg heading (and 5 cm, 0.003 deg roll/pitch)."""
+    pos_s, att_s, sig_s = _ekf_line(grade, False)
+    pos, att, sig = _ekf_line(grade, True)
+    assert pos < 0.05 and pos_s < 0.05
+    assert sig[2] < 0.25 * sig_s[2] and att[2] < 0.25 * att_s[2]
+    if grade != "sagem-faulty":            # its coarse A/D error is not white: no 3-sigma claim
+        assert att[2] < 3 * sig[2] and att_s[2] < 3 * sig_s[2]
+    if grade == "navigation":
+        assert np.all(np.degrees(att) <= [0.003, 0.003, 0.008])
+        assert np.degrees(att_s[2]) > 0.008          # straight only: gyrocompassing limit

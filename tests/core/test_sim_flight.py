@@ -208,3 +208,115 @@ def test_epochs_are_integer_multiples_and_bad_input():
         Turbulence(roll_deg=-1.0)
     with pytest.raises(ValueError, match="band"):
         Turbulence(f_min_hz=3.0)
+
+
+# --------------------------------------------------------------------------- lead-in / lead-out turns
+@pytest.fixture(scope="module")
+def turning():
+    """2 km line with a 180 deg right procedure turn before and a racetrack turn after,
+    default turbulence and a roll swing inside the line."""
+    return straight_line_flight(FRAME, (-3000.0, 2000.0), 30.0, 2000.0, 3200.0, 70.0, Turbulence(), seed=7,
+                                roll_manoeuvre=10.0, lead_turn_deg=180.0, turn_bank_deg=25.0, run_in_s=15.0)
+
+
+def _turn_sample_times(fl, n=400, seed=0):
+    """Random times plus times inside every roll-in / roll-out (where the profile's
+    higher derivatives live), relative to t_ref."""
+    t = list(np.random.default_rng(seed).uniform(fl.t_start + 1, fl.t_end - 1, n))
+    for a, b in fl.metadata["turns"]["intervals"]:
+        r = fl.metadata["turns"]["roll_s"]
+        for lo in (a, b - r):
+            t.extend(np.linspace(lo + 0.01, lo + r - 0.01, 25))
+    return np.sort(np.asarray(t)) - fl.t_ref
+
+
+def test_turn_derivatives_match_differences(turning):
+    fl = turning
+    t = _turn_sample_times(fl)
+    st = fl.state(t, relative=True)
+    h = 2e-3
+    v_num = _richardson(lambda x: fl.state(x, relative=True, geodetic=False).pos_m, t, h)
+    a_num = _richardson(lambda x: fl.state(x, relative=True, geodetic=False).vel_m, t, h)
+    assert np.max(np.abs(v_num - st.vel_m)) < 1e-8
+    assert np.max(np.abs(a_num - st.acc_m)) < 1e-8
+    dR = _richardson(lambda x: fl.state(x, relative=True, geodetic=False).R_b_e, t, 2e-4)
+    S = np.swapaxes(st.R_b_e, -1, -2) @ dR
+    w_num = np.stack([S[:, 2, 1], S[:, 0, 2], S[:, 1, 0]], axis=1)
+    assert np.max(np.abs(w_num - st.omega_eb_b)) < 1e-10
+    wd_num = _richardson(lambda x: fl.state(x, relative=True, geodetic=False).omega_eb_b, t, 2e-4)
+    assert np.max(np.abs(wd_num - st.omega_dot_eb_b)) < 1e-10
+    # the turn is really there: yaw rate of 3.7 deg/s, centripetal 4.6 m/s^2
+    assert np.max(np.abs(st.omega_eb_b[:, 2])) > np.radians(3.0)
+    assert np.max(np.hypot(st.acc_m[:, 0], st.acc_m[:, 1])) > 4.0
+
+
+def test_turn_geometry_is_a_coordinated_turn_onto_the_line():
+    """Calm air: the track turns by 180 deg at the rate g tan(bank) / V, the bank
+    satisfies tan(phi) = V chi' / g at every epoch (no lateral specific force: the
+    body y axis is perpendicular to a - g), the imaged line starts at start_en_m with
+    the line's heading after run_in_s of straight flight, the smooth roll-in keeps
+    the rates continuous, and the height stays at the constant ellipsoidal height."""
+    from threeline.core.geodesy.gravity import gravity_ecef, normal_gravity
+    fl = straight_line_flight(FRAME, (-5000.0, -1000.0), 75.0, 5000.0, 2500.0, 60.0, Turbulence.none(), seed=1,
+                              lead_turn_deg=180.0, turn_bank_deg=30.0, turn_roll_s=6.0, run_in_s=25.0,
+                              turn_side=-1)
+    meta = fl.metadata["turns"]
+    g = normal_gravity(FRAME.lat0, 2500.0)
+    assert np.isclose(np.radians(meta["turn_rate_deg_s"]), g * np.tan(np.radians(30.0)) / 60.0)
+    t = fl.epochs(20.0)
+    st = fl.state(t)
+    tr = fl.trajectory(t)
+    track = np.arctan2(tr.v_ned[:, 1], tr.v_ned[:, 0])
+    hd = np.radians(75.0)
+    # before the turn: the reciprocal track; line: the line's direction (left turn)
+    before = t < meta["intervals"][0][0]
+    on_line = (t >= fl.t_line_start - 25.0) & (t <= fl.t_line_end + 25.0)
+    wrap = lambda a: (a + np.pi) % (2 * np.pi) - np.pi      # noqa: E731
+    assert np.max(np.abs(wrap(track[before] - hd - np.pi))) < 2e-3       # convergence ~1e-3 rad
+    assert np.max(np.abs(wrap(track[on_line] - hd))) < 2e-3
+    p = fl.state([fl.t_line_start, fl.t_line_end]).pos_m
+    assert np.allclose(p[0, :2], (-5000.0, -1000.0), atol=1e-6)
+    assert np.isclose(np.linalg.norm(p[1, :2] - p[0, :2]), 5000.0, atol=1e-6)
+    # coordinated: specific force has no component along the body y axis
+    lat, lon, h = st.lat, st.lon, st.h
+    # specific force relative to the rotating Earth (normal gravity holds the centrifugal
+    # term; the Coriolis term 2 w_ie x v, 1e-3 of g, is below the tolerance)
+    f_e = st.acc_e - gravity_ecef(lat, lon, h)
+    f_b = np.einsum("nji,nj->ni", st.R_b_e, f_e)
+    in_turn = np.abs(np.degrees(st.euler[:, 0])) > 1.0
+    assert in_turn.sum() > 100
+    assert np.max(np.abs(f_b[in_turn, 1]) / np.linalg.norm(f_b[in_turn], axis=1)) < 2e-3
+    bank = np.degrees(np.abs(st.euler[:, 0]))
+    assert np.isclose(bank.max(), 30.0, atol=1e-6) and bank[before].max() == 0.0
+    assert np.all(st.euler[in_turn, 0] < 0)                               # left turn: left wing down
+    assert np.max(np.abs(st.h - 2500.0)) < 1e-4
+    assert fl.height_fit_residual_m < 1e-4
+    # smooth roll-in: roll rate continuous and bounded (2.7 bank / roll_s peak)
+    tt = fl.epochs(200.0)
+    w = fl.state(tt, geodetic=False).omega_eb_b
+    assert np.max(np.abs(np.diff(w, axis=0))) < 0.002
+    assert np.degrees(np.max(np.abs(w[:, 0]))) < 2.7 * 30.0 / 6.0 * 1.05
+    # flight record: lead_s straight + turn + run-in + line + run-out + turn + lead_s
+    turn_s = meta["intervals"][0][1] - meta["intervals"][0][0]
+    assert np.isclose(turn_s, np.pi / np.radians(meta["turn_rate_deg_s"]) + 6.0)
+    assert np.isclose(fl.t_end - fl.t_start, 2 * 20.0 + 2 * 25.0 + 2 * turn_s + 5000.0 / 60.0)
+
+
+def test_turn_default_off_and_bad_turn_input():
+    a = straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, Turbulence(), seed=5)
+    b = straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, Turbulence(), seed=5, lead_turn_deg=0.0)
+    t = a.epochs(10.0)
+    assert np.array_equal(a.state(t).pos_e, b.state(t).pos_e) and "turns" not in a.metadata
+    # only a lead-out turn
+    c = straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, Turbulence(), seed=5, lead_turn_deg=0.0,
+                             lead_out_turn_deg=90.0)
+    assert np.isclose(c.t_line_start - c.t_start, 20.0 + 20.0)
+    assert c.t_end - c.t_line_end > 40.0
+    with pytest.raises(ValueError, match="turn_roll_s"):
+        straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, lead_turn_deg=10.0, turn_roll_s=8.0)
+    with pytest.raises(ValueError, match="turn_bank_deg"):
+        straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, lead_turn_deg=180.0, turn_bank_deg=75.0)
+    with pytest.raises(ValueError, match="turn_side"):
+        straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, lead_turn_deg=180.0, turn_side=0)
+    with pytest.raises(ValueError, match="turn angles"):
+        straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, lead_turn_deg=-5.0)

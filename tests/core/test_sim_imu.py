@@ -283,3 +283,24 @@ def test_written_imu_csv_reads_back(short_flight, tmp_path):
     assert back.kind == "increments" and not [p for p in back.problems if p.severity == "error"]
     assert np.array_equal(back.time, imu.time) and np.array_equal(back.gyro, imu.dtheta)
     assert np.array_equal(back.accel, imu.dv)
+
+
+def test_reference_integration_reproduces_turning_flight():
+    """The lead-in / lead-out turns (180 deg procedure turn, 25 deg bank, racetrack turn
+    out) keep the error-free increments consistent with their true flight: the
+    independent high-order inertial-frame integration reproduces it through both turns
+    (4.6 m/s^2 centripetal, 3.7 deg/s yaw rate)."""
+    fl = straight_line_flight(FRAME, (-1000.0, 0.0), 62.0, 2000.0, 2300.0, 70.0, Turbulence(), seed=21,
+                              lead_s=5.0, run_in_s=5.0, lead_turn_deg=180.0)
+    imu = synthesize_imu(fl, 200.0, "perfect")
+    st0 = fl.state(imu.time[:1])
+    sol = ri.integrate_spline(imu.time, imu.dtheta, imu.dv, st0.pos_e[0], st0.vel_e[0], st0.R_b_e[0])
+    err = ri.compare(sol, fl)
+    assert err["pos_max_m"] < 1e-5 and err["vel_max_m_s"] < 1e-7 and err["att_max_rad"] < 1e-10
+    # negative control: a 1 micro-g accelerometer offset is seen over the same record
+    dv = imu.dv.copy()
+    dv[1:, 1] += 1e-6 * 9.80665 / 200.0
+    bad = ri.compare(ri.integrate_spline(imu.time, imu.dtheta, dv, st0.pos_e[0], st0.vel_e[0], st0.R_b_e[0]), fl)
+    assert bad["pos_max_m"] > 100 * err["pos_max_m"]
+    st = fl.state(imu.time)
+    assert np.max(np.hypot(st.acc_m[:, 0], st.acc_m[:, 1])) > 4.0
