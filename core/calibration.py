@@ -29,9 +29,14 @@ class StripCorrection:
         """(N,3) roll/pitch/heading corrections (rad) at times t."""
         dt = np.asarray(t, float) - self.t_ref
         g = self.ins.get
-        return np.stack([g("r0", 0.0) + g("r1", 0.0) * dt,
-                         g("p0", 0.0) + g("p1", 0.0) * dt,
-                         g("h0", 0.0) + g("h1", 0.0) * dt], axis=-1)
+        out = np.stack([g("r0", 0.0) + g("r1", 0.0) * dt,
+                        g("p0", 0.0) + g("p1", 0.0) * dt,
+                        g("h0", 0.0) + g("h1", 0.0) * dt], axis=-1)
+        if "orientation_fixes" in self.extra or "polynomial" in self.extra:
+            # models beyond eq. 2 written by the adjustment (core/adjustment/models.py)
+            from .adjustment.models import attitude_correction_from_keys
+            out = out + attitude_correction_from_keys(self.extra, t).reshape(out.shape)
+        return out
 
     def gps_correction(self, t):
         """(N,3) antenna position correction in m (metres) at times t."""

@@ -9,6 +9,7 @@ import os
 from qgis.core import QgsProcessingProvider
 from qgis.PyQt.QtGui import QIcon
 
+from .algorithms.aerotriangulate import AerotriangulateAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
 from .algorithms.validate_mission import ValidateMissionAlgorithm
 
@@ -18,6 +19,7 @@ ICON_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file_
 ALGORITHMS = [
     ValidateMissionAlgorithm,
     MechanizeAlgorithm,
+    AerotriangulateAlgorithm,
 ]
 
 

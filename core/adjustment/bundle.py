@@ -1,0 +1,595 @@
+"""Bundle adjustment with system calibration (reference paper section 3).
+
+Gauss-Newton with Levenberg-Marquardt damping on the sparse normal equations of the
+image observations (pixels, :mod:`jacobians`), the control point coordinates and the
+pseudo-observations of constrained parameters. The object points are eliminated by the
+Schur complement: with the normal matrix [[N_tt, N_tX], [N_Xt, D]] (D block diagonal,
+one 3x3 block per point),
+
+    S = N_tt - N_tX D^-1 N_Xt,   S dt = b_t - N_tX D^-1 b_X,   dX = D^-1 (b_X - N_Xt dt)
+
+so the reduced system has only the strip and calibration unknowns (dense, small);
+the 3x3 blocks are inverted vectorized. Approximate object points come from forward
+intersection of the directly georeferenced rays (GPS/INS with the a priori
+calibration). A datum defect or too few control points give a :class:`DatumDefectError`
+naming the undetermined combination of parameters.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from .jacobians import CAM_SCALARS, CHANNEL_SCALARS, ObservationGeometry, camera_labels, camera_units
+from .models import make_model
+from .observations import CONTROL, MIN_CONTROL_SIGMA_M, TIE
+from .parameters import ParameterBlock, ParameterSet
+
+
+DENSE_LIMIT = 6e7     # entries of a dense Jacobian of the calibration unknowns (480 MB)
+
+
+class AdjustmentError(ValueError):
+    """The adjustment cannot be set up or solved (message says why)."""
+
+
+class DatumDefectError(AdjustmentError):
+    """The normal equations are singular: ``combinations`` lists the undetermined
+    directions as {label: coefficient}."""
+
+    def __init__(self, message, combinations=()):
+        super().__init__(message)
+        self.combinations = list(combinations)
+
+
+class Cancelled(Exception):
+    pass
+
+
+@dataclass
+class AdjustmentSettings:
+    """Switches of the adjustment. Angles in rad, rad/s; lengths m; focal plane mm.
+
+    ``attitude_model``: offset-drift | polynomial | orientation-fixes.
+    ``offset_sigma``: a priori sigmas of the per-strip attitude offsets (r0, p0, h0)
+    (SPEC section 3 separability; 0 = fixed, inf = free). ``drift_sigma``: of r1, p1, h1.
+    ``fix_sigma``: a priori sigma of every orientation-fix / higher polynomial
+    coefficient. ``gps``: none | offset | offset-drift (per strip, free or with
+    ``gps_sigma``). ``self_calibration``: none | interior (f, x0, y0) | full (also k1,
+    k2, per-channel line offset and rotation of the oblique channels, butting of the
+    second array half of every channel); ``camera_sigma``: a priori sigma of those
+    (mm, rad). ``blunders``: none | data-snooping | robust.
+    """
+
+    attitude_model: str = "offset-drift"
+    poly_degree: int = 2
+    fix_interval_lines: int = 500
+    fix_interpolation: str = "cubic"
+    offset_sigma: tuple = tuple(np.radians([0.05, 0.05, 0.05]))
+    drift_sigma: float = np.inf
+    fix_sigma: float = np.radians(0.05)
+    estimate_boresight: bool = True
+    boresight_sigma: float = np.inf
+    estimate_lever_arm: bool = False
+    lever_arm_sigma: float = 0.05
+    gps: str = "none"
+    gps_sigma: float = np.inf
+    self_calibration: str = "none"
+    camera_sigma: float = np.inf
+    blunders: str = "none"
+    w_critical: float = 3.29
+    max_snooping_rounds: int = 30
+    robust_rounds: int = 6
+    max_iterations: int = 30
+    tolerance: float = 1e-6
+    min_rays: int = 2
+
+    def check(self):
+        if self.attitude_model not in ("offset-drift", "polynomial", "orientation-fixes"):
+            raise AdjustmentError(f"unknown attitude model {self.attitude_model!r}")
+        if self.gps not in ("none", "offset", "offset-drift"):
+            raise AdjustmentError(f"unknown GPS model {self.gps!r} (none, offset, offset-drift)")
+        if self.self_calibration not in ("none", "interior", "full"):
+            raise AdjustmentError(f"unknown self-calibration {self.self_calibration!r} (none, interior, full)")
+        if self.blunders not in ("none", "data-snooping", "robust"):
+            raise AdjustmentError(f"unknown blunder handling {self.blunders!r}")
+
+
+def build_parameters(problem, settings: AdjustmentSettings):
+    """(ParameterSet, models, blocks) for ``problem``: the blocks' a priori values come
+    from the strips (boresight, lever arm) and cameras (interior orientation)."""
+    models, blocks = {}, {"attitude": {}, "gps": {}, "boresight": {}, "camera": {}, "lever_arm": "lever_arm"}
+    ps = ParameterSet()
+    off = np.broadcast_to(np.asarray(settings.offset_sigma, float), (3,))
+    for name, s in problem.strips.items():
+        m = make_model(settings.attitude_model, s.line_times, s.n_lines, degree=settings.poly_degree,
+                       interval_lines=settings.fix_interval_lines, interpolation=settings.fix_interpolation)
+        models[name] = m
+        K = m.n_coef
+        sig = np.full((3, K), settings.fix_sigma)
+        if settings.attitude_model != "orientation-fixes":
+            sig[:, 0] = off
+            if K > 1:
+                sig[:, 1] = settings.drift_sigma
+        bn = f"{name}.attitude"
+        ps.add(ParameterBlock(bn, m.labels(name), np.zeros(3 * K), sig.ravel(), m.units()))
+        blocks["attitude"][name] = bn
+        gn = f"{name}.gps"
+        gs = np.zeros(6)
+        if settings.gps in ("offset", "offset-drift"):
+            gs[:3] = settings.gps_sigma
+        if settings.gps == "offset-drift":
+            gs[3:] = settings.gps_sigma
+        ps.add(ParameterBlock(gn, [f"{name}.gps.d0_{a}" for a in "xyz"] + [f"{name}.gps.d1_{a}" for a in "xyz"],
+                              np.zeros(6), gs, ["m"] * 3 + ["m/s"] * 3))
+        blocks["gps"][name] = gn
+    cams = problem.cameras
+    multi = len(cams) > 1
+    for cn, cam in cams.items():
+        strips = [s for s in problem.strips.values() if s.camera.name == cn]
+        bores = np.array([s.boresight for s in strips])
+        pre = f"boresight.{cn}" if multi else "boresight"
+        ps.add(ParameterBlock(pre, [f"{pre}.{k}" for k in ("bw", "bp", "bk")], bores.mean(axis=0),
+                              settings.boresight_sigma if settings.estimate_boresight else 0.0, "rad"))
+        blocks["boresight"][cn] = pre
+        cpre = f"camera.{cn}" if multi else "camera"
+        chans = cam.channel_names
+        prior = np.concatenate([[cam.focal_length_mm, *cam.principal_point_mm, 0.0, 0.0],
+                                np.zeros(len(CHANNEL_SCALARS) * len(chans))])
+        sig = np.zeros(prior.size)
+        cs = settings.camera_sigma
+        if settings.self_calibration in ("interior", "full"):
+            sig[:3] = cs
+        if settings.self_calibration == "full":
+            sig[3:5] = cs
+            for k, ch in enumerate(chans):
+                b = len(CAM_SCALARS) + len(CHANNEL_SCALARS) * k
+                # the nadir line offset is the principal point: estimate the others only
+                if ch != "nadir" and k != len(chans) // 2:
+                    sig[b:b + 2] = cs
+                sig[b + 2:b + 4] = cs
+        ps.add(ParameterBlock(cpre, camera_labels(cpre, chans), prior, sig, camera_units(chans)))
+        blocks["camera"][cn] = cpre
+    las = np.array([s.lever_arm_camera for s in problem.strips.values()])
+    ps.add(ParameterBlock("lever_arm", [f"lever_arm_camera.{a}" for a in "xyz"], las.mean(axis=0),
+                          settings.lever_arm_sigma if settings.estimate_lever_arm else 0.0, "m"))
+    return ps, models, blocks
+
+
+@dataclass
+class PointTable:
+    """Object points: ``ids``, ``X`` (np,3) m, ``role`` (control/check/tie),
+    ``ctrl_xyz``/``ctrl_sigma`` (np,3) (NaN where not control), ``ref_xyz`` (reference
+    coordinates of control and check points), ``pidx`` (n_obs,) point of each obs."""
+
+    ids: np.ndarray
+    X: np.ndarray
+    role: np.ndarray
+    ctrl_xyz: np.ndarray
+    ctrl_sigma: np.ndarray
+    ref_xyz: np.ndarray
+    pidx: np.ndarray
+
+
+@dataclass
+class NormalSystem:
+    """The linearized system at a solution (for the step and for the quality)."""
+
+    res: np.ndarray           # (n,2) px residuals of active observations
+    J: sp.csr_matrix          # (2n, nf)
+    JX: np.ndarray            # (n,2,3)
+    w: np.ndarray             # (2n,) weights used (1/sigma^2 times robust weights)
+    pidx: np.ndarray          # (n,) active point index of each active observation
+    S: np.ndarray             # reduced normal matrix (nf, nf), undamped
+    Dinv: np.ndarray          # (np,3,3)
+    G: sp.csr_matrix          # D^-1 N_Xt (3np, nf)
+    cost: float
+
+
+@dataclass
+class AdjustmentResult:
+    problem: object
+    settings: AdjustmentSettings
+    params: ParameterSet
+    models: dict
+    blocks: dict
+    geometry: ObservationGeometry
+    points: PointTable
+    active: np.ndarray                    # (n_obs,) observation used in the final solution
+    normal: NormalSystem | None = None
+    converged: bool = False
+    iterations: int = 0
+    history: list = field(default_factory=list)
+    dropped_points: dict = field(default_factory=dict)
+    rejected: list = field(default_factory=list)     # dicts: key, w, reason
+    quality: object = None
+    timing: dict = field(default_factory=dict)
+
+
+def point_table(problem, settings, min_rays=2):
+    """Unique points of the observations with roles and the points dropped (id -> reason)."""
+    obs = problem.observations
+    gp = problem.ground
+    ids, inv = np.unique(obs.point_id.astype(str), return_inverse=True)
+    n_rays = np.bincount(inv, minlength=ids.size)
+    gmap = {str(p): i for i, p in enumerate(gp.ids)}
+    role = np.array([gp.role[gmap[p]] if p in gmap else TIE for p in ids], dtype=object)
+    ref = np.full((ids.size, 3), np.nan)
+    csig = np.full((ids.size, 3), np.nan)
+    for k, p in enumerate(ids):
+        if p in gmap:
+            ref[k] = gp.xyz[gmap[p]]
+            if role[k] == CONTROL:
+                csig[k] = np.maximum(gp.sigma[gmap[p]], MIN_CONTROL_SIGMA_M)
+    ctrl = np.where((role == CONTROL)[:, None], ref, np.nan)
+    return PointTable(ids.astype(object), np.zeros((ids.size, 3)), role, ctrl, csig, ref, inv), n_rays
+
+
+def _sum_by(index, values, n):
+    """Sums of ``values`` (m, ...) grouped by ``index`` (m,) into (n, ...) (bincount)."""
+    flat = values.reshape(values.shape[0], -1)
+    out = np.empty((n, flat.shape[1]))
+    for k in range(flat.shape[1]):
+        out[:, k] = np.bincount(index, flat[:, k], minlength=n)
+    return out.reshape((n,) + values.shape[1:])
+
+
+def forward_intersection(X0, d, pidx, n_points):
+    """Least-squares intersection of rays (origins X0, unit directions d) per point:
+    sum (I - d d^T) X = sum (I - d d^T) X0. Returns (X (np,3), condition (np,))."""
+    P = np.eye(3)[None] - d[:, :, None] * d[:, None, :]
+    A = np.zeros((n_points, 3, 3))
+    b = np.zeros((n_points, 3))
+    np.add.at(A, pidx, P)
+    np.add.at(b, pidx, np.einsum("nij,nj->ni", P, X0))
+    ev = np.linalg.eigvalsh(A)
+    cond = ev[:, 0] / np.maximum(ev[:, 2], 1e-300)
+    ok = cond > 1e-12
+    X = np.full((n_points, 3), np.nan)
+    X[ok] = np.linalg.solve(A[ok], b[ok][..., None])[..., 0]
+    return X, cond
+
+
+class Bundle:
+    """One adjustment of a :class:`Problem` (see module docstring)."""
+
+    def __init__(self, problem, settings: AdjustmentSettings | None = None, params=None):
+        self.problem = problem
+        self.settings = settings or AdjustmentSettings()
+        self.settings.check()
+        if len(problem.observations) == 0:
+            raise AdjustmentError("no image observations (measurements) to adjust")
+        if params is None:
+            self.params, self.models, self.blocks = build_parameters(problem, self.settings)
+        else:
+            self.params, self.models, self.blocks = params
+        self.geom = ObservationGeometry(problem, self.models, self.blocks)
+        self.points, n_rays = point_table(problem, self.settings)
+        self.dropped = {}
+        n_obs = len(problem.observations)
+        self.active = np.ones(n_obs, bool)
+        self.robust_w = np.ones(n_obs)
+        few = (n_rays < self.settings.min_rays) & (self.points.role != CONTROL)
+        for k in np.flatnonzero(few):
+            self.dropped[str(self.points.ids[k])] = f"only {n_rays[k]} ray(s)"
+        self.active &= ~few[self.points.pidx]
+        self._approximate()
+
+    # -- set-up --------------------------------------------------------------------
+    def _approximate(self):
+        """Approximate points: forward intersection of the a priori rays; control
+        points at their given coordinates."""
+        pt = self.points
+        X0, d = self.geom.rays(self.params)
+        a = self.active
+        X, cond = forward_intersection(X0[a], d[a], pt.pidx[a], pt.ids.size)
+        ctrl = pt.role == CONTROL
+        X[ctrl] = pt.ctrl_xyz[ctrl]
+        bad = ~np.all(np.isfinite(X), axis=1) & (np.bincount(pt.pidx[a], minlength=pt.ids.size) > 0)
+        for k in np.flatnonzero(bad):
+            self.dropped[str(pt.ids[k])] = "rays do not intersect (parallel)"
+        self.active &= ~bad[pt.pidx]
+        pt.X = np.where(np.isfinite(X), X, 0.0)
+        self.geom.set_line_scale(self.params, pt.X, pt.pidx)
+
+    # -- normal equations ------------------------------------------------------------
+    def _active_sets(self):
+        act = np.flatnonzero(self.active)
+        used = np.zeros(self.points.ids.size, bool)
+        used[self.points.pidx[act]] = True
+        pmap = -np.ones(self.points.ids.size, np.int64)
+        pmap[used] = np.arange(used.sum())
+        return act, np.flatnonzero(used), pmap
+
+    def normal_system(self, damping=0.0):
+        """Linearize at the current solution; returns (NormalSystem, step function)."""
+        act, used, pmap = self._active_sets()
+        geom = self.geom if act.size == self.geom.n else self.geom.subset(self.active)
+        pidx = pmap[self.points.pidx[act]]
+        X = self.points.X[used]
+        nf = self.params.n_free
+        npnt = used.size
+        n = act.size
+        # few calibration unknowns (offset-drift, polynomials): dense J and BLAS products
+        dense = 0 < nf and 2 * n * nf <= DENSE_LIMIT
+        ev = geom.evaluate(self.params, X, pidx, jac=True, dense=dense)
+        sig = self.problem.observations.sigma_px[act]
+        w1 = self.robust_w[act] / sig ** 2
+        w = np.repeat(w1, 2)
+        r = ev.res.ravel()
+        J, JX = ev.J, ev.JX
+        # reduced parameters block
+        if dense:
+            WJ = J * w[:, None]
+            Ntt = J.T @ WJ
+            bt = -(WJ.T @ r)
+        else:
+            JtW = (J.T.multiply(w)).tocsr()
+            Ntt = (JtW @ J).toarray()
+            bt = -(JtW @ r)
+        cols, psig, prior, val = self.params.prior_terms()
+        Ntt[cols, cols] += 1.0 / psig ** 2
+        bt[cols] -= (val - prior) / psig ** 2
+        cost = float(np.sum(w * r * r) + np.sum(((val - prior) / psig) ** 2))
+        # point blocks
+        # D_p = sum JX^T W JX and b_X, from the 6 distinct products (bincount)
+        J2 = JX.reshape(-1, 3)
+        w2 = np.repeat(w1, 2)
+        p2 = np.repeat(pidx, 2)
+        D = np.empty((npnt, 3, 3))
+        for a in range(3):
+            for b in range(a, 3):
+                D[:, a, b] = D[:, b, a] = np.bincount(p2, w2 * J2[:, a] * J2[:, b], minlength=npnt)
+        wr = -w2 * ev.res.ravel()
+        bX = np.column_stack([np.bincount(p2, wr * J2[:, a], minlength=npnt) for a in range(3)])
+        csig = self.points.ctrl_sigma[used]
+        ctrl = np.all(np.isfinite(csig), axis=1)
+        if ctrl.any():
+            dc = X[ctrl] - self.points.ctrl_xyz[used][ctrl]
+            D[ctrl] += np.einsum("ni,ij->nij", 1.0 / csig[ctrl] ** 2, np.eye(3))
+            bX[ctrl] -= dc / csig[ctrl] ** 2
+            cost += float(np.sum((dc / csig[ctrl]) ** 2))
+        if dense:
+            # N_tX per point (np, nf, 3): sum over the point's rows of (W J)^T JX, by a
+            # sparse row -> point aggregation
+            P = sp.csr_matrix((np.ones(2 * n), (p2, np.arange(2 * n))), shape=(npnt, 2 * n))
+            NtX = np.stack([P @ (WJ * J2[:, a:a + 1]) for a in range(3)], axis=2)
+        else:
+            # N_tX as sparse: J^T W JXs with JXs (2n, 3np)
+            rr = np.repeat(np.arange(2 * n), 3)
+            cc = (3 * pidx[:, None, None] + np.arange(3)[None, None, :]).repeat(2, axis=1).ravel()
+            JXs = sp.csr_matrix((JX.ravel(), (rr, cc)), shape=(2 * n, 3 * npnt))
+            NtX = (JtW @ JXs).tocsr()
+        system = dict(Ntt=Ntt, bt=bt, D=D, bX=bX, NtX=NtX, used=used, act=act, pidx=pidx,
+                      ev=ev, w=w, cost=cost, n=n, npnt=npnt, nf=nf, dense=dense)
+        return system
+
+    @staticmethod
+    def _block_inv(D):
+        """Inverses of symmetric 3x3 blocks by the adjugate (vectorized), LAPACK where
+        a block is ill-conditioned."""
+        a, b, c = D[:, 0, 0], D[:, 0, 1], D[:, 0, 2]
+        e, f, i = D[:, 1, 1], D[:, 1, 2], D[:, 2, 2]
+        A = np.empty_like(D)
+        A[:, 0, 0] = e * i - f * f
+        A[:, 0, 1] = A[:, 1, 0] = c * f - b * i
+        A[:, 0, 2] = A[:, 2, 0] = b * f - c * e
+        A[:, 1, 1] = a * i - c * c
+        A[:, 1, 2] = A[:, 2, 1] = b * c - a * f
+        A[:, 2, 2] = a * e - b * b
+        det = a * A[:, 0, 0] + b * A[:, 0, 1] + c * A[:, 0, 2]
+        scale = (np.abs(a) + np.abs(e) + np.abs(i)) ** 3
+        good = np.abs(det) > 1e-10 * scale
+        out = A / np.where(good, det, 1.0)[:, None, None]
+        if good.all():
+            return out
+        try:
+            out[~good] = np.linalg.inv(D[~good])
+            return out
+        except np.linalg.LinAlgError:
+            for k in np.flatnonzero(~good):
+                out[k] = np.linalg.pinv(D[k])
+            return out
+
+    def _reduce(self, s, lam):
+        """Schur complement with LM damping ``lam`` (relative, on the diagonals)."""
+        Ntt, D = s["Ntt"], s["D"]
+        if lam > 0:
+            Ntt = Ntt + lam * np.diag(np.diag(Ntt))
+            D = D + lam * np.einsum("nii,ij->nij", D, np.eye(3))
+        Dinv = self._block_inv(D)
+        npnt = s["npnt"]
+        if s.get("dense"):
+            NtX = s["NtX"]                                   # (np, nf, 3)
+            nf = NtX.shape[1]
+            Gd = np.einsum("pij,pfj->pif", Dinv, NtX)         # D_p^-1 N_Xt,p  (np, 3, nf)
+            S = Ntt - NtX.transpose(1, 0, 2).reshape(nf, -1) @ Gd.reshape(-1, nf)
+            S = 0.5 * (S + S.T)
+            rhs = s["bt"] - Gd.reshape(-1, nf).T @ s["bX"].ravel()
+            return S, rhs, Dinv, Gd.reshape(-1, nf)
+        ii = np.repeat(np.arange(npnt), 9) * 3 + np.tile(np.repeat(np.arange(3), 3), npnt)
+        jj = np.repeat(np.arange(npnt), 9) * 3 + np.tile(np.tile(np.arange(3), 3), npnt)
+        Dinv_s = sp.csr_matrix((Dinv.ravel(), (ii, jj)), shape=(3 * npnt, 3 * npnt))
+        G = (Dinv_s @ s["NtX"].T).tocsr()                  # D^-1 N_Xt  (3np, nf)
+        S = Ntt - (s["NtX"] @ G).toarray()
+        S = 0.5 * (S + S.T)
+        rhs = s["bt"] - G.T @ s["bX"].ravel()
+        return S, rhs, Dinv, G
+
+    def _solve_reduced(self, S, rhs):
+        nf = S.shape[0]
+        if nf == 0:
+            return np.zeros(0)
+        d = np.sqrt(np.maximum(np.diag(S), 1e-300))
+        Ss = S / d[:, None] / d[None, :]
+        try:
+            c = sla.cho_factor(Ss, lower=True, check_finite=False)
+            x = sla.cho_solve(c, rhs / d, check_finite=False) / d
+            ok = np.all(np.isfinite(x))
+            if ok:
+                rc = np.min(np.abs(np.diag(c[0]))) ** 2
+                ok = rc > 1e-13
+        except np.linalg.LinAlgError:
+            ok = False
+        if not ok:
+            self._raise_datum_defect(Ss)
+        return x
+
+    def check_datum(self, S, rel=1e-9):
+        """Raise DatumDefectError when the scaled reduced normal matrix has a relative
+        eigenvalue below ``rel`` (a combination of unknowns the observations and
+        constraints do not determine, up to negligible lever-arm effects)."""
+        if S.shape[0] == 0:
+            return
+        d = np.sqrt(np.maximum(np.diag(S), 1e-300))
+        Ss = S / d[:, None] / d[None, :]
+        ev = np.linalg.eigvalsh(Ss)
+        if ev[0] < rel * max(ev[-1], 1e-300):
+            self._raise_datum_defect(Ss, rel)
+
+    def _raise_datum_defect(self, Ss, rel=1e-10):
+        ev, V = np.linalg.eigh(Ss)
+        small = ev < rel * max(ev[-1], 1e-300)
+        combos = []
+        labels = self.params.labels_of_columns()
+        for k in np.flatnonzero(small)[:5]:
+            v = V[:, k]
+            big = np.argsort(-np.abs(v))[:6]
+            combo = {labels[i]: float(v[i]) for i in big if abs(v[i]) > 0.1}
+            combos.append(combo)
+        txt = "; ".join(" + ".join(f"{c:+.2f}*{lab}" for lab, c in combo.items()) for combo in combos)
+        n_ctrl = int(np.sum(self.points.role == CONTROL))
+        raise DatumDefectError(
+            f"datum defect: the observations do not determine {len(combos)} combination(s) of "
+            f"the unknowns: {txt}. Fix or constrain one of the parameters of each combination "
+            f"(a priori sigmas), or add control points ({n_ctrl} in use).", combos)
+
+    def _step(self, s, lam, check=False):
+        S, rhs, Dinv, G = self._reduce(s, lam)
+        if check:
+            self.check_datum(S)
+        dt = self._solve_reduced(S, rhs)
+        dX = np.einsum("nij,nj->ni", Dinv, s["bX"]) - (G @ dt).reshape(-1, 3)
+        return dt, dX, S
+
+    def _cost_at(self):
+        act, used, pmap = self._active_sets()
+        geom = self.geom if act.size == self.geom.n else self.geom.subset(self.active)
+        ev = geom.evaluate(self.params, self.points.X[used], pmap[self.points.pidx[act]], jac=False)
+        sig = self.problem.observations.sigma_px[act]
+        w = np.repeat(self.robust_w[act] / sig ** 2, 2)
+        r = ev.res.ravel()
+        _, psig, prior, val = self.params.prior_terms()
+        cost = float(np.sum(w * r * r) + np.sum(((val - prior) / psig) ** 2))
+        csig = self.points.ctrl_sigma[used]
+        ctrl = np.all(np.isfinite(csig), axis=1)
+        if ctrl.any():
+            cost += float(np.sum(((self.points.X[used][ctrl] - self.points.ctrl_xyz[used][ctrl]) / csig[ctrl]) ** 2))
+        return cost
+
+    def _check_points_determined(self, s):
+        """Drop points whose 3x3 block is singular (all rays parallel)."""
+        D = s["D"]
+        ev = np.linalg.eigvalsh(D)
+        bad = ev[:, 0] <= 1e-12 * np.maximum(ev[:, 2], 1e-300)
+        if bad.any():
+            used = s["used"]
+            for k in used[bad]:
+                self.dropped[str(self.points.ids[k])] = "point not determined (rays parallel)"
+            badpt = np.zeros(self.points.ids.size, bool)
+            badpt[used[bad]] = True
+            self.active &= ~badpt[self.points.pidx]
+            return True
+        return False
+
+    def iterate(self, progress=None, cancel=None, max_iterations=None):
+        """Levenberg-Marquardt iterations to convergence. Returns (converged, iterations).
+
+        A step is accepted when the cost does not increase; the linearization at the
+        new point (needed for the next step anyway) gives its cost, so an accepted step
+        costs one evaluation. Converged when the largest step is below
+        ``settings.tolerance`` standard deviations (approximated by 1/sqrt(diag N)) or
+        the cost no longer changes."""
+        st = self.settings
+        max_it = max_iterations or st.max_iterations
+        lam = 0.0
+        s = self.normal_system()
+        while self._check_points_determined(s):
+            s = self.normal_system()
+        self.history = []
+        converged = False
+        it = 0
+        first = True
+        for it in range(1, max_it + 1):
+            if cancel is not None and cancel():
+                raise Cancelled()
+            cost0 = s["cost"]
+            snap = self.params.snapshot()
+            X_old = self.points.X.copy()
+            for _ in range(12):
+                dt, dX, S = self._step(s, lam, check=first and lam == 0)
+                first = False
+                self.params.apply_step(dt)
+                self.points.X[s["used"]] = X_old[s["used"]] + dX
+                s_new = self.normal_system()
+                cost1 = s_new["cost"]
+                if np.isfinite(cost1) and cost1 <= cost0 * (1 + 1e-12) + 1e-12:
+                    lam = 0.0 if lam < 1e-6 else lam / 10.0
+                    break
+                self.params.restore(snap)
+                self.points.X = X_old.copy()
+                lam = 1e-4 if lam == 0 else lam * 10.0
+            else:
+                break
+            # step size in units of the (approximate) standard deviations
+            sd_t = np.sqrt(np.maximum(np.diag(S), 1e-300))
+            sd_X = np.sqrt(np.maximum(np.einsum("nii->ni", s["D"]), 1e-300))
+            step = max(np.max(np.abs(dt) * sd_t, initial=0.0), np.max(np.abs(dX) * sd_X, initial=0.0))
+            self.history.append({"iteration": it, "cost": cost1, "max_step_sigma": float(step),
+                                 "damping": lam})
+            if progress is not None:
+                progress(it, max_it)
+            s = s_new
+            if step < st.tolerance or abs(cost0 - cost1) <= 1e-14 * max(cost0, 1.0):
+                converged = True
+                break
+        self._last = s
+        return converged, it
+
+    def final_system(self) -> NormalSystem:
+        s = self._last
+        S, rhs, Dinv, G = self._reduce(s, 0.0)
+        ev = s["ev"]
+        J = ev.J
+        if s.get("dense"):
+            J, G = sp.csr_matrix(J), sp.csr_matrix(G)
+        return NormalSystem(ev.res, J, ev.JX, s["w"], s["pidx"], S, Dinv, G, s["cost"]), s
+
+    # -- driver ------------------------------------------------------------------------
+    def run(self, progress=None, cancel=None) -> AdjustmentResult:
+        """Adjust, handle blunders (settings.blunders), compute the quality figures."""
+        from . import quality
+        t0 = time.perf_counter()
+        converged, its = self.iterate(progress=None if progress is None else lambda i, m: progress(0.6 * i / m),
+                                      cancel=cancel)
+        rejected = []
+        if self.settings.blunders != "none":
+            converged, its, rejected = quality.handle_blunders(self, progress, cancel)
+        normal, s = self.final_system()
+        res = AdjustmentResult(self.problem, self.settings, self.params, self.models, self.blocks, self.geom,
+                               self.points, self.active.copy(), normal, converged, its, list(self.history),
+                               dict(self.dropped), rejected)
+        res.timing["adjustment_s"] = time.perf_counter() - t0
+        res.quality = quality.compute_quality(self, res, s)
+        res.timing["total_s"] = time.perf_counter() - t0
+        if progress is not None:
+            progress(1.0)
+        return res
+
+
+def adjust(problem, settings: AdjustmentSettings | None = None, progress=None, cancel=None) -> AdjustmentResult:
+    """Adjust ``problem`` (see :class:`Bundle`)."""
+    return Bundle(problem, settings).run(progress, cancel)

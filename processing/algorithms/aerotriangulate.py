@@ -1,0 +1,162 @@
+"""threeline:aerotriangulate -- bundle adjustment with system calibration (paper section 3)."""
+
+import math
+import os
+
+from qgis.core import (
+    QgsProcessingException,
+    QgsProcessingOutputFile,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterBoolean,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterFolderDestination,
+    QgsProcessingParameterNumber,
+)
+
+from .base import ThreeLineAlgorithm
+
+ATTITUDE_MODELS = ["offset-drift", "polynomial", "orientation-fixes"]
+SELF_CALIBRATIONS = ["none", "interior", "full"]
+BLUNDERS = ["none", "data-snooping", "robust"]
+INS_METHODS = ["reset", "ekf"]
+
+
+def _resolve_mission(path):
+    path = os.fspath(path)
+    if os.path.isdir(path) and os.path.isfile(os.path.join(path, "mission.json")):
+        return os.path.join(path, "mission.json")
+    return path
+
+
+def _enum(alg, parameters, name, values, context):
+    """Value of a static-string enum (a name, or an index from older callers)."""
+    raw = parameters.get(name)
+    if isinstance(raw, str) and raw in values:
+        return raw
+    return values[alg.parameterAsEnum(parameters, name, context)]
+
+
+class AerotriangulateAlgorithm(ThreeLineAlgorithm):
+    MISSION = "MISSION"
+    OUTPUT_FOLDER = "OUTPUT_FOLDER"
+    ATTITUDE_MODEL = "ATTITUDE_MODEL"
+    POLY_DEGREE = "POLY_DEGREE"
+    FIX_INTERVAL_LINES = "FIX_INTERVAL_LINES"
+    OFFSET_SIGMA_DEG = "OFFSET_SIGMA_DEG"
+    ESTIMATE_BORESIGHT = "ESTIMATE_BORESIGHT"
+    ESTIMATE_LEVER_ARMS = "ESTIMATE_LEVER_ARMS"
+    ESTIMATE_GPS_OFFSET = "ESTIMATE_GPS_OFFSET"
+    SELF_CALIBRATION = "SELF_CALIBRATION"
+    LOOPS = "LOOPS"
+    BLUNDER_HANDLING = "BLUNDER_HANDLING"
+    INS_METHOD = "INS_METHOD"
+
+    NAME = "aerotriangulate"
+    DISPLAY_NAME = "Aerotriangulation with system calibration"
+    GROUP = "Orientation"
+    GROUP_ID = "orientation"
+    HELP = (
+        "Bundle adjustment of the image measurements of tie, control and check points with "
+        "system calibration (reference paper section 3): per strip INS attitude offset and "
+        "drift (or polynomials, or orientation fixes every FIX_INTERVAL_LINES lines), the "
+        "boresight shared by all strips, optional lever arm, GPS offsets and camera "
+        "self-calibration.\n\n"
+        "MISSION: mission.json or its folder. OUTPUT_FOLDER receives calibration.json, "
+        "strips/<name>/trajectory.csv, points.csv, residuals.gpkg, summary.json and report.html.\n"
+        "OFFSET_SIGMA_DEG: a priori sigma of the per-strip attitude offsets (0 = fixed, -1 = free); "
+        "only boresight + roll offset is observable per strip.\n"
+        "BLUNDER_HANDLING: none, data-snooping (Baarda w-test) or robust (reweighting, then "
+        "data snooping). LOOPS: passes of mechanization (INS_METHOD, core/ins) and adjustment, the "
+        "estimated INS terms fed back (needs raw IMU/GPS); LOOPS=1 adjusts the stored trajectories."
+    )
+
+    def initAlgorithm(self, config=None):  # noqa: N802
+        self.addParameter(QgsProcessingParameterFile(self.MISSION, self.tr("Mission (mission.json or its folder)"),
+                                                     behavior=QgsProcessingParameterFile.File))
+        self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, self.tr("Output folder")))
+        p = QgsProcessingParameterEnum(self.ATTITUDE_MODEL, self.tr("Attitude correction model"),
+                                       options=ATTITUDE_MODELS, defaultValue="offset-drift")
+        p.setUsesStaticStrings(True)
+        self.addParameter(p)
+        self.addParameter(QgsProcessingParameterNumber(self.POLY_DEGREE, self.tr("Polynomial degree"),
+                                                       QgsProcessingParameterNumber.Integer, 2, minValue=1, maxValue=6))
+        self.addParameter(QgsProcessingParameterNumber(self.FIX_INTERVAL_LINES,
+                                                       self.tr("Orientation fix interval (lines)"),
+                                                       QgsProcessingParameterNumber.Integer, 500, minValue=1))
+        self.addParameter(QgsProcessingParameterNumber(self.OFFSET_SIGMA_DEG,
+                                                       self.tr("A priori sigma of the attitude offsets (deg)"),
+                                                       QgsProcessingParameterNumber.Double, 0.05, minValue=-1))
+        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_BORESIGHT, self.tr("Estimate the boresight"), True))
+        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_LEVER_ARMS, self.tr("Estimate the lever arm"), False))
+        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_GPS_OFFSET, self.tr("Estimate GPS offsets per strip"),
+                                                        False))
+        p = QgsProcessingParameterEnum(self.SELF_CALIBRATION, self.tr("Camera self-calibration"),
+                                       options=SELF_CALIBRATIONS, defaultValue="none")
+        p.setUsesStaticStrings(True)
+        self.addParameter(p)
+        self.addParameter(QgsProcessingParameterNumber(self.LOOPS, self.tr("Mechanization/adjustment loops"),
+                                                       QgsProcessingParameterNumber.Integer, 1, minValue=1, maxValue=20))
+        p = QgsProcessingParameterEnum(self.INS_METHOD, self.tr("Mechanization method of the loops"),
+                                       options=INS_METHODS, defaultValue="reset")
+        p.setUsesStaticStrings(True)
+        self.addParameter(p)
+        p = QgsProcessingParameterEnum(self.BLUNDER_HANDLING, self.tr("Blunder handling"), options=BLUNDERS,
+                                       defaultValue="data-snooping")
+        p.setUsesStaticStrings(True)
+        self.addParameter(p)
+        self.addOutput(QgsProcessingOutputFile("CALIBRATION", self.tr("calibration.json")))
+        self.addOutput(QgsProcessingOutputFile("SUMMARY", self.tr("summary.json")))
+        self.addOutput(QgsProcessingOutputFile("REPORT", self.tr("report.html")))
+        self.addOutput(QgsProcessingOutputNumber("SIGMA0", self.tr("sigma0 a posteriori")))
+
+    def checkParameterValues(self, parameters, context):  # noqa: N802
+        mission = parameters.get(self.MISSION)
+        if isinstance(mission, str) and mission and not os.path.exists(mission):
+            return False, self.tr("MISSION: {} does not exist").format(mission)
+        if isinstance(mission, str) and os.path.isdir(mission):
+            resolved = _resolve_mission(mission)
+            if resolved == mission:
+                return False, self.tr("MISSION: folder {} holds no mission.json").format(mission)
+            parameters = dict(parameters)
+            parameters[self.MISSION] = resolved
+        return super().checkParameterValues(parameters, context)
+
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.adjustment.bundle import AdjustmentError, AdjustmentSettings, Cancelled
+        from ...core.adjustment.loop import aerotriangulate_mission
+        from ...core.io.errors import MissionFileError
+
+        mission = _resolve_mission(self.parameterAsFile(parameters, self.MISSION, context))
+        folder = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
+        off = self.parameterAsDouble(parameters, self.OFFSET_SIGMA_DEG, context)
+        settings = AdjustmentSettings(
+            attitude_model=_enum(self, parameters, self.ATTITUDE_MODEL, ATTITUDE_MODELS, context),
+            poly_degree=self.parameterAsInt(parameters, self.POLY_DEGREE, context),
+            fix_interval_lines=self.parameterAsInt(parameters, self.FIX_INTERVAL_LINES, context),
+            offset_sigma=(math.inf if off < 0 else math.radians(off),) * 3,
+            estimate_boresight=self.parameterAsBool(parameters, self.ESTIMATE_BORESIGHT, context),
+            estimate_lever_arm=self.parameterAsBool(parameters, self.ESTIMATE_LEVER_ARMS, context),
+            gps="offset" if self.parameterAsBool(parameters, self.ESTIMATE_GPS_OFFSET, context) else "none",
+            self_calibration=_enum(self, parameters, self.SELF_CALIBRATION, SELF_CALIBRATIONS, context),
+            blunders=_enum(self, parameters, self.BLUNDER_HANDLING, BLUNDERS, context),
+        )
+        loops = self.parameterAsInt(parameters, self.LOOPS, context)
+        feedback.pushInfo(self.tr("Adjusting {}").format(mission))
+        try:
+            result, paths = aerotriangulate_mission(
+                mission, folder, settings, loops,
+                progress=lambda f: feedback.setProgress(100.0 * f),
+                cancel=feedback.isCanceled, log=feedback.pushWarning,
+                ins_method=_enum(self, parameters, self.INS_METHOD, INS_METHODS, context))
+        except Cancelled:
+            raise QgsProcessingException(self.tr("Cancelled"))
+        except (AdjustmentError, MissionFileError, ValueError) as exc:
+            raise QgsProcessingException(str(exc))
+        q = result.quality
+        feedback.pushInfo(self.tr("sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)").format(
+            q["sigma0"], q["image_rmse_px"], len(result.rejected)))
+        for w in q["warnings"]:
+            feedback.pushWarning(w)
+        return {self.OUTPUT_FOLDER: folder, "CALIBRATION": paths["calibration"], "SUMMARY": paths["summary"],
+                "REPORT": paths["report"], "SIGMA0": q["sigma0"]}
