@@ -11,6 +11,7 @@ from qgis.PyQt.QtGui import QIcon
 
 from .algorithms.aerotriangulate import AerotriangulateAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
+from .algorithms.simulate_mission import SimulateMissionAlgorithm
 from .algorithms.validate_mission import ValidateMissionAlgorithm
 
 PROVIDER_ID = "threeline"
@@ -18,6 +19,7 @@ ICON_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file_
 
 ALGORITHMS = [
     ValidateMissionAlgorithm,
+    SimulateMissionAlgorithm,
     MechanizeAlgorithm,
     AerotriangulateAlgorithm,
 ]

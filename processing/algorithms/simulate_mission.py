@@ -1,0 +1,166 @@
+"""threeline:simulatemission -- write a simulated mission folder (SPEC section 5 + truth/)."""
+
+import traceback
+
+from qgis.core import (
+    QgsProcessingException,
+    QgsProcessingOutputFile,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterBoolean,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFolderDestination,
+    QgsProcessingParameterNumber,
+    QgsProcessingParameterString,
+)
+
+from .base import ThreeLineAlgorithm
+
+PRESETS = ["mini", "dpa", "block"]
+IMU_GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect"]
+
+
+def _vector3(text, name):
+    """Three numbers from "a,b,c" (or one number for all three); None for empty."""
+    text = (text or "").strip()
+    if not text:
+        return None
+    parts = [p for p in text.replace(";", ",").replace(" ", ",").split(",") if p]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise QgsProcessingException("{}: expected three numbers 'e,n,u', got {!r}".format(name, text)) from None
+    if len(vals) == 1:
+        vals = vals * 3
+    if len(vals) != 3:
+        raise QgsProcessingException("{}: expected three numbers 'e,n,u', got {!r}".format(name, text))
+    return vals
+
+
+class SimulateMissionAlgorithm(ThreeLineAlgorithm):
+    PRESET = "PRESET"
+    SEED = "SEED"
+    OUTPUT_FOLDER = "OUTPUT_FOLDER"
+    IMU_GRADE = "IMU_GRADE"
+    GPS_OFFSET = "GPS_OFFSET"
+    GPS_DRIFT = "GPS_DRIFT"
+    GPS_NOISE = "GPS_NOISE"
+    STRIP_LENGTH = "STRIP_LENGTH"
+    N_STRIPS = "N_STRIPS"
+    N_CONTROL = "N_CONTROL"
+    OVERWRITE = "OVERWRITE"
+    MISSION = "MISSION"
+    N_POINTS = "N_POINTS"
+
+    NAME = "simulatemission"
+    DISPLAY_NAME = "Simulate mission"
+    GROUP = "Mission"
+    GROUP_ID = "mission"
+    HELP = (
+        "Writes a simulated three-line mission with known truth: pushbroom images rendered "
+        "from a real DEM and real aerial photos with signalized white plates, IMU "
+        "increments and GPS antenna positions from a true flight, ground points and image "
+        "measurements, and a truth/ folder (true trajectories, calibration, ground points, "
+        "noise-free measurements, DEM and ortho). simulation.json records every parameter.\n\n"
+        "PRESET: mini (binned DPA camera, 1000 detectors, 3 m GSD, made in seconds), dpa "
+        "(the reference paper's experiment: 12000 detectors, 10 km x 3 km strip, 25 cm "
+        "GSD, 6 control points) or block (3 overlapping strips in alternating directions "
+        "with a roll manoeuvre).\n"
+        "SEED: every random draw derives from it (same seed, same files).\n"
+        "IMU_GRADE: navigation, sagem, sagem-faulty, tactical or perfect.\n"
+        "GPS_OFFSET (m, east,north,up), GPS_DRIFT (m/s), GPS_NOISE (m, 1 sigma): GPS "
+        "errors; empty = preset default.\n"
+        "STRIP_LENGTH (m; 0 = preset), N_STRIPS (0 = preset), N_CONTROL (-1 = preset).\n"
+        "The mission is written into a temporary folder beside OUTPUT_FOLDER and renamed "
+        "at the end: a failure or a cancel leaves nothing half-written."
+    )
+
+    def initAlgorithm(self, config=None):  # noqa: N802
+        self.addParameter(QgsProcessingParameterEnum(self.PRESET, self.tr("Preset"), options=PRESETS,
+                                                     defaultValue="mini", usesStaticStrings=True))
+        self.addParameter(QgsProcessingParameterNumber(self.SEED, self.tr("Seed"),
+                                                       QgsProcessingParameterNumber.Integer, 0, minValue=0))
+        self.addParameter(QgsProcessingParameterEnum(self.IMU_GRADE, self.tr("IMU grade"), options=IMU_GRADES,
+                                                     defaultValue="navigation", usesStaticStrings=True))
+        self.addParameter(QgsProcessingParameterString(self.GPS_OFFSET, self.tr("GPS offset (m, east,north,up)"),
+                                                       defaultValue="", optional=True))
+        self.addParameter(QgsProcessingParameterString(self.GPS_DRIFT, self.tr("GPS drift (m/s, east,north,up)"),
+                                                       defaultValue="", optional=True))
+        self.addParameter(QgsProcessingParameterString(self.GPS_NOISE, self.tr("GPS noise (m, north,east,up)"),
+                                                       defaultValue="", optional=True))
+        self.addParameter(QgsProcessingParameterNumber(self.STRIP_LENGTH, self.tr("Strip length (m, 0 = preset)"),
+                                                       QgsProcessingParameterNumber.Double, 0.0, minValue=0.0))
+        self.addParameter(QgsProcessingParameterNumber(self.N_STRIPS, self.tr("Number of strips (0 = preset)"),
+                                                       QgsProcessingParameterNumber.Integer, 0, minValue=0))
+        self.addParameter(QgsProcessingParameterNumber(self.N_CONTROL, self.tr("Control points (-1 = preset)"),
+                                                       QgsProcessingParameterNumber.Integer, -1, minValue=-1))
+        self.addParameter(QgsProcessingParameterNumber(self.N_POINTS, self.tr("Signalized points (0 = preset)"),
+                                                       QgsProcessingParameterNumber.Integer, 0, minValue=0))
+        self.addParameter(QgsProcessingParameterBoolean(self.OVERWRITE, self.tr("Replace a non-empty output folder"),
+                                                        defaultValue=False))
+        self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, self.tr("Output folder")))
+        self.addOutput(QgsProcessingOutputFile(self.MISSION, self.tr("mission.json")))
+        self.addOutput(QgsProcessingOutputNumber("N_POINTS_OUT", self.tr("Ground points")))
+
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.simulation.errors import SimulationCanceled
+        from ...core.simulation.simulate import simulate_mission
+
+        preset = self.parameterAsString(parameters, self.PRESET, context)
+        if preset not in PRESETS:   # an index given on the command line
+            try:
+                preset = PRESETS[int(preset)]
+            except (ValueError, IndexError):
+                raise QgsProcessingException("PRESET must be one of {}".format(", ".join(PRESETS))) from None
+        grade = self.parameterAsString(parameters, self.IMU_GRADE, context) or "navigation"
+        if grade not in IMU_GRADES:
+            try:
+                grade = IMU_GRADES[int(grade)]
+            except (ValueError, IndexError):
+                raise QgsProcessingException("IMU_GRADE must be one of {}".format(", ".join(IMU_GRADES))) from None
+        seed = self.parameterAsInt(parameters, self.SEED, context)
+        out = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
+        if not out:
+            raise QgsProcessingException(self.tr("No output folder given"))
+        options = {"imu_grade": grade}
+        for key, name in ((self.GPS_OFFSET, "gps_offset_m"), (self.GPS_DRIFT, "gps_drift_m_s"),
+                          (self.GPS_NOISE, "gps_noise_m")):
+            v = _vector3(self.parameterAsString(parameters, key, context), key)
+            if v is not None:
+                options[name] = v
+        length = self.parameterAsDouble(parameters, self.STRIP_LENGTH, context)
+        if length > 0:
+            options["strip_length_m"] = length
+        n_strips = self.parameterAsInt(parameters, self.N_STRIPS, context)
+        if n_strips > 0:
+            options["n_strips"] = n_strips
+        n_control = self.parameterAsInt(parameters, self.N_CONTROL, context)
+        if n_control >= 0:
+            options["n_control"] = n_control
+        n_points = self.parameterAsInt(parameters, self.N_POINTS, context)
+        if n_points > 0:
+            options["n_points"] = n_points
+        overwrite = self.parameterAsBool(parameters, self.OVERWRITE, context)
+        feedback.pushInfo("Simulating preset {} (seed {}) into {}".format(preset, seed, out))
+
+        def progress(percent, message):
+            feedback.setProgress(percent)
+            if message:
+                feedback.setProgressText(message)
+
+        try:
+            summary = simulate_mission(preset, seed, out, progress=progress, is_canceled=feedback.isCanceled,
+                                       overwrite=overwrite, **options)
+        except SimulationCanceled:
+            raise QgsProcessingException(self.tr("Simulation canceled; nothing was written")) from None
+        except ValueError as exc:
+            raise QgsProcessingException(str(exc)) from None
+        except Exception as exc:
+            feedback.pushDebugInfo(traceback.format_exc())
+            raise QgsProcessingException("simulation failed: {}: {}".format(type(exc).__name__, exc)) from None
+        t = summary["timings"]
+        feedback.pushInfo("{} strip(s), {} ground points ({} control), {} image measurements; rendered at "
+                          "{:.2f} Mpixel/s, total {:.1f} s".format(len(summary["strips"]), summary["n_points"],
+                                                                   summary["n_control"], summary["n_measurements"],
+                                                                   t.get("render_mpix_s", 0.0), t["total_s"]))
+        return {self.OUTPUT_FOLDER: summary["output_folder"], self.MISSION: summary["mission"],
+                "N_POINTS_OUT": summary["n_points"]}
