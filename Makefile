@@ -15,6 +15,9 @@ QGIS_PROCESS := /usr/bin/qgis_process.bin
 QGIS_CONFIG  := $(BUILD)/qgis-config
 PLUGINS_DIR  := $(QGIS_CONFIG)/profiles/default/python/plugins
 DEMO_DIR     := $(BUILD)/demo
+# qgis_process runs Debian's python3: it sees the pip extras (opencv) through PYTHONPATH
+PY_VERSION   := $(shell $(SYS_PY) -c "import sys; print('%d.%d' % sys.version_info[:2])")
+VENV_SITE    := $(VENV)/lib/python$(PY_VERSION)/site-packages
 
 DEB_PACKAGES := qgis python3-qgis qgis-providers python3-gdal python3-scipy python3-matplotlib xvfb python3-venv
 
@@ -23,7 +26,7 @@ DEB_PACKAGES := qgis python3-qgis qgis-providers python3-gdal python3-scipy pyth
 QGIS_ENV := QT_QPA_PLATFORM=offscreen \
 	QGIS_CUSTOM_CONFIG_PATH=$(QGIS_CONFIG) \
 	QGIS_PLUGINPATH=$(PLUGINS_DIR) \
-	PYTHONPATH=$(PLUGINS_DIR)$${PYTHONPATH:+:$$PYTHONPATH} \
+	PYTHONPATH=$(PLUGINS_DIR):$(VENV_SITE)$${PYTHONPATH:+:$$PYTHONPATH} \
 	XDG_RUNTIME_DIR=$(BUILD)/xdg-runtime
 
 .PHONY: deps venv profile test demo clean

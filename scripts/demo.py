@@ -1,17 +1,26 @@
 #!/usr/bin/env python3
-"""make demo: write the core sample mission and validate it through qgis_process.
+"""make demo: a simulated mission through the whole pipeline, headless via qgis_process.
 
-Outputs (all under --out, default build/demo/):
-  mission/               the sample mission (core/io/sample_mission.py)
-  validation.json        the threeline:validatemission report (OUTPUT)
-  qgis_process.json      the qgis_process --json answer
+Steps (each one a `qgis_process.bin --json run threeline:<id>` call):
+  1. simulatemission  mini preset (DPA geometry, binned detectors), navigation IMU
+  2. validatemission  checks every file and cross-reference
+  3. mechanize        GPS/INS integration (EKF + RTS smoother), graded against truth/
+  4. tiepoints        automatic tie points and signalized-point detection (if installed)
+  5. aerotriangulate  bundle adjustment with system calibration, graded against truth/
+
+Outputs (under --out, default build/demo/): mission/ (with truth/), validation.json,
+mechanization/, tiepoints.csv, adjustment/ (calibration.json, summary.json, report.html,
+residuals.gpkg, points.csv), qgis_process_<step>.json, and demo_summary.json with the
+key figures printed at the end.
 """
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
+import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -28,49 +37,135 @@ def _import_threeline():
         if not os.path.lexists(link):
             os.symlink(REPO, link)
         sys.path.insert(0, folder)
-    from threeline.core.io.sample_mission import write_sample_mission
 
-    return write_sample_mission
+
+class Runner:
+    def __init__(self, qgis_process, out):
+        self.qgis_process = qgis_process
+        self.out = out
+        self.algorithms = None
+
+    def available(self, alg_id):
+        if self.algorithms is None:
+            proc = subprocess.run([self.qgis_process, "list"], stdout=subprocess.PIPE,
+                                  stderr=subprocess.DEVNULL, text=True, env=_env())
+            self.algorithms = proc.stdout
+        return alg_id in self.algorithms
+
+    def run(self, step, alg_id, **params):
+        cmd = [self.qgis_process, "--json", "run", alg_id, "--"]
+        cmd += ["{}={}".format(k, v) for k, v in params.items()]
+        t0 = time.time()
+        proc = subprocess.run(cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        dt = time.time() - t0
+        with open(os.path.join(self.out, "qgis_process_{}.json".format(step)), "w", encoding="utf-8") as f:
+            f.write(proc.stdout)
+        if proc.returncode != 0:
+            sys.stderr.write(proc.stderr[-4000:])
+            raise SystemExit("demo: {} ({}) failed with exit code {}".format(step, alg_id, proc.returncode))
+        print("demo: {:<16} {:<28} {:6.1f} s".format(step, alg_id, dt))
+        return json.loads(proc.stdout)["results"], dt
+
+
+def _env():
+    env = dict(os.environ)
+    env.setdefault("QT_QPA_PLATFORM", "offscreen")
+    return env
+
+
+def _grade_mechanization(mission_json, mech_folder):
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.io.trajectory_io import read_trajectory
+    from threeline.core.trajectory_comparison import compare_trajectories
+
+    mission = load_mission(mission_json)
+    frame = mission.frame()
+    truth_folder = os.path.join(os.path.dirname(mission_json), "truth")
+    rows = {}
+    for strip in mission.strips:
+        est = read_trajectory(os.path.join(mech_folder, strip.name, "trajectory.csv"))
+        ref = read_trajectory(os.path.join(truth_folder, strip.name, "trajectory.csv"))
+        t0, t1 = strip.line_times.time_span()
+        d = compare_trajectories(est, ref, frame, t0, t1)
+        rows[strip.name] = {"position_rms_m": d["position_rms_m"],
+                            "roll_rms_deg": math.degrees(d["attitude_rms_rad"][0]),
+                            "pitch_rms_deg": math.degrees(d["attitude_rms_rad"][1]),
+                            "heading_rms_deg": math.degrees(d["attitude_rms_rad"][2])}
+    return rows
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=os.path.join(REPO, "build", "demo"))
     ap.add_argument("--qgis-process", default="/usr/bin/qgis_process.bin")
+    ap.add_argument("--preset", default="mini")
+    ap.add_argument("--imu-grade", default="navigation")
+    ap.add_argument("--seed", default=7, type=int)
     args = ap.parse_args(argv)
+    _import_threeline()
 
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
-    mission = _import_threeline()(os.path.join(out, "mission"))
-    report = os.path.join(out, "validation.json")
-    cmd = [args.qgis_process, "--json", "run", "threeline:validatemission", "--",
-           "MISSION={}".format(os.path.dirname(mission)), "OUTPUT={}".format(report)]
-    env = dict(os.environ)
-    env.setdefault("QT_QPA_PLATFORM", "offscreen")
-    proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    with open(os.path.join(out, "qgis_process.json"), "w", encoding="utf-8") as f:
-        f.write(proc.stdout)
-    if proc.returncode != 0:
-        sys.stderr.write(proc.stderr)
-        print("demo: qgis_process failed with exit code {}".format(proc.returncode))
-        if os.path.exists(report):
-            print(open(report, encoding="utf-8").read())
-        return 1
+    run = Runner(args.qgis_process, out)
+    figures = {"preset": args.preset, "imu_grade": args.imu_grade, "seed": args.seed}
 
-    answer = json.loads(proc.stdout)
-    results = answer["results"]
-    with open(report, encoding="utf-8") as f:
-        doc = json.load(f)
-    print("demo: mission     {}".format(mission))
-    print("demo: algorithm   {} (provider {}, QGIS {})".format(
-        answer["algorithm_details"]["id"], answer["provider_details"]["name"], answer.get("qgis_version", "?")))
-    print("demo: OK          {}".format(results["OK"]))
-    print("demo: N_PROBLEMS  {}".format(results["N_PROBLEMS"]))
-    for p in doc["problems"]:
-        print("demo:   {}: {}:{}: {}".format(p.get("severity"), p.get("file"), p.get("line"), p.get("message")))
-    print("demo: report      {}".format(report))
-    if not (results["OK"] and doc["ok"]):
-        print("demo: the sample mission is not valid")
+    mission_dir = os.path.join(out, "mission")
+    res, dt = run.run("simulate", "threeline:simulatemission", PRESET=args.preset, SEED=args.seed,
+                      IMU_GRADE=args.imu_grade, OUTPUT_FOLDER=mission_dir)
+    mission_json = os.path.join(mission_dir, "mission.json")
+    figures["simulate_s"] = round(dt, 1)
+
+    report = os.path.join(out, "validation.json")
+    res, _ = run.run("validate", "threeline:validatemission", MISSION=mission_dir, OUTPUT=report)
+    figures["validation_ok"] = bool(res["OK"])
+    figures["validation_problems"] = int(res["N_PROBLEMS"])
+    print("demo:   mission valid: {} ({} problem(s), report {})".format(res["OK"], res["N_PROBLEMS"], report))
+
+    mech = os.path.join(out, "mechanization")
+    run.run("mechanize", "threeline:mechanize", MISSION=mission_dir, METHOD="ekf", OUTPUT_FOLDER=mech)
+    figures["mechanization_vs_truth"] = _grade_mechanization(mission_json, mech)
+    for name, r in figures["mechanization_vs_truth"].items():
+        print("demo:   {} EKF vs truth: position RMS {:.3f} m, roll/pitch/heading RMS "
+              "{:.4f}/{:.4f}/{:.4f} deg".format(name, r["position_rms_m"], r["roll_rms_deg"],
+                                                r["pitch_rms_deg"], r["heading_rms_deg"]))
+
+    if run.available("threeline:tiepoints"):
+        ties = os.path.join(out, "tiepoints.csv")
+        res, _ = run.run("tiepoints", "threeline:tiepoints", MISSION=mission_dir, OUTPUT=ties)
+        figures["tiepoints"] = {k: v for k, v in res.items() if isinstance(v, (int, float))}
+        print("demo:   tie points: {}".format(figures["tiepoints"]))
+
+    adj = os.path.join(out, "adjustment")
+    res, _ = run.run("aerotriangulate", "threeline:aerotriangulate", MISSION=mission_dir, OUTPUT_FOLDER=adj)
+    with open(os.path.join(adj, "summary.json"), encoding="utf-8") as f:
+        summary = json.load(f)
+    with open(os.path.join(adj, "calibration.json"), encoding="utf-8") as f:
+        cal = json.load(f)
+    with open(os.path.join(mission_dir, "truth", "calibration.json"), encoding="utf-8") as f:
+        truth = json.load(f)
+    check = summary.get("check", {})
+    figures["adjustment"] = {
+        "converged": summary.get("converged"), "iterations": summary.get("iterations"),
+        "sigma0": summary.get("sigma0"), "image_rmse_px": summary.get("image_rmse_px"),
+        "check": check, "rejected": len(summary.get("rejected_observations", [])),
+        "boresight_deg": cal.get("boresight_deg"), "boresight_truth_deg": truth.get("boresight_deg"),
+        "boresight_sigma_deg": cal.get("boresight_sigma_deg")}
+    print("demo:   adjustment: converged {} in {} iterations, sigma0 {:.3f}, image RMS {:.3f} px, "
+          "{} rejected".format(summary.get("converged"), summary.get("iterations"), summary["sigma0"],
+                                summary["image_rmse_px"], figures["adjustment"]["rejected"]))
+    if check:
+        print("demo:   check points (n={}): RMS x/y/z {:.3f}/{:.3f}/{:.3f} m, image {:.3f} px".format(
+            check.get("n"), check.get("rmse_x_m", float("nan")), check.get("rmse_y_m", float("nan")),
+            check.get("rmse_z_m", float("nan")), check.get("rmse_image_px", float("nan"))))
+    print("demo:   boresight (deg): estimated {} truth {}".format(
+        [round(v, 4) for v in cal.get("boresight_deg", [])], [round(v, 4) for v in truth.get("boresight_deg", [])]))
+    print("demo:   report: {}".format(os.path.join(adj, "report.html")))
+
+    with open(os.path.join(out, "demo_summary.json"), "w", encoding="utf-8") as f:
+        json.dump(figures, f, indent=2, default=float)
+    print("demo: key figures in {}".format(os.path.join(out, "demo_summary.json")))
+    if not figures["validation_ok"]:
+        print("demo: the simulated mission is not valid")
         return 1
     return 0
 
