@@ -4,19 +4,33 @@ until the corrections stop changing.
 
 ``remechanize(calibration) -> {strip: Trajectory}`` is the mechanization driver (core/ins;
 any callable with that signature): called first with ``None`` (a priori terms), then
-with the :class:`Calibration` of the previous adjustment, whose INS offsets and drifts
-it applies (initial alignment and gyro drift) so that the returned trajectories already
-contain them. The next adjustment then estimates the remaining corrections; the loop
-stops when the largest change of the INS terms (deg, deg/s times the strip half
-duration) is below ``tol_deg`` or after ``loops`` passes. The INS terms written to
-calibration.json are those of the final pass, relative to the final loop's trajectory
-(also written corrected as strips/<name>/trajectory.csv); ``result.loop`` records
-the cumulative terms and the change of every loop.
+with the :class:`Calibration` of the previous passes (the cumulative INS terms), and it
+returns trajectories that already carry those terms: their attitude differs from the
+unfed mechanization by the terms of paper eq. 2. How they get there depends on the
+integration method (core/ins/integration.integrate_strip, docs/ins.md):
 
-Measured on the simulator's ``mini`` mission (navigation IMU): with the paper's reset
-mechanization (core/ins METHOD=reset) the loop converges (largest change 0.97, 0.016,
-0.0007 deg in three passes); with the EKF the fed-back terms are not honoured (0.045 deg
-fed back changed the next trajectory by 0.6 deg), so LOOPS > 1 should use "reset".
+* ``reset`` (the paper's scheme, free-running attitude): the terms go into the
+  mechanization, initial attitude + offsets, drifts removed from the gyro output;
+* ``ekf``: the filter estimates attitude from GPS itself; the terms only move its
+  initial alignment (its smoothed solution stays within its own sigmas of the unfed
+  one) and are then added to the Euler angles of the filter's trajectory, the reading
+  of SPEC section 3 ("added to the Euler angles of the stored (measured) trajectory").
+
+Either way the next adjustment estimates the residual per-strip offset and drift
+relative to the fed trajectory, i.e. relative to the EKF trajectory plus the terms of
+the earlier passes; the loop stops when the largest change of the INS terms (deg,
+deg/s times the strip half duration) is below ``tol_deg`` or after ``loops`` passes.
+The INS terms written to calibration.json are those of the final pass, relative to the
+final loop's trajectory (also written corrected as strips/<name>/trajectory.csv);
+``result.loop`` records the cumulative terms and the change of every loop.
+
+Measured on the simulator's ``mini`` mission (seed 7, navigation IMU, 5 loops):
+``ekf`` (the default) converges in three passes (largest change 3.9e-5 deg, then
+3.4e-8 deg; check points 0.30 px, 0.90 m planimetry, 1.48 m height), ``reset`` in four
+(8.8e-3, 2.3e-4, 4.7e-6 deg; 0.80 px, 2.28 m, 3.61 m). Before the fix the EKF took the
+fed-back drifts as gyro biases, which the filter explains as heading errors
+(gyrocompassing: 0.0015 deg/s of roll drift gave 11 deg of heading), and ignored the
+offsets, so the loop diverged (0.6, 1.9, 2.2 deg).
 Models beyond equation 2 (orientation fixes, polynomials) cannot be fed into a
 mechanization: the loop then runs with offset-drift and a final pass applies the chosen
 model to the last mechanized trajectories.
@@ -128,8 +142,9 @@ def adjust_with_loop(make_problem, remechanize=None, settings: AdjustmentSetting
 def find_mechanization_driver(method="ekf", grade="navigation"):
     """A driver ``driver(mission, calibration=None) -> {strip: Trajectory}`` built on the
     core/ins integration (issue 4: ``integrate_strip`` with the calibration's INS
-    offsets and drifts fed into the initial attitude and gyro drift), or None when
-    core/ins is not available. Strips without raw imu/gps are left out."""
+    offsets and drifts fed back; the returned trajectories carry them, module
+    docstring), or None when core/ins is not available. Strips without raw imu/gps are
+    left out."""
     try:
         from ..ins.integration import integrate_strip
     except ImportError:
@@ -150,7 +165,7 @@ def find_mechanization_driver(method="ekf", grade="navigation"):
 
 
 def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSettings | None = None,
-                            loops=1, progress=None, cancel=None, log=None, ins_method="reset",
+                            loops=1, progress=None, cancel=None, log=None, ins_method="ekf",
                             ins_grade="navigation"):
     """Load a mission, adjust (with the loop where the strips have raw IMU/GPS and the
     mechanization driver is available), write all SPEC adjustment results. Returns

@@ -23,8 +23,9 @@ sigma covers it).
 
 ``apply_corrections``: the paper's loop - INS error terms estimated by the aerotriangulation
 (a StripCorrection: offsets r0, p0, h0 and drifts r1, p1, h1, paper eq. 2) fed back: the
-initial attitude is corrected by the offsets at t0 and the drifts become gyro drift
-corrections (Euler-angle rates mapped to body rates).
+initial attitude is corrected by the offsets at t0 and, for the free-running attitude of
+METHOD=reset, the drifts become gyro drift corrections (Euler-angle rates mapped to body
+rates); METHOD=ekf keeps its gyro biases (integration.integrate_strip, docs/ins.md).
 """
 from __future__ import annotations
 
@@ -255,11 +256,18 @@ def euler_rates_to_body(rph, rates):
                      -dp * np.sin(r) + dh * np.cos(r) * np.cos(p)])
 
 
-def apply_corrections(al: Alignment, correction) -> Alignment:
+def apply_corrections(al: Alignment, correction, drift_to_gyro=True) -> Alignment:
     """Feed INS error terms of the aerotriangulation back (paper section 3, figure 1):
-    the initial attitude becomes rph + (r0, p0, h0) + (r1, p1, h1)(t0 - t_ref), and the
-    drifts, which the corrected attitude adds over time, are removed from the gyro
-    output: b_g <- b_g - E(rph) (r1, p1, h1) (E: Euler rates -> body rates)."""
+    the initial attitude becomes rph + (r0, p0, h0) + (r1, p1, h1)(t0 - t_ref), and, with
+    ``drift_to_gyro`` (the free-running attitude of METHOD=reset), the drifts, which the
+    corrected attitude adds over time, are removed from the gyro output:
+    b_g <- b_g - E(rph) (r1, p1, h1) (E: Euler rates -> body rates).
+
+    METHOD=ekf passes ``drift_to_gyro=False``: its gyro bias is a filter state with a
+    tight a priori sigma, and an Euler-angle drift of the aerotriangulation is no gyro
+    bias of the filter; forced in, a horizontal gyro bias change eps is explained by
+    the filter as a heading error eps / (Omega_ie cos lat) (gyrocompassing): 0.0015 deg/s
+    of roll drift turned the heading by 11 deg on the simulator's mini strip."""
     if correction is None:
         return al
     t0 = al.state.time
@@ -270,7 +278,7 @@ def apply_corrections(al: Alignment, correction) -> Alignment:
     rph = rph0 + d
     g = correction.ins.get
     drift = np.array([g("r1", 0.0), g("p1", 0.0), g("h1", 0.0)])
-    bg = al.gyro_bias - euler_rates_to_body(rph, drift)
+    bg = al.gyro_bias - euler_rates_to_body(rph, drift) if drift_to_gyro else al.gyro_bias.copy()
     state = NavState(t0, al.state.r, al.state.v, matrix_to_quaternion(R_n_e @ rph_to_matrix(*rph)))
     info = dict(al.info)
     info["fed_back"] = {k: float(v) for k, v in correction.ins.items()}

@@ -11,6 +11,7 @@ from the smoothed initial state and sensor errors: in-motion alignment; ekf only
 """
 from __future__ import annotations
 
+import dataclasses
 import time as _time
 from dataclasses import dataclass, field
 
@@ -63,8 +64,20 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     ``lever_arm_gps`` (3,) m in b; ``method``: "ekf" | "reset"; ``model``: ImuErrorModel
     or a grade name (default "navigation"); ``alignment``: "paper" | "level" | "motion"
     ("reset" always uses "paper" unless "level" is asked); ``correction``: a
-    StripCorrection of a previous aerotriangulation (INS offsets and drifts, fed back
-    into the initial attitude and the gyro drift); ``gyro_bias`` / ``accel_bias``: known
+    StripCorrection of a previous aerotriangulation (INS offsets and drifts, paper
+    eq. 2; the paper's loop). In both methods the returned ``trajectory`` carries the
+    terms, i.e. its attitude differs from the unfed one by the correction:
+
+    * ``reset``: the paper's scheme; the attitude runs free, so the terms are fed into
+      the mechanization itself: initial attitude + offsets (and drift at t0), drifts
+      removed from the gyro output (:func:`.alignment.apply_corrections`);
+    * ``ekf``: the filter estimates the attitude from GPS itself, so the terms only move
+      its initial alignment (offsets; no gyro bias change, the filter's a priori sigmas
+      unchanged) and the smoothed solution (``solution``, ``ekf``) stays the filter's
+      own, within its sigmas of the unfed one; ``trajectory`` is that solution with the
+      terms added to its Euler angles (SPEC section 3, :func:`apply_attitude_correction`).
+
+    ``gyro_bias`` / ``accel_bias``: known
     sensor offsets (rad/s, m/s^2) added to the alignment's. The output covers the
     IMU epochs inside the GPS time span (the first kept epoch starts the record).
     """
@@ -90,7 +103,7 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
         al = align_paper(t, dth, dv, gps, lever)
     else:
         al = align_level(t, dth, dv, gps, lever)
-    al = apply_corrections(al, correction)
+    al = apply_corrections(al, correction, drift_to_gyro=(method == "reset"))
     if gyro_bias is not None:
         al.gyro_bias = al.gyro_bias + np.asarray(gyro_bias, float)
     if accel_bias is not None:
@@ -119,6 +132,11 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
                 sig["heading"] = max(np.radians(1.0), 10 * float(ekf.solution.sigmas["sigma_heading"][0]))
         sol, sens, rejected = ekf.solution, ekf.sensor_errors, ekf.rejected
     traj = sol.to_trajectory()
+    if method == "ekf" and correction is not None:
+        # the filter's attitude is its own GPS-aided estimate (the fed-back terms only
+        # moved its initial alignment); the terms are applied as SPEC section 3 reads
+        # them, added to the Euler angles of the filter's (measured) trajectory
+        traj = apply_attitude_correction(traj, correction)
     summary = {
         "method": method, "alignment": al.method, "imu_epochs": int(t.size),
         "imu_rate_hz": float(1.0 / np.median(np.diff(t))), "gps_epochs": int(len(gps.time)),
@@ -152,13 +170,27 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     return IntegrationResult(traj, sol, method, al, sens, rejected, summary, ekf)
 
 
-def scan_line_orientation(trajectory: Trajectory, strip, frame, calibration=None):
+def apply_attitude_correction(trajectory: Trajectory, correction) -> Trajectory:
+    """``trajectory`` with a StripCorrection's attitude terms added to its Euler angles
+    (SPEC section 3, paper eq. 2: r' = r + r0 + r1 (t - t_ref), likewise p, h; heading
+    wrapped to (-pi, pi]); positions, velocities and sigmas unchanged (the filter's
+    sigmas; the aerotriangulation reports those of the terms)."""
+    rph = trajectory.rph + correction.attitude_correction(trajectory.time)
+    rph[:, 2] = np.angle(np.exp(1j * rph[:, 2]))
+    return Trajectory(trajectory.time, trajectory.lat, trajectory.lon, trajectory.h, trajectory.v_ned,
+                      rph, dict(trajectory.sigmas))
+
+
+def scan_line_orientation(trajectory: Trajectory, strip, frame, calibration=None, strip_correction=True):
     """Exterior orientation of every scan line of ``strip`` (a StripDefinition with its
     camera and ``line_times.n_lines``) from ``trajectory`` through
     :class:`..sensor_model.PushbroomModel` (SPEC section 3): dict with ``line``, ``time``,
     ``X0_m`` (N,3) perspective centre in m and ``R_c_m`` (N,3,3). ``calibration``
     (Calibration or None): boresight, lever arms and the strip's correction override the
-    strip's values. Lines outside the trajectory are dropped."""
+    strip's values; ``strip_correction=False`` leaves the strip's INS attitude terms out (a
+    trajectory mechanized with them already carries them: applying them again would
+    count them twice; its GPS terms, never fed into the mechanization, stay). Lines
+    outside the trajectory are dropped."""
     lt = strip.line_times
     n_lines = lt.n_lines
     if n_lines is None:
@@ -174,6 +206,8 @@ def scan_line_orientation(trajectory: Trajectory, strip, frame, calibration=None
         la_cam, la_gps, bore = (calibration.lever_arm_camera, calibration.lever_arm_gps,
                                 calibration.boresight)
         corr = calibration.strips.get(strip.name)
+        if corr is not None and not strip_correction:
+            corr = dataclasses.replace(corr, ins={k: 0.0 for k in corr.ins}, extra={})
     model = PushbroomModel(strip.camera, lt, TrajectoryInterpolator(trajectory, frame), la_cam,
                            la_gps, bore, corr, n_lines=n_lines, name=strip.name)
     X0, R = model.pose(lines)

@@ -156,7 +156,8 @@ def mechanize_mission(mission_path, output_folder, method="ekf", calibration=Non
         if res.sensor_errors is not None:
             write_sensor_errors(os.path.join(folder, "sensor_errors.csv"), res.sensor_errors)
         try:
-            eo = scan_line_orientation(res.trajectory, s, frame, cal)
+            # the strip's INS terms are in res.trajectory already (fed into the mechanization)
+            eo = scan_line_orientation(res.trajectory, s, frame, cal, strip_correction=False)
             write_exterior_orientation(os.path.join(folder, "exterior_orientation.csv"), eo)
             summ["scan_lines"] = int(eo["line"].size)
         except ValueError as exc:

@@ -98,7 +98,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterNumber(self.LOOPS, self.tr("Mechanization/adjustment loops"),
                                                        QgsProcessingParameterNumber.Integer, 1, minValue=1, maxValue=20))
         p = QgsProcessingParameterEnum(self.INS_METHOD, self.tr("Mechanization method of the loops"),
-                                       options=INS_METHODS, defaultValue="reset")
+                                       options=INS_METHODS, defaultValue="ekf")
         p.setUsesStaticStrings(True)
         self.addParameter(p)
         p = QgsProcessingParameterEnum(self.BLUNDER_HANDLING, self.tr("Blunder handling"), options=BLUNDERS,

@@ -56,3 +56,27 @@ def test_calibration_lever_arm_and_terms_are_used(tmp_path):
     assert abs(np.median(dh[inside]) - 1.2) < 0.1
     s = json.loads((out / "summary.json").read_text())
     assert s["strips"]["strip01"]["alignment"] == "paper+corrections"
+
+
+def test_exterior_orientation_carries_the_fed_terms_once(tmp_path):
+    """The mechanized trajectory carries the calibration's INS terms already: the scan-line
+    camera attitude of a calibration with h0 = 0.5 deg turns by 0.5 deg about the
+    vertical against the same calibration without INS terms (formerly 1.0 deg, the terms
+    applied a second time by the sensor model), in both methods."""
+    from threeline.core.rotations import opk_to_matrix
+    m = write_sample_mission(tmp_path / "mission")
+    h0 = np.radians(0.5)
+    kw = dict(lever_arm_gps=np.array([0.0, 0.0, -1.2]), lever_arm_camera=np.array([0.0, 0.0, -0.25]))
+    for method in ("reset", "ekf"):
+        R = {}
+        for tag, ins in (("zero", 0.0), ("h0", h0)):
+            cal = Calibration(**kw, strips={"strip01": StripCorrection(t_ref=302480.0, ins={
+                "r0": 0.0, "p0": 0.0, "h0": ins, "r1": 0.0, "p1": 0.0, "h1": 0.0})})
+            cp = write_calibration(tmp_path / f"cal_{method}_{tag}" / "calibration.json", cal)
+            out = tmp_path / f"out_{method}_{tag}"
+            mechanize_mission(m, out, method, calibration=cp)
+            eo = read_csv(out / "strip01" / "exterior_orientation.csv", required=("line", "omega", "phi", "kappa"))
+            R[tag] = opk_to_matrix(*np.radians([eo["omega"], eo["phi"], eo["kappa"]]))
+        D = np.swapaxes(R["zero"], -1, -2) @ R["h0"]
+        ang = np.arccos(np.clip((np.trace(D, axis1=-2, axis2=-1) - 1) / 2, -1, 1))
+        assert np.max(np.abs(ang - h0)) < np.radians(0.01), method
