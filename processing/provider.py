@@ -12,6 +12,7 @@ from qgis.PyQt.QtGui import QIcon
 from .algorithms.aerotriangulate import AerotriangulateAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
 from .algorithms.simulate_mission import SimulateMissionAlgorithm
+from .algorithms.tiepoints import TiePointsAlgorithm
 from .algorithms.validate_mission import ValidateMissionAlgorithm
 
 PROVIDER_ID = "threeline"
@@ -21,6 +22,7 @@ ALGORITHMS = [
     ValidateMissionAlgorithm,
     SimulateMissionAlgorithm,
     MechanizeAlgorithm,
+    TiePointsAlgorithm,
     AerotriangulateAlgorithm,
 ]
 

@@ -131,12 +131,13 @@ def main(argv=None):
 
     if run.available("threeline:tiepoints"):
         ties = os.path.join(out, "tiepoints.csv")
-        res, _ = run.run("tiepoints", "threeline:tiepoints", MISSION=mission_dir, OUTPUT=ties)
+        res, _ = run.run("tiepoints", "threeline:tiepoints", MISSION=mission_dir, OUTPUT=ties, SIGNALIZED="true")
         figures["tiepoints"] = {k: v for k, v in res.items() if isinstance(v, (int, float))}
         print("demo:   tie points: {}".format(figures["tiepoints"]))
 
     adj = os.path.join(out, "adjustment")
-    res, _ = run.run("aerotriangulate", "threeline:aerotriangulate", MISSION=mission_dir, OUTPUT_FOLDER=adj)
+    res, _ = run.run("aerotriangulate", "threeline:aerotriangulate", MISSION=mission_dir, OUTPUT_FOLDER=adj,
+                     LOOPS=3, INS_METHOD="ekf")
     with open(os.path.join(adj, "summary.json"), encoding="utf-8") as f:
         summary = json.load(f)
     with open(os.path.join(adj, "calibration.json"), encoding="utf-8") as f:

@@ -64,6 +64,9 @@ _COMMON = {
     "turbulence": {},                       # Turbulence fields overriding the defaults
     "roll_manoeuvre_deg": None,             # peak roll of a swing in the middle of strip 2 (or 1)
     "lead_s": 20.0,
+    "lead_turn_deg": 180.0,                 # procedure turn onto/off every line (heading observability)
+    "turn_bank_deg": 25.0,
+    "run_in_s": 20.0,                       # straight flight between the turn and the imaged part
     "t0": 302400.0,
     "truth_rate_hz": 200.0,
     # system calibration truth

@@ -84,6 +84,16 @@ def _rng(seed, *tag):
     return np.random.default_rng([int(seed), *tag])
 
 
+def turn_duration_s(cfg):
+    """Upper bound of the time of one lead-in turn plus its run-in (s): 180 deg at 25 deg
+    bank and 70 m/s takes 56 s (tan(bank) = V turn_rate / g), roll-in/out included."""
+    turn = float(cfg.get("lead_turn_deg") or 0.0)
+    if turn <= 0:
+        return 0.0
+    rate = 9.81 * np.tan(np.radians(cfg["turn_bank_deg"])) / cfg["speed_m_s"]
+    return np.radians(turn) / rate + 16.0 + cfg["run_in_s"]
+
+
 def plan_strips(cfg, frame):
     """Strip plans: dicts with name, heading_deg, start_en (m), across offset (m),
     t0, manoeuvre; strips side by side, alternating directions."""
@@ -91,7 +101,7 @@ def plan_strips(cfg, frame):
     ua, uc = strip_frame(cfg["heading_deg"])
     spacing = cfg["swath_m"] * (1.0 - cfg["side_overlap"])
     L = cfg["strip_length_m"]
-    duration = L / cfg["speed_m_s"] + 2 * cfg["lead_s"]
+    duration = L / cfg["speed_m_s"] + 2 * cfg["lead_s"] + 2 * turn_duration_s(cfg)
     plans = []
     for k in range(n):
         off = (k - (n - 1) / 2) * spacing
@@ -248,7 +258,9 @@ def true_strip(cfg, scene, k, boresight, la_cam, la_gps):
     H_fly = cfg["base_height_m"] + cfg["height_above_terrain_m"]
     fl = straight_line_flight(scene["frame"], p["start_en_m"], p["heading_deg"], cfg["strip_length_m"], H_fly,
                               cfg["speed_m_s"], turb, seed=[cfg["seed"], 2, k], t0=p["t0"], lead_s=cfg["lead_s"],
-                              roll_manoeuvre=p["manoeuvre"])
+                              roll_manoeuvre=p["manoeuvre"], lead_turn_deg=cfg["lead_turn_deg"],
+                              turn_bank_deg=cfg["turn_bank_deg"], run_in_s=cfg["run_in_s"],
+                              turn_side=-1 if p["reversed"] else 1)
     truth_traj = fl.trajectory(rate_hz=cfg["truth_rate_hz"])
     lt = LineTimes(t0=fl.t_line_start, dt=cfg["dt_line_s"], n_lines=cfg["n_lines"])
     model = PushbroomModel(scene["camera"], lt, TrajectoryInterpolator(truth_traj, scene["frame"]), la_cam, la_gps,

@@ -263,6 +263,9 @@ def test_block_preset_three_strips_opposite_directions_with_roll_manoeuvre(tmp_p
     roll = {}
     for name in s["strips"]:
         tr = read_trajectory(folder / "truth" / name / "trajectory.csv")
+        # the imaged part only: the record also holds the banked turns onto the line
+        t0, t1 = m.strip(name).line_times.time_span()
+        tr = tr.subset((tr.time >= t0) & (tr.time <= t1))
         heading[name] = np.degrees(np.angle(np.mean(np.exp(1j * tr.rph[:, 2]))))
         roll[name] = np.degrees(np.max(np.abs(tr.rph[:, 0])))
     assert abs(((heading["strip01"] - heading["strip02"]) % 360) - 180) < 10

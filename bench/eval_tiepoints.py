@@ -1,0 +1,136 @@
+"""Tie points and target detection of a simulated mission against its truth.
+
+    PYTHONPATH=/tmp/pp .venv/bin/python bench/eval_tiepoints.py MISSION_FOLDER [--cell 64]
+        [--json out.json] [--output folder]
+
+Truth model of each strip: truth/<strip>/trajectory.csv with the boresight and lever
+arms of truth/calibration.json (the truth trajectory is the true one: no INS terms),
+the mission's camera; truth surface: truth/dem.tif. Tie points: the error of every
+non-reference observation against the truth projection of the ground point of its
+reference observation (core.matching.evaluation). Targets: detections against
+truth/measurements.csv (noise-free projections of the plate centres).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+
+def truth_models(mission):
+    from threeline.core.io.calibration_io import read_calibration
+    from threeline.core.io.trajectory_io import read_trajectory
+    from threeline.core.matching.tiepoints import mission_models
+    folder = mission.folder
+    cal = read_calibration(os.path.join(folder, "truth", "calibration.json"))
+    cal.strips = {}          # the truth trajectory needs no INS correction
+    trajs = {s: read_trajectory(os.path.join(folder, "truth", s, "trajectory.csv")) for s in mission.strip_names}
+    return mission_models(mission, calibration=cal, trajectories=trajs)
+
+
+def truth_surface(mission, exact=True):
+    """The simulator's terrain surface, rebuilt exactly from simulation.json (the
+    same `place_terrain` call), or truth/dem.tif (a 10 m resampling of it, whose
+    height errors of a few dm at the 30 m grid's kinks would show as parallax)."""
+    from threeline.core.terrain import Dem, TerrainSurface
+    sim = os.path.join(mission.folder, "simulation.json")
+    if exact and os.path.exists(sim):
+        from threeline.core.simulation.scene import place_terrain
+        t = json.load(open(sim))["terrain"]
+        _, surface, _ = place_terrain(t["dem"], mission.frame(), t["surface_bounds_m"], t["base_height_m"],
+                                      t["relief_scale"], t["surface_spacing_m"])
+        return surface
+    return TerrainSurface(Dem.open(os.path.join(mission.folder, "truth", "dem.tif")), mission.frame())
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("mission")
+    ap.add_argument("--cell", type=int, default=64)
+    ap.add_argument("--dem", choices=("truth", "dem.tif", "none"), default="dem.tif",
+                    help="prediction surface: the exact truth terrain, truth/dem.tif or the mean "
+                         "height of the ground points")
+    ap.add_argument("--json")
+    ap.add_argument("--output")
+    ap.add_argument("--no-targets", action="store_true")
+    a = ap.parse_args(argv)
+    from threeline.core.io.measurements_io import read_measurements
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.matching.evaluation import summarize, tie_point_errors
+    from threeline.core.matching.tiepoints import TiePointSettings, find_tie_points, prediction_surface
+    mission = load_mission(a.mission)
+    tmodels = truth_models(mission)
+    tsurf = truth_surface(mission)
+    surface = {"truth": tsurf, "dem.tif": None, "none": None}[a.dem]
+    if a.dem == "dem.tif":
+        surface = prediction_surface(mission, dem=os.path.join(mission.folder, "truth", "dem.tif"))
+    elif a.dem == "none":
+        surface = prediction_surface(mission)
+    out = {"mission": mission.path, "cell": a.cell, "dem": a.dem}
+    t = time.time()
+    tracemalloc.start()
+    res = find_tie_points(mission, TiePointSettings(cell=a.cell), surface=surface, log=print)
+    out["seconds"] = time.time() - t
+    out["peak_traced_mb"] = tracemalloc.get_traced_memory()[1] / 1e6
+    tracemalloc.stop()
+    out["tie_points"] = int(len(res.ids))
+    out["rays"] = {str(k): int(v) for k, v in enumerate(np.bincount(res.rays)) if v}
+    out["stats"] = res.stats
+    ids, st, ch, err, ok = tie_point_errors(res.measurements, tmodels, tsurf)
+    out["all"] = summarize(err, ok)
+    for c in np.unique(ch):
+        for s in np.unique(st):
+            sel = (ch == c) & (st == s)
+            out[f"{s}/{c}"] = summarize(err[sel], ok[sel])
+    cov = {s: np.bincount(v.ravel(), minlength=4).tolist() for s, v in res.coverage.items()}
+    out["coverage_cells[no texture, not matched, 2 rays, 3+ rays]"] = cov
+    if a.output:
+        from threeline.core.matching.output import write_tie_point_outputs
+        write_tie_point_outputs(res, mission, a.output)
+    if not a.no_targets:
+        from threeline.core.matching.targets import TargetSettings, detect_targets
+        sim = json.load(open(os.path.join(mission.folder, "simulation.json")))
+        plate = sim.get("parameters", {}).get("plate_size_m", 1.0)
+        psf = sim.get("parameters", {}).get("psf_sigma_px", 0.5)
+        # the simulator integrates the footprint with n_sub x n_sub point samples: render
+        # the plate model the same way (a real detector integrates: larger render_sub)
+        n_sub = int(sim.get("parameters", {}).get("n_sub", 4))
+        gp = mission.ground_points
+        X = mission.mission_crs().crs_to_m(gp.xyz)
+        imgs = {}
+
+        def image(s, c):
+            from threeline.core.matching.tiepoints import _load
+            return _load(mission, s, c, imgs)
+        t = time.time()
+        meas, report = detect_targets(res.models, image, gp.ids, X,
+                                      TargetSettings(plate_size_m=plate, psf_sigma_px=psf, boresight_sigma_deg=0.05,
+                                                     render_sub=n_sub),
+                                      surface=surface)
+        out["targets_seconds"] = time.time() - t
+        truth = read_measurements(os.path.join(mission.folder, "truth", "measurements.csv"))
+        key = {(i, s, c): (l, p) for i, s, c, l, p in zip(truth.ids, truth.strip, truth.channel, truth.line, truth.sample)}
+        # visible targets: in the truth measurements (they list the points the simulator saw)
+        found = {(i, s, c): (l, p) for i, s, c, l, p in zip(meas.ids, meas.strip, meas.channel, meas.line, meas.sample)}
+        e = np.array([np.subtract(found[k], key[k]) for k in found if k in key])
+        out["targets"] = {"visible": len(key), "found": int(sum(k in found for k in key)),
+                          "found_fraction": float(np.mean([k in found for k in key])) if key else float("nan"),
+                          "false": int(sum(k not in key for k in found)),
+                          "rms_px": float(np.sqrt(np.mean(np.sum(e ** 2, axis=1)))) if e.size else float("nan"),
+                          "rms_line_px": float(np.sqrt(np.mean(e[:, 0] ** 2))) if e.size else float("nan"),
+                          "rms_sample_px": float(np.sqrt(np.mean(e[:, 1] ** 2))) if e.size else float("nan"),
+                          "max_px": float(np.max(np.hypot(*e.T))) if e.size else float("nan")}
+    print(json.dumps(out, indent=1, default=float))
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(out, f, indent=1, default=float)
+    return out
+
+
+if __name__ == "__main__":
+    sys.exit(0 if main() else 1)

@@ -1,0 +1,157 @@
+"""Matching of a batch of reference points in one target image: NCC search in windows
+resampled by the predicted geometry, then least-squares matching (LSM).
+
+For reference point p (integer pixel of the reference image), the template is the
+unresampled reference window at p. The target image is resampled in reference
+geometry through the predicted map m (`prediction.ChannelMap`, the dense
+reference -> target prediction) plus a correction d (the systematic error of the a
+priori model estimated from other matches): window pixel x shows the target at
+m(p + x) + d (cv2.remap, bicubic). The NCC peak offset o (reference px) starts LSM
+with b(x) = m(p + o + x) + d, which estimates the remaining translation and affine
+correction and the radiometry (`lsm.lsm_mapped`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .lsm import lsm_mapped
+from .ncc import ncc_match
+from .patches import crop, patch_grid
+
+
+@dataclass
+class MatchResult:
+    """Per point: ``position`` (N,2) target (line, sample); ``sigma`` (N,2) LSM std
+    (px); ``rho`` (N,) LSM correlation; ``peak``, ``ratio`` (N,) NCC peak and
+    second/first ratio; ``ok`` (N,) passed every test; ``reason`` (N,) code of the
+    first failed test (see REASONS)."""
+
+    position: np.ndarray
+    sigma: np.ndarray
+    rho: np.ndarray
+    peak: np.ndarray
+    ratio: np.ndarray
+    ok: np.ndarray
+    reason: np.ndarray
+
+
+REASONS = {0: "ok", 1: "no prediction", 2: "window outside image", 3: "weak NCC peak",
+           4: "ambiguous NCC peak", 5: "LSM failed", 6: "LSM correlation low",
+           7: "LSM imprecise", 8: "back-matching failed", 9: "closure failed"}
+
+
+@dataclass
+class MatchSettings:
+    """Thresholds. ``half``: template half size (px); ``ncc_min``: minimum NCC peak;
+    ``ratio_max``: maximum second/first NCC peak ratio; ``rho_min``: minimum LSM
+    correlation; ``sigma_max``: maximum LSM position std (px); ``affine``: estimate
+    the affine correction in LSM (else translation + radiometry only);
+    ``max_shift_px``: largest LSM translation from the NCC start."""
+
+    half: int = 10
+    ncc_min: float = 0.6
+    ratio_max: float = 0.85
+    rho_min: float = 0.75
+    sigma_max: float = 0.25
+    affine: bool = True
+    max_shift_px: float = 1.5
+
+
+def templates_at(image, pixels, half):
+    """Reference windows (N, n, n) float32 at integer pixels (N,2); NaN where they do
+    not fit in the image."""
+    n = 2 * half + 1
+    out = np.full((len(pixels), n, n), np.nan, np.float32)
+    for i, p in enumerate(np.asarray(pixels)):
+        w = crop(image, p, half)
+        if w is not None:
+            out[i] = w
+    return out
+
+
+def _remap(image, rows, cols):
+    src = image if image.dtype in (np.uint8, np.float32) else image.astype(np.float32)
+    return cv2.remap(src, cols.astype(np.float32), rows.astype(np.float32), cv2.INTER_CUBIC,
+                     borderMode=cv2.BORDER_CONSTANT, borderValue=0).astype(np.float32)
+
+
+def match_batch(ref_image, ref_pixels, target_image, cmap, corrections, radius,
+                settings: MatchSettings | None = None, templates=None):
+    """Match reference points (integer pixels (N,2)) in ``target_image``.
+
+    ``cmap``: callable (lines, samples) -> (target lines, samples), the predicted map
+    (with an ``exact`` method for the LSM windows if it has one);
+    ``corrections`` (N,2) px added to it; ``radius`` (N,) search radius px (NaN: skip).
+    The LSM window's reference offsets stay integer (the NCC offset is rounded and
+    its fraction starts the LSM translation).
+    """
+    st = settings or MatchSettings()
+    p = np.asarray(ref_pixels, float)
+    N = len(p)
+    h = st.half
+    T = templates_at(ref_image, p.astype(int), h) if templates is None else templates
+    corr = np.broadcast_to(np.asarray(corrections, float), (N, 2))
+    H, W = target_image.shape
+    peak = np.full(N, np.nan)
+    ratio = np.full(N, np.nan)
+    reason = np.zeros(N, np.int64)
+    offset = np.full((N, 2), np.nan)
+    R = np.where(np.isfinite(radius), np.ceil(np.asarray(radius, float)), -1).astype(int)
+    reason[R < 0] = 1
+    reason[(R >= 0) & ~np.isfinite(T).all(axis=(1, 2))] = 2
+    for r in np.unique(R[reason == 0]):
+        idx = np.flatnonzero((R == r) & (reason == 0))
+        dl, ds = patch_grid(h + r)
+        tl, ts = cmap(p[idx, 0, None, None] + dl, p[idx, 1, None, None] + ds)
+        tl = tl + corr[idx, 0, None, None]
+        ts = ts + corr[idx, 1, None, None]
+        fin = np.isfinite(tl).all(axis=(1, 2)) & np.isfinite(ts).all(axis=(1, 2))
+        tl0, ts0 = np.where(np.isfinite(tl), tl, -1.0), np.where(np.isfinite(ts), ts, -1.0)
+        inside = (fin & (tl0.min(axis=(1, 2)) >= 1) & (tl0.max(axis=(1, 2)) <= H - 2)
+                  & (ts0.min(axis=(1, 2)) >= 1) & (ts0.max(axis=(1, 2)) <= W - 2))
+        for j, i in enumerate(idx):
+            if not inside[j]:
+                reason[i] = 2
+                continue
+            win = _remap(target_image, tl[j], ts[j])
+            res = ncc_match(T[i], win)
+            peak[i], ratio[i] = res.peak, res.ratio
+            if not res.ok or res.peak < st.ncc_min:
+                reason[i] = 3
+            elif res.ratio > st.ratio_max:
+                reason[i] = 4
+            else:
+                offset[i] = res.offset
+    pos = np.full((N, 2), np.nan)
+    sigma = np.full((N, 2), np.nan)
+    rho = np.full(N, np.nan)
+    k = np.flatnonzero(reason == 0)
+    if k.size:
+        dl, ds = patch_grid(h)
+        io = np.round(offset[k])
+        frac = offset[k] - io
+        exact = getattr(cmap, "exact", cmap)
+        br, bc = exact(p[k, 0, None, None] + io[:, 0, None, None] + dl,
+                       p[k, 1, None, None] + io[:, 1, None, None] + ds)
+        br = br + corr[k, 0, None, None]
+        bc = bc + corr[k, 1, None, None]
+        # fractional NCC offset mapped by the local geometry (centre differences)
+        J = np.stack([np.stack([(br[:, h + 1, h] - br[:, h - 1, h]) / 2, (br[:, h, h + 1] - br[:, h, h - 1]) / 2], -1),
+                      np.stack([(bc[:, h + 1, h] - bc[:, h - 1, h]) / 2, (bc[:, h, h + 1] - bc[:, h, h - 1]) / 2], -1)],
+                     axis=1)
+        shift0 = np.einsum("nij,nj->ni", J, frac)
+        shift0 = np.where(np.isfinite(shift0), shift0, 0.0)
+        res = lsm_mapped(T[k], target_image, br, bc, shift=shift0, affine=st.affine,
+                         max_shift_px=st.max_shift_px)
+        pos[k] = res.position
+        sigma[k] = res.sigma
+        rho[k] = res.rho
+        fail = ~res.ok
+        reason[k[fail]] = 5
+        reason[k[~fail & (res.rho < st.rho_min)]] = 6
+        worst = np.where(np.isfinite(res.sigma), res.sigma, np.inf).max(axis=1)
+        reason[k[~fail & (res.rho >= st.rho_min) & (worst > st.sigma_max)]] = 7
+    return MatchResult(pos, sigma, rho, peak, ratio, reason == 0, reason)

@@ -1,0 +1,440 @@
+"""Prediction of corresponding image points by direct georeferencing.
+
+A reference image point (strip, channel, line, sample) is projected to the ground
+with the a priori model (trajectory + calibration, SPEC section 3, eq. 3) onto a
+surface (a `HorizontalPlane` at the mean terrain height or a `TerrainSurface` from a
+DEM) and back into any other channel and strip (`projection.ground_to_image`,
+paper section 4.2). The local geometry between the channels is the Jacobian of that
+mapping, estimated by finite differences (``delta`` px): the 2 x 2 affine map ``A``
+(target px per reference px) used to resample the search windows, which removes the
+motion distortion of the original strips from the matching.
+
+Search-window size from the a priori uncertainty: the prediction is repeated with the
+boresight perturbed by +-sigma about each axis (for both strips at once, it is a
+camera constant) and with the surface shifted by +-height_sigma; the radius is the
+root sum of squares of half these displacements, times ``k``.
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..projection import OK, ground_to_image, image_to_ground
+from ..rotations import boresight_matrix
+from ..terrain import HorizontalPlane
+
+
+class OffsetSurface:
+    """``surface`` shifted vertically by ``dh`` m (the prediction's height uncertainty)."""
+
+    def __init__(self, surface, dh):
+        self.surface = surface
+        self.dh = float(dh)
+        self.u_min = surface.u_min + self.dh
+        self.u_max = surface.u_max + self.dh
+
+    def intersect(self, origins, directions):
+        O = np.atleast_2d(np.asarray(origins, float)).copy()
+        O[:, 2] -= self.dh
+        X, ok = self.surface.intersect(O, directions)
+        X = X.copy()
+        X[:, 2] += self.dh
+        return X, ok
+
+    def height_m(self, e, n):
+        return self.surface.height_m(e, n) + self.dh
+
+
+def with_boresight(model, boresight):
+    """A shallow copy of a PushbroomModel with another boresight (bw, bp, bk) rad."""
+    m = copy.copy(model)
+    m.boresight = np.asarray(boresight, float)
+    m.R_c_b = boresight_matrix(*m.boresight)
+    if hasattr(m, "_table"):
+        m._table = (None, None, None)
+    return m
+
+
+@dataclass
+class Prediction:
+    """Predicted target positions: ``position`` (N,2) (line, sample); ``affine`` (N,2,2)
+    target px per reference px (d(line_t, sample_t) / d(line_r, sample_r));
+    ``ground`` (N,3) m frame; ``ok`` (N,) found, not hidden, inside the target image;
+    ``flags`` (N,) projection flags."""
+
+    position: np.ndarray
+    affine: np.ndarray
+    ground: np.ndarray
+    ok: np.ndarray
+    flags: np.ndarray
+
+
+def _to_image(model, channel, X, guess=None):
+    if guess is None:
+        return ground_to_image(model, channel, X)
+    return ground_to_image(model, channel, X, line_guess=guess, search=False)
+
+
+def predict(ref_model, ref_channel, lines, samples, target_model, target_channel, surface,
+            delta=4.0, ground=None, margin=0.0):
+    """Predict the target (line, sample) and local affine map of reference points.
+
+    ``ground``: the points' ground coordinates if already known (skips the ray
+    intersection). ``margin``: the predicted position must lie this far (px) inside
+    the target image to be ``ok``.
+    """
+    lines = np.atleast_1d(np.asarray(lines, float))
+    samples = np.atleast_1d(np.asarray(samples, float))
+    n = lines.size
+    if ground is None:
+        X, hit = image_to_ground(ref_model, ref_channel, lines, samples, surface)
+    else:
+        X, hit = np.asarray(ground, float), np.isfinite(np.asarray(ground, float)).all(axis=1)
+    pos = np.full((n, 2), np.nan)
+    A = np.full((n, 2, 2), np.nan)
+    flags = np.full(n, -1, np.int64)
+    k = np.flatnonzero(hit)
+    if k.size:
+        l0, s0, f0 = _to_image(target_model, target_channel, X[k])
+        pos[k, 0], pos[k, 1], flags[k] = l0, s0, f0
+        good = (f0 == OK)
+        kk = k[good]
+        if kk.size:
+            # local affine map: reference offsets of +delta in line and in sample
+            cols = []
+            for dl, ds in ((delta, 0.0), (0.0, delta)):
+                Xd, okd = image_to_ground(ref_model, ref_channel, lines[kk] + dl, samples[kk] + ds, surface)
+                ld, sd, fd = _to_image(target_model, target_channel, Xd, guess=pos[kk, 0])
+                cols.append(np.column_stack([ld - pos[kk, 0], sd - pos[kk, 1]]) / delta)
+            A[kk] = np.stack(cols, axis=-1)
+    H = target_model.n_lines
+    W = target_model.camera.channel(target_channel).detectors
+    inside = ((pos[:, 0] >= margin) & (pos[:, 0] <= H - 1 - margin)
+              & (pos[:, 1] >= margin) & (pos[:, 1] <= W - 1 - margin))
+    ok = hit & (flags == OK) & inside & np.isfinite(A).all(axis=(1, 2))
+    return Prediction(pos, A, X, ok, flags)
+
+
+def search_radius(ref_model, ref_channel, lines, samples, target_model, target_channel,
+                  surface, position, boresight_sigma=np.radians(0.3), height_sigma=20.0,
+                  k=1.0, minimum=3.0):
+    """Search radius (N,) px around predicted positions (N,2) from the a priori
+    uncertainty of the boresight (rad, scalar or (3,)) and of the surface height (m)."""
+    lines = np.atleast_1d(np.asarray(lines, float))
+    samples = np.atleast_1d(np.asarray(samples, float))
+    sig = np.broadcast_to(np.asarray(boresight_sigma, float), (3,))
+    var = np.zeros(lines.size)
+    same_camera_model = target_model is ref_model
+    for axis in range(3):
+        if sig[axis] == 0:
+            continue
+        d = []
+        for sgn in (-1.0, 1.0):
+            b = ref_model.boresight.copy()
+            b[axis] += sgn * sig[axis]
+            rm = with_boresight(ref_model, b)
+            tb = target_model.boresight.copy()
+            tb[axis] += sgn * sig[axis]
+            tm = rm if same_camera_model else with_boresight(target_model, tb)
+            X, hit = image_to_ground(rm, ref_channel, lines, samples, surface)
+            l, s, f = _to_image(tm, target_channel, X, guess=position[:, 0])
+            d.append(np.column_stack([l, s]))
+        var += 0.25 * np.sum((d[1] - d[0]) ** 2, axis=1)
+    if height_sigma:
+        d = []
+        for dh in (-height_sigma, height_sigma):
+            X, hit = image_to_ground(ref_model, ref_channel, lines, samples, OffsetSurface(surface, dh))
+            l, s, f = _to_image(target_model, target_channel, X, guess=position[:, 0])
+            d.append(np.column_stack([l, s]))
+        var += 0.25 * np.sum((d[1] - d[0]) ** 2, axis=1)
+    r = k * np.sqrt(var)
+    return np.where(np.isfinite(r), np.maximum(r, minimum), np.nan)
+
+
+def mean_plane(height_m):
+    """The horizontal plane U = height (m frame) used without a DEM."""
+    return HorizontalPlane(height_m)
+
+
+class ChannelMap:
+    """Predicted target (line, sample) of every reference pixel, from nodes of the
+    reference image (every ``line_step`` lines, ``sample_step`` samples) interpolated
+    by Keys bicubic convolution.
+
+    The dense map, not just a local affine map, is needed because the aircraft's
+    attitude oscillations distort the strips on the scale of a few lines, differently
+    in each channel (they image a ground point at different times). Nodes whose
+    prediction fails are NaN, and so is the map near them.
+    ``ground``: optional (lines, samples) -> (X (N,3), ok) ground function of the
+    reference image (default: its rays intersected with ``surface``).
+    """
+
+    def __init__(self, ref_model, ref_channel, target_model, target_channel, surface, ref_shape,
+                 line_step=1.0, sample_step=8.0, coarse_lines=40.0):
+        H, W = ref_shape
+        self.ref_model, self.ref_channel = ref_model, ref_channel
+        self.target_model, self.target_channel = target_model, target_channel
+        self.surface = surface
+        self.line_step, self.sample_step = float(line_step), float(sample_step)
+        self.node_lines = np.arange(-2 * line_step, H - 1 + 3 * line_step, line_step)
+        self.node_samples = np.arange(-2 * sample_step, W - 1 + 3 * sample_step, sample_step)
+        L, S = np.meshgrid(self.node_lines, self.node_samples, indexing="ij")
+        X, hit = ground_of_pixels(ref_model, ref_channel, L.ravel(), S.ravel(), surface)
+        # line guesses from a coarse search, then Newton at every node
+        cl = np.arange(0.0, H - 1 + coarse_lines, coarse_lines)
+        cs = self.node_samples[::max(1, len(self.node_samples) // 8)]
+        CL, CS = np.meshgrid(cl, cs, indexing="ij")
+        Xc, hc = ground_of_pixels(ref_model, ref_channel, CL.ravel(), CS.ravel(), surface)
+        lc = np.full(CL.size, np.nan)
+        if hc.any():
+            lc[hc], _, _ = ground_to_image(target_model, target_channel, Xc[hc])
+        lc = lc.reshape(CL.shape)
+        guess_by_line = np.array([np.nanmedian(r) if np.isfinite(r).any() else np.nan for r in lc])
+        ok_l = np.isfinite(guess_by_line)
+        tl = np.full(L.size, np.nan)
+        ts = np.full(L.size, np.nan)
+        if ok_l.sum() >= 2:
+            g = np.interp(L.ravel(), cl[ok_l], guess_by_line[ok_l])
+            k = np.flatnonzero(hit)
+            l, s, f = ground_to_image(target_model, target_channel, X[k], line_guess=g[k], search=False)
+            bad = (f & ~1) != 0          # keep OUTSIDE nodes: the map extends past the edge
+            tl[k] = np.where(bad, np.nan, l)
+            ts[k] = np.where(bad, np.nan, s)
+        self.tl = tl.reshape(L.shape)
+        self.ts = ts.reshape(L.shape)
+        self.target_shape = (target_model.n_lines, target_model.camera.channel(target_channel).detectors)
+
+    def __call__(self, lines, samples):
+        """Target (lines, samples) of reference (lines, samples), arrays of any shape."""
+        from .patches import bicubic
+        r = (np.asarray(lines, float) - self.node_lines[0]) / self.line_step
+        c = (np.asarray(samples, float) - self.node_samples[0]) / self.sample_step
+        return bicubic(self.tl, r, c), bicubic(self.ts, r, c)
+
+    def exact(self, lines, samples):
+        """Target (lines, samples) of reference pixels computed rigorously (ray to the
+        surface, `ground_to_image` by Newton from the interpolated map); for the LSM
+        windows, where the terrain's fine relief (DEM grid kinks) must be followed."""
+        lines, samples = np.broadcast_arrays(np.asarray(lines, float), np.asarray(samples, float))
+        shp = lines.shape
+        l, s = lines.ravel(), samples.ravel()
+        gl, _ = self(l, s)
+        X, hit = ground_of_pixels(self.ref_model, self.ref_channel, l, s, self.surface)
+        out_l = np.full(l.size, np.nan)
+        out_s = np.full(l.size, np.nan)
+        k = np.flatnonzero(hit & np.isfinite(gl))
+        if k.size:
+            tl, ts, f = ground_to_image(self.target_model, self.target_channel, X[k], line_guess=gl[k],
+                                        search=False, tol_lines=1e-6)
+            bad = (f & ~1) != 0
+            out_l[k] = np.where(bad, np.nan, tl)
+            out_s[k] = np.where(bad, np.nan, ts)
+        return out_l.reshape(shp), out_s.reshape(shp)
+
+    def jacobian(self, lines, samples, d=1.0):
+        """Local affine map (N,2,2) d(target)/d(reference) by central differences."""
+        lines, samples = np.asarray(lines, float), np.asarray(samples, float)
+        a = self(lines + d, samples)
+        b = self(lines - d, samples)
+        c = self(lines, samples + d)
+        e = self(lines, samples - d)
+        J = np.empty(lines.shape + (2, 2))
+        J[..., 0, 0] = (a[0] - b[0]) / (2 * d)
+        J[..., 1, 0] = (a[1] - b[1]) / (2 * d)
+        J[..., 0, 1] = (c[0] - e[0]) / (2 * d)
+        J[..., 1, 1] = (c[1] - e[1]) / (2 * d)
+        return J
+
+
+class CachedPoseModel:
+    """A PushbroomModel whose poses are interpolated linearly from a table every
+    ``step`` lines (default 0.25), for the many projections of the prediction.
+
+    The error of the linear interpolation is a dt^2/8 in position and w^2 dt^2/8 in
+    attitude over the table step dt: at 0.25 lines of the DPA (about 3 ms to 11 ms),
+    micrometres and 1e-7 rad for the simulator's motion -- far below a pixel. Lines
+    outside the table use the exact model. The boresight stays live (R_c^b applied to
+    the cached R_b^m), so `with_boresight` works on it.
+    """
+
+    def __init__(self, model, step=0.25, margin_lines=None):
+        self.model = model
+        self.camera = model.camera
+        self.line_times = model.line_times
+        self.n_lines = model.n_lines
+        self.frame = model.frame
+        self.name = model.name
+        self.boresight = np.asarray(model.boresight, float)
+        self.R_c_b = boresight_matrix(*self.boresight)
+        n = model.n_lines
+        margin = margin_lines if margin_lines is not None else max(50.0, 0.25 * n)
+        self.step = float(step)
+        self.l0 = -float(margin)
+        self.lines = np.arange(self.l0, n - 1 + margin + step, step)
+        t = model.line_times.time(self.lines)
+        R_b_m, s = model.body_attitude(t)
+        X0 = s.pos_m + R_b_m @ model.lever_arm_camera
+        if model.correction is not None:
+            X0 = X0 + model.correction.gps_correction(s.time)
+        self.X0 = X0
+        self.dX0 = np.diff(X0, axis=0)
+        self.R_b_m = R_b_m
+        self._table = (None, None, None)
+
+    def _R_table(self):
+        """R_c^m at the table's lines and its increments, for the current boresight."""
+        key = tuple(np.round(self.boresight, 15))
+        if self._table[0] != key:
+            R = self.R_b_m @ self.R_c_b
+            self._table = (key, R, np.diff(R, axis=0))
+        return self._table[1], self._table[2]
+
+    def pose(self, lines):
+        lines = np.atleast_1d(np.asarray(lines, float))
+        u = (lines - self.l0) / self.step
+        inside = (u >= 0) & (u <= len(self.lines) - 1)
+        i = np.clip(np.floor(np.where(inside, u, 0)).astype(np.int64), 0, len(self.lines) - 2)
+        f = (np.where(inside, u, 0) - i)
+        Rt, dR = self._R_table()
+        X0 = self.X0[i] + f[:, None] * self.dX0[i]
+        R = Rt[i] + f[:, None, None] * dR[i]
+        if not inside.all():
+            k = ~inside
+            X0e, Re = self.model.pose_at_time(self.line_times.time(lines[k]))
+            X0[k] = X0e
+            R[k] = Re @ self.model.R_c_b.T @ self.R_c_b
+        return X0, R
+
+    def rays_m(self, channel, lines, samples):
+        lines, samples = np.broadcast_arrays(np.atleast_1d(np.asarray(lines, float)),
+                                             np.atleast_1d(np.asarray(samples, float)))
+        X0, R = self.pose(lines)
+        d = np.einsum("nij,nj->ni", R, self.camera.ray_c(channel, samples))
+        return X0, d
+
+
+def intersect_surface(surface, origins, directions, iterations=8, tol_m=1e-4):
+    """Ray-surface intersection for the prediction: Newton iterations on
+    f(lambda) = Z0 + lambda dz - g(X0 + lambda dx, Y0 + lambda dy), started on the
+    surface's mean height, with `surface.intersect` (the robust marcher: first hit,
+    occlusions) only for the rays where Newton does not converge or lands where the
+    terrain is steeper than the ray. Returns (X (N,3), ok (N,)).
+
+    Newton finds *a* hit near the start, which for the steep rays of a line camera
+    over rolling terrain is the first one; the grazing or occluded cases are left to
+    the marcher (the criterion: the ray must descend faster than the terrain,
+    |dz| > |grad g . (dx, dy)|).
+    """
+    if isinstance(surface, HorizontalPlane) or not hasattr(surface, "height_m"):
+        return surface.intersect(origins, directions)
+    O = np.atleast_2d(np.asarray(origins, float))
+    D = np.atleast_2d(np.asarray(directions, float))
+    u0 = 0.5 * (surface.u_min + surface.u_max)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = (u0 - O[:, 2]) / D[:, 2]
+    ok = np.isfinite(lam) & (lam > 0) & (D[:, 2] < 0)
+    slope_ok = np.ones(O.shape[0], bool)
+    f = np.full(O.shape[0], np.inf)
+    for _ in range(iterations):
+        p = O + lam[:, None] * D
+        g, ge, gn = _height_gradient(surface, p[:, 0], p[:, 1])
+        f = p[:, 2] - g
+        df = D[:, 2] - ge * D[:, 0] - gn * D[:, 1]
+        slope_ok = df < 0.5 * D[:, 2]          # the ray descends clearly faster than the terrain
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = lam - np.where(np.isfinite(f) & (df != 0), f / df, np.nan)
+    p = O + lam[:, None] * D
+    f = p[:, 2] - surface.height_m(p[:, 0], p[:, 1])
+    good = ok & np.isfinite(f) & (np.abs(f) < tol_m) & slope_ok & (lam > 0)
+    X = np.where(good[:, None], p, np.nan)
+    bad = np.flatnonzero(~good & np.isfinite(D).all(axis=1))
+    if bad.size:
+        Xb, okb = surface.intersect(O[bad], D[bad])
+        X[bad] = Xb
+        good[bad] = okb
+    return X, good
+
+
+def _height_gradient(surface, e, n):
+    """Bilinear height U and its gradient (dU/dE, dU/dN) of a TerrainSurface grid
+    (NaN outside), from one gather of the four cell corners."""
+    if not hasattr(surface, "grid"):
+        h = 0.5 * getattr(surface, "spacing", 10.0)
+        g = surface.height_m(e, n)
+        return (g, (surface.height_m(e + h, n) - surface.height_m(e - h, n)) / (2 * h),
+                (surface.height_m(e, n + h) - surface.height_m(e, n - h)) / (2 * h))
+    G = surface.grid
+    sp = surface.spacing
+    c = (np.asarray(e, float) - surface.e0) / sp
+    r = (np.asarray(n, float) - surface.n0) / sp
+    nr, nc = G.shape
+    inside = np.isfinite(r) & np.isfinite(c) & (r >= 0) & (r <= nr - 1) & (c >= 0) & (c <= nc - 1)
+    rr, cc = np.where(inside, r, 0.0), np.where(inside, c, 0.0)
+    r0 = np.minimum(np.floor(rr).astype(np.int64), nr - 2)
+    c0 = np.minimum(np.floor(cc).astype(np.int64), nc - 2)
+    fr, fc = rr - r0, cc - c0
+    z00, z01, z10, z11 = G[r0, c0], G[r0, c0 + 1], G[r0 + 1, c0], G[r0 + 1, c0 + 1]
+    z = z00 * (1 - fr) * (1 - fc) + z01 * (1 - fr) * fc + z10 * fr * (1 - fc) + z11 * fr * fc
+    dze = ((z01 - z00) * (1 - fr) + (z11 - z10) * fr) / sp
+    dzn = ((z10 - z00) * (1 - fc) + (z11 - z01) * fc) / sp
+    nan = np.nan
+    return np.where(inside, z, nan), np.where(inside, dze, nan), np.where(inside, dzn, nan)
+
+
+def ground_of_pixels(model, channel, lines, samples, surface):
+    """Ground points (N,3) m and ok (N,) of image points by `intersect_surface`."""
+    X0, d = model.rays_m(channel, lines, samples)
+    return intersect_surface(surface, X0, d)
+
+
+def refine_boresight(model, ref_channel, pixels, matches, surface, sigma_px=0.3,
+                     prior_sigma=np.radians(0.3), iterations=5, reject=3.0):
+    """Boresight correction (3,) rad of ``model`` that best predicts observed matches.
+
+    ``pixels`` (N,2) reference (line, sample); ``matches``: dict channel -> (ok (N,),
+    positions (N,2)) in the same strip. Minimizes sum |prediction - match|^2 / sigma_px^2
+    + |delta|^2 / prior_sigma^2 by Gauss-Newton with numerical derivatives; the
+    prediction goes through ``surface`` (a DEM makes the absolute misalignment
+    observable through the terrain's parallaxes; the prior keeps flat terrain
+    well-posed). Rejects residuals beyond ``reject`` times the robust spread and
+    iterates. The correction absorbs the strip's INS attitude offsets too (they act
+    like a boresight on a straight strip): it is for the prediction only.
+    Returns (delta (3,), rms_px before, rms_px after, n used).
+    """
+    pix = np.asarray(pixels, float)
+    obs = [(c, np.flatnonzero(ok), pos) for c, (ok, pos) in matches.items() if np.any(ok)]
+    if not obs:
+        return np.zeros(3), np.nan, np.nan, 0
+    delta = np.zeros(3)
+
+    def residuals(d):
+        m = with_boresight(model, model.boresight + d)
+        out = []
+        for c, k, pos in obs:
+            X, hit = ground_of_pixels(m, ref_channel, pix[k, 0], pix[k, 1], surface)
+            l, s, f = ground_to_image(m, c, X, line_guess=pos[k, 0], search=False)
+            r = np.column_stack([l, s]) - pos[k]
+            r[~hit | ((f & ~1) != 0)] = np.nan
+            out.append(r.ravel())
+        return np.concatenate(out)
+
+    r = residuals(delta)
+    use = np.isfinite(r)
+    rms0 = float(np.sqrt(np.mean(r[use] ** 2)))
+    h = 1e-5
+    for _ in range(iterations):
+        J = np.column_stack([(residuals(delta + h * np.eye(3)[i]) - r) / h for i in range(3)])
+        use = np.isfinite(r) & np.isfinite(J).all(axis=1)
+        spread = 1.4826 * np.median(np.abs(r[use] - np.median(r[use]))) if use.any() else 0.0
+        use &= np.abs(r - np.median(r[use])) <= max(reject * spread, 0.5)
+        N = J[use].T @ J[use] / sigma_px ** 2 + np.eye(3) / prior_sigma ** 2
+        g = J[use].T @ r[use] / sigma_px ** 2 + delta / prior_sigma ** 2
+        step = -np.linalg.solve(N, g)
+        delta = delta + step
+        r = residuals(delta)
+        if np.max(np.abs(step)) < 1e-7:
+            break
+    ok = np.isfinite(r)
+    return delta, rms0, float(np.sqrt(np.mean(r[ok & use] ** 2))) if (ok & use).any() else np.nan, int((ok & use).sum())

@@ -1,0 +1,311 @@
+"""Signalized points: find and centroid the white plates of control/check points in
+every channel (the automatic part of the control point measurement, paper section 3.2
+and 3.3: "white PVC plates or paintings with the size of 1 x 1 m^2").
+
+For each target with approximate ground coordinates (m frame) and each channel:
+
+1. prediction by direct georeferencing (`projection.ground_to_image`), visibility
+   (outside / hidden flags) and the local map ground (E, N) -> image (line, sample)
+   (finite differences), which gives the plate's shape in the original strip
+   (a parallelogram under the aircraft motion);
+2. a synthetic plate image: the fraction of each pixel's footprint inside the square
+   (|dE|, |dN| <= s/2, supersampled n x n), blurred by the optics PSF (Gaussian);
+3. search by NCC of the synthetic plate over a window sized from the a priori
+   uncertainty (boresight sigma, target position sigma), the plate must be brighter
+   than its surroundings;
+4. sub-pixel centre: the intensity-weighted centroid of the upper half of the plate's
+   contrast in a window re-centred on the detection, then (``method="model"``) LSM of
+   the plate rendered rigorously with the sensor model at its predicted place
+   (`render_plate`): the pushbroom image of a plate a few lines long is not an affine
+   image of the square when the attitude changes between its lines, so the centroid
+   of the blob is not the image of the centre; the rendered model has the same
+   distortion.
+
+The results are `source=auto` measurements for the operator to confirm.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..io.measurements_io import Measurements
+from ..projection import OK, ground_to_image
+from .lsm import lsm
+from .ncc import ncc_match
+from .patches import crop
+from .prediction import with_boresight
+
+
+@dataclass
+class TargetSettings:
+    """``plate_size_m``: side of the square plates; ``psf_sigma_px``: optics PSF;
+    ``position_sigma_m``: a priori sigma of the approximate target coordinates;
+    ``boresight_sigma_deg``; ``ncc_min``: NCC of the synthetic plate; ``sigma_max``
+    px; ``sigma_px``: floor of the written sigma; ``min_contrast``: DN above the
+    background; ``method``: "model" (LSM of the plate rendered with the sensor model,
+    `fit_rendered_plate`, after the centroid) or "centroid"; ``render_sub``:
+    sub-pixel rays per axis of that rendering."""
+
+    plate_size_m: float = 1.0
+    psf_sigma_px: float = 0.6
+    position_sigma_m: float = 1.0
+    boresight_sigma_deg: float = 0.3
+    radius_factor: float = 3.0
+    ncc_min: float = 0.2
+    sigma_max: float = 0.3
+    sigma_px: float = 0.1
+    supersampling: int = 8
+    min_contrast: float = 20.0
+    method: str = "model"
+    render_sub: int = 4
+    weight_ring_px: int = 1
+
+
+def plate_template(jacobian, size_m, half, psf_sigma_px, n_sub=8, offset=(0.0, 0.0)):
+    """Synthetic plate image (2 half + 1)^2, 0 background, 1 plate, centred at pixel
+    (half, half) + ``offset`` (line, sample). ``jacobian`` (2,2): d(line, sample) /
+    d(E, N) px per m at the plate."""
+    Ji = np.linalg.inv(np.asarray(jacobian, float))
+    o = (np.arange(n_sub) + 0.5) / n_sub - 0.5
+    n = 2 * half + 1
+    g = np.arange(n) - half
+    L = (g[:, None, None, None] + o[None, None, :, None]) - offset[0]
+    S = (g[None, :, None, None] + o[None, None, None, :]) - offset[1]
+    L, S = np.broadcast_arrays(L, S)
+    e = Ji[0, 0] * L + Ji[0, 1] * S
+    nn = Ji[1, 0] * L + Ji[1, 1] * S
+    inside = (np.abs(e) <= size_m / 2) & (np.abs(nn) <= size_m / 2)
+    t = inside.mean(axis=(2, 3)).astype(np.float32)
+    if psf_sigma_px > 0:
+        t = cv2.GaussianBlur(t, (0, 0), psf_sigma_px, borderType=cv2.BORDER_CONSTANT)
+    return t
+
+
+def render_plate(model, channel, X_centre, size_m, centre_px, half, psf_sigma_px, surface, n_sub=4):
+    """Synthetic plate image (2 half + 1)^2 around the integer pixel ``centre_px``
+    rendered with the sensor model: every sub-pixel ray (n_sub x n_sub per pixel) is
+    intersected with ``surface`` and tested against the square |dE|, |dN| <= s/2
+    around ``X_centre`` (m frame); then the PSF. Unlike `plate_template` (the local
+    affine map) this follows the attitude changes between the plate's few scan lines."""
+    from .prediction import ground_of_pixels
+    o = (np.arange(n_sub) + 0.5) / n_sub - 0.5
+    g = np.arange(-half, half + 1)
+    L = centre_px[0] + g[:, None, None, None] + o[None, None, :, None]
+    S = centre_px[1] + g[None, :, None, None] + o[None, None, None, :]
+    L, S = np.broadcast_arrays(L, S)
+    X, ok = ground_of_pixels(model, channel, L.ravel(), S.ravel(), surface)
+    inside = ok & (np.abs(X[:, 0] - X_centre[0]) <= size_m / 2) & (np.abs(X[:, 1] - X_centre[1]) <= size_m / 2)
+    t = inside.reshape(L.shape).mean(axis=(2, 3)).astype(np.float32)
+    if psf_sigma_px > 0:
+        t = cv2.GaussianBlur(t, (0, 0), psf_sigma_px, borderType=cv2.BORDER_CONSTANT)
+    return t
+
+
+def fit_rendered_plate(image, model, channel, X_centre, predicted, detected, jacobian, st, surface,
+                       template=None):
+    """Plate centre (2,), sigma (2,), ok by LSM (shift + radiometry) of the plate
+    rendered with the model at its predicted place: the LSM shift moves the prediction
+    onto the plate in the image."""
+    J = np.asarray(jacobian, float)
+    ext = np.abs(J).sum(axis=1) * st.plate_size_m / 2
+    half = int(np.ceil(ext.max() + 3 * st.psf_sigma_px + 2))
+    q = np.round(predicted)
+    tmpl = template if template is not None else render_plate(
+        model, channel, X_centre, st.plate_size_m, q, half, st.psf_sigma_px, _local_surface(surface, X_centre),
+        st.render_sub)
+    if not tmpl.max() > 0.5:
+        return np.full(2, np.nan), np.full(2, np.nan), False
+    # template pixel x shows the model's plate at q + x; the image shows it at q + x + t
+    shift0 = np.asarray(detected, float) - np.asarray(predicted, float)
+    o = np.arange(-half, half + 1, dtype=float)
+    dl, ds = np.meshgrid(o, o, indexing="ij")
+    from .lsm import lsm_mapped
+    # weights: the plate and a ring of ``weight_ring_px`` around it; the texture
+    # farther out only adds noise to a fit of a flat background
+    wmask = cv2.dilate((tmpl > 0.05).astype(np.uint8), np.ones((2 * st.weight_ring_px + 1,) * 2, np.uint8))
+    res = lsm_mapped(tmpl[None], image, (q[0] + dl)[None], (q[1] + ds)[None], shift=shift0[None],
+                     affine=False, max_shift_px=1.5, weights=wmask.astype(float) if st.weight_ring_px >= 0 else None)
+    t = res.position[0] - q
+    pos = np.asarray(predicted, float) + t
+    return pos, res.sigma[0], bool(res.ok[0])
+
+
+def _local_surface(surface, X_centre):
+    """``surface`` moved vertically to pass through the target point: its given height
+    is better than the DEM's there, and a height error would displace the rendered
+    plate along the parallax direction."""
+    if hasattr(surface, "height_m"):
+        from .prediction import OffsetSurface
+        h = float(np.asarray(surface.height_m(np.atleast_1d(X_centre[0]), np.atleast_1d(X_centre[1])))[0])
+        if np.isfinite(h):
+            return OffsetSurface(surface, float(X_centre[2]) - h)
+    return surface
+
+
+def model_plate(image, model, channel, X_centre, predicted, jacobian, radius, st, surface):
+    """Detection and centre of a plate with the plate rendered by the sensor model
+    (`render_plate`) as the template: NCC over the search window, then LSM (shift and
+    radiometry, `fit_rendered_plate`). Returns (position, sigma, ok, info)."""
+    J = np.asarray(jacobian, float)
+    ext = np.abs(J).sum(axis=1) * st.plate_size_m / 2
+    half = int(np.ceil(ext.max() + 3 * st.psf_sigma_px + 2))
+    nan2 = np.full(2, np.nan)
+    info = {"peak": np.nan, "contrast": np.nan}
+    q = np.round(predicted)
+    R = int(np.ceil(radius))
+    win = crop(image, q, half + R)
+    if win is None:
+        return nan2, nan2, False, info
+    surf = _local_surface(surface, X_centre)
+    tmpl = render_plate(model, channel, X_centre, st.plate_size_m, q, half, st.psf_sigma_px, surf, st.render_sub)
+    if not tmpl.max() > 0.5:
+        return nan2, nan2, False, info
+    r = ncc_match(tmpl, win, exclusion=half)
+    info["peak"] = r.peak
+    if not r.ok or r.peak < st.ncc_min:
+        return nan2, nan2, False, info
+    detected = np.asarray(predicted, float) + r.offset
+    cw = crop(image, np.round(detected), half)
+    info["contrast"] = float(cw.max() - np.median(cw)) if cw is not None else np.nan
+    pos, sig, ok = fit_rendered_plate(image, model, channel, X_centre, predicted, detected, J, st, surf,
+                                      template=tmpl)
+    ok = (ok and info["contrast"] >= st.min_contrast and np.hypot(*(pos - detected)) <= 1.0
+          and np.nanmax(sig) <= st.sigma_max)
+    return pos, sig, bool(ok), info
+
+
+def weighted_centroid(window):
+    """Centroid (dl, ds) from the window centre of the upper half of the contrast."""
+    w = np.asarray(window, float)
+    bg, peak = np.median(w), w.max()
+    wt = np.maximum(w - bg - 0.5 * (peak - bg), 0.0)
+    h = w.shape[0] // 2
+    o = np.arange(w.shape[0]) - h
+    tot = wt.sum()
+    if tot <= 0:
+        return np.array([np.nan, np.nan])
+    return np.array([wt.sum(axis=1) @ o / tot, wt.sum(axis=0) @ o / tot])
+
+
+def centroid_plate(image, predicted, jacobian, radius, st: TargetSettings):
+    """(position (2,), sigma (2,), ok, info) of the plate near ``predicted``.
+
+    ``jacobian``: d(line, sample)/d(E, N); ``radius``: search radius px. Detection by
+    NCC of the synthetic plate, then the weighted centroid in a window re-centred on
+    it (twice). The centroid beats LSM of the synthetic plate on textured ground in
+    the tests (0.06 against 0.12 px RMS): its weights keep only the upper half of the
+    plate's contrast, where LSM also fits the texture around a small plate.
+    ``info['lsm']`` keeps the LSM centre for comparison.
+    """
+    J = np.asarray(jacobian, float)
+    ext = np.abs(J).sum(axis=1) * st.plate_size_m / 2           # half extent in px
+    half_t = int(np.ceil(ext.max() + 3 * st.psf_sigma_px + 2))
+    info = {"peak": np.nan, "contrast": np.nan}
+    nan2 = np.full(2, np.nan)
+    R = int(np.ceil(radius))
+    win = crop(image, predicted, half_t + R)
+    if win is None:
+        return nan2, nan2, False, info
+    tmpl = plate_template(J, st.plate_size_m, half_t, st.psf_sigma_px, st.supersampling)
+    r = ncc_match(tmpl, win, exclusion=half_t)
+    info["peak"] = r.peak
+    if not r.ok or r.peak < st.ncc_min:
+        return nan2, nan2, False, info
+    pos = np.round(predicted) + r.offset
+    for _ in range(2):
+        q = np.round(pos)
+        cw = crop(image, q, half_t)
+        if cw is None:
+            return nan2, nan2, False, info
+        pos = q + weighted_centroid(cw)
+        if not np.isfinite(pos).all():
+            return nan2, nan2, False, info
+    bg, top = float(np.median(cw)), float(cw.max())
+    info["contrast"] = top - bg
+    # precision of the centroid under white noise of the window's noise level
+    wt = np.maximum(cw - bg - 0.5 * (top - bg), 0.0)
+    o = np.arange(cw.shape[0]) - half_t
+    from .interest_points import estimate_noise
+    sn = estimate_noise(cw)
+    tot = wt.sum()
+    sel = wt > 0
+    d = pos - q
+    sig = np.array([np.sqrt(np.sum(((o[:, None] - d[0]) ** 2) * sel)),
+                    np.sqrt(np.sum(((o[None, :] - d[1]) ** 2) * sel))]) * sn / max(tot, 1e-9)
+    res = lsm(tmpl[None], image, pos[None], np.eye(2)[None], affine=False, max_shift_px=1.5)
+    info["lsm"] = res.position[0] if res.ok[0] else nan2
+    ok = (info["contrast"] >= st.min_contrast and np.hypot(*(pos - (np.round(predicted) + r.offset))) <= 1.5
+          and np.nanmax(sig) <= st.sigma_max)
+    return pos, sig, bool(ok), info
+
+
+def _plane_at(X):
+    from ..terrain import HorizontalPlane
+    return HorizontalPlane(float(X[2]))
+
+
+def ground_jacobian(model, channel, X, lines, d=0.5):
+    """d(line, sample)/d(E, N) (N,2,2) px per m at ground points X (N,3)."""
+    cols = []
+    base = ground_to_image(model, channel, X, line_guess=lines, search=False)
+    for k in (0, 1):
+        Xd = X.copy()
+        Xd[:, k] += d
+        l, s, _ = ground_to_image(model, channel, Xd, line_guess=lines, search=False)
+        cols.append(np.column_stack([l - base[0], s - base[1]]) / d)
+    return np.stack(cols, axis=-1)
+
+
+def detect_targets(models, images, ids, X_m, settings: TargetSettings | None = None, surface=None,
+                   channels=None, canceled=None, progress=None):
+    """Find the plates of targets ``ids`` at approximate m-frame points ``X_m`` (N,3)
+    in every channel of every strip model. ``images``: callable (strip, channel) ->
+    array. Returns (Measurements with source=auto, list of per-detection dicts)."""
+    st = settings or TargetSettings()
+    X_m = np.atleast_2d(np.asarray(X_m, float))
+    ids = np.asarray(ids, object)
+    bs = np.radians(st.boresight_sigma_deg)
+    rows, report = [], []
+    jobs = [(s, c) for s, m in models.items() for c in m.camera.channel_names
+            if channels is None or c in channels]
+    for j, (s, c) in enumerate(jobs):
+        if canceled is not None and canceled():
+            from .tiepoints import Canceled
+            raise Canceled()
+        model = models[s]
+        l, smp, fl = ground_to_image(model, c, X_m, surface=surface)
+        vis = np.flatnonzero(fl == OK)
+        if not vis.size:
+            continue
+        J = ground_jacobian(model, c, X_m[vis], l[vis])
+        # a priori radius: boresight sigma (each axis) and target position sigma
+        var = np.zeros(vis.size)
+        for ax in range(3):
+            b = model.boresight.copy()
+            b[ax] += bs
+            lb, sb, _ = ground_to_image(with_boresight(model, b), c, X_m[vis], line_guess=l[vis], search=False)
+            var += (lb - l[vis]) ** 2 + (sb - smp[vis]) ** 2
+        var += (st.position_sigma_m ** 2) * np.sum(J ** 2, axis=(1, 2))
+        radius = st.radius_factor * np.sqrt(var) + 2.0
+        img = images(s, c)
+        for n, i in enumerate(vis):
+            pred = np.array([l[i], smp[i]])
+            if st.method == "model":
+                pos, sig, ok, info = model_plate(img, model, c, X_m[i], pred, J[n], radius[n], st,
+                                                 surface if surface is not None else _plane_at(X_m[i]))
+            else:
+                pos, sig, ok, info = centroid_plate(img, pred, J[n], radius[n], st)
+            report.append({"id": ids[i], "strip": s, "channel": c, "predicted": (l[i], smp[i]),
+                           "position": pos, "sigma": sig, "ok": ok, **info})
+            if ok:
+                rows.append((ids[i], s, c, pos[0], pos[1], max(st.sigma_px, float(np.max(sig)))))
+        if progress is not None:
+            progress((j + 1) / len(jobs))
+    if not rows:
+        return Measurements.empty(), report
+    r = list(zip(*rows))
+    return Measurements(np.array(r[0], object), np.array(r[1], object), np.array(r[2], object),
+                        np.asarray(r[3], float), np.asarray(r[4], float), np.asarray(r[5], float),
+                        np.full(len(rows), "auto", object)), report

@@ -1,0 +1,430 @@
+"""Automatic tie points of a mission (reference paper, section 3.2): the driver.
+
+For every selected strip S, Förstner points on a grid of cells of its reference
+channel (nadir) are projected to the ground with the a priori model (direct
+georeferencing) and predicted in every other selected channel of S and of the other
+strips (`prediction`). Each (S, target) pair is matched in two passes:
+
+1. the strongest points (``coarse_points``) with the full a priori search radius
+   (boresight sigma, height sigma); their offsets from the prediction show the
+   systematic error of the a priori model (boresight, INS offsets, terrain);
+2. all points, with the prediction corrected by the median offset of the nearest
+   pass-1 matches (in the reference image) and a radius from their spread.
+
+Every match is NCC + LSM (`matcher`), then back-matched; forward/backward pairs of one
+strip are checked by closure (`consistency`). A tie point keeps the reference
+observation and its accepted matches when it has at least ``min_rays`` rays.
+Measurement ids are ``<prefix><6 digits>``, unique in the mission; ``source=tie``.
+Cells where nothing could be matched are reported (`coverage`) instead of being
+filled with weak matches.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..io.measurements_io import Measurements
+from ..io.image_io import read_image
+from ..sensor_model import PushbroomModel
+from ..terrain import Dem, HorizontalPlane, TerrainSurface
+from ..trajectory import TrajectoryInterpolator
+from .consistency import back_match, closure
+from .interest_points import grid_interest_points
+from .matcher import REASONS, MatchSettings, match_batch, templates_at
+from .prediction import CachedPoseModel, ChannelMap, ground_of_pixels, refine_boresight, search_radius, with_boresight
+
+# coverage cell states
+NO_TEXTURE, NOT_MATCHED, TWO_RAYS, MULTI_RAY = 0, 1, 2, 3
+
+
+class Canceled(Exception):
+    """Raised when the caller's ``canceled()`` returns True."""
+
+
+@dataclass
+class TiePointSettings:
+    """``cell``: grid cell size (px) of the reference channel, one point per cell
+    (``per_cell``); ``reference_channel``; ``strips`` / ``channels``: selections
+    (None = all); ``boresight_sigma_deg`` and ``height_sigma_m``: a priori
+    uncertainty for the pass-1 search radius; ``back_tol_px``, ``closure_tol_px``;
+    ``min_rays``; ``sigma_floor_px``: lowest sigma_px written; ``coarse_points``:
+    points in pass 1; ``min_radius_px`` / ``max_radius_px``: bounds of the search
+    radius; ``map_line_step`` / ``map_sample_step``: node spacing of the prediction
+    maps (`prediction.ChannelMap`); ``refine_boresight``: correct the prediction's
+    boresight per strip from pass-1 matches first (then the search radius uses
+    ``refined_sigma_deg``); ``id_prefix``, ``first_id``."""
+
+    cell: int = 96
+    per_cell: int = 1
+    reference_channel: str = "nadir"
+    strips: list | None = None
+    channels: list | None = None
+    match: MatchSettings = field(default_factory=MatchSettings)
+    boresight_sigma_deg: float = 0.3
+    height_sigma_m: float = 30.0
+    back_tol_px: float = 0.3
+    closure_tol_px: float = 0.5
+    min_rays: int = 2
+    sigma_floor_px: float = 0.05
+    coarse_points: int = 200
+    min_radius_px: float = 3.0
+    max_radius_px: float = 60.0
+    map_line_step: float = 2.0
+    map_sample_step: float = 16.0
+    refine_boresight: bool = True
+    refined_sigma_deg: float = 0.05
+    smooth_px: float = 0.0
+    id_prefix: str = "T"
+    first_id: int = 1
+
+
+@dataclass
+class TiePoints:
+    """Result: ``measurements`` (source=tie); per tie point ``ids``, ``ground_m``
+    (approximate, from the prediction), ``rays``, ``strip`` (reference strip);
+    ``coverage``: strip -> cell-state array (NO_TEXTURE .. MULTI_RAY), ``cell`` px;
+    ``stats``: counts and rejection reasons per (strip, target); ``models``: the
+    strip models used for the prediction (boresight refined, `refine_boresight`)."""
+
+    measurements: Measurements
+    ids: np.ndarray
+    ground_m: np.ndarray
+    rays: np.ndarray
+    strip: np.ndarray
+    coverage: dict
+    cell: int
+    stats: dict
+    models: dict = field(default_factory=dict)
+
+
+def mission_models(mission, calibration=None, trajectories=None) -> dict:
+    """PushbroomModel of every strip: the strip's trajectory (or ``trajectories[name]``
+    e.g. from mechanization), its a priori lever arms and boresight (strip.json), or
+    those of ``calibration`` (a Calibration: boresight, lever arms, per-strip INS/GPS
+    corrections, interior orientation)."""
+    frame = mission.frame()
+    models = {}
+    for s in mission.strips:
+        traj = (trajectories or {}).get(s.name) or mission.trajectory(s.name)
+        if traj is None:
+            raise ValueError(f"strip {s.name}: no trajectory (only raw IMU/GPS); run "
+                             "threeline:mechanize and pass its trajectories")
+        cam = s.camera
+        bore, la_c, la_g, corr = s.boresight, s.lever_arm_camera, s.lever_arm_gps, None
+        if calibration is not None:
+            bore, la_c, la_g = calibration.boresight, calibration.lever_arm_camera, calibration.lever_arm_gps
+            corr = calibration.strips.get(s.name)
+            if calibration.camera:
+                cam = cam.with_interior(calibration.camera.get("focal_length_mm"),
+                                        calibration.camera.get("principal_point_mm"))
+        n_lines = s.line_times.n_lines
+        models[s.name] = PushbroomModel(cam, s.line_times, TrajectoryInterpolator(traj, frame),
+                                        la_c, la_g, bore, corr, n_lines=n_lines, name=s.name)
+    return models
+
+
+def prediction_surface(mission, dem=None, height=None):
+    """The surface for the prediction: a DEM (path or Dem) resampled to the m frame,
+    else the horizontal plane (m frame) at the ellipsoidal ``height`` (m) taken at the
+    mission origin, else at the mean U of the mission's ground points."""
+    if dem is not None:
+        d = dem if isinstance(dem, Dem) else Dem.open(dem)
+        return TerrainSurface(d, mission.frame())
+    if height is not None:
+        lat0, lon0, _ = mission.origin
+        return HorizontalPlane(float(np.atleast_2d(mission.frame().geodetic_to_m(lat0, lon0, float(height)))[0, 2]))
+    if height is None:
+        gp = mission.ground_points
+        if gp is None or len(gp.ids) == 0:
+            raise ValueError("tie points need a DEM, a mean terrain height or ground points "
+                             "to predict corresponding points")
+        height = float(np.mean(mission.mission_crs().crs_to_m(gp.xyz)[:, 2]))
+    return HorizontalPlane(height)
+
+
+def _pass1(ref_img, pix, w, T_ref, tgt_img, fmap, imap, rad, st):
+    """Pass 1: the strongest points with the full radius, back-matched. Returns
+    (indices into pix, positions) of the accepted matches."""
+    order = np.argsort(-w)[:st.coarse_points]
+    r1 = match_batch(ref_img, pix[order], tgt_img, fmap, 0.0, rad[order], st.match, templates=T_ref[order])
+    b1, _ = back_match(ref_img, pix[order], tgt_img, r1, imap, rad[order], st.match, st.back_tol_px)
+    return order[b1], r1.position[b1]
+
+
+def _refined_model(mission, S, channels, model, surface, st, images, log):
+    """The strip's model with its boresight corrected from pass-1 matches of the
+    reference channel in the other channels of the strip (`prediction.refine_boresight`),
+    so that the prediction maps follow the DEM at the right place."""
+    ref_img = _load(mission, S, st.reference_channel, images, st.smooth_px)
+    m = st.match.half + 3
+    ip = grid_interest_points(ref_img, cell=st.cell, per_cell=st.per_cell, margin=m)
+    pix = ip.pixel
+    T_ref = templates_at(ref_img, pix, st.match.half)
+    X, hit = ground_of_pixels(model, st.reference_channel, pix[:, 0].astype(float), pix[:, 1].astype(float), surface)
+    matches = {}
+    bs = np.radians(st.boresight_sigma_deg)
+    for c in channels:
+        if c == st.reference_channel:
+            continue
+        tgt_img = _load(mission, S, c, images, st.smooth_px)
+        fmap = ChannelMap(model, st.reference_channel, model, c, surface, ref_img.shape, 4.0, 32.0)
+        imap = ChannelMap(model, c, model, st.reference_channel, surface, tgt_img.shape, 4.0, 32.0)
+        pl, ps = fmap(pix[:, 0].astype(float), pix[:, 1].astype(float))
+        Ht, Wt = tgt_img.shape
+        k = np.flatnonzero(np.isfinite(pl) & np.isfinite(ps) & hit & (pl >= m) & (pl <= Ht - 1 - m)
+                           & (ps >= m) & (ps <= Wt - 1 - m))
+        if not k.size:
+            continue
+        rad = search_radius(model, st.reference_channel, pix[k, 0].astype(float), pix[k, 1].astype(float),
+                            model, c, surface, np.column_stack([pl[k], ps[k]]), boresight_sigma=bs,
+                            height_sigma=st.height_sigma_m, minimum=st.min_radius_px)
+        rad = np.minimum(rad, st.max_radius_px)
+        idx, pos = _pass1(ref_img, pix[k], ip.w[k], T_ref[k], tgt_img, fmap, imap, rad, st)
+        ok = np.zeros(len(pix), bool)
+        P = np.full((len(pix), 2), np.nan)
+        ok[k[idx]] = True
+        P[k[idx]] = pos
+        matches[c] = (ok, P)
+    n = sum(int(v[0].sum()) for v in matches.values())
+    if n < 10:
+        log(f"{S}: too few pass-1 matches ({n}) to refine the boresight for the prediction")
+        return model
+    delta, rms0, rms1, used = refine_boresight(model, st.reference_channel, pix, matches, surface,
+                                               prior_sigma=bs)
+    log(f"{S}: prediction boresight correction {np.degrees(delta).round(4).tolist()} deg from {used} "
+        f"coordinates: prediction rms {rms0:.2f} -> {rms1:.2f} px")
+    return with_boresight(model, model.boresight + delta)
+
+
+def _load(mission, strip, channel, cache, smooth_px=0.0):
+    key = (strip, channel)
+    if key not in cache:
+        img = read_image(mission.strip(strip).images[channel])
+        if img.dtype != np.uint8:
+            img = img.astype(np.float32)
+        cache[key] = img
+    if smooth_px:
+        skey = (strip, channel, "smooth", smooth_px)
+        if skey not in cache:
+            import cv2
+            cache[skey] = cv2.GaussianBlur(cache[key].astype(np.float32), (0, 0), smooth_px)
+        return cache[skey]
+    return cache[key]
+
+
+def find_tie_points(mission, settings: TiePointSettings | None = None, surface=None, models=None,
+                    progress=None, canceled=None, images=None, log=None) -> TiePoints:
+    """Tie points of ``mission`` (a loaded Mission). ``surface`` from
+    `prediction_surface` (default: mean height of the ground points); ``models`` from
+    `mission_models`; ``progress(fraction)``, ``canceled()`` callbacks; ``images``: a
+    dict cache (strip, channel) -> array; ``log(text)``."""
+    st = settings or TiePointSettings()
+    models = models or mission_models(mission)
+    models = {k: (v if isinstance(v, CachedPoseModel) else CachedPoseModel(v)) for k, v in models.items()}
+    surface = surface or prediction_surface(mission)
+    images = {} if images is None else images
+    log = log or (lambda text: None)
+    strips = [s for s in mission.strip_names if st.strips is None or s in st.strips]
+    if not strips:
+        raise ValueError(f"no strip selected (mission strips: {', '.join(mission.strip_names)})")
+    chans = {s: [c for c in mission.strip(s).channel_names if st.channels is None or c in st.channels]
+             for s in strips}
+    jobs = [(S, T, c) for S in strips if st.reference_channel in chans[S]
+            for T in strips for c in chans[T] if not (T == S and c == st.reference_channel)]
+    if not jobs:
+        raise ValueError(f"no channel pairs to match: the reference channel "
+                         f"{st.reference_channel!r} must be selected with at least one other")
+    bs = np.radians(st.boresight_sigma_deg)
+    if st.refine_boresight:
+        for S in strips:
+            if st.reference_channel not in chans[S]:
+                continue
+            models[S] = _refined_model(mission, S, chans[S], models[S], surface, st, images, log)
+        bs = np.radians(st.refined_sigma_deg)
+    done = 0
+    rows = []          # (point index, strip, channel, line, sample, sigma)
+    ground, ref_strip, coverage, stats = [], [], {}, {}
+    n_points = 0
+    for S in strips:
+        if st.reference_channel not in chans[S]:
+            continue
+        ref_img = _load(mission, S, st.reference_channel, images, st.smooth_px)
+        m = st.match.half + 3
+        ip = grid_interest_points(ref_img, cell=st.cell, per_cell=st.per_cell, margin=m)
+        pix = ip.pixel
+        N = len(pix)
+        log(f"{S}: {N} interest points in {ip.cell_w.size} cells of {st.cell} px")
+        T_ref = templates_at(ref_img, pix, st.match.half)
+        model_S = models[S]
+        X, hit = ground_of_pixels(model_S, st.reference_channel, pix[:, 0].astype(float),
+                                  pix[:, 1].astype(float), surface)
+        accepted = {}   # (T, c) -> [ok (N,), position (N,2), sigma (N,)]
+        for (S_, T, c) in [j for j in jobs if j[0] == S]:
+            if canceled is not None and canceled():
+                raise Canceled()
+            t0 = time.time()
+            tgt_img = _load(mission, T, c, images, st.smooth_px)
+            model_T = models[T]
+            fmap = ChannelMap(model_S, st.reference_channel, model_T, c, surface, ref_img.shape,
+                              st.map_line_step, st.map_sample_step)
+            pl, ps = fmap(pix[:, 0].astype(float), pix[:, 1].astype(float))
+            pos_pred = np.column_stack([pl, ps])
+            Ht, Wt = tgt_img.shape
+            inside = (np.isfinite(pos_pred).all(axis=1) & (pl >= m) & (pl <= Ht - 1 - m)
+                      & (ps >= m) & (ps <= Wt - 1 - m) & hit)
+            k = np.flatnonzero(inside)
+            res_ok = np.zeros(N, bool)
+            res_pos = np.full((N, 2), np.nan)
+            res_sig = np.full(N, np.nan)
+            reasons = np.zeros(10, int)
+            if k.size:
+                imap = ChannelMap(model_T, c, model_S, st.reference_channel, surface, tgt_img.shape,
+                                  st.map_line_step, st.map_sample_step)
+                rad = search_radius(model_S, st.reference_channel, pix[k, 0].astype(float),
+                                    pix[k, 1].astype(float), model_T, c, surface, pos_pred[k],
+                                    boresight_sigma=bs, height_sigma=st.height_sigma_m,
+                                    minimum=st.min_radius_px)
+                rad = np.minimum(rad, st.max_radius_px)
+                # pass 1: strongest points, full radius
+                order = np.argsort(-ip.w[k])[:st.coarse_points]
+                r1 = match_batch(ref_img, pix[k[order]], tgt_img, fmap, 0.0, rad[order], st.match,
+                                 templates=T_ref[k[order]])
+                b1, _ = back_match(ref_img, pix[k[order]], tgt_img, r1, imap, rad[order], st.match,
+                                   st.back_tol_px)
+                good1 = order[b1]
+                radius2 = rad.copy()
+                corr = np.zeros((k.size, 2))
+                if good1.size >= 5:
+                    d1 = r1.position[b1] - pos_pred[k[good1]]
+                    tree = cKDTree(pix[k[good1]].astype(float))
+                    nn = min(7, good1.size)
+                    _, idx = tree.query(pix[k].astype(float), k=nn)
+                    dn = d1[idx.reshape(k.size, nn)]                    # (M, nn, 2)
+                    corr = np.median(dn, axis=1)
+                    spread = 1.4826 * np.median(np.abs(dn - corr[:, None, :]), axis=1).max(axis=1)
+                    radius2 = np.minimum(rad, np.maximum(st.min_radius_px, 4.0 * spread + 2.0))
+                r2 = match_batch(ref_img, pix[k], tgt_img, fmap, corr, radius2, st.match, templates=T_ref[k])
+                b2, _ = back_match(ref_img, pix[k], tgt_img, r2, imap, radius2, st.match, st.back_tol_px)
+                reasons += np.bincount(r2.reason, minlength=10)[:10]
+                reasons[8] += int(np.sum(r2.ok & ~b2))
+                okk = r2.ok & b2
+                res_ok[k] = okk
+                res_pos[k] = r2.position
+                with np.errstate(invalid="ignore"):
+                    res_sig[k] = np.nanmax(np.where(np.isfinite(r2.sigma), r2.sigma, -1.0), axis=1)
+            accepted[(T, c)] = [res_ok, res_pos, res_sig]
+            stats[f"{S}->{T}/{c}"] = {"predicted": int(k.size), "matched": int(res_ok.sum()),
+                                      "rejected": {REASONS[i]: int(v) for i, v in enumerate(reasons) if v and i},
+                                      "seconds": round(time.time() - t0, 2)}
+            log(f"{S} -> {T}/{c}: {int(res_ok.sum())} of {k.size} predicted points matched")
+            done += 1
+            if progress is not None:
+                progress(done / len(jobs))
+        # closure between every pair of non-reference channels of one strip
+        for T in strips:
+            cs = [c for c in chans[T] if (T, c) in accepted]
+            for i in range(len(cs)):
+                for j in range(i + 1, len(cs)):
+                    a, b = accepted[(T, cs[i])], accepted[(T, cs[j])]
+                    both = a[0] & b[0]
+                    if not both.any():
+                        continue
+                    img_a = _load(mission, T, cs[i], images, st.smooth_px)
+                    img_b = _load(mission, T, cs[j], images, st.smooth_px)
+                    mab = ChannelMap(models[T], cs[i], models[T], cs[j], surface, img_a.shape,
+                                     st.map_line_step, st.map_sample_step)
+                    passed, _ = closure(img_a, np.where(both[:, None], a[1], np.nan), img_b,
+                                        np.where(both[:, None], b[1], np.nan), mab, st.match,
+                                        st.closure_tol_px)
+                    fail = both & ~passed
+                    a[0] &= ~fail
+                    b[0] &= ~fail
+                    stats[f"{S}->{T}/{cs[i]}+{cs[j]}"] = {"closure_tested": int(both.sum()),
+                                                          "closure_failed": int(fail.sum())}
+        nray = 1 + sum(v[0].astype(int) for v in accepted.values()) if accepted else np.ones(N, int)
+        keep = np.flatnonzero(nray >= st.min_rays)
+        for kk, i in enumerate(keep):
+            pid = n_points + kk
+            rows.append((pid, S, st.reference_channel, float(pix[i, 0]), float(pix[i, 1]), st.sigma_floor_px))
+            for (T, c), v in accepted.items():
+                if v[0][i]:
+                    rows.append((pid, T, c, v[1][i, 0], v[1][i, 1], max(st.sigma_floor_px, float(v[2][i]))))
+        ground.append(X[keep])
+        ref_strip += [S] * keep.size
+        n_points += keep.size
+        cov = np.where(ip.cell_w > 0, NOT_MATCHED, NO_TEXTURE).astype(np.uint8)
+        if keep.size:
+            cr, cc = ip.cell[keep, 0], ip.cell[keep, 1]
+            cov[cr, cc] = np.maximum(cov[cr, cc], np.where(nray[keep] >= 3, MULTI_RAY, TWO_RAYS))
+        coverage[S] = cov
+    ids = np.array([f"{st.id_prefix}{st.first_id + i:06d}" for i in range(n_points)], object)
+    if rows:
+        r = list(zip(*rows))
+        pidx = np.asarray(r[0], int)
+        meas = Measurements(ids[pidx], np.array(r[1], object), np.array(r[2], object),
+                            np.asarray(r[3], float), np.asarray(r[4], float), np.asarray(r[5], float),
+                            np.full(len(pidx), "tie", object))
+        rays = np.bincount(pidx, minlength=n_points)
+    else:
+        meas, rays = Measurements.empty(), np.zeros(0, int)
+    g = np.concatenate(ground) if ground else np.zeros((0, 3))
+    return TiePoints(meas, ids, g, rays, np.array(ref_strip, object), coverage, st.cell, stats, models)
+
+
+def free_id_start(mission, prefix="T"):
+    """First number n such that ``<prefix><n:06d>`` and above clash with no id of the
+    mission's ground points or measurements."""
+    used = list(getattr(mission.ground_points, "ids", [])) + list(mission.measurements.ids)
+    nums = [int(u[len(prefix):]) for u in map(str, used) if u.startswith(prefix) and u[len(prefix):].isdigit()]
+    return max(nums, default=0) + 1
+
+
+def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=None, height=None,
+                  settings: TiePointSettings | None = None, signalized=True, target_settings=None,
+                  calibration=None, progress=None, canceled=None, log=None):
+    """The whole step behind ``threeline:tiepoints``: load the mission, find the tie
+    points, detect the signalized points (``signalized``: the mission's ground points
+    as approximate target coordinates), write measurements.csv (``source=tie`` and
+    ``auto``), the GeoPackage layer and the coverage maps. Returns a summary dict."""
+    from ..io.calibration_io import read_calibration
+    from ..io.mission_io import load_mission
+    from .output import coverage_summary, write_coverage, write_measurements_csv, write_tie_point_layer
+    from .targets import TargetSettings, detect_targets
+    log = log or (lambda text: None)
+    mission = load_mission(mission_path)
+    st = settings or TiePointSettings()
+    if st.first_id == 1:
+        st.first_id = free_id_start(mission, st.id_prefix)
+    cal = read_calibration(calibration) if calibration else None
+    models = mission_models(mission, calibration=cal)
+    surface = prediction_surface(mission, dem=dem, height=height)
+    images = {}
+    share = 0.85 if signalized else 1.0
+    res = find_tie_points(mission, st, surface=surface, models=models, images=images, log=log,
+                          canceled=canceled, progress=(lambda f: progress(share * f)) if progress else None)
+    auto = None
+    summary = {"tie_points": int(len(res.ids)), "observations": int(len(res.measurements)),
+               "rays": {str(k): int(v) for k, v in enumerate(np.bincount(res.rays)) if v},
+               "coverage": coverage_summary(res), "stats": res.stats}
+    if signalized and len(mission.ground_points.ids):
+        tst = target_settings or TargetSettings()
+        if st.refine_boresight:
+            tst.boresight_sigma_deg = st.refined_sigma_deg
+        X = mission.mission_crs().crs_to_m(mission.ground_points.xyz)
+        auto, report = detect_targets(res.models, lambda s, c: _load(mission, s, c, images), mission.ground_points.ids,
+                                      X, tst, surface=surface, channels=st.channels, canceled=canceled,
+                                      progress=(lambda f: progress(share + (1 - share) * f)) if progress else None)
+        summary["targets_searched"] = len(report)
+        summary["targets_found"] = int(len(auto))
+        log(f"signalized points: {len(auto)} of {len(report)} predicted plate images found")
+    write_measurements_csv(output_csv, res.measurements, auto,
+                           comments=[f"threeline:tiepoints of {mission.path}"])
+    summary["output"] = output_csv
+    if gpkg:
+        summary["gpkg"] = write_tie_point_layer(gpkg, res, mission)
+    if coverage_folder:
+        summary["coverage_files"] = write_coverage(coverage_folder, res)
+    return summary

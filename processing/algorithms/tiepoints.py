@@ -1,0 +1,162 @@
+"""threeline:tiepoints -- automatic tie points and signalized-point detection."""
+
+import os
+import traceback
+
+from qgis.core import (
+    QgsProcessingException,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterBoolean,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterFileDestination,
+    QgsProcessingParameterFolderDestination,
+    QgsProcessingParameterNumber,
+    QgsProcessingParameterRasterLayer,
+    QgsProcessingParameterString,
+    QgsProcessingParameterVectorDestination,
+)
+
+from .base import ThreeLineAlgorithm, write_json_atomic
+from .validate_mission import resolve_mission_path
+
+
+def _names(text):
+    """Comma-separated names -> list, or None for an empty text (= all)."""
+    items = [t.strip() for t in (text or "").split(",") if t.strip()]
+    return items or None
+
+
+class TiePointsAlgorithm(ThreeLineAlgorithm):
+    MISSION = "MISSION"
+    OUTPUT = "OUTPUT"
+    DENSITY = "DENSITY"
+    STRIPS = "STRIPS"
+    CHANNELS = "CHANNELS"
+    REFERENCE_CHANNEL = "REFERENCE_CHANNEL"
+    DEM = "DEM"
+    HEIGHT = "HEIGHT"
+    CALIBRATION = "CALIBRATION"
+    SIGNALIZED = "SIGNALIZED"
+    PLATE_SIZE = "PLATE_SIZE"
+    POINTS = "POINTS"
+    COVERAGE = "COVERAGE"
+    REPORT = "REPORT"
+    N_TIE_POINTS = "N_TIE_POINTS"
+    N_TARGETS = "N_TARGETS"
+
+    NAME = "tiepoints"
+    DISPLAY_NAME = "Automatic tie points"
+    GROUP = "Aerotriangulation"
+    GROUP_ID = "aerotriangulation"
+    HELP = (
+        "Automatic tie points between the forward, nadir and backward channels and "
+        "between overlapping strips (reference paper, section 3.2): Förstner points on "
+        "a regular grid of cells of the reference channel, predicted in every other "
+        "channel and strip by direct georeferencing (trajectory, a priori calibration, "
+        "DEM or mean height), normalized cross-correlation in patches resampled by the "
+        "predicted geometry, least-squares matching, back-matching and "
+        "forward-nadir-backward closure. Low-contrast areas are reported in a coverage "
+        "map rather than filled with weak matches.\n\n"
+        "MISSION: mission.json or its folder. OUTPUT: measurements.csv (SPEC) with "
+        "source=tie (ids T000001...) and, with SIGNALIZED, source=auto measurements of "
+        "the white plates of the mission's ground points, for the operator to confirm.\n"
+        "DENSITY: grid cell size in pixels (one tie point per cell). STRIPS / CHANNELS: "
+        "comma-separated selections (empty: all). DEM: optional terrain model for the "
+        "prediction; HEIGHT: mean terrain height (m, ellipsoidal) when there is no DEM "
+        "(default: the mean of the ground points). CALIBRATION: optional adjustment "
+        "output (calibration.json) to predict with instead of the a priori values.\n"
+        "POINTS: GeoPackage point layer of the tie points (approximate ground positions, "
+        "mission CRS). COVERAGE: folder for the coverage maps (GeoTIFF + PNG per strip)."
+    )
+
+    def initAlgorithm(self, config=None):  # noqa: N802
+        self.addParameter(QgsProcessingParameterFile(
+            self.MISSION, self.tr("Mission (mission.json or its folder)"),
+            behavior=QgsProcessingParameterFile.File))
+        self.addParameter(QgsProcessingParameterFileDestination(
+            self.OUTPUT, self.tr("Measurements (measurements.csv)"), fileFilter=self.tr("CSV files (*.csv)")))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.DENSITY, self.tr("Grid cell size (px, one tie point per cell)"),
+            type=QgsProcessingParameterNumber.Integer, defaultValue=96, minValue=16, maxValue=4096))
+        self.addParameter(QgsProcessingParameterString(
+            self.STRIPS, self.tr("Strips (comma-separated, empty = all)"), defaultValue="", optional=True))
+        self.addParameter(QgsProcessingParameterString(
+            self.CHANNELS, self.tr("Channels (comma-separated, empty = all)"), defaultValue="", optional=True))
+        self.addParameter(QgsProcessingParameterString(
+            self.REFERENCE_CHANNEL, self.tr("Reference channel"), defaultValue="nadir"))
+        self.addParameter(QgsProcessingParameterRasterLayer(
+            self.DEM, self.tr("DEM for the prediction"), optional=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.HEIGHT, self.tr("Mean terrain height without DEM (m, ellipsoidal)"),
+            type=QgsProcessingParameterNumber.Double, optional=True))
+        self.addParameter(QgsProcessingParameterFile(
+            self.CALIBRATION, self.tr("Calibration (adjustment output, optional)"),
+            behavior=QgsProcessingParameterFile.File, optional=True))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.SIGNALIZED, self.tr("Detect signalized points (white plates)"), defaultValue=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.PLATE_SIZE, self.tr("Plate size (m)"), type=QgsProcessingParameterNumber.Double,
+            defaultValue=1.0, minValue=0.01))
+        self.addParameter(QgsProcessingParameterVectorDestination(
+            self.POINTS, self.tr("Tie points (GeoPackage)"), optional=True, createByDefault=True))
+        self.addParameter(QgsProcessingParameterFolderDestination(
+            self.COVERAGE, self.tr("Coverage maps"), optional=True, createByDefault=True))
+        self.addParameter(QgsProcessingParameterFileDestination(
+            self.REPORT, self.tr("Summary (JSON)"), fileFilter=self.tr("JSON files (*.json)"),
+            optional=True, createByDefault=False))
+        self.addOutput(QgsProcessingOutputNumber(self.N_TIE_POINTS, self.tr("Number of tie points")))
+        self.addOutput(QgsProcessingOutputNumber(self.N_TARGETS, self.tr("Number of target measurements")))
+
+    def checkParameterValues(self, parameters, context):  # noqa: N802
+        mission = parameters.get(self.MISSION)
+        if isinstance(mission, str) and mission and not os.path.exists(mission):
+            return False, self.tr("MISSION: {} does not exist").format(mission)
+        if isinstance(mission, str) and os.path.isdir(mission):
+            resolved = resolve_mission_path(mission)
+            if resolved == mission:
+                return False, self.tr("MISSION: folder {} holds no mission.json").format(mission)
+            parameters = dict(parameters)
+            parameters[self.MISSION] = resolved
+        return super().checkParameterValues(parameters, context)
+
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.matching.targets import TargetSettings
+        from ...core.matching.tiepoints import Canceled, TiePointSettings, run_tiepoints
+
+        mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
+        output = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
+        dem_layer = self.parameterAsRasterLayer(parameters, self.DEM, context)
+        dem = dem_layer.source() if dem_layer is not None else None
+        height = parameters.get(self.HEIGHT)
+        height = None if height in (None, "") else self.parameterAsDouble(parameters, self.HEIGHT, context)
+        calibration = self.parameterAsFile(parameters, self.CALIBRATION, context) or None
+        points = self.parameterAsOutputLayer(parameters, self.POINTS, context) or None
+        coverage = self.parameterAsString(parameters, self.COVERAGE, context) or None
+        report = self.parameterAsFileOutput(parameters, self.REPORT, context) or None
+        settings = TiePointSettings(
+            cell=self.parameterAsInt(parameters, self.DENSITY, context),
+            reference_channel=self.parameterAsString(parameters, self.REFERENCE_CHANNEL, context) or "nadir",
+            strips=_names(self.parameterAsString(parameters, self.STRIPS, context)),
+            channels=_names(self.parameterAsString(parameters, self.CHANNELS, context)))
+        targets = TargetSettings(plate_size_m=self.parameterAsDouble(parameters, self.PLATE_SIZE, context))
+        if points and not points.lower().endswith(".gpkg"):
+            points = os.path.splitext(points.split("|")[0])[0] + ".gpkg"
+        feedback.pushInfo(self.tr("Tie points of {}").format(mission))
+        try:
+            summary = run_tiepoints(
+                mission, output, gpkg=points, coverage_folder=coverage, dem=dem, height=height,
+                settings=settings, signalized=self.parameterAsBool(parameters, self.SIGNALIZED, context),
+                target_settings=targets, calibration=calibration,
+                progress=lambda f: feedback.setProgress(100.0 * f),
+                canceled=feedback.isCanceled, log=feedback.pushInfo)
+        except Canceled:
+            raise QgsProcessingException(self.tr("Canceled"))
+        except (ValueError, OSError, KeyError) as exc:
+            feedback.pushDebugInfo(traceback.format_exc())
+            raise QgsProcessingException(str(exc))
+        for strip, cells in summary.get("coverage", {}).items():
+            feedback.pushInfo(self.tr("{}: coverage cells {}").format(strip, cells))
+        if report:
+            write_json_atomic(report, summary)
+        return {self.OUTPUT: output, self.POINTS: points, self.COVERAGE: coverage, self.REPORT: report,
+                self.N_TIE_POINTS: summary["tie_points"], self.N_TARGETS: summary.get("targets_found", 0)}

@@ -1,0 +1,161 @@
+"""Matching primitives on synthetic data with exactly known geometry: band-limited
+crops of the real NIR texture, warped analytically (tests/core/matching_synth.py)."""
+import numpy as np
+import pytest
+
+from threeline.core.matching.interest_points import estimate_noise, grid_interest_points
+from threeline.core.matching.lsm import lsm
+from threeline.core.matching.ncc import ncc_match
+from threeline.core.matching.patches import bicubic, extract_patches, warp_window
+from threeline.core.matching.targets import TargetSettings, centroid_plate, plate_template
+
+from matching_synth import BandLimited, load_texture, warped_pair
+
+
+@pytest.fixture(scope="module")
+def texture():
+    return load_texture()
+
+
+def test_bicubic_reproduces_quadratics_and_derivatives():
+    r, c = np.mgrid[0:40, 0:50].astype(float)
+    f = lambda r, c: 3.0 + 0.5 * r - 0.25 * c + 0.02 * r * r + 0.01 * r * c - 0.03 * c * c
+    img = f(r, c)
+    rng = np.random.default_rng(3)
+    rr, cc = rng.uniform(2, 37, 200), rng.uniform(2, 47, 200)
+    v, vr, vc = bicubic(img, rr, cc, derivatives=True)
+    np.testing.assert_allclose(v, f(rr, cc), atol=1e-9)
+    np.testing.assert_allclose(vr, 0.5 + 0.04 * rr + 0.01 * cc, atol=1e-9)
+    np.testing.assert_allclose(vc, -0.25 + 0.01 * rr - 0.06 * cc, atol=1e-9)
+    assert np.isnan(bicubic(img, [-0.5], [3.0])[0])
+
+
+def test_warp_window_geometry_on_a_ramp():
+    r, c = np.mgrid[0:200, 0:200].astype(np.float32)
+    img = (2.0 * r + 0.5 * c).astype(np.float32)
+    A = np.array([[1.1, 0.2], [-0.15, 0.9]])
+    centre = np.array([100.3, 97.6])
+    w = warp_window(img, centre, A, 8)
+    o = np.arange(-8, 9)
+    dl, ds = np.meshgrid(o, o, indexing="ij")
+    tl = centre[0] + A[0, 0] * dl + A[0, 1] * ds
+    ts = centre[1] + A[1, 0] * dl + A[1, 1] * ds
+    np.testing.assert_allclose(w, 2.0 * tl + 0.5 * ts, atol=0.2)  # cv2 float32 + 1/32 px map grid
+    p = extract_patches(img, centre[None], A[None], 8)[0]
+    np.testing.assert_allclose(p, 2.0 * tl + 0.5 * ts, atol=1e-4)
+    assert warp_window(img, (3.0, 100.0), A, 8) is None
+
+
+def _ncc_lsm(ref, tgt, half=10, search=8, affine0=np.eye(2)):
+    c = ref.shape[0] // 2
+    T = ref[c - half:c + half + 1, c - half:c + half + 1]
+    win = warp_window(tgt.astype(np.float32), (c, c), affine0, half + search)
+    r = ncc_match(T, win)
+    start = np.array([c, c]) + affine0 @ r.offset
+    return r, lsm(T[None], tgt, start[None], affine0[None])
+
+
+@pytest.mark.parametrize("noise,limit", [(0.0, 0.05), (2.0, 0.12)])
+def test_ncc_lsm_recover_affine_shift(texture, noise, limit):
+    rng = np.random.default_rng(7 if noise else 8)
+    errs, sig = [], []
+    for _ in range(12):
+        A = np.array([[1.0, 0.0], [0.0, 1.0]]) + rng.uniform(-0.06, 0.06, (2, 2))
+        shift = rng.uniform(-4, 4, 2)
+        ref, tgt, truth = warped_pair(rng, tile_size=72, half=24, affine=A, shift=shift, noise=noise,
+                                      texture=texture, gain=1.1, offset=-7.0)
+        r, res = _ncc_lsm(ref, tgt)
+        assert r.peak > 0.5 and res.ok[0]
+        errs.append(res.position[0] - truth["target_centre"])
+        sig.append(res.sigma[0])
+        np.testing.assert_allclose(res.affine[0], A, atol=0.05 + 0.02 * noise)
+        np.testing.assert_allclose(res.radiometry[0], [7.0 / 1.1, 1 / 1.1], rtol=0.2, atol=2.0)
+    rms = np.sqrt(np.mean(np.square(errs)))
+    assert rms < limit, rms
+    if noise:
+        # the LSM precision estimate has the right order of magnitude
+        assert 0.25 < np.mean(sig) / rms < 4.0
+
+
+def test_ncc_flags_repetitive_texture_as_ambiguous(texture):
+    r, c = np.mgrid[0:80, 0:80].astype(float)
+    stripes = 100 + 40 * np.sin(2 * np.pi * c / 7.0) + 0 * r
+    T = stripes[30:51, 30:51]
+    res = ncc_match(T, stripes[20:61, 20:61].astype(np.float32))
+    assert res.ratio > 0.95
+    rng = np.random.default_rng(1)
+    ref, tgt, truth = warped_pair(rng, tile_size=72, half=24, shift=(2.0, -3.0), texture=texture)
+    res = ncc_match(ref[14:35, 14:35], tgt[6:43, 6:43].astype(np.float32))
+    np.testing.assert_allclose(res.offset, [2.0, -3.0], atol=0.3)
+    assert res.ratio < 0.85
+
+
+def test_forstner_points_repeatable_and_cover_the_grid(texture):
+    tile = texture[500:756, 500:756]
+    bl = BandLimited(tile, 0.8)
+    o = np.arange(256.0)
+    L, S = np.meshgrid(o, o, indexing="ij")
+    rng = np.random.default_rng(2)
+    a = bl.sample(L, S) + rng.normal(0, 1.0, L.shape)
+    shift = np.array([0.3, -0.45])
+    b = bl.sample(L + shift[0], S + shift[1]) + rng.normal(0, 1.0, L.shape)
+    b[:, 200:] = b[:, 200:].mean()              # a featureless field
+    ia = grid_interest_points(a, cell=32, margin=8)
+    ib = grid_interest_points(b, cell=32, margin=8)
+    # every textured cell gets its point, the featureless cells none
+    assert np.all(ia.cell_w > 0)
+    assert np.all(ib.cell_w[:, 7] == 0) and np.all(ib.cell_w[:, :6] > 0)
+    assert np.all(ib.position[:, 1] < 200 + 3)
+    # the same features are found again after the sub-pixel shift
+    from scipy.spatial import cKDTree
+    sel = ia.position[:, 1] < 190
+    d, _ = cKDTree(ib.position).query(ia.position[sel] - shift)
+    assert np.mean(d < 0.5) > 0.75, np.mean(d < 0.5)
+    assert np.sqrt(np.mean(d[d < 0.5] ** 2)) < 0.3
+    assert abs(estimate_noise(rng.normal(50, 2.0, (200, 200))) - 2.0) < 0.1
+
+
+def _render_plate(rng, texture, J, centre, size_m, psf, noise, n=61, sub=16):
+    """Plate on texture, rendered independently of `plate_template`: supersampled
+    footprint on a fine grid, PSF blur on the fine grid, then area average."""
+    import cv2
+    r0, c0 = rng.integers(0, texture.shape[0] - n), rng.integers(0, texture.shape[1] - n)
+    bg = texture[r0:r0 + n, c0:c0 + n].astype(np.float32)
+    bg = cv2.GaussianBlur(bg, (0, 0), 0.8)
+    fine = (np.arange(n * sub) + 0.5) / sub - 0.5
+    L, S = np.meshgrid(fine - centre[0], fine - centre[1], indexing="ij")
+    Ji = np.linalg.inv(J)
+    e, nn = Ji[0, 0] * L + Ji[0, 1] * S, Ji[1, 0] * L + Ji[1, 1] * S
+    plate = ((np.abs(e) <= size_m / 2) & (np.abs(nn) <= size_m / 2)).astype(np.float32)
+    plate = cv2.GaussianBlur(plate, (0, 0), psf * sub)
+    cover = plate.reshape(n, sub, n, sub).mean(axis=(1, 3))
+    bgr = cv2.resize(bg, (n, n))
+    img = bgr * (1 - cover) + 245.0 * cover + rng.normal(0, noise, (n, n))
+    return np.clip(np.round(img), 0, 255)
+
+
+def test_plate_centroid_subpixel_on_texture(texture):
+    rng = np.random.default_rng(11)
+    st = TargetSettings(plate_size_m=1.0, psf_sigma_px=0.7)
+    errs, found = [], 0
+    for k in range(20):
+        gsd = rng.uniform(0.2, 0.3)
+        J = np.array([[0.0, -1.0], [1.0, 0.0]]) / gsd + rng.uniform(-0.4, 0.4, (2, 2))
+        centre = 30 + rng.uniform(-0.5, 0.5, 2)
+        img = _render_plate(rng, texture, J, centre, 1.0, 0.7, 1.5)
+        pred = centre + rng.uniform(-4, 4, 2)
+        pos, sig, ok, info = centroid_plate(img, pred, J, 6.0, st)
+        found += ok
+        if ok:
+            errs.append(pos - centre)
+    assert found == 20
+    assert np.sqrt(np.mean(np.square(errs))) < 0.1
+
+
+def test_plate_template_is_centred():
+    J = np.array([[0.3, -4.0], [4.2, 0.5]])
+    t = plate_template(J, 1.0, 8, 0.6, offset=(0.25, -0.4))
+    o = np.arange(17) - 8
+    w = t / t.sum()
+    assert abs(w.sum(axis=1) @ o - 0.25) < 0.02 and abs(w.sum(axis=0) @ o + 0.4) < 0.02
+    assert abs(t.sum() - abs(np.linalg.det(J))) < 0.05 * abs(np.linalg.det(J))

@@ -1,0 +1,142 @@
+"""Tie points end to end on a rendered one-strip mission with known geometry: the
+images are rendered from the real NIR texture on the plane U = 1200 m with the truth
+model (turbulent flight), the mission's a priori boresight is wrong by ~0.2 deg, and
+a featureless field is painted into the texture (tests/core/matching_synth.py)."""
+import numpy as np
+import pytest
+from osgeo import gdal, ogr
+
+from threeline.core.io.measurements_io import read_measurements
+from threeline.core.io.mission_io import load_mission
+from threeline.core.matching.evaluation import summarize, tie_point_errors
+from threeline.core.matching.tiepoints import (MULTI_RAY, NO_TEXTURE, TiePointSettings, find_tie_points,
+                                               mission_models, run_tiepoints)
+
+from matching_synth import write_rendered_mission
+
+ERROR_DEG = (0.2, -0.15, 0.25)
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("rendered")
+    path, truth, surface = write_rendered_mission(folder / "m", noise=1.5, boresight_error_deg=ERROR_DEG,
+                                                  n_lines=800, flat_field=(-700.0, -100.0))
+    mission = load_mission(path)
+    res = find_tie_points(mission, TiePointSettings(cell=64), surface=surface)
+    return mission, truth, surface, res
+
+
+def test_tie_points_match_the_truth_projections(rendered):
+    mission, truth, surface, res = rendered
+    ids, strip, channel, err, ok = tie_point_errors(res.measurements, {"strip01": truth}, surface)
+    s = summarize(err, ok)
+    assert s["n"] > 120
+    assert s["wrong_fraction"] < 0.01, s
+    assert s["rms_line_px"] < 0.1 and s["rms_sample_px"] < 0.1, s
+    assert set(channel) == {"forward", "backward"}
+    assert np.any(res.rays >= 3)                       # multi-ray points where all channels overlap
+    # every observation of a tie point has a distinct channel, ids are unique per point
+    m = res.measurements
+    keys = list(zip(m.ids, m.strip, m.channel))
+    assert len(set(keys)) == len(keys)
+    assert np.all(m.source == "tie")
+
+
+def test_prediction_boresight_is_recovered(rendered):
+    mission, truth, surface, res = rendered
+    refined = res.models["strip01"].boresight
+    # the a priori (strip.json) was truth + ERROR; the refinement removes it
+    np.testing.assert_allclose(np.degrees(refined - truth.boresight), 0.0, atol=0.03)
+    apriori = mission_models(mission)["strip01"].boresight
+    np.testing.assert_allclose(np.degrees(apriori - truth.boresight), ERROR_DEG, atol=1e-9)
+
+
+def test_featureless_field_is_reported_not_matched(rendered):
+    mission, truth, surface, res = rendered
+    cov = res.coverage["strip01"]
+    assert np.sum(cov == NO_TEXTURE) >= 10
+    assert np.sum(cov >= 2) > 0.5 * cov.size
+    # no tie point lies in the painted field: their ground E is outside (-700, -100)
+    e = res.ground_m[:, 0]
+    margin = 64 * 3.0            # a cell may straddle the field's edge
+    assert not np.any((e > -700 + margin) & (e < -100 - margin))
+    # the cells marked without texture are those over the field
+    from threeline.core.projection import image_to_ground
+    r, c = np.nonzero(cov == NO_TEXTURE)
+    X, hit = image_to_ground(truth, "nadir", (r + 0.5) * 64, np.minimum((c + 0.5) * 64, 999), surface)
+    assert np.mean((X[:, 0] > -700 - margin) & (X[:, 0] < -100 + margin)) > 0.8
+
+
+def test_run_tiepoints_writes_spec_outputs(rendered, tmp_path):
+    mission, truth, surface, res = rendered
+    out = tmp_path / "measurements.csv"
+    gpkg = tmp_path / "tie_points.gpkg"
+    cov = tmp_path / "coverage"
+    s = run_tiepoints(mission.path, str(out), gpkg=str(gpkg), coverage_folder=str(cov),
+                      settings=TiePointSettings(cell=96), signalized=False)
+    m = read_measurements(str(out))
+    assert len(m) == s["observations"] and s["tie_points"] > 30
+    assert set(m.source) == {"tie"}
+    assert all(i.startswith("T") and len(i) == 7 for i in m.ids)
+    ds = ogr.Open(str(gpkg))
+    lyr = ds.GetLayer(0)
+    assert lyr.GetFeatureCount() == s["tie_points"]
+    assert "32611" in lyr.GetSpatialRef().ExportToWkt() or lyr.GetSpatialRef().GetAuthorityCode(None) == "32611"
+    f = lyr.GetNextFeature()
+    assert f.GetField("rays") >= 2
+    tif = gdal.Open(str(cov / "coverage_strip01.tif"))
+    arr = tif.ReadAsArray()
+    assert arr.max() <= MULTI_RAY and tif.GetMetadata()["cell_px"] == "96"
+    assert (cov / "coverage_strip01.png").exists()
+
+
+def test_bad_selection_is_a_clear_error(rendered):
+    mission, truth, surface, res = rendered
+    with pytest.raises(ValueError, match="no strip selected"):
+        find_tie_points(mission, TiePointSettings(strips=["nope"]), surface=surface)
+    with pytest.raises(ValueError, match="reference channel"):
+        find_tie_points(mission, TiePointSettings(channels=["forward", "backward"]), surface=surface)
+
+
+def test_signalized_plates_are_found_in_every_channel(tmp_path):
+    """White 9 m plates painted into the ground texture of a rendered mission: every
+    plate image inside the strips is found near the truth projection of its centre.
+    The renderer point-samples the bicubically interpolated ground texture (no footprint
+    integration), so the plate model is rendered with one ray per pixel (render_sub=1)
+    and a PSF standing for the interpolation's blur."""
+    from geometry_fixtures import make_model
+    from threeline.core.matching.prediction import CachedPoseModel
+    from threeline.core.matching.targets import TargetSettings, detect_targets
+    from threeline.core.matching.tiepoints import _load
+    from threeline.core.projection import ground_to_image, image_to_ground
+    from threeline.core.terrain import HorizontalPlane
+    truth = make_model(turbulent=True, n_lines=800, pitch_amp_deg=0.25, correction=False)
+    plane = HorizontalPlane(1200.0)
+    rng = np.random.default_rng(4)
+    X, _ = image_to_ground(truth, "nadir", rng.uniform(100, 700, 20), rng.uniform(30, 970, 20), plane)
+    path, truth, surface = write_rendered_mission(tmp_path / "plates", noise=1.0, n_lines=800, plates=X[:, :2])
+    mission = load_mission(path)
+    images = {}
+    ids = np.array([f"P{i}" for i in range(len(X))], object)
+    st = TargetSettings(plate_size_m=9.0, psf_sigma_px=0.5, boresight_sigma_deg=0.05, render_sub=1)
+    meas, report = detect_targets({"strip01": CachedPoseModel(truth)}, lambda s, c: _load(mission, s, c, images),
+                                  ids, X, st, surface=surface)
+    assert set(meas.source) == {"auto"}
+    errors, visible = [], 0
+    for c in ("forward", "nadir", "backward"):
+        l, s, f = ground_to_image(truth, c, X)
+        inside = (f == 0) & (l > 15) & (l < 785) & (s > 15) & (s < 985)
+        visible += inside.sum()
+        for i in np.flatnonzero(inside):
+            k = (meas.ids == ids[i]) & (meas.channel == c)
+            if k.any():
+                errors.append([meas.line[k][0] - l[i], meas.sample[k][0] - s[i]])
+    errors = np.array(errors)
+    assert visible > 30
+    assert len(errors) >= 0.98 * visible
+    assert len(meas) <= visible + 2                       # no spurious detections
+    assert np.all(np.abs(errors) < 1.0)
+    # point-sampled plate edges alias (steps of a pixel at 3 px plates): the simulator's
+    # footprint-integrated images give 0.1 px (bench/RESULTS.md); here 0.3 px is the bound
+    assert np.sqrt(np.mean(errors ** 2)) < 0.3
