@@ -1,7 +1,6 @@
 """threeline:aerotriangulate -- bundle adjustment with system calibration (paper section 3)."""
 
 import math
-import os
 
 from qgis.core import (
     QgsProcessingException,
@@ -14,27 +13,12 @@ from qgis.core import (
     QgsProcessingParameterNumber,
 )
 
-from .base import ThreeLineAlgorithm
+from .base import resolve_mission_path, ThreeLineAlgorithm
 
 ATTITUDE_MODELS = ["offset-drift", "polynomial", "orientation-fixes"]
 SELF_CALIBRATIONS = ["none", "interior", "full"]
 BLUNDERS = ["none", "data-snooping", "robust"]
 INS_METHODS = ["reset", "ekf"]
-
-
-def _resolve_mission(path):
-    path = os.fspath(path)
-    if os.path.isdir(path) and os.path.isfile(os.path.join(path, "mission.json")):
-        return os.path.join(path, "mission.json")
-    return path
-
-
-def _enum(alg, parameters, name, values, context):
-    """Value of a static-string enum (a name, or an index from older callers)."""
-    raw = parameters.get(name)
-    if isinstance(raw, str) and raw in values:
-        return raw
-    return values[alg.parameterAsEnum(parameters, name, context)]
 
 
 class AerotriangulateAlgorithm(ThreeLineAlgorithm):
@@ -111,15 +95,9 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber("SIGMA0", self.tr("sigma0 a posteriori")))
 
     def checkParameterValues(self, parameters, context):  # noqa: N802
-        mission = parameters.get(self.MISSION)
-        if isinstance(mission, str) and mission and not os.path.exists(mission):
-            return False, self.tr("MISSION: {} does not exist").format(mission)
-        if isinstance(mission, str) and os.path.isdir(mission):
-            resolved = _resolve_mission(mission)
-            if resolved == mission:
-                return False, self.tr("MISSION: folder {} holds no mission.json").format(mission)
-            parameters = dict(parameters)
-            parameters[self.MISSION] = resolved
+        ok, message, parameters = self.check_mission(parameters)
+        if not ok:
+            return False, message
         return super().checkParameterValues(parameters, context)
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
@@ -127,19 +105,19 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         from ...core.adjustment.loop import aerotriangulate_mission
         from ...core.io.errors import MissionFileError
 
-        mission = _resolve_mission(self.parameterAsFile(parameters, self.MISSION, context))
+        mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
         folder = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
         off = self.parameterAsDouble(parameters, self.OFFSET_SIGMA_DEG, context)
         settings = AdjustmentSettings(
-            attitude_model=_enum(self, parameters, self.ATTITUDE_MODEL, ATTITUDE_MODELS, context),
+            attitude_model=self.enum_value(parameters, self.ATTITUDE_MODEL, ATTITUDE_MODELS, context),
             poly_degree=self.parameterAsInt(parameters, self.POLY_DEGREE, context),
             fix_interval_lines=self.parameterAsInt(parameters, self.FIX_INTERVAL_LINES, context),
             offset_sigma=(math.inf if off < 0 else math.radians(off),) * 3,
             estimate_boresight=self.parameterAsBool(parameters, self.ESTIMATE_BORESIGHT, context),
             estimate_lever_arm=self.parameterAsBool(parameters, self.ESTIMATE_LEVER_ARMS, context),
             gps="offset" if self.parameterAsBool(parameters, self.ESTIMATE_GPS_OFFSET, context) else "none",
-            self_calibration=_enum(self, parameters, self.SELF_CALIBRATION, SELF_CALIBRATIONS, context),
-            blunders=_enum(self, parameters, self.BLUNDER_HANDLING, BLUNDERS, context),
+            self_calibration=self.enum_value(parameters, self.SELF_CALIBRATION, SELF_CALIBRATIONS, context),
+            blunders=self.enum_value(parameters, self.BLUNDER_HANDLING, BLUNDERS, context),
         )
         loops = self.parameterAsInt(parameters, self.LOOPS, context)
         feedback.pushInfo(self.tr("Adjusting {}").format(mission))
@@ -148,7 +126,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
                 mission, folder, settings, loops,
                 progress=lambda f: feedback.setProgress(100.0 * f),
                 cancel=feedback.isCanceled, log=feedback.pushWarning,
-                ins_method=_enum(self, parameters, self.INS_METHOD, INS_METHODS, context))
+                ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context))
         except Cancelled:
             raise QgsProcessingException(self.tr("Cancelled"))
         except (AdjustmentError, MissionFileError, ValueError) as exc:

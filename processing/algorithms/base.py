@@ -43,6 +43,37 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
     def helpUrl(self):  # noqa: N802
         return HELP_URL
 
+    def check_mission(self, parameters, name="MISSION"):
+        """(ok, message, parameters) for a MISSION value: a mission.json, or a folder
+        holding one (SPEC section 5; the stock File parameter rejects folders, e.g. in
+        qgis_process). The folder is replaced by its mission.json in the copy returned."""
+        mission = parameters.get(name)
+        if isinstance(mission, str) and mission and not os.path.exists(mission):
+            return False, self.tr("{}: {} does not exist").format(name, mission), parameters
+        if isinstance(mission, str) and os.path.isdir(mission):
+            resolved = resolve_mission_path(mission)
+            if resolved == mission:
+                return False, self.tr("{}: folder {} holds no mission.json").format(name, mission), parameters
+            parameters = dict(parameters)
+            parameters[name] = resolved
+        return True, "", parameters
+
+    def enum_value(self, parameters, name, options, context):
+        """The string of a static-string enum (SPEC section 6: METHOD=ekf on the command
+        line); an index, as older callers pass it, is accepted too."""
+        value = parameters.get(name)
+        if isinstance(value, str) and value in options:
+            return value
+        return options[self.parameterAsEnum(parameters, name, context)]
+
+
+def resolve_mission_path(path):
+    """A folder holding a mission.json stands for that file (SPEC section 5)."""
+    path = os.fspath(path)
+    if os.path.isdir(path) and os.path.isfile(os.path.join(path, "mission.json")):
+        return os.path.join(path, "mission.json")
+    return path
+
 
 def write_json_atomic(path, data):
     """Write ``data`` as JSON to ``path`` via a temporary file and os.replace."""

@@ -12,8 +12,7 @@ from qgis.core import (
     QgsProcessingParameterFolderDestination,
 )
 
-from .base import ThreeLineAlgorithm
-from .validate_mission import resolve_mission_path
+from .base import resolve_mission_path, ThreeLineAlgorithm
 
 METHODS = ["ekf", "reset"]
 GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect"]
@@ -72,16 +71,10 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
 
     def checkParameterValues(self, parameters, context):  # noqa: N802
         """Accept folders for MISSION and CALIBRATION (the File parameter rejects them)."""
+        ok, message, parameters = self.check_mission(parameters)
+        if not ok:
+            return False, message
         parameters = dict(parameters)
-        mission = parameters.get(self.MISSION)
-        if isinstance(mission, str) and mission:
-            if not os.path.exists(mission):
-                return False, self.tr("MISSION: {} does not exist").format(mission)
-            if os.path.isdir(mission):
-                resolved = resolve_mission_path(mission)
-                if resolved == mission:
-                    return False, self.tr("MISSION: folder {} holds no mission.json").format(mission)
-                parameters[self.MISSION] = resolved
         cal = parameters.get(self.CALIBRATION)
         if isinstance(cal, str) and cal:
             path = os.path.join(cal, "calibration.json") if os.path.isdir(cal) else cal
@@ -90,12 +83,6 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
             parameters[self.CALIBRATION] = path
         return super().checkParameterValues(parameters, context)
 
-    def _enum(self, parameters, name, options, context):
-        value = parameters.get(name)
-        if isinstance(value, str) and value in options:
-            return value
-        return options[self.parameterAsEnum(parameters, name, context)]
-
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.ins.mission_run import mechanize_mission
 
@@ -103,9 +90,9 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         if not mission:
             raise QgsProcessingException(self.tr("No mission given"))
         mission = resolve_mission_path(mission)
-        method = self._enum(parameters, self.METHOD, METHODS, context)
-        grade = self._enum(parameters, self.IMU_GRADE, GRADES, context)
-        alignment = self._enum(parameters, self.ALIGNMENT, ALIGNMENTS, context)
+        method = self.enum_value(parameters, self.METHOD, METHODS, context)
+        grade = self.enum_value(parameters, self.IMU_GRADE, GRADES, context)
+        alignment = self.enum_value(parameters, self.ALIGNMENT, ALIGNMENTS, context)
         out = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
         cal = parameters.get(self.CALIBRATION) or None
         if isinstance(cal, str) and os.path.isdir(cal):

@@ -16,8 +16,7 @@ from qgis.core import (
     QgsProcessingParameterVectorDestination,
 )
 
-from .base import ThreeLineAlgorithm, write_json_atomic
-from .validate_mission import resolve_mission_path
+from .base import resolve_mission_path, ThreeLineAlgorithm, write_json_atomic
 
 
 def _names(text):
@@ -108,15 +107,9 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.N_TARGETS, self.tr("Number of target measurements")))
 
     def checkParameterValues(self, parameters, context):  # noqa: N802
-        mission = parameters.get(self.MISSION)
-        if isinstance(mission, str) and mission and not os.path.exists(mission):
-            return False, self.tr("MISSION: {} does not exist").format(mission)
-        if isinstance(mission, str) and os.path.isdir(mission):
-            resolved = resolve_mission_path(mission)
-            if resolved == mission:
-                return False, self.tr("MISSION: folder {} holds no mission.json").format(mission)
-            parameters = dict(parameters)
-            parameters[self.MISSION] = resolved
+        ok, message, parameters = self.check_mission(parameters)
+        if not ok:
+            return False, message
         return super().checkParameterValues(parameters, context)
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802

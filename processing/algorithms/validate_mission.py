@@ -1,6 +1,5 @@
 """threeline:validatemission -- check a mission's files and cross-references."""
 
-import os
 import traceback
 
 from qgis.core import (
@@ -11,15 +10,7 @@ from qgis.core import (
     QgsProcessingParameterFileDestination,
 )
 
-from .base import ThreeLineAlgorithm, write_json_atomic
-
-
-def resolve_mission_path(path):
-    """A folder holding a mission.json stands for that file (SPEC section 5)."""
-    path = os.fspath(path)
-    if os.path.isdir(path) and os.path.isfile(os.path.join(path, "mission.json")):
-        return os.path.join(path, "mission.json")
-    return path
+from .base import resolve_mission_path, ThreeLineAlgorithm, write_json_atomic
 
 
 def _format_problem(problem):
@@ -72,15 +63,9 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
     def checkParameterValues(self, parameters, context):  # noqa: N802
         """Accept a folder holding a mission.json for MISSION (the stock File
         parameter rejects folders, e.g. in qgis_process)."""
-        mission = parameters.get(self.MISSION)
-        if isinstance(mission, str) and mission and not os.path.exists(mission):
-            return False, self.tr("MISSION: {} does not exist").format(mission)
-        if isinstance(mission, str) and os.path.isdir(mission):
-            resolved = resolve_mission_path(mission)
-            if resolved == mission:
-                return False, self.tr("MISSION: folder {} holds no mission.json").format(mission)
-            parameters = dict(parameters)
-            parameters[self.MISSION] = resolved
+        ok, message, parameters = self.check_mission(parameters)
+        if not ok:
+            return False, message
         return super().checkParameterValues(parameters, context)
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
