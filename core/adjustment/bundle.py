@@ -9,7 +9,14 @@ one 3x3 block per point),
     S = N_tt - N_tX D^-1 N_Xt,   S dt = b_t - N_tX D^-1 b_X,   dX = D^-1 (b_X - N_Xt dt)
 
 so the reduced system has only the strip and calibration unknowns (dense, small);
-the 3x3 blocks are inverted vectorized. Approximate object points come from forward
+the 3x3 blocks are inverted vectorized. With few calibration unknowns (offset-drift,
+polynomials) the normal equations are accumulated over chunks of observations ordered
+by point (:meth:`Bundle._chunks`): per chunk a dense Jacobian of the calibration
+unknowns (N_tt by BLAS syrk), and D, b_X, N_tX as segment sums with a sparse
+point-by-row operator, so no array of the size of the whole Jacobian exists during the
+iterations; the iterations evaluate the cost of a trial step without derivatives and
+the final linearization with all residuals and Jacobians (for the quality figures) is
+made once, on demand (:meth:`Bundle.final_system`). Approximate object points come from forward
 intersection of the directly georeferenced rays (GPS/INS with the a priori
 calibration). A datum defect or too few control points give a :class:`DatumDefectError`
 naming the undetermined combination of parameters.
@@ -29,7 +36,9 @@ from .observations import CONTROL, MIN_CONTROL_SIGMA_M, TIE
 from .parameters import ParameterBlock, ParameterSet
 
 
-DENSE_LIMIT = 6e7     # entries of a dense Jacobian of the calibration unknowns (480 MB)
+DENSE_MAX_FREE = 200   # up to this many calibration unknowns: dense per-chunk Jacobians
+CHUNK_OBS = 16384      # observations per chunk of the dense normal equations
+DENSE_LIMIT = 4e7      # entries of the per-point N_tX blocks of the dense path (320 MB); 0: sparse
 
 
 class AdjustmentError(ValueError):
@@ -58,7 +67,9 @@ class AdjustmentSettings:
     (SPEC section 3 separability; 0 = fixed, inf = free). ``drift_sigma``: of r1, p1, h1.
     ``fix_sigma``: a priori sigma of every orientation-fix / higher polynomial
     coefficient. ``gps``: none | offset | offset-drift (per strip, free or with
-    ``gps_sigma``). ``self_calibration``: none | interior (f, x0, y0) | full (also k1,
+    ``gps_sigma``). ``tolerance``: convergence when the largest step is below this
+    many standard deviations; ``cost_tolerance``: or when the relative cost decrease is
+    at most this. ``self_calibration``: none | interior (f, x0, y0) | full (also k1,
     k2, per-channel line offset and rotation of the oblique channels, butting of the
     second array half of every channel); ``camera_sigma``: a priori sigma of those
     (mm, rad). ``blunders``: none | data-snooping | robust.
@@ -85,6 +96,7 @@ class AdjustmentSettings:
     robust_rounds: int = 6
     max_iterations: int = 30
     tolerance: float = 1e-6
+    cost_tolerance: float = 1e-14
     min_rays: int = 2
 
     def check(self):
@@ -241,10 +253,8 @@ def forward_intersection(X0, d, pidx, n_points):
     """Least-squares intersection of rays (origins X0, unit directions d) per point:
     sum (I - d d^T) X = sum (I - d d^T) X0. Returns (X (np,3), condition (np,))."""
     P = np.eye(3)[None] - d[:, :, None] * d[:, None, :]
-    A = np.zeros((n_points, 3, 3))
-    b = np.zeros((n_points, 3))
-    np.add.at(A, pidx, P)
-    np.add.at(b, pidx, np.einsum("nij,nj->ni", P, X0))
+    A = _sum_by(pidx, P, n_points)
+    b = _sum_by(pidx, X0 - d * np.sum(d * X0, axis=1, keepdims=True), n_points)
     ev = np.linalg.eigvalsh(A)
     cond = ev[:, 0] / np.maximum(ev[:, 2], 1e-300)
     ok = cond > 1e-12
@@ -304,32 +314,57 @@ class Bundle:
         pmap[used] = np.arange(used.sum())
         return act, np.flatnonzero(used), pmap
 
-    def normal_system(self, damping=0.0):
-        """Linearize at the current solution; returns (NormalSystem, step function)."""
+    def _chunk_cache_key(self, act):
+        return (act.size, hash(self.active.tobytes()), id(self.geom.T))
+
+    def _chunks(self, act, pmap):
+        """Observation chunks of the dense path (cached while the active set and the
+        pixel scale do not change): the active observations ordered by point and cut
+        into blocks of about CHUNK_OBS, each with its own sub-geometry, so the
+        per-observation temporaries stay small (cache-sized, no GB-sized arrays) and
+        the point sums are segment sums (np.add.reduceat) over consecutive rows."""
+        key = self._chunk_cache_key(act)
+        if getattr(self, "_chunk_key", None) == key:
+            return self._chunk_list
+        pidx = pmap[self.points.pidx[act]]
+        order = np.argsort(pidx, kind="stable")
+        out = []
+        for a in range(0, act.size, CHUNK_OBS):
+            pos = order[a:a + CHUNK_OBS]                 # positions in act, by point
+            pc = pidx[pos]
+            starts = np.flatnonzero(np.r_[True, pc[1:] != pc[:-1]])
+            # segment-sum operator: row j of P sums the 2 image rows of each observation
+            # of the chunk's j-th point
+            P = sp.csr_matrix((np.ones(2 * pos.size), np.arange(2 * pos.size), 2 * np.r_[starts, pos.size]),
+                              shape=(starts.size, 2 * pos.size))
+            out.append((self.geom.take(act[pos]), pos, pc, P, pc[starts]))
+        self._chunk_key, self._chunk_list = key, out
+        return out
+
+    def normal_system(self, damping=0.0, keep=True):
+        """Linearize at the current solution; returns the normal-equation dict.
+        ``keep``: also return the residuals and Jacobians of all observations (for the
+        quality figures); the iterations need only the normal equations."""
         act, used, pmap = self._active_sets()
+        nf = self.params.n_free
+        n = act.size
+        # few calibration unknowns (offset-drift, polynomials): dense J and BLAS products
+        if 0 < nf <= DENSE_MAX_FREE and used.size * nf * 3 <= DENSE_LIMIT:
+            return self._normal_system_dense(act, used, pmap, keep)
         geom = self.geom if act.size == self.geom.n else self.geom.subset(self.active)
         pidx = pmap[self.points.pidx[act]]
         X = self.points.X[used]
-        nf = self.params.n_free
         npnt = used.size
-        n = act.size
-        # few calibration unknowns (offset-drift, polynomials): dense J and BLAS products
-        dense = 0 < nf and 2 * n * nf <= DENSE_LIMIT
+        dense = False
         ev = geom.evaluate(self.params, X, pidx, jac=True, dense=dense)
         sig = self.problem.observations.sigma_px[act]
         w1 = self.robust_w[act] / sig ** 2
         w = np.repeat(w1, 2)
         r = ev.res.ravel()
         J, JX = ev.J, ev.JX
-        # reduced parameters block
-        if dense:
-            WJ = J * w[:, None]
-            Ntt = J.T @ WJ
-            bt = -(WJ.T @ r)
-        else:
-            JtW = (J.T.multiply(w)).tocsr()
-            Ntt = (JtW @ J).toarray()
-            bt = -(JtW @ r)
+        JtW = (J.T.multiply(w)).tocsr()
+        Ntt = (JtW @ J).toarray()
+        bt = -(JtW @ r)
         cols, psig, prior, val = self.params.prior_terms()
         Ntt[cols, cols] += 1.0 / psig ** 2
         bt[cols] -= (val - prior) / psig ** 2
@@ -345,27 +380,97 @@ class Bundle:
                 D[:, a, b] = D[:, b, a] = np.bincount(p2, w2 * J2[:, a] * J2[:, b], minlength=npnt)
         wr = -w2 * ev.res.ravel()
         bX = np.column_stack([np.bincount(p2, wr * J2[:, a], minlength=npnt) for a in range(3)])
-        csig = self.points.ctrl_sigma[used]
-        ctrl = np.all(np.isfinite(csig), axis=1)
-        if ctrl.any():
-            dc = X[ctrl] - self.points.ctrl_xyz[used][ctrl]
-            D[ctrl] += np.einsum("ni,ij->nij", 1.0 / csig[ctrl] ** 2, np.eye(3))
-            bX[ctrl] -= dc / csig[ctrl] ** 2
-            cost += float(np.sum((dc / csig[ctrl]) ** 2))
-        if dense:
-            # N_tX per point (np, nf, 3): sum over the point's rows of (W J)^T JX, by a
-            # sparse row -> point aggregation
-            P = sp.csr_matrix((np.ones(2 * n), (p2, np.arange(2 * n))), shape=(npnt, 2 * n))
-            NtX = np.stack([P @ (WJ * J2[:, a:a + 1]) for a in range(3)], axis=2)
-        else:
-            # N_tX as sparse: J^T W JXs with JXs (2n, 3np)
-            rr = np.repeat(np.arange(2 * n), 3)
-            cc = (3 * pidx[:, None, None] + np.arange(3)[None, None, :]).repeat(2, axis=1).ravel()
-            JXs = sp.csr_matrix((JX.ravel(), (rr, cc)), shape=(2 * n, 3 * npnt))
-            NtX = (JtW @ JXs).tocsr()
+        cost += self._control_terms(X, used, D, bX)
+        # N_tX as sparse: J^T W JXs with JXs (2n, 3np)
+        rr = np.repeat(np.arange(2 * n), 3)
+        cc = (3 * pidx[:, None, None] + np.arange(3)[None, None, :]).repeat(2, axis=1).ravel()
+        JXs = sp.csr_matrix((JX.ravel(), (rr, cc)), shape=(2 * n, 3 * npnt))
+        NtX = (JtW @ JXs).tocsr()
         system = dict(Ntt=Ntt, bt=bt, D=D, bX=bX, NtX=NtX, used=used, act=act, pidx=pidx,
                       ev=ev, w=w, cost=cost, n=n, npnt=npnt, nf=nf, dense=dense)
         return system
+
+    def _control_terms(self, X, used, D, bX):
+        """Adds the control point observations to D and b_X (in place); their cost."""
+        csig = self.points.ctrl_sigma[used]
+        ctrl = np.all(np.isfinite(csig), axis=1)
+        if not ctrl.any():
+            return 0.0
+        dc = X[ctrl] - self.points.ctrl_xyz[used][ctrl]
+        D[ctrl] += np.einsum("ni,ij->nij", 1.0 / csig[ctrl] ** 2, np.eye(3))
+        bX[ctrl] -= dc / csig[ctrl] ** 2
+        return float(np.sum((dc / csig[ctrl]) ** 2))
+
+    def _normal_system_dense(self, act, used, pmap, keep):
+        """Normal equations accumulated chunk by chunk (see :meth:`_chunks`): per chunk
+        the dense Jacobian J_c (2c, nf) of the calibration unknowns gives N_tt += J_c^T W
+        J_c (BLAS); the point partials JX (c,2,3) give D_p, b_X and the per-point
+        N_tX,p (np, nf, 3) as segment sums over the chunk's rows of each point."""
+        nf = self.params.n_free
+        npnt = used.size
+        X = self.points.X[used]
+        sig_all = self.problem.observations.sigma_px
+        Ntt = np.zeros((nf, nf))
+        bt = np.zeros(nf)
+        D = np.zeros((npnt, 3, 3))
+        bX = np.zeros((npnt, 3))
+        NtX = np.zeros((npnt, nf, 3))
+        cost = 0.0
+        n = act.size
+        if keep:
+            res_all = np.empty((n, 2))
+            JX_all = np.empty((n, 2, 3))
+            J_parts, J_pos = [], []
+        for geom, pos, pidx, P, up in self._chunks(act, pmap):
+            ev = geom.evaluate(self.params, X, pidx, jac=True, dense=True)
+            w1 = self.robust_w[act[pos]] / sig_all[act[pos]] ** 2
+            r = ev.res
+            JX = ev.JX
+            cost += float(np.dot(w1, r[:, 0] ** 2 + r[:, 1] ** 2))
+            J2 = ev.J
+            w2 = np.repeat(w1, 2)
+            sw = np.sqrt(w2)
+            Js = J2 * sw[:, None]
+            Ntt += Js.T @ Js                             # A^T A: numpy calls BLAS syrk
+            bt -= Js.T @ (r.ravel() * sw)
+            # point sums over the chunk's rows (ordered by point) with the sparse
+            # segment-sum operator P (in C; einsum is slow on these short axes)
+            JX2 = JX.reshape(-1, 3)
+            WJX2 = JX2 * w2[:, None]
+            Dc = P @ (WJX2[:, :, None] * JX2[:, None, :]).reshape(-1, 9)
+            bc = P @ (WJX2 * r.reshape(-1, 1))
+            # N_tX,p[:, a] = sum over the point's rows of J^T (W JX)[:, a]
+            Tc = np.empty((up.size, nf, 3))
+            for a_ in range(3):
+                Pa = sp.csr_matrix((WJX2[:, a_], P.indices, P.indptr), shape=P.shape)
+                Tc[:, :, a_] = Pa @ J2
+            if up.size == npnt and len(self._chunk_list) == 1:
+                D, bX, NtX = Dc.reshape(-1, 3, 3), -bc, Tc
+            else:
+                D[up] += Dc.reshape(-1, 3, 3)
+                bX[up] -= bc
+                NtX[up] += Tc
+            if keep:
+                res_all[pos], JX_all[pos] = r, JX
+                J_parts.append(sp.csr_matrix(J2))       # about 1/3 of the entries are nonzero
+                J_pos.append(pos)
+        cols, psig, prior, val = self.params.prior_terms()
+        Ntt[cols, cols] += 1.0 / psig ** 2
+        bt[cols] -= (val - prior) / psig ** 2
+        cost += float(np.sum(((val - prior) / psig) ** 2))
+        cost += self._control_terms(X, used, D, bX)
+        from .jacobians import Evaluation
+        ev = None
+        if keep:
+            rows = np.concatenate([np.column_stack([2 * p_, 2 * p_ + 1]).ravel() for p_ in J_pos])
+            Jc = sp.vstack(J_parts, format="csr")
+            Jc = Jc[np.argsort(rows)]
+            ev = Evaluation(res_all, Jc, JX_all, None)
+        sig = sig_all[act]
+        w = np.repeat(self.robust_w[act] / sig ** 2, 2)
+        pidx = pmap[self.points.pidx[act]]
+        return dict(Ntt=Ntt, bt=bt, D=D, bX=bX, NtX=NtX, used=used, act=act, pidx=pidx,
+                    ev=ev, w=w, cost=cost, n=n, npnt=npnt, nf=nf, dense=True)
 
     @staticmethod
     def _block_inv(D):
@@ -476,14 +581,23 @@ class Bundle:
         return dt, dX, S
 
     def _cost_at(self):
+        """The weighted sum of squares at the current solution (no derivatives)."""
         act, used, pmap = self._active_sets()
-        geom = self.geom if act.size == self.geom.n else self.geom.subset(self.active)
-        ev = geom.evaluate(self.params, self.points.X[used], pmap[self.points.pidx[act]], jac=False)
-        sig = self.problem.observations.sigma_px[act]
-        w = np.repeat(self.robust_w[act] / sig ** 2, 2)
-        r = ev.res.ravel()
+        X = self.points.X[used]
+        sig_all = self.problem.observations.sigma_px
         _, psig, prior, val = self.params.prior_terms()
-        cost = float(np.sum(w * r * r) + np.sum(((val - prior) / psig) ** 2))
+        cost = float(np.sum(((val - prior) / psig) ** 2))
+        if getattr(self, "_chunk_key", None) == self._chunk_cache_key(act):
+            for geom, pos, pidx, _, _ in self._chunk_list:     # small temporaries
+                r = geom.evaluate(self.params, X, pidx, jac=False).res
+                w1 = self.robust_w[act[pos]] / sig_all[act[pos]] ** 2
+                cost += float(np.dot(w1, r[:, 0] ** 2 + r[:, 1] ** 2))
+        else:
+            geom = self.geom if act.size == self.geom.n else self.geom.subset(self.active)
+            ev = geom.evaluate(self.params, X, pmap[self.points.pidx[act]], jac=False)
+            w = np.repeat(self.robust_w[act] / sig_all[act] ** 2, 2)
+            r = ev.res.ravel()
+            cost += float(np.sum(w * r * r))
         csig = self.points.ctrl_sigma[used]
         ctrl = np.all(np.isfinite(csig), axis=1)
         if ctrl.any():
@@ -508,17 +622,18 @@ class Bundle:
     def iterate(self, progress=None, cancel=None, max_iterations=None):
         """Levenberg-Marquardt iterations to convergence. Returns (converged, iterations).
 
-        A step is accepted when the cost does not increase; the linearization at the
-        new point (needed for the next step anyway) gives its cost, so an accepted step
-        costs one evaluation. Converged when the largest step is below
+        A step is accepted when the cost does not increase; the cost at the new point
+        is evaluated first without derivatives (a sixth of a linearization), so a
+        rejected step and the final, converged step cost no Jacobians. Converged when the largest step is below
         ``settings.tolerance`` standard deviations (approximated by 1/sqrt(diag N)) or
-        the cost no longer changes."""
+        the relative cost decrease of an iteration is at most ``settings.cost_tolerance``
+        (the ``ftol`` criterion of scipy.optimize.least_squares)."""
         st = self.settings
         max_it = max_iterations or st.max_iterations
         lam = 0.0
-        s = self.normal_system()
+        s = self.normal_system(keep=False)
         while self._check_points_determined(s):
-            s = self.normal_system()
+            s = self.normal_system(keep=False)
         self.history = []
         converged = False
         it = 0
@@ -534,8 +649,7 @@ class Bundle:
                 first = False
                 self.params.apply_step(dt)
                 self.points.X[s["used"]] = X_old[s["used"]] + dX
-                s_new = self.normal_system()
-                cost1 = s_new["cost"]
+                cost1 = self._cost_at()
                 if np.isfinite(cost1) and cost1 <= cost0 * (1 + 1e-12) + 1e-12:
                     lam = 0.0 if lam < 1e-6 else lam / 10.0
                     break
@@ -552,15 +666,20 @@ class Bundle:
                                  "damping": lam})
             if progress is not None:
                 progress(it, max_it)
-            s = s_new
-            if step < st.tolerance or abs(cost0 - cost1) <= 1e-14 * max(cost0, 1.0):
+            if step < st.tolerance or abs(cost0 - cost1) <= st.cost_tolerance * max(cost0, 1.0):
                 converged = True
+                s = None                                 # linearized on demand (final_system)
                 break
-        self._last = s
+            s = self.normal_system(keep=False)
+        self._last = s if s is not None else {"ev": None}
         return converged, it
 
     def final_system(self) -> NormalSystem:
-        s = self._last
+        """The linearized system at the solution with the residuals and Jacobians of
+        all observations (one more linearization when the iterations kept none)."""
+        s = getattr(self, "_last", None) or {"ev": None}
+        if s["ev"] is None:
+            s = self._last = self.normal_system(keep=True)
         S, rhs, Dinv, G = self._reduce(s, 0.0)
         ev = s["ev"]
         J = ev.J

@@ -39,6 +39,7 @@ from ..rotations import CAMERA_FLIP, rx, ry, rz, skew
 E = np.eye(3)
 SX, SY, SZ = skew(E[0]), skew(E[1]), skew(E[2])
 
+STATE_CHUNK = 65536     # observations per block of trajectory interpolation / scale
 CAM_SCALARS = ("focal_length", "x0", "y0", "k1", "k2")
 CHANNEL_SCALARS = ("dx", "rotation", "butting_dx", "butting_dy")
 
@@ -68,7 +69,27 @@ def _rot_t(R, v):
     """R^T v for (3,3) or (n,3,3) R and (n,3) v."""
     if R.ndim == 2:
         return v @ R
-    return np.einsum("nji,nj->ni", R, v)
+    return _mtv(R, v)
+
+
+def _mv(R, v):
+    """R v for stacked (n,3,3) R and (n,3) v (three column updates: several times
+    faster than einsum on small trailing dimensions)."""
+    return R[:, :, 0] * v[:, 0, None] + R[:, :, 1] * v[:, 1, None] + R[:, :, 2] * v[:, 2, None]
+
+
+def _mtv(R, v):
+    """R^T v for stacked (n,3,3) R and (n,3) v."""
+    return R[:, 0, :] * v[:, 0, None] + R[:, 1, :] * v[:, 1, None] + R[:, 2, :] * v[:, 2, None]
+
+
+def _cross_e(axis, v):
+    """e_axis x v for (n,3) v (unit basis vector e_axis)."""
+    out = np.zeros_like(v)
+    j, k = (axis + 1) % 3, (axis + 2) % 3
+    out[:, j] = -v[:, k]
+    out[:, k] = v[:, j]
+    return out
 
 
 def _apply_T(T, G):
@@ -106,7 +127,9 @@ class ObservationGeometry:
     ``camera[camera]`` (block names in the ParameterSet).
     """
 
-    def __init__(self, problem, models, blocks, line_shift=0.0):
+    def __init__(self, problem, models, blocks, line_shift=0.0, states_only=False):
+        """``line_shift``: evaluate the trajectory at the observed line + this;
+        ``states_only``: only the trajectory states (for the image-motion difference)."""
         self.problem = problem
         self.models = models
         self.blocks = blocks
@@ -115,8 +138,12 @@ class ObservationGeometry:
         self.n = n
         self.strip_names = list(problem.strips)
         self.cam_names = list(problem.cameras)
-        self.strip_idx = np.array([self.strip_names.index(s) for s in obs.strip], np.int64) \
-            if n else np.zeros(0, np.int64)
+        self.strip_idx = -np.ones(n, np.int64)
+        for si, name in enumerate(self.strip_names):
+            self.strip_idx[obs.strip == name] = si
+        if (self.strip_idx < 0).any():
+            bad = sorted({str(v) for v in obs.strip[self.strip_idx < 0]})
+            raise ValueError(f"observations of unknown strip(s) {bad[:5]} (strips: {self.strip_names})")
         self.t = np.zeros(n)
         self.pos = np.zeros((n, 3))
         self.R_n_m = np.zeros((n, 3, 3))
@@ -150,21 +177,23 @@ class ObservationGeometry:
             if interp is None or interp.trajectory is not s.trajectory:
                 interp = TrajectoryInterpolator(s.trajectory, problem.frame)
                 s._interp = interp
-            smp = interp.at(t)
-            outside = ~smp.inside
+            outside = (t < interp.t_start) | (t > interp.t_end)
             if outside.any():
                 raise ValueError(f"strip {name}: {int(outside.sum())} observation(s) at times outside "
                                  f"the trajectory ({interp.t_start:.3f} .. {interp.t_end:.3f} s)")
-            rph = smp.rph
-            pos = smp.pos_m
-            if s.correction is not None:
-                rph = rph + s.correction.attitude_correction(t)
-                pos = pos + s.correction.gps_correction(t)
-            self.rph[idx], self.pos[idx], self.R_n_m[idx] = rph, pos, smp.R_n_m
+            for a in range(0, idx.size, STATE_CHUNK):       # bounded temporaries
+                sl, tt = idx[a:a + STATE_CHUNK], t[a:a + STATE_CHUNK]
+                smp = interp.at(tt)
+                rph = smp.rph
+                pos = smp.pos_m
+                if s.correction is not None:
+                    rph = rph + s.correction.attitude_correction(tt)
+                    pos = pos + s.correction.gps_correction(tt)
+                self.rph[sl], self.pos[sl], self.R_n_m[sl] = rph, pos, smp.R_n_m
             self.tau[idx] = t - models[name].t_ref
             self.a_cam[idx] = s.lever_arm_camera
             self.basis[name] = models[name].basis(t)
-            for k, ch in enumerate(cam.channel_names):
+            for k, ch in enumerate(() if states_only else cam.channel_names):
                 sel = idx[obs.channel[idx] == ch]
                 if not sel.size:
                     continue
@@ -226,7 +255,8 @@ class ObservationGeometry:
         lever = params.get(self.blocks["lever_arm"])
         a_cam = self.a_cam if lever is None or not lever.free.any() and np.all(lever.value == lever.prior) \
             else np.broadcast_to(lever.value, (n, 3))
-        X0 = self.pos + np.einsum("nij,nj->ni", R_b_m, a_cam)
+        X0 = self.pos + (_mv(R_b_m, a_cam) if a_cam.ndim == 2 and a_cam.shape[0] == n
+                         else _mv(R_b_m, np.broadcast_to(a_cam, (n, 3))))
         d0 = np.zeros((n, 3))
         d1 = np.zeros((n, 3))
         for si, name in enumerate(self.strip_names):
@@ -236,33 +266,41 @@ class ObservationGeometry:
                 d0[idx], d1[idx] = g.value[:3], g.value[3:]
         X0 = X0 + d0 + d1 * self.tau[:, None]
         u = X[point_idx] - X0
-        w = np.einsum("nji,nj->ni", R_b_m, u)           # R_b^m^T u (body frame)
+        w = _mtv(R_b_m, u)                              # R_b^m^T u (body frame)
         xc = _rot_t(R_cb, w)                            # R_c^b^T w (camera frame)
         z = xc[:, 2]
         f = f_c[ci]
         x = pp_c[ci, 0] - f * xc[:, 0] / z
         y = pp_c[ci, 1] - f * xc[:, 1] / z
-        # observed detector, self-calibration terms, distortion (ideal coordinates)
-        ch = np.zeros((n, 4))
-        for c in range(len(self.cam_names)):
-            m = ci == c
-            ch[m] = chan_c[c][self.chan_idx[m]]
-        mx = self.xm + ch[:, 0] + ch[:, 1] * (self.ym - self.yc) + self.half * ch[:, 2]
-        my = self.ym + self.half * ch[:, 3]
-        xp, yp = mx - pp_c[ci, 0], my - pp_c[ci, 1]
-        k1, k2 = k12_c[ci, 0], k12_c[ci, 1]
-        k3, p1, p2 = dfix_c[ci, 0], dfix_c[ci, 1], dfix_c[ci, 2]
-        r2 = xp * xp + yp * yp
-        rad = k1 * r2 + k2 * r2 ** 2 + k3 * r2 ** 3
-        ox = mx + xp * rad + p1 * (r2 + 2 * xp * xp) + 2 * p2 * xp * yp
-        oy = my + yp * rad + p2 * (r2 + 2 * yp * yp) + 2 * p1 * xp * yp
+        # observed detector, self-calibration terms, distortion (ideal coordinates):
+        # they depend on the camera unknowns only, cached while those do not change
+        ckey = (f_c.tobytes(), pp_c.tobytes(), k12_c.tobytes(), dfix_c.tobytes(),
+                b"".join(c_.tobytes() for c_ in chan_c))
+        ideal = self.__dict__.get("_ideal_cache")
+        if ideal is None or ideal[0] != ckey:
+            ch = np.zeros((n, 4))
+            for c in range(len(self.cam_names)):
+                m = ci == c
+                ch[m] = chan_c[c][self.chan_idx[m]]
+            mx = self.xm + ch[:, 0] + ch[:, 1] * (self.ym - self.yc) + self.half * ch[:, 2]
+            my = self.ym + self.half * ch[:, 3]
+            xp, yp = mx - pp_c[ci, 0], my - pp_c[ci, 1]
+            k1, k2 = k12_c[ci, 0], k12_c[ci, 1]
+            k3, p1, p2 = dfix_c[ci, 0], dfix_c[ci, 1], dfix_c[ci, 2]
+            r2 = xp * xp + yp * yp
+            rad = k1 * r2 + k2 * r2 ** 2 + k3 * r2 ** 3
+            ox = mx + xp * rad + p1 * (r2 + 2 * xp * xp) + 2 * p2 * xp * yp
+            oy = my + yp * rad + p2 * (r2 + 2 * yp * yp) + 2 * p1 * xp * yp
+            ideal = self._ideal_cache = (ckey, (ox, oy, xp, yp, r2, k1, k2, k3, p1, p2))
+        ox, oy, xp, yp, r2, k1, k2, k3, p1, p2 = ideal[1]
         fp = np.column_stack([x - ox, y - oy])
         if fp_only:
             return Evaluation(None, None, None, fp)
         T = self.T
         if T is None:
             raise RuntimeError("set_line_scale() must be called before evaluate()")
-        res = np.einsum("nij,nj->ni", T, fp)
+        res = np.column_stack([T[:, 0, 0] * fp[:, 0],
+                               T[:, 1, 0] * fp[:, 0] + T[:, 1, 1] * fp[:, 1]])   # T lower triangular
         if not jac:
             return Evaluation(res, None, None, fp)
         # d(x, y)/d(x_c)
@@ -280,45 +318,60 @@ class ObservationGeometry:
         AX[:, 0, :] = fz * (R_c_m[:, :, 0] - r0 * R_c_m[:, :, 2])
         AX[:, 1, :] = fz * (R_c_m[:, :, 1] - r1 * R_c_m[:, :, 2])
         rows, cols, vals = [], [], []
+        # the (row, column) indices of the Jacobian entries depend only on the geometry
+        # and on which parameters are free: cached between iterations
+        cache = self.__dict__.setdefault("_index_cache", {})
 
-        def add(idx, G, colmap):
+        def add(idx, G, colmap, tag):
             """Entries of the dense derivative G (len(idx), 2, m) on columns colmap (m,)."""
             free = colmap >= 0
             if not free.any() or not len(idx):
                 return
-            Gt = _apply_T(T[idx], G[:, :, free])
-            r = (2 * idx[:, None, None] + np.arange(2)[None, :, None]) + np.zeros(Gt.shape, np.int64)
-            c = np.broadcast_to(colmap[free][None, None, :], Gt.shape)
-            rows.append(r.ravel()), cols.append(c.ravel()), vals.append(Gt.ravel())
+            Gt = _apply_T(T if len(idx) == n else T[idx], G if free.all() else G[:, :, free])
+            key = (tag, colmap.tobytes())
+            rc = cache.get(key)
+            if rc is None:
+                r = (2 * idx[:, None, None] + np.arange(2)[None, :, None]) + np.zeros(Gt.shape, np.int64)
+                c = np.broadcast_to(colmap[free][None, None, :], Gt.shape)
+                rc = cache[key] = (r.ravel().astype(np.int32), c.ravel().astype(np.int32))
+            rows.append(rc[0]), cols.append(rc[1]), vals.append(Gt.ravel())
 
         # attitude: d x_c / d a = R_c^b^T [dR_b^n_a^T u_n - R_b^m^T R_n^m dR_b^n_a a_cam]
         # with dR/dr = R [e_x]x, dR/dp = [a_p]x R (a_p = Rz(h) e_y), dR/dh = [e_z]x R:
         # body-frame terms -e_x x (w + a_cam), -R^T (a_p x q), -R^T (e_z x q), q = u_n + R a_cam
-        u_n = np.einsum("nji,nj->ni", self.R_n_m, u)
-        q = u_n + np.einsum("nij,nj->ni", R_b_n, a_cam)
+        u_n = _mtv(self.R_n_m, u)
+        q = u_n + _mv(R_b_n, np.broadcast_to(a_cam, (n, 3)))
         a_p = np.column_stack([-sin_h, cos_h, np.zeros_like(sin_h)])
-        ez = np.broadcast_to(E[2], q.shape)
-        db = (-np.cross(np.broadcast_to(E[0], w.shape), w + a_cam),
-              -np.einsum("nji,nj->ni", R_b_n, np.cross(a_p, q)),
-              -np.einsum("nji,nj->ni", R_b_n, np.cross(ez, q)))
+        db = (-_cross_e(0, w + a_cam),
+              -_mtv(R_b_n, np.column_stack([a_p[:, 1] * q[:, 2], -a_p[:, 0] * q[:, 2],
+                                            a_p[:, 0] * q[:, 1] - a_p[:, 1] * q[:, 0]])),
+              -_mtv(R_b_n, _cross_e(2, q)))
         Ga = np.zeros((n, 2, 3))
         for a in range(3):
-            Ga[:, :, a] = np.einsum("nij,nj->ni", Jp, _rot_t(R_cb, db[a]))
+            v = _rot_t(R_cb, db[a])
+            # Jp has the pattern [[j00, 0, j02], [0, j11, j12]]
+            Ga[:, 0, a] = Jp[:, 0, 0] * v[:, 0] + Jp[:, 0, 2] * v[:, 2]
+            Ga[:, 1, a] = Jp[:, 1, 1] * v[:, 1] + Jp[:, 1, 2] * v[:, 2]
         Gat = _apply_T(T, Ga)
         for name in self.strip_names:
             idx = self.strip_rows[name]
             if not idx.size:
                 continue
             colmap = params.cols(self.blocks["attitude"][name])
-            K = self.models[name].n_coef
-            B = self.basis[name].tocoo()
-            i, k, phi = B.row, B.col, B.data
+            key = ("attitude", name, colmap.tobytes())
+            ent = cache.get(key)
+            if ent is None:
+                K = self.models[name].n_coef
+                B = self.basis[name].tocoo()
+                i, k, phi = B.row, B.col, B.data
+                r = 2 * idx[i][:, None, None] + np.arange(2)[None, :, None] + np.zeros((1, 1, 3), np.int64)
+                c = colmap[np.arange(3)[None, None, :] * K + k[:, None, None]] + np.zeros((1, 2, 1), np.int64)
+                ok = c >= 0
+                ent = cache[key] = (idx[i], phi, ok, r[ok].astype(np.int32), c[ok].astype(np.int32))
+            oi, phi, ok, r_ok, c_ok = ent
             # entries (nnz, 2 rows, 3 axes)
-            v = Gat[idx[i]] * phi[:, None, None]
-            r = 2 * idx[i][:, None, None] + np.arange(2)[None, :, None] + np.zeros((1, 1, 3), np.int64)
-            c = colmap[np.arange(3)[None, None, :] * K + k[:, None, None]] + np.zeros((1, 2, 1), np.int64)
-            ok = c >= 0
-            rows.append(r[ok]), cols.append(c[ok]), vals.append(v[ok])
+            v = Gat[oi] * phi[:, None, None]
+            rows.append(r_ok), cols.append(c_ok), vals.append(v[ok])
         # GPS terms
         for name in self.strip_names:
             g = params.get(self.blocks["gps"][name])
@@ -326,32 +379,45 @@ class ObservationGeometry:
             if g is None or not g.free.any() or not idx.size:
                 continue
             G = np.concatenate([-AX[idx], -AX[idx] * self.tau[idx, None, None]], axis=2)
-            add(idx, G, params.cols(self.blocks["gps"][name]))
+            add(idx, G, params.cols(self.blocks["gps"][name]), ("gps", name))
         # lever arm (shared): d e / d a_cam = -AX R_b^m
         if lever is not None and lever.free.any():
-            add(np.arange(n), -AX @ R_b_m, params.cols(self.blocks["lever_arm"]))
+            add(np.arange(n), -AX @ R_b_m, params.cols(self.blocks["lever_arm"]), ("lever_arm",))
         # boresight and camera, per camera
         for c_i, cn in enumerate(self.cam_names):
             idx = np.flatnonzero(ci == c_i)
             if not idx.size:
                 continue
+            full = idx.size == n                          # one camera: no row copies
+            sl = slice(None) if full else idx
             bcols = params.cols(self.blocks["boresight"][cn])
             if (bcols >= 0).any():
                 b = bs_c[c_i]
                 Bx, By, Bz = rx(b[0]), ry(b[1]), rz(b[2])
                 dRcb = (CAMERA_FLIP @ Bx @ SX @ By @ Bz, CAMERA_FLIP @ Bx @ By @ SY @ Bz,
                         CAMERA_FLIP @ Bx @ By @ Bz @ SZ)
-                G = np.stack([np.einsum("ij,nj->ni", dR.T, w[idx]) for dR in dRcb], axis=2)
-                add(idx, Jp[idx] @ G, bcols)
+                Jpi, wi = Jp[sl], w[sl]
+                G = np.empty((idx.size, 2, 3))
+                for a, dR in enumerate(dRcb):
+                    v = wi @ dR                          # d x_c / d b_a
+                    G[:, 0, a] = Jpi[:, 0, 0] * v[:, 0] + Jpi[:, 0, 2] * v[:, 2]
+                    G[:, 1, a] = Jpi[:, 1, 1] * v[:, 1] + Jpi[:, 1, 2] * v[:, 2]
+                add(idx, G, bcols, ("boresight", cn))
             ccols = params.cols(self.blocks["camera"][cn])
             if (ccols >= 0).any():
                 add(idx, self._camera_partials(idx, xc, z, f, xp, yp, r2, k1, k2, k3, p1, p2, len(chan_c[c_i])),
-                    ccols)
+                    ccols, ("camera", cn))
         nf = params.n_free
         if dense:
             J = np.zeros((2 * n, nf))
+            Jf = J.reshape(-1)
+            lin = cache.setdefault(("linear", nf), {})
             for r_, c_, v_ in zip(rows, cols, vals):
-                J[r_, c_] = v_                   # every (row, column) occurs once
+                li = lin.get(id(r_))
+                if li is None or li[0] is not r_:
+                    dt_ = np.int32 if 2 * n * nf < 2 ** 31 else np.int64
+                    li = lin[id(r_)] = (r_, r_.astype(dt_) * nf + c_)
+                Jf[li[1]] = v_                   # every (row, column) occurs once
         elif rows:
             J = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                               shape=(2 * n, nf))
@@ -431,10 +497,15 @@ class ObservationGeometry:
         difference of the pose over h lines, and the (n,2,2) map T to pixels."""
         # one-sided difference: the scale only maps the misclosure to pixels (weights),
         # the solution of noise-free data does not depend on it
-        plus = ObservationGeometry(self.problem, self.models, self.blocks, line_shift=h)
-        ep = plus.evaluate(params, X, point_idx, jac=False, fp_only=True).fp
-        e0 = self.evaluate(params, X, point_idx, jac=False, fp_only=True).fp
-        d = (ep - e0) / h
+        plus = ObservationGeometry(self.problem, self.models, self.blocks, line_shift=h, states_only=True)
+        for k in ("xm", "ym", "ystep", "yc", "half", "chan_idx"):
+            setattr(plus, k, getattr(self, k))
+        d = np.empty((self.n, 2))
+        for a in range(0, self.n, STATE_CHUNK):             # bounded temporaries
+            rows = np.arange(a, min(a + STATE_CHUNK, self.n))
+            ep = plus.take(rows).evaluate(params, X, point_idx[rows], jac=False, fp_only=True).fp
+            e0 = self.take(rows).evaluate(params, X, point_idx[rows], jac=False, fp_only=True).fp
+            d[rows] = (ep - e0) / h
         dxdl, dydl = d[:, 0], d[:, 1]
         small = np.abs(dxdl) < 1e-9
         if small.any():
@@ -450,9 +521,16 @@ class ObservationGeometry:
 
     def subset(self, mask):
         """A geometry restricted to the observations in ``mask`` (bool (n,))."""
+        return self.take(np.flatnonzero(mask))
+
+    def take(self, keep):
+        """A geometry of the observations ``keep`` (int indices, any order: the new
+        geometry's observation k is observation keep[k] of this one)."""
         g = object.__new__(ObservationGeometry)
         g.__dict__.update(self.__dict__)
-        keep = np.flatnonzero(mask)
+        g._index_cache = {}
+        g._ideal_cache = None
+        keep = np.asarray(keep, np.int64)
         g.n = keep.size
         for k in ("strip_idx", "t", "pos", "R_n_m", "rph", "tau", "a_cam", "cam_idx", "xm", "ym",
                   "ystep", "yc", "half", "chan_idx", "gps_extra"):
@@ -462,11 +540,8 @@ class ObservationGeometry:
             g.dxdl, g.dydl = self.dxdl[keep], self.dydl[keep]
         g.strip_rows, g.basis = {}, {}
         for si, name in enumerate(self.strip_names):
-            rows = self.strip_rows[name]
-            inrow = np.zeros(self.n, bool)
-            inrow[rows] = True
-            sel = inrow & mask
-            pos_in_strip = np.flatnonzero(sel[rows])
-            g.strip_rows[name] = np.flatnonzero(sel[keep]) if keep.size else np.zeros(0, np.int64)
+            k = np.flatnonzero(g.strip_idx == si)
+            g.strip_rows[name] = k
+            pos_in_strip = np.searchsorted(self.strip_rows[name], keep[k])
             g.basis[name] = self.basis[name][pos_in_strip]
         return g
