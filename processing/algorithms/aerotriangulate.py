@@ -94,12 +94,6 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputFile("REPORT", self.tr("report.html")))
         self.addOutput(QgsProcessingOutputNumber("SIGMA0", self.tr("sigma0 a posteriori")))
 
-    def checkParameterValues(self, parameters, context):  # noqa: N802
-        ok, message, parameters = self.check_mission(parameters)
-        if not ok:
-            return False, message
-        return super().checkParameterValues(parameters, context)
-
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.adjustment.bundle import AdjustmentError, AdjustmentSettings, Cancelled
         from ...core.adjustment.loop import aerotriangulate_mission

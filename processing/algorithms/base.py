@@ -43,6 +43,14 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
     def helpUrl(self):  # noqa: N802
         return HELP_URL
 
+    def checkParameterValues(self, parameters, context):  # noqa: N802
+        """Every algorithm with a MISSION parameter accepts a mission folder too."""
+        if self.parameterDefinition("MISSION") is not None:
+            ok, message, parameters = self.check_mission(parameters)
+            if not ok:
+                return False, message
+        return super().checkParameterValues(parameters, context)
+
     def check_mission(self, parameters, name="MISSION"):
         """(ok, message, parameters) for a MISSION value: a mission.json, or a folder
         holding one (SPEC section 5; the stock File parameter rejects folders, e.g. in

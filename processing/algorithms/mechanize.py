@@ -71,9 +71,6 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
 
     def checkParameterValues(self, parameters, context):  # noqa: N802
         """Accept folders for MISSION and CALIBRATION (the File parameter rejects them)."""
-        ok, message, parameters = self.check_mission(parameters)
-        if not ok:
-            return False, message
         parameters = dict(parameters)
         cal = parameters.get(self.CALIBRATION)
         if isinstance(cal, str) and cal:

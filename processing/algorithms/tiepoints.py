@@ -106,12 +106,6 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.N_TIE_POINTS, self.tr("Number of tie points")))
         self.addOutput(QgsProcessingOutputNumber(self.N_TARGETS, self.tr("Number of target measurements")))
 
-    def checkParameterValues(self, parameters, context):  # noqa: N802
-        ok, message, parameters = self.check_mission(parameters)
-        if not ok:
-            return False, message
-        return super().checkParameterValues(parameters, context)
-
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.matching.targets import TargetSettings
         from ...core.matching.tiepoints import Canceled, TiePointSettings, run_tiepoints

@@ -60,14 +60,6 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputBoolean(self.OK, self.tr("Mission is valid")))
         self.addOutput(QgsProcessingOutputNumber(self.N_PROBLEMS, self.tr("Number of problems")))
 
-    def checkParameterValues(self, parameters, context):  # noqa: N802
-        """Accept a folder holding a mission.json for MISSION (the stock File
-        parameter rejects folders, e.g. in qgis_process)."""
-        ok, message, parameters = self.check_mission(parameters)
-        if not ok:
-            return False, message
-        return super().checkParameterValues(parameters, context)
-
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.validation import validate_mission
 
