@@ -6,7 +6,9 @@ Steps (each one a `qgis_process.bin --json run threeline:<id>` call):
   2. validatemission  checks every file and cross-reference
   3. mechanize        GPS/INS integration (EKF + RTS smoother), graded against truth/
   4. tiepoints        automatic tie points and signalized-point detection (if installed)
-  5. aerotriangulate  bundle adjustment with system calibration, graded against truth/
+  5. aerotriangulate  bundle adjustment with system calibration on the signalized points and
+                      the tie points, the paper's mechanization/adjustment loop, graded
+                      against truth/
 
 Outputs (under --out, default build/demo/): mission/ (with truth/), validation.json,
 mechanization/, tiepoints.csv, adjustment/ (calibration.json, summary.json, report.html,
@@ -129,6 +131,7 @@ def main(argv=None):
               "{:.4f}/{:.4f}/{:.4f} deg".format(name, r["position_rms_m"], r["roll_rms_deg"],
                                                 r["pitch_rms_deg"], r["heading_rms_deg"]))
 
+    ties = None
     if run.available("threeline:tiepoints"):
         ties = os.path.join(out, "tiepoints.csv")
         res, _ = run.run("tiepoints", "threeline:tiepoints", MISSION=mission_dir, OUTPUT=ties, SIGNALIZED="true")
@@ -136,8 +139,9 @@ def main(argv=None):
         print("demo:   tie points: {}".format(figures["tiepoints"]))
 
     adj = os.path.join(out, "adjustment")
+    extra = {"MEASUREMENTS": ties} if ties else {}
     res, _ = run.run("aerotriangulate", "threeline:aerotriangulate", MISSION=mission_dir, OUTPUT_FOLDER=adj,
-                     LOOPS=3, INS_METHOD="ekf")
+                     LOOPS=3, INS_METHOD="ekf", **extra)
     with open(os.path.join(adj, "summary.json"), encoding="utf-8") as f:
         summary = json.load(f)
     with open(os.path.join(adj, "calibration.json"), encoding="utf-8") as f:

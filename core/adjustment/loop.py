@@ -37,6 +37,8 @@ model to the last mechanized trajectories.
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .bundle import AdjustmentSettings, Bundle
@@ -166,14 +168,23 @@ def find_mechanization_driver(method="ekf", grade="navigation"):
 
 def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSettings | None = None,
                             loops=1, progress=None, cancel=None, log=None, ins_method="ekf",
-                            ins_grade="navigation"):
+                            ins_grade="navigation", extra_measurements=()):
     """Load a mission, adjust (with the loop where the strips have raw IMU/GPS and the
     mechanization driver is available), write all SPEC adjustment results. Returns
-    (result, paths)."""
+    (result, paths). ``extra_measurements``: more SPEC measurements.csv files (e.g. the
+    tie points of threeline:tiepoints) added to the mission's own; the mission's files
+    are not modified."""
+    from ..io.measurements_io import Measurements, read_measurements
     from ..io.mission_io import load_mission
     from .observations import problem_from_mission
     from .outputs import write_results
     mission = load_mission(mission_path)
+    extra = [read_measurements(p) for p in extra_measurements or ()]
+    if extra:
+        mission.measurements = Measurements.concatenate([mission.measurements] + extra)
+        if log is not None:
+            log(f"{sum(len(m) for m in extra)} more image observations from "
+                f"{', '.join(os.fspath(p) for p in extra_measurements)}")
     driver = find_mechanization_driver(ins_method, ins_grade)
     raw = all(s.imu_path and s.gps_path for s in mission.strips)
     has_trajectory = all(s.trajectory_path for s in mission.strips)

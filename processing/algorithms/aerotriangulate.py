@@ -1,8 +1,10 @@
 """threeline:aerotriangulate -- bundle adjustment with system calibration (paper section 3)."""
 
 import math
+import os
 
 from qgis.core import (
+    QgsProcessing,
     QgsProcessingException,
     QgsProcessingOutputFile,
     QgsProcessingOutputNumber,
@@ -10,6 +12,7 @@ from qgis.core import (
     QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
     QgsProcessingParameterFolderDestination,
+    QgsProcessingParameterMultipleLayers,
     QgsProcessingParameterNumber,
 )
 
@@ -24,6 +27,7 @@ INS_METHODS = ["reset", "ekf"]
 class AerotriangulateAlgorithm(ThreeLineAlgorithm):
     MISSION = "MISSION"
     OUTPUT_FOLDER = "OUTPUT_FOLDER"
+    MEASUREMENTS = "MEASUREMENTS"
     ATTITUDE_MODEL = "ATTITUDE_MODEL"
     POLY_DEGREE = "POLY_DEGREE"
     FIX_INTERVAL_LINES = "FIX_INTERVAL_LINES"
@@ -59,6 +63,9 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterFile(self.MISSION, self.tr("Mission (mission.json or its folder)"),
                                                      behavior=QgsProcessingParameterFile.File))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, self.tr("Output folder")))
+        self.addParameter(QgsProcessingParameterMultipleLayers(
+            self.MEASUREMENTS, self.tr("More measurements (measurements.csv, e.g. tie points)"),
+            QgsProcessing.TypeFile, optional=True))
         p = QgsProcessingParameterEnum(self.ATTITUDE_MODEL, self.tr("Attitude correction model"),
                                        options=ATTITUDE_MODELS, defaultValue="offset-drift")
         p.setUsesStaticStrings(True)
@@ -94,6 +101,14 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputFile("REPORT", self.tr("report.html")))
         self.addOutput(QgsProcessingOutputNumber("SIGMA0", self.tr("sigma0 a posteriori")))
 
+    def _measurement_files(self, parameters, context):
+        """MEASUREMENTS as paths (qgis_process: repeat MEASUREMENTS=... per file)."""
+        paths = [p for p in self.parameterAsFileList(parameters, self.MEASUREMENTS, context) if p]
+        missing = [p for p in paths if not os.path.isfile(p)]
+        if missing:
+            raise QgsProcessingException(self.tr("MEASUREMENTS: {} not found").format(", ".join(missing)))
+        return paths
+
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.adjustment.bundle import AdjustmentError, AdjustmentSettings, Cancelled
         from ...core.adjustment.loop import aerotriangulate_mission
@@ -120,7 +135,8 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
                 mission, folder, settings, loops,
                 progress=lambda f: feedback.setProgress(100.0 * f),
                 cancel=feedback.isCanceled, log=feedback.pushWarning,
-                ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context))
+                ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
+                extra_measurements=self._measurement_files(parameters, context))
         except Cancelled:
             raise QgsProcessingException(self.tr("Cancelled"))
         except (AdjustmentError, MissionFileError, ValueError) as exc:
