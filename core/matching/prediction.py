@@ -153,6 +153,55 @@ def search_radius(ref_model, ref_channel, lines, samples, target_model, target_c
     return np.where(np.isfinite(r), np.maximum(r, minimum), np.nan)
 
 
+class PointSurface:
+    """Terrain U = g(E, N) (m frame) interpolated from surveyed points (N,3) m: linear
+    on their Delaunay triangulation, nearest point outside its hull, sampled on a grid
+    of ``spacing`` m over the points' extent plus ``margin_m``; the grid then behaves
+    like a `terrain.TerrainSurface` (bilinear heights, first-hit ray marching).
+
+    The prediction surface of a mission without DEM: its ground points (signalized
+    control and check points, surveyed heights) follow the terrain far better than one
+    horizontal plane at their mean height, whose height errors of +-100 m over rolling
+    terrain shift the predictions along track in the tilted channels by tan(25 deg) /
+    GSD px per m (15 px at 3 m GSD), bias the boresight refinement and hide points
+    below the plane."""
+
+    def __init__(self, points_m, spacing=50.0, margin_m=3000.0):
+        from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
+        from ..terrain import TerrainSurface
+        P = np.atleast_2d(np.asarray(points_m, float))
+        P = P[np.isfinite(P).all(axis=1)]
+        if len(P) < 3:
+            raise ValueError(f"a surface from points needs at least 3 points with heights, got {len(P)}")
+        lo, hi = P[:, :2].min(axis=0) - margin_m, P[:, :2].max(axis=0) + margin_m
+        self.spacing = float(spacing)
+        self.e0, self.n0 = float(lo[0]), float(lo[1])
+        e = self.e0 + np.arange(int(np.ceil((hi[0] - lo[0]) / spacing)) + 1) * spacing
+        n = self.n0 + np.arange(int(np.ceil((hi[1] - lo[1]) / spacing)) + 1) * spacing
+        E, N = np.meshgrid(e, n)
+        try:
+            g = LinearNDInterpolator(P[:, :2], P[:, 2])(E, N)
+        except Exception:            # collinear points: no triangulation
+            g = np.full(E.shape, np.nan)
+        near = ~np.isfinite(g)
+        g[near] = NearestNDInterpolator(P[:, :2], P[:, 2])(E[near], N[near])
+        self.grid = g
+        self.u_min, self.u_max = float(g.min()), float(g.max())
+        self._impl = TerrainSurface.__new__(TerrainSurface)
+        self._impl.__dict__.update(grid=g, e0=self.e0, n0=self.n0, spacing=self.spacing,
+                                   u_min=self.u_min, u_max=self.u_max)
+
+    @property
+    def shape(self):
+        return self.grid.shape
+
+    def height_m(self, e, n):
+        return self._impl.height_m(e, n)
+
+    def intersect(self, origins, directions):
+        return self._impl.intersect(origins, directions)
+
+
 def mean_plane(height_m):
     """The horizontal plane U = height (m frame) used without a DEM."""
     return HorizontalPlane(height_m)

@@ -40,15 +40,20 @@ from .prediction import with_boresight
 
 @dataclass
 class TargetSettings:
-    """``plate_size_m``: side of the square plates; ``psf_sigma_px``: optics PSF;
+    """``plate_size_m``: side of the square plates (None: estimated from the images,
+    `estimate_plate_size`; SPEC has no field for it); ``psf_sigma_px``: optics PSF;
     ``position_sigma_m``: a priori sigma of the approximate target coordinates;
     ``boresight_sigma_deg``; ``ncc_min``: NCC of the synthetic plate; ``sigma_max``
     px; ``sigma_px``: floor of the written sigma; ``min_contrast``: DN above the
     background; ``method``: "model" (LSM of the plate rendered with the sensor model,
     `fit_rendered_plate`, after the centroid) or "centroid"; ``render_sub``:
-    sub-pixel rays per axis of that rendering."""
+    sub-pixel rays per axis of that rendering; ``ncc_ring_px``: background ring (px)
+    around the plate in the detection's NCC window; ``hidden_tolerance_m``: a plate counts
+    as hidden by the terrain only when the surface cuts its ray this far (m) before
+    the plate (the prediction surface, a DEM or the ground points' interpolation, is
+    metres off the surveyed plate height: a tight test hides visible plates)."""
 
-    plate_size_m: float = 1.0
+    plate_size_m: float | None = None
     psf_sigma_px: float = 0.6
     position_sigma_m: float = 1.0
     boresight_sigma_deg: float = 0.3
@@ -61,6 +66,8 @@ class TargetSettings:
     method: str = "model"
     render_sub: int = 4
     weight_ring_px: int = 1
+    hidden_tolerance_m: float = 50.0
+    ncc_ring_px: float = 2.0
 
 
 def plate_template(jacobian, size_m, half, psf_sigma_px, n_sub=8, offset=(0.0, 0.0)):
@@ -151,6 +158,10 @@ def model_plate(image, model, channel, X_centre, predicted, jacobian, radius, st
     J = np.asarray(jacobian, float)
     ext = np.abs(J).sum(axis=1) * st.plate_size_m / 2
     half = int(np.ceil(ext.max() + 3 * st.psf_sigma_px + 2))
+    # NCC window: the whole template, then, if that fails, the plate and a ring of
+    # ``ncc_ring_px`` only: the wide window reaches past a plate's uniform surround into
+    # the texture where turbulence compresses the lines
+    h_ncc = min(half, int(np.ceil(ext.max() + st.ncc_ring_px)))
     nan2 = np.full(2, np.nan)
     info = {"peak": np.nan, "contrast": np.nan}
     q = np.round(predicted)
@@ -163,6 +174,10 @@ def model_plate(image, model, channel, X_centre, predicted, jacobian, radius, st
     if not tmpl.max() > 0.5:
         return nan2, nan2, False, info
     r = ncc_match(tmpl, win, exclusion=half)
+    if (not r.ok or r.peak < st.ncc_min) and h_ncc < half:
+        d = half - h_ncc
+        r = ncc_match(tmpl[d:tmpl.shape[0] - d, d:tmpl.shape[1] - d], win[d:win.shape[0] - d, d:win.shape[1] - d],
+                      exclusion=h_ncc)
     info["peak"] = r.peak
     if not r.ok or r.peak < st.ncc_min:
         return nan2, nan2, False, info
@@ -258,15 +273,104 @@ def ground_jacobian(model, channel, X, lines, d=0.5):
     return np.stack(cols, axis=-1)
 
 
+def _predict(model, c, X, surface, st):
+    """(line, sample, visible) of plates X (N,3) m in channel c: `ground_to_image`,
+    occlusion by ``surface`` with ``st.hidden_tolerance_m``."""
+    from ..projection import is_hidden
+    l, smp, fl = ground_to_image(model, c, X)
+    vis = fl == OK
+    if surface is not None and vis.any():
+        k = np.flatnonzero(vis)
+        vis[k] = ~is_hidden(model, c, l[k], smp[k], X[k], surface, tolerance_m=st.hidden_tolerance_m)
+    return l, smp, vis
+
+
+def _apriori_radius(model, c, X, l, smp, J, st):
+    """Search radius (px) of plates at X (N,3) predicted at (l, smp): boresight sigma
+    about each axis and target position sigma, times ``radius_factor``, + 2 px."""
+    bs = np.radians(st.boresight_sigma_deg)
+    var = np.zeros(len(X))
+    for ax in range(3):
+        b = model.boresight.copy()
+        b[ax] += bs
+        lb, sb, _ = ground_to_image(with_boresight(model, b), c, X, line_guess=l, search=False)
+        var += (lb - l) ** 2 + (sb - smp) ** 2
+    var += (st.position_sigma_m ** 2) * np.sum(J ** 2, axis=(1, 2))
+    return st.radius_factor * np.sqrt(var) + 2.0
+
+
+def estimate_plate_size(models, images, X_m, settings: TargetSettings | None = None, surface=None,
+                        channel=None, n_targets=30, first_guess_gsd=3.0, iterations=2):
+    """Side (m) of the square plates, from the images, for missions whose plate size is
+    not known (SPEC carries none). Up to ``n_targets`` plates of one channel
+    (``channel``, default the middle one of the first strip's camera) are detected
+    with a guess of the size (`model_plate`; ``first_guess_gsd`` GSD, then the
+    previous estimate); the plate's area in pixels is its integrated contrast over the
+    peak contrast, sum(g - b) / (max g - b) over a window of the plate's extent + 1 px
+    + 3 PSF sigma, b the window's median (the PSF blur keeps the integral), compared
+    with the same ratio of the plate of the current size rendered by the model
+    (`render_plate`, which has the same blur of the peak): the size scales by the square root of the median
+    ratio of the two. On the simulator's missions (plates of 9 m on a dark surround,
+    3 m GSD) it gives 9.6 to 10.7 m: good enough for the detection (the NCC and the LSM
+    of the rendered plate tolerate 20 %); pass the plate size when it is known.
+    Returns nan when no plate is detected."""
+    base = settings or TargetSettings()
+    X_m = np.atleast_2d(np.asarray(X_m, float))
+    s = next(iter(models))
+    model = models[s]
+    c = channel or model.camera.channel_names[len(model.camera.channel_names) // 2]
+    l, smp, vis = _predict(model, c, X_m, surface, base)
+    vis = np.flatnonzero(vis)
+    if not vis.size:
+        return float("nan")
+    vis = vis[np.linspace(0, vis.size - 1, min(n_targets, vis.size)).round().astype(int)]
+    J = ground_jacobian(model, c, X_m[vis], l[vis])
+    detJ = np.abs(np.linalg.det(J))
+    size = first_guess_gsd * float(np.median(1.0 / np.sqrt(detJ)))
+    img = images(s, c)
+    for _ in range(iterations):
+        st = TargetSettings(**{**base.__dict__, "plate_size_m": size})
+        radius = _apriori_radius(model, c, X_m[vis], l[vis], smp[vis], J, st)
+        ratios = []
+        for n, i in enumerate(vis):
+            pos, _, ok, info = model_plate(img, model, c, X_m[i], np.array([l[i], smp[i]]), J[n], radius[n], st,
+                                           surface if surface is not None else _plane_at(X_m[i]))
+            if not (np.isfinite(info["peak"]) and info["peak"] >= st.ncc_min and np.isfinite(pos).all()):
+                continue
+            ext = np.abs(J[n]).sum(axis=1) * size / 2
+            cw = crop(img, np.round(pos), int(np.ceil(ext.max() + 3 * st.psf_sigma_px + 1)))
+            if cw is None:
+                continue
+            cw = np.asarray(cw, float)
+            bg = np.median(cw)
+            top = cw.max() - bg
+            surf = _local_surface(surface, X_m[i]) if surface is not None else _plane_at(X_m[i])
+            t = render_plate(model, c, X_m[i], size, np.round([l[i], smp[i]]), cw.shape[0] // 2,
+                             st.psf_sigma_px, surf, st.render_sub)
+            if top >= st.min_contrast and t.max() > 0:
+                # the same ratio of the model plate of the current size: the PSF lowers
+                # the peak of a plate of a few pixels
+                ratios.append((np.sum(cw - bg) / top) / (np.sum(t) / t.max()))
+        if len(ratios) < 3:
+            return float("nan")
+        size = float(size * np.sqrt(max(np.median(ratios), 0.0)))
+    return size
+
+
 def detect_targets(models, images, ids, X_m, settings: TargetSettings | None = None, surface=None,
                    channels=None, canceled=None, progress=None):
     """Find the plates of targets ``ids`` at approximate m-frame points ``X_m`` (N,3)
     in every channel of every strip model. ``images``: callable (strip, channel) ->
-    array. Returns (Measurements with source=auto, list of per-detection dicts)."""
+    array. Returns (Measurements with source=auto, list of per-detection dicts);
+    ``settings.plate_size_m`` None is estimated first (`estimate_plate_size`) and
+    set in ``settings``."""
     st = settings or TargetSettings()
     X_m = np.atleast_2d(np.asarray(X_m, float))
     ids = np.asarray(ids, object)
-    bs = np.radians(st.boresight_sigma_deg)
+    if st.plate_size_m is None:
+        st.plate_size_m = estimate_plate_size(models, images, X_m, st, surface=surface)
+        if not np.isfinite(st.plate_size_m):
+            return Measurements.empty(), []
     rows, report = [], []
     jobs = [(s, c) for s, m in models.items() for c in m.camera.channel_names
             if channels is None or c in channels]
@@ -275,20 +379,12 @@ def detect_targets(models, images, ids, X_m, settings: TargetSettings | None = N
             from .tiepoints import Canceled
             raise Canceled()
         model = models[s]
-        l, smp, fl = ground_to_image(model, c, X_m, surface=surface)
-        vis = np.flatnonzero(fl == OK)
+        l, smp, vis = _predict(model, c, X_m, surface, st)
+        vis = np.flatnonzero(vis)
         if not vis.size:
             continue
         J = ground_jacobian(model, c, X_m[vis], l[vis])
-        # a priori radius: boresight sigma (each axis) and target position sigma
-        var = np.zeros(vis.size)
-        for ax in range(3):
-            b = model.boresight.copy()
-            b[ax] += bs
-            lb, sb, _ = ground_to_image(with_boresight(model, b), c, X_m[vis], line_guess=l[vis], search=False)
-            var += (lb - l[vis]) ** 2 + (sb - smp[vis]) ** 2
-        var += (st.position_sigma_m ** 2) * np.sum(J ** 2, axis=(1, 2))
-        radius = st.radius_factor * np.sqrt(var) + 2.0
+        radius = _apriori_radius(model, c, X_m[vis], l[vis], smp[vis], J, st)
         img = images(s, c)
         for n, i in enumerate(vis):
             pred = np.array([l[i], smp[i]])

@@ -34,7 +34,8 @@ from ..trajectory import TrajectoryInterpolator
 from .consistency import back_match, closure
 from .interest_points import grid_interest_points
 from .matcher import REASONS, MatchSettings, match_batch, templates_at
-from .prediction import CachedPoseModel, ChannelMap, ground_of_pixels, refine_boresight, search_radius, with_boresight
+from .prediction import (CachedPoseModel, ChannelMap, PointSurface, ground_of_pixels, refine_boresight,
+                         search_radius, with_boresight)
 
 # coverage cell states
 NO_TEXTURE, NOT_MATCHED, TWO_RAYS, MULTI_RAY = 0, 1, 2, 3
@@ -129,20 +130,22 @@ def mission_models(mission, calibration=None, trajectories=None) -> dict:
 def prediction_surface(mission, dem=None, height=None):
     """The surface for the prediction: a DEM (path or Dem) resampled to the m frame,
     else the horizontal plane (m frame) at the ellipsoidal ``height`` (m) taken at the
-    mission origin, else at the mean U of the mission's ground points."""
+    mission origin, else the terrain interpolated from the mission's ground points
+    (`prediction.PointSurface`; one point or two: the plane at their mean U)."""
     if dem is not None:
         d = dem if isinstance(dem, Dem) else Dem.open(dem)
         return TerrainSurface(d, mission.frame())
     if height is not None:
         lat0, lon0, _ = mission.origin
         return HorizontalPlane(float(np.atleast_2d(mission.frame().geodetic_to_m(lat0, lon0, float(height)))[0, 2]))
-    if height is None:
-        gp = mission.ground_points
-        if gp is None or len(gp.ids) == 0:
-            raise ValueError("tie points need a DEM, a mean terrain height or ground points "
-                             "to predict corresponding points")
-        height = float(np.mean(mission.mission_crs().crs_to_m(gp.xyz)[:, 2]))
-    return HorizontalPlane(height)
+    gp = mission.ground_points
+    if gp is None or len(gp.ids) == 0:
+        raise ValueError("tie points need a DEM, a mean terrain height or ground points "
+                         "to predict corresponding points")
+    X = mission.mission_crs().crs_to_m(gp.xyz)
+    if len(X) >= 3:
+        return PointSurface(X)
+    return HorizontalPlane(float(np.mean(X[:, 2])))
 
 
 def _pass1(ref_img, pix, w, T_ref, tgt_img, fmap, imap, rad, st):
@@ -388,7 +391,12 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
     """The whole step behind ``threeline:tiepoints``: load the mission, find the tie
     points, detect the signalized points (``signalized``: the mission's ground points
     as approximate target coordinates), write measurements.csv (``source=tie`` and
-    ``auto``), the GeoPackage layer and the coverage maps. Returns a summary dict."""
+    ``auto``), the GeoPackage layer and the coverage maps. Returns a summary dict
+    (counts, per-pair stats, ``prediction_boresight_deg`` per strip, targets).
+
+    Without ``dem`` or ``height`` the prediction surface is interpolated from the
+    ground points (`prediction_surface`); without ``target_settings.plate_size_m`` the
+    plate size is estimated from the images (`targets.estimate_plate_size`)."""
     from ..io.calibration_io import read_calibration
     from ..io.mission_io import load_mission
     from .output import coverage_summary, write_coverage, write_measurements_csv, write_tie_point_layer
@@ -408,7 +416,8 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
     auto = None
     summary = {"tie_points": int(len(res.ids)), "observations": int(len(res.measurements)),
                "rays": {str(k): int(v) for k, v in enumerate(np.bincount(res.rays)) if v},
-               "coverage": coverage_summary(res), "stats": res.stats}
+               "coverage": coverage_summary(res), "stats": res.stats,
+               "prediction_boresight_deg": {k: np.degrees(m.boresight).tolist() for k, m in res.models.items()}}
     if signalized and len(mission.ground_points.ids):
         tst = target_settings or TargetSettings()
         if st.refine_boresight:
@@ -419,7 +428,9 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
                                       progress=(lambda f: progress(share + (1 - share) * f)) if progress else None)
         summary["targets_searched"] = len(report)
         summary["targets_found"] = int(len(auto))
-        log(f"signalized points: {len(auto)} of {len(report)} predicted plate images found")
+        summary["plate_size_m"] = float(tst.plate_size_m)
+        log(f"signalized points: {len(auto)} of {len(report)} predicted plate images found "
+            f"(plates of {tst.plate_size_m:.2f} m)")
     write_measurements_csv(output_csv, res.measurements, auto,
                            comments=[f"threeline:tiepoints of {mission.path}"])
     summary["output"] = output_csv

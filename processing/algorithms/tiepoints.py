@@ -94,8 +94,8 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterBoolean(
             self.SIGNALIZED, self.tr("Detect signalized points (white plates)"), defaultValue=True))
         self.addParameter(QgsProcessingParameterNumber(
-            self.PLATE_SIZE, self.tr("Plate size (m)"), type=QgsProcessingParameterNumber.Double,
-            defaultValue=1.0, minValue=0.01))
+            self.PLATE_SIZE, self.tr("Plate size (m; empty: estimated from the images)"),
+            type=QgsProcessingParameterNumber.Double, optional=True, minValue=0.01))
         self.addParameter(QgsProcessingParameterVectorDestination(
             self.POINTS, self.tr("Tie points (GeoPackage)"), optional=True, createByDefault=True))
         self.addParameter(QgsProcessingParameterFolderDestination(
@@ -125,7 +125,9 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
             reference_channel=self.parameterAsString(parameters, self.REFERENCE_CHANNEL, context) or "nadir",
             strips=_names(self.parameterAsString(parameters, self.STRIPS, context)),
             channels=_names(self.parameterAsString(parameters, self.CHANNELS, context)))
-        targets = TargetSettings(plate_size_m=self.parameterAsDouble(parameters, self.PLATE_SIZE, context))
+        plate = parameters.get(self.PLATE_SIZE)
+        plate = None if plate in (None, "") else self.parameterAsDouble(parameters, self.PLATE_SIZE, context)
+        targets = TargetSettings(plate_size_m=plate)
         if points and not points.lower().endswith(".gpkg"):
             points = os.path.splitext(points.split("|")[0])[0] + ".gpkg"
         feedback.pushInfo(self.tr("Tie points of {}").format(mission))

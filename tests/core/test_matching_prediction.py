@@ -113,3 +113,25 @@ def test_refine_boresight_recovers_a_known_error(model):
     assert rms0 > 1.0 and rms1 < 0.2 and n > 100
     # on flat ground only the heading error is well determined from one channel pair
     assert abs(np.degrees(wrong.boresight[2] + delta[2] - model.boresight[2])) < 0.02
+
+
+def test_point_surface_interpolates_ground_points():
+    """PointSurface: linear between the points (exact on a tilted plane inside their
+    hull), nearest point outside it, and rays hit it where the plane says."""
+    import numpy as np
+    from threeline.core.matching.prediction import PointSurface
+    rng = np.random.default_rng(2)
+    en = rng.uniform(-1000, 1000, (60, 2))
+    plane = lambda e, n: 300.0 + 0.05 * e - 0.02 * n
+    surf = PointSurface(np.column_stack([en, plane(en[:, 0], en[:, 1])]), spacing=25.0, margin_m=500.0)
+    e, n = rng.uniform(-500, 500, (2, 200))
+    np.testing.assert_allclose(surf.height_m(e, n), plane(e, n), atol=1e-6)
+    far = surf.height_m(np.array([1400.0]), np.array([0.0]))[0]
+    assert np.isfinite(far) and np.min(np.abs(far - plane(en[:, 0], en[:, 1]))) < 1e-6
+    O = np.column_stack([e[:20], n[:20], np.full(20, 2500.0)])
+    D = np.tile([0.1, 0.05, -1.0], (20, 1))
+    X, ok = surf.intersect(O, D)
+    assert ok.all()
+    np.testing.assert_allclose(X[:, 2], plane(X[:, 0], X[:, 1]), atol=1e-4)
+    with pytest.raises(ValueError, match="at least 3"):
+        PointSurface(np.zeros((2, 3)))

@@ -1,7 +1,12 @@
 """Tie points end to end on a rendered one-strip mission with known geometry: the
 images are rendered from the real NIR texture on the plane U = 1200 m with the truth
 model (turbulent flight), the mission's a priori boresight is wrong by ~0.2 deg, and
-a featureless field is painted into the texture (tests/core/matching_synth.py)."""
+a featureless field is painted into the texture (tests/core/matching_synth.py).
+
+The ``simulated`` tests run the whole step (run_tiepoints, default options: no DEM,
+no plate size) on the current simulator's standard mini mission (sim_fixtures,
+seed 7: real relief, plates of 3 GSD on dark surrounds, turbulent flight) and check
+targets, tie points and the refined prediction boresight against its truth/."""
 import numpy as np
 import pytest
 from osgeo import gdal, ogr
@@ -140,3 +145,78 @@ def test_signalized_plates_are_found_in_every_channel(tmp_path):
     # point-sampled plate edges alias (steps of a pixel at 3 px plates): the simulator's
     # footprint-integrated images give 0.1 px (bench/RESULTS.md); here 0.3 px is the bound
     assert np.sqrt(np.mean(errors ** 2)) < 0.3
+
+
+# ---- a mission of the simulator (core/simulation), default options --------------------------
+from sim_fixtures import mini_mission, simulation_json  # noqa: E402,F401
+
+
+def _truth_models_and_surface(folder):
+    """Truth geometry of a simulated mission: truth/<strip>/trajectory.csv with the
+    boresight and lever arms of truth/calibration.json (no INS corrections: the truth
+    trajectory has none), and the simulator's exact terrain (simulation.json)."""
+    import json
+    from threeline.core.io.calibration_io import read_calibration
+    from threeline.core.io.trajectory_io import read_trajectory
+    from threeline.core.simulation.scene import place_terrain
+    mission = load_mission(str(folder / "mission.json"))
+    cal = read_calibration(str(folder / "truth" / "calibration.json"))
+    cal.strips = {}
+    trajs = {s: read_trajectory(str(folder / "truth" / s / "trajectory.csv")) for s in mission.strip_names}
+    t = json.loads((folder / "simulation.json").read_text())["terrain"]
+    _, surface, _ = place_terrain(t["dem"], mission.frame(), t["surface_bounds_m"], t["base_height_m"],
+                                  t["relief_scale"], t["surface_spacing_m"])
+    return mission_models(mission, calibration=cal, trajectories=trajs), surface
+
+
+@pytest.fixture(scope="module")
+def simulated(mini_mission, tmp_path_factory):
+    """run_tiepoints with its defaults (no DEM, no plate size) on the simulator's
+    standard mini mission (seed 7): (folder, summary, measurements written)."""
+    folder, _ = mini_mission
+    out = tmp_path_factory.mktemp("tp_sim") / "measurements.csv"
+    summary = run_tiepoints(str(folder / "mission.json"), str(out))
+    return folder, summary, read_measurements(str(out))
+
+
+def test_simulated_mission_targets_found_at_truth(simulated):
+    folder, summary, m = simulated
+    truth = read_measurements(str(folder / "truth" / "measurements.csv"))
+    key = {(i, s, c): (l, p) for i, s, c, l, p in zip(truth.ids, truth.strip, truth.channel, truth.line, truth.sample)}
+    auto = m.subset(m.source == "auto")
+    found = {(i, s, c): (l, p) for i, s, c, l, p in zip(auto.ids, auto.strip, auto.channel, auto.line, auto.sample)}
+    assert len(key) > 300
+    assert sum(k in found for k in key) >= 0.98 * len(key), (len(found), len(key))
+    assert all(k in key for k in found)                  # no detection of a plate not imaged
+    e = np.array([np.subtract(found[k], key[k]) for k in found])
+    assert np.sqrt(np.mean(np.sum(e ** 2, axis=1))) < 0.2
+    assert np.max(np.hypot(*e.T)) < 0.8
+    # the plate size is estimated from the images (simulation: 3 GSD; the estimate is
+    # 7 % to 19 % large on the simulator's missions, see targets.estimate_plate_size)
+    plate = simulation_json(folder)["radiance"]["plates"]["size_m"]
+    assert abs(summary["plate_size_m"] - plate) < 0.25 * plate
+
+
+def test_simulated_mission_tie_points_match_truth(simulated):
+    folder, summary, m = simulated
+    models, surface = _truth_models_and_surface(folder)
+    tie = m.subset(m.source == "tie")
+    ids, strip, channel, err, ok = tie_point_errors(tie, models, surface)
+    s = summarize(err, ok)
+    assert s["wrong_fraction"] < 0.01, s
+    assert s["rms_px"] < 0.2, s
+    assert set(channel) == {"forward", "backward"}
+    # most interest points predicted into a channel are matched there
+    for pair, st in summary["stats"].items():
+        if "predicted" in st:
+            assert st["matched"] >= 0.6 * st["predicted"], (pair, st)
+    assert summary["tie_points"] > 100
+
+
+def test_simulated_mission_prediction_boresight_near_truth(simulated):
+    folder, summary, m = simulated
+    true = np.asarray(simulation_json(folder)["calibration_truth"]["boresight_deg"], float)
+    # the refinement also absorbs the strip's INS attitude offsets (sigma 0.01, 0.01,
+    # 0.03 deg in the simulator): 0.05 deg per axis
+    for strip, b in summary["prediction_boresight_deg"].items():
+        np.testing.assert_allclose(b, true, atol=0.05, err_msg=strip)
