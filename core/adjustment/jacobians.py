@@ -233,6 +233,17 @@ class ObservationGeometry:
         return f, pp, k12, np.array(dist_fixed), chan, R_cb, bs
 
     # -- evaluation ---------------------------------------------------------------
+    def attitude_offsets(self, params):
+        """(n,3) roll/pitch/heading corrections (rad) of every observation's line from
+        the strips' attitude models at the current parameters (paper eq. 2 and beyond)."""
+        dA = np.zeros((self.n, 3))
+        for name in self.strip_names:
+            idx = self.strip_rows[name]
+            if idx.size:
+                K = self.models[name].n_coef
+                dA[idx] = np.asarray(self.basis[name] @ params[self.blocks["attitude"][name]].value.reshape(3, K).T)
+        return dA
+
     def evaluate(self, params, X, point_idx, jac=True, fp_only=False, dense=False):
         """Residuals (and Jacobians) at the parameters' current values and points X.
         ``dense``: return J as a dense (2n, n_free) array instead of csr."""
@@ -240,14 +251,7 @@ class ObservationGeometry:
         f_c, pp_c, k12_c, dfix_c, chan_c, R_cb_c, bs_c = self._values(params)
         ci = self.cam_idx
         # attitude corrections
-        dA = np.zeros((n, 3))
-        for name in self.strip_names:
-            idx = self.strip_rows[name]
-            if idx.size:
-                blk = params[self.blocks["attitude"][name]]
-                K = self.models[name].n_coef
-                dA[idx] = np.asarray(self.basis[name] @ blk.value.reshape(3, K).T)
-        ang = self.rph + dA
+        ang = self.rph + self.attitude_offsets(params)
         R_b_n, (sin_h, cos_h) = _rph_matrix(ang)
         R_b_m = self.R_n_m @ R_b_n
         # one camera: a constant R_c^b (no per-observation copies)
@@ -461,18 +465,11 @@ class ObservationGeometry:
     def rays(self, params):
         """Perspective centres X0 (n,3) and unit ray directions (n,3) in m of the
         observations at the current parameters (for forward intersection)."""
-        n = self.n
         f_c, pp_c, k12_c, dfix_c, chan_c, R_cb_c, bs_c = self._values(params)
         ci = self.cam_idx
         # reuse evaluate() with a point far along the camera axis is not possible:
         # compute pose and ideal detector coordinates directly
-        dA = np.zeros((n, 3))
-        for name in self.strip_names:
-            idx = self.strip_rows[name]
-            if idx.size:
-                K = self.models[name].n_coef
-                dA[idx] = np.asarray(self.basis[name] @ params[self.blocks["attitude"][name]].value.reshape(3, K).T)
-        ang = self.rph + dA
+        ang = self.rph + self.attitude_offsets(params)
         R_b_m = self.R_n_m @ (rz(ang[:, 2]) @ ry(ang[:, 1]) @ rx(ang[:, 0]))
         R_c_m = R_b_m @ R_cb_c[ci]
         X0 = self.pos + np.einsum("nij,nj->ni", R_b_m, self.a_cam)
