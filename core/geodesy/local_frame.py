@@ -22,11 +22,13 @@ class LocalFrame:
         return (f"LocalFrame(lat0={np.degrees(self.lat0):.9f} deg, "
                 f"lon0={np.degrees(self.lon0):.9f} deg, h0={self.h0:.3f} m)")
 
+    # einsum, not BLAS: threaded BLAS kernels may round differently from run to run,
+    # and the simulator promises byte-identical files for a seed
     def ecef_to_m(self, xyz):
-        return (np.asarray(xyz, float) - self.origin_ecef) @ self.R_e_m.T
+        return np.einsum("ij,...j->...i", self.R_e_m, np.asarray(xyz, float) - self.origin_ecef)
 
     def m_to_ecef(self, xm):
-        return np.asarray(xm, float) @ self.R_e_m + self.origin_ecef
+        return np.einsum("ji,...j->...i", self.R_e_m, np.asarray(xm, float)) + self.origin_ecef
 
     def geodetic_to_m(self, lat, lon, h):
         return self.ecef_to_m(geodetic_to_ecef(lat, lon, h))
@@ -39,4 +41,4 @@ class LocalFrame:
         return self.R_e_m @ ned_to_ecef_matrix(lat, lon)
 
     def vector_e_to_m(self, v):
-        return np.asarray(v, float) @ self.R_e_m.T
+        return np.einsum("ij,...j->...i", self.R_e_m, np.asarray(v, float))

@@ -97,6 +97,7 @@ _COMMON = {
     "n_sub": 2, "psf_sigma_px": 0.5, "dark_dn": 8.0, "gain_dn": 240.0, "e_per_dn": 40.0,
     "read_noise_e": 25.0, "block_lines": None, "compress": "DEFLATE", "threads": 2,
     "ortho_pixel_m": None,                  # None: GSD (>= 0.5 m)
+    "render_images": True,                  # False: blank sparse images of the right size, coarse ortho
     "dem_pixel_m": 10.0,
 }
 

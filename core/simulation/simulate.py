@@ -36,6 +36,12 @@ area's corners and long-side middles. ``ground_points.csv`` holds surveyed value
 (truth + N(0, sigma)), ``truth/ground_points.csv`` the truth, both with the stated
 sigmas.
 
+``render_images=False`` (for runs that only need the geometry, e.g. the bundle
+adjustment of the full ``dpa`` preset, whose rendering takes ~22 min): the strip images
+are written blank (sparse DEFLATE GeoTIFFs of the right size, every pixel 0, no pixel
+written), the truth ortho only at the DEM pixel, and ``simulation.json`` says
+``"images": "not rendered"`` (else ``"rendered"``); everything else is identical.
+
 Output is written into a temporary folder beside ``output_folder`` and renamed at the
 end, so a failure or a cancel leaves nothing half-written. Deterministic per seed:
 files do not contain timings or the output path (timings are in the returned summary);
@@ -50,6 +56,7 @@ import tempfile
 import time as _time
 
 import numpy as np
+from osgeo import gdal
 
 from ..calibration import Calibration, StripCorrection
 from ..geodesy.crs import MissionCrs
@@ -134,6 +141,21 @@ def _draw_boresight(rng):
     return np.radians(mag * rng.choice([-1.0, 1.0], 3))
 
 
+def _write_blank_images(paths, camera, n_lines):
+    """Strip images of the right size (detectors x n_lines, Byte, SPEC section 4) with
+    no pixel written (``render_images=False``): sparse DEFLATE GeoTIFFs whose every
+    pixel reads 0, for runs that only need the geometry (measurements, navigation).
+    Returns the render statistics entry ``{"images": "not rendered"}``."""
+    drv = gdal.GetDriverByName("GTiff")
+    for ch, path in paths.items():
+        ds = drv.Create(path, int(camera.channel(ch).detectors), int(n_lines), 1, gdal.GDT_Byte,
+                        ["SPARSE_OK=TRUE", "COMPRESS=DEFLATE", "TILED=YES", "BIGTIFF=IF_SAFER"])
+        if ds is None:
+            raise OSError(f"cannot create {path}: {gdal.GetLastErrorMsg()}")
+        ds = None
+    return {"images": "not rendered"}
+
+
 def _stored_trajectory(truth: Trajectory, frame, corr: StripCorrection, gps_offset, gps_drift):
     """The external navigation solution: true - correction (SPEC section 3)."""
     rph = truth.rph - corr.attitude_correction(truth.time)
@@ -198,7 +220,8 @@ def simulate_mission(preset="mini", seed=0, output_folder=None, progress=None, i
     ``preset``: "mini", "dpa" or "block" (:mod:`.presets`); ``seed``: every random
     draw derives from it; ``options``: any key of :func:`.presets.resolve_options`
     (e.g. ``imu_grade``, ``gps_offset_m``, ``gps_drift_m_s``, ``gps_noise_m``,
-    ``n_lines`` / ``strip_length_m``, ``n_strips``, ``n_control``, ``binning``);
+    ``n_lines`` / ``strip_length_m``, ``n_strips``, ``n_control``, ``binning``,
+    ``render_images``);
     ``progress(percent, message)``; ``is_canceled()`` -> bool (raises
     :class:`SimulationCanceled`, nothing is left behind). Returns a summary dict
     (paths, counts, timings in seconds, renderer statistics).
@@ -356,11 +379,14 @@ def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
         folder = os.path.join(tmp, "strips", name)
         os.makedirs(folder, exist_ok=True)
         paths = {ch: os.path.join(folder, f"{ch}.tif") for ch in CHANNELS}
-        r = StripRenderer(s["model"], surface, radiance, radiometry, seed=seed, strip_index=k,
-                          block_lines=cfg["block_lines"], threads=cfg["threads"])
-        render_stats[name] = r.render(paths, progress=lambda f, k=k: report(5.0 + 80.0 * (k + f) / n_s,
-                                                                             f"rendering strip {k + 1}/{n_s}"),
-                                      is_canceled=is_canceled, compress=cfg["compress"])
+        if cfg["render_images"]:
+            r = StripRenderer(s["model"], surface, radiance, radiometry, seed=seed, strip_index=k,
+                              block_lines=cfg["block_lines"], threads=cfg["threads"])
+            render_stats[name] = r.render(paths, progress=lambda f, k=k: report(5.0 + 80.0 * (k + f) / n_s,
+                                                                                 f"rendering strip {k + 1}/{n_s}"),
+                                          is_canceled=is_canceled, compress=cfg["compress"])
+        else:
+            render_stats[name] = _write_blank_images(paths, camera, cfg["n_lines"])
         image_paths[name] = paths
     timings["render_s"] = _time.perf_counter() - t
     timings["render_mpix_s"] = n_s * 3 * cfg["detectors"] * cfg["n_lines"] / 1e6 / max(timings["render_s"], 1e-9)
@@ -422,10 +448,13 @@ def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
     check_cancel()
     report(92.0, "truth rasters")
     inner = (bounds[0] + 500, bounds[1] + 500, bounds[2] - 500, bounds[3] - 500)
-    box_crs = crs_box_of_m_bounds(mcrs, inner, max(cfg["dem_pixel_m"], cfg["ortho_pixel_m"]))
+    # without rendered images the truth ortho is only written at the DEM pixel (a preview)
+    ortho_pixel = cfg["ortho_pixel_m"] if cfg["render_images"] else max(cfg["ortho_pixel_m"], cfg["dem_pixel_m"])
+    box_crs = crs_box_of_m_bounds(mcrs, inner, max(cfg["dem_pixel_m"], ortho_pixel))
     write_truth_rasters(os.path.join(tmp, "truth", "dem.tif"), os.path.join(tmp, "truth", "ortho.tif"), surface, mcrs,
-                        radiance, box_crs, cfg["dem_pixel_m"], cfg["ortho_pixel_m"], is_canceled=is_canceled)
+                        radiance, box_crs, cfg["dem_pixel_m"], ortho_pixel, is_canceled=is_canceled)
     sim = {"format": FORMAT, "preset": cfg["preset"], "seed": seed, "parameters": cfg,
+           "images": "rendered" if cfg["render_images"] else "not rendered",
            "frame": {"origin_deg_m": [float(np.degrees(frame.lat0)), float(np.degrees(frame.lon0)), frame.h0],
                      "definition": "ENU tangent plane at the origin (SPEC section 1)"},
            "terrain": terrain_info, "radiance": radiance.describe(), "radiometry": radiometry.to_dict(),
@@ -441,7 +470,7 @@ def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
                                      "three channels of a strip; control nearest to the area's corners, "
                                      "long-side middles, centre"},
            "truth_rasters": {"box_crs": box_crs, "dem_pixel_m": cfg["dem_pixel_m"],
-                             "ortho_pixel_m": cfg["ortho_pixel_m"],
+                             "ortho_pixel_m": ortho_pixel,
                              "dem": "ellipsoidal heights of the truth surface at the pixel centres",
                              "ortho": "255 x reflectance (texture and plates, no shading), 2 x 2 samples/pixel"}}
     write_json(os.path.join(tmp, "simulation.json"), _jsonable(sim))

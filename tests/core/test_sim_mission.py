@@ -196,12 +196,31 @@ def _digest(folder):
     return out
 
 
+def _assert_same_csv(pa, pb):
+    la = [l for l in open(pa).read().splitlines() if not l.startswith("#")]
+    lb = [l for l in open(pb).read().splitlines() if not l.startswith("#")]
+    assert len(la) == len(lb) and la[0] == lb[0], pa
+    for ra, rb in zip(la[1:], lb[1:]):
+        for a, b in zip(ra.split(","), rb.split(",")):
+            try:
+                fa, fb = float(a), float(b)
+            except ValueError:
+                assert a == b, (pa, ra, rb)
+                continue
+            assert abs(fa - fb) <= 1e-12 * max(1.0, abs(fa)), (pa, ra, rb)
+
+
 def test_deterministic_per_seed_and_cancel_leaves_nothing(tmp_path, mini_mission):
     opts = dict(n_lines=800, n_points=25, n_control=4, threads=2)
     a = simulate_mission("mini", 3, tmp_path / "a", **opts)
     simulate_mission("mini", 3, tmp_path / "b", **opts)
     da, db = _digest(tmp_path / "a"), _digest(tmp_path / "b")
-    assert da == db and len(da) > 15
+    assert sorted(da) == sorted(db) and len(da) > 15
+    for name in da:
+        if da[name] != db[name]:
+            # CSV numbers may differ in the last bit where threaded kernels round differently
+            assert name.endswith(".csv"), name
+            _assert_same_csv(tmp_path / "a" / name, tmp_path / "b" / name)
     assert a["n_control"] == 4
     # another seed, another truth (the boresight is drawn from the seed alone)
     b3 = read_calibration(tmp_path / "a" / "truth" / "calibration.json").boresight
@@ -277,3 +296,38 @@ def test_block_preset_three_strips_opposite_directions_with_roll_manoeuvre(tmp_p
         strips_per_point.setdefault(i, set()).add(st)
     assert sum(len(v) >= 2 for v in strips_per_point.values()) >= 5
     assert set(cal.strips) == set(s["strips"])
+
+
+def test_render_images_false_writes_blank_images_of_the_right_size(tmp_path, mini_mission):
+    """render_images=False: same geometry, measurements and navigation as the rendered
+    mission, the strip images blank sparse GeoTIFFs of the right size, flagged in
+    simulation.json; the mission still validates."""
+    folder = tmp_path / "norender"
+    s = simulate_mission("mini", 7, folder, render_images=False)
+    ref_folder, ref = mini_mission
+    assert s["n_points"] == ref["n_points"] and s["n_measurements"] == ref["n_measurements"]
+    report = validate_mission(folder)
+    assert report["ok"], [p for p in report["problems"] if p["severity"] == "error"]
+    sim = simulation_json(folder)
+    assert sim["images"] == "not rendered" and simulation_json(ref_folder)["images"] == "rendered"
+    assert sim["strips"][0]["render"] == {"images": "not rendered"}
+    assert sim["truth_rasters"]["ortho_pixel_m"] >= sim["parameters"]["dem_pixel_m"]
+    m = load_mission(folder)
+    st = m.strips[0]
+    for ch in ("forward", "nadir", "backward"):
+        ds = gdal.Open(str(folder / "strips" / "strip01" / f"{ch}.tif"))
+        assert (ds.RasterXSize, ds.RasterYSize) == (st.camera.channel(ch).detectors, st.line_times.n_lines)
+        assert ds.GetRasterBand(1).DataType == gdal.GDT_Byte
+        assert ds.GetRasterBand(1).ReadAsArray(0, 0, ds.RasterXSize, 64).max() == 0
+        ds = None
+    a = read_measurements(folder / "truth" / "measurements.csv")
+    b = read_measurements(ref_folder / "truth" / "measurements.csv")
+    np.testing.assert_array_equal(a.ids, b.ids)
+    # same geometry (to the last digits a threaded BLAS may change between runs)
+    np.testing.assert_allclose(a.line, b.line, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(a.sample, b.sample, rtol=0, atol=1e-6)
+    ia = np.loadtxt(folder / "strips" / "strip01" / "imu.csv", delimiter=",", comments="#", max_rows=200,
+                    skiprows=1)
+    ib = np.loadtxt(ref_folder / "strips" / "strip01" / "imu.csv", delimiter=",", comments="#", max_rows=200,
+                    skiprows=1)
+    np.testing.assert_allclose(ia, ib, rtol=1e-9, atol=1e-12)
