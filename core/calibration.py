@@ -5,6 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .attitude_models import attitude_correction_from_keys
+
 INS_TERMS = ("r0", "p0", "h0", "r1", "p1", "h1")
 
 
@@ -33,8 +35,7 @@ class StripCorrection:
                         g("p0", 0.0) + g("p1", 0.0) * dt,
                         g("h0", 0.0) + g("h1", 0.0) * dt], axis=-1)
         if "orientation_fixes" in self.extra or "polynomial" in self.extra:
-            # models beyond eq. 2 written by the adjustment (core/adjustment/models.py)
-            from .adjustment.models import attitude_correction_from_keys
+            # models beyond eq. 2 (polynomials, orientation fixes; core/attitude_models.py)
             out = out + attitude_correction_from_keys(self.extra, t).reshape(out.shape)
         return out
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..projection import OK, ground_to_image, image_to_ground
 from ..rotations import boresight_matrix
+from ..sensor_model import PushbroomModel
 from ..terrain import HorizontalPlane
 
 
@@ -356,12 +357,7 @@ class CachedPoseModel:
             R[k] = Re @ self.model.R_c_b.T @ self.R_c_b
         return X0, R
 
-    def rays_m(self, channel, lines, samples):
-        lines, samples = np.broadcast_arrays(np.atleast_1d(np.asarray(lines, float)),
-                                             np.atleast_1d(np.asarray(samples, float)))
-        X0, R = self.pose(lines)
-        d = np.einsum("nij,nj->ni", R, self.camera.ray_c(channel, samples))
-        return X0, d
+    rays_m = PushbroomModel.rays_m      # the same rays, from the cached poses
 
 
 def intersect_surface(surface, origins, directions, iterations=8, tol_m=1e-4):

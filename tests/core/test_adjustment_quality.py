@@ -108,7 +108,7 @@ def test_orientation_fixes_absorb_attitude_errors_a_line_cannot():
 
 
 def test_orientation_fixes_contain_offset_and_drift():
-    from threeline.core.adjustment.models import OrientationFixes, attitude_correction_from_keys
+    from threeline.core.attitude_models import OrientationFixes, attitude_correction_from_keys
     m = OrientationFixes(10.0, 0.0, 20.0, 3.0, "cubic")
     t = np.linspace(0, 20, 101)
     B = m.basis(t).toarray()
