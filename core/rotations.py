@@ -41,9 +41,19 @@ def rz(a):
     return _elementary(a, 0, 1)
 
 
+def compose(*mats):
+    """Product of (stacks of) 3x3 matrices, left to right, broadcast over leading axes.
+    einsum instead of ``@``: stacked matmul goes through BLAS, whose kernels pick
+    code paths by memory alignment, so ``@`` can differ in the last bit run to run."""
+    out = np.asarray(mats[0], float)
+    for m in mats[1:]:
+        out = np.einsum("...ij,...jk->...ik", out, np.asarray(m, float))
+    return out
+
+
 def rph_to_matrix(roll, pitch, heading):
     """R_b^n = Rz(h) Ry(p) Rx(r): body (FRD) to local level NED."""
-    return rz(heading) @ ry(pitch) @ rx(roll)
+    return compose(rz(heading), ry(pitch), rx(roll))
 
 
 def matrix_to_rph(R):

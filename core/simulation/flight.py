@@ -48,7 +48,7 @@ import numpy as np
 from numpy.polynomial import Polynomial
 
 from ..geodesy.local_frame import LocalFrame
-from ..rotations import matrix_to_rph, rx, ry, rz
+from ..rotations import compose, matrix_to_rph, rx, ry, rz
 from ..trajectory import Trajectory
 
 ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -465,7 +465,7 @@ class TrueFlight:
         :meth:`check_times` in the synthesis functions."""
         t = np.atleast_1d(np.asarray(t, float)).ravel()
         p, v, a, ang, dang, ddang = self.kinematics_m(t, relative)
-        R_b_m = ENU_FROM_NED @ (rz(ang[:, 2]) @ ry(ang[:, 1]) @ rx(ang[:, 0]))
+        R_b_m = compose(ENU_FROM_NED, rz(ang[:, 2]), ry(ang[:, 1]), rx(ang[:, 0]))
         w, wd = euler_rates_to_body_rate(ang, dang, ddang)
         R_m_e = self.frame.R_e_m.T
         pos_e = self.frame.m_to_ecef(p)
@@ -475,14 +475,14 @@ class TrueFlight:
             lat = lon = h = None
         time = t + self.t_ref if relative else t
         return FlightState(time, pos_e, np.einsum("ij,nj->ni", R_m_e, v), np.einsum("ij,nj->ni", R_m_e, a),
-                           R_m_e @ R_b_m, w, wd,
+                           compose(R_m_e, R_b_m), w, wd,
                            p, v, a, R_b_m, ang, lat, lon, h)
 
     def pose_m(self, t):
         """(pos_m (N,3), R_b_m (N,3,3)) at times t: the cheap subset for imaging."""
         t = np.atleast_1d(np.asarray(t, float))
         p, _, _, ang, _, _ = self.kinematics_m(t)
-        return p, ENU_FROM_NED @ (rz(ang[:, 2]) @ ry(ang[:, 1]) @ rx(ang[:, 0]))
+        return p, compose(ENU_FROM_NED, rz(ang[:, 2]), ry(ang[:, 1]), rx(ang[:, 0]))
 
     def trajectory(self, times=None, rate_hz=200.0) -> Trajectory:
         """True navigation solution of the IMU centre (SPEC trajectory.csv content):
@@ -497,7 +497,7 @@ class TrueFlight:
             R_m_n = np.swapaxes(self.frame.R_n_m(st.lat, st.lon), -1, -2)
             cols[a:a + st.time.size, :3] = np.column_stack([st.lat, st.lon, st.h])
             cols[a:a + st.time.size, 3:6] = np.einsum("nij,nj->ni", R_m_n, st.vel_m)
-            cols[a:a + st.time.size, 6:] = np.column_stack(matrix_to_rph(R_m_n @ st.R_b_m))
+            cols[a:a + st.time.size, 6:] = np.column_stack(matrix_to_rph(compose(R_m_n, st.R_b_m)))
         return Trajectory(times, cols[:, 0], cols[:, 1], cols[:, 2], cols[:, 3:6], cols[:, 6:])
 
     def epochs(self, rate_hz, t_start=None, t_end=None):

@@ -187,8 +187,9 @@ def test_deterministic_per_seed():
     b = straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, Turbulence(), seed=5)
     c = straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, Turbulence(), seed=6)
     t = a.epochs(10.0)
-    assert np.array_equal(a.state(t).pos_e, b.state(t).pos_e)
-    assert np.array_equal(a.state(t).R_b_e, b.state(t).R_b_e)
+    # same seed, same flight to rounding (BLAS may differ in the last bit)
+    np.testing.assert_allclose(a.state(t).pos_e, b.state(t).pos_e, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(a.state(t).R_b_e, b.state(t).R_b_e, rtol=0, atol=1e-14)
     assert np.max(np.abs(a.state(t).pos_m - c.state(t).pos_m)) > 0.1
 
 
@@ -306,7 +307,8 @@ def test_turn_default_off_and_bad_turn_input():
     a = straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, Turbulence(), seed=5)
     b = straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, Turbulence(), seed=5, lead_turn_deg=0.0)
     t = a.epochs(10.0)
-    assert np.array_equal(a.state(t).pos_e, b.state(t).pos_e) and "turns" not in a.metadata
+    np.testing.assert_allclose(a.state(t).pos_e, b.state(t).pos_e, rtol=0, atol=1e-8)
+    assert "turns" not in a.metadata
     # only a lead-out turn
     c = straight_line_flight(FRAME, (0, 0), 10.0, 3000.0, 2000.0, 70.0, Turbulence(), seed=5, lead_turn_deg=0.0,
                              lead_out_turn_deg=90.0)

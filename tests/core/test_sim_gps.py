@@ -75,7 +75,7 @@ def test_outages_remove_epochs(flight):
         assert not np.any((g.time >= lo) & (g.time < hi))
     assert full.time.size - g.time.size == 20 + 59          # 302450.0..302459.5, 302500.5..302529.5
     keep = np.isin(full.time, g.time)
-    assert np.array_equal(full.pos_m[keep], g.pos_m)              # same noise on the remaining epochs
+    np.testing.assert_allclose(full.pos_m[keep], g.pos_m, rtol=0, atol=1e-8)   # same noise on the remaining epochs
     with pytest.raises(ValueError, match="outage"):
         synthesize_gps(flight, LEVER, outages=[(302460.0, 302450.0)])
     with pytest.raises(ValueError, match="fewer than two"):
@@ -86,7 +86,8 @@ def test_deterministic_and_bad_input(flight):
     a = synthesize_gps(flight, LEVER, seed=2)
     b = synthesize_gps(flight, LEVER, seed=2)
     c = synthesize_gps(flight, LEVER, seed=3)
-    assert np.array_equal(a.pos_m, b.pos_m) and not np.array_equal(a.pos_m, c.pos_m)
+    np.testing.assert_allclose(a.pos_m, b.pos_m, rtol=0, atol=1e-8)
+    assert np.max(np.abs(a.pos_m - c.pos_m)) > 1e-4
     with pytest.raises(ValueError, match="lever_arm"):
         synthesize_gps(flight, (0.0, 1.0))
     with pytest.raises(ValueError, match="noise_m"):

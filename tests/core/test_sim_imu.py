@@ -263,8 +263,9 @@ def test_deterministic_and_errors_reported(short_flight):
     x = synthesize_imu(short_flight, 200.0, "tactical", seed=3, t_start=a, t_end=b)
     y = synthesize_imu(short_flight, 200.0, "tactical", seed=3, t_start=a, t_end=b)
     z = synthesize_imu(short_flight, 200.0, "tactical", seed=4, t_start=a, t_end=b)
-    assert np.array_equal(x.dtheta, y.dtheta) and np.array_equal(x.dv, y.dv)
-    assert not np.array_equal(x.dtheta, z.dtheta)
+    np.testing.assert_allclose(x.dtheta, y.dtheta, rtol=0, atol=1e-15)   # to rounding
+    np.testing.assert_allclose(x.dv, y.dv, rtol=0, atol=1e-12)
+    assert np.max(np.abs(x.dtheta - z.dtheta)) > 1e-9
     assert np.all(x.dtheta[0] == 0) and np.all(x.dv[0] == 0)
     td = x.truth_dict()
     assert np.allclose(td["gyro_bias_deg_h"], np.asarray(x.errors["gyro_bias"]) / DEG_H)

@@ -192,13 +192,16 @@ def _digest(folder):
     for root, _, files in os.walk(folder):
         for f in files:
             p = os.path.join(root, f)
-            out[os.path.relpath(p, folder)] = hashlib.sha256(open(p, "rb").read()).hexdigest()
+            with open(p, "rb") as fh:
+                out[os.path.relpath(p, folder)] = hashlib.sha256(fh.read()).hexdigest()
     return out
 
 
 def _assert_same_csv(pa, pb):
-    la = [l for l in open(pa).read().splitlines() if not l.startswith("#")]
-    lb = [l for l in open(pb).read().splitlines() if not l.startswith("#")]
+    with open(pa) as fh:
+        la = [l for l in fh.read().splitlines() if not l.startswith("#")]
+    with open(pb) as fh:
+        lb = [l for l in fh.read().splitlines() if not l.startswith("#")]
     assert len(la) == len(lb) and la[0] == lb[0], pa
     for ra, rb in zip(la[1:], lb[1:]):
         for a, b in zip(ra.split(","), rb.split(",")):
