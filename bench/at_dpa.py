@@ -9,7 +9,15 @@ and prints the check point figures of ``summary.json`` and the effective camera
 attitude error along the strip: the angle of R_true^T R_adjusted of the camera-to-m
 rotation (:meth:`PushbroomModel.pose`) at 200 lines over the whole strip.
 
+With ``--tie-points N`` the adjustment also gets N tie points drawn uniformly over the
+area of the signalized points and measured at the truth projections (true trajectory,
+calibration and terrain) plus N(0, ``--tie-sigma``^2) px noise in every channel that sees
+them: the stand-in for the automatic tie points of ``threeline:tiepoints`` (0.1-0.15 px
+RMS against truth on rendered missions, bench/eval_tiepoints.py) on this geometry-only
+mission. ``--model`` picks the attitude model (orientation fixes every ``--fix-lines``).
+
 Usage: PYTHONPATH=/tmp/pp .venv/bin/python bench/at_dpa.py OUT [--loops 1 3] [--seed 1]
+           [--tie-points 2000 --tie-sigma 0.15] [--model orientation-fixes --fix-lines 500]
 """
 import argparse
 import json
@@ -42,11 +50,58 @@ def attitude_error_deg(res, folder, lines_fraction=(0.0, 1.0), n=200):
     return out
 
 
+def truth_models(folder, mission):
+    """strip -> true PushbroomModel (truth trajectory and calibration) and the truth terrain."""
+    from threeline.core.io.calibration_io import read_calibration
+    from threeline.core.io.trajectory_io import read_trajectory
+    from threeline.core.sensor_model import PushbroomModel
+    from threeline.core.terrain import Dem, TerrainSurface
+    from threeline.core.trajectory import TrajectoryInterpolator
+    truth = read_calibration(os.path.join(folder, "truth", "calibration.json"))
+    frame = mission.frame()
+    models = {}
+    for s in mission.strips:
+        ttr = read_trajectory(os.path.join(folder, "truth", s.name, "trajectory.csv"))
+        models[s.name] = PushbroomModel(s.camera, s.line_times, TrajectoryInterpolator(ttr, frame),
+                                        truth.lever_arm_camera, truth.lever_arm_gps, truth.boresight, None,
+                                        n_lines=s.line_times.n_lines, name=s.name)
+    surface = TerrainSurface(Dem.open(os.path.join(folder, "truth", "dem.tif")), frame)
+    return models, surface
+
+
+def synthetic_tie_points(folder, n, sigma_px, seed, path):
+    """Write ``n`` synthetic tie points (see module doc) to ``path``; returns the count
+    of observations."""
+    from threeline.core.io.measurements_io import write_measurements
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.simulation.measurements import noisy_measurements, truth_measurements
+    mission = load_mission(os.path.join(folder, "mission.json"))
+    models, surface = truth_models(folder, mission)
+    X = mission.mission_crs().crs_to_m(mission.ground_points.xyz)
+    rng = np.random.default_rng(1000 + seed)
+    lo, hi = X[:, :2].min(axis=0), X[:, :2].max(axis=0)
+    en = lo + rng.random((n, 2)) * (hi - lo)
+    Xt = np.column_stack([en, surface.height_m(en[:, 0], en[:, 1])])
+    ids = np.array([f"S{k + 1:06d}" for k in range(n)], dtype=object)
+    tm, _ = truth_measurements(models, ids, Xt, surface, sigma_px)
+    m = noisy_measurements(tm, sigma_px, rng, source="tie")
+    counts = np.unique(m.ids, return_counts=True)[1]
+    keep = np.isin(m.ids, np.unique(m.ids)[counts >= 2])
+    m = m.subset(keep)
+    write_measurements(path, m)
+    return len(m.ids)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("out")
     ap.add_argument("--loops", type=int, nargs="+", default=[1, 3])
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--tie-points", type=int, default=0)
+    ap.add_argument("--tie-sigma", type=float, default=0.15)
+    ap.add_argument("--model", default="offset-drift")
+    ap.add_argument("--fix-lines", type=int, default=500)
+    ap.add_argument("--tag", default="")
     a = ap.parse_args()
     from threeline.core.adjustment.bundle import AdjustmentSettings
     from threeline.core.adjustment.loop import aerotriangulate_mission
@@ -61,22 +116,31 @@ def main():
         mission = sim["mission"]
         print(f"simulated dpa seed {a.seed} in {time.perf_counter() - t:.0f} s: {sim['n_points']} points, "
               f"{sim['n_control']} control, {sim['n_measurements']} measurements")
+    extra = []
+    if a.tie_points:
+        tp = os.path.join(a.out, f"synthetic_tie_points_{a.tie_points}.csv")
+        n_obs = synthetic_tie_points(sim_dir, a.tie_points, a.tie_sigma, a.seed, tp)
+        print(f"{a.tie_points} synthetic tie points, {n_obs} observations at {a.tie_sigma} px")
+        extra = [tp]
+    settings = AdjustmentSettings(attitude_model=a.model, fix_interval_lines=a.fix_lines)
     rows = []
     for loops in a.loops:
         t = time.perf_counter()
-        res, paths = aerotriangulate_mission(mission, os.path.join(a.out, f"at_loops{loops}"),
-                                             AdjustmentSettings(), loops=loops, ins_method="ekf")
+        out = os.path.join(a.out, f"at_loops{loops}{a.tag}")
+        res, paths = aerotriangulate_mission(mission, out, settings, loops=loops, ins_method="ekf",
+                                             extra_measurements=extra)
         dt = time.perf_counter() - t
-        with open(os.path.join(a.out, f"at_loops{loops}", "summary.json")) as f:
+        with open(os.path.join(out, "summary.json")) as f:
             summ = json.load(f)
         att = attitude_error_deg(res, sim_dir)
-        row = {"loops": loops, "time_s": dt, "summary": summ,
+        row = {"loops": loops, "time_s": dt, "model": a.model, "tie_points": a.tie_points,
+               "tie_sigma_px": a.tie_sigma, "summary": summ,
                "attitude_error_max_deg": {k: float(v[1].max()) for k, v in att.items()},
                "attitude_error_rms_deg": {k: float(np.sqrt(np.mean(v[1] ** 2))) for k, v in att.items()}}
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if k != "summary"}, indent=1))
         print(json.dumps(summ, indent=1, default=str)[:4000])
-    with open(os.path.join(a.out, "at_dpa.json"), "w") as f:
+    with open(os.path.join(a.out, f"at_dpa{a.tag}.json"), "w") as f:
         json.dump(rows, f, indent=1, default=str)
 
 

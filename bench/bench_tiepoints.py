@@ -26,8 +26,8 @@ def main(argv=None):
     ap.add_argument("--cell", type=int, default=128)
     ap.add_argument("--dem", choices=("truth", "none"), default="truth",
                     help="prediction surface: truth/dem.tif or the mean ground-point height")
-    ap.add_argument("--map-steps", type=float, nargs=2, default=(2.0, 16.0),
-                    help="node spacing (lines, samples) of the prediction maps")
+    ap.add_argument("--map-steps", type=float, nargs=2, default=(None, None),
+                    help="node spacing (lines, samples) of the prediction maps (default: from the strip)")
     ap.add_argument("--trace", action="store_true", help="tracemalloc peak (slows numpy code)")
     ap.add_argument("--json")
     a = ap.parse_args(argv)

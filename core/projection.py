@@ -163,25 +163,30 @@ def _refine(model, channel, X, lo, hi, tol, max_iter):
 
 
 def _newton(model, channel, X, lines, tol, max_iter, h=1e-3):
-    """Damped Newton iterations on the line (central-difference derivative).
+    """Damped secant-Newton iterations on the line.
 
-    A step is halved until |offset| decreases, so the iteration cannot jump to a far
-    root when the offset is not monotonic (strong attitude motion).
+    The derivative of the along-track offset starts as a central difference and is
+    then updated from the last two iterates (secant: one evaluation per iteration,
+    superlinear); it is kept where the step is too small for a clean difference or the
+    update changes its sign. A step is halved until |offset| decreases, so the
+    iteration cannot jump to a far root when the offset is not monotonic (strong
+    attitude motion).
     """
     lines = lines.copy()
     active = np.flatnonzero(np.isfinite(lines))
     f = np.full(lines.shape, np.nan)
+    deriv = np.full(lines.shape, np.nan)
     if active.size:
         f[active], _ = along_track_offset(model, channel, lines[active], X[active])
+        fp, _ = along_track_offset(model, channel, lines[active] + h, X[active])
+        fm, _ = along_track_offset(model, channel, lines[active] - h, X[active])
+        deriv[active] = (fp - fm) / (2 * h)
     for _ in range(max_iter):
         if not active.size:
             break
-        l, fa = lines[active], f[active]
-        fp, _ = along_track_offset(model, channel, l + h, X[active])
-        fm, _ = along_track_offset(model, channel, l - h, X[active])
-        deriv = (fp - fm) / (2 * h)
+        l, fa, da = lines[active], f[active], deriv[active]
         with np.errstate(divide="ignore", invalid="ignore"):
-            delta = np.clip(fa / deriv, -50.0, 50.0)
+            delta = np.clip(fa / da, -50.0, 50.0)
         delta = np.where(np.isfinite(delta), delta, 0.0)
         new_l = l - delta
         new_f, _ = along_track_offset(model, channel, new_l, X[active])
@@ -193,6 +198,10 @@ def _newton(model, channel, X, lines, tol, max_iter, h=1e-3):
             new_l = l - delta
             nf, _ = along_track_offset(model, channel, new_l[worse], X[active[worse]])
             new_f[worse] = nf
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sec = (fa - new_f) / delta
+        upd = (np.abs(delta) > 1e-6) & np.isfinite(sec) & (np.sign(sec) == np.sign(da))
+        deriv[active] = np.where(upd, sec, da)
         lines[active], f[active] = new_l, new_f
         active = active[(np.abs(delta) > tol) & (new_f != 0)]
     return lines

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..parallel import thread_map
+
 
 @dataclass
 class InterestPoints:
@@ -114,7 +116,7 @@ def subpixel_location(gl, gs, pixels, radius=2):
 
 def grid_interest_points(image, cell=64, per_cell=1, margin=12, q_min=0.5, w_min=None,
                          w_rel=0.0, noise_sigma=None, nms_radius=3, sigma_grad=0.7,
-                         sigma_int=2.0, mask=None, location="w_peak"):
+                         sigma_int=2.0, mask=None, location="w_peak", band_lines=512):
     """Best Förstner points of each grid cell of ``image``.
 
     ``margin``: no point closer than this to the border (the matching window must fit);
@@ -123,12 +125,22 @@ def grid_interest_points(image, cell=64, per_cell=1, margin=12, q_min=0.5, w_min
     ``max(w_rel * median(w), 10 * noise_w)`` with noise_w the w of pure noise of
     ``noise_sigma`` (estimated from the image's finest Laplacian if not given).
     ``mask``: bool image, True where points may be selected (e.g. valid pixels).
+
+    The operator runs on bands of about ``band_lines`` lines (whole rows of cells, with
+    a halo wider than the filters), so the float copies stay a few bands large however
+    long the strip; the result is the same as on the whole image.
     """
     img = np.asarray(image)
+    if img.ndim != 2:
+        raise ValueError(f"interest points need a single-band image, got shape {img.shape}")
     if cell < 4:
         raise ValueError(f"cell size must be >= 4 px, got {cell}")
-    w, q, (_, _, _, gl, gs) = forstner(img, sigma_grad, sigma_int)
-    H, W = w.shape
+    if location not in ("w_peak", "corner", "circle"):
+        raise ValueError(f"location must be w_peak, corner or circle, got {location!r}")
+    H, W = img.shape
+    halo = int(np.ceil(3 * sigma_grad + 3 * sigma_int)) + nms_radius + 4
+    rows_per_band = max(1, int(band_lines) // cell) * cell
+    bands = [(b, min(H, b + rows_per_band)) for b in range(0, H, rows_per_band)]
     if w_min is None:
         if noise_sigma is None:
             noise_sigma = estimate_noise(img)
@@ -136,48 +148,74 @@ def grid_interest_points(image, cell=64, per_cell=1, margin=12, q_min=0.5, w_min
         # det/trace of the integrated tensor ~ half of that
         c = _gradient_noise_gain(sigma_grad)
         noise_w = 0.5 * c * noise_sigma ** 2
-        w_min = max(w_rel * float(np.median(w)), 10.0 * noise_w, 1e-6)
-    dil = cv2.dilate(w, np.ones((2 * nms_radius + 1,) * 2, np.uint8))
-    cand = (w >= dil) & (q >= q_min) & (w >= w_min)
-    cand[:margin, :] = cand[H - margin:, :] = False
-    cand[:, :margin] = cand[:, W - margin:] = False
-    if mask is not None:
-        cand &= np.asarray(mask, bool)
-    r, c_ = np.nonzero(cand)
+        med = 0.0
+        if w_rel > 0:
+            med = float(np.median(np.concatenate([forstner(img[a:b], sigma_grad, sigma_int)[0].ravel()
+                                                  for a, b in bands[::max(1, len(bands) // 4)]])))
+        w_min = max(w_rel * med, 10.0 * noise_w, 1e-6)
     ncr, ncc_ = int(np.ceil(H / cell)), int(np.ceil(W / cell))
-    cr, cc = r // cell, c_ // cell
-    cid = cr * ncc_ + cc
-    wv = w[r, c_]
-    order = np.lexsort((-wv, cid))            # by cell, then descending w
-    cid_s = cid[order]
-    first = np.r_[0, np.flatnonzero(np.diff(cid_s)) + 1]
-    rank = np.arange(cid_s.size) - np.repeat(first, np.diff(np.r_[first, cid_s.size]))
-    keep = order[rank < per_cell]
     cell_w = np.zeros((ncr, ncc_), np.float32)
-    if order.size:
-        best = order[first]
-        cell_w[cr[best], cc[best]] = wv[best]
-    pix = np.column_stack([r[keep], c_[keep]])
-    if not pix.size:
-        pos = np.zeros((0, 2))
-    elif location == "w_peak":
-        pos = w_peak_location(w, pix)
-    elif location in ("corner", "circle"):
-        pos = subpixel_location(gl, gs, pix) if location == "corner" else subpixel_location(-gs, gl, pix)
-    else:
-        raise ValueError(f"location must be w_peak, corner or circle, got {location!r}")
-    return InterestPoints(pos, pix, wv[keep], q[r[keep], c_[keep]],
-                          np.column_stack([cr[keep], cc[keep]]), cell_w, float(w_min), int(cell),
-                          (H, W))
+    def band(ab):
+        a, b = ab
+        lo, hi = max(0, a - halo), min(H, b + halo)
+        w, q, (_, _, _, gl, gs) = forstner(img[lo:hi], sigma_grad, sigma_int)
+        dil = cv2.dilate(w, np.ones((2 * nms_radius + 1,) * 2, np.uint8))
+        cand = (w >= dil) & (q >= q_min) & (w >= w_min)
+        gr = np.arange(lo, hi)[:, None]                       # global line of each band row
+        cand &= (gr >= max(a, margin)) & (gr < min(b, H - margin))
+        cand[:, :margin] = cand[:, W - margin:] = False
+        if mask is not None:
+            cand &= np.asarray(mask[lo:hi], bool)
+        r, c_ = np.nonzero(cand)
+        cr, cc = (r + lo) // cell, c_ // cell
+        cid = cr * ncc_ + cc
+        wv = w[r, c_]
+        order = np.lexsort((-wv, cid))            # by cell, then descending w
+        cid_s = cid[order]
+        first = np.r_[0, np.flatnonzero(np.diff(cid_s)) + 1] if cid_s.size else np.zeros(0, int)
+        rank = np.arange(cid_s.size) - np.repeat(first, np.diff(np.r_[first, cid_s.size]))
+        keep = order[rank < per_cell]
+        if order.size:
+            best = order[first]
+            cell_w[cr[best], cc[best]] = wv[best]      # cells of distinct bands: no overlap
+        pix = np.column_stack([r[keep], c_[keep]])
+        if not pix.size:
+            pos = np.zeros((0, 2))
+        elif location == "w_peak":
+            pos = w_peak_location(w, pix)
+        elif location == "corner":
+            pos = subpixel_location(gl, gs, pix)
+        else:
+            pos = subpixel_location(-gs, gl, pix)
+        shift = np.array([lo, 0])
+        return (pos + shift, pix + shift, wv[keep], q[r[keep], c_[keep]], np.column_stack([cr[keep], cc[keep]]))
+    parts = thread_map(band, bands)
+    pos, pix, wk, qk, cells = (np.concatenate(x) for x in zip(*parts))
+    return InterestPoints(pos.reshape(-1, 2).astype(float), pix.reshape(-1, 2).astype(np.int64), wk, qk,
+                          cells.reshape(-1, 2).astype(np.int64), cell_w, float(w_min), int(cell), (H, W))
 
 
-def estimate_noise(image):
+def estimate_noise(image, max_lines=4096):
     """Robust image noise sigma (grey values): Immerkaer (1996) Laplacian-difference
-    operator, median absolute value."""
-    img = np.asarray(image, np.float32)
+    operator, mean absolute value. Images longer than ``max_lines`` are sampled in
+    eight evenly spaced bands (the noise of a sensor does not change along a strip)."""
+    img = np.asarray(image)
+    if img.shape[0] > max_lines:
+        n = max_lines // 8
+        starts = np.linspace(0, img.shape[0] - n, 8).astype(int)
+        vals = [_immerkaer_sum(img[a:a + n]) for a in starts]
+        total = sum(v[0] for v in vals)
+        count = sum(v[1] for v in vals)
+    else:
+        total, count = _immerkaer_sum(img)
+    return float(np.sqrt(np.pi / 2) * total / count / 6.0) if count else 0.0
+
+
+def _immerkaer_sum(img):
+    """(sum |L * img|, count) over the interior of a band."""
     k = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], np.float32)
-    r = cv2.filter2D(img, cv2.CV_32F, k)[1:-1, 1:-1]
-    return float(np.sqrt(np.pi / 2) * np.mean(np.abs(r)) / 6.0) if r.size else 0.0
+    r = cv2.filter2D(np.asarray(img, np.float32), cv2.CV_32F, k)[1:-1, 1:-1]
+    return float(np.abs(r).sum(dtype=np.float64)), r.size
 
 
 def _gradient_noise_gain(sigma_grad):

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..parallel import thread_map
 from .lsm import lsm_mapped
 from .ncc import ncc_match
 from .patches import crop, patch_grid
@@ -79,14 +80,15 @@ def _remap(image, rows, cols):
 
 
 def match_batch(ref_image, ref_pixels, target_image, cmap, corrections, radius,
-                settings: MatchSettings | None = None, templates=None):
+                settings: MatchSettings | None = None, templates=None, chunk=512):
     """Match reference points (integer pixels (N,2)) in ``target_image``.
 
     ``cmap``: callable (lines, samples) -> (target lines, samples), the predicted map
     (with an ``exact`` method for the LSM windows if it has one);
     ``corrections`` (N,2) px added to it; ``radius`` (N,) search radius px (NaN: skip).
     The LSM window's reference offsets stay integer (the NCC offset is rounded and
-    its fraction starts the LSM translation).
+    its fraction starts the LSM translation). Points are matched ``chunk`` at a time,
+    so the search windows and LSM arrays stay bounded however many points there are.
     """
     st = settings or MatchSettings()
     p = np.asarray(ref_pixels, float)
@@ -94,6 +96,20 @@ def match_batch(ref_image, ref_pixels, target_image, cmap, corrections, radius,
     h = st.half
     T = templates_at(ref_image, p.astype(int), h) if templates is None else templates
     corr = np.broadcast_to(np.asarray(corrections, float), (N, 2))
+    radius = np.broadcast_to(np.asarray(radius, float), (N,))
+    if N > chunk:
+        # chunks in threads: the heavy numpy / OpenCV steps release the GIL
+        parts = thread_map(lambda a: _match_chunk(p[a:a + chunk], target_image, cmap, corr[a:a + chunk],
+                                                  radius[a:a + chunk], st, T[a:a + chunk]), range(0, N, chunk))
+        return MatchResult(*(np.concatenate([getattr(r, f) for r in parts])
+                             for f in ("position", "sigma", "rho", "peak", "ratio", "ok", "reason")))
+    return _match_chunk(p, target_image, cmap, corr, radius, st, T)
+
+
+def _match_chunk(p, target_image, cmap, corr, radius, st, T):
+    """`match_batch` on one chunk of points (float pixels p (N,2), templates T)."""
+    N = len(p)
+    h = st.half
     H, W = target_image.shape
     peak = np.full(N, np.nan)
     ratio = np.full(N, np.nan)
@@ -105,7 +121,11 @@ def match_batch(ref_image, ref_pixels, target_image, cmap, corrections, radius,
     for r in np.unique(R[reason == 0]):
         idx = np.flatnonzero((R == r) & (reason == 0))
         dl, ds = patch_grid(h + r)
-        tl, ts = cmap(p[idx, 0, None, None] + dl, p[idx, 1, None, None] + ds)
+        on_grid = getattr(cmap, "on_grid", None)
+        if on_grid is not None:           # separable: the window is a tensor grid
+            tl, ts = on_grid(p[idx, 0, None] + dl[:, 0], p[idx, 1, None] + ds[0])
+        else:
+            tl, ts = cmap(p[idx, 0, None, None] + dl, p[idx, 1, None, None] + ds)
         tl = tl + corr[idx, 0, None, None]
         ts = ts + corr[idx, 1, None, None]
         fin = np.isfinite(tl).all(axis=(1, 2)) & np.isfinite(ts).all(axis=(1, 2))

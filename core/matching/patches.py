@@ -49,13 +49,14 @@ def bicubic(image, rows, cols, derivatives=False):
     wc, dwc = _keys(c - c0)
     ri = np.clip(r0.astype(np.int64)[..., None] + np.arange(-1, 3), 0, nr - 1)
     ci = np.clip(c0.astype(np.int64)[..., None] + np.arange(-1, 3), 0, nc - 1)
-    g = img[ri[..., :, None], ci[..., None, :]].astype(float)       # (..., 4, 4)
-    gc = (g * wc[..., None, :]).sum(axis=-1)                        # (..., 4) along columns
-    v = np.where(inside, (gc * wr).sum(axis=-1), np.nan)
+    # one flat take instead of 2-D fancy indexing (faster on large images)
+    g = np.take(np.ascontiguousarray(img).reshape(-1), (ri * nc)[..., :, None] + ci[..., None, :]).astype(float)
+    gc = np.einsum("...ab,...b->...a", g, wc)                       # (..., 4) along columns
+    v = np.where(inside, np.einsum("...a,...a->...", gc, wr), np.nan)
     if not derivatives:
         return v
-    vr = np.where(inside, (gc * dwr).sum(axis=-1), np.nan)
-    vc = np.where(inside, ((g * dwc[..., None, :]).sum(axis=-1) * wr).sum(axis=-1), np.nan)
+    vr = np.where(inside, np.einsum("...a,...a->...", gc, dwr), np.nan)
+    vc = np.where(inside, np.einsum("...a,...a->...", np.einsum("...ab,...b->...a", g, dwc), wr), np.nan)
     return v, vr, vc
 
 

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..parallel import slices, thread_map
+
 from ..projection import OK, ground_to_image, image_to_ground
 from ..rotations import boresight_matrix
 from ..sensor_model import PushbroomModel
@@ -231,7 +233,11 @@ class ChannelMap:
         self.node_lines = np.arange(-2 * line_step, H - 1 + 3 * line_step, line_step)
         self.node_samples = np.arange(-2 * sample_step, W - 1 + 3 * sample_step, sample_step)
         L, S = np.meshgrid(self.node_lines, self.node_samples, indexing="ij")
-        X, hit = ground_of_pixels(ref_model, ref_channel, L.ravel(), S.ravel(), surface)
+        Lr, Sr = L.ravel(), S.ravel()
+        parts = thread_map(lambda sl: ground_of_pixels(ref_model, ref_channel, Lr[sl], Sr[sl], surface),
+                           slices(Lr.size, minimum=20000))
+        X = np.concatenate([p[0] for p in parts])
+        hit = np.concatenate([p[1] for p in parts])
         # line guesses from a coarse search, then Newton at every node
         cl = np.arange(0.0, H - 1 + coarse_lines, coarse_lines)
         cs = self.node_samples[::max(1, len(self.node_samples) // 8)]
@@ -248,10 +254,17 @@ class ChannelMap:
         if ok_l.sum() >= 2:
             g = np.interp(L.ravel(), cl[ok_l], guess_by_line[ok_l])
             k = np.flatnonzero(hit)
-            l, s, f = ground_to_image(target_model, target_channel, X[k], line_guess=g[k], search=False)
-            bad = (f & ~1) != 0          # keep OUTSIDE nodes: the map extends past the edge
-            tl[k] = np.where(bad, np.nan, l)
-            ts[k] = np.where(bad, np.nan, s)
+
+            def solve(sl):
+                kk = k[sl]
+                return ground_to_image(target_model, target_channel, X[kk], line_guess=g[kk], search=False,
+                                       tol_lines=1e-5)
+            parts = thread_map(solve, slices(k.size, minimum=20000))
+            if parts:
+                l, s, f = (np.concatenate(v) for v in zip(*parts))
+                bad = (f & ~1) != 0          # keep OUTSIDE nodes: the map extends past the edge
+                tl[k] = np.where(bad, np.nan, l)
+                ts[k] = np.where(bad, np.nan, s)
         self.tl = tl.reshape(L.shape)
         self.ts = ts.reshape(L.shape)
         self.target_shape = (target_model.n_lines, target_model.camera.channel(target_channel).detectors)
@@ -262,6 +275,30 @@ class ChannelMap:
         r = (np.asarray(lines, float) - self.node_lines[0]) / self.line_step
         c = (np.asarray(samples, float) - self.node_samples[0]) / self.sample_step
         return bicubic(self.tl, r, c), bicubic(self.ts, r, c)
+
+    def on_grid(self, lines, samples):
+        """The map on tensor grids, one per point: target (lines, samples) (N, n, m) of
+        the reference pixels (lines[i, a], samples[i, b]) for lines (N, n) and samples
+        (N, m). The same Keys bicubic values as :meth:`__call__` (NaN where a tap is
+        NaN or the pixel is off the node grid), computed separably as W_l G W_s^T on the
+        block of nodes under each window: for the NCC search windows, where evaluating
+        the 16 taps of every pixel one by one costs two orders of magnitude more."""
+        from .patches import _keys
+        r = (np.asarray(lines, float) - self.node_lines[0]) / self.line_step
+        c = (np.asarray(samples, float) - self.node_samples[0]) / self.sample_step
+        (Wr, Sr, rows, okr), (Wc, Sc, cols, okc) = (_tap_matrix(r, self.tl.shape[0], _keys),
+                                                     _tap_matrix(c, self.tl.shape[1], _keys))
+        bad = ~(okr[:, :, None] & okc[:, None, :])
+        out = []
+        for G in (self.tl, self.ts):
+            sub = G[rows[:, :, None], cols[:, None, :]]                  # (N, K, L) nodes
+            nan = np.isnan(sub)
+            v = Wr @ np.where(nan, 0.0, sub) @ np.swapaxes(Wc, 1, 2)
+            if nan.any():
+                bad_g = (Sr @ nan.astype(float) @ np.swapaxes(Sc, 1, 2)) > 0
+                v = np.where(bad_g, np.nan, v)
+            out.append(np.where(bad, np.nan, v))
+        return out[0], out[1]
 
     def exact(self, lines, samples):
         """Target (lines, samples) of reference pixels computed rigorously (ray to the
@@ -296,6 +333,30 @@ class ChannelMap:
         J[..., 0, 1] = (c[0] - e[0]) / (2 * d)
         J[..., 1, 1] = (c[1] - e[1]) / (2 * d)
         return J
+
+
+def _tap_matrix(u, size, keys):
+    """Keys weights of node coordinates u (N, n) as banded matrices over each row's
+    block of nodes: (W (N, n, K) weights, S (N, n, K) tap support 0/1, nodes (N, K)
+    indices of the block, ok (N, n) inside [0, size - 1]). Taps beyond the grid are
+    clamped to its border, as in `patches.bicubic`."""
+    ok = (u >= 0) & (u <= size - 1)
+    uc = np.where(ok, u, 0.0)
+    u0 = np.floor(uc)
+    w, _ = keys(uc - u0)
+    idx = np.clip(u0.astype(np.int64)[..., None] + np.arange(-1, 3), 0, size - 1)     # (N, n, 4)
+    base = idx.min(axis=(1, 2))
+    K = int((idx.max(axis=(1, 2)) - base).max()) + 1
+    N, n = u.shape
+    W = np.zeros((N, n, K))
+    S = np.zeros((N, n, K))
+    pi, ni = np.meshgrid(np.arange(N), np.arange(n), indexing="ij")
+    for a in range(4):                     # clamped taps may coincide: accumulate
+        j = idx[..., a] - base[:, None]
+        W[pi, ni, j] += w[..., a]
+        S[pi, ni, j] = 1.0
+    nodes = np.minimum(base[:, None] + np.arange(K), size - 1)
+    return W, S, nodes, ok
 
 
 class CachedPoseModel:

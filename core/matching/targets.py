@@ -51,7 +51,12 @@ class TargetSettings:
     around the plate in the detection's NCC window; ``hidden_tolerance_m``: a plate counts
     as hidden by the terrain only when the surface cuts its ray this far (m) before
     the plate (the prediction surface, a DEM or the ground points' interpolation, is
-    metres off the surveyed plate height: a tight test hides visible plates)."""
+    metres off the surveyed plate height: a tight test hides visible plates);
+    ``neighbours`` / ``offset_tol_px``: a detection whose offset from its prediction
+    differs from the median offset of its ``neighbours`` nearest detections (in time,
+    same strip and channel) by more than ``offset_tol_px`` or 4 robust sigmas of theirs
+    is rejected (`consistent_offsets`: the prediction error is smooth along a strip,
+    a bright roof inside a wide search window is not)."""
 
     plate_size_m: float | None = None
     psf_sigma_px: float = 0.6
@@ -68,6 +73,8 @@ class TargetSettings:
     weight_ring_px: int = 1
     hidden_tolerance_m: float = 50.0
     ncc_ring_px: float = 2.0
+    neighbours: int = 6
+    offset_tol_px: float = 3.0
 
 
 def plate_template(jacobian, size_m, half, psf_sigma_px, n_sub=8, offset=(0.0, 0.0)):
@@ -357,6 +364,26 @@ def estimate_plate_size(models, images, X_m, settings: TargetSettings | None = N
     return size
 
 
+def consistent_offsets(predicted, detected, neighbours=6, tol_px=3.0):
+    """Bool (N,): detections (N,2) whose offset from the prediction (N,2) agrees with
+    the median offset of the ``neighbours`` nearest other detections in line (the
+    a priori model's error changes slowly along the strip) within
+    max(``tol_px``, 4 x 1.4826 MAD of those offsets). With fewer than 4 detections all
+    are kept."""
+    n = len(predicted)
+    if n < 4:
+        return np.ones(n, bool)
+    d = np.asarray(detected, float) - np.asarray(predicted, float)
+    lines = np.asarray(predicted, float)[:, 0]
+    k = min(neighbours, n - 1)
+    order = np.argsort(np.abs(lines[:, None] - lines[None, :]), axis=1)[:, 1:k + 1]
+    nd = d[order]                                            # (N, k, 2)
+    med = np.median(nd, axis=1)
+    mad = 1.4826 * np.median(np.abs(nd - med[:, None, :]), axis=1)
+    tol = np.maximum(tol_px, 4.0 * mad)
+    return np.all(np.abs(d - med) <= tol, axis=1)
+
+
 def detect_targets(models, images, ids, X_m, settings: TargetSettings | None = None, surface=None,
                    channels=None, canceled=None, progress=None):
     """Find the plates of targets ``ids`` at approximate m-frame points ``X_m`` (N,3)
@@ -395,8 +422,20 @@ def detect_targets(models, images, ids, X_m, settings: TargetSettings | None = N
                 pos, sig, ok, info = centroid_plate(img, pred, J[n], radius[n], st)
             report.append({"id": ids[i], "strip": s, "channel": c, "predicted": (l[i], smp[i]),
                            "position": pos, "sigma": sig, "ok": ok, **info})
-            if ok:
-                rows.append((ids[i], s, c, pos[0], pos[1], max(st.sigma_px, float(np.max(sig)))))
+        job = report[len(report) - vis.size:]
+        okj = np.array([r["ok"] for r in job])
+        if okj.any():
+            pred = np.array([r["predicted"] for r in job], float)
+            pos = np.array([r["position"] for r in job], float)
+            good = consistent_offsets(pred[okj], pos[okj], st.neighbours, st.offset_tol_px)
+            for r, g in zip([r for r, o in zip(job, okj) if o], good):
+                if not g:
+                    r["ok"] = False
+                    r["rejected"] = "offset from the prediction unlike its neighbours'"
+        for r in job:
+            if r["ok"]:
+                rows.append((r["id"], s, c, r["position"][0], r["position"][1],
+                             max(st.sigma_px, float(np.max(r["sigma"])))))
         if progress is not None:
             progress((j + 1) / len(jobs))
     if not rows:

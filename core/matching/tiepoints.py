@@ -54,7 +54,8 @@ class TiePointSettings:
     ``min_rays``; ``sigma_floor_px``: lowest sigma_px written; ``coarse_points``:
     points in pass 1; ``min_radius_px`` / ``max_radius_px``: bounds of the search
     radius; ``map_line_step`` / ``map_sample_step``: node spacing of the prediction
-    maps (`prediction.ChannelMap`); ``refine_boresight``: correct the prediction's
+    maps (`prediction.ChannelMap`; None: `map_steps` from the strip's line period and
+    width); ``refine_boresight``: correct the prediction's
     boresight per strip from pass-1 matches first (then the search radius uses
     ``refined_sigma_deg``); ``id_prefix``, ``first_id``."""
 
@@ -73,8 +74,8 @@ class TiePointSettings:
     coarse_points: int = 200
     min_radius_px: float = 3.0
     max_radius_px: float = 60.0
-    map_line_step: float = 2.0
-    map_sample_step: float = 16.0
+    map_line_step: float | None = None
+    map_sample_step: float | None = None
     refine_boresight: bool = True
     refined_sigma_deg: float = 0.05
     smooth_px: float = 0.0
@@ -163,7 +164,7 @@ def _refined_model(mission, S, channels, model, surface, st, images, log):
     so that the prediction maps follow the DEM at the right place."""
     ref_img = _load(mission, S, st.reference_channel, images, st.smooth_px)
     m = st.match.half + 3
-    ip = grid_interest_points(ref_img, cell=st.cell, per_cell=st.per_cell, margin=m)
+    ip = _interest_points(S, ref_img, st, images)
     pix = ip.pixel
     T_ref = templates_at(ref_img, pix, st.match.half)
     X, hit = ground_of_pixels(model, st.reference_channel, pix[:, 0].astype(float), pix[:, 1].astype(float), surface)
@@ -173,8 +174,10 @@ def _refined_model(mission, S, channels, model, surface, st, images, log):
         if c == st.reference_channel:
             continue
         tgt_img = _load(mission, S, c, images, st.smooth_px)
-        fmap = ChannelMap(model, st.reference_channel, model, c, surface, ref_img.shape, 4.0, 32.0)
-        imap = ChannelMap(model, c, model, st.reference_channel, surface, tgt_img.shape, 4.0, 32.0)
+        # pass 1 searches whole pixels: maps twice as coarse as for the matching
+        steps = tuple(2.0 * v for v in map_steps(mission, S, st))
+        fmap = ChannelMap(model, st.reference_channel, model, c, surface, ref_img.shape, *steps)
+        imap = ChannelMap(model, c, model, st.reference_channel, surface, tgt_img.shape, *steps)
         pl, ps = fmap(pix[:, 0].astype(float), pix[:, 1].astype(float))
         Ht, Wt = tgt_img.shape
         k = np.flatnonzero(np.isfinite(pl) & np.isfinite(ps) & hit & (pl >= m) & (pl <= Ht - 1 - m)
@@ -200,6 +203,31 @@ def _refined_model(mission, S, channels, model, surface, st, images, log):
     log(f"{S}: prediction boresight correction {np.degrees(delta).round(4).tolist()} deg from {used} "
         f"coordinates: prediction rms {rms0:.2f} -> {rms1:.2f} px")
     return with_boresight(model, model.boresight + delta)
+
+
+def map_steps(mission, strip, st):
+    """(line, sample) node spacing of the strip's prediction maps: the settings' values,
+    else about 30 ms of flight (at least 2 lines: the attitude oscillations a map must
+    follow have periods of 0.2 s and more) and 1/96 of the swath (at least 16 px)."""
+    s = mission.strip(strip)
+    ls, ss = st.map_line_step, st.map_sample_step
+    if ls is None:
+        lt = s.line_times
+        n = lt.n_lines
+        dt = float(np.diff(lt.time(np.array([0.0, n - 1.0])))[0]) / max(1, n - 1)
+        ls = float(max(2, int(round(0.03 / dt)))) if dt > 0 else 2.0
+    if ss is None:
+        ss = float(max(16, int(round(s.camera.channel(st.reference_channel).detectors / 96))))
+    return float(ls), float(ss)
+
+
+def _interest_points(strip, ref_img, st, cache):
+    """Förstner points of the strip's reference image on the settings' grid, computed
+    once (boresight refinement and matching use the same points)."""
+    key = (strip, "interest", st.cell, st.per_cell, st.match.half, st.smooth_px)
+    if key not in cache:
+        cache[key] = grid_interest_points(ref_img, cell=st.cell, per_cell=st.per_cell, margin=st.match.half + 3)
+    return cache[key]
 
 
 def _load(mission, strip, channel, cache, smooth_px=0.0):
@@ -256,7 +284,7 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
             continue
         ref_img = _load(mission, S, st.reference_channel, images, st.smooth_px)
         m = st.match.half + 3
-        ip = grid_interest_points(ref_img, cell=st.cell, per_cell=st.per_cell, margin=m)
+        ip = _interest_points(S, ref_img, st, images)
         pix = ip.pixel
         N = len(pix)
         log(f"{S}: {N} interest points in {ip.cell_w.size} cells of {st.cell} px")
@@ -271,8 +299,8 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
             t0 = time.time()
             tgt_img = _load(mission, T, c, images, st.smooth_px)
             model_T = models[T]
-            fmap = ChannelMap(model_S, st.reference_channel, model_T, c, surface, ref_img.shape,
-                              st.map_line_step, st.map_sample_step)
+            steps = map_steps(mission, S, st)
+            fmap = ChannelMap(model_S, st.reference_channel, model_T, c, surface, ref_img.shape, *steps)
             pl, ps = fmap(pix[:, 0].astype(float), pix[:, 1].astype(float))
             pos_pred = np.column_stack([pl, ps])
             Ht, Wt = tgt_img.shape
@@ -285,7 +313,7 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
             reasons = np.zeros(10, int)
             if k.size:
                 imap = ChannelMap(model_T, c, model_S, st.reference_channel, surface, tgt_img.shape,
-                                  st.map_line_step, st.map_sample_step)
+                                  *map_steps(mission, T, st))
                 rad = search_radius(model_S, st.reference_channel, pix[k, 0].astype(float),
                                     pix[k, 1].astype(float), model_T, c, surface, pos_pred[k],
                                     boresight_sigma=bs, height_sigma=st.height_sigma_m,
@@ -338,7 +366,7 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
                     img_a = _load(mission, T, cs[i], images, st.smooth_px)
                     img_b = _load(mission, T, cs[j], images, st.smooth_px)
                     mab = ChannelMap(models[T], cs[i], models[T], cs[j], surface, img_a.shape,
-                                     st.map_line_step, st.map_sample_step)
+                                     *map_steps(mission, T, st))
                     passed, _ = closure(img_a, np.where(both[:, None], a[1], np.nan), img_b,
                                         np.where(both[:, None], b[1], np.nan), mab, st.match,
                                         st.closure_tol_px)

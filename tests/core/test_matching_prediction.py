@@ -135,3 +135,25 @@ def test_point_surface_interpolates_ground_points():
     np.testing.assert_allclose(X[:, 2], plane(X[:, 0], X[:, 1]), atol=1e-4)
     with pytest.raises(ValueError, match="at least 3"):
         PointSurface(np.zeros((2, 3)))
+
+
+def test_channel_map_on_grid_equals_pointwise_bicubic():
+    from threeline.core.matching.prediction import ChannelMap
+    cm = ChannelMap.__new__(ChannelMap)                  # a map with analytic node values
+    cm.line_step, cm.sample_step = 4.0, 64.0
+    cm.node_lines = np.arange(-8, 600, 4.0)
+    cm.node_samples = np.arange(-128, 1500, 64.0)
+    L, S = np.meshgrid(cm.node_lines, cm.node_samples, indexing="ij")
+    cm.tl = L * 1.01 + 3 * np.sin(L / 30) + 0.001 * S
+    cm.ts = S * 0.99 + 0.5 * np.cos(L / 17)
+    cm.tl[40, 10] = np.nan                               # a failed node
+    rng = np.random.default_rng(0)
+    p = np.column_stack([rng.uniform(-20, 620, 60), rng.uniform(-200, 1600, 60)])
+    o = np.arange(-30, 31.0)
+    grid = cm.on_grid(p[:, 0, None] + o, p[:, 1, None] + o)
+    point = cm(p[:, 0, None, None] + o[:, None], p[:, 1, None, None] + o[None, :])
+    for g, q in zip(grid, point):
+        assert g.shape == (60, 61, 61)
+        np.testing.assert_array_equal(np.isnan(g), np.isnan(q))
+        assert np.isnan(g).any() and np.isfinite(g).any()
+        np.testing.assert_allclose(g[np.isfinite(g)], q[np.isfinite(q)], rtol=0, atol=1e-9)

@@ -159,3 +159,31 @@ def test_plate_template_is_centred():
     w = t / t.sum()
     assert abs(w.sum(axis=1) @ o - 0.25) < 0.02 and abs(w.sum(axis=0) @ o + 0.4) < 0.02
     assert abs(t.sum() - abs(np.linalg.det(J))) < 0.05 * abs(np.linalg.det(J))
+
+
+def test_banded_interest_points_equal_whole_image():
+    import cv2
+    rng = np.random.default_rng(1)
+    img = cv2.GaussianBlur(rng.normal(100, 30, (1500, 700)).astype(np.float32), (0, 0), 2.0)
+    img = np.clip(img + rng.normal(0, 1, img.shape), 0, 255).astype(np.uint8)
+    whole = grid_interest_points(img, cell=64, margin=13, band_lines=100000)
+    bands = grid_interest_points(img, cell=64, margin=13, band_lines=130)     # 2 cells + halo per band
+    assert len(whole) > 200 and len(whole) == len(bands)
+    a, b = np.lexsort(whole.pixel.T[::-1]), np.lexsort(bands.pixel.T[::-1])
+    np.testing.assert_array_equal(whole.pixel[a], bands.pixel[b])
+    np.testing.assert_allclose(whole.position[a], bands.position[b], atol=1e-9)
+    np.testing.assert_array_equal(whole.cell_w, bands.cell_w)
+    assert whole.w_min == bands.w_min
+
+
+def test_consistent_target_offsets_reject_the_far_detection():
+    from threeline.core.matching.targets import consistent_offsets
+    rng = np.random.default_rng(3)
+    pred = np.column_stack([np.sort(rng.uniform(0, 8000, 30)), rng.uniform(0, 12000, 30)])
+    drift = np.column_stack([2.0 + pred[:, 0] / 4000.0, -1.0 + 0.0 * pred[:, 0]])   # smooth model error
+    det = pred + drift + rng.normal(0, 0.2, pred.shape)
+    det[7] += [0.0, 70.0]                     # a bright roof inside the search window
+    det[20] += [5.0, 0.0]
+    ok = consistent_offsets(pred, det)
+    assert not ok[7] and not ok[20] and ok.sum() == 28
+    assert consistent_offsets(pred[:3], det[:3]).all()          # too few to judge
