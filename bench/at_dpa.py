@@ -102,17 +102,21 @@ def main():
     ap.add_argument("--model", default="offset-drift")
     ap.add_argument("--fix-lines", type=int, default=500)
     ap.add_argument("--tag", default="")
+    ap.add_argument("--imu", default=None,
+                    help="IMU grade (e.g. sagem-faulty): simulated without a stored trajectory, so "
+                         "every loop mechanizes the raw IMU/GPS (the paper's set-up)")
     a = ap.parse_args()
     from threeline.core.adjustment.bundle import AdjustmentSettings
     from threeline.core.adjustment.loop import aerotriangulate_mission
     from threeline.core.simulation.simulate import simulate_mission
-    sim_dir = os.path.join(a.out, "dpa")
+    sim_dir = os.path.join(a.out, "dpa" if a.imu is None else f"dpa_{a.imu}")
+    sim_options = {} if a.imu is None else {"imu_grade": a.imu, "store_trajectory": False}
     t = time.perf_counter()
     if os.path.exists(os.path.join(sim_dir, "mission.json")):
         mission = os.path.join(sim_dir, "mission.json")
         print(f"reusing {mission}")
     else:
-        sim = simulate_mission("dpa", seed=a.seed, output_folder=sim_dir, render_images=False)
+        sim = simulate_mission("dpa", seed=a.seed, output_folder=sim_dir, render_images=False, **sim_options)
         mission = sim["mission"]
         print(f"simulated dpa seed {a.seed} in {time.perf_counter() - t:.0f} s: {sim['n_points']} points, "
               f"{sim['n_control']} control, {sim['n_measurements']} measurements")
@@ -126,21 +130,21 @@ def main():
     rows = []
     for loops in a.loops:
         t = time.perf_counter()
-        out = os.path.join(a.out, f"at_loops{loops}{a.tag}")
+        out = os.path.join(a.out, f"at_loops{loops}{'' if a.imu is None else '_' + a.imu}{a.tag}")
         res, paths = aerotriangulate_mission(mission, out, settings, loops=loops, ins_method="ekf",
-                                             extra_measurements=extra)
+                                             ins_grade=a.imu or "navigation", extra_measurements=extra)
         dt = time.perf_counter() - t
         with open(os.path.join(out, "summary.json")) as f:
             summ = json.load(f)
         att = attitude_error_deg(res, sim_dir)
-        row = {"loops": loops, "time_s": dt, "model": a.model, "tie_points": a.tie_points,
+        row = {"loops": loops, "time_s": dt, "model": a.model, "tie_points": a.tie_points, "imu": a.imu,
                "tie_sigma_px": a.tie_sigma, "summary": summ,
                "attitude_error_max_deg": {k: float(v[1].max()) for k, v in att.items()},
                "attitude_error_rms_deg": {k: float(np.sqrt(np.mean(v[1] ** 2))) for k, v in att.items()}}
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if k != "summary"}, indent=1))
         print(json.dumps(summ, indent=1, default=str)[:4000])
-    with open(os.path.join(a.out, f"at_dpa{a.tag}.json"), "w") as f:
+    with open(os.path.join(a.out, f"at_dpa{'' if a.imu is None else '_' + a.imu}{a.tag}.json"), "w") as f:
         json.dump(rows, f, indent=1, default=str)
 
 

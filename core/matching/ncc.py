@@ -31,14 +31,18 @@ class NccResult:
         return max(self.second, 0.0) / self.peak if self.peak > 0 else 1.0
 
 
-def ncc_surface(template, window):
+def ncc_surface(template, window, mask=None):
     """Correlation coefficients (H, W) of ``template`` at every integer offset in
-    ``window``; element (i, j) corresponds to offset (i - H // 2, j - W // 2)."""
+    ``window``; element (i, j) corresponds to offset (i - H // 2, j - W // 2).
+    ``mask`` (template-sized, > 0 where used): correlate only those template pixels
+    (e.g. a sheared plate and a thin ring around it, not the texture beyond)."""
     t = np.asarray(template, np.float32)
     w = np.asarray(window, np.float32)
     if t.shape[0] > w.shape[0] or t.shape[1] > w.shape[1]:
         raise ValueError(f"template {t.shape} larger than search window {w.shape}")
-    return cv2.matchTemplate(w, t, cv2.TM_CCOEFF_NORMED)
+    if mask is None:
+        return cv2.matchTemplate(w, t, cv2.TM_CCOEFF_NORMED)
+    return cv2.matchTemplate(w, t, cv2.TM_CCOEFF_NORMED, mask=np.asarray(mask, np.float32))
 
 
 def subpixel_peak(surface, i, j):
@@ -50,13 +54,14 @@ def subpixel_peak(surface, i, j):
             vertex(surface[i, j - 1], surface[i, j], surface[i, j + 1]))
 
 
-def ncc_match(template, window, exclusion=None):
+def ncc_match(template, window, exclusion=None, mask=None):
     """Best match of ``template`` in ``window`` (both odd-sized, reference geometry).
 
     ``exclusion``: radius (px) around the peak inside which other maxima are part of
-    the same peak (default: a quarter of the template size, at least 2).
+    the same peak (default: a quarter of the template size, at least 2); ``mask``:
+    see :func:`ncc_surface`.
     """
-    s = ncc_surface(template, window)
+    s = ncc_surface(template, window, mask)
     s = np.where(np.isfinite(s), s, -1.0)
     H, W = s.shape
     i, j = np.unravel_index(int(np.argmax(s)), s.shape)

@@ -92,6 +92,24 @@ def crop(image, centre, half):
     return np.asarray(image[r - half:r + half + 1, c - half:c + half + 1], np.float32)
 
 
+def crop_padded(image, centre, half):
+    """Like :func:`crop`, but a window reaching past the image border is filled there
+    with the median of its inside part (no mirrored features for a correlation to
+    find); None only when the centre pixel is outside the image."""
+    r, c = int(round(centre[0])), int(round(centre[1]))
+    H, W = image.shape
+    if not (0 <= r < H and 0 <= c < W):
+        return None
+    win = crop(image, (r, c), half)
+    if win is not None:
+        return win
+    r0, r1, c0, c1 = max(0, r - half), min(H, r + half + 1), max(0, c - half), min(W, c + half + 1)
+    part = np.asarray(image[r0:r1, c0:c1], np.float32)
+    out = np.full((2 * half + 1,) * 2, float(np.median(part)), np.float32)
+    out[r0 - (r - half):r1 - (r - half), c0 - (c - half):c1 - (c - half)] = part
+    return out
+
+
 def warp_window(image, centre, affine, half):
     """Search window (2 half + 1)^2 in reference geometry around the target position
     ``centre`` (line, sample), by cv2.warpAffine (bicubic); None if the window leaves

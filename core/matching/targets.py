@@ -34,7 +34,7 @@ from ..io.measurements_io import Measurements
 from ..projection import OK, ground_to_image
 from .lsm import lsm
 from .ncc import ncc_match
-from .patches import crop
+from .patches import crop, crop_padded
 from .prediction import with_boresight
 
 
@@ -52,7 +52,9 @@ class TargetSettings:
     as hidden by the terrain only when the surface cuts its ray this far (m) before
     the plate (the prediction surface, a DEM or the ground points' interpolation, is
     metres off the surveyed plate height: a tight test hides visible plates);
-    ``neighbours`` / ``offset_tol_px``: a detection whose offset from its prediction
+    ``mask_ring_px`` / ``masked_ncc_min`` / ``confident_ncc``: when no square window
+    correlates better than ``confident_ncc``, the plate and a ring of this width are
+    correlated alone (masked NCC), and that match replaces the other from this peak; ``neighbours`` / ``offset_tol_px``: a detection whose offset from its prediction
     differs from the median offset of its ``neighbours`` nearest detections (in time,
     same strip and channel) by more than ``offset_tol_px`` or 4 robust sigmas of theirs
     is rejected (`consistent_offsets`: the prediction error is smooth along a strip,
@@ -75,6 +77,9 @@ class TargetSettings:
     ncc_ring_px: float = 2.0
     neighbours: int = 6
     offset_tol_px: float = 3.0
+    mask_ring_px: int = 1
+    masked_ncc_min: float = 0.6
+    confident_ncc: float = 0.5
 
 
 def plate_template(jacobian, size_m, half, psf_sigma_px, n_sub=8, offset=(0.0, 0.0)):
@@ -173,7 +178,7 @@ def model_plate(image, model, channel, X_centre, predicted, jacobian, radius, st
     info = {"peak": np.nan, "contrast": np.nan}
     q = np.round(predicted)
     R = int(np.ceil(radius))
-    win = crop(image, q, half + R)
+    win = crop_padded(image, q, half + R)      # plates near the strip edge: search what is inside
     if win is None:
         return nan2, nan2, False, info
     surf = _local_surface(surface, X_centre)
@@ -185,11 +190,21 @@ def model_plate(image, model, channel, X_centre, predicted, jacobian, radius, st
         d = half - h_ncc
         r = ncc_match(tmpl[d:tmpl.shape[0] - d, d:tmpl.shape[1] - d], win[d:win.shape[0] - d, d:win.shape[1] - d],
                       exclusion=h_ncc)
+    if not r.ok or r.peak < st.confident_ncc:
+        # a plate sheared by roll motion into a thin streak: the texture around it
+        # outweighs it in any square window (a weak peak is then often the texture);
+        # correlate the plate and a thin ring only
+        mask = cv2.dilate((tmpl > 0.1 * tmpl.max()).astype(np.uint8),
+                          np.ones((2 * st.mask_ring_px + 1,) * 2, np.uint8))
+        rm = ncc_match(tmpl, win, exclusion=half, mask=mask)
+        agree = r.ok and r.peak >= st.ncc_min and np.hypot(*(rm.offset - r.offset)) <= 1.5
+        if rm.ok and rm.peak >= st.masked_ncc_min and not agree:
+            r = rm              # (where both agree, the full window locates it better)
     info["peak"] = r.peak
     if not r.ok or r.peak < st.ncc_min:
         return nan2, nan2, False, info
     detected = np.asarray(predicted, float) + r.offset
-    cw = crop(image, np.round(detected), half)
+    cw = crop_padded(image, np.round(detected), half)
     info["contrast"] = float(cw.max() - np.median(cw)) if cw is not None else np.nan
     pos, sig, ok = fit_rendered_plate(image, model, channel, X_centre, predicted, detected, J, st, surf,
                                       template=tmpl)

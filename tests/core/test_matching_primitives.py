@@ -187,3 +187,20 @@ def test_consistent_target_offsets_reject_the_far_detection():
     ok = consistent_offsets(pred, det)
     assert not ok[7] and not ok[20] and ok.sum() == 28
     assert consistent_offsets(pred[:3], det[:3]).all()          # too few to judge
+
+
+def test_masked_ncc_finds_a_thin_streak_in_texture_and_padded_crop():
+    import cv2
+    from threeline.core.matching.patches import crop_padded
+    rng = np.random.default_rng(5)
+    win = cv2.GaussianBlur(rng.normal(120, 40, (41, 41)).astype(np.float32), (0, 0), 1.0)
+    tmpl = np.zeros((21, 21), np.float32)
+    cv2.line(tmpl, (3, 12), (17, 8), 1.0, 1)                 # a plate sheared into a streak
+    win[4 + 3:4 + 18, 6:27] = np.where(tmpl[3:18] > 0, 250.0, win[4 + 3:4 + 18, 6:27])   # at offset (-6, -4)
+    mask = cv2.dilate((tmpl > 0.1).astype(np.uint8), np.ones((3, 3), np.uint8))
+    r = ncc_match(tmpl, win, mask=mask)
+    assert r.peak > 0.6 and np.allclose(r.offset, [-6.0, -4.0], atol=0.5)
+    img = np.arange(100, dtype=np.float32).reshape(10, 10)
+    w = crop_padded(img, (1, 8), 3)
+    assert w.shape == (7, 7) and w[2, 2] == img[0, 7] and np.all(w[:2] == np.median(img[0:5, 5:10]))
+    assert crop_padded(img, (-1, 5), 3) is None
