@@ -413,9 +413,36 @@ def free_id_start(mission, prefix="T"):
     return max(nums, default=0) + 1
 
 
+def strip_trajectories(mission, folder=None, ins_grade="navigation", log=None):
+    """{strip: Trajectory} for the strips without a stored trajectory: read from
+    ``folder`` (the OUTPUT_FOLDER of threeline:mechanize, ``<folder>/<strip>/
+    trajectory.csv``), else mechanized here from the strip's raw IMU/GPS (core/ins
+    EKF + RTS with the ``ins_grade`` noise model). Strips with a trajectory are left
+    out (`mission_models` uses theirs)."""
+    import os
+    from ..io.trajectory_io import read_trajectory
+    out = {}
+    for s in mission.strips:
+        path = os.path.join(folder, s.name, "trajectory.csv") if folder else None
+        if path and os.path.exists(path):
+            out[s.name] = read_trajectory(path)
+        elif folder:
+            raise ValueError(f"{path}: no trajectory of strip {s.name} in the TRAJECTORIES folder "
+                             "(the OUTPUT_FOLDER of threeline:mechanize)")
+        elif s.trajectory_path is None and s.imu_path and s.gps_path:
+            from ..ins.integration import integrate_strip
+            if log is not None:
+                log(f"{s.name}: no trajectory; mechanizing the raw IMU/GPS for the prediction "
+                    f"(EKF, {ins_grade} noise model)")
+            out[s.name] = integrate_strip(mission.imu(s.name), mission.gps(s.name), s.lever_arm_gps,
+                                          method="ekf", model=ins_grade).trajectory
+    return out
+
+
 def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=None, height=None,
                   settings: TiePointSettings | None = None, signalized=True, target_settings=None,
-                  calibration=None, progress=None, canceled=None, log=None):
+                  calibration=None, progress=None, canceled=None, log=None, trajectories=None,
+                  ins_grade="navigation"):
     """The whole step behind ``threeline:tiepoints``: load the mission, find the tie
     points, detect the signalized points (``signalized``: the mission's ground points
     as approximate target coordinates), write measurements.csv (``source=tie`` and
@@ -424,7 +451,9 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
 
     Without ``dem`` or ``height`` the prediction surface is interpolated from the
     ground points (`prediction_surface`); without ``target_settings.plate_size_m`` the
-    plate size is estimated from the images (`targets.estimate_plate_size`)."""
+    plate size is estimated from the images (`targets.estimate_plate_size`).
+    ``trajectories``: folder of threeline:mechanize output for strips given as raw
+    IMU/GPS only (without it they are mechanized here, `strip_trajectories`)."""
     from ..io.calibration_io import read_calibration
     from ..io.mission_io import load_mission
     from .output import coverage_summary, write_coverage, write_measurements_csv, write_tie_point_layer
@@ -435,7 +464,8 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
     if st.first_id == 1:
         st.first_id = free_id_start(mission, st.id_prefix)
     cal = read_calibration(calibration) if calibration else None
-    models = mission_models(mission, calibration=cal)
+    models = mission_models(mission, calibration=cal,
+                            trajectories=strip_trajectories(mission, trajectories, ins_grade, log))
     surface = prediction_surface(mission, dem=dem, height=height)
     images = {}
     share = 0.85 if signalized else 1.0

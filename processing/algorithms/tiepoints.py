@@ -35,6 +35,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
     DEM = "DEM"
     HEIGHT = "HEIGHT"
     CALIBRATION = "CALIBRATION"
+    TRAJECTORIES = "TRAJECTORIES"
     SIGNALIZED = "SIGNALIZED"
     PLATE_SIZE = "PLATE_SIZE"
     POINTS = "POINTS"
@@ -63,7 +64,9 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         "comma-separated selections (empty: all). DEM: optional terrain model for the "
         "prediction; HEIGHT: mean terrain height (m, ellipsoidal) when there is no DEM "
         "(default: the mean of the ground points). CALIBRATION: optional adjustment "
-        "output (calibration.json) to predict with instead of the a priori values.\n"
+        "output (calibration.json) to predict with instead of the a priori values. "
+        "TRAJECTORIES: the OUTPUT_FOLDER of threeline:mechanize, for strips given as raw "
+        "IMU/GPS only (without it such strips are mechanized here, EKF).\n"
         "POINTS: GeoPackage point layer of the tie points (approximate ground positions, "
         "mission CRS). COVERAGE: folder for the coverage maps (GeoTIFF + PNG per strip)."
     )
@@ -91,6 +94,9 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterFile(
             self.CALIBRATION, self.tr("Calibration (adjustment output, optional)"),
             behavior=QgsProcessingParameterFile.File, optional=True))
+        self.addParameter(QgsProcessingParameterFile(
+            self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
+            behavior=QgsProcessingParameterFile.Folder, optional=True))
         self.addParameter(QgsProcessingParameterBoolean(
             self.SIGNALIZED, self.tr("Detect signalized points (white plates)"), defaultValue=True))
         self.addParameter(QgsProcessingParameterNumber(
@@ -136,6 +142,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
                 mission, output, gpkg=points, coverage_folder=coverage, dem=dem, height=height,
                 settings=settings, signalized=self.parameterAsBool(parameters, self.SIGNALIZED, context),
                 target_settings=targets, calibration=calibration,
+                trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
                 progress=lambda f: feedback.setProgress(100.0 * f),
                 canceled=feedback.isCanceled, log=feedback.pushInfo)
         except Canceled:

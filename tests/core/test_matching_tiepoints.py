@@ -220,3 +220,33 @@ def test_simulated_mission_prediction_boresight_near_truth(simulated):
     # 0.03 deg in the simulator): 0.05 deg per axis
     for strip, b in summary["prediction_boresight_deg"].items():
         np.testing.assert_allclose(b, true, atol=0.05, err_msg=strip)
+
+
+def test_strips_without_trajectory_use_the_mechanize_folder_or_are_mechanized(mini_mission, tmp_path):
+    """A mission given as raw IMU/GPS only (the paper's set-up) still gets its tie
+    points: the prediction uses threeline:mechanize's output folder, or mechanizes."""
+    import shutil
+    from threeline.core.io.trajectory_io import read_trajectory
+    from threeline.core.matching.tiepoints import strip_trajectories
+    folder, _ = mini_mission
+    mission = load_mission(str(folder / "mission.json"))
+    s = mission.strips[0]
+    stored = read_trajectory(s.trajectory_path)
+    mech = tmp_path / "mech" / s.name
+    mech.mkdir(parents=True)
+    shutil.copy(s.trajectory_path, mech / "trajectory.csv")
+    got = strip_trajectories(mission, str(tmp_path / "mech"))
+    np.testing.assert_array_equal(got[s.name].time, stored.time)
+    with pytest.raises(ValueError, match=r"no trajectory of strip .* TRAJECTORIES folder"):
+        strip_trajectories(mission, str(tmp_path))
+    assert strip_trajectories(mission) == {}                 # stored trajectories are used as they are
+    s.trajectory_path = None                                  # raw IMU/GPS only
+    msgs = []
+    mech_traj = strip_trajectories(mission, log=msgs.append)[s.name]
+    assert "mechanizing" in msgs[0]
+    truth = read_trajectory(str(folder / "truth" / s.name / "trajectory.csv"))
+    t = s.line_times.time(np.array([0.0, s.line_times.n_lines - 1.0]))
+    from threeline.core.trajectory_comparison import compare_trajectories
+    c = compare_trajectories(mech_traj, truth, mission.frame(), t[0], t[1])
+    pos = c["position_rms_m"] if isinstance(c, dict) else c.position_rms_m
+    assert pos < 0.2
