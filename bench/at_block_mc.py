@@ -13,6 +13,10 @@ against truth/calibration.json and the reported sigma (calibration.json
 ``boresight_sigma_deg``). Monte Carlo: the RMS of error / sigma over the seeds (1 for
 realistic sigmas; the must-show allows 0.7-1.3) and the empirical standard deviation
 of the errors against the RMS of the reported sigmas. Writes OUT/at_block_mc.json.
+The roll boresight and the strips' roll offsets are rotations about the same body axis
+in every strip, whatever the flight direction: only their a priori sigmas split them,
+so the roll sigma is realistic only when the prior matches how the offsets scatter
+(``--offset-sigma-deg 0.01 0.01 0.03``, the simulator's).
 """
 from __future__ import annotations
 
@@ -32,6 +36,10 @@ def main():
     ap.add_argument("out")
     ap.add_argument("--seeds", type=int, nargs="+", default=list(range(1, 11)))
     ap.add_argument("--tie-points", type=int, default=3000)
+    ap.add_argument("--offset-sigma-deg", type=float, nargs=3, default=None,
+                    help="a priori sigmas of the per-strip INS offsets r0 p0 h0 (default: the "
+                         "adjustment's 0.05 deg; the simulator draws them with 0.01 0.01 0.03)")
+    ap.add_argument("--tag", default="")
     a = ap.parse_args()
     from at_dpa import synthetic_tie_points
     from threeline.core.adjustment.bundle import AdjustmentSettings
@@ -48,8 +56,11 @@ def main():
             tp = os.path.join(a.out, f"tie_points_s{seed}.csv")
             synthetic_tie_points(sim_dir, a.tie_points, 0.15, seed, tp)
             extra = [tp]
-        out = os.path.join(a.out, f"at_s{seed}")
-        aerotriangulate_mission(os.path.join(sim_dir, "mission.json"), out, AdjustmentSettings(), loops=1,
+        out = os.path.join(a.out, f"at_s{seed}{a.tag}")
+        settings = AdjustmentSettings()
+        if a.offset_sigma_deg:
+            settings.offset_sigma = tuple(np.radians(a.offset_sigma_deg))
+        aerotriangulate_mission(os.path.join(sim_dir, "mission.json"), out, settings, loops=1,
                                 extra_measurements=extra)
         with open(os.path.join(out, "calibration.json")) as f:
             est = json.load(f)
@@ -74,7 +85,7 @@ def main():
           "rms_error_deg": np.sqrt(np.mean(E ** 2, axis=0)).tolist(),
           "rms_reported_sigma_deg": np.sqrt(np.mean(S ** 2, axis=0)).tolist()}
     print(json.dumps(mc, indent=1))
-    with open(os.path.join(a.out, "at_block_mc.json"), "w") as f:
+    with open(os.path.join(a.out, f"at_block_mc{a.tag}.json"), "w") as f:
         json.dump({"rows": rows, "monte_carlo": mc}, f, indent=1)
 
 

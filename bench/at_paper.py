@@ -4,7 +4,7 @@ aerotriangulation with orientation fixes for the ``sagem-faulty`` IMU and (same 
 same tie points) the nominal ``sagem`` IMU.
 
     PYTHONPATH=/tmp/pp .venv/bin/python bench/at_paper.py RENDERED SAGEM_GEOMETRY OUT
-        [--cell 110] [--fix-lines 50] [--loops 3]
+        [--cell 110] [--fix-lines 50] [--loops 3] [--other sagem-noisy=FOLDER]
 
 RENDERED: ``simulate_mission("dpa", seed=1, imu_grade="sagem-faulty",
 store_trajectory=False)`` with images (about 25 min). SAGEM_GEOMETRY: the same seed
@@ -31,6 +31,8 @@ def main():
     ap.add_argument("rendered")
     ap.add_argument("sagem")
     ap.add_argument("out")
+    ap.add_argument("--other", nargs="*", default=[],
+                    help="GRADE=FOLDER: more geometry-only missions of the same seed (e.g. sagem-noisy)")
     ap.add_argument("--cell", type=int, default=110)
     ap.add_argument("--fix-lines", type=int, default=50)
     ap.add_argument("--loops", type=int, default=3)
@@ -53,6 +55,9 @@ def main():
         print(json.dumps(rows["tie_points"]), flush=True)
     runs = [("sagem-faulty", a.rendered, "offset-drift", False), ("sagem-faulty", a.rendered, "orientation-fixes", True),
             ("sagem", a.sagem, "offset-drift", False), ("sagem", a.sagem, "orientation-fixes", True)]
+    for o in a.other:
+        g, f = o.split("=", 1)
+        runs += [(g, f, "offset-drift", False), (g, f, "orientation-fixes", True)]
     for grade, folder, model, with_tp in runs:
         tag = f"{grade}_{model}" + ("_tp" if with_tp else "")
         t = time.perf_counter()

@@ -31,6 +31,10 @@ Sagem arithmetic (the reference paper: "nominally the noise (rms max) of the gyr
 noise of that rms has N_g = 0.05 deg/s / sqrt(200 Hz) = 3.536e-3 deg/sqrt(s)
 = 0.2121 deg/sqrt(h) -- the "about 0.2 deg/sqrt(h)" of issue 3.
 
+``sagem-noisy``: the paper's description of the fault read literally, white noise three
+times nominal in every sensor (what a dithered coarse A/D would give); beside
+``sagem-faulty`` it separates the noise level from the signal-correlated rounding.
+
 ``sagem-faulty``: the same sensors behind a coarse A/D that drops the remainder. An
 independent uniform rounding error of quantum q has rms q / sqrt(12); for a total noise
 three times nominal, sqrt(sigma^2 + q^2/12) = 3 sigma, i.e. q = sqrt(96) sigma with
@@ -146,6 +150,13 @@ IMU_GRADES: dict[str, ImuGrade] = {
         quantization_carry=False,
         description="the paper's faulty Sagem unit: coarse A/D dropping the remainder, "
                     "about 3x the nominal noise"),
+    "sagem-noisy": ImuGrade(
+        "sagem-noisy", gyro_arw_deg_sqrt_h=3.0 * _SAGEM_ARW, gyro_bias_deg_h=0.5, gyro_bias_instability_deg_h=0.1,
+        gyro_bias_corr_time_s=1800.0, accel_vrw_m_s_sqrt_h=3.0 * _SAGEM_VRW, accel_bias_ug=100.0,
+        accel_bias_instability_ug=10.0, scale_factor_ppm=30.0, misalignment_urad=30.0,
+        gyro_quantum_rad=1e-6, accel_quantum_m_s=1e-5, quantization_carry=True,
+        description="the paper's words for the fault taken literally: white sensor noise three "
+                    "times nominal (as behind a dithered A/D), no signal-correlated rounding"),
     "tactical": ImuGrade(
         "tactical", gyro_arw_deg_sqrt_h=0.125, gyro_bias_deg_h=1.0, gyro_bias_instability_deg_h=0.35,
         gyro_bias_corr_time_s=300.0, accel_vrw_m_s_sqrt_h=0.05, accel_bias_ug=1000.0,

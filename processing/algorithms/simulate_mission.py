@@ -16,7 +16,7 @@ from qgis.core import (
 from .base import ThreeLineAlgorithm
 
 PRESETS = ["mini", "dpa", "block"]
-IMU_GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect"]
+IMU_GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect", "sagem-noisy"]
 
 
 def _vector3(text, name):

@@ -256,6 +256,12 @@ def test_sagem_faulty_noise_about_three_times_nominal(short_flight):
     assert np.all((rg > 2.5) & (rg < 3.5)), rg
     assert np.all((ra > 2.5) & (ra < 3.5)), ra
     assert not bad.grade.quantization_carry and nom.grade.quantization_carry
+    # the literal reading of the paper's fault: white noise three times nominal
+    noisy = synthesize_imu(short_flight, 200.0, "sagem-noisy", seed=9, t_start=a, t_end=b)
+    rn, an = rms(noisy, True) / rms(nom, True), rms(noisy, False) / rms(nom, False)
+    assert np.all((rn > 2.7) & (rn < 3.3)), rn
+    assert np.all((an > 2.7) & (an < 3.3)), an
+    assert noisy.grade.quantization_carry
 
 
 def test_deterministic_and_errors_reported(short_flight):
