@@ -74,8 +74,17 @@ def templates_at(image, pixels, half):
 
 
 def _remap(image, rows, cols):
-    src = image if image.dtype in (np.uint8, np.float32) else image.astype(np.float32)
-    return cv2.remap(src, cols.astype(np.float32), rows.astype(np.float32), cv2.INTER_CUBIC,
+    """Bicubic samples of ``image`` at (rows, cols) (cv2.remap) from the crop that holds
+    them: OpenCV's remap takes at most 32767 rows (a DPA strip has 40000 lines), and the
+    crop keeps the source small."""
+    H, W = image.shape
+    r0 = int(np.clip(np.floor(np.nanmin(rows)) - 2, 0, H - 1))
+    r1 = int(np.clip(np.ceil(np.nanmax(rows)) + 3, r0 + 1, H))
+    c0 = int(np.clip(np.floor(np.nanmin(cols)) - 2, 0, W - 1))
+    c1 = int(np.clip(np.ceil(np.nanmax(cols)) + 3, c0 + 1, W))
+    src = image[r0:r1, c0:c1]
+    src = np.ascontiguousarray(src if src.dtype in (np.uint8, np.float32) else src.astype(np.float32))
+    return cv2.remap(src, (cols - c0).astype(np.float32), (rows - r0).astype(np.float32), cv2.INTER_CUBIC,
                      borderMode=cv2.BORDER_CONSTANT, borderValue=0).astype(np.float32)
 
 

@@ -122,10 +122,15 @@ def warp_window(image, centre, affine, half):
             or c[1] + ext[1] > image.shape[1] - 1):
         return None
     # cv2 works in (x=col, y=row): target (col,row) = M @ (u, v, 1) for window (u=col, v=row)
+    # from the crop around the window (OpenCV takes at most 32767 rows)
+    r0, c0 = int(np.floor(c[0] - ext[0])) - 1, int(np.floor(c[1] - ext[1])) - 1
+    r0, c0 = max(r0, 0), max(c0, 0)
+    src = image[r0:int(np.ceil(c[0] + ext[0])) + 2, c0:int(np.ceil(c[1] + ext[1])) + 2]
+    c = c - np.array([r0, c0])
     M = np.array([[A[1, 1], A[1, 0], c[1] - half * (A[1, 1] + A[1, 0])],
                   [A[0, 1], A[0, 0], c[0] - half * (A[0, 1] + A[0, 0])]], np.float64)
     n = 2 * half + 1
-    src = image if image.dtype in (np.uint8, np.float32) else image.astype(np.float32)
+    src = np.ascontiguousarray(src if src.dtype in (np.uint8, np.float32) else src.astype(np.float32))
     out = cv2.warpAffine(src, M, (n, n), flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP,
                          borderMode=cv2.BORDER_REFLECT)
     return out.astype(np.float32)

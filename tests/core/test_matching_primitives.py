@@ -204,3 +204,17 @@ def test_masked_ncc_finds_a_thin_streak_in_texture_and_padded_crop():
     w = crop_padded(img, (1, 8), 3)
     assert w.shape == (7, 7) and w[2, 2] == img[0, 7] and np.all(w[:2] == np.median(img[0:5, 5:10]))
     assert crop_padded(img, (-1, 5), 3) is None
+
+
+def test_remap_and_warp_work_on_strips_longer_than_opencv_limit():
+    """A DPA strip has 40000 lines; OpenCV's remap / warpAffine take at most 32767."""
+    from threeline.core.matching.matcher import _remap
+    rng = np.random.default_rng(2)
+    img = rng.integers(0, 255, (40000, 40)).astype(np.uint8)
+    rows, cols = np.meshgrid(np.arange(39000.3, 39010.3), np.arange(10.6, 20.6), indexing="ij")
+    import cv2
+    a = _remap(img, rows, cols)
+    b = cv2.remap(img[38990:39020], cols.astype(np.float32), (rows - 38990).astype(np.float32), cv2.INTER_CUBIC)
+    np.testing.assert_allclose(a, b, atol=1e-4)
+    w = warp_window(img, (39005.0, 20.0), np.eye(2), 5)
+    np.testing.assert_allclose(w, img[39000:39011, 15:26].astype(np.float32), atol=1e-3)
