@@ -50,7 +50,11 @@ class MatchSettings:
     ``ratio_max``: maximum second/first NCC peak ratio; ``rho_min``: minimum LSM
     correlation; ``sigma_max``: maximum LSM position std (px); ``affine``: estimate
     the affine correction in LSM (else translation + radiometry only);
-    ``max_shift_px``: largest LSM translation from the NCC start."""
+    ``max_shift_px``: largest LSM translation from the NCC start; ``lsm_tol_px``: LSM
+    stops when its step is below this (5e-3 px: a tenth of the matching precision;
+    1e-3 costs a third more time and loses points to the iteration limit);
+    ``exact_windows``: LSM windows through the map's rigorous ``exact`` (the DEM's
+    kinks), else through its interpolation."""
 
     half: int = 10
     ncc_min: float = 0.6
@@ -59,6 +63,8 @@ class MatchSettings:
     sigma_max: float = 0.25
     affine: bool = True
     max_shift_px: float = 1.5
+    lsm_tol_px: float = 5e-3
+    exact_windows: bool = True
 
 
 def templates_at(image, pixels, half):
@@ -162,7 +168,7 @@ def _match_chunk(p, target_image, cmap, corr, radius, st, T):
         dl, ds = patch_grid(h)
         io = np.round(offset[k])
         frac = offset[k] - io
-        exact = getattr(cmap, "exact", cmap)
+        exact = getattr(cmap, "exact", cmap) if st.exact_windows else cmap
         br, bc = exact(p[k, 0, None, None] + io[:, 0, None, None] + dl,
                        p[k, 1, None, None] + io[:, 1, None, None] + ds)
         br = br + corr[k, 0, None, None]
@@ -174,7 +180,7 @@ def _match_chunk(p, target_image, cmap, corr, radius, st, T):
         shift0 = np.einsum("nij,nj->ni", J, frac)
         shift0 = np.where(np.isfinite(shift0), shift0, 0.0)
         res = lsm_mapped(T[k], target_image, br, bc, shift=shift0, affine=st.affine,
-                         max_shift_px=st.max_shift_px)
+                         max_shift_px=st.max_shift_px, tol_px=st.lsm_tol_px)
         pos[k] = res.position
         sigma[k] = res.sigma
         rho[k] = res.rho
