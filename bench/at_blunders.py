@@ -35,23 +35,6 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
-def _copy_mission(sim, folder, measurement_files):
-    d = json.load(open(os.path.join(sim, "mission.json")))
-    ab = lambda p: os.path.normpath(os.path.join(sim, p))
-    if "camera" in d:
-        d["camera"] = ab(d["camera"])
-    d["strips"] = [ab(p) for p in d["strips"]]
-    if d.get("ground_points"):
-        d["ground_points"] = ab(d["ground_points"])
-    d["measurements"] = [os.path.abspath(p) for p in measurement_files]
-    d.pop("simulation", None)
-    os.makedirs(folder, exist_ok=True)
-    path = os.path.join(folder, "mission.json")
-    with open(path, "w") as f:
-        json.dump(d, f, indent=1)
-    return path
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("sim")
@@ -62,6 +45,7 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args()
     from at_dpa import synthetic_tie_points
+    from at_on_tiepoints import mission_copy
     from threeline.core.adjustment.bundle import AdjustmentSettings
     from threeline.core.adjustment.loop import aerotriangulate_mission
     from threeline.core.io.measurements_io import Measurements, read_measurements, write_measurements
@@ -98,10 +82,10 @@ def main():
         with open(os.path.join(a.out, tag, "summary.json")) as f:
             return res, json.load(f)
 
-    _, base = run(_copy_mission(a.sim, os.path.join(a.out, "m_clean"), [clean_csv]), "none", "clean")
+    _, base = run(mission_copy(mission, os.path.join(a.out, "m_clean"), [clean_csv], keep_own=False), "none", "clean")
     rows = {"observations": n, "blunders": int(bad.size), "testable_blunders": int(testable.sum()),
             "clean": {k: base["check"][k] for k in ("rmse_image_px", "rmse_planimetry_m", "rmse_z_m")}}
-    dirty_mission = _copy_mission(a.sim, os.path.join(a.out, "m_dirty"), [dirty_csv])
+    dirty_mission = mission_copy(mission, os.path.join(a.out, "m_dirty"), [dirty_csv], keep_own=False)
     for mode in a.modes:
         res, summ = run(dirty_mission, mode, mode)
         rej = {r["key"]: r for r in res.rejected}

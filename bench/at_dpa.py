@@ -30,53 +30,30 @@ import numpy as np
 def attitude_error_deg(res, folder, lines_fraction=(0.0, 1.0), n=200):
     """Per-strip angle (deg) between the true and the adjusted camera attitude R_c^m at
     ``n`` lines spread over the strip: {strip: (lines, angles)}."""
+    from eval_tiepoints import truth_models
     from threeline.core.adjustment.outputs import adjusted_model
-    from threeline.core.io.calibration_io import read_calibration
-    from threeline.core.io.trajectory_io import read_trajectory
-    from threeline.core.sensor_model import PushbroomModel
-    from threeline.core.trajectory import TrajectoryInterpolator
-    truth = read_calibration(os.path.join(folder, "truth", "calibration.json"))
+    from threeline.core.io.mission_io import load_mission
+    truth = truth_models(load_mission(os.path.join(folder, "mission.json")))
     out = {}
     for name, s in res.problem.strips.items():
-        ttr = read_trajectory(os.path.join(folder, "truth", name, "trajectory.csv"))
-        tm = PushbroomModel(s.camera, s.line_times, TrajectoryInterpolator(ttr, res.problem.frame),
-                            truth.lever_arm_camera, truth.lever_arm_gps, truth.boresight, None, n_lines=s.n_lines)
         est = adjusted_model(res, name)
         lines = np.linspace(lines_fraction[0] * (s.n_lines - 1), lines_fraction[1] * (s.n_lines - 1), n)
-        _, Rt = tm.pose(lines)
+        _, Rt = truth[name].pose(lines)
         _, Re = est.pose(lines)
         D = np.swapaxes(Rt, 1, 2) @ Re
         out[name] = (lines, np.degrees(np.arccos(np.clip((np.trace(D, axis1=1, axis2=2) - 1) / 2, -1, 1))))
     return out
 
 
-def truth_models(folder, mission):
-    """strip -> true PushbroomModel (truth trajectory and calibration) and the truth terrain."""
-    from threeline.core.io.calibration_io import read_calibration
-    from threeline.core.io.trajectory_io import read_trajectory
-    from threeline.core.sensor_model import PushbroomModel
-    from threeline.core.terrain import Dem, TerrainSurface
-    from threeline.core.trajectory import TrajectoryInterpolator
-    truth = read_calibration(os.path.join(folder, "truth", "calibration.json"))
-    frame = mission.frame()
-    models = {}
-    for s in mission.strips:
-        ttr = read_trajectory(os.path.join(folder, "truth", s.name, "trajectory.csv"))
-        models[s.name] = PushbroomModel(s.camera, s.line_times, TrajectoryInterpolator(ttr, frame),
-                                        truth.lever_arm_camera, truth.lever_arm_gps, truth.boresight, None,
-                                        n_lines=s.line_times.n_lines, name=s.name)
-    surface = TerrainSurface(Dem.open(os.path.join(folder, "truth", "dem.tif")), frame)
-    return models, surface
-
-
 def synthetic_tie_points(folder, n, sigma_px, seed, path):
     """Write ``n`` synthetic tie points (see module doc) to ``path``; returns the count
     of observations."""
+    from eval_tiepoints import truth_models, truth_surface
     from threeline.core.io.measurements_io import write_measurements
     from threeline.core.io.mission_io import load_mission
     from threeline.core.simulation.measurements import noisy_measurements, truth_measurements
     mission = load_mission(os.path.join(folder, "mission.json"))
-    models, surface = truth_models(folder, mission)
+    models, surface = truth_models(mission), truth_surface(mission, exact=False)     # truth/dem.tif
     X = mission.mission_crs().crs_to_m(mission.ground_points.xyz)
     rng = np.random.default_rng(1000 + seed)
     lo, hi = X[:, :2].min(axis=0), X[:, :2].max(axis=0)

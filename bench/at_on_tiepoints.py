@@ -23,7 +23,9 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
-def _mission_copy(mission, folder, measurement_paths):
+def mission_copy(mission, folder, measurement_paths, keep_own=True):
+    """A mission.json in ``folder`` naming the mission's files by absolute path, with
+    ``measurement_paths`` added to (``keep_own``) or instead of its measurement files."""
     os.makedirs(folder, exist_ok=True)
     d = json.load(open(mission.path))
     base = mission.folder
@@ -32,7 +34,8 @@ def _mission_copy(mission, folder, measurement_paths):
     d["strips"] = [ab(p) for p in d["strips"]]
     if d.get("ground_points"):
         d["ground_points"] = ab(d["ground_points"])
-    d["measurements"] = [ab(p) for p in d.get("measurements", [])] + [os.path.abspath(p) for p in measurement_paths]
+    own = [ab(p) for p in d.get("measurements", [])] if keep_own else []
+    d["measurements"] = own + [os.path.abspath(p) for p in measurement_paths]
     d.pop("simulation", None)
     path = os.path.join(folder, "mission.json")
     json.dump(d, open(path, "w"), indent=1)
@@ -73,7 +76,7 @@ def main(argv=None):
         mp = os.path.join(a.work, name, "tie_measurements.csv")
         os.makedirs(os.path.dirname(mp), exist_ok=True)
         write_measurements(mp, meas)
-        mj = _mission_copy(mission, os.path.join(a.work, name), [mp])
+        mj = mission_copy(mission, os.path.join(a.work, name), [mp])
         result, paths = aerotriangulate_mission(mj, os.path.join(a.work, name, "at"))
         out[name] = json.load(open(os.path.join(a.work, name, "at", "summary.json")))
     keys = ("rmse_x_m", "rmse_y_m", "rmse_z_m", "rmse_image_px")

@@ -23,16 +23,8 @@ REPO = os.path.dirname(HERE)
 SECTION = "## Simulator render"
 
 
-def _import_threeline():
-    try:
-        import threeline  # noqa: F401
-    except ImportError:
-        folder = os.path.join(REPO, "build", "pythonpath")
-        os.makedirs(folder, exist_ok=True)
-        link = os.path.join(folder, "threeline")
-        if not os.path.lexists(link):
-            os.symlink(REPO, link)
-        sys.path.insert(0, folder)
+sys.path.insert(0, os.path.join(REPO, "scripts"))
+from threeline_path import import_threeline  # noqa: E402
 
 
 def bench_dpa(lines, threads, out):
@@ -108,7 +100,7 @@ def main(argv=None):
     ap.add_argument("--out", default=None)
     ap.add_argument("--no-mini", action="store_true")
     a = ap.parse_args(argv)
-    _import_threeline()
+    import_threeline()
     out = a.out or tempfile.mkdtemp(prefix="bench_render_")
     os.makedirs(out, exist_ok=True)
     d = bench_dpa(a.lines, a.threads, out)

@@ -26,19 +26,8 @@ import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-
-def _import_threeline():
-    """`make demo` puts the folder holding the threeline symlink on PYTHONPATH;
-    otherwise make one in build/pythonpath."""
-    try:
-        import threeline  # noqa: F401
-    except ImportError:
-        folder = os.path.join(REPO, "build", "pythonpath")
-        os.makedirs(folder, exist_ok=True)
-        link = os.path.join(folder, "threeline")
-        if not os.path.lexists(link):
-            os.symlink(REPO, link)
-        sys.path.insert(0, folder)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from threeline_path import import_threeline  # noqa: E402
 
 
 class Runner:
@@ -104,7 +93,7 @@ def main(argv=None):
     ap.add_argument("--imu-grade", default="navigation")
     ap.add_argument("--seed", default=7, type=int)
     args = ap.parse_args(argv)
-    _import_threeline()
+    import_threeline()
 
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)

@@ -20,18 +20,8 @@ from osgeo import gdal
 gdal.UseExceptions()
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
-
-def _import_threeline():
-    """Use an importable ``threeline`` or make the build/pythonpath symlink (as demo.py)."""
-    try:
-        import threeline  # noqa: F401
-    except ImportError:
-        folder = os.path.join(REPO, "build", "pythonpath")
-        os.makedirs(folder, exist_ok=True)
-        link = os.path.join(folder, "threeline")
-        if not os.path.lexists(link):
-            os.symlink(REPO, link)
-        sys.path.insert(0, folder)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from threeline_path import import_threeline  # noqa: E402
 
 
 def _read_reduced(path, max_size):
@@ -53,7 +43,7 @@ def _stretch(a):
 
 def write_quicklooks(mission_folder, out_folder=None, max_size=1600):
     """Write the PNGs; returns their paths."""
-    _import_threeline()
+    import_threeline()
     from threeline.core.io.mission_io import load_mission
 
     m = load_mission(mission_folder, open_images=False)

@@ -148,21 +148,12 @@ def find_mechanization_driver(method="ekf", grade="navigation"):
     docstring), or None when core/ins is not available. Strips without raw imu/gps are
     left out."""
     try:
-        from ..ins.integration import integrate_strip
+        from ..ins.integration import mechanize_strips
     except ImportError:
         return None
 
     def driver(mission, calibration=None):
-        out = {}
-        for s in mission.strips:
-            if s.imu_path is None or s.gps_path is None:
-                continue
-            lever = s.lever_arm_gps if calibration is None else calibration.lever_arm_gps
-            corr = None if calibration is None else calibration.strips.get(s.name)
-            res = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=grade,
-                                  correction=corr)
-            out[s.name] = res.trajectory
-        return out
+        return mechanize_strips(mission, method=method, model=grade, calibration=calibration)
     return driver
 
 

@@ -170,6 +170,22 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     return IntegrationResult(traj, sol, method, al, sens, rejected, summary, ekf)
 
 
+def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None):
+    """{strip: Trajectory} of the strips of a loaded mission that have raw IMU and GPS
+    (``names``: only those), integrated by :func:`integrate_strip` with the GPS lever
+    arm and the per-strip INS terms of ``calibration`` (a Calibration; None: the
+    strips' a priori lever arms, no terms). Strips without raw records are left out."""
+    out = {}
+    for s in mission.strips:
+        if (names is not None and s.name not in names) or s.imu_path is None or s.gps_path is None:
+            continue
+        lever = s.lever_arm_gps if calibration is None else calibration.lever_arm_gps
+        corr = None if calibration is None else calibration.strips.get(s.name)
+        out[s.name] = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=model,
+                                      correction=corr).trajectory
+    return out
+
+
 def apply_attitude_correction(trajectory: Trajectory, correction) -> Trajectory:
     """``trajectory`` with a StripCorrection's attitude terms added to its Euler angles
     (SPEC section 3, paper eq. 2: r' = r + r0 + r1 (t - t_ref), likewise p, h; heading

@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 
-def _keys(t):
+def keys_weights(t):
     """Keys weights (a = -0.5) and their derivatives for fractional offsets t in [0, 1).
 
     Returns w (..., 4), dw (..., 4) for the neighbours at offsets -1, 0, 1, 2 (the
@@ -45,8 +45,8 @@ def bicubic(image, rows, cols, derivatives=False):
     r = np.where(inside, rows, 0.0)
     c = np.where(inside, cols, 0.0)
     r0, c0 = np.floor(r), np.floor(c)
-    wr, dwr = _keys(r - r0)
-    wc, dwc = _keys(c - c0)
+    wr, dwr = keys_weights(r - r0)
+    wc, dwc = keys_weights(c - c0)
     ri = np.clip(r0.astype(np.int64)[..., None] + np.arange(-1, 3), 0, nr - 1)
     ci = np.clip(c0.astype(np.int64)[..., None] + np.arange(-1, 3), 0, nc - 1)
     # one flat take instead of 2-D fancy indexing (faster on large images)

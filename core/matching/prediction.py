@@ -27,6 +27,7 @@ from ..projection import OK, ground_to_image, image_to_ground
 from ..rotations import boresight_matrix
 from ..sensor_model import PushbroomModel
 from ..terrain import HorizontalPlane
+from .patches import bicubic, keys_weights
 
 
 class OffsetSurface:
@@ -271,7 +272,6 @@ class ChannelMap:
 
     def __call__(self, lines, samples):
         """Target (lines, samples) of reference (lines, samples), arrays of any shape."""
-        from .patches import bicubic
         r = (np.asarray(lines, float) - self.node_lines[0]) / self.line_step
         c = (np.asarray(samples, float) - self.node_samples[0]) / self.sample_step
         return bicubic(self.tl, r, c), bicubic(self.ts, r, c)
@@ -283,11 +283,9 @@ class ChannelMap:
         NaN or the pixel is off the node grid), computed separably as W_l G W_s^T on the
         block of nodes under each window: for the NCC search windows, where evaluating
         the 16 taps of every pixel one by one costs two orders of magnitude more."""
-        from .patches import _keys
         r = (np.asarray(lines, float) - self.node_lines[0]) / self.line_step
         c = (np.asarray(samples, float) - self.node_samples[0]) / self.sample_step
-        (Wr, Sr, rows, okr), (Wc, Sc, cols, okc) = (_tap_matrix(r, self.tl.shape[0], _keys),
-                                                     _tap_matrix(c, self.tl.shape[1], _keys))
+        (Wr, Sr, rows, okr), (Wc, Sc, cols, okc) = _tap_matrix(r, self.tl.shape[0]), _tap_matrix(c, self.tl.shape[1])
         bad = ~(okr[:, :, None] & okc[:, None, :])
         out = []
         for G in (self.tl, self.ts):
@@ -335,7 +333,7 @@ class ChannelMap:
         return J
 
 
-def _tap_matrix(u, size, keys):
+def _tap_matrix(u, size):
     """Keys weights of node coordinates u (N, n) as banded matrices over each row's
     block of nodes: (W (N, n, K) weights, S (N, n, K) tap support 0/1, nodes (N, K)
     indices of the block, ok (N, n) inside [0, size - 1]). Taps beyond the grid are
@@ -343,7 +341,7 @@ def _tap_matrix(u, size, keys):
     ok = (u >= 0) & (u <= size - 1)
     uc = np.where(ok, u, 0.0)
     u0 = np.floor(uc)
-    w, _ = keys(uc - u0)
+    w, _ = keys_weights(uc - u0)
     idx = np.clip(u0.astype(np.int64)[..., None] + np.arange(-1, 3), 0, size - 1)     # (N, n, 4)
     base = idx.min(axis=(1, 2))
     K = int((idx.max(axis=(1, 2)) - base).max()) + 1

@@ -421,22 +421,23 @@ def strip_trajectories(mission, folder=None, ins_grade="navigation", log=None):
     out (`mission_models` uses theirs)."""
     import os
     from ..io.trajectory_io import read_trajectory
-    out = {}
-    for s in mission.strips:
-        path = os.path.join(folder, s.name, "trajectory.csv") if folder else None
-        if path and os.path.exists(path):
+    if folder:
+        out = {}
+        for s in mission.strips:
+            path = os.path.join(folder, s.name, "trajectory.csv")
+            if not os.path.exists(path):
+                raise ValueError(f"{path}: no trajectory of strip {s.name} in the TRAJECTORIES folder "
+                                 "(the OUTPUT_FOLDER of threeline:mechanize)")
             out[s.name] = read_trajectory(path)
-        elif folder:
-            raise ValueError(f"{path}: no trajectory of strip {s.name} in the TRAJECTORIES folder "
-                             "(the OUTPUT_FOLDER of threeline:mechanize)")
-        elif s.trajectory_path is None and s.imu_path and s.gps_path:
-            from ..ins.integration import integrate_strip
-            if log is not None:
-                log(f"{s.name}: no trajectory; mechanizing the raw IMU/GPS for the prediction "
-                    f"(EKF, {ins_grade} noise model)")
-            out[s.name] = integrate_strip(mission.imu(s.name), mission.gps(s.name), s.lever_arm_gps,
-                                          method="ekf", model=ins_grade).trajectory
-    return out
+        return out
+    names = [s.name for s in mission.strips if s.trajectory_path is None and s.imu_path and s.gps_path]
+    if not names:
+        return {}
+    from ..ins.integration import mechanize_strips
+    if log is not None:
+        log(f"{', '.join(names)}: no trajectory; mechanizing the raw IMU/GPS for the prediction "
+            f"(EKF, {ins_grade} noise model)")
+    return mechanize_strips(mission, method="ekf", model=ins_grade, names=names)
 
 
 def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=None, height=None,

@@ -639,12 +639,7 @@ def straight_line_flight(frame: LocalFrame, start_en_m, heading_deg, length_m, h
         pos = p0 + s[:, None] * u_al + c[:, None] * u_cr + (zn + w)[:, None] * e_up
         vel = ds[:, None] * u_al + dc[:, None] * u_cr + (dzn * ds + dw)[:, None] * e_up
         acc = dds[:, None] * u_al + ddc[:, None] * u_cr + (ddzn * ds ** 2 + dzn * dds + ddw)[:, None] * e_up
-        ang, dang, ddang = x0[:, :3].copy(), x1[:, :3].copy(), x2[:, :3].copy()
-        for j, axis in enumerate(("roll", "pitch", "yaw")):
-            for b in bumps[axis]:
-                ang[:, j] += b(tau, 0)
-                dang[:, j] += b(tau, 1)
-                ddang[:, j] += b(tau, 2)
+        ang, dang, ddang = _with_manoeuvres(bumps, tau, x0, x1, x2)
         ang[:, 1] += pitch0
         ang[:, 2] += yaw0
         return pos, vel, acc, ang, dang, ddang
@@ -702,6 +697,19 @@ def _height_surface(frame, xy_lo, xy_hi, height_m, deg=6, n=41):
     x, y = c0[0] + half[0] * fx.ravel(), c0[1] + half[1] * fy.ravel()
     _, _, hh = frame.m_to_geodetic(np.column_stack([x, y, value(x, y)]))
     return value, grad, hess, float(np.max(np.abs(hh - height_m)))
+
+
+def _with_manoeuvres(bumps, tau, x0, x1, x2):
+    """Euler angles (roll, pitch, yaw) and their first two derivatives (N,3) at the
+    times ``tau``: the turbulence's (columns 0-2 of x0, x1, x2) plus every manoeuvre
+    bump of each axis."""
+    ang, dang, ddang = x0[:, :3].copy(), x1[:, :3].copy(), x2[:, :3].copy()
+    for j, axis in enumerate(("roll", "pitch", "yaw")):
+        for b in bumps[axis]:
+            ang[:, j] += b(tau, 0)
+            dang[:, j] += b(tau, 1)
+            ddang[:, j] += b(tau, 2)
+    return ang, dang, ddang
 
 
 def _turning_line_flight(frame, p0, hd, length_m, height_m, speed_m_s, turb, seed, t0, lead_s, man, bumps,
@@ -763,12 +771,7 @@ def _turning_line_flight(frame, p0, hd, length_m, height_m, speed_m_s, turb, see
         pos = np.column_stack([ph, z])
         vel = np.column_stack([vh, vz])
         acc = np.column_stack([ah, az])
-        ang, dang, ddang = x0[:, :3].copy(), x1[:, :3].copy(), x2[:, :3].copy()
-        for j, axis in enumerate(("roll", "pitch", "yaw")):
-            for b in bumps[axis]:
-                ang[:, j] += b(tau, 0)
-                dang[:, j] += b(tau, 1)
-                ddang[:, j] += b(tau, 2)
+        ang, dang, ddang = _with_manoeuvres(bumps, tau, x0, x1, x2)
         phi, dphi, ddphi = path.bank(tau)
         ang[:, 0] += phi
         dang[:, 0] += dphi

@@ -39,15 +39,22 @@ def test_sine_sum_derivatives_match_differences():
         assert np.max(np.abs(num - s(t, k + 1))) < 1e-8 * 7 ** (k + 1)
 
 
-def test_velocity_and_acceleration_are_derivatives_of_position(flight):
-    t = _sample_times(flight)
-    st = flight.state(t, relative=True)
-    # m frame, h = 2 ms: truncation h^4 |x^(5)| / 30 ~ 1e-9 (gusts up to 2 Hz), round-off 1e-11
-    h = 2e-3
-    v_num = _richardson(lambda x: flight.state(x, relative=True, geodetic=False).pos_m, t, h)
-    a_num = _richardson(lambda x: flight.state(x, relative=True, geodetic=False).vel_m, t, h)
+def _assert_m_frame_derivatives(fl, t, h=2e-3):
+    """Velocity and acceleration in m are the Richardson derivatives of position and
+    velocity (h = 2 ms: truncation h^4 |x^(5)| / 30 ~ 1e-9 for gusts up to 2 Hz,
+    round-off 1e-11). Returns the state at t."""
+    st = fl.state(t, relative=True)
+    v_num = _richardson(lambda x: fl.state(x, relative=True, geodetic=False).pos_m, t, h)
+    a_num = _richardson(lambda x: fl.state(x, relative=True, geodetic=False).vel_m, t, h)
     assert np.max(np.abs(v_num - st.vel_m)) < 1e-8
     assert np.max(np.abs(a_num - st.acc_m)) < 1e-8
+    return st
+
+
+def test_velocity_and_acceleration_are_derivatives_of_position(flight):
+    t = _sample_times(flight)
+    st = _assert_m_frame_derivatives(flight, t)
+    h = 2e-3
     # e frame: ECEF coordinates of 6e6 m limit the difference to round-off eps*|r|/h ~ 3e-7
     v_num = _richardson(lambda x: flight.state(x, relative=True, geodetic=False).pos_e, t, h)
     a_num = _richardson(lambda x: flight.state(x, relative=True, geodetic=False).vel_e, t, h)
@@ -234,12 +241,7 @@ def _turn_sample_times(fl, n=400, seed=0):
 def test_turn_derivatives_match_differences(turning):
     fl = turning
     t = _turn_sample_times(fl)
-    st = fl.state(t, relative=True)
-    h = 2e-3
-    v_num = _richardson(lambda x: fl.state(x, relative=True, geodetic=False).pos_m, t, h)
-    a_num = _richardson(lambda x: fl.state(x, relative=True, geodetic=False).vel_m, t, h)
-    assert np.max(np.abs(v_num - st.vel_m)) < 1e-8
-    assert np.max(np.abs(a_num - st.acc_m)) < 1e-8
+    st = _assert_m_frame_derivatives(fl, t)
     dR = _richardson(lambda x: fl.state(x, relative=True, geodetic=False).R_b_e, t, 2e-4)
     S = np.swapaxes(st.R_b_e, -1, -2) @ dR
     w_num = np.stack([S[:, 2, 1], S[:, 0, 2], S[:, 1, 0]], axis=1)
