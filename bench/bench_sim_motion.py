@@ -57,7 +57,7 @@ def consistency():
 def error_models(fl, st0):
     dt, n = 0.005, 720000
     z = np.zeros((n, 3))
-    for name in ("navigation", "sagem", "sagem-faulty", "tactical"):
+    for name in ("navigation", "sagem", "sagem-noisy", "sagem-faulty", "sagem-faulty-undithered", "tactical"):
         g = IMU_GRADES[name]
         dth, dv, _ = apply_imu_errors(z, z, dt, g, np.random.default_rng(1))
         m = 400
@@ -68,7 +68,8 @@ def error_models(fl, st0):
             out.append(np.sqrt(0.5 * np.mean(d ** 2, axis=0)) / 2.0 * np.sqrt(2.0))
         print(f"{name:13s} ARW {np.round(out[0] / DEG_SQRT_H, 4)} deg/sqrt(h) (spec {g.gyro_arw_deg_sqrt_h:.4f}), "
               f"VRW {np.round(out[1] * 60, 4)} m/s/sqrt(h) (spec {g.accel_vrw_m_s_sqrt_h:.4f})"
-              + ("  [zero signal: no dither, rounding to 0]" if not g.quantization_carry else ""))
+              + ("  [zero signal: no dither, rounding to 0]"
+                 if not g.quantization_carry and g.adc_dither == 0 else ""))
     res = {}
     for name in IMU_GRADES:
         imu = synthesize_imu(fl, 200.0, name, seed=9)
@@ -80,8 +81,9 @@ def error_models(fl, st0):
         print(f"{name:13s} free-inertial after {fl.duration:.0f} s: position {c['pos_final_m']:.3g} m, "
               f"attitude {np.degrees(c['att_final_rad']) * 3600:.3g} arcsec; rate noise "
               f"{np.round(np.degrees(res[name][0]) / dt, 4)} deg/s")
-    print("sagem-faulty / sagem noise ratio: gyro", np.round(res["sagem-faulty"][0] / res["sagem"][0], 3),
-          "accel", np.round(res["sagem-faulty"][1] / res["sagem"][1], 3))
+    for name in ("sagem-noisy", "sagem-faulty", "sagem-faulty-undithered"):
+        print(f"{name} / sagem noise ratio: gyro", np.round(res[name][0] / res["sagem"][0], 3),
+              "accel", np.round(res[name][1] / res["sagem"][1], 3))
 
 
 if __name__ == "__main__":

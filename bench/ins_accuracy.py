@@ -1,6 +1,7 @@
 """GPS/INS accuracy table on simulated 10 km lines (figures of docs/ins.md).
 
-For every IMU grade of the simulator (navigation, sagem, sagem-faulty, tactical) and both
+For every IMU grade of the simulator (navigation, sagem, sagem-faulty, sagem-noisy,
+sagem-faulty-undithered, tactical) and both
 methods (ekf = filter + RTS smoother, reset = the paper's scheme): RMS errors of the IMU
 centre position and of roll/pitch/heading over the imaged 10 km line against the
 simulator's truth, the median a posteriori sigmas, and the share of the attitude error a
@@ -92,7 +93,7 @@ def evaluate(res, fl, window=None):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", default=None)
-    ap.add_argument("--grades", default="navigation,sagem,sagem-faulty,tactical")
+    ap.add_argument("--grades", default="navigation,sagem,sagem-faulty,sagem-noisy,sagem-faulty-undithered,tactical")
     a = ap.parse_args(argv)
     from threeline.core.ins.integration import integrate_strip
     from threeline.core.simulation.flight import Manoeuvre

@@ -528,8 +528,10 @@ class Bundle:
         nf = S.shape[0]
         if nf == 0:
             return np.zeros(0)
-        d = np.sqrt(np.maximum(np.diag(S), 1e-300))
-        Ss = S / d[:, None] / d[None, :]
+        with np.errstate(over="ignore", invalid="ignore"):
+            d = np.sqrt(np.maximum(np.diag(S), 1e-300))
+            Ss = S / d[:, None] / d[None, :]
+        self._check_finite(Ss)
         try:
             c = sla.cho_factor(Ss, lower=True, check_finite=False)
             x = sla.cho_solve(c, rhs / d, check_finite=False) / d
@@ -549,13 +551,24 @@ class Bundle:
         constraints do not determine, up to negligible lever-arm effects)."""
         if S.shape[0] == 0:
             return
-        d = np.sqrt(np.maximum(np.diag(S), 1e-300))
-        Ss = S / d[:, None] / d[None, :]
+        with np.errstate(over="ignore", invalid="ignore"):
+            d = np.sqrt(np.maximum(np.diag(S), 1e-300))
+            Ss = S / d[:, None] / d[None, :]
+        self._check_finite(Ss)
         ev = np.linalg.eigvalsh(Ss)
         if ev[0] < rel * max(ev[-1], 1e-300):
             self._raise_datum_defect(Ss, rel)
 
+    @staticmethod
+    def _check_finite(Ss):
+        if not np.all(np.isfinite(Ss)):
+            raise AdjustmentError(
+                "the normal equations are not finite: the approximate orientation is too far from the "
+                "image measurements (check the trajectories, their IMU stochastic model, the boresight "
+                "and the measurement files) or the adjustment diverged")
+
     def _raise_datum_defect(self, Ss, rel=1e-10):
+        self._check_finite(Ss)
         ev, V = np.linalg.eigh(Ss)
         small = ev < rel * max(ev[-1], 1e-300)
         combos = []

@@ -41,7 +41,7 @@ import os
 
 import numpy as np
 
-from .bundle import AdjustmentSettings, Bundle
+from .bundle import AdjustmentError, AdjustmentSettings, Bundle, DatumDefectError
 from .outputs import calibration_from_result
 
 
@@ -152,8 +152,8 @@ def find_mechanization_driver(method="ekf", grade="navigation"):
     except ImportError:
         return None
 
-    def driver(mission, calibration=None):
-        return mechanize_strips(mission, method=method, model=grade, calibration=calibration)
+    def driver(mission, calibration=None, warnings=None):
+        return mechanize_strips(mission, method=method, model=grade, calibration=calibration, warnings=warnings)
     return driver
 
 
@@ -180,7 +180,19 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
     raw = all(s.imu_path and s.gps_path for s in mission.strips)
     has_trajectory = all(s.trajectory_path for s in mission.strips)
     use_driver = driver is not None and raw and (loops > 1 or not has_trajectory)
-    remech = (lambda cal: driver(mission, calibration=cal)) if use_driver else None
+    mech_warnings = []
+
+    def remech(cal):
+        w = []
+        trajs = driver(mission, calibration=cal, warnings=w)
+        for x in w:
+            if x not in mech_warnings:
+                mech_warnings.append(x)
+                if log is not None:
+                    log("mechanization: " + x)
+        return trajs
+    if not use_driver:
+        remech = None
     if use_driver and log is not None:
         log(f"mechanizing every strip (core/ins, METHOD={ins_method}) in each of up to {loops} loop(s)")
     if not use_driver and not has_trajectory:
@@ -189,9 +201,23 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
     if not use_driver and loops > 1 and log is not None:
         log("LOOPS > 1 ignored: " + ("the mechanization driver (core/ins) is not available"
                                      if driver is None else "the strips are given as trajectories only"))
-    result = adjust_with_loop(lambda tr: problem_from_mission(mission, tr), remech, settings, loops,
-                              progress=None if progress is None else (lambda f: progress(0.9 * f)),
-                              cancel=cancel)
+    try:
+        result = adjust_with_loop(lambda tr: problem_from_mission(mission, tr), remech, settings, loops,
+                                  progress=None if progress is None else (lambda f: progress(0.9 * f)),
+                                  cancel=cancel)
+    except AdjustmentError as e:
+        if not mech_warnings:
+            raise
+        # the likely cause is upstream: say so beside the adjustment's own message
+        msg = (f"{e} The mechanization of this run warned: " + " ".join(mech_warnings)
+               + f" (METHOD={ins_method}, IMU grade {getattr(ins_grade, 'name', ins_grade)}).")
+        if isinstance(e, DatumDefectError):
+            raise DatumDefectError(msg, e.combinations) from e
+        raise AdjustmentError(msg) from e
+    if use_driver:
+        result.loop["mechanization"] = {"method": ins_method, "imu_grade": str(getattr(ins_grade, "name", ins_grade)),
+                                        "warnings": mech_warnings}
+        result.quality.setdefault("warnings", []).extend("mechanization: " + w for w in mech_warnings)
     paths = write_results(output_folder, result)
     if progress is not None:
         progress(1.0)

@@ -115,6 +115,10 @@ def write_report(path, result) -> str:
         ("image RMS line / sample (px)", f"{q['image_rmse_line_px']:.3f} / {q['image_rmse_sample_px']:.3f}"),
         ("time (s)", result.timing.get("total_s", float("nan")))], ["quantity", "value"]))
     if getattr(result, "loop", None):
+        mech = result.loop.get("mechanization")
+        if mech:
+            parts.append(f"<p>Every loop mechanizes the raw IMU/GPS: method {html.escape(mech['method'])}, "
+                         f"IMU stochastic model {html.escape(mech['imu_grade'])}.</p>")
         parts.append("<h2>Mechanization / adjustment loop</h2>" + _table(
             [(x["loop"], x["max_change_deg"], x.get("sigma0")) for x in result.loop["history"]],
             ["loop", "max change of the INS corrections (deg)", "sigma0"]))

@@ -79,14 +79,16 @@ class ImuErrorModel:
     def from_grade(cls, grade) -> "ImuErrorModel":
         """From an ImuGrade-like object (attributes of core.simulation.imu_errors.ImuGrade):
         the stated sensor specification becomes the filter's model. Quantization with
-        a dropped remainder adds white noise of q^2/12 per increment at 200 Hz; axis
-        misalignments are folded into the scale-factor sigma."""
+        a dropped remainder adds white noise of N q^2/12 per increment at 200 Hz (N A/D
+        samples per increment, each rounded); axis misalignments are folded into the
+        scale-factor sigma."""
         dt = 1.0 / 200.0
         arw = grade.gyro_arw_deg_sqrt_h * np.pi / 180 / 60
         vrw = grade.accel_vrw_m_s_sqrt_h / 60.0
         if not getattr(grade, "quantization_carry", True):
-            arw = np.sqrt(arw ** 2 + grade.gyro_quantum_rad ** 2 / 12.0 / dt)
-            vrw = np.sqrt(vrw ** 2 + grade.accel_quantum_m_s ** 2 / 12.0 / dt)
+            n_s = getattr(grade, "adc_oversampling", 1)
+            arw = np.sqrt(arw ** 2 + n_s * grade.gyro_quantum_rad ** 2 / 12.0 / dt)
+            vrw = np.sqrt(vrw ** 2 + n_s * grade.accel_quantum_m_s ** 2 / 12.0 / dt)
         gb = np.hypot(grade.gyro_bias_deg_h, grade.gyro_bias_instability_deg_h) * DEG_H
         ab = np.hypot(grade.accel_bias_ug, grade.accel_bias_instability_ug) * MICRO_G
         sf = grade.scale_factor_ppm * 1e-6
@@ -153,7 +155,9 @@ class EkfResult:
     """Smoothed (or forward) solution at the IMU epochs, with sigma_* columns (SI),
     the estimated sensor errors, the rejected GPS epochs ``rejected``
     (list of dicts time, nis, innovation_m), the used innovations ``innovations``
-    (M,3) m at ``innovation_time``, ``P`` (state covariance at the nodes) and
+    (M,3) m at ``innovation_time``, their normalized squares ``innovation_nis``
+    (y' S^-1 y with the predicted innovation covariance S; chi-square, 3 dof, mean 3
+    when the IMU and GPS models hold), ``P`` (state covariance at the nodes) and
     ``reinitialized``: times the filter was re-opened after consecutive rejections."""
 
     solution: NavSolution
@@ -166,6 +170,7 @@ class EkfResult:
     forward: NavSolution | None = None
     state_names: tuple = ()
     reinitialized: list = field(default_factory=list)
+    innovation_nis: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def _inv3(M):
@@ -342,7 +347,7 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
     sens = np.zeros((K, n_s))          # sensor-state totals (bg, ba, ...) after each node
     P_post[0] = P_pred[0] = P
     Phis[0] = np.eye(n_s)
-    rejected, innov_t, innov, streak, reinit = [], [], [], [], []
+    rejected, innov_t, innov, streak, reinit, innov_nis = [], [], [], [], [], []
     I_n = np.eye(n_s)
 
     def sensor_totals():
@@ -402,6 +407,7 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
             dx_tot = dx_tot + dxs * scale
             innov_t.append(float(gps_time[j]))
             innov.append(-y)
+            innov_nis.append(nis)
         return dx_tot, P
 
     def feedback(dx):
@@ -546,4 +552,4 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
         progress(1.0)
     return EkfResult(sol, SensorErrors(node_t, vals, sigs), rejected,
                      np.asarray(innov_t), np.asarray(innov).reshape(-1, 3), node_t, P_phys,
-                     forward, tuple(lay.names), reinit)
+                     forward, tuple(lay.names), reinit, np.asarray(innov_nis))

@@ -26,6 +26,7 @@ from .reset import run_reset
 
 METHODS = ("ekf", "reset")
 STRAIGHT_TRACK_DEG = 10.0     # GPS track range beyond which the paper's alignment is warned about
+NIS_WARN = 4.5                # mean innovation NIS (3 dof, expected 3) beyond which the models are warned about
 
 
 @dataclass
@@ -158,6 +159,19 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
             "in this record: cut the strip to its straight part or use METHOD=ekf")
     if ekf is not None and ekf.innovations.size:
         summary["innovation_rms_m"] = np.sqrt(np.mean(ekf.innovations ** 2, axis=0)).tolist()
+        nis = float(np.mean(ekf.innovation_nis)) if ekf.innovation_nis.size else float("nan")
+        summary["innovation_nis_mean"] = nis
+        n_nis = ekf.innovation_nis.size
+        if ekf.reinitialized:
+            summary["warnings"].append(
+                f"the filter was re-opened {len(ekf.reinitialized)} time(s) after consecutive rejected GPS "
+                f"epochs: the IMU drifts faster than its stochastic model '{model.name}' allows")
+        if nis > NIS_WARN and (nis - 3.0) > 5.0 * np.sqrt(6.0 / n_nis):
+            summary["warnings"].append(
+                f"the GPS innovations are {np.sqrt(nis / 3.0):.1f} times their predicted size (mean "
+                f"normalized innovation squared {nis:.1f}, expected 3): the IMU stochastic model "
+                f"'{model.name}' is too optimistic for this unit (choose its IMU grade), or the GPS "
+                "sigmas are too small; the attitude will be poor")
     if sens is not None:
         summary["final_gyro_bias_deg_h"] = (np.degrees(sens.values["gyro_bias"][-1]) * 3600).tolist()
         summary["final_accel_bias_ug"] = (sens.values["accel_bias"][-1] / 9.80665e-6).tolist()
@@ -170,19 +184,23 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     return IntegrationResult(traj, sol, method, al, sens, rejected, summary, ekf)
 
 
-def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None):
+def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None):
     """{strip: Trajectory} of the strips of a loaded mission that have raw IMU and GPS
     (``names``: only those), integrated by :func:`integrate_strip` with the GPS lever
     arm and the per-strip INS terms of ``calibration`` (a Calibration; None: the
-    strips' a priori lever arms, no terms). Strips without raw records are left out."""
+    strips' a priori lever arms, no terms). Strips without raw records are left out.
+    ``warnings``: a list that receives the integrations' warnings as "strip: text"."""
     out = {}
     for s in mission.strips:
         if (names is not None and s.name not in names) or s.imu_path is None or s.gps_path is None:
             continue
         lever = s.lever_arm_gps if calibration is None else calibration.lever_arm_gps
         corr = None if calibration is None else calibration.strips.get(s.name)
-        out[s.name] = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=model,
-                                      correction=corr).trajectory
+        res = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=model,
+                              correction=corr)
+        out[s.name] = res.trajectory
+        if warnings is not None:
+            warnings.extend(f"{s.name}: {w}" for w in res.summary.get("warnings", ()))
     return out
 
 

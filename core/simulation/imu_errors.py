@@ -32,20 +32,31 @@ noise of that rms has N_g = 0.05 deg/s / sqrt(200 Hz) = 3.536e-3 deg/sqrt(s)
 = 0.2121 deg/sqrt(h) -- the "about 0.2 deg/sqrt(h)" of issue 3.
 
 ``sagem-noisy``: the paper's description of the fault read literally, white noise three
-times nominal in every sensor (what a dithered coarse A/D would give); beside
-``sagem-faulty`` it separates the noise level from the signal-correlated rounding.
+times nominal in every sensor, no quantization fault at all.
 
-``sagem-faulty``: the same sensors behind a coarse A/D that drops the remainder. An
-independent uniform rounding error of quantum q has rms q / sqrt(12); for a total noise
-three times nominal, sqrt(sigma^2 + q^2/12) = 3 sigma, i.e. q = sqrt(96) sigma with
-sigma = N sqrt(dt) the nominal increment noise at 200 Hz (gyro q = 4.275e-5 rad,
-accelerometer q = 3.464e-4 m/s). The rounding error is only approximately white: where
-the signal varies by less than a quantum between samples (little dither) it follows the
-signal, which is also what a real coarse A/D does; on a still signal (noise alone,
-sigma = q / 9.8) it even returns zeros. Measured on a turbulent 10 km line
-(bench/bench_sim_motion.py): increment-noise ratio faulty / nominal 2.98-3.00 (gyros),
-2.97-3.00 (accelerometers); free-inertial attitude error after 183 s 2140 arcsec against
-257 arcsec nominal, the signal-correlated rounding acting partly as a drift.
+``sagem-faulty``: the same sensors behind a coarse A/D that drops the remainder. The A/D
+samples each analog signal ``adc_oversampling`` = N times per 200 Hz output interval
+and outputs the sum of the N rounded samples. Besides the navigation-band motion and
+noise the analog signal carries content above the output band (the dry-tuned gyros'
+rotor / rebalance-loop ripple, airframe vibration), which an exact A/D sums to zero over
+each output interval; it is modelled as a dither of ``adc_dither`` quanta rms per
+sample whose sum over every interval is exactly zero, so it changes nothing but the
+rounding. With that dither each sample's rounding error is uniform and independent of
+the signal (rms q / sqrt(12)), the output error white with rms q sqrt(N / 12); for a
+total noise three times nominal, sqrt(sigma^2 + N q^2/12) = 3 sigma, i.e.
+q = sqrt(96 / N) sigma with sigma = N_g sqrt(dt) the nominal increment noise at 200 Hz
+(N = 8: gyro q = 1.511e-5 rad, accelerometer q = 1.225e-4 m/s). This is the paper's
+own account of the fault ("a sensor noise approximately three times higher"), and its
+noise is white: the estimator's white-noise model holds.
+
+``sagem-faulty-undithered``: the coarse A/D without dither (N = 1, the quantum of a
+3 sigma rms rounding error, q = sqrt(96) sigma). Where the signal changes by less
+than a quantum between samples the rounding follows the signal instead of averaging
+out: slow rates below about q / 2 per sample (0.25 deg/s) are read as zero, which acts
+as an attitude drift. Measured on a turbulent 10 km line (bench/bench_sim_motion.py):
+increment-noise ratio to nominal 2.98-3.00 (gyros), 2.97-3.00 (accelerometers), yet a
+free-inertial attitude error after 183 s of 2140 arcsec against 257 arcsec nominal.
+It is kept to show what an undithered fault does to the adjustment (bench/RESULTS.md).
 """
 from __future__ import annotations
 
@@ -73,7 +84,10 @@ class ImuGrade:
     (None: that of the gyros); ``scale_factor_ppm``, ``misalignment_urad`` (gyros; the
     accelerometers use ``accel_scale_factor_ppm`` / ``accel_misalignment_urad``, None:
     the same); ``gyro_quantum_rad``, ``accel_quantum_m_s`` (0: none);
-    ``quantization_carry``: the A/D carries the remainder (True) or drops it (False).
+    ``quantization_carry``: the A/D carries the remainder (True) or drops it (False);
+    ``adc_oversampling``: A/D samples per output interval, each rounded on its own when
+    the remainder is dropped; ``adc_dither``: rms (in quanta) of the out-of-band dither
+    on those samples (zero sum per output interval).
     """
 
     name: str
@@ -89,6 +103,8 @@ class ImuGrade:
     gyro_quantum_rad: float = 0.0
     accel_quantum_m_s: float = 0.0
     quantization_carry: bool = True
+    adc_oversampling: int = 1
+    adc_dither: float = 0.0
     accel_bias_corr_time_s: float | None = None
     accel_scale_factor_ppm: float | None = None
     accel_misalignment_urad: float | None = None
@@ -99,6 +115,8 @@ class ImuGrade:
             v = getattr(self, f.name)
             if isinstance(v, float) and (not np.isfinite(v) or v < 0):
                 raise ValueError(f"IMU grade {self.name!r}: {f.name} must be finite and >= 0, got {v}")
+        if int(self.adc_oversampling) != self.adc_oversampling or self.adc_oversampling < 1:
+            raise ValueError(f"IMU grade {self.name!r}: adc_oversampling must be an integer >= 1")
         if self.gyro_bias_corr_time_s <= 0 or (self.accel_bias_corr_time_s is not None
                                                and self.accel_bias_corr_time_s <= 0):
             raise ValueError(f"IMU grade {self.name!r}: correlation times must be positive")
@@ -124,8 +142,9 @@ class ImuGrade:
 _SAGEM_ARW = SAGEM_RATE_NOISE_DEG_S / np.sqrt(NOMINAL_RATE_HZ) * 60.0    # 0.2121 deg/sqrt(h)
 _SAGEM_VRW = 0.03                                                          # m/s/sqrt(h), assumed
 _DT0 = 1.0 / NOMINAL_RATE_HZ
-_FAULTY_GYRO_Q = np.sqrt(96.0) * _SAGEM_ARW * DEG_SQRT_H * np.sqrt(_DT0)   # 4.275e-5 rad
-_FAULTY_ACCEL_Q = np.sqrt(96.0) * _SAGEM_VRW / 60.0 * np.sqrt(_DT0)        # 3.464e-4 m/s
+_FAULTY_N = 8                                                              # A/D samples per 5 ms
+_FAULTY_GYRO_Q = np.sqrt(96.0 / _FAULTY_N) * _SAGEM_ARW * DEG_SQRT_H * np.sqrt(_DT0)   # 1.511e-5 rad
+_FAULTY_ACCEL_Q = np.sqrt(96.0 / _FAULTY_N) * _SAGEM_VRW / 60.0 * np.sqrt(_DT0)        # 1.225e-4 m/s
 
 IMU_GRADES: dict[str, ImuGrade] = {
     "perfect": ImuGrade("perfect", description="error-free increments (exact integrals)"),
@@ -147,9 +166,9 @@ IMU_GRADES: dict[str, ImuGrade] = {
         gyro_bias_corr_time_s=1800.0, accel_vrw_m_s_sqrt_h=_SAGEM_VRW, accel_bias_ug=100.0,
         accel_bias_instability_ug=10.0, scale_factor_ppm=30.0, misalignment_urad=30.0,
         gyro_quantum_rad=float(_FAULTY_GYRO_Q), accel_quantum_m_s=float(_FAULTY_ACCEL_Q),
-        quantization_carry=False,
-        description="the paper's faulty Sagem unit: coarse A/D dropping the remainder, "
-                    "about 3x the nominal noise"),
+        quantization_carry=False, adc_oversampling=_FAULTY_N, adc_dither=1.0,
+        description="the paper's faulty Sagem unit: coarse A/D (8 samples per output, dithered "
+                    "by out-of-band ripple) dropping the remainder, about 3x the nominal noise"),
     "sagem-noisy": ImuGrade(
         "sagem-noisy", gyro_arw_deg_sqrt_h=3.0 * _SAGEM_ARW, gyro_bias_deg_h=0.5, gyro_bias_instability_deg_h=0.1,
         gyro_bias_corr_time_s=1800.0, accel_vrw_m_s_sqrt_h=3.0 * _SAGEM_VRW, accel_bias_ug=100.0,
@@ -164,6 +183,14 @@ IMU_GRADES: dict[str, ImuGrade] = {
         gyro_quantum_rad=1e-6, accel_quantum_m_s=1e-4, quantization_carry=True,
         accel_scale_factor_ppm=300.0,
         description="HG1700-class tactical unit"),
+    "sagem-faulty-undithered": ImuGrade(
+        "sagem-faulty-undithered", gyro_arw_deg_sqrt_h=_SAGEM_ARW, gyro_bias_deg_h=0.5,
+        gyro_bias_instability_deg_h=0.1, gyro_bias_corr_time_s=1800.0, accel_vrw_m_s_sqrt_h=_SAGEM_VRW,
+        accel_bias_ug=100.0, accel_bias_instability_ug=10.0, scale_factor_ppm=30.0, misalignment_urad=30.0,
+        gyro_quantum_rad=float(np.sqrt(_FAULTY_N) * _FAULTY_GYRO_Q),
+        accel_quantum_m_s=float(np.sqrt(_FAULTY_N) * _FAULTY_ACCEL_Q), quantization_carry=False,
+        description="the faulty A/D without dither: one coarse sample per output, rounding that "
+                    "follows slow signals (rates below about 0.25 deg/s read as zero)"),
 }
 
 
@@ -191,18 +218,28 @@ def gauss_markov(rng, n, sigma, dt, tau):
     return out
 
 
-def quantize(x, quantum, carry, rng=None, residual0=None):
+def quantize(x, quantum, carry, rng=None, residual0=None, oversampling=1, dither=0.0):
     """Quantize increments x (n,3) to multiples of ``quantum``.
 
     carry=True: y_k = q (round((S_k + r0)/q) - round((S_{k-1} + r0)/q)), S the running
     sum and r0 the A/D's initial remainder (uniform in a quantum, from ``rng``), so that
-    |sum(y) - sum(x)| <= q at all times. carry=False: y_k = q round(x_k / q) (remainder
-    lost). Returns (y, r0)."""
+    |sum(y) - sum(x)| <= q at all times. carry=False (remainder lost): the interval is
+    sampled ``oversampling`` = N times, x_k / N + d_kj, with d a Gaussian dither of
+    ``dither`` quanta rms made zero-sum over each interval (from ``rng``), and
+    y_k = q sum_j round((x_k / N + d_kj) / q); N = 1 without dither is y_k = q round(x_k / q).
+    Returns (y, r0)."""
     x = np.asarray(x, float)
     if quantum == 0:
         return x.copy(), np.zeros(x.shape[-1])
     if not carry:
-        return quantum * np.round(x / quantum), np.zeros(x.shape[-1])
+        n_s = int(oversampling)
+        if n_s == 1 and dither == 0:
+            return quantum * np.round(x / quantum), np.zeros(x.shape[-1])
+        d = np.zeros((n_s,) + x.shape)
+        if dither > 0 and n_s > 1:
+            d = rng.standard_normal((n_s,) + x.shape) * (dither * quantum * np.sqrt(n_s / (n_s - 1.0)))
+            d -= d.mean(axis=0)                        # out of band: sums to zero per interval
+        return quantum * np.round((x[None] / n_s + d) / quantum).sum(axis=0), np.zeros(x.shape[-1])
     if residual0 is None:
         residual0 = (rng.random(x.shape[-1]) - 0.5) * quantum if rng is not None else np.zeros(x.shape[-1])
     s = np.cumsum(x, axis=0) + residual0
@@ -253,7 +290,8 @@ def apply_imu_errors(dtheta_true, dv_true, dt, grade, rng):
     Ta = (np.eye(3) + r["accel_misalignment"]) @ np.diag(1.0 + r["accel_scale"])
     dth = dtheta_true @ Tg.T + (r["gyro_bias"] + r["gyro_bias_gm"]) * dt + gyro_noise
     dv = dv_true @ Ta.T + (r["accel_bias"] + r["accel_bias_gm"]) * dt + accel_noise
-    dth, r["gyro_quantization_residual0"] = quantize(dth, g.gyro_quantum_rad, g.quantization_carry, rng)
-    dv, r["accel_quantization_residual0"] = quantize(dv, g.accel_quantum_m_s, g.quantization_carry, rng)
+    adc = {"oversampling": g.adc_oversampling, "dither": g.adc_dither}
+    dth, r["gyro_quantization_residual0"] = quantize(dth, g.gyro_quantum_rad, g.quantization_carry, rng, **adc)
+    dv, r["accel_quantization_residual0"] = quantize(dv, g.accel_quantum_m_s, g.quantization_carry, rng, **adc)
     r["gyro_transform"], r["accel_transform"] = Tg, Ta
     return dth, dv, r

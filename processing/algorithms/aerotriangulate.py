@@ -17,6 +17,7 @@ from qgis.core import (
 )
 
 from .base import resolve_mission_path, ThreeLineAlgorithm
+from .mechanize import GRADES
 
 ATTITUDE_MODELS = ["offset-drift", "polynomial", "orientation-fixes"]
 SELF_CALIBRATIONS = ["none", "interior", "full"]
@@ -39,6 +40,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
     LOOPS = "LOOPS"
     BLUNDER_HANDLING = "BLUNDER_HANDLING"
     INS_METHOD = "INS_METHOD"
+    IMU_GRADE = "IMU_GRADE"
 
     NAME = "aerotriangulate"
     DISPLAY_NAME = "Aerotriangulation with system calibration"
@@ -56,7 +58,10 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         "only boresight + roll offset is observable per strip.\n"
         "BLUNDER_HANDLING: none, data-snooping (Baarda w-test) or robust (reweighting, then "
         "data snooping). LOOPS: passes of mechanization (INS_METHOD, core/ins) and adjustment, the "
-        "estimated INS terms fed back (needs raw IMU/GPS); LOOPS=1 adjusts the stored trajectories."
+        "estimated INS terms fed back (needs raw IMU/GPS); LOOPS=1 adjusts the stored trajectories.\n"
+        "IMU_GRADE: the IMU's stochastic model for the strips mechanized here (as in "
+        "threeline:mechanize); a unit noisier than its model gives a trajectory the "
+        "adjustment cannot absorb."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
@@ -90,6 +95,10 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
                                                        QgsProcessingParameterNumber.Integer, 1, minValue=1, maxValue=20))
         p = QgsProcessingParameterEnum(self.INS_METHOD, self.tr("Mechanization method of the loops"),
                                        options=INS_METHODS, defaultValue="ekf")
+        p.setUsesStaticStrings(True)
+        self.addParameter(p)
+        p = QgsProcessingParameterEnum(self.IMU_GRADE, self.tr("IMU grade of the loops (stochastic model)"),
+                                       options=GRADES, defaultValue="navigation")
         p.setUsesStaticStrings(True)
         self.addParameter(p)
         p = QgsProcessingParameterEnum(self.BLUNDER_HANDLING, self.tr("Blunder handling"), options=BLUNDERS,
@@ -136,6 +145,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
                 progress=lambda f: feedback.setProgress(100.0 * f),
                 cancel=feedback.isCanceled, log=feedback.pushWarning,
                 ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
+                ins_grade=self.enum_value(parameters, self.IMU_GRADE, GRADES, context),
                 extra_measurements=self._measurement_files(parameters, context))
         except Cancelled:
             raise QgsProcessingException(self.tr("Cancelled"))

@@ -15,7 +15,7 @@ from qgis.core import (
 from .base import resolve_mission_path, ThreeLineAlgorithm
 
 METHODS = ["ekf", "reset"]
-GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect", "sagem-noisy"]
+GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect", "sagem-noisy", "sagem-faulty-undithered"]
 ALIGNMENTS = ["motion", "level", "paper"]
 
 

@@ -16,7 +16,7 @@ from qgis.core import (
 from .base import ThreeLineAlgorithm
 
 PRESETS = ["mini", "dpa", "block"]
-IMU_GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect", "sagem-noisy"]
+IMU_GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect", "sagem-noisy", "sagem-faulty-undithered"]
 
 
 def _vector3(text, name):
@@ -66,7 +66,10 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         "GSD, 6 control points) or block (3 overlapping strips in alternating directions "
         "with a roll manoeuvre).\n"
         "SEED: every random draw derives from it (same seed, same files).\n"
-        "IMU_GRADE: navigation, sagem, sagem-faulty, tactical or perfect.\n"
+        "IMU_GRADE: navigation, sagem (the paper's unit, nominal), sagem-faulty (its A/D "
+        "fault: coarse dithered rounding, 3x the nominal noise), sagem-noisy (white noise 3x "
+        "nominal), sagem-faulty-undithered (the fault without dither: rounding that follows "
+        "slow signals), tactical or perfect.\n"
         "GPS_OFFSET (m, east,north,up), GPS_DRIFT (m/s), GPS_NOISE (m, 1 sigma): GPS "
         "errors; empty = preset default.\n"
         "STRIP_LENGTH (m; 0 = preset), N_STRIPS (0 = preset), N_CONTROL (-1 = preset).\n"

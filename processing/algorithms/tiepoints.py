@@ -7,6 +7,7 @@ from qgis.core import (
     QgsProcessingException,
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
+    QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
     QgsProcessingParameterFileDestination,
     QgsProcessingParameterFolderDestination,
@@ -17,6 +18,7 @@ from qgis.core import (
 )
 
 from .base import resolve_mission_path, ThreeLineAlgorithm, write_json_atomic
+from .mechanize import GRADES
 
 
 def _names(text):
@@ -36,6 +38,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
     HEIGHT = "HEIGHT"
     CALIBRATION = "CALIBRATION"
     TRAJECTORIES = "TRAJECTORIES"
+    IMU_GRADE = "IMU_GRADE"
     SIGNALIZED = "SIGNALIZED"
     PLATE_SIZE = "PLATE_SIZE"
     POINTS = "POINTS"
@@ -66,7 +69,8 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         "(default: the mean of the ground points). CALIBRATION: optional adjustment "
         "output (calibration.json) to predict with instead of the a priori values. "
         "TRAJECTORIES: the OUTPUT_FOLDER of threeline:mechanize, for strips given as raw "
-        "IMU/GPS only (without it such strips are mechanized here, EKF).\n"
+        "IMU/GPS only (without it such strips are mechanized here, EKF with the IMU_GRADE "
+        "stochastic model).\n"
         "POINTS: GeoPackage point layer of the tie points (approximate ground positions, "
         "mission CRS). COVERAGE: folder for the coverage maps (GeoTIFF + PNG per strip)."
     )
@@ -97,6 +101,9 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterFile(
             self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
             behavior=QgsProcessingParameterFile.Folder, optional=True))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.IMU_GRADE, self.tr("IMU grade for strips mechanized here (stochastic model)"), options=GRADES,
+            defaultValue="navigation", usesStaticStrings=True))
         self.addParameter(QgsProcessingParameterBoolean(
             self.SIGNALIZED, self.tr("Detect signalized points (white plates)"), defaultValue=True))
         self.addParameter(QgsProcessingParameterNumber(
@@ -143,6 +150,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
                 settings=settings, signalized=self.parameterAsBool(parameters, self.SIGNALIZED, context),
                 target_settings=targets, calibration=calibration,
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
+                ins_grade=self.enum_value(parameters, self.IMU_GRADE, GRADES, context),
                 progress=lambda f: feedback.setProgress(100.0 * f),
                 canceled=feedback.isCanceled, log=feedback.pushInfo)
         except Canceled:

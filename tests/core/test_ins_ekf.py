@@ -237,3 +237,20 @@ def test_reset_on_a_record_with_turns_is_warned_about():
     sg = synthesize_gps(ok, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2)
     res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "reset")
     assert res.alignment.info["track_range_deg"] < 5 and res.summary["warnings"] == []
+
+
+def test_imu_model_too_optimistic_is_warned_about(line, nav_ekf):
+    """A Sagem-class unit processed with the navigation-grade model: the filter keeps
+    re-opening and its GPS innovations are larger than predicted, and the summary says
+    so; with the unit's own model (and the navigation unit with its own) there is no
+    warning and the mean normalized innovation squared is near its expectation 3."""
+    fl, _, sg = line
+    sagem = synthesize_imu(fl, 200.0, "sagem", seed=1)
+    wrong = integrate_strip(sagem.to_record(), sg.to_record(), LEVER, "ekf", "navigation")
+    text = " ".join(wrong.summary["warnings"])
+    assert "re-opened" in text and "too optimistic" in text and "'navigation'" in text, text
+    assert wrong.summary["innovation_nis_mean"] > 4.5
+    right = integrate_strip(sagem.to_record(), sg.to_record(), LEVER, "ekf", "sagem")
+    for res in (right, nav_ekf):
+        assert res.summary["warnings"] == [], res.summary["warnings"]
+        assert 2.4 < res.summary["innovation_nis_mean"] < 3.6

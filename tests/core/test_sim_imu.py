@@ -245,23 +245,48 @@ def test_sagem_faulty_noise_about_three_times_nominal(short_flight):
     """Measured on a turbulent flight: increment error rms ratio faulty / nominal per axis."""
     a, b = short_flight.t_start, short_flight.t_start + 40.0
     nom = synthesize_imu(short_flight, 200.0, "sagem", seed=9, t_start=a, t_end=b)
-    bad = synthesize_imu(short_flight, 200.0, "sagem-faulty", seed=9, t_start=a, t_end=b)
 
     def rms(imu, gyro):
         e = (imu.dtheta - imu.dtheta_true) if gyro else (imu.dv - imu.dv_true)
         e = e[1:] - np.mean(e[1:], axis=0)
         return np.sqrt(np.mean(e ** 2, axis=0))
-    rg = rms(bad, True) / rms(nom, True)
-    ra = rms(bad, False) / rms(nom, False)
-    assert np.all((rg > 2.5) & (rg < 3.5)), rg
-    assert np.all((ra > 2.5) & (ra < 3.5)), ra
-    assert not bad.grade.quantization_carry and nom.grade.quantization_carry
-    # the literal reading of the paper's fault: white noise three times nominal
-    noisy = synthesize_imu(short_flight, 200.0, "sagem-noisy", seed=9, t_start=a, t_end=b)
-    rn, an = rms(noisy, True) / rms(nom, True), rms(noisy, False) / rms(nom, False)
-    assert np.all((rn > 2.7) & (rn < 3.3)), rn
-    assert np.all((an > 2.7) & (an < 3.3)), an
-    assert noisy.grade.quantization_carry
+    for name, lo, hi in (("sagem-faulty", 2.7, 3.3), ("sagem-noisy", 2.7, 3.3), ("sagem-faulty-undithered", 2.5, 3.5)):
+        bad = synthesize_imu(short_flight, 200.0, name, seed=9, t_start=a, t_end=b)
+        rg, ra = rms(bad, True) / rms(nom, True), rms(bad, False) / rms(nom, False)
+        assert np.all((rg > lo) & (rg < hi)), (name, rg)
+        assert np.all((ra > lo) & (ra < hi)), (name, ra)
+        assert bad.grade.quantization_carry == (name == "sagem-noisy")
+
+
+def _random_walk_per_sqrt_s(x, dt, m):
+    """Overlapping Allan-type random-walk coefficient of increments x (n,3) at lag m."""
+    c = np.vstack([np.zeros(3), np.cumsum(x, axis=0)])
+    d = c[2 * m:] - 2 * c[m:-m] + c[:-2 * m]
+    return np.sqrt(np.mean(d ** 2, axis=0) / (2 * m * dt))
+
+
+def test_dithered_faulty_adc_is_white_undithered_follows_the_signal():
+    """The faulty A/D's rounding error, dithered by the zero-sum out-of-band signal, is
+    white: on a still signal its random walk is 3x nominal (the 5 ms and 2 s lags
+    agree) and its sum follows the truth; undithered it rounds a still signal to
+    zero and a slow constant rate is lost entirely."""
+    dt, n = 0.005, 120000
+    z = np.zeros((n, 3))
+    sig = IMU_GRADES["sagem"].gyro_arw
+    still, _, _ = apply_imu_errors(z, z, dt, "sagem-faulty", np.random.default_rng(2))
+    # remove the bias terms: the rounding and noise are what is measured
+    for m in (1, 400):
+        rw = _random_walk_per_sqrt_s(still - still.mean(axis=0), dt, m)
+        assert np.all(np.abs(rw / (3 * sig) - 1) < 0.1), (m, rw / sig)
+    q = IMU_GRADES["sagem-faulty"].gyro_quantum_rad
+    slow = np.full((n, 3), 0.2 * q)                   # a steady rate of 0.2 quanta per sample
+    y, _ = quantize(slow, q, carry=False, rng=np.random.default_rng(3), oversampling=8, dither=1.0)
+    assert np.all(np.abs(y.sum(axis=0) - slow.sum(axis=0)) < 5 * q * np.sqrt(8 * n / 12.0))
+    assert np.allclose(y.sum(axis=0) / slow.sum(axis=0), 1.0, atol=0.02)
+    yu, _ = quantize(slow, IMU_GRADES["sagem-faulty-undithered"].gyro_quantum_rad, carry=False)
+    assert np.all(yu == 0)
+    undith, _, _ = apply_imu_errors(z, z, dt, "sagem-faulty-undithered", np.random.default_rng(2))
+    assert np.all(_random_walk_per_sqrt_s(undith - undith.mean(axis=0), dt, 400) < 0.05 * sig)
 
 
 def test_deterministic_and_errors_reported(short_flight):

@@ -56,3 +56,35 @@ def test_more_measurements_are_added_without_touching_the_mission(qgis_processin
     sb = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert sb["observations"] > sa["observations"]
     assert mission_json.read_bytes() == before
+
+
+def test_loops_mechanize_raw_strips_with_the_chosen_imu_grade(qgis_processing, tmp_path):
+    """Raw IMU/GPS only (the paper's set-up): IMU_GRADE is the stochastic model of the
+    loop's mechanization, recorded in summary.json and the report; the check points
+    come out at the Sagem unit's level."""
+    from threeline.core.simulation.simulate import simulate_mission
+
+    sim = simulate_mission("mini", seed=4, output_folder=str(tmp_path / "m"), render_images=False,
+                           imu_grade="sagem", store_trajectory=False)
+    out = tmp_path / "at"
+    result, ok = _run({"MISSION": sim["mission"], "OUTPUT_FOLDER": str(out), "LOOPS": 2,
+                       "INS_METHOD": "ekf", "IMU_GRADE": "sagem", "BLUNDER_HANDLING": "none"})
+    assert ok
+    summ = json.loads((out / "summary.json").read_text())
+    assert summ["loop"]["mechanization"] == {"method": "ekf", "imu_grade": "sagem", "warnings": []}
+    assert summ["loop"]["loops"] == 2
+    assert "IMU stochastic model sagem" in (out / "report.html").read_text()
+    # measured 0.32 px; the navigation model on the same data gives 1.23 px
+    assert summ["check"]["n"] > 100 and summ["check"]["rmse_image_px"] < 0.6
+    # the same data with the navigation-grade model: the summary and the report say
+    # that the mechanization's model is too optimistic
+    out2 = tmp_path / "at_nav"
+    _, ok = _run({"MISSION": sim["mission"], "OUTPUT_FOLDER": str(out2), "LOOPS": 2,
+                  "INS_METHOD": "ekf", "IMU_GRADE": "navigation", "BLUNDER_HANDLING": "none"})
+    assert ok
+    s2 = json.loads((out2 / "summary.json").read_text())
+    warned = [w for w in s2["warnings"] if w.startswith("mechanization:")]
+    assert warned and any("too optimistic" in w for w in warned), s2["warnings"]
+    assert "too optimistic" in (out2 / "report.html").read_text()
+    assert not any(w.startswith("mechanization:") for w in summ["warnings"])
+    assert s2["check"]["rmse_image_px"] > 2 * summ["check"]["rmse_image_px"]
