@@ -9,11 +9,15 @@ Steps (each one a `qgis_process.bin --json run threeline:<id>` call):
   5. aerotriangulate  bundle adjustment with system calibration on the signalized points and
                       the tie points, the paper's mechanization/adjustment loop, graded
                       against truth/
+  6. the paper        the reference paper's experiment (dpa preset: 10 km strip, 25 cm GSD,
+                      6 control points, raw IMU/GPS, offset/drift model, 3 loops) with its
+                      faulty Sagem IMU (sagem-faulty) and the nominal unit (sagem), geometry
+                      only (--no-paper skips it)
 
 Outputs (under --out, default build/demo/): mission/ (with truth/), validation.json,
 mechanization/, tiepoints.csv, adjustment/ (calibration.json, summary.json, report.html,
-residuals.gpkg, points.csv), qgis_process_<step>.json, and demo_summary.json with the
-key figures printed at the end.
+residuals.gpkg, points.csv), paper_<grade>/ (mission and adjustment),
+qgis_process_<step>.json, and demo_summary.json with the key figures printed at the end.
 """
 
 import argparse
@@ -85,6 +89,34 @@ def _grade_mechanization(mission_json, mech_folder):
     return rows
 
 
+PAPER_FIGURES = "3-4 px, 0.7-1.0 m planimetry, 1.5-2.0 m height"
+
+
+def _paper(run, out):
+    """Step 6: the paper's DPA run (section 3.3) for the faulty and the nominal Sagem
+    unit; check point figures beside the paper's."""
+    rows = {}
+    for grade in ("sagem-faulty", "sagem"):
+        folder = os.path.join(out, "paper_" + grade)
+        mission = os.path.join(folder, "mission")
+        run.run("paper-sim-" + grade, "threeline:simulatemission", PRESET="dpa", SEED=1, IMU_GRADE=grade,
+                RENDER_IMAGES="false", STORE_TRAJECTORY="false", OVERWRITE="true", OUTPUT_FOLDER=mission)
+        adj = os.path.join(folder, "adjustment")
+        run.run("paper-at-" + grade, "threeline:aerotriangulate", MISSION=mission, OUTPUT_FOLDER=adj, LOOPS=3,
+                INS_METHOD="ekf", IMU_GRADE=grade, ATTITUDE_MODEL="offset-drift", BLUNDER_HANDLING="none")
+        with open(os.path.join(adj, "summary.json"), encoding="utf-8") as f:
+            c = json.load(f)["check"]
+        rows[grade] = {"n_check": c["n"], "image_rmse_px": c["rmse_image_px"],
+                       "image_rmse_radial_px": math.hypot(c["rmse_image_line_px"], c["rmse_image_sample_px"]),
+                       "planimetry_rmse_m": c["rmse_planimetry_m"], "height_rmse_m": c["rmse_z_m"]}
+        print("demo:   paper, {:<13} check points (n={}): image {:.2f} px per coordinate ({:.2f} radial), "
+              "planimetry {:.2f} m, height {:.2f} m".format(grade, c["n"], c["rmse_image_px"],
+                                                           rows[grade]["image_rmse_radial_px"],
+                                                           c["rmse_planimetry_m"], c["rmse_z_m"]))
+    print("demo:   paper (faulty Sagem, Vaihingen/Enz): " + PAPER_FIGURES)
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=os.path.join(REPO, "build", "demo"))
@@ -92,6 +124,7 @@ def main(argv=None):
     ap.add_argument("--preset", default="mini")
     ap.add_argument("--imu-grade", default="navigation")
     ap.add_argument("--seed", default=7, type=int)
+    ap.add_argument("--no-paper", action="store_true", help="skip step 6 (the paper's experiment)")
     args = ap.parse_args(argv)
     import_threeline()
 
@@ -154,6 +187,9 @@ def main(argv=None):
     print("demo:   boresight (deg): estimated {} truth {}".format(
         [round(v, 4) for v in cal.get("boresight_deg", [])], [round(v, 4) for v in truth.get("boresight_deg", [])]))
     print("demo:   report: {}".format(os.path.join(adj, "report.html")))
+
+    if not args.no_paper:
+        figures["paper"] = _paper(run, out)
 
     with open(os.path.join(out, "demo_summary.json"), "w", encoding="utf-8") as f:
         json.dump(figures, f, indent=2, default=float)

@@ -50,6 +50,8 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
     OVERWRITE = "OVERWRITE"
     MISSION = "MISSION"
     N_POINTS = "N_POINTS"
+    RENDER_IMAGES = "RENDER_IMAGES"
+    STORE_TRAJECTORY = "STORE_TRAJECTORY"
 
     NAME = "simulatemission"
     DISPLAY_NAME = "Simulate mission"
@@ -73,6 +75,10 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         "GPS_OFFSET (m, east,north,up), GPS_DRIFT (m/s), GPS_NOISE (m, 1 sigma): GPS "
         "errors; empty = preset default.\n"
         "STRIP_LENGTH (m; 0 = preset), N_STRIPS (0 = preset), N_CONTROL (-1 = preset).\n"
+        "RENDER_IMAGES: false writes blank sparse images of the right size (geometry only: "
+        "the measurements, IMU, GPS and truth are the same; the dpa preset in seconds instead "
+        "of 20 minutes). STORE_TRAJECTORY: false leaves strips/<s>/trajectory.csv out, so "
+        "the strips carry raw IMU/GPS only (the paper's set-up).\n"
         "The mission is written into a temporary folder beside OUTPUT_FOLDER and renamed "
         "at the end: a failure or a cancel leaves nothing half-written."
     )
@@ -98,6 +104,11 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
                                                        QgsProcessingParameterNumber.Integer, -1, minValue=-1))
         self.addParameter(QgsProcessingParameterNumber(self.N_POINTS, self.tr("Signalized points (0 = preset)"),
                                                        QgsProcessingParameterNumber.Integer, 0, minValue=0))
+        self.addParameter(QgsProcessingParameterBoolean(self.RENDER_IMAGES, self.tr("Render the images"),
+                                                        defaultValue=True))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.STORE_TRAJECTORY, self.tr("Store the external trajectory (false: raw IMU/GPS only)"),
+            defaultValue=True))
         self.addParameter(QgsProcessingParameterBoolean(self.OVERWRITE, self.tr("Replace a non-empty output folder"),
                                                         defaultValue=False))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, self.tr("Output folder")))
@@ -142,6 +153,8 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         n_points = self.parameterAsInt(parameters, self.N_POINTS, context)
         if n_points > 0:
             options["n_points"] = n_points
+        options["render_images"] = self.parameterAsBool(parameters, self.RENDER_IMAGES, context)
+        options["store_trajectory"] = self.parameterAsBool(parameters, self.STORE_TRAJECTORY, context)
         overwrite = self.parameterAsBool(parameters, self.OVERWRITE, context)
         feedback.pushInfo("Simulating preset {} (seed {}) into {}".format(preset, seed, out))
 

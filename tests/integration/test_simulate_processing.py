@@ -45,6 +45,24 @@ def test_simulate_then_validate(threeline_provider, tmp_path):
     assert v["OK"] is True
 
 
+def test_geometry_only_raw_imu_gps(threeline_provider, tmp_path):
+    """RENDER_IMAGES=false, STORE_TRAJECTORY=false: the paper's set-up in seconds; the
+    strips carry raw IMU/GPS only and the mission is still valid."""
+    import processing
+
+    out = tmp_path / "geo"
+    result = processing.run(_alg(threeline_provider), dict(SMALL, OUTPUT_FOLDER=str(out), RENDER_IMAGES=False,
+                                                           STORE_TRAJECTORY=False))
+    sim = json.loads((out / "simulation.json").read_text(encoding="utf-8"))
+    assert sim["parameters"]["render_images"] is False and sim["parameters"]["store_trajectory"] is False
+    strip = json.loads((out / "strips" / "strip01" / "strip.json").read_text(encoding="utf-8"))
+    assert "trajectory" not in strip and strip.get("imu") and strip.get("gps")
+    assert not (out / "strips" / "strip01" / "trajectory.csv").exists()
+    v = processing.run("threeline:validatemission", {"MISSION": result["MISSION"],
+                                                     "OUTPUT": str(tmp_path / "report.json")})
+    assert v["OK"] is True
+
+
 def test_enum_index_and_bad_values(threeline_provider, tmp_path):
     import processing
 
