@@ -79,6 +79,8 @@ def main():
     ap.add_argument("--model", default="offset-drift")
     ap.add_argument("--fix-lines", type=int, default=500)
     ap.add_argument("--tag", default="")
+    ap.add_argument("--ins-method", default="ekf", choices=["ekf", "reset"],
+                    help="mechanization of the loops (reset: the paper's scheme)")
     ap.add_argument("--imu", default=None,
                     help="IMU grade (e.g. sagem-faulty): simulated without a stored trajectory, so "
                          "every loop mechanizes the raw IMU/GPS (the paper's set-up)")
@@ -108,13 +110,14 @@ def main():
     for loops in a.loops:
         t = time.perf_counter()
         out = os.path.join(a.out, f"at_loops{loops}{'' if a.imu is None else '_' + a.imu}{a.tag}")
-        res, paths = aerotriangulate_mission(mission, out, settings, loops=loops, ins_method="ekf",
+        res, paths = aerotriangulate_mission(mission, out, settings, loops=loops, ins_method=a.ins_method,
                                              ins_grade=a.imu or "navigation", extra_measurements=extra)
         dt = time.perf_counter() - t
         with open(os.path.join(out, "summary.json")) as f:
             summ = json.load(f)
         att = attitude_error_deg(res, sim_dir)
-        row = {"loops": loops, "time_s": dt, "model": a.model, "tie_points": a.tie_points, "imu": a.imu,
+        row = {"loops": loops, "time_s": dt, "model": a.model, "ins_method": a.ins_method,
+               "tie_points": a.tie_points, "imu": a.imu,
                "tie_sigma_px": a.tie_sigma, "summary": summ,
                "attitude_error_max_deg": {k: float(v[1].max()) for k, v in att.items()},
                "attitude_error_rms_deg": {k: float(np.sqrt(np.mean(v[1] ** 2))) for k, v in att.items()}}
