@@ -166,6 +166,39 @@ def align_paper(time, dtheta, dv, gps, lever_arm_gps=(0, 0, 0), window_s=None,
                       "track_range_deg": _track_range_deg(gps, time[0], end)})
 
 
+def straight_part(gps, t0, t1, tol_deg=5.0, rate_deg_s=0.2, margin_s=2.0):
+    """(lo, hi): the longest time interval holding [t0, t1] (s, e.g. a strip's scan
+    lines) over which the GPS track stays within ``tol_deg`` of its mean over [t0, t1]
+    and turns by less than ``rate_deg_s`` (a coordinated turn at 70 m/s banks 1.4 deg
+    at 0.2 deg/s; turbulence gives 0.1 deg/s), shrunk by ``margin_s`` (the end of a
+    roll-out), bounded by the GPS record: the straight, level flight the paper's
+    alignment assumes (run-in, line, run-out, without the turns). The track comes from
+    the GPS velocity (central differences, local level frame of the first epoch),
+    its rate smoothed over 5 epochs."""
+    gt = np.asarray(gps.time, float)
+    lo_all, hi_all = float(gt[0]), float(gt[-1])
+    inside = (gt >= t0) & (gt <= t1)
+    if inside.sum() < 5:
+        return lo_all, hi_all
+    R_e_n = ned_to_ecef_matrix(gps.lat[0], gps.lon[0]).T
+    v = np.gradient((gps.ecef - gps.ecef[0]) @ R_e_n.T, gt, axis=0)[:, :2]
+    moving = np.hypot(v[:, 0], v[:, 1]) > 5.0                          # flying, > 5 m/s
+    track = np.unwrap(np.arctan2(v[:, 1], v[:, 0]))
+    smooth = np.convolve(np.pad(track, 2, mode="edge"), np.ones(5) / 5.0, mode="valid")
+    rate = np.gradient(smooth, gt)
+    core = moving & inside
+    if core.sum() < 2:
+        return lo_all, hi_all
+    mean = np.angle(np.mean(np.exp(1j * track[core])))
+    bad = (~moving | (np.abs(np.angle(np.exp(1j * (track - mean)))) > np.radians(tol_deg))
+           | (np.abs(rate) > np.radians(rate_deg_s)))
+    before = np.flatnonzero(bad & (gt < t0))
+    after = np.flatnonzero(bad & (gt > t1))
+    lo = float(gt[before[-1]]) + margin_s if before.size else lo_all
+    hi = float(gt[after[0]]) - margin_s if after.size else hi_all
+    return min(lo, t0), max(hi, t1)
+
+
 def _track_range_deg(gps, t0, t1):
     """Range (deg) of the GPS track direction over [t0, t1] (from position differences):
     the paper's straight-line assumption holds only when it is small (turns violate it)."""

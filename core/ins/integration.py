@@ -19,7 +19,7 @@ import numpy as np
 
 from ..sensor_model import PushbroomModel
 from ..trajectory import Trajectory, TrajectoryInterpolator
-from .alignment import ALIGNMENTS, Alignment, align_level, align_paper, apply_corrections
+from .alignment import ALIGNMENTS, Alignment, align_level, align_paper, apply_corrections, straight_part
 from .ekf import EkfResult, FilterOptions, ImuErrorModel, SensorErrors, run_ekf
 from .mechanization import NavSolution, increments_from_imu
 from .reset import run_reset
@@ -57,7 +57,7 @@ def _check_overlap(t_imu, gps):
 
 def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
                     options: FilterOptions | None = None, alignment="motion", correction=None,
-                    gyro_bias=None, accel_bias=None, progress=None, is_canceled=None
+                    gyro_bias=None, accel_bias=None, progress=None, is_canceled=None, lines_span=None
                     ) -> IntegrationResult:
     """Integrate one strip.
 
@@ -81,6 +81,10 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     ``gyro_bias`` / ``accel_bias``: known
     sensor offsets (rad/s, m/s^2) added to the alignment's. The output covers the
     IMU epochs inside the GPS time span (the first kept epoch starts the record).
+    ``lines_span``: (first, last) time of the strip's scan lines; with ``reset`` (the
+    paper's straight-line alignment) both records are then cut to the straight flight
+    around them (:func:`.alignment.straight_part`: the paper processes each line on its
+    own, and its alignment fails across turns); summary ``straight_part_s``.
     """
     if method not in METHODS:
         raise ValueError(f"unknown METHOD {method!r}; choose one of {', '.join(METHODS)}")
@@ -88,6 +92,13 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
         raise ValueError(f"unknown alignment {alignment!r}; choose one of {', '.join(ALIGNMENTS)}")
     wall = _time.perf_counter()
     t, dth, dv = increments_from_imu(imu)
+    cut = None
+    if lines_span is not None and method == "reset" and alignment != "level":
+        cut = straight_part(gps, float(lines_span[0]), float(lines_span[1]))
+        g = (gps.time >= cut[0] - 1e-9) & (gps.time <= cut[1] + 1e-9)
+        gps = dataclasses.replace(gps, time=gps.time[g], lat=gps.lat[g], lon=gps.lon[g], h=gps.h[g],
+                                  ecef=gps.ecef[g], sigmas=None if gps.sigmas is None else gps.sigmas[g],
+                                  lines=None if gps.lines is None else gps.lines[g])
     lo, hi = _check_overlap(t, gps)
     keep = (t >= lo - 1e-9) & (t <= hi + 1e-9)
     if keep.sum() < 10:
@@ -150,13 +161,16 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
         "filter_reinitialized_at": [] if ekf is None else ekf.reinitialized,
         "runtime_s": round(_time.perf_counter() - wall, 3),
     }
+    if cut is not None:
+        summary["straight_part_s"] = [float(cut[0]), float(cut[1])]
     track_range = al.info.get("track_range_deg", 0.0)
     summary["warnings"] = []
     if al.method == "paper" and track_range > STRAIGHT_TRACK_DEG:
         # the paper's alignment takes the mean acceleration as zero: false across turns
         summary["warnings"].append(
             f"the paper's alignment assumes a straight line, but the GPS track turns by {track_range:.0f} deg "
-            "in this record: cut the strip to its straight part or use METHOD=ekf")
+            "in this record: give the strip's line times (lines_span; threeline:mechanize and the "
+            "adjustment loop do) to cut it to the straight flight, or use METHOD=ekf")
     if ekf is not None and ekf.innovations.size:
         summary["innovation_rms_m"] = np.sqrt(np.mean(ekf.innovations ** 2, axis=0)).tolist()
         nis = float(np.mean(ekf.innovation_nis)) if ekf.innovation_nis.size else float("nan")
@@ -184,6 +198,15 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     return IntegrationResult(traj, sol, method, al, sens, rejected, summary, ekf)
 
 
+def lines_span(strip):
+    """(first, last) scan-line time of a StripDefinition, or None when the number of
+    lines is unknown (no image)."""
+    try:
+        return strip.line_times.time_span()
+    except (ValueError, TypeError, AttributeError):
+        return None
+
+
 def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None):
     """{strip: Trajectory} of the strips of a loaded mission that have raw IMU and GPS
     (``names``: only those), integrated by :func:`integrate_strip` with the GPS lever
@@ -197,7 +220,7 @@ def mechanize_strips(mission, method="ekf", model="navigation", calibration=None
         lever = s.lever_arm_gps if calibration is None else calibration.lever_arm_gps
         corr = None if calibration is None else calibration.strips.get(s.name)
         res = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=model,
-                              correction=corr)
+                              correction=corr, lines_span=lines_span(s))
         out[s.name] = res.trajectory
         if warnings is not None:
             warnings.extend(f"{s.name}: {w}" for w in res.summary.get("warnings", ()))

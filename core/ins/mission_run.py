@@ -28,7 +28,7 @@ from ..io.atomic import atomic_write_text
 from ..io.csv_table import write_csv
 from ..io.trajectory_io import write_sbet, write_trajectory_csv
 from ..rotations import matrix_to_opk
-from .integration import integrate_strip, scan_line_orientation
+from .integration import integrate_strip, lines_span, scan_line_orientation
 
 
 def _jsonable(o):
@@ -146,7 +146,11 @@ def mechanize_mission(mission_path, output_folder, method="ekf", calibration=Non
         sub = None if progress is None else (lambda f, i=i: progress((i + f) / len(strips)))
         say(f"{s.name}: {len(imu.time)} IMU epochs, {len(gps.time)} GPS epochs, METHOD={method}")
         res = integrate_strip(imu, gps, lever, method, grade, alignment=alignment, correction=corr,
-                              progress=sub, is_canceled=is_canceled)
+                              progress=sub, is_canceled=is_canceled, lines_span=lines_span(s))
+        if "straight_part_s" in res.summary:
+            a, b = res.summary["straight_part_s"]
+            say(f"{s.name}: METHOD=reset on the straight flight {a:.2f}..{b:.2f} s (the paper's alignment "
+                "assumes a straight line; the turns are left out)")
         folder = os.path.join(output_folder, s.name)
         os.makedirs(folder, exist_ok=True)
         write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,

@@ -254,3 +254,32 @@ def test_imu_model_too_optimistic_is_warned_about(line, nav_ekf):
     for res in (right, nav_ekf):
         assert res.summary["warnings"] == [], res.summary["warnings"]
         assert 2.4 < res.summary["innovation_nis_mean"] < 3.6
+
+
+def test_reset_is_cut_to_the_straight_part_around_the_lines():
+    """With the strip's line times, METHOD=reset runs on the straight flight around
+    them (alignment.straight_part): the turns are left out, the run-in kept; the
+    alignment is no longer warned about and the attitude is the paper's (offsets of a
+    degree or so), not the 35 deg roll of an alignment across a turn."""
+    from threeline.core.ins.alignment import straight_part
+
+    fl = straight_line_flight(FRAME, (0.0, 0.0), 60.0, 2000.0, 1500.0, 70.0, seed=3, lead_s=10.0,
+                              lead_turn_deg=180.0, turn_bank_deg=25.0, run_in_s=15.0)
+    imu = synthesize_imu(fl, 100.0, "navigation", seed=1)
+    sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2)
+    span = (fl.t_line_start, fl.t_line_end)
+    lo, hi = straight_part(sg.to_record(), *span)
+    assert span[0] - 15.0 <= lo <= span[0] - 10.0, lo - span[0]
+    assert span[1] + 10.0 <= hi <= span[1] + 15.0, hi - span[1]
+    res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "reset", lines_span=span)
+    assert res.summary["straight_part_s"] == [lo, hi] and res.summary["warnings"] == []
+    tr = res.trajectory
+    assert tr.time[0] >= lo - 0.01 and tr.time[-1] <= hi + 0.01
+    da = (tr.rph - fl.trajectory(tr.time).rph + np.pi) % (2 * np.pi) - np.pi
+    assert np.degrees(rms(da[:, 0])) < 2.0
+    full = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "reset")
+    assert any("straight" in w for w in full.summary["warnings"])
+    # a straight record is kept whole
+    ok = straight_line_flight(FRAME, (0.0, 0.0), 60.0, 1000.0, 1500.0, 70.0, seed=3, lead_s=5.0)
+    g = synthesize_gps(ok, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2).to_record()
+    assert straight_part(g, ok.t_line_start, ok.t_line_end) == (float(g.time[0]), float(g.time[-1]))
