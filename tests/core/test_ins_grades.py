@@ -73,8 +73,9 @@ def test_turns_make_heading_observable(grade):
     assert sig[2] < 0.25 * sig_s[2]
     if grade != "sagem-faulty":
         # this IMU seed's faulty unit is the unlucky draw: 0.08 deg heading straight
-        # (0.25 sigma) and 0.25 deg with the turns (3.4 sigma); over IMU seeds 1-6 the
-        # turn errors are 3.4/2.1/0.6/0.4/0.8/0.5 sigma (sagem-noisy: 1.1/1.2/1.9/0.6/0.7/0.5)
+        # (0.25 sigma) and 0.25 deg with the turns (3.4 sigma); over IMU seeds 1-14 the
+        # turn errors are 3.4/2.1/0.6/0.4/0.8/0.5/1.1/0.4/1.3/0.5/1.0/0.9/0.4/0.4 sigma
+        # (RMS 1.26; sagem-noisy 0.93)
         assert att[2] < 0.25 * att_s[2]
         assert att[2] < 3 * sig[2] and att_s[2] < 3 * sig_s[2]
     if grade == "navigation":
