@@ -79,6 +79,8 @@ def main():
     ap.add_argument("--model", default="offset-drift")
     ap.add_argument("--fix-lines", type=int, default=500)
     ap.add_argument("--tag", default="")
+    ap.add_argument("--fix-sigma-trajectory", action="store_true",
+                    help="orientation fixes weighted by the trajectory's own sigmas")
     ap.add_argument("--ins-method", default="ekf", choices=["ekf", "reset"],
                     help="mechanization of the loops (reset: the paper's scheme)")
     ap.add_argument("--imu", default=None,
@@ -105,7 +107,8 @@ def main():
         n_obs = synthetic_tie_points(sim_dir, a.tie_points, a.tie_sigma, a.seed, tp)
         print(f"{a.tie_points} synthetic tie points, {n_obs} observations at {a.tie_sigma} px")
         extra = [tp]
-    settings = AdjustmentSettings(attitude_model=a.model, fix_interval_lines=a.fix_lines)
+    settings = AdjustmentSettings(attitude_model=a.model, fix_interval_lines=a.fix_lines,
+                                  fix_sigma_from_trajectory=a.fix_sigma_trajectory)
     rows = []
     for loops in a.loops:
         t = time.perf_counter()

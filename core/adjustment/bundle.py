@@ -66,7 +66,11 @@ class AdjustmentSettings:
     ``offset_sigma``: a priori sigmas of the per-strip attitude offsets (r0, p0, h0)
     (SPEC section 3 separability; 0 = fixed, inf = free). ``drift_sigma``: of r1, p1, h1.
     ``fix_sigma``: a priori sigma of every orientation-fix / higher polynomial
-    coefficient. ``gps``: none | offset | offset-drift (per strip, free or with
+    coefficient. ``fix_sigma_from_trajectory``: the trajectory itself as weighted
+    observations: each orientation fix's a priori sigma (per angle) is the
+    trajectory's own ``sigma_roll/pitch/heading`` at the fix's time (the
+    mechanization's covariance; correlations between fixes are ignored), floored at
+    ``fix_sigma_floor``; ``fix_sigma`` where the trajectory has no sigma columns. ``gps``: none | offset | offset-drift (per strip, free or with
     ``gps_sigma``). ``tolerance``: convergence when the largest step is below this
     many standard deviations; ``cost_tolerance``: or when the relative cost decrease is
     at most this. ``self_calibration``: none | interior (f, x0, y0) | full (also k1,
@@ -82,6 +86,8 @@ class AdjustmentSettings:
     offset_sigma: tuple = tuple(np.radians([0.05, 0.05, 0.05]))
     drift_sigma: float = np.inf
     fix_sigma: float = np.radians(0.05)
+    fix_sigma_from_trajectory: bool = False
+    fix_sigma_floor: float = np.radians(1e-4)
     estimate_boresight: bool = True
     boresight_sigma: float = np.inf
     estimate_lever_arm: bool = False
@@ -110,6 +116,23 @@ class AdjustmentSettings:
             raise AdjustmentError(f"unknown blunder handling {self.blunders!r}")
 
 
+TRAJECTORY_ANGLE_SIGMAS = ("sigma_roll", "sigma_pitch", "sigma_heading")
+
+
+def trajectory_fix_sigmas(trajectory, times, default, floor):
+    """(3, K) a priori sigmas (rad) of orientation fixes at ``times`` from a
+    Trajectory's angle sigmas (rad, linear interpolation, clamped at its ends), at
+    least ``floor``; the rows of ``default`` where a column is missing."""
+    out = np.array(default, float, copy=True)
+    sig = getattr(trajectory, "sigmas", None) or {}
+    for a, key in enumerate(TRAJECTORY_ANGLE_SIGMAS):
+        col = sig.get(key)
+        if col is None or not np.all(np.isfinite(col)):
+            continue
+        out[a] = np.maximum(np.interp(times, trajectory.time, np.asarray(col, float)), floor)
+    return out
+
+
 def build_parameters(problem, settings: AdjustmentSettings):
     """(ParameterSet, models, blocks) for ``problem``: the blocks' a priori values come
     from the strips (boresight, lever arm) and cameras (interior orientation)."""
@@ -122,6 +145,8 @@ def build_parameters(problem, settings: AdjustmentSettings):
         models[name] = m
         K = m.n_coef
         sig = np.full((3, K), settings.fix_sigma)
+        if settings.attitude_model == "orientation-fixes" and settings.fix_sigma_from_trajectory:
+            sig = trajectory_fix_sigmas(s.trajectory, m.coefficient_times(), sig, settings.fix_sigma_floor)
         if settings.attitude_model != "orientation-fixes":
             sig[:, 0] = off
             if K > 1:

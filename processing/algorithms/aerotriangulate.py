@@ -32,6 +32,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
     ATTITUDE_MODEL = "ATTITUDE_MODEL"
     POLY_DEGREE = "POLY_DEGREE"
     FIX_INTERVAL_LINES = "FIX_INTERVAL_LINES"
+    FIX_SIGMA_FROM_TRAJECTORY = "FIX_SIGMA_FROM_TRAJECTORY"
     OFFSET_SIGMA_DEG = "OFFSET_SIGMA_DEG"
     ESTIMATE_BORESIGHT = "ESTIMATE_BORESIGHT"
     ESTIMATE_LEVER_ARMS = "ESTIMATE_LEVER_ARMS"
@@ -59,6 +60,9 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         "BLUNDER_HANDLING: none, data-snooping (Baarda w-test) or robust (reweighting, then "
         "data snooping). LOOPS: passes of mechanization (INS_METHOD, core/ins) and adjustment, the "
         "estimated INS terms fed back (needs raw IMU/GPS); LOOPS=1 adjusts the stored trajectories.\n"
+        "FIX_SIGMA_FROM_TRAJECTORY: the trajectory itself as weighted observations: each "
+        "orientation fix is held to the trajectory with its sigma_roll/pitch/heading at the "
+        "fix (0.05 deg where the file has no sigmas).\n"
         "IMU_GRADE: the IMU's stochastic model for the strips mechanized here (as in "
         "threeline:mechanize); a unit noisier than its model gives a trajectory the "
         "adjustment cannot absorb."
@@ -80,6 +84,9 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterNumber(self.FIX_INTERVAL_LINES,
                                                        self.tr("Orientation fix interval (lines)"),
                                                        QgsProcessingParameterNumber.Integer, 500, minValue=1))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.FIX_SIGMA_FROM_TRAJECTORY,
+            self.tr("Weight the orientation fixes by the trajectory's own attitude sigmas"), False))
         self.addParameter(QgsProcessingParameterNumber(self.OFFSET_SIGMA_DEG,
                                                        self.tr("A priori sigma of the attitude offsets (deg)"),
                                                        QgsProcessingParameterNumber.Double, 0.05, minValue=-1))
@@ -130,6 +137,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
             attitude_model=self.enum_value(parameters, self.ATTITUDE_MODEL, ATTITUDE_MODELS, context),
             poly_degree=self.parameterAsInt(parameters, self.POLY_DEGREE, context),
             fix_interval_lines=self.parameterAsInt(parameters, self.FIX_INTERVAL_LINES, context),
+            fix_sigma_from_trajectory=self.parameterAsBool(parameters, self.FIX_SIGMA_FROM_TRAJECTORY, context),
             offset_sigma=(math.inf if off < 0 else math.radians(off),) * 3,
             estimate_boresight=self.parameterAsBool(parameters, self.ESTIMATE_BORESIGHT, context),
             estimate_lever_arm=self.parameterAsBool(parameters, self.ESTIMATE_LEVER_ARMS, context),

@@ -145,3 +145,42 @@ def test_dense_and_sparse_normal_equations_agree(monkeypatch, model):
     np.testing.assert_allclose(a.points.X, b.points.X, atol=1e-7)
     np.testing.assert_allclose(a.quality["param_sigma"], b.quality["param_sigma"], rtol=1e-7)
     assert a.quality["sigma0"] == pytest.approx(b.quality["sigma0"], rel=1e-9)
+
+
+def test_orientation_fixes_weighted_by_the_trajectory_sigmas():
+    """fix_sigma_from_trajectory: each fix's a priori sigma is the trajectory's own
+    sigma_roll/pitch/heading at the fix's time (floored); without sigma columns the
+    default fix_sigma stays. The adjusted fixes are no less certain than their priors,
+    and tighter priors give tighter fixes."""
+    prob, _ = make_block(seed=12, n_points=60)
+    s = prob.strips["s1"]
+    tr = s.trajectory
+    ramp = np.radians(np.linspace(0.001, 0.004, tr.time.size))
+    tr.sigmas = {"sigma_roll": ramp, "sigma_pitch": np.full(tr.time.size, np.radians(0.002)),
+                 "sigma_heading": np.full(tr.time.size, np.radians(1e-6))}
+    st = AdjustmentSettings(attitude_model="orientation-fixes", fix_interval_lines=300,
+                            fix_sigma_from_trajectory=True)
+    b = Bundle(prob, st)
+    m = b.models["s1"]
+    K = m.n_coef
+    prior = b.params[b.blocks["attitude"]["s1"]].sigma.reshape(3, K)
+    tk = m.coefficient_times()
+    np.testing.assert_allclose(prior[0], np.interp(tk, tr.time, ramp), rtol=1e-12)
+    np.testing.assert_allclose(prior[1], np.radians(0.002))
+    np.testing.assert_allclose(prior[2], st.fix_sigma_floor)            # floored
+    tight = b.run()
+    sd_t = tight.quality["param_sigma"]
+    loose = Bundle(prob, AdjustmentSettings(attitude_model="orientation-fixes", fix_interval_lines=300)).run()
+    assert np.allclose(loose.params[loose.blocks["attitude"]["s1"]].sigma, st.fix_sigma)
+    labels = tight.params.labels_of_columns()
+    fix_cols = [i for i, lab in enumerate(labels) if ".fix" in lab]
+    assert len(fix_cols) == 3 * K
+    sig_t = np.array([sd_t[i] for i in fix_cols]).reshape(3, K)
+    assert np.all(sig_t <= prior * (1 + 1e-9))
+    sd_l = loose.quality["param_sigma"]
+    sig_l = np.array([sd_l[i] for i in fix_cols]).reshape(3, K)
+    assert np.median(sig_t[0]) < 0.5 * np.median(sig_l[0])
+    # no sigma columns: the default prior
+    tr.sigmas = {}
+    b2 = Bundle(prob, st)
+    assert np.allclose(b2.params[b2.blocks["attitude"]["s1"]].sigma, st.fix_sigma)

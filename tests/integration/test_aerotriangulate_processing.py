@@ -88,3 +88,26 @@ def test_loops_mechanize_raw_strips_with_the_chosen_imu_grade(qgis_processing, t
     assert "too optimistic" in (out2 / "report.html").read_text()
     assert not any(w.startswith("mechanization:") for w in summ["warnings"])
     assert s2["check"]["rmse_image_px"] > 2 * summ["check"]["rmse_image_px"]
+
+
+def test_orientation_fixes_held_by_the_trajectory_sigmas(qgis_processing, tmp_path):
+    """FIX_SIGMA_FROM_TRAJECTORY: the EKF trajectory with its sigma columns weights the
+    orientation fixes, so the fixes that images do not determine keep the trajectory's
+    sigma (tenths of a millidegree for this navigation unit) instead of the 0.05 deg
+    default prior."""
+    from threeline.core.simulation.simulate import simulate_mission
+
+    sim = simulate_mission("mini", seed=5, output_folder=str(tmp_path / "m"), render_images=False,
+                           store_trajectory=False)
+    sig = {}
+    for flag in (False, True):
+        out = tmp_path / f"at_{flag}"
+        _, ok = _run({"MISSION": sim["mission"], "OUTPUT_FOLDER": str(out), "LOOPS": 1, "INS_METHOD": "ekf",
+                      "ATTITUDE_MODEL": "orientation-fixes", "FIX_INTERVAL_LINES": 200,
+                      "FIX_SIGMA_FROM_TRAJECTORY": flag, "BLUNDER_HANDLING": "none"})
+        assert ok
+        cal = json.loads((out / "calibration.json").read_text())
+        of = cal["strips"]["strip01"]["orientation_fixes"]
+        sig[flag] = max(max(of[f"{a}_sigma_deg"]) for a in ("roll", "pitch", "heading"))
+    assert sig[False] > 0.02                       # end fixes held by the 0.05 deg prior
+    assert sig[True] < 0.01, sig
