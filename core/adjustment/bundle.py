@@ -70,8 +70,8 @@ class AdjustmentSettings:
     observations: each orientation fix's a priori sigma (per angle) is the
     trajectory's own ``sigma_roll/pitch/heading`` at the fix's time (the
     mechanization's covariance; correlations between fixes are ignored), floored at
-    ``fix_sigma_floor``; ``fix_sigma`` where the trajectory has no sigma columns. ``gps``: none | offset | offset-drift (per strip, free or with
-    ``gps_sigma``). ``tolerance``: convergence when the largest step is below this
+    ``fix_sigma_floor``; ``fix_sigma`` where the trajectory has no sigma columns.
+    ``gps``: none | offset | offset-drift (per strip, free or with ``gps_sigma``). ``tolerance``: convergence when the largest step is below this
     many standard deviations; ``cost_tolerance``: or when the relative cost decrease is
     at most this. ``self_calibration``: none | interior (f, x0, y0) | full (also k1,
     k2, per-channel line offset and rotation of the oblique channels, butting of the

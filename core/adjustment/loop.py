@@ -180,9 +180,10 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
     raw = all(s.imu_path and s.gps_path for s in mission.strips)
     has_trajectory = all(s.trajectory_path for s in mission.strips)
     use_driver = driver is not None and raw and (loops > 1 or not has_trajectory)
-    mech_warnings = []
+    grade_name = str(getattr(ins_grade, "name", ins_grade))
+    mech_warnings = []          # the mechanizations' warnings, each once
 
-    def remech(cal):
+    def mechanize(cal):
         w = []
         trajs = driver(mission, calibration=cal, warnings=w)
         for x in w:
@@ -191,8 +192,7 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
                 if log is not None:
                     log("mechanization: " + x)
         return trajs
-    if not use_driver:
-        remech = None
+    remech = mechanize if use_driver else None
     if use_driver and log is not None:
         log(f"mechanizing every strip (core/ins, METHOD={ins_method}) in each of up to {loops} loop(s)")
     if not use_driver and not has_trajectory:
@@ -210,13 +210,12 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
             raise
         # the likely cause is upstream: say so beside the adjustment's own message
         msg = (f"{e} The mechanization of this run warned: " + " ".join(mech_warnings)
-               + f" (METHOD={ins_method}, IMU grade {getattr(ins_grade, 'name', ins_grade)}).")
+               + f" (METHOD={ins_method}, IMU grade {grade_name}).")
         if isinstance(e, DatumDefectError):
             raise DatumDefectError(msg, e.combinations) from e
         raise AdjustmentError(msg) from e
     if use_driver:
-        result.loop["mechanization"] = {"method": ins_method, "imu_grade": str(getattr(ins_grade, "name", ins_grade)),
-                                        "warnings": mech_warnings}
+        result.loop["mechanization"] = {"method": ins_method, "imu_grade": grade_name, "warnings": mech_warnings}
         result.quality.setdefault("warnings", []).extend("mechanization: " + w for w in mech_warnings)
     paths = write_results(output_folder, result)
     if progress is not None:

@@ -14,9 +14,9 @@ from qgis.core import (
 )
 
 from .base import ThreeLineAlgorithm
+from .mechanize import GRADES as IMU_GRADES
 
 PRESETS = ["mini", "dpa", "block"]
-IMU_GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect", "sagem-noisy", "sagem-faulty-undithered"]
 
 
 def _vector3(text, name):
