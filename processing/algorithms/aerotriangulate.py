@@ -147,11 +147,16 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         )
         loops = self.parameterAsInt(parameters, self.LOOPS, context)
         feedback.pushInfo(self.tr("Adjusting {}").format(mission))
+        logged = set()
+
+        def log(msg):
+            logged.add(msg)
+            feedback.pushWarning(msg)
         try:
             result, paths = aerotriangulate_mission(
                 mission, folder, settings, loops,
                 progress=lambda f: feedback.setProgress(100.0 * f),
-                cancel=feedback.isCanceled, log=feedback.pushWarning,
+                cancel=feedback.isCanceled, log=log,
                 ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, GRADES, context),
                 extra_measurements=self._measurement_files(parameters, context))
@@ -163,6 +168,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         feedback.pushInfo(self.tr("sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)").format(
             q["sigma0"], q["image_rmse_px"], len(result.rejected)))
         for w in q["warnings"]:
-            feedback.pushWarning(w)
+            if w not in logged:          # the mechanization's were logged as they came
+                feedback.pushWarning(w)
         return {self.OUTPUT_FOLDER: folder, "CALIBRATION": paths["calibration"], "SUMMARY": paths["summary"],
                 "REPORT": paths["report"], "SIGMA0": q["sigma0"]}

@@ -68,8 +68,15 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
 
     def enum_value(self, parameters, name, options, context):
         """The string of a static-string enum (SPEC section 6: METHOD=ekf on the command
-        line); an index, as older callers pass it, is accepted too."""
+        line); an index, as older callers pass it, is accepted too; a parameter not
+        given takes its definition's default string (parameterAsEnum would give index 0
+        for a string default)."""
         value = parameters.get(name)
+        if value is None or value == "":
+            definition = self.parameterDefinition(name)
+            default = None if definition is None else definition.defaultValue()
+            if isinstance(default, str) and default in options:
+                return default
         if isinstance(value, str) and value in options:
             return value
         return options[self.parameterAsEnum(parameters, name, context)]

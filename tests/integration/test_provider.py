@@ -175,3 +175,30 @@ def test_load_through_qgis_utils(no_threeline_provider, iface, monkeypatch):
         log.messageReceived.disconnect(on_message)
         sys.modules.update(saved_modules)
     assert messages == []
+
+
+def test_enum_parameters_left_out_take_their_default_string(qgis_app):
+    """Every static-string enum of every algorithm: a call that leaves it out gets the
+    documented default (INS_METHOD=ekf, BLUNDER_HANDLING=data-snooping, ...), not the
+    first option, and a given string or index is honoured."""
+    from qgis.core import QgsProcessingContext, QgsProcessingParameterEnum
+
+    from threeline.processing.provider import ALGORITHMS
+
+    context = QgsProcessingContext()
+    checked = 0
+    for cls in ALGORITHMS:
+        alg = cls()
+        alg.initAlgorithm()
+        for p in alg.parameterDefinitions():
+            if not isinstance(p, QgsProcessingParameterEnum) or not p.usesStaticStrings():
+                continue
+            options = p.options()
+            default = p.defaultValue()
+            assert default in options, (alg.name(), p.name(), default)
+            assert alg.enum_value({}, p.name(), options, context) == default, (alg.name(), p.name())
+            last = options[-1]
+            assert alg.enum_value({p.name(): last}, p.name(), options, context) == last
+            assert alg.enum_value({p.name(): len(options) - 1}, p.name(), options, context) == last
+            checked += 1
+    assert checked >= 8
