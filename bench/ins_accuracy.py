@@ -53,16 +53,12 @@ def scenario(grade, seed=3, manoeuvres=(), outage=None, lead=20.0, turn=False, l
 def straight_part(imu, gps, fl):
     """IMU and GPS records cut to the straight flight of a turning line (run-in, imaged
     line, run-out): what the paper's per-line processing sees."""
-    from threeline.core.io.gps_io import GpsRecord
     from threeline.core.io.imu_io import ImuRecord
     run_in = fl.metadata["turns"]["run_in_s"]
     lo, hi = fl.t_line_start - run_in, fl.t_line_end + run_in
     k = (imu.time >= lo) & (imu.time <= hi)
     ir = ImuRecord(imu.time[k], imu.gyro[k], imu.accel[k], imu.kind)
-    j = (gps.time >= lo) & (gps.time <= hi)
-    sig = None if gps.sigmas is None else gps.sigmas[j]
-    gr = GpsRecord(gps.time[j], gps.lat[j], gps.lon[j], gps.h[j], gps.ecef[j], gps.kind, sig, gps.sigma_frame)
-    return ir, gr
+    return ir, gps.subset((gps.time >= lo) & (gps.time <= hi))
 
 
 def evaluate(res, fl, window=None):

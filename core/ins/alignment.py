@@ -166,24 +166,29 @@ def align_paper(time, dtheta, dv, gps, lever_arm_gps=(0, 0, 0), window_s=None,
                       "track_range_deg": _track_range_deg(gps, time[0], end)})
 
 
+def _gps_track(gps):
+    """(track (N,) rad unwrapped, moving (N,) bool) of a GPS record: the direction of
+    the GPS velocity (central differences of the positions in the local level frame of
+    the first epoch), and whether it is flying (> 5 m/s)."""
+    R_e_n = ned_to_ecef_matrix(gps.lat[0], gps.lon[0]).T
+    v = np.gradient((gps.ecef - gps.ecef[0]) @ R_e_n.T, np.asarray(gps.time, float), axis=0)[:, :2]
+    return np.unwrap(np.arctan2(v[:, 1], v[:, 0])), np.hypot(v[:, 0], v[:, 1]) > 5.0
+
+
 def straight_part(gps, t0, t1, tol_deg=5.0, rate_deg_s=0.2, margin_s=2.0):
     """(lo, hi): the longest time interval holding [t0, t1] (s, e.g. a strip's scan
     lines) over which the GPS track stays within ``tol_deg`` of its mean over [t0, t1]
     and turns by less than ``rate_deg_s`` (a coordinated turn at 70 m/s banks 1.4 deg
     at 0.2 deg/s; turbulence gives 0.1 deg/s), shrunk by ``margin_s`` (the end of a
     roll-out), bounded by the GPS record: the straight, level flight the paper's
-    alignment assumes (run-in, line, run-out, without the turns). The track comes from
-    the GPS velocity (central differences, local level frame of the first epoch),
-    its rate smoothed over 5 epochs."""
+    alignment assumes (run-in, line, run-out, without the turns). Track from
+    :func:`_gps_track`, its rate smoothed over 5 epochs."""
     gt = np.asarray(gps.time, float)
     lo_all, hi_all = float(gt[0]), float(gt[-1])
     inside = (gt >= t0) & (gt <= t1)
     if inside.sum() < 5:
         return lo_all, hi_all
-    R_e_n = ned_to_ecef_matrix(gps.lat[0], gps.lon[0]).T
-    v = np.gradient((gps.ecef - gps.ecef[0]) @ R_e_n.T, gt, axis=0)[:, :2]
-    moving = np.hypot(v[:, 0], v[:, 1]) > 5.0                          # flying, > 5 m/s
-    track = np.unwrap(np.arctan2(v[:, 1], v[:, 0]))
+    track, moving = _gps_track(gps)
     smooth = np.convolve(np.pad(track, 2, mode="edge"), np.ones(5) / 5.0, mode="valid")
     rate = np.gradient(smooth, gt)
     core = moving & inside
@@ -200,18 +205,15 @@ def straight_part(gps, t0, t1, tol_deg=5.0, rate_deg_s=0.2, margin_s=2.0):
 
 
 def _track_range_deg(gps, t0, t1):
-    """Range (deg) of the GPS track direction over [t0, t1] (from position differences):
-    the paper's straight-line assumption holds only when it is small (turns violate it)."""
-    sel = np.flatnonzero((gps.time >= t0) & (gps.time <= t1))
-    if sel.size < 3:
+    """Range (deg) of the GPS track direction over [t0, t1] (:func:`_gps_track`): the
+    paper's straight-line assumption holds only when it is small (turns violate it)."""
+    if len(gps.time) < 3:
         return 0.0
-    R_e_n = ned_to_ecef_matrix(gps.lat[sel[0]], gps.lon[sel[0]]).T
-    d = np.diff(gps.ecef[sel], axis=0) @ R_e_n.T
-    moving = np.hypot(d[:, 0], d[:, 1]) > 5.0 * np.diff(gps.time[sel])      # flying, > 5 m/s
-    if moving.sum() < 2:
+    track, moving = _gps_track(gps)
+    sel = moving & (gps.time >= t0) & (gps.time <= t1)
+    if sel.sum() < 2:
         return 0.0
-    tr = np.unwrap(np.arctan2(d[moving, 1], d[moving, 0]))
-    return float(np.degrees(np.ptp(tr)))
+    return float(np.degrees(np.ptp(track[sel])))
 
 
 def _ecef_state(lat, lon, h, v_ned, rph):

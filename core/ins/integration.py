@@ -95,10 +95,7 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     cut = None
     if lines_span is not None and method == "reset" and alignment != "level":
         cut = straight_part(gps, float(lines_span[0]), float(lines_span[1]))
-        g = (gps.time >= cut[0] - 1e-9) & (gps.time <= cut[1] + 1e-9)
-        gps = dataclasses.replace(gps, time=gps.time[g], lat=gps.lat[g], lon=gps.lon[g], h=gps.h[g],
-                                  ecef=gps.ecef[g], sigmas=None if gps.sigmas is None else gps.sigmas[g],
-                                  lines=None if gps.lines is None else gps.lines[g])
+        gps = gps.subset((gps.time >= cut[0] - 1e-9) & (gps.time <= cut[1] + 1e-9))
     lo, hi = _check_overlap(t, gps)
     keep = (t >= lo - 1e-9) & (t <= hi + 1e-9)
     if keep.sum() < 10:

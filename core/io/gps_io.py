@@ -6,6 +6,7 @@ The record holds both representations: lat/lon in radians, h and ecef in metres.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,6 +41,13 @@ class GpsRecord:
 
     def __len__(self):
         return self.time.size
+
+    def subset(self, mask) -> "GpsRecord":
+        """The rows selected by ``mask`` (boolean or indices), same kind and frames."""
+        return dataclasses.replace(
+            self, time=self.time[mask], lat=self.lat[mask], lon=self.lon[mask], h=self.h[mask],
+            ecef=self.ecef[mask], sigmas=None if self.sigmas is None else self.sigmas[mask],
+            lines=None if self.lines is None else self.lines[mask], problems=list(self.problems))
 
     @classmethod
     def from_geodetic(cls, time, lat, lon, h, sigmas_neu=None, **kw):

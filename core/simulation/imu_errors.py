@@ -235,11 +235,11 @@ def quantize(x, quantum, carry, rng=None, residual0=None, oversampling=1, dither
         n_s = int(oversampling)
         if n_s == 1 and dither == 0:
             return quantum * np.round(x / quantum), np.zeros(x.shape[-1])
-        d = np.zeros((n_s,) + x.shape)
+        samples = np.broadcast_to(x / n_s, (n_s,) + x.shape)
         if dither > 0 and n_s > 1:
-            d = rng.standard_normal((n_s,) + x.shape) * (dither * quantum * np.sqrt(n_s / (n_s - 1.0)))
-            d -= d.mean(axis=0)                        # out of band: sums to zero per interval
-        return quantum * np.round((x[None] / n_s + d) / quantum).sum(axis=0), np.zeros(x.shape[-1])
+            d = rng.standard_normal(samples.shape) * (dither * quantum * np.sqrt(n_s / (n_s - 1.0)))
+            samples = samples + (d - d.mean(axis=0))   # out of band: sums to zero per interval
+        return quantum * np.round(samples / quantum).sum(axis=0), np.zeros(x.shape[-1])
     if residual0 is None:
         residual0 = (rng.random(x.shape[-1]) - 0.5) * quantum if rng is not None else np.zeros(x.shape[-1])
     s = np.cumsum(x, axis=0) + residual0

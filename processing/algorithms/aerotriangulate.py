@@ -16,8 +16,7 @@ from qgis.core import (
     QgsProcessingParameterNumber,
 )
 
-from .base import resolve_mission_path, ThreeLineAlgorithm
-from .mechanize import GRADES
+from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
 
 ATTITUDE_MODELS = ["offset-drift", "polynomial", "orientation-fixes"]
 SELF_CALIBRATIONS = ["none", "interior", "full"]
@@ -104,10 +103,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
                                        options=INS_METHODS, defaultValue="ekf")
         p.setUsesStaticStrings(True)
         self.addParameter(p)
-        p = QgsProcessingParameterEnum(self.IMU_GRADE, self.tr("IMU grade of the loops (stochastic model)"),
-                                       options=GRADES, defaultValue="navigation")
-        p.setUsesStaticStrings(True)
-        self.addParameter(p)
+        self.addParameter(imu_grade_parameter(self.IMU_GRADE, self.tr("IMU grade of the loops (stochastic model)")))
         p = QgsProcessingParameterEnum(self.BLUNDER_HANDLING, self.tr("Blunder handling"), options=BLUNDERS,
                                        defaultValue="data-snooping")
         p.setUsesStaticStrings(True)
@@ -158,7 +154,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
                 progress=lambda f: feedback.setProgress(100.0 * f),
                 cancel=feedback.isCanceled, log=log,
                 ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
-                ins_grade=self.enum_value(parameters, self.IMU_GRADE, GRADES, context),
+                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
                 extra_measurements=self._measurement_files(parameters, context))
         except Cancelled:
             raise QgsProcessingException(self.tr("Cancelled"))

@@ -4,8 +4,18 @@ import json
 import os
 import tempfile
 
-from qgis.core import QgsProcessingAlgorithm
+from qgis.core import QgsProcessingAlgorithm, QgsProcessingParameterEnum
 from qgis.PyQt.QtCore import QCoreApplication
+
+# the IMU stochastic models of the simulator and the mechanization (new ones appended:
+# an index given by an older caller keeps its meaning)
+IMU_GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect", "sagem-noisy", "sagem-faulty-undithered"]
+
+
+def imu_grade_parameter(name, label):
+    """The static-string IMU_GRADE enum (default navigation) of the algorithms."""
+    return QgsProcessingParameterEnum(name, label, options=IMU_GRADES, defaultValue="navigation",
+                                      usesStaticStrings=True)
 
 HELP_URL = "https://github.com/threeline-plugin/threeline#readme"
 

@@ -12,10 +12,9 @@ from qgis.core import (
     QgsProcessingParameterFolderDestination,
 )
 
-from .base import resolve_mission_path, ThreeLineAlgorithm
+from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
 
 METHODS = ["ekf", "reset"]
-GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect", "sagem-noisy", "sagem-faulty-undithered"]
 ALIGNMENTS = ["motion", "level", "paper"]
 
 
@@ -60,9 +59,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterFile(
             self.CALIBRATION, self.tr("Calibration (calibration.json or its folder)"),
             behavior=QgsProcessingParameterFile.File, optional=True))
-        self.addParameter(QgsProcessingParameterEnum(
-            self.IMU_GRADE, self.tr("IMU grade (stochastic model)"), options=GRADES,
-            defaultValue="navigation", usesStaticStrings=True))
+        self.addParameter(imu_grade_parameter(self.IMU_GRADE, self.tr("IMU grade (stochastic model)")))
         self.addParameter(QgsProcessingParameterEnum(
             self.ALIGNMENT, self.tr("Alignment"), options=ALIGNMENTS, defaultValue="motion",
             usesStaticStrings=True))
@@ -88,7 +85,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
             raise QgsProcessingException(self.tr("No mission given"))
         mission = resolve_mission_path(mission)
         method = self.enum_value(parameters, self.METHOD, METHODS, context)
-        grade = self.enum_value(parameters, self.IMU_GRADE, GRADES, context)
+        grade = self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context)
         alignment = self.enum_value(parameters, self.ALIGNMENT, ALIGNMENTS, context)
         out = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
         cal = parameters.get(self.CALIBRATION) or None

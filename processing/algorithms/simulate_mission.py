@@ -13,8 +13,7 @@ from qgis.core import (
     QgsProcessingParameterString,
 )
 
-from .base import ThreeLineAlgorithm
-from .mechanize import GRADES as IMU_GRADES
+from .base import IMU_GRADES, imu_grade_parameter, ThreeLineAlgorithm
 
 PRESETS = ["mini", "dpa", "block"]
 
@@ -88,8 +87,7 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
                                                      defaultValue="mini", usesStaticStrings=True))
         self.addParameter(QgsProcessingParameterNumber(self.SEED, self.tr("Seed"),
                                                        QgsProcessingParameterNumber.Integer, 0, minValue=0))
-        self.addParameter(QgsProcessingParameterEnum(self.IMU_GRADE, self.tr("IMU grade"), options=IMU_GRADES,
-                                                     defaultValue="navigation", usesStaticStrings=True))
+        self.addParameter(imu_grade_parameter(self.IMU_GRADE, self.tr("IMU grade")))
         self.addParameter(QgsProcessingParameterString(self.GPS_OFFSET, self.tr("GPS offset (m, east,north,up)"),
                                                        defaultValue="", optional=True))
         self.addParameter(QgsProcessingParameterString(self.GPS_DRIFT, self.tr("GPS drift (m/s, east,north,up)"),

@@ -7,7 +7,6 @@ from qgis.core import (
     QgsProcessingException,
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
-    QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
     QgsProcessingParameterFileDestination,
     QgsProcessingParameterFolderDestination,
@@ -17,8 +16,7 @@ from qgis.core import (
     QgsProcessingParameterVectorDestination,
 )
 
-from .base import resolve_mission_path, ThreeLineAlgorithm, write_json_atomic
-from .mechanize import GRADES
+from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm, write_json_atomic
 
 
 def _names(text):
@@ -101,9 +99,8 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterFile(
             self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
             behavior=QgsProcessingParameterFile.Folder, optional=True))
-        self.addParameter(QgsProcessingParameterEnum(
-            self.IMU_GRADE, self.tr("IMU grade for strips mechanized here (stochastic model)"), options=GRADES,
-            defaultValue="navigation", usesStaticStrings=True))
+        self.addParameter(imu_grade_parameter(self.IMU_GRADE,
+                                              self.tr("IMU grade for strips mechanized here (stochastic model)")))
         self.addParameter(QgsProcessingParameterBoolean(
             self.SIGNALIZED, self.tr("Detect signalized points (white plates)"), defaultValue=True))
         self.addParameter(QgsProcessingParameterNumber(
@@ -150,7 +147,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
                 settings=settings, signalized=self.parameterAsBool(parameters, self.SIGNALIZED, context),
                 target_settings=targets, calibration=calibration,
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
-                ins_grade=self.enum_value(parameters, self.IMU_GRADE, GRADES, context),
+                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
                 progress=lambda f: feedback.setProgress(100.0 * f),
                 canceled=feedback.isCanceled, log=feedback.pushInfo)
         except Canceled:
