@@ -62,9 +62,12 @@ $(BUILD)/.profile-stamp: metadata.txt | deps
 	@echo "profile: $(QGIS_CONFIG) (plugin threeline enabled, threeline:validatemission listed)"
 	touch $@
 
+# `make test TESTS="tests/core/test_x.py -k name"` runs a part of the suite
+TESTS ?= tests
+
 test: venv profile
 	@rc=0; $(QGIS_ENV) THREELINE_QGIS_CONFIG=$(QGIS_CONFIG) \
-	  $(VENV)/bin/pytest tests || rc=$$?; \
+	  $(VENV)/bin/pytest $(TESTS) || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "test: no tests were collected (pytest exit 5) -> failure"; exit 1; fi; \
 	exit $$rc
 

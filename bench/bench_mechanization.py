@@ -105,7 +105,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     from threeline.core.geodesy.ellipsoid import geodetic_to_ecef, ned_to_ecef_matrix
     from threeline.core.ins.mechanization import NavState, mechanize
-    from threeline.core.rotations import matrix_to_quaternion, rph_to_matrix
+    from threeline.core.geometry.rotations import matrix_to_quaternion, rph_to_matrix
 
     d = make_record(a.minutes, a.cache)
     t, dth, dv = d["time"], d["dtheta"], d["dv"]

@@ -37,7 +37,7 @@ def truth_surface(mission, exact=True):
     """The simulator's terrain surface, rebuilt exactly from simulation.json (the
     same `place_terrain` call), or truth/dem.tif (a 10 m resampling of it, whose
     height errors of a few dm at the 30 m grid's kinks would show as parallax)."""
-    from threeline.core.terrain import Dem, TerrainSurface
+    from threeline.core.geometry.terrain import Dem, TerrainSurface
     sim = os.path.join(mission.folder, "simulation.json")
     if exact and os.path.exists(sim):
         from threeline.core.simulation.scene import place_terrain

@@ -71,7 +71,7 @@ def _env():
 def _grade_mechanization(mission_json, mech_folder):
     from threeline.core.io.mission_io import load_mission
     from threeline.core.io.trajectory_io import read_trajectory
-    from threeline.core.trajectory_comparison import compare_trajectories
+    from threeline.core.ins.trajectory_comparison import compare_trajectories
 
     mission = load_mission(mission_json)
     frame = mission.frame()

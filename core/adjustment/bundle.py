@@ -31,7 +31,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from .jacobians import CAM_SCALARS, CHANNEL_SCALARS, ObservationGeometry, camera_labels, camera_units
-from ..attitude_models import make_model
+from ..geometry.attitude_models import make_model
 from .observations import CONTROL, MIN_CONTROL_SIGMA_M, TIE
 from .parameters import ParameterBlock, ParameterSet
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ..rotations import CAMERA_FLIP, rx, ry, rz, skew
+from ..geometry.rotations import CAMERA_FLIP, rx, ry, rz, skew
 
 E = np.eye(3)
 SX, SY, SZ = skew(E[0]), skew(E[1]), skew(E[2])
@@ -172,7 +172,7 @@ class ObservationGeometry:
                 continue
             t = s.line_times.time(obs.line[idx] + line_shift)
             self.t[idx] = t
-            from ..trajectory import TrajectoryInterpolator
+            from ..geometry.trajectory import TrajectoryInterpolator
             interp = getattr(s, "_interp", None)
             if interp is None or interp.trajectory is not s.trajectory:
                 interp = TrajectoryInterpolator(s.trajectory, problem.frame)

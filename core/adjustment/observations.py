@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..calibration import StripCorrection
+from ..geometry.calibration import StripCorrection
 
 MIN_CONTROL_SIGMA_M = 1e-4
 CONTROL, CHECK, TIE = "control", "check", "tie"

@@ -20,9 +20,9 @@ import os
 
 import numpy as np
 
-from ..calibration import Calibration, StripCorrection
-from ..sensor_model import PushbroomModel
-from ..trajectory import Trajectory, TrajectoryInterpolator
+from ..geometry.calibration import Calibration, StripCorrection
+from ..geometry.sensor_model import PushbroomModel
+from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
 from .observations import CHECK, CONTROL
 
 
@@ -80,7 +80,7 @@ def adjusted_camera(cam, v):
     """A Camera with the self-calibration values applied (focal length, principal point,
     k1/k2 added, channel line offset/rotation/butting applied through detector tables)."""
     from dataclasses import replace
-    from ..camera import Channel, Distortion
+    from ..geometry.camera import Channel, Distortion
     from .jacobians import CAM_SCALARS, CHANNEL_SCALARS
     d = cam.distortion
     dist = Distortion(d.k1 + v[3], d.k2 + v[4], d.k3, d.p1, d.p2)

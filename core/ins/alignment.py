@@ -36,7 +36,7 @@ import numpy as np
 from ..geodesy.ellipsoid import (OMEGA_E, ecef_to_geodetic, meridian_radius, ned_to_ecef_matrix,
                                  prime_vertical_radius)
 from ..geodesy.gravity import normal_gravity
-from ..rotations import matrix_to_quaternion, matrix_to_rph, quaternion_to_matrix, rph_to_matrix
+from ..geometry.rotations import matrix_to_quaternion, matrix_to_rph, quaternion_to_matrix, rph_to_matrix
 from .mechanization import NavState, attitude, coning_sculling
 
 ALIGNMENTS = ("paper", "level", "motion")

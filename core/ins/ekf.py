@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geodesy.ellipsoid import GM, OMEGA_E, ecef_to_geodetic, ned_to_ecef_matrix
-from ..rotations import quaternion_to_matrix, rotation_vector_to_quaternion, skew
+from ..geometry.rotations import quaternion_to_matrix, rotation_vector_to_quaternion, skew
 from .mechanization import (OMEGA_IE, NavSolution, NavState, coning_sculling, compensate,
                             propagate, qmul as quaternion_multiply)
 
@@ -207,7 +207,7 @@ class _Layout:
 
 def _euler_sigma_matrix(R_b_n):
     """M with psi^n = M (droll, dpitch, dheading) (small rotation of R_b^n)."""
-    from ..rotations import matrix_to_rph, ry, rz
+    from ..geometry.rotations import matrix_to_rph, ry, rz
     r, p, h = matrix_to_rph(R_b_n)
     Rz, Ry = rz(h), ry(p)
     return np.stack([(Rz @ Ry)[..., :, 0], Rz[..., :, 1], np.broadcast_to([0.0, 0.0, 1.0], np.shape(Rz[..., :, 1]))],

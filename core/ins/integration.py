@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..sensor_model import PushbroomModel
-from ..trajectory import Trajectory, TrajectoryInterpolator
+from ..geometry.sensor_model import PushbroomModel
+from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
 from .alignment import ALIGNMENTS, Alignment, align_level, align_paper, apply_corrections, straight_part
 from .ekf import EkfResult, FilterOptions, ImuErrorModel, SensorErrors, run_ekf
 from .mechanization import NavSolution, increments_from_imu

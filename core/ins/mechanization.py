@@ -36,9 +36,9 @@ import numpy as np
 
 from ..geodesy.ellipsoid import OMEGA_E, ecef_to_geodetic, ned_to_ecef_matrix
 from ..geodesy.gravity import gravity_ecef
-from ..rotations import (matrix_to_quaternion, matrix_to_rph, quaternion_to_matrix,
+from ..geometry.rotations import (matrix_to_quaternion, matrix_to_rph, quaternion_to_matrix,
                          rotation_vector_to_quaternion)
-from ..trajectory import Trajectory
+from ..geometry.trajectory import Trajectory
 
 OMEGA_IE = np.array([0.0, 0.0, OMEGA_E])
 _SMALL_SCAN = 512
@@ -227,7 +227,7 @@ class NavState:
     def from_geodetic(cls, time, lat, lon, h, v_ned, rph):
         """State from geodetic position (rad, m), NED velocity and roll/pitch/heading (rad)."""
         from ..geodesy.ellipsoid import geodetic_to_ecef
-        from ..rotations import rph_to_matrix
+        from ..geometry.rotations import rph_to_matrix
         R_n_e = ned_to_ecef_matrix(lat, lon)
         return cls(time, geodetic_to_ecef(lat, lon, h), R_n_e @ np.asarray(v_ned, float),
                    matrix_to_quaternion(R_n_e @ rph_to_matrix(*rph)))

@@ -27,7 +27,7 @@ import numpy as np
 from ..io.atomic import atomic_write_text
 from ..io.csv_table import write_csv
 from ..io.trajectory_io import write_sbet, write_trajectory_csv
-from ..rotations import matrix_to_opk
+from ..geometry.rotations import matrix_to_opk
 from .integration import integrate_strip, lines_span, scan_line_orientation
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..rotations import quaternion_to_matrix
+from ..geometry.rotations import quaternion_to_matrix
 from .alignment import gps_kinematics
 from .ekf import _gps_covariances, _node_indices
 from .mechanization import NavSolution, NavState, coning_sculling, compensate, propagate

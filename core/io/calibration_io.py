@@ -11,7 +11,7 @@ import os
 
 import numpy as np
 
-from ..calibration import INS_TERMS, Calibration, StripCorrection
+from ..geometry.calibration import INS_TERMS, Calibration, StripCorrection
 from .jsonfile import check_format, get, read_json, write_json
 
 FORMAT = "threeline-calibration/1"

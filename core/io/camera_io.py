@@ -1,4 +1,4 @@
-"""camera.json (SPEC section 5) <-> :class:`~threeline.core.camera.Camera`.
+"""camera.json (SPEC section 5) <-> :class:`~threeline.core.geometry.camera.Camera`.
 
 Focal-plane quantities in mm as in the file; the optional per-channel
 ``detector_table`` CSV (``detector,x_mm,y_mm``) is resolved relative to camera.json
@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-from ..camera import Camera, Channel, Distortion
+from ..geometry.camera import Camera, Channel, Distortion
 from .csv_table import read_csv, write_csv
 from .errors import MissionFileError
 from .jsonfile import check_format, get, read_json, resolve, write_json

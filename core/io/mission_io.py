@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..line_times import LineTimes
+from ..geometry.line_times import LineTimes
 from .camera_io import read_camera, write_camera
 from .errors import MissionFileError
 from .gps_io import GpsRecord, read_gps, write_gps

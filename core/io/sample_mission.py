@@ -27,15 +27,15 @@ import os
 
 import numpy as np
 
-from ..camera import Camera, Channel, Distortion
+from ..geometry.camera import Camera, Channel, Distortion
 from ..geodesy.crs import MissionCrs
 from ..geodesy.ellipsoid import (A, E2, OMEGA_E, ecef_to_geodetic, geodetic_to_ecef,
                                  meridian_radius, ned_to_ecef_matrix, prime_vertical_radius)
 from ..geodesy.gravity import normal_gravity
 from ..geodesy.local_frame import LocalFrame
-from ..line_times import LineTimes
-from ..rotations import boresight_matrix, rx, ry, rz
-from ..trajectory import Trajectory
+from ..geometry.line_times import LineTimes
+from ..geometry.rotations import boresight_matrix, rx, ry, rz
+from ..geometry.trajectory import Trajectory
 from .gps_io import GpsRecord
 from .ground_points_io import GroundPoints
 from .imu_io import ImuRecord

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..line_times import LineTimes
+from ..geometry.line_times import LineTimes
 from .csv_table import read_csv, write_csv
 from .jsonfile import check_format, get, read_json, resolve, write_json
 

@@ -32,7 +32,7 @@ import os
 import numpy as np
 
 from ..geodesy.ellipsoid import meridian_radius, prime_vertical_radius
-from ..trajectory import Trajectory
+from ..geometry.trajectory import Trajectory
 from ._checks import check_gaps, check_increasing
 from .atomic import atomic_path
 from .csv_table import read_csv, read_header, write_csv

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..projection import OK, ground_to_image, image_to_ground
+from ..geometry.projection import OK, ground_to_image, image_to_ground
 
 
 def tie_point_errors(measurements, truth_models, surface):

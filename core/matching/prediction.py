@@ -23,10 +23,10 @@ import numpy as np
 
 from ..parallel import slices, thread_map
 
-from ..projection import OK, ground_to_image, image_to_ground
-from ..rotations import boresight_matrix
-from ..sensor_model import PushbroomModel
-from ..terrain import HorizontalPlane
+from ..geometry.projection import OK, ground_to_image, image_to_ground
+from ..geometry.rotations import boresight_matrix
+from ..geometry.sensor_model import PushbroomModel
+from ..geometry.terrain import HorizontalPlane
 from .patches import bicubic, keys_weights
 
 
@@ -172,7 +172,7 @@ class PointSurface:
 
     def __init__(self, points_m, spacing=50.0, margin_m=3000.0):
         from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
-        from ..terrain import TerrainSurface
+        from ..geometry.terrain import TerrainSurface
         P = np.atleast_2d(np.asarray(points_m, float))
         P = P[np.isfinite(P).all(axis=1)]
         if len(P) < 3:

@@ -31,7 +31,7 @@ import cv2
 import numpy as np
 
 from ..io.measurements_io import Measurements
-from ..projection import OK, ground_to_image
+from ..geometry.projection import OK, ground_to_image
 from .lsm import lsm
 from .ncc import ncc_match
 from .patches import crop, crop_padded
@@ -279,7 +279,7 @@ def centroid_plate(image, predicted, jacobian, radius, st: TargetSettings):
 
 
 def _plane_at(X):
-    from ..terrain import HorizontalPlane
+    from ..geometry.terrain import HorizontalPlane
     return HorizontalPlane(float(X[2]))
 
 
@@ -298,7 +298,7 @@ def ground_jacobian(model, channel, X, lines, d=0.5):
 def _predict(model, c, X, surface, st):
     """(line, sample, visible) of plates X (N,3) m in channel c: `ground_to_image`,
     occlusion by ``surface`` with ``st.hidden_tolerance_m``."""
-    from ..projection import is_hidden
+    from ..geometry.projection import is_hidden
     l, smp, fl = ground_to_image(model, c, X)
     vis = fl == OK
     if surface is not None and vis.any():

@@ -28,9 +28,9 @@ from scipy.spatial import cKDTree
 
 from ..io.measurements_io import Measurements
 from ..io.image_io import read_image
-from ..sensor_model import PushbroomModel
-from ..terrain import Dem, HorizontalPlane, TerrainSurface
-from ..trajectory import TrajectoryInterpolator
+from ..geometry.sensor_model import PushbroomModel
+from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
+from ..geometry.trajectory import TrajectoryInterpolator
 from .consistency import back_match, closure
 from .interest_points import grid_interest_points
 from .matcher import REASONS, MatchSettings, match_batch, templates_at

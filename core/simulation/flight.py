@@ -48,8 +48,8 @@ import numpy as np
 from numpy.polynomial import Polynomial
 
 from ..geodesy.local_frame import LocalFrame
-from ..rotations import compose, matrix_to_rph, rx, ry, rz
-from ..trajectory import Trajectory
+from ..geometry.rotations import compose, matrix_to_rph, rx, ry, rz
+from ..geometry.trajectory import Trajectory
 
 ENU_FROM_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 

@@ -1,7 +1,7 @@
 """Image measurements of the simulated ground points: truth and noisy.
 
 Truth: every ground point projected into every channel of every strip with
-:func:`~threeline.core.projection.ground_to_image` on the TRUE model (true trajectory,
+:func:`~threeline.core.geometry.projection.ground_to_image` on the TRUE model (true trajectory,
 lever arms and boresight, no corrections) and the truth surface; only points with flag
 OK (inside the strip, not hidden, converged, imaged once) are kept. Noisy: the truth
 plus independent Gaussian noise of ``sigma_px`` in line and sample (manual measurement
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..io.measurements_io import Measurements
-from ..projection import OK, ground_to_image
+from ..geometry.projection import OK, ground_to_image
 
 
 def truth_measurements(models, ids, X_m, surface, sigma_px=0.3, edge_px=1.5):

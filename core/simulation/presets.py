@@ -25,7 +25,7 @@ import copy
 
 import numpy as np
 
-from ..camera import Camera, Channel
+from ..geometry.camera import Camera, Channel
 
 DATA_DIR = "/work/shared/data"
 

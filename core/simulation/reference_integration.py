@@ -39,7 +39,7 @@ from scipy.interpolate import make_interp_spline
 
 from ..geodesy.ellipsoid import OMEGA_E, ecef_to_geodetic
 from ..geodesy.gravity import gravity_ecef
-from ..rotations import (matrix_to_quaternion, quaternion_multiply, quaternion_to_matrix,
+from ..geometry.rotations import (matrix_to_quaternion, quaternion_multiply, quaternion_to_matrix,
                          rotation_vector_to_quaternion, rz)
 
 _WZ = np.array([0.0, 0.0, OMEGA_E])

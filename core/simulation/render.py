@@ -1,10 +1,10 @@
 """Pushbroom image rendering: every pixel's ray cast onto the terrain with the true pose
 of its scan line (SPEC section 3, the rigorous model of
-:class:`~threeline.core.sensor_model.PushbroomModel`), texture integrated over the
+:class:`~threeline.core.geometry.sensor_model.PushbroomModel`), texture integrated over the
 detector footprint, optics PSF, photon and read noise, 8-bit quantization.
 
 Ray casting (:class:`RayCaster`). The first hit of every pixel-centre ray with the
-truth :class:`~threeline.core.terrain.TerrainSurface` (U = g(E, N), bilinear between
+truth :class:`~threeline.core.geometry.terrain.TerrainSurface` (U = g(E, N), bilinear between
 grid nodes) in a block of lines is found in three steps:
 
 1. a coarse lattice of rays (every ``k`` lines and detectors, ``k`` chosen so the

@@ -7,7 +7,7 @@ its own horizontal position; its heights are taken as ellipsoidal after the tran
 
 with h_ref the mean DEM height inside the mission area (recorded in simulation.json).
 The mission CRS is the DEM's CRS. The *truth surface* is the
-:class:`~threeline.core.terrain.TerrainSurface` built from that DEM on a grid of the
+:class:`~threeline.core.geometry.terrain.TerrainSurface` built from that DEM on a grid of the
 m frame (bilinear between its nodes): rays are cast against it, ground points lie on
 it, and ``truth/dem.tif`` holds its heights at the nodes of a grid of the mission CRS.
 
@@ -25,7 +25,7 @@ import numpy as np
 from osgeo import gdal
 
 from ..geodesy.crs import MissionCrs
-from ..terrain import Dem, TerrainSurface
+from ..geometry.terrain import Dem, TerrainSurface
 
 gdal.UseExceptions()
 

@@ -16,7 +16,7 @@ What is true and what is nominal:
 * The images, ``truth/measurements.csv`` and the IMU/GPS records come from the TRUE
   geometry: the flight of :mod:`.flight` sampled at ``truth_rate_hz`` into
   ``truth/<strip>/trajectory.csv`` (rendering and truth projections use exactly that
-  file's content through :class:`~threeline.core.trajectory.TrajectoryInterpolator`),
+  file's content through :class:`~threeline.core.geometry.trajectory.TrajectoryInterpolator`),
   the true boresight and lever arms of ``truth/calibration.json``, the camera of
   ``camera.json`` (including its butted-array detector tables: interior orientation
   has no error).
@@ -58,7 +58,7 @@ import time as _time
 import numpy as np
 from osgeo import gdal
 
-from ..calibration import Calibration, StripCorrection
+from ..geometry.calibration import Calibration, StripCorrection
 from ..geodesy.crs import MissionCrs
 from ..geodesy.local_frame import LocalFrame
 from ..io.calibration_io import write_calibration
@@ -68,9 +68,9 @@ from ..io.jsonfile import write_json
 from ..io.measurements_io import write_measurements
 from ..io.mission_io import StripData, write_mission_json, write_strip_data
 from ..io.trajectory_io import write_trajectory
-from ..line_times import LineTimes
-from ..sensor_model import PushbroomModel
-from ..trajectory import Trajectory, TrajectoryInterpolator
+from ..geometry.line_times import LineTimes
+from ..geometry.sensor_model import PushbroomModel
+from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
 from .errors import SimulationCanceled
 from .flight import Manoeuvre, Turbulence, straight_line_flight
 from .gps import synthesize_gps

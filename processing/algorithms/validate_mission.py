@@ -61,7 +61,7 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.N_PROBLEMS, self.tr("Number of problems")))
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.validation import validate_mission
+        from ...core.io.validation import validate_mission
 
         mission = self.parameterAsFile(parameters, self.MISSION, context)
         output = self.parameterAsFileOutput(parameters, self.OUTPUT, context)

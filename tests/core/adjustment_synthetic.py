@@ -12,12 +12,12 @@ import numpy as np
 from threeline.core import projection as pj
 from threeline.core.adjustment.observations import (GroundPointsM, ImageObservations, Problem,
                                                     StripData)
-from threeline.core.calibration import StripCorrection
+from threeline.core.geometry.calibration import StripCorrection
 from threeline.core.geodesy.local_frame import LocalFrame
-from threeline.core.line_times import LineTimes
-from threeline.core.rotations import matrix_to_rph
-from threeline.core.sensor_model import PushbroomModel
-from threeline.core.trajectory import Trajectory, TrajectoryInterpolator
+from threeline.core.geometry.line_times import LineTimes
+from threeline.core.geometry.rotations import matrix_to_rph
+from threeline.core.geometry.sensor_model import PushbroomModel
+from threeline.core.geometry.trajectory import Trajectory, TrajectoryInterpolator
 
 from geometry_fixtures import ORIGIN, binned_dpa_camera, flight
 
@@ -29,7 +29,7 @@ def shifted(traj, frame, shift_m):
     """The same flight moved by ``shift_m`` (3,) in m, keeping R_b^m (attitude re-expressed)."""
     p = frame.geodetic_to_m(traj.lat, traj.lon, traj.h) + shift_m
     R_n_m = frame.R_n_m(traj.lat, traj.lon)
-    from threeline.core.rotations import rph_to_matrix
+    from threeline.core.geometry.rotations import rph_to_matrix
     R_b_m = R_n_m @ rph_to_matrix(*traj.rph.T)
     v_m = np.einsum("nij,nj->ni", R_n_m, traj.v_ned)
     lat, lon, h = frame.m_to_geodetic(p)

@@ -3,13 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from threeline.core.camera import Camera, Channel
+from threeline.core.geometry.camera import Camera, Channel
 from threeline.core.geodesy.local_frame import LocalFrame
-from threeline.core.line_times import LineTimes
-from threeline.core.calibration import StripCorrection
-from threeline.core.rotations import matrix_to_rph, rz, ry, rx
-from threeline.core.sensor_model import PushbroomModel
-from threeline.core.trajectory import Trajectory, TrajectoryInterpolator
+from threeline.core.geometry.line_times import LineTimes
+from threeline.core.geometry.calibration import StripCorrection
+from threeline.core.geometry.rotations import matrix_to_rph, rz, ry, rx
+from threeline.core.geometry.sensor_model import PushbroomModel
+from threeline.core.geometry.trajectory import Trajectory, TrajectoryInterpolator
 
 ORIGIN = (np.radians(34.30), np.radians(-118.20), 1200.0)
 

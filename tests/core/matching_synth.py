@@ -98,7 +98,7 @@ def render_strip(model, channel, surface, texture, texture_gsd_m, origin_en=(0.0
     pixel, centred at ``origin_en``) sampled bicubically at the hit (point sampling of
     a texture pre-blurred by ``blur_px`` texture px). Pure geometry: the image
     position of a ground feature is exactly its projection by ``model``."""
-    from threeline.core.projection import image_to_ground
+    from threeline.core.geometry.projection import image_to_ground
     tex = cv2.GaussianBlur(np.asarray(texture, np.float32), (0, 0), blur_px) if blur_px else \
         np.asarray(texture, np.float32)
     H, W = model.n_lines, model.camera.channel(channel).detectors
@@ -128,7 +128,7 @@ def write_rendered_mission(folder, noise=0.0, boresight_error_deg=(0.2, -0.15, 0
     from geometry_fixtures import ORIGIN, make_model
     from threeline.core.io.ground_points_io import GroundPoints
     from threeline.core.io.mission_io import StripData, write_mission
-    from threeline.core.terrain import HorizontalPlane
+    from threeline.core.geometry.terrain import HorizontalPlane
     from threeline.core.geodesy.crs import MissionCrs
     from threeline.core.geodesy.local_frame import LocalFrame
     truth = make_model(turbulent=True, n_lines=n_lines, pitch_amp_deg=pitch_amp_deg, correction=False)

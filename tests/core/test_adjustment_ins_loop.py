@@ -11,15 +11,15 @@ from threeline.core.adjustment.bundle import AdjustmentSettings
 from threeline.core.adjustment.loop import adjust_with_loop
 from threeline.core.adjustment.observations import GroundPointsM, ImageObservations, Problem, StripData
 from threeline.core.adjustment.outputs import adjusted_model
-from threeline.core.calibration import StripCorrection
+from threeline.core.geometry.calibration import StripCorrection
 from threeline.core.geodesy.local_frame import LocalFrame
 from threeline.core.ins.integration import integrate_strip
-from threeline.core.line_times import LineTimes
-from threeline.core.sensor_model import PushbroomModel
+from threeline.core.geometry.line_times import LineTimes
+from threeline.core.geometry.sensor_model import PushbroomModel
 from threeline.core.simulation.flight import straight_line_flight
 from threeline.core.simulation.gps import synthesize_gps
 from threeline.core.simulation.imu import synthesize_imu
-from threeline.core.trajectory import TrajectoryInterpolator
+from threeline.core.geometry.trajectory import TrajectoryInterpolator
 
 from geometry_fixtures import ORIGIN, binned_dpa_camera
 

@@ -108,7 +108,7 @@ def test_orientation_fixes_absorb_attitude_errors_a_line_cannot():
 
 
 def test_orientation_fixes_contain_offset_and_drift():
-    from threeline.core.attitude_models import OrientationFixes, attitude_correction_from_keys
+    from threeline.core.geometry.attitude_models import OrientationFixes, attitude_correction_from_keys
     m = OrientationFixes(10.0, 0.0, 20.0, 3.0, "cubic")
     t = np.linspace(0, 20, 101)
     B = m.basis(t).toarray()
@@ -135,7 +135,7 @@ def test_loop_feeds_corrections_back_until_they_stop_changing():
         state["calls"] += 1
         if cal is None:
             return dict(base)
-        from threeline.core.trajectory import Trajectory
+        from threeline.core.geometry.trajectory import Trajectory
         out = {}
         for n, tr in base.items():
             sc = cal.strips[n]
@@ -163,8 +163,8 @@ def test_calibration_json_reproduces_the_adjusted_pose(tmp_path, model):
     gets the same camera pose as the adjustment, also for models beyond equation 2."""
     from threeline.core.adjustment.outputs import adjusted_model, write_results
     from threeline.core.io.calibration_io import read_calibration
-    from threeline.core.sensor_model import PushbroomModel
-    from threeline.core.trajectory import TrajectoryInterpolator
+    from threeline.core.geometry.sensor_model import PushbroomModel
+    from threeline.core.geometry.trajectory import TrajectoryInterpolator
     prob, truth = make_block(seed=9, n_points=80)
     res = Bundle(prob, AdjustmentSettings(attitude_model=model, fix_interval_lines=200, poly_degree=3)).run()
     paths = write_results(str(tmp_path), res, report=False)

@@ -12,9 +12,9 @@ def test_mini_mission_navigation_imu(tmp_path):
     from threeline.core.adjustment.outputs import adjusted_model
     from threeline.core.io.calibration_io import read_calibration
     from threeline.core.io.trajectory_io import read_trajectory
-    from threeline.core.sensor_model import PushbroomModel
+    from threeline.core.geometry.sensor_model import PushbroomModel
     from threeline.core.simulation.simulate import simulate_mission
-    from threeline.core.trajectory import TrajectoryInterpolator
+    from threeline.core.geometry.trajectory import TrajectoryInterpolator
     sim = simulate_mission("mini", seed=0, output_folder=str(tmp_path / "mini"))
     folder = tmp_path / "mini"
     res, paths = aerotriangulate_mission(sim["mission"], str(tmp_path / "at"),

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from threeline.core.camera import Camera, Channel, Distortion
+from threeline.core.geometry.camera import Camera, Channel, Distortion
 from geometry_fixtures import binned_dpa_camera
 
 

@@ -3,7 +3,7 @@ feedback of aerotriangulation INS terms (paper figure 1 loop)."""
 import numpy as np
 import pytest
 
-from threeline.core.calibration import StripCorrection
+from threeline.core.geometry.calibration import StripCorrection
 from threeline.core.geodesy.local_frame import LocalFrame
 from threeline.core.ins.alignment import align_level, align_paper
 from threeline.core.ins.integration import integrate_strip

@@ -165,9 +165,9 @@ def test_outage_bridged_and_blunders_rejected(line):
 def test_rates_form_ecef_gps_and_scan_line_poses():
     """SPEC's other file forms (imu rates, gps ECEF) integrate alike; the scan-line
     exterior orientation comes from the sensor model."""
-    from threeline.core.camera import Camera, Channel
+    from threeline.core.geometry.camera import Camera, Channel
     from threeline.core.io.strip_io import StripDefinition
-    from threeline.core.line_times import LineTimes
+    from threeline.core.geometry.line_times import LineTimes
     fl = straight_line_flight(FRAME, (0.0, 0.0), 60.0, 1500.0, 1500.0, 70.0, seed=5, lead_s=10.0)
     imu = synthesize_imu(fl, 100.0, "perfect", seed=1, kind="rates")
     sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.0, 0.0, 0.0), seed=2)

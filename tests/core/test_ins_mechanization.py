@@ -7,7 +7,7 @@ from threeline.core.geodesy.ellipsoid import meridian_radius, prime_vertical_rad
 from threeline.core.geodesy.gravity import gravity_ecef, normal_gravity
 from threeline.core.ins import mechanization as M
 from threeline.core.io.imu_io import ImuRecord
-from threeline.core.rotations import (matrix_to_quaternion, quaternion_multiply,
+from threeline.core.geometry.rotations import (matrix_to_quaternion, quaternion_multiply,
                                       quaternion_to_rotation_vector, rotation_vector_to_quaternion)
 
 LAT, LON, H = np.radians(48.9), np.radians(8.9), 400.0

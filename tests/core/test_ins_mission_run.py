@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from threeline.core.calibration import Calibration, StripCorrection
+from threeline.core.geometry.calibration import Calibration, StripCorrection
 from threeline.core.geodesy.ellipsoid import geodetic_to_ecef
 from threeline.core.ins.mission_run import mechanize_mission
 from threeline.core.io.calibration_io import write_calibration
@@ -63,7 +63,7 @@ def test_exterior_orientation_carries_the_fed_terms_once(tmp_path):
     camera attitude of a calibration with h0 = 0.5 deg turns by 0.5 deg about the
     vertical against the same calibration without INS terms (formerly 1.0 deg, the terms
     applied a second time by the sensor model), in both methods."""
-    from threeline.core.rotations import opk_to_matrix
+    from threeline.core.geometry.rotations import opk_to_matrix
     m = write_sample_mission(tmp_path / "mission")
     h0 = np.radians(0.5)
     kw = dict(lever_arm_gps=np.array([0.0, 0.0, -1.2]), lever_arm_camera=np.array([0.0, 0.0, -0.25]))

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from threeline.core.calibration import Calibration, StripCorrection
-from threeline.core.camera import Camera, Channel, Distortion
+from threeline.core.geometry.calibration import Calibration, StripCorrection
+from threeline.core.geometry.camera import Camera, Channel, Distortion
 from threeline.core.io.calibration_io import read_calibration, write_calibration
 from threeline.core.io.camera_io import read_camera, write_camera
 from threeline.core.io.errors import MissionFileError
@@ -19,7 +19,7 @@ from threeline.core.io.measurements_io import Measurements, read_measurements, w
 from threeline.core.io.strip_io import read_strip, write_strip
 from threeline.core.io.trajectory_io import (read_sbet, read_trajectory, read_trajectory_csv,
                                              wander_to_ned, write_sbet, write_trajectory_csv)
-from threeline.core.trajectory import Trajectory
+from threeline.core.geometry.trajectory import Trajectory
 
 
 def w(tmp_path, name, text):

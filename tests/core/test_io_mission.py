@@ -13,8 +13,8 @@ from threeline.core.geodesy.crs import MissionCrs
 from threeline.core.io.errors import MissionFileError
 from threeline.core.io.mission_io import load_mission
 from threeline.core.io.sample_mission import write_sample_mission
-from threeline.core.rotations import boresight_matrix
-from threeline.core.trajectory import TrajectoryInterpolator
+from threeline.core.geometry.rotations import boresight_matrix
+from threeline.core.geometry.trajectory import TrajectoryInterpolator
 
 
 @pytest.fixture(scope="module")

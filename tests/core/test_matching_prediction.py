@@ -6,8 +6,8 @@ import pytest
 from threeline.core.geodesy.local_frame import LocalFrame
 from threeline.core.matching.prediction import (CachedPoseModel, ChannelMap, intersect_surface, predict,
                                                 refine_boresight, search_radius, with_boresight)
-from threeline.core.projection import ground_to_image, image_to_ground
-from threeline.core.terrain import Dem, HorizontalPlane, TerrainSurface
+from threeline.core.geometry.projection import ground_to_image, image_to_ground
+from threeline.core.geometry.terrain import Dem, HorizontalPlane, TerrainSurface
 
 from geometry_fixtures import make_model
 

@@ -67,7 +67,7 @@ def test_featureless_field_is_reported_not_matched(rendered):
     margin = 64 * 3.0            # a cell may straddle the field's edge
     assert not np.any((e > -700 + margin) & (e < -100 - margin))
     # the cells marked without texture are those over the field
-    from threeline.core.projection import image_to_ground
+    from threeline.core.geometry.projection import image_to_ground
     r, c = np.nonzero(cov == NO_TEXTURE)
     X, hit = image_to_ground(truth, "nadir", (r + 0.5) * 64, np.minimum((c + 0.5) * 64, 999), surface)
     assert np.mean((X[:, 0] > -700 - margin) & (X[:, 0] < -100 + margin)) > 0.8
@@ -114,8 +114,8 @@ def test_signalized_plates_are_found_in_every_channel(tmp_path):
     from threeline.core.matching.prediction import CachedPoseModel
     from threeline.core.matching.targets import TargetSettings, detect_targets
     from threeline.core.matching.tiepoints import _load
-    from threeline.core.projection import ground_to_image, image_to_ground
-    from threeline.core.terrain import HorizontalPlane
+    from threeline.core.geometry.projection import ground_to_image, image_to_ground
+    from threeline.core.geometry.terrain import HorizontalPlane
     truth = make_model(turbulent=True, n_lines=800, pitch_amp_deg=0.25, correction=False)
     plane = HorizontalPlane(1200.0)
     rng = np.random.default_rng(4)
@@ -246,7 +246,7 @@ def test_strips_without_trajectory_use_the_mechanize_folder_or_are_mechanized(mi
     assert "mechanizing" in msgs[0]
     truth = read_trajectory(str(folder / "truth" / s.name / "trajectory.csv"))
     t = s.line_times.time(np.array([0.0, s.line_times.n_lines - 1.0]))
-    from threeline.core.trajectory_comparison import compare_trajectories
+    from threeline.core.ins.trajectory_comparison import compare_trajectories
     c = compare_trajectories(mech_traj, truth, mission.frame(), t[0], t[1])
     pos = c["position_rms_m"] if isinstance(c, dict) else c.position_rms_m
     assert pos < 0.2

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from threeline.core import projection as pj
-from threeline.core.rotations import rph_to_matrix, boresight_matrix
-from threeline.core.terrain import Dem, HorizontalPlane, TerrainSurface
+from threeline.core.geometry.rotations import rph_to_matrix, boresight_matrix
+from threeline.core.geometry.terrain import Dem, HorizontalPlane, TerrainSurface
 from threeline.core.geodesy.local_frame import LocalFrame
 from geometry_fixtures import make_model, ORIGIN
 

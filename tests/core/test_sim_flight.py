@@ -4,10 +4,10 @@ import pytest
 
 from threeline.core.geodesy.ellipsoid import ned_to_ecef_matrix
 from threeline.core.geodesy.local_frame import LocalFrame
-from threeline.core.rotations import rph_to_matrix
+from threeline.core.geometry.rotations import rph_to_matrix
 from threeline.core.simulation.flight import (Manoeuvre, SineSum, Turbulence, euler_rates_to_body_rate,
                                               straight_line_flight)
-from threeline.core.trajectory import TrajectoryInterpolator
+from threeline.core.geometry.trajectory import TrajectoryInterpolator
 
 FRAME = LocalFrame(np.radians(34.30), np.radians(-118.20), 1200.0)
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from threeline.core.geodesy.local_frame import LocalFrame
-from threeline.core.rotations import rph_to_matrix
+from threeline.core.geometry.rotations import rph_to_matrix
 from threeline.core.simulation.flight import Turbulence, straight_line_flight
 from threeline.core.simulation.gps import antenna_position_m, synthesize_gps
 

@@ -6,7 +6,7 @@ import pytest
 from threeline.core.geodesy.ellipsoid import OMEGA_E
 from threeline.core.geodesy.gravity import gravity_ecef, normal_gravity
 from threeline.core.geodesy.local_frame import LocalFrame
-from threeline.core.rotations import rz
+from threeline.core.geometry.rotations import rz
 from threeline.core.simulation import reference_integration as ri
 from threeline.core.simulation.flight import Turbulence, straight_line_flight
 from threeline.core.simulation.imu import body_kinematics, synthesize_imu, true_increments

@@ -11,21 +11,21 @@ import pytest
 from osgeo import gdal
 from sim_fixtures import mini_mission, mini_smooth_mission, simulation_json  # noqa: F401  (fixtures)
 
-from threeline.core.calibration import StripCorrection
+from threeline.core.geometry.calibration import StripCorrection
 from threeline.core.io.calibration_io import read_calibration
 from threeline.core.io.ground_points_io import read_ground_points
 from threeline.core.io.image_io import read_image
 from threeline.core.io.measurements_io import read_measurements
 from threeline.core.io.mission_io import load_mission
 from threeline.core.io.trajectory_io import read_trajectory
-from threeline.core.projection import OK, ground_to_image
-from threeline.core.rotations import rph_to_matrix
-from threeline.core.sensor_model import PushbroomModel
+from threeline.core.geometry.projection import OK, ground_to_image
+from threeline.core.geometry.rotations import rph_to_matrix
+from threeline.core.geometry.sensor_model import PushbroomModel
 from threeline.core.simulation.errors import SimulationCanceled
 from threeline.core.simulation.simulate import simulate_mission
 from threeline.core.simulation.targets import plate_centroids
-from threeline.core.trajectory import TrajectoryInterpolator
-from threeline.core.validation import validate_mission
+from threeline.core.geometry.trajectory import TrajectoryInterpolator
+from threeline.core.io.validation import validate_mission
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -143,7 +143,7 @@ def test_truth_rasters(mini_mission):
         inside = (col > 1) & (row > 1) & (col < arr.shape[1] - 2) & (row < arr.shape[0] - 2)
         assert inside.mean() > 0.95
         if name == "dem":
-            from threeline.core.terrain import bilinear
+            from threeline.core.geometry.terrain import bilinear
             h = bilinear(arr, row[inside], col[inside])
             # ground points lie on the truth surface; the 10 m raster samples it
             assert np.max(np.abs(h - gt.xyz[inside, 2])) < 1.0

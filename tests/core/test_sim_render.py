@@ -6,9 +6,9 @@ from osgeo import gdal, osr
 
 from threeline.core.geodesy.crs import MissionCrs
 from threeline.core.geodesy.local_frame import LocalFrame
-from threeline.core.line_times import LineTimes
-from threeline.core.projection import OK, ground_to_image
-from threeline.core.sensor_model import PushbroomModel
+from threeline.core.geometry.line_times import LineTimes
+from threeline.core.geometry.projection import OK, ground_to_image
+from threeline.core.geometry.sensor_model import PushbroomModel
 from threeline.core.simulation.errors import SimulationCanceled
 from threeline.core.simulation.flight import Turbulence, straight_line_flight
 from threeline.core.simulation.presets import DATA_DIR, dpa_camera
@@ -16,8 +16,8 @@ from threeline.core.simulation.render import RayCaster, SensorRadiometry, StripR
 from threeline.core.simulation.scene import Radiance, place_terrain
 from threeline.core.simulation.targets import TargetField
 from threeline.core.simulation.texture import TextureMosaic
-from threeline.core.terrain import Dem, TerrainSurface
-from threeline.core.trajectory import TrajectoryInterpolator
+from threeline.core.geometry.terrain import Dem, TerrainSurface
+from threeline.core.geometry.trajectory import TrajectoryInterpolator
 
 PHOTOS = [f"{DATA_DIR}/texture/seneca_IMG_04{k}.jpg" for k in ("47", "50", "52")]
 BINNING = 24            # 500 detectors of 240 um: the DPA field of view at 6 m GSD

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 
 from threeline.core.geodesy.local_frame import LocalFrame
-from threeline.core.trajectory import Trajectory
-from threeline.core.trajectory_comparison import compare_trajectories
+from threeline.core.geometry.trajectory import Trajectory
+from threeline.core.ins.trajectory_comparison import compare_trajectories
 from geometry_fixtures import ORIGIN, flight
 
 

@@ -1,4 +1,4 @@
-"""validate_mission (core/validation.py): a good mission and one with many problems."""
+"""validate_mission (core/io/validation.py): a good mission and one with many problems."""
 import json
 import os
 import shutil
@@ -10,7 +10,7 @@ import pytest
 from osgeo import gdal
 
 from threeline.core.io.sample_mission import write_sample_mission
-from threeline.core.validation import format_report, validate_mission
+from threeline.core.io.validation import format_report, validate_mission
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rotations import matrix_to_rph, rph_to_matrix
-from .trajectory import Trajectory, TrajectoryInterpolator
+from ..geometry.rotations import matrix_to_rph, rph_to_matrix
+from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
 
 
 def compare_trajectories(estimate: Trajectory, reference: Trajectory, frame, t_start=None, t_end=None):

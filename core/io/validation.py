@@ -32,18 +32,18 @@ import os
 
 import numpy as np
 
-from .geodesy.ellipsoid import geodetic_to_ecef, ned_to_ecef_matrix
-from .io.camera_io import camera_from_doc
-from .io.errors import MissionFileError, Problem
-from .io.gps_io import looks_like_radians, read_gps
-from .io.ground_points_io import read_ground_points
-from .io.image_io import open_image
-from .io.imu_io import read_imu
-from .io.jsonfile import check_format, get, read_json, resolve
-from .io.measurements_io import Measurements, read_measurements
-from .io.mission_io import FORMAT as MISSION_FORMAT, find_mission_json
-from .io.strip_io import read_strip
-from .io.trajectory_io import read_trajectory
+from ..geodesy.ellipsoid import geodetic_to_ecef, ned_to_ecef_matrix
+from .camera_io import camera_from_doc
+from .errors import MissionFileError, Problem
+from .gps_io import looks_like_radians, read_gps
+from .ground_points_io import read_ground_points
+from .image_io import open_image
+from .imu_io import read_imu
+from .jsonfile import check_format, get, read_json, resolve
+from .measurements_io import Measurements, read_measurements
+from .mission_io import FORMAT as MISSION_FORMAT, find_mission_json
+from .strip_io import read_strip
+from .trajectory_io import read_trajectory
 
 TIME_MARGIN_S = 1.0          # records should extend this far beyond the strip's lines
 ORIGIN_MAX_DISTANCE_M = 200e3

@@ -35,7 +35,7 @@ class StripCorrection:
                         g("p0", 0.0) + g("p1", 0.0) * dt,
                         g("h0", 0.0) + g("h1", 0.0) * dt], axis=-1)
         if "orientation_fixes" in self.extra or "polynomial" in self.extra:
-            # models beyond eq. 2 (polynomials, orientation fixes; core/attitude_models.py)
+            # models beyond eq. 2 (polynomials, orientation fixes; core/geometry/attitude_models.py)
             out = out + attitude_correction_from_keys(self.extra, t).reshape(out.shape)
         return out
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from osgeo import gdal
 
-from .geodesy.crs import MissionCrs
+from ..geodesy.crs import MissionCrs
 
 gdal.UseExceptions()
 
