@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from threeline.core import projection as pj
+from threeline.core.geometry import projection as pj
 from threeline.core.adjustment.observations import (GroundPointsM, ImageObservations, Problem,
                                                     StripData)
 from threeline.core.geometry.calibration import StripCorrection

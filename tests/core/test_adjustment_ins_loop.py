@@ -6,7 +6,7 @@ with METHOD=ekf, to check-point figures at least as good as with METHOD=reset.""
 import numpy as np
 import pytest
 
-from threeline.core import projection as pj
+from threeline.core.geometry import projection as pj
 from threeline.core.adjustment.bundle import AdjustmentSettings
 from threeline.core.adjustment.loop import adjust_with_loop
 from threeline.core.adjustment.observations import GroundPointsM, ImageObservations, Problem, StripData

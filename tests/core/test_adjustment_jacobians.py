@@ -60,7 +60,7 @@ def test_analytic_jacobian_matches_finite_differences(model):
 def test_residuals_vanish_at_the_truth_and_are_line_sample_differences():
     """At the true calibration the noise-free residuals are 0; a shifted point gives the
     (line, sample) differences that ground_to_image gives (first order)."""
-    from threeline.core import projection as pj
+    from threeline.core.geometry import projection as pj
     prob, truth = make_block(seed=4, n_points=30, noise_px=0.0, turbulent=False)
     b = Bundle(prob, AdjustmentSettings())
     p = b.params

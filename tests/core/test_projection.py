@@ -4,7 +4,7 @@ import os
 import numpy as np
 import pytest
 
-from threeline.core import projection as pj
+from threeline.core.geometry import projection as pj
 from threeline.core.geometry.rotations import rph_to_matrix, boresight_matrix
 from threeline.core.geometry.terrain import Dem, HorizontalPlane, TerrainSurface
 from threeline.core.geodesy.local_frame import LocalFrame

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from threeline.core import rotations as r
+from threeline.core.geometry import rotations as r
 
 
 def test_elementary_rotations_match_spec():
