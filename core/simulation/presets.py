@@ -22,12 +22,17 @@ Every preset accepts any IMU grade and every option of :func:`resolve_options`.
 from __future__ import annotations
 
 import copy
+import os
 
 import numpy as np
 
 from ..geometry.camera import Camera, Channel
 
-DATA_DIR = "/work/shared/data"
+# the shipped DEM and photos (data/README.md): the plugin folder's data/, found relative
+# to this file so that an installed plugin finds them wherever QGIS keeps it
+DATA_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "data"))
+DEFAULT_DEM = os.path.join(DATA_DIR, "dem", "bigtujunga.tif")
+DEFAULT_TEXTURES = [os.path.join(DATA_DIR, "texture", f"seneca_IMG_{n}.jpg") for n in ("0447", "0450", "0452")]
 
 DPA_FOCAL_MM = 80.0
 DPA_DETECTORS = 12000
@@ -37,9 +42,8 @@ CHANNELS = ("forward", "nadir", "backward")
 
 _COMMON = {
     # terrain and scene
-    "dem_path": f"{DATA_DIR}/dem/bigtujunga.tif",
-    "texture_paths": [f"{DATA_DIR}/texture/seneca_IMG_0447.jpg", f"{DATA_DIR}/texture/seneca_IMG_0450.jpg",
-                      f"{DATA_DIR}/texture/seneca_IMG_0452.jpg"],
+    "dem_path": DEFAULT_DEM,
+    "texture_paths": list(DEFAULT_TEXTURES),
     "crs": "EPSG:32611",
     "centre_xy": [394000.0, 3798000.0],      # mission CRS (UTM 11N), inside the DEM
     "base_height_m": 300.0,                 # mean terrain height (ellipsoidal) after placement

@@ -1,6 +1,6 @@
 """The simulated scene: terrain placement, radiance, ground points, truth rasters.
 
-Terrain. The real DEM (SRTM, /work/shared/data/dem/bigtujunga.tif, EPSG:32611) stays at
+Terrain. The real DEM (SRTM, the shipped ``data/dem/bigtujunga.tif``, EPSG:32611) stays at
 its own horizontal position; its heights are taken as ellipsoidal after the transform
 
     h = base_height_m + relief_scale * (h_dem - h_ref)

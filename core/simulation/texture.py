@@ -1,6 +1,6 @@
 """Ground texture of the simulated scene: a mosaic of real aerial photos in the m frame.
 
-The photos (CC0 near-infrared drone images of farm fields, /work/shared/data/texture)
+The photos (CC0 near-infrared drone images of farm fields, the shipped ``data/texture/``)
 are read once; their NIR band (the first band of the false-colour JPEGs) is taken as
 ground reflectance ``rho = brightness + contrast (photo - mean) / 255`` (stored as 8 bit).
 The photos are laid out into one *super tile* (a grid of photos in shifted orders and

@@ -1,6 +1,6 @@
 """Synthetic band-limited images for the matching tests.
 
-A crop of the real low-contrast NIR texture (/work/shared/data/texture) is blurred
+A crop of the real low-contrast NIR texture (the shipped data/texture) is blurred
 with a Gaussian PSF in the Fourier domain (periodic), which makes it an exact
 trigonometric polynomial: it can be sampled at any real coordinates without
 interpolation error, so warped and shifted images are known analytically.
@@ -13,7 +13,9 @@ import os
 import cv2
 import numpy as np
 
-TEXTURE_DIR = "/work/shared/data/texture"
+from threeline.core.simulation.presets import DATA_DIR
+
+TEXTURE_DIR = os.path.join(DATA_DIR, "texture")
 
 
 def texture_files():
@@ -22,9 +24,7 @@ def texture_files():
 
 def load_texture(index=0, scale=1.0):
     files = texture_files()
-    if not files:
-        import pytest
-        pytest.skip("texture images not available")
+    assert files, f"the shipped texture photos are missing from {TEXTURE_DIR}"
     img = cv2.imread(files[index], cv2.IMREAD_GRAYSCALE)
     if scale != 1.0:
         img = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)

@@ -8,6 +8,7 @@ from threeline.core.matching.prediction import (CachedPoseModel, ChannelMap, int
                                                 refine_boresight, search_radius, with_boresight)
 from threeline.core.geometry.projection import ground_to_image, image_to_ground
 from threeline.core.geometry.terrain import Dem, HorizontalPlane, TerrainSurface
+from threeline.core.simulation.presets import DEFAULT_DEM
 
 from geometry_fixtures import make_model
 
@@ -70,7 +71,7 @@ def test_channel_map_exact_at_integer_lines(model):
 
 def test_intersect_surface_agrees_with_the_marcher():
     frame = LocalFrame(np.radians(34.3), np.radians(-118.15), 800.0)
-    dem = Dem.open("/work/shared/data/dem/bigtujunga.tif")
+    dem = Dem.open(DEFAULT_DEM)
     surf = TerrainSurface(dem, frame, bounds_m=(-3000, -3000, 3000, 3000))
     rng = np.random.default_rng(2)
     n = 3000

@@ -8,21 +8,20 @@ from threeline.core.geometry import projection as pj
 from threeline.core.geometry.rotations import rph_to_matrix, boresight_matrix
 from threeline.core.geometry.terrain import Dem, HorizontalPlane, TerrainSurface
 from threeline.core.geodesy.local_frame import LocalFrame
+from threeline.core.simulation.presets import DATA_DIR
 from geometry_fixtures import make_model, ORIGIN
 
-DEM_PATH = os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "data", "dem", "bigtujunga.tif")
+DEM_PATH = os.path.join(DATA_DIR, "dem", "bigtujunga.tif")
 
 
-def _shared_dem():
-    for p in (DEM_PATH, "/work/shared/data/dem/bigtujunga.tif"):
-        if os.path.exists(p):
-            return Dem.open(p)
-    pytest.skip("shared DEM not available")
+def _shipped_dem():
+    assert os.path.isfile(DEM_PATH), f"the shipped DEM {DEM_PATH} is missing"
+    return Dem.open(DEM_PATH)
 
 
 @pytest.fixture(scope="module")
 def terrain():
-    dem = _shared_dem()
+    dem = _shipped_dem()
     # put the frame origin at the DEM's centre so the strip flies over it
     from threeline.core.geodesy.crs import MissionCrs
     xs, ys = dem.node_coordinates()
