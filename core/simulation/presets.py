@@ -26,6 +26,7 @@ import os
 
 import numpy as np
 
+from ..errors import InputError
 from ..geometry.camera import Camera, Channel
 
 # the shipped DEM and photos (data/README.md): the plugin folder's data/, found relative
@@ -125,6 +126,8 @@ def resolve_options(preset, **options) -> dict:
         raise ValueError(f"unknown simulator option(s): {', '.join(unknown)}")
     cfg.update({k: v for k, v in options.items() if v is not None})
     cfg["preset"] = preset
+    _place_on_user_dem(cfg, options)
+    cfg["texture_paths"] = _texture_paths(cfg["texture_paths"])
     b = int(cfg["binning"])
     if b < 1 or DPA_DETECTORS % b:
         raise ValueError(f"binning must divide {DPA_DETECTORS}, got {b}")
@@ -157,6 +160,36 @@ def resolve_options(preset, **options) -> dict:
     if cfg["imu_grade"] not in IMU_GRADES:
         raise ValueError(f"unknown IMU grade {cfg['imu_grade']!r}; choose one of {', '.join(IMU_GRADES)}")
     return cfg
+
+
+def _place_on_user_dem(cfg, options):
+    """A DEM of the user's own (``dem_path`` other than the shipped one) brings its own
+    CRS and place: unless ``crs``/``centre_xy`` are given, the mission CRS is the DEM's
+    and the strips are centred on it (:func:`.scene.dem_placement`)."""
+    dem = options.get("dem_path")
+    if not dem or os.path.abspath(os.fspath(dem)) == os.path.abspath(DEFAULT_DEM):
+        return
+    from .scene import dem_placement
+    crs, centre = dem_placement(dem)
+    cfg["dem_path"] = os.path.abspath(os.fspath(dem))
+    if options.get("crs") is None:
+        cfg["crs"] = crs
+    if options.get("centre_xy") is None:
+        cfg["centre_xy"] = centre
+
+
+def _texture_paths(paths):
+    """The photo files of the ground texture as absolute paths (one path or a list);
+    each must exist (read by :class:`.texture.TextureMosaic`)."""
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    paths = [os.path.abspath(os.fspath(p)) for p in paths]
+    if not paths:
+        raise InputError("texture: at least one photo is needed")
+    for p in paths:
+        if not os.path.isfile(p):
+            raise InputError(f"texture photo {p}: no such file")
+    return paths
 
 
 def dpa_camera(binning=1, butting_offset_um=(3.0, 2.0), name=None) -> Camera:

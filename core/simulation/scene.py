@@ -24,6 +24,7 @@ import os
 import numpy as np
 from osgeo import gdal
 
+from ..errors import InputError
 from ..geodesy.crs import MissionCrs
 from ..geometry.terrain import Dem, TerrainSurface
 
@@ -31,6 +32,37 @@ gdal.UseExceptions()
 
 
 # ----------------------------------------------------------------------------- terrain
+def dem_placement(dem_path):
+    """(crs, centre_xy) of a mission flown over a user's DEM: the DEM's own CRS
+    ("EPSG:<code>" where GDAL identifies one, else its WKT) and the centre of its
+    extent in that CRS (m). The DEM must be a GDAL raster with a projected CRS in
+    metres (its heights are taken as ellipsoidal, docs/formats.md section 1);
+    an :class:`~threeline.core.errors.InputError` names the file and the problem."""
+    path = os.fspath(dem_path)
+    if not os.path.isfile(path):
+        raise InputError(f"DEM {path}: no such file")
+    try:
+        ds = gdal.Open(path)
+    except RuntimeError as exc:
+        raise InputError(f"DEM {path}: GDAL cannot read it as a raster ({exc})") from None
+    wkt = ds.GetProjection()
+    if not wkt:
+        raise InputError(f"DEM {path}: the raster has no CRS; assign its projected CRS (e.g. UTM) first")
+    from osgeo import osr
+    srs = osr.SpatialReference(wkt=wkt)
+    if not srs.IsProjected() or abs(srs.GetLinearUnits() - 1.0) > 1e-9:
+        raise InputError(f"DEM {path}: its CRS must be projected with metre units (got "
+                         f"{srs.GetName() or 'an unnamed CRS'}); reproject it, e.g. to UTM")
+    gt = ds.GetGeoTransform()
+    if gt[2] or gt[4]:
+        raise InputError(f"DEM {path}: rotated geotransforms are not supported; warp it north-up first")
+    srs.AutoIdentifyEPSG()
+    code = srs.GetAuthorityCode(None) if srs.GetAuthorityName(None) == "EPSG" else None
+    crs = f"EPSG:{code}" if code else srs.ExportToWkt()
+    centre = [gt[0] + 0.5 * ds.RasterXSize * gt[1], gt[3] + 0.5 * ds.RasterYSize * gt[5]]
+    return crs, [float(v) for v in centre]
+
+
 def place_terrain(dem_path, frame, bounds_m, base_height_m, relief_scale=1.0, spacing_m=None):
     """(Dem as used, TerrainSurface in m over ``bounds_m``, info dict).
 
@@ -54,7 +86,7 @@ def place_terrain(dem_path, frame, bounds_m, base_height_m, relief_scale=1.0, sp
     gy0, gy1 = ys[-1] + 0.5 * src.geotransform[5], ys[0] - 0.5 * src.geotransform[5]
     if cx[:, 0].min() < gx0 + 60 or cx[:, 0].max() > gx1 - 60 or cx[:, 1].min() < gy0 + 60 or cx[:, 1].max() > gy1 - 60:
         raise ValueError(f"mission area (CRS x {cx[:, 0].min():.0f}..{cx[:, 0].max():.0f}, y "
-                         f"{cx[:, 1].min():.0f}..{cx[:, 1].max():.0f}) reaches beyond the DEM "
+                         f"{cx[:, 1].min():.0f}..{cx[:, 1].max():.0f}) reaches beyond the DEM {dem_path} "
                          f"({gx0:.0f}..{gx1:.0f}, {gy0:.0f}..{gy1:.0f}); move the centre or shorten the strips")
     h_ref = float(window.mean())
     arr = base_height_m + relief_scale * (src.array - h_ref)

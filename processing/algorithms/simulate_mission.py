@@ -3,12 +3,15 @@
 import traceback
 
 from qgis.core import (
+    QgsProcessing,
     QgsProcessingException,
     QgsProcessingOutputFile,
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterEnum,
+    QgsProcessingParameterFile,
     QgsProcessingParameterFolderDestination,
+    QgsProcessingParameterMultipleLayers,
     QgsProcessingParameterNumber,
     QgsProcessingParameterString,
 )
@@ -51,6 +54,8 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
     N_POINTS = "N_POINTS"
     RENDER_IMAGES = "RENDER_IMAGES"
     STORE_TRAJECTORY = "STORE_TRAJECTORY"
+    DEM = "DEM"
+    TEXTURE = "TEXTURE"
 
     NAME = "simulatemission"
     DISPLAY_NAME = "Simulate mission"
@@ -78,6 +83,15 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         "the measurements, IMU, GPS and truth are the same; the dpa preset in seconds instead "
         "of 20 minutes). STORE_TRAJECTORY: false leaves strips/<s>/trajectory.csv out, so "
         "the strips carry raw IMU/GPS only (the paper's set-up).\n"
+        "DEM: the terrain, any GDAL raster with a projected CRS in metres (heights taken as "
+        "ellipsoidal); empty = the shipped SRTM DEM of Big Tujunga (data/dem). A DEM of your own "
+        "makes its CRS the mission CRS and centres the strips on it; it must cover the "
+        "strips plus about 2 km around them. The relief is placed as with the shipped one "
+        "(h = base height + 0.5 (h_dem - mean height of the area)).\n"
+        "TEXTURE: one or more image files (any GDAL format; band 1 is the ground "
+        "reflectance, all cropped to the smallest height) tiled over the ground; empty = the "
+        "shipped CC0 near-infrared photos (data/texture).\n"
+        "simulation.json records the DEM and texture files used.\n"
         "The mission is written into a temporary folder beside OUTPUT_FOLDER and renamed "
         "at the end: a failure or a cancel leaves nothing half-written."
     )
@@ -107,6 +121,12 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterBoolean(
             self.STORE_TRAJECTORY, self.tr("Store the external trajectory (false: raw IMU/GPS only)"),
             defaultValue=True))
+        self.addParameter(QgsProcessingParameterFile(
+            self.DEM, self.tr("DEM (empty = the shipped SRTM DEM)"), optional=True,
+            fileFilter="Rasters (*.tif *.tiff *.vrt *.img *.asc *.hgt *.dem *.nc *.bil);;All files (*)"))
+        self.addParameter(QgsProcessingParameterMultipleLayers(
+            self.TEXTURE, self.tr("Texture images (empty = the shipped photos)"), QgsProcessing.TypeFile,
+            optional=True))
         self.addParameter(QgsProcessingParameterBoolean(self.OVERWRITE, self.tr("Replace a non-empty output folder"),
                                                         defaultValue=False))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, self.tr("Output folder")))
@@ -114,6 +134,7 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber("N_POINTS_OUT", self.tr("Ground points")))
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.errors import ThreeLineError
         from ...core.simulation.errors import SimulationCanceled
         from ...core.simulation.simulate import simulate_mission
 
@@ -153,6 +174,7 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
             options["n_points"] = n_points
         options["render_images"] = self.parameterAsBool(parameters, self.RENDER_IMAGES, context)
         options["store_trajectory"] = self.parameterAsBool(parameters, self.STORE_TRAJECTORY, context)
+        options.update(self._terrain_options(parameters, context))
         overwrite = self.parameterAsBool(parameters, self.OVERWRITE, context)
         feedback.pushInfo("Simulating preset {} (seed {}) into {}".format(preset, seed, out))
 
@@ -166,7 +188,7 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
                                        overwrite=overwrite, **options)
         except SimulationCanceled:
             raise QgsProcessingException(self.tr("Simulation canceled; nothing was written")) from None
-        except ValueError as exc:
+        except (ValueError, ThreeLineError) as exc:
             raise QgsProcessingException(str(exc)) from None
         except Exception as exc:
             feedback.pushDebugInfo(traceback.format_exc())
@@ -178,3 +200,15 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
                                                                    t.get("render_mpix_s", 0.0), t["total_s"]))
         return {self.OUTPUT_FOLDER: summary["output_folder"], self.MISSION: summary["mission"],
                 "N_POINTS_OUT": summary["n_points"]}
+
+    def _terrain_options(self, parameters, context):
+        """dem_path / texture_paths of the simulator from DEM and TEXTURE (files of the
+        user's own; absent = the shipped data)."""
+        options = {}
+        dem = self.parameterAsFile(parameters, self.DEM, context)
+        if dem:
+            options["dem_path"] = dem      # read (and checked) by the simulator: errors name the file
+        textures = [t for t in self.parameterAsFileList(parameters, self.TEXTURE, context) if t]
+        if textures:
+            options["texture_paths"] = list(textures)
+        return options
