@@ -1,5 +1,6 @@
 """Common base of the ThreeLine Processing algorithms."""
 
+import html
 import json
 import os
 import tempfile
@@ -21,7 +22,8 @@ HELP_URL = "https://github.com/threeline-plugin/threeline#readme"
 
 
 class ThreeLineAlgorithm(QgsProcessingAlgorithm):
-    """Subclasses set NAME, DISPLAY_NAME, GROUP, GROUP_ID and HELP (plain text)."""
+    """Subclasses set NAME, DISPLAY_NAME, GROUP, GROUP_ID and HELP (plain text, shown
+    through :func:`help_html`)."""
 
     NAME = ""
     DISPLAY_NAME = ""
@@ -48,7 +50,7 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
         return self.GROUP_ID
 
     def shortHelpString(self):  # noqa: N802
-        return self.tr(self.HELP)
+        return help_html(self.tr(self.HELP))
 
     def helpUrl(self):  # noqa: N802
         return HELP_URL
@@ -90,6 +92,14 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
         if isinstance(value, str) and value in options:
             return value
         return options[self.parameterAsEnum(parameters, name, context)]
+
+
+def help_html(text):
+    """The HTML the Processing dialog shows for a plain-text help: special characters
+    escaped (``OUTPUT_FOLDER/<strip>/trajectory.csv`` stays visible), blank lines
+    separate paragraphs, single newlines break lines."""
+    paragraphs = [p.strip("\n") for p in text.split("\n\n") if p.strip()]
+    return "".join("<p>{}</p>".format(html.escape(p).replace("\n", "<br>")) for p in paragraphs)
 
 
 def resolve_mission_path(path):
