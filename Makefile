@@ -29,7 +29,7 @@ QGIS_ENV := QT_QPA_PLATFORM=offscreen \
 	PYTHONPATH=$(PLUGINS_DIR):$(VENV_SITE)$${PYTHONPATH:+:$$PYTHONPATH} \
 	XDG_RUNTIME_DIR=$(BUILD)/xdg-runtime
 
-.PHONY: deps venv profile test demo clean
+.PHONY: deps venv profile test demo package lint ins-tables clean
 
 deps:
 	@missing=""; for p in $(DEB_PACKAGES); do \
@@ -55,6 +55,7 @@ $(BUILD)/.profile-stamp: metadata.txt | deps
 	chmod 700 $(BUILD)/xdg-runtime
 	ln -sfn $(ROOT) $(PLUGINS_DIR)/threeline
 	$(QGIS_ENV) $(QGIS_PROCESS) plugins enable threeline >$(BUILD)/profile.log 2>&1 \
+	  || grep -q "already enabled" $(BUILD)/profile.log \
 	  || { cat $(BUILD)/profile.log; exit 1; }
 	$(QGIS_ENV) $(QGIS_PROCESS) list >$(BUILD)/algorithms.txt 2>>$(BUILD)/profile.log
 	grep -q 'threeline:validatemission' $(BUILD)/algorithms.txt \
@@ -74,6 +75,20 @@ test: venv profile
 demo: venv profile
 	rm -rf $(DEMO_DIR)
 	$(QGIS_ENV) $(PY) scripts/demo.py --out $(DEMO_DIR) --qgis-process $(QGIS_PROCESS)
+
+# the plugin zip for the QGIS plugin repository: build/threeline-<version>.zip
+package:
+	$(SYS_PY) scripts/package.py --out $(BUILD)
+
+# ruff (configured in ruff.toml) over the plugin, tests, scripts and bench
+lint: venv
+	$(VENV)/bin/ruff check .
+
+# the tables of docs/ins.md (bench/ins_accuracy.py, about 3 min) and the slow tests
+# that assert their key statements (tests/core/test_ins_grades.py)
+ins-tables: venv profile
+	$(QGIS_ENV) OPENBLAS_NUM_THREADS=1 $(PY) bench/ins_accuracy.py --json $(BUILD)/ins_tables.json
+	$(QGIS_ENV) THREELINE_SLOW=1 $(VENV)/bin/pytest tests/core/test_ins_grades.py -q
 
 clean:
 	rm -rf $(BUILD) .pytest_cache

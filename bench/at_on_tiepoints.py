@@ -29,7 +29,10 @@ def mission_copy(mission, folder, measurement_paths, keep_own=True):
     os.makedirs(folder, exist_ok=True)
     d = json.load(open(mission.path))
     base = mission.folder
-    ab = lambda p: os.path.normpath(os.path.join(base, p))
+
+    def ab(p):
+        return os.path.normpath(os.path.join(base, p))
+
     d["camera"] = ab(d["camera"]) if "camera" in d else d.get("camera")
     d["strips"] = [ab(p) for p in d["strips"]]
     if d.get("ground_points"):

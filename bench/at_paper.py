@@ -53,7 +53,8 @@ def main():
         rows["tie_points"] = {"seconds": time.perf_counter() - t, "tie_points": summ["tie_points"],
                               "observations": summ["observations"], "rays": summ["rays"]}
         print(json.dumps(rows["tie_points"]), flush=True)
-    runs = [("sagem-faulty", a.rendered, "offset-drift", False), ("sagem-faulty", a.rendered, "orientation-fixes", True),
+    runs = [("sagem-faulty", a.rendered, "offset-drift", False),
+            ("sagem-faulty", a.rendered, "orientation-fixes", True),
             ("sagem", a.sagem, "offset-drift", False), ("sagem", a.sagem, "orientation-fixes", True)]
     for o in a.other:
         g, f = o.split("=", 1)

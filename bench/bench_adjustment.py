@@ -144,7 +144,8 @@ def run(n_points, ls_max=20000):
     line = {"points": n_points, "repeats_best_of": reps, "observations": len(prob.observations), "unknowns_calibration":
             bundle.params.n_free, "generate_s": round(t_gen, 2), "setup_s": round(t_setup, 3),
             "ours_solve_s": round(t_solve, 3),
-            "setup_cpu_s": round(c_setup, 3), "ours_solve_cpu_s": round(c_solve, 3), "ours_setup_plus_solve_s": round(t_setup + t_solve, 3),
+            "setup_cpu_s": round(c_setup, 3), "ours_solve_cpu_s": round(c_solve, 3),
+            "ours_setup_plus_solve_s": round(t_setup + t_solve, 3),
             "ours_run_with_quality_s": round(t_run, 3), "ours_peak_solve_MiB": round(peak_solve, 1),
             "ours_peak_run_MiB": round(peak_run, 1), "ours_iterations": its, "converged": converged,
             "sigma0": round(res.quality["sigma0"], 4)}

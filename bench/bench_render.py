@@ -111,13 +111,15 @@ def main(argv=None):
              f"({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, {platform.machine()}, "
              f"{os.cpu_count()} cores, load average {load[0]:.1f} at the end: other jobs shared the cores).", "",
              "| quantity | value |", "|---|---|",
-             f"| dpa partial strip | {d['lines']} lines x {d['detectors']} detectors x 3 channels = {d['mpix']:.1f} Mpixel |",
+             f"| dpa partial strip | {d['lines']} lines x {d['detectors']} detectors x 3 channels = "
+             f"{d['mpix']:.1f} Mpixel |",
              f"| render wall time | {d['wall_s']:.1f} s (CPU {d['cpu_s']:.1f} s, {d['threads']} threads) |",
              f"| **throughput** | **{d['mpix_s']:.2f} Mpixel/s** (wall clock) |",
              f"| throughput per CPU second | {d['mpix'] / max(d['cpu_s'], 1e-9):.2f} Mpixel per CPU-s "
              "(what an unloaded core gives; 2 free cores about twice that) |",
              f"| full dpa strip (3 x 12000 x 40000) at that rate | {d['full_strip_estimate_min']:.0f} min |",
-             f"| peak traced allocation while rendering | {d['peak_alloc_mb']:.0f} MB (block of {d['block_lines']} lines) |",
+             f"| peak traced allocation while rendering | {d['peak_alloc_mb']:.0f} MB "
+             f"(block of {d['block_lines']} lines) |",
              f"| peak RSS of the process | {d['maxrss_mb']:.0f} MB (before rendering: {d['maxrss_before_mb']:.0f} MB: "
              "texture super tile, terrain, 10 km flight) |",
              f"| rays cast by the robust DDA (lattice + irregular cells) | {100 * d['robust_fraction']:.2f} % |",

@@ -37,7 +37,8 @@ def synthesis_timing(duration):
     peak = tracemalloc.get_traced_memory()[1] / 2 ** 20
     tracemalloc.stop()
     print(f"synthesis: {imu.time.size} epochs ({fl.duration:.0f} s at 200 Hz) in {dt:.1f} s, "
-          f"peak traced memory {peak:.0f} MiB, max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+          f"peak traced memory {peak:.0f} MiB, "
+          f"max RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
 
 
 def consistency():

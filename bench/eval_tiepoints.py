@@ -114,7 +114,8 @@ def main(argv=None):
                                       surface=surface)
         out["targets_seconds"] = time.time() - t
         truth = read_measurements(os.path.join(mission.folder, "truth", "measurements.csv"))
-        key = {(i, s, c): (l, p) for i, s, c, l, p in zip(truth.ids, truth.strip, truth.channel, truth.line, truth.sample)}
+        key = {(i, s, c): (l, p)
+               for i, s, c, l, p in zip(truth.ids, truth.strip, truth.channel, truth.line, truth.sample)}
         # visible targets: in the truth measurements (they list the points the simulator saw)
         found = {(i, s, c): (l, p) for i, s, c, l, p in zip(meas.ids, meas.strip, meas.channel, meas.line, meas.sample)}
         e = np.array([np.subtract(found[k], key[k]) for k in found if k in key])

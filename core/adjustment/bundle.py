@@ -64,14 +64,15 @@ class AdjustmentSettings:
 
     ``attitude_model``: offset-drift | polynomial | orientation-fixes.
     ``offset_sigma``: a priori sigmas of the per-strip attitude offsets (r0, p0, h0)
-    (SPEC section 3 separability; 0 = fixed, inf = free). ``drift_sigma``: of r1, p1, h1.
+    (docs/formats.md, section 3 separability; 0 = fixed, inf = free). ``drift_sigma``: of r1, p1, h1.
     ``fix_sigma``: a priori sigma of every orientation-fix / higher polynomial
     coefficient. ``fix_sigma_from_trajectory``: the trajectory itself as weighted
     observations: each orientation fix's a priori sigma (per angle) is the
     trajectory's own ``sigma_roll/pitch/heading`` at the fix's time (the
     mechanization's covariance; correlations between fixes are ignored), floored at
     ``fix_sigma_floor``; ``fix_sigma`` where the trajectory has no sigma columns.
-    ``gps``: none | offset | offset-drift (per strip, free or with ``gps_sigma``). ``tolerance``: convergence when the largest step is below this
+    ``gps``: none | offset | offset-drift (per strip, free or with ``gps_sigma``).
+    ``tolerance``: convergence when the largest step is below this
     many standard deviations; ``cost_tolerance``: or when the relative cost decrease is
     at most this. ``self_calibration``: none | interior (f, x0, y0) | full (also k1,
     k2, per-channel line offset and rotation of the oblique channels, butting of the

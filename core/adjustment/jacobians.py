@@ -1,4 +1,4 @@
-"""Residuals of the rigorous collinearity equation (SPEC section 3, paper eq. 3) in the
+"""Residuals of the rigorous collinearity equation (docs/formats.md, section 3, paper eq. 3) in the
 m frame and their analytic partial derivatives.
 
 For an image observation (line l, sample s) of point X in strip k:

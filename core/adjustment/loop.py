@@ -14,7 +14,7 @@ integration method (core/ins/integration.integrate_strip, docs/ins.md):
 * ``ekf``: the filter estimates attitude from GPS itself; the terms only move its
   initial alignment (its smoothed solution stays within its own sigmas of the unfed
   one) and are then added to the Euler angles of the filter's trajectory, the reading
-  of SPEC section 3 ("added to the Euler angles of the stored (measured) trajectory").
+  of docs/formats.md, section 3 ("added to the Euler angles of the stored (measured) trajectory").
 
 Either way the next adjustment estimates the residual per-strip offset and drift
 relative to the fed trajectory, i.e. relative to the EKF trajectory plus the terms of
@@ -161,8 +161,8 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
                             loops=1, progress=None, cancel=None, log=None, ins_method="ekf",
                             ins_grade="navigation", extra_measurements=()):
     """Load a mission, adjust (with the loop where the strips have raw IMU/GPS and the
-    mechanization driver is available), write all SPEC adjustment results. Returns
-    (result, paths). ``extra_measurements``: more SPEC measurements.csv files (e.g. the
+    mechanization driver is available), write all documented adjustment results. Returns
+    (result, paths). ``extra_measurements``: more documented measurements.csv files (e.g. the
     tie points of threeline:tiepoints) added to the mission's own; the mission's files
     are not modified."""
     from ..io.measurements_io import Measurements, read_measurements

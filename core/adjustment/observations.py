@@ -1,13 +1,13 @@
 """The clean description of an aerotriangulation problem (what the bundle needs).
 
 A :class:`Problem` holds the strips (camera, line timing, stored trajectory of the IMU
-centre, lever arms, a priori boresight), the image observations (SPEC measurements:
+centre, lever arms, a priori boresight), the image observations (documented measurements:
 point id, strip, channel, line, sample, sigma in px) and the ground points (control
 points with coordinates and sigmas, check points with reference coordinates), all in
-the m frame (SPEC section 1). :func:`problem_from_mission` is the thin layer from a
+the m frame (docs/formats.md, section 1). :func:`problem_from_mission` is the thin layer from a
 loaded mission (core/io/mission_io) to a Problem.
 
-Reading of SPEC: ground point sigmas are given in the mission CRS; they are used as
+Reading of docs/formats.md: ground point sigmas are given in the mission CRS; they are used as
 sigmas of E, N, U in m (the rotation between grid and m axes, the meridian convergence,
 is ignored for the weights only: the coordinates themselves are transformed rigorously).
 A control point with sigma 0 is held with sigma 0.1 mm (numerically fixed).
@@ -95,7 +95,7 @@ class ImageObservations:
                                  self.source[mask])
 
     def keys(self):
-        """SPEC ``rejected_observations`` keys: strip/id/channel."""
+        """The ``rejected_observations`` keys (docs/formats.md, section 5): strip/id/channel."""
         return [f"{s}/{p}/{c}" for s, p, c in zip(self.strip, self.point_id, self.channel)]
 
 

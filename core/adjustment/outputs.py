@@ -1,4 +1,4 @@
-"""SPEC section 5 'Adjustment results': calibration.json, strips/<name>/trajectory.csv,
+"""docs/formats.md, section 5 'Adjustment results': calibration.json, strips/<name>/trajectory.csv,
 points.csv, residuals.gpkg, summary.json and report.html.
 
 residuals.gpkg: layer ``residuals``, one LineString feature per image observation in the
@@ -121,7 +121,8 @@ def calibration_from_result(result) -> Calibration:
                                           zip(cv.labels, cv.value, cv.free) if f}
         cal.camera["self_calibration_sigma"] = {lab.split(".", 1)[1]: float(sv) for lab, sv, f in
                                                 zip(cv.labels, csig, cv.free) if f}
-        cal.camera["self_calibration_units"] = "mm, rad (rotation), 1/mm^2 (k1), 1/mm^4 (k2); k1/k2 added to camera.json's"
+        cal.camera["self_calibration_units"] = ("mm, rad (rotation), 1/mm^2 (k1), 1/mm^4 (k2); "
+                                                "k1/k2 added to camera.json's")
     del cam0
     if len(cams) > 1:
         cal.extra["boresight_per_camera_deg"] = {
@@ -148,13 +149,13 @@ def calibration_from_result(result) -> Calibration:
     for grp in ("boresight", "lever_arm_camera"):
         st = {v for k, v in cal.parameters.items() if k.startswith(grp + ".")}
         if len(st) == 1:
-            cal.parameters[grp] = st.pop()         # SPEC's short form, e.g. "boresight": "estimated"
+            cal.parameters[grp] = st.pop()         # the documented short form, e.g. "boresight": "estimated"
     return cal
 
 
 def corrected_trajectory(result, strip) -> Trajectory:
     """The strip's stored trajectory with the adjusted INS attitude and GPS corrections
-    applied at its own epochs (SPEC: r' = r + delta(t); IMU centre moved by d0 + d1 tau)."""
+    applied at its own epochs (docs/formats.md: r' = r + delta(t); IMU centre moved by d0 + d1 tau)."""
     s = result.problem.strips[strip]
     tr = s.trajectory
     corr = strip_correction(result, strip)
@@ -173,9 +174,9 @@ def corrected_trajectory(result, strip) -> Trajectory:
 
 
 def summary_dict(result) -> dict:
-    """summary.json content (SPEC keys and more).
+    """summary.json content (documented keys and more).
 
-    Readings of SPEC: ``observations`` counts every observation equation (2 per image
+    Readings of docs/formats.md: ``observations`` counts every observation equation (2 per image
     measurement, 3 per control point, 1 per constrained parameter) and ``unknowns``
     the free parameters plus 3 per object point, so that observations - unknowns is
     the redundancy; ``image_rmse_px`` and ``check.rmse_image_px`` pool the line and
@@ -311,7 +312,7 @@ def write_residuals_gpkg(path, result, arrow_scale=None):
 
 
 def write_results(folder, result, report=True) -> dict:
-    """Write every SPEC adjustment result into ``folder``; returns name -> path."""
+    """Write every documented adjustment result into ``folder``; returns name -> path."""
     from ..io.atomic import atomic_write_text
     from ..io.calibration_io import write_calibration
     from ..io.ground_points_io import write_ground_points

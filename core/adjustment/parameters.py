@@ -1,4 +1,4 @@
-"""Unknowns of the adjustment and their status (SPEC section 3, calibration.json).
+"""Unknowns of the adjustment and their status (docs/formats.md, section 3, calibration.json).
 
 Every scalar parameter is *estimated* (free), *constrained* (a pseudo-observation
 ``value - prior = 0`` with an a priori sigma) or *fixed* (kept at its prior). Values are

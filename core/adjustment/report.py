@@ -143,7 +143,7 @@ def write_report(path, result) -> str:
                      f"{gt['limit']:.1f} (alpha {gt['alpha']}, redundancy {q['redundancy']}): "
                      f"<b>{'passed' if gt['passed'] else 'failed'}</b> &mdash; {html.escape(gt['note'])}.</p>")
     det = q["determinability"]
-    parts.append("<h2>What the data determine</h2><p>Separability (SPEC section 3): a roll offset r0 "
+    parts.append("<h2>What the data determine</h2><p>Separability (docs/formats.md, section 3): a roll offset r0 "
                  "commutes exactly with the boresight roll bw, so per strip only bw + r0 is observable; "
                  "p0/bp and h0/bk separate only through attitude changes. Combinations below are not "
                  "determined by the image data; their split comes from the a priori sigmas.</p>")

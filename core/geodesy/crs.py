@@ -1,8 +1,8 @@
 """The mission CRS (x, y and ellipsoidal height) <-> geodetic WGS84 <-> m, through OSR.
 
-Reading of SPEC section 1: user coordinates are in the mission CRS with ellipsoidal
+Reading of docs/formats.md, section 1: user coordinates are in the mission CRS with ellipsoidal
 heights. The plane coordinates are converted to latitude/longitude of the CRS's own
-geographic base CRS (no datum shift is applied: SPEC treats its heights as WGS84
+geographic base CRS (no datum shift is applied: docs/formats.md treats its heights as WGS84
 ellipsoidal heights, so the geographic base is taken as WGS84-compatible, which for
 ETRS89/GRS80 holds to well below a millimetre in the ellipsoid and at the decimetre
 level in realisation, the usual convention of GNSS-based photogrammetry).

@@ -1,4 +1,4 @@
-"""The adjustment frame m (SPEC section 1): East-North-Up tangent plane at the origin."""
+"""The adjustment frame m (docs/formats.md, section 1): East-North-Up tangent plane at the origin."""
 from __future__ import annotations
 
 import numpy as np

@@ -4,7 +4,7 @@ Every model is linear in its coefficients: ``delta_a(t) = sum_k c[k, a] phi_k(t)
 the axes a = roll, pitch, heading, with a basis ``phi`` (N, K) given as a sparse matrix.
 
 - :class:`OffsetDrift`: the paper's equation 2, ``phi = (1, t - t_ref)``; c = (r0, r1)
-  etc. in rad and rad/s (SPEC section 3).
+  etc. in rad and rad/s (docs/formats.md, section 3).
 - :class:`Polynomial`: ``phi_k = (t - t_ref)^k``, k = 0..degree (rad/s^k). Degree 1
   is equation 2.
 - :class:`OrientationFixes`: the paper's section 2.1: corrections at orientation points
@@ -14,7 +14,7 @@ the axes a = roll, pitch, heading, with a basis ``phi`` (N, K) given as a sparse
   interpolation they are the values at the orientation points. Both reproduce an offset
   and a linear drift exactly, so they contain equation 2.
 
-Each model writes its own keys under the strip in calibration.json (SPEC: "other models
+Each model writes its own keys under the strip in calibration.json (docs/formats.md: "other models
 add their own keys under each strip") and :func:`attitude_correction_from_keys`
 evaluates them again (degrees in the file).
 """
@@ -194,7 +194,7 @@ class OrientationFixes(AttitudeModel):
 
 def make_model(kind, line_times, n_lines, t_ref=None, degree=2, interval_lines=1000,
                interpolation="cubic") -> AttitudeModel:
-    """Attitude model by its SPEC/algorithm name (offset-drift, polynomial, orientation-fixes)."""
+    """Attitude model by its documented/algorithm name (offset-drift, polynomial, orientation-fixes)."""
     t0, t1 = float(line_times.time(0.0)), float(line_times.time(n_lines - 1.0))
     t_ref = 0.5 * (t0 + t1) if t_ref is None else float(t_ref)
     if kind == "offset-drift":

@@ -1,4 +1,4 @@
-"""System calibration and per-strip GPS/INS corrections (SPEC section 3, paper eq. 2/3)."""
+"""System calibration and per-strip GPS/INS corrections (docs/formats.md, section 3, paper eq. 2/3)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field

@@ -1,4 +1,4 @@
-"""Interior orientation of a line camera (SPEC section 5, camera.json).
+"""Interior orientation of a line camera (docs/formats.md, section 5, camera.json).
 
 Focal-plane coordinates (x along flight, y to the left, positive image) in mm.
 Detector s of a channel sits at ``(x_mm, y_first_mm + s * y_step_mm)`` or at the row

@@ -1,4 +1,4 @@
-"""Scan-line timing of a strip (SPEC section 4): line k of every channel at t(k)."""
+"""Scan-line timing of a strip (docs/formats.md, section 4): line k of every channel at t(k)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,6 +1,6 @@
 """Image <-> ground for pushbroom strips.
 
-image_to_ground: the ray of (line, sample) (SPEC section 3) intersected with a surface
+image_to_ground: the ray of (line, sample) (docs/formats.md, section 3) intersected with a surface
 (`HorizontalPlane` or `TerrainSurface`, m frame).
 ground_to_image: the scan line in which a ground point is imaged, found by an iterative
 search that drives the point's along-track distance from the CCD line in the focal
@@ -48,8 +48,9 @@ def ground_to_image(model, channel, X_m, line_guess=None, surface=None, tol_line
     offset are bracketed on a coarse grid of lines over the whole strip (every
     ``coarse_step`` lines, default ~ n_lines/100, at most 25); where a channel sees a
     point more than once, the root nearest ``line_guess`` (or the first in time) is
-    returned and flagged DOUBLE (SPEC section 4). Without search, Newton iterations
-    start at ``line_guess`` (the fast path for points whose line is known roughly). With ``surface``, points occluded by the terrain
+    returned and flagged DOUBLE (docs/formats.md, section 4). Without search, Newton iterations
+    start at ``line_guess`` (the fast path for points whose line is known roughly).
+    With ``surface``, points occluded by the terrain
     are flagged HIDDEN. Lines/samples are NaN where no solution exists.
     """
     X_m = np.atleast_2d(np.asarray(X_m, float))

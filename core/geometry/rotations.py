@@ -1,4 +1,4 @@
-"""Rotation conventions of SPEC section 2, vectorized over leading axes.
+"""Rotation conventions of docs/formats.md, section 2, vectorized over leading axes.
 
 Elementary rotations are active and right-handed. Angles in radians.
 - body attitude:   R_b^n = Rz(heading) Ry(pitch) Rx(roll)

@@ -1,4 +1,4 @@
-"""Exterior orientation of any (fractional) scan line: SPEC section 3, paper eq. 2 and 3.
+"""Exterior orientation of any (fractional) scan line: docs/formats.md, section 3, paper eq. 2 and 3.
 
     X_P^m = X_gps^m + R_n^m(t) R_b^n(t) [ lambda R_c^b x_c + a_cam - a_gps ]
 

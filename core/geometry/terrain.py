@@ -1,6 +1,6 @@
 """Terrain surfaces in the m frame and the intersection of image rays with them.
 
-`Dem` holds a GeoTIFF in its own CRS (ellipsoidal heights, SPEC section 1).
+`Dem` holds a GeoTIFF in its own CRS (ellipsoidal heights, docs/formats.md, section 1).
 `TerrainSurface` resamples it once onto a regular grid of the m frame,
 U = g(E, N), rigorously (each node is the DEM surface point whose m-frame horizontal
 coordinates are the node's), so ray casting needs no CRS transforms.

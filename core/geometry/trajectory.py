@@ -1,4 +1,4 @@
-"""Navigation solution of the IMU centre and its interpolation (SPEC section 5).
+"""Navigation solution of the IMU centre and its interpolation (docs/formats.md, section 5).
 
 Positions are interpolated in the Cartesian m frame by cubic Hermite polynomials using
 the velocities; attitudes by slerp of R_b^m (m is Earth-fixed, so this is the rotation
@@ -16,7 +16,7 @@ from .rotations import matrix_to_quaternion, matrix_to_rph, quaternion_to_matrix
 @dataclass
 class Trajectory:
     """Time-tagged navigation states. lat, lon, roll/pitch/heading (rph) in radians,
-    h ellipsoidal (m), v_ned (N,3) m/s; ``sigmas`` maps SPEC column names
+    h ellipsoidal (m), v_ned (N,3) m/s; ``sigmas`` maps documented column names
     (sigma_lat...) to arrays in SI units (m, m/s, rad)."""
 
     time: np.ndarray

@@ -1,5 +1,5 @@
 """Per-strip GPS/INS integration driver: IMU + GPS (+ lever arm, + fed-back calibration)
--> SPEC trajectory of the IMU centre at the IMU rate with sigma_* columns, and the
+-> documented trajectory of the IMU centre at the IMU rate with sigma_* columns, and the
 exterior orientation of every scan line (paper figure 1: "strapdown INS mechanization
 ... supported by the GPS measurement", then "after integration for each scan line k of
 the image strips the parameters of exterior orientation are available").
@@ -31,7 +31,7 @@ NIS_WARN = 4.5                # mean innovation NIS (3 dof, expected 3) beyond w
 
 @dataclass
 class IntegrationResult:
-    """Result of one strip: ``trajectory`` (SPEC content, IMU centre, IMU rate, sigmas),
+    """Result of one strip: ``trajectory`` (documented content, IMU centre, IMU rate, sigmas),
     ``solution`` (NavSolution in e), ``method``, ``alignment``, ``sensor_errors``
     (SensorErrors or None for reset), ``rejected`` GPS epochs, ``summary`` (JSON-able)."""
 
@@ -76,7 +76,7 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
       its initial alignment (offsets; no gyro bias change, the filter's a priori sigmas
       unchanged) and the smoothed solution (``solution``, ``ekf``) stays the filter's
       own, within its sigmas of the unfed one; ``trajectory`` is that solution with the
-      terms added to its Euler angles (SPEC section 3, :func:`apply_attitude_correction`).
+      terms added to its Euler angles (docs/formats.md, section 3, :func:`apply_attitude_correction`).
 
     ``gyro_bias`` / ``accel_bias``: known
     sensor offsets (rad/s, m/s^2) added to the alignment's. The output covers the
@@ -143,7 +143,7 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     traj = sol.to_trajectory()
     if method == "ekf" and correction is not None:
         # the filter's attitude is its own GPS-aided estimate (the fed-back terms only
-        # moved its initial alignment); the terms are applied as SPEC section 3 reads
+        # moved its initial alignment); the terms are applied as docs/formats.md, section 3 reads
         # them, added to the Euler angles of the filter's (measured) trajectory
         traj = apply_attitude_correction(traj, correction)
     summary = {
@@ -226,7 +226,7 @@ def mechanize_strips(mission, method="ekf", model="navigation", calibration=None
 
 def apply_attitude_correction(trajectory: Trajectory, correction) -> Trajectory:
     """``trajectory`` with a StripCorrection's attitude terms added to its Euler angles
-    (SPEC section 3, paper eq. 2: r' = r + r0 + r1 (t - t_ref), likewise p, h; heading
+    (docs/formats.md, section 3, paper eq. 2: r' = r + r0 + r1 (t - t_ref), likewise p, h; heading
     wrapped to (-pi, pi]); positions, velocities and sigmas unchanged (the filter's
     sigmas; the aerotriangulation reports those of the terms)."""
     rph = trajectory.rph + correction.attitude_correction(trajectory.time)
@@ -238,7 +238,7 @@ def apply_attitude_correction(trajectory: Trajectory, correction) -> Trajectory:
 def scan_line_orientation(trajectory: Trajectory, strip, frame, calibration=None, strip_correction=True):
     """Exterior orientation of every scan line of ``strip`` (a StripDefinition with its
     camera and ``line_times.n_lines``) from ``trajectory`` through
-    :class:`..sensor_model.PushbroomModel` (SPEC section 3): dict with ``line``, ``time``,
+    :class:`..sensor_model.PushbroomModel` (docs/formats.md, section 3): dict with ``line``, ``time``,
     ``X0_m`` (N,3) perspective centre in m and ``R_c_m`` (N,3,3). ``calibration``
     (Calibration or None): boresight, lever arms and the strip's correction override the
     strip's values; ``strip_correction=False`` leaves the strip's INS attitude terms out (a

@@ -3,7 +3,7 @@
 Paper section 3.1: "The mechanization of the INS angular rates and linear accelerations is
 done in a geocentric earth fixed coordinate frame". State: position r^e (m, ECEF), velocity
 v^e = dr^e/dt (m/s, relative to the Earth, components in e) and attitude C_b^e (quaternion
-[w,x,y,z], SPEC body frame FRD). Differential equations (Wei and Schwarz 1990, eq. 1-3;
+[w,x,y,z], documented body frame FRD). Differential equations (Wei and Schwarz 1990, eq. 1-3;
 Jekeli 2001, eq. 4.93):
 
     r' = v
@@ -133,10 +133,10 @@ def cumulative_quaternion_product(q):
 
 # -- inputs ---------------------------------------------------------------------------------
 def increments_from_imu(imu):
-    """(time (N,), dtheta (N,3) rad, dv (N,3) m/s) of an ImuRecord in either SPEC form.
+    """(time (N,), dtheta (N,3) rad, dv (N,3) m/s) of an ImuRecord in either documented form.
 
     Row k holds the increments over (time[k-1], time[k]]; row 0 is zero (the first row
-    only starts the record, SPEC section 5). Rate samples are integrated by the
+    only starts the record, docs/formats.md, section 5). Rate samples are integrated by the
     trapezoidal rule, which is what increments of linearly varying rates are.
     """
     t = np.asarray(imu.time, float)
@@ -236,7 +236,7 @@ class NavState:
 @dataclass
 class NavSolution:
     """Navigation solution at epochs ``time`` (N,): r (N,3) ECEF, v (N,3) in e, q (N,4) of
-    C_b^e; ``sigmas``: SPEC sigma_* columns (SI units) or empty."""
+    C_b^e; ``sigmas``: documented sigma_* columns (SI units) or empty."""
 
     time: np.ndarray
     r: np.ndarray
@@ -259,7 +259,7 @@ class NavSolution:
         return ecef_to_geodetic(self.r)
 
     def to_trajectory(self) -> Trajectory:
-        """SPEC trajectory (IMU centre): lat, lon, h, v_ned = R_e^n v^e, roll/pitch/heading
+        """Trajectory of the IMU centre (docs/formats.md, section 5): lat, lon, h, v_ned = R_e^n v^e, roll/pitch/heading
         of R_b^n = R_e^n C_b^e."""
         lat, lon, h = ecef_to_geodetic(self.r)
         R_n_e = ned_to_ecef_matrix(lat, lon)
@@ -309,7 +309,7 @@ def specific_force_increments(q0, tau, Q, dvc):
 def _gravity_at(r_mid, stride, model=None):
     """Gravity (M,3) in e at positions r_mid (M,3), evaluated every ``stride`` points and
     interpolated linearly (gravity varies by ~3e-6 s^-2 per metre). ``model(lat, lon, h)``
-    -> (K,3) in e; default WGS84 normal gravity (SPEC section 3)."""
+    -> (K,3) in e; default WGS84 normal gravity (docs/formats.md, section 3)."""
     model = model or gravity_ecef
     m = r_mid.shape[0]
     if stride <= 1 or m <= 2:

@@ -1,10 +1,10 @@
 """Mechanization of every strip of a mission (behind ``threeline:mechanize``).
 
-For each strip with ``imu`` and ``gps`` (SPEC section 5): integrate
+For each strip with ``imu`` and ``gps`` (docs/formats.md, section 5): integrate
 (:func:`.integration.integrate_strip`), then write into ``OUTPUT_FOLDER/<strip>/``:
 
 * ``trajectory.csv`` (IMU centre at the IMU rate, sigma_* columns) and the SBET copy
-  ``trajectory.out`` (SPEC section 5, core/io/trajectory_io writers);
+  ``trajectory.out`` (docs/formats.md, section 5, core/io/trajectory_io writers);
 * ``sensor_errors.csv``: estimated gyro biases (deg/h) and accelerometer biases
   (micro-g) with sigmas at the filter nodes (ekf);
 * ``exterior_orientation.csv``: line, time, X0 (m frame, m) and omega/phi/kappa (deg)

@@ -2,14 +2,14 @@
 
 This is the one strip -> sensor-model constructor behind every product (rectification,
 point determination, DTM, ortho, the measurement dock) and the tie-point prediction.
-It follows the ``CALIBRATION`` rule of docs/formats.md (SPEC section 6):
+It follows the ``CALIBRATION`` rule of docs/formats.md (docs/formats.md, section 6):
 
 * no calibration: direct georeferencing with the strips' a priori boresight and lever
   arms (strip.json) and no INS/GPS corrections;
 * a ``calibration.json`` (a file, or a folder holding one but no corrected
   trajectories, e.g. a simulated mission's ``truth/``): its boresight, lever arms,
   interior orientation and per-strip corrections are applied to the strip's stored
-  trajectory (SPEC section 3, eq. 2). A strip given only as raw IMU/GPS is mechanized
+  trajectory (docs/formats.md, section 3, eq. 2). A strip given only as raw IMU/GPS is mechanized
   with the calibration's GPS lever arm and INS terms fed into the integration
   (:func:`..ins.integration.mechanize_strips`), so its INS terms are not applied a
   second time; its GPS terms are;

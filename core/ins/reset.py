@@ -9,7 +9,8 @@ position reduced by the lever arm with the INS attitude,
 velocity is reset too, to the GPS-derived antenna velocity (local quadratic fit of the
 positions): the paper names only positions, but a decentralized scheme passes the GPS
 filter's position and velocity; with positions alone the velocity error of the unaided
-attitude errors grows to m/s and the position saw-tooth between epochs to metres. Attitude is never updated: it carries the offsets and drifts of
+attitude errors grows to m/s and the position saw-tooth between epochs to metres.
+Attitude is never updated: it carries the offsets and drifts of
 paper eq. 2 that the aerotriangulation estimates.
 """
 from __future__ import annotations

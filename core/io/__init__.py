@@ -1,4 +1,4 @@
-"""Strict readers and writers of the SPEC section 5 files (mission I/O).
+"""Strict readers and writers of the docs/formats.md, section 5 files (mission I/O).
 
 Files carry degrees, the objects returned here radians (ARCHITECTURE "Units inside
 core"). Every reader reports problems as :class:`MissionFileError` naming the file,

@@ -1,4 +1,4 @@
-"""calibration.json (SPEC section 5, adjustment results) <-> :class:`Calibration`.
+"""calibration.json (docs/formats.md, section 5, adjustment results) <-> :class:`Calibration`.
 
 File: angles in degrees, drifts in deg/s, t_ref in s, lever arms in m (b frame), GPS
 terms d0 (m) and d1 (m/s) in the m frame. Object: radians and rad/s. Keys this module

@@ -1,4 +1,4 @@
-"""camera.json (SPEC section 5) <-> :class:`~threeline.core.geometry.camera.Camera`.
+"""camera.json (docs/formats.md, section 5) <-> :class:`~threeline.core.geometry.camera.Camera`.
 
 Focal-plane quantities in mm as in the file; the optional per-channel
 ``detector_table`` CSV (``detector,x_mm,y_mm``) is resolved relative to camera.json

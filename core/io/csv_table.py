@@ -1,9 +1,9 @@
-"""Strict CSV tables (SPEC section 5): UTF-8, a header row, ``#`` comment lines,
+"""Strict CSV tables (docs/formats.md, section 5): UTF-8, a header row, ``#`` comment lines,
 extra columns allowed and ignored.
 
 Every error names the file, the 1-based *physical* line (header, comment and blank
 lines counted) and the column of the first bad value. Quoted fields spanning lines are
-not supported (no SPEC file needs them).
+not supported (no documented file needs them).
 """
 from __future__ import annotations
 
@@ -114,7 +114,7 @@ def _parse_float(path, name, values, lines):
 
 
 def read_csv(path, required=(), optional=(), text=(), defaults=None, min_rows=1) -> CsvTable:
-    """Read a SPEC CSV strictly.
+    """Read a documented CSV strictly.
 
     ``required`` / ``optional``: column names; ``text``: those of them that are strings
     (all others are parsed as finite float64). ``defaults``: optional column -> value

@@ -22,7 +22,7 @@ def _where(file, line, column, display=None):
 
 
 class MissionFileError(Exception):
-    """A mission file that cannot be read as SPEC section 5 describes.
+    """A mission file that cannot be read as docs/formats.md, section 5 describes.
 
     Attributes: ``file`` (path as given to the reader), ``line`` (1-based physical
     line counting header and comment lines, or None), ``column`` (CSV column or JSON

@@ -1,4 +1,4 @@
-"""gps.csv (SPEC section 5) <-> :class:`GpsRecord`: antenna phase centre positions.
+"""gps.csv (docs/formats.md, section 5) <-> :class:`GpsRecord`: antenna phase centre positions.
 
 Geodetic form ``time,lat,lon,h`` (deg, deg, m; optional ``sigma_n,sigma_e,sigma_u``
 in m) or ECEF form ``time,x,y,z`` (m, EPSG:4978; optional ``sigma_x,sigma_y,sigma_z``).

@@ -1,4 +1,4 @@
-"""ground_points.csv (SPEC section 5) <-> :class:`GroundPoints`.
+"""ground_points.csv (docs/formats.md, section 5) <-> :class:`GroundPoints`.
 
 ``id,x,y,z,sigma_x,sigma_y,sigma_z,role`` in the mission CRS (z ellipsoidal height, m;
 sigmas in the CRS units, m for projected CRSs), role ``control`` or ``check``.

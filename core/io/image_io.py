@@ -1,4 +1,4 @@
-"""Strip rasters (SPEC section 4): rows = scan lines in time order, columns = detectors.
+"""Strip rasters (docs/formats.md, section 4): rows = scan lines in time order, columns = detectors.
 
 Read through GDAL; written as (ungeoreferenced) GeoTIFF.
 """

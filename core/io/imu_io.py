@@ -1,4 +1,4 @@
-"""imu.csv (SPEC section 5) <-> :class:`ImuRecord`.
+"""imu.csv (docs/formats.md, section 5) <-> :class:`ImuRecord`.
 
 Two forms, recognised by the header:
 

@@ -198,6 +198,6 @@ def check_format(doc: JsonDoc, expected: str):
 
 
 def resolve(doc: JsonDoc, rel):
-    """Absolute path of ``rel`` relative to the JSON file (SPEC: relative to the file
+    """Absolute path of ``rel`` relative to the JSON file (docs/formats.md: relative to the file
     that names it)."""
     return os.path.normpath(os.path.join(doc.folder, os.path.expanduser(rel)))

@@ -1,4 +1,4 @@
-"""measurements.csv (SPEC section 5) <-> :class:`Measurements`.
+"""measurements.csv (docs/formats.md, section 5) <-> :class:`Measurements`.
 
 ``id,strip,channel,line,sample,sigma_px`` (pixel coordinates 0-based, centre of the
 first pixel at 0; sigma optional, default 0.3 px) and optional ``source`` in manual,

@@ -1,8 +1,8 @@
-"""mission.json (SPEC section 5): load a whole mission, write one (simulator, tests).
+"""mission.json (docs/formats.md, section 5): load a whole mission, write one (simulator, tests).
 
 ``load_mission(path)`` accepts mission.json or a folder holding it. Relative paths are
 relative to the file that names them. The camera of a strip is its strip.json's
-``camera`` if given, else the mission's. ``origin`` (SPEC section 1) is (lat, lon, h)
+``camera`` if given, else the mission's. ``origin`` (docs/formats.md, section 1) is (lat, lon, h)
 in rad, rad, m: the file's (degrees) or, when absent, the mean antenna position of
 all strips' GPS records (the trajectory's for strips without GPS).
 """
@@ -111,7 +111,7 @@ class Mission:
     # frames -----------------------------------------------------------------------
     @property
     def origin(self):
-        """(lat, lon, h) rad, rad, m of the m frame (SPEC section 1)."""
+        """(lat, lon, h) rad, rad, m of the m frame (docs/formats.md, section 1)."""
         if self._origin is None:
             lat, lon, h = [], [], []
             for s in self.strips:

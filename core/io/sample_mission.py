@@ -6,7 +6,7 @@ lat 34.30, lon -118.20, CRS EPSG:32611): a 3-channel camera of 100 detectors
 along a constant track azimuth of 75 deg, 2000 m above a flat ground at ellipsoidal
 height 1000 m, with roll 0.5 deg, pitch 1.0 deg, crab 2 deg.
 
-Everything follows SPEC sections 2-4 rigorously on WGS84 (no flat-earth shortcuts):
+Everything follows docs/formats.md, sections 2-4 rigorously on WGS84 (no flat-earth shortcuts):
 
 * trajectory.csv (50 Hz, IMU centre), gps.csv (10 Hz, antenna = IMU + R_n^e R_b^n a_gps,
   sigmas 0.05/0.05/0.10 m) and imu.csv (100 Hz increments, from the exact kinematics:
@@ -74,7 +74,7 @@ def _T(R):
 
 
 def _rph_to_matrix(roll, pitch, heading):
-    """R_b^n = Rz(h) Ry(p) Rx(r) (SPEC section 2)."""
+    """R_b^n = Rz(h) Ry(p) Rx(r) (docs/formats.md, section 2)."""
     return _mm(rz(heading), _mm(ry(pitch), rx(roll)))
 
 

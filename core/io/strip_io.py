@@ -1,7 +1,7 @@
-"""strip.json (SPEC section 5) <-> :class:`StripDefinition`.
+"""strip.json (docs/formats.md, section 5) <-> :class:`StripDefinition`.
 
 Paths are resolved relative to strip.json. Lever arms in b (m), boresight in the file
-in degrees (bw, bp, bk of R_c^b, SPEC section 2), radians in the object.
+in degrees (bw, bp, bk of R_c^b, docs/formats.md, section 2), radians in the object.
 """
 from __future__ import annotations
 

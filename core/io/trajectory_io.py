@@ -1,4 +1,4 @@
-"""trajectory.csv and Applanix SBET (SPEC section 5) <-> :class:`Trajectory`.
+"""trajectory.csv and Applanix SBET (docs/formats.md, section 5) <-> :class:`Trajectory`.
 
 CSV: ``time,lat,lon,h,v_n,v_e,v_d,roll,pitch,heading`` of the IMU centre (deg, deg, m,
 m/s NED, deg), optional ``sigma_*`` columns: ``sigma_<name>`` of an angle column

@@ -1,4 +1,4 @@
-"""Mission checks behind ``threeline:validatemission`` (SPEC section 6).
+"""Mission checks behind ``threeline:validatemission`` (docs/formats.md, section 6).
 
 ``validate_mission(path)`` reads every file of a mission strictly and cross-checks
 them, collecting *all* problems instead of stopping at the first:

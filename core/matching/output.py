@@ -1,6 +1,6 @@
 """Files written by the tie-point step.
 
-- measurements.csv (SPEC section 5) with ``source=tie`` (tie points) and
+- measurements.csv (docs/formats.md, section 5) with ``source=tie`` (tie points) and
   ``source=auto`` (detected targets), via core.io.measurements_io;
 - a GeoPackage point layer of the tie points for QGIS: the approximate ground
   position from the prediction (mission CRS, x, y and ellipsoidal z as attributes),
@@ -31,7 +31,7 @@ COVERAGE_NAMES = {0: "no texture", 1: "not matched", 2: "two rays", 3: "three or
 
 
 def write_measurements_csv(path, *parts, comments=()):
-    """Concatenate Measurements (tie and auto) and write SPEC measurements.csv."""
+    """Concatenate Measurements (tie and auto) and write documented measurements.csv."""
     m = Measurements.concatenate([p for p in parts if p is not None and len(p)])
     write_measurements(path, m, comments=comments)
     return path

@@ -1,7 +1,7 @@
 """Prediction of corresponding image points by direct georeferencing.
 
 A reference image point (strip, channel, line, sample) is projected to the ground
-with the a priori model (trajectory + calibration, SPEC section 3, eq. 3) onto a
+with the a priori model (trajectory + calibration, docs/formats.md, section 3, eq. 3) onto a
 surface (a `HorizontalPlane` at the mean terrain height or a `TerrainSurface` from a
 DEM) and back into any other channel and strip (`projection.ground_to_image`,
 paper section 4.2). The local geometry between the channels is the Jacobian of that

@@ -41,7 +41,7 @@ from .prediction import with_boresight
 @dataclass
 class TargetSettings:
     """``plate_size_m``: side of the square plates (None: estimated from the images,
-    `estimate_plate_size`; SPEC has no field for it); ``psf_sigma_px``: optics PSF;
+    `estimate_plate_size`; docs/formats.md has no field for it); ``psf_sigma_px``: optics PSF;
     ``position_sigma_m``: a priori sigma of the approximate target coordinates;
     ``boresight_sigma_deg``; ``ncc_min``: NCC of the synthetic plate; ``sigma_max``
     px; ``sigma_px``: floor of the written sigma; ``min_contrast``: DN above the
@@ -54,7 +54,8 @@ class TargetSettings:
     metres off the surveyed plate height: a tight test hides visible plates);
     ``mask_ring_px`` / ``masked_ncc_min`` / ``confident_ncc``: when no square window
     correlates better than ``confident_ncc``, the plate and a ring of this width are
-    correlated alone (masked NCC), and that match replaces the other from this peak; ``neighbours`` / ``offset_tol_px``: a detection whose offset from its prediction
+    correlated alone (masked NCC), and that match replaces the other from this peak;
+    ``neighbours`` / ``offset_tol_px``: a detection whose offset from its prediction
     differs from the median offset of its ``neighbours`` nearest detections (in time,
     same strip and channel) by more than ``offset_tol_px`` or 4 robust sigmas of theirs
     is rejected (`consistent_offsets`: the prediction error is smooth along a strip,
@@ -324,7 +325,7 @@ def _apriori_radius(model, c, X, l, smp, J, st):
 def estimate_plate_size(models, images, X_m, settings: TargetSettings | None = None, surface=None,
                         channel=None, n_targets=30, first_guess_gsd=3.0, iterations=2):
     """Side (m) of the square plates, from the images, for missions whose plate size is
-    not known (SPEC carries none). Up to ``n_targets`` plates of one channel
+    not known (docs/formats.md has none). Up to ``n_targets`` plates of one channel
     (``channel``, default the middle one of the first strip's camera) are detected
     with a guess of the size (`model_plate`; ``first_guess_gsd`` GSD, then the
     previous estimate); the plate's area in pixels is its integrated contrast over the

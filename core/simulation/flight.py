@@ -5,7 +5,7 @@ IMU centre and the body attitude with its angular rate and acceleration, all fro
 closed-form functions (straight lines plus sums of sinusoids), so that the IMU synthesis
 (:mod:`.imu`) can derive specific force and angular rate *exactly*.
 
-Frames (SPEC section 1): the motion is defined in the Earth-fixed Cartesian frame m
+Frames (docs/formats.md, section 1): the motion is defined in the Earth-fixed Cartesian frame m
 (ENU tangent plane of ``frame``). Because m is Earth-fixed and Cartesian,
 ``r_e = m_to_ecef(r_m)``, ``v_e = R_m^e v_m``, ``a_e = R_m^e a_m`` hold rigorously.
 The attitude is built from Euler angles (roll phi, pitch theta, yaw psi) relative to the
@@ -354,7 +354,7 @@ class Turbulence:
 
 @dataclass
 class Manoeuvre:
-    """Attitude excursion inside the line (boresight separability in blocks, SPEC 3).
+    """Attitude excursion inside the line (boresight separability in blocks, docs/formats.md, section 3).
 
     ``axis``: "roll" | "pitch" | "yaw"; ``amplitude_deg``: peak; ``duration_s``;
     ``centre_s``: time of its centre relative to the start of the imaged line (None:
@@ -485,7 +485,7 @@ class TrueFlight:
         return p, compose(ENU_FROM_NED, rz(ang[:, 2]), ry(ang[:, 1]), rx(ang[:, 0]))
 
     def trajectory(self, times=None, rate_hz=200.0) -> Trajectory:
-        """True navigation solution of the IMU centre (SPEC trajectory.csv content):
+        """True navigation solution of the IMU centre (documented trajectory.csv content):
         lat, lon, h, v_ned and roll/pitch/heading relative to n at the current position
         (R_b^n = (R_n^m)^T R_b^m, rigorous). Default times: t_start..t_end at rate_hz."""
         if times is None:

@@ -1,6 +1,6 @@
 """Synthetic GPS antenna phase-centre positions of a :class:`~.flight.TrueFlight`.
 
-True antenna position (SPEC section 3): ``X_gps^m = X_imu^m + R_b^m a_gps`` with the
+True antenna position (docs/formats.md, section 3): ``X_gps^m = X_imu^m + R_b^m a_gps`` with the
 true attitude and the lever arm ``a_gps`` (b frame, m). Measured position:
 
     X_meas^m = X_gps^m + R_n^m (n_N, n_E, -n_U) + offset + drift (t - t_ref)
@@ -10,7 +10,7 @@ true attitude and the lever arm ``a_gps`` (b frame, m). Measured position:
   antenna, the order of gps.csv's sigma_n, sigma_e, sigma_u;
 - ``offset_m`` (m) and ``drift_m_s`` (m/s): constant offset and linear drift (long-baseline
   DGPS), given in the m frame (east, north, up) like the per-strip GPS correction
-  d0, d1 of SPEC section 3 (the corrected position X + d0 + d1 (t - t_ref) is the
+  d0, d1 of docs/formats.md, section 3 (the corrected position X + d0 + d1 (t - t_ref) is the
   true one, so the truth correction is d0 = -offset, d1 = -drift), t_ref = ``t_ref``
   (default the first GPS epoch);
 - ``outages``: (t_from, t_to) intervals whose epochs are removed (t_from <= t < t_to).

@@ -21,7 +21,7 @@ with a_e, v_e, r_e, R_b^e and omega_eb^b taken analytically from the flight. (Th
 transport rate omega_en appears only when these equations are written in the local
 level frame n; in e it is contained in omega_eb^b and a_e, which are exact here.)
 
-Increments (SPEC imu.csv): row k holds dtheta_k = int omega_ib^b dt and
+Increments (documented imu.csv): row k holds dtheta_k = int omega_ib^b dt and
 dv_k = int f^b dt over (t_{k-1}, t_k], both components in b integrated *as vectors in
 the body frame* -- the raw integrals a real strapdown IMU delivers. The integrals are
 evaluated by Gauss-Legendre quadrature (default 7 nodes per interval, exact for
@@ -87,7 +87,7 @@ class SyntheticImu:
     """A synthesized IMU record in b (FRD).
 
     ``kind`` "increments": ``dtheta`` (N,3) rad, ``dv`` (N,3) m/s over
-    (time[k-1], time[k]], row 0 zero (SPEC imu.csv); "rates": ``w`` (N,3) rad/s, ``f``
+    (time[k-1], time[k]], row 0 zero (documented imu.csv); "rates": ``w`` (N,3) rad/s, ``f``
     (N,3) m/s^2 samples at ``time``. ``*_true``: the error-free values; ``errors``: the
     realized error terms (see :func:`.imu_errors.apply_imu_errors`); ``grade``.
     """
@@ -168,7 +168,7 @@ def synthesize_imu(flight, rate_hz=200.0, grade="perfect", seed=0, t_start=None,
     ``grade`` (name in :data:`.imu_errors.IMU_GRADES` or an :class:`ImuGrade`).
 
     ``kind="increments"``: exact integrals (module docstring), errors applied per
-    interval; ``"rates"``: samples of omega_ib^b and f^b at the epochs (SPEC's second
+    interval; ``"rates"``: samples of omega_ib^b and f^b at the epochs (the documented second
     imu.csv form), errors applied to rate * dt and divided by dt (white noise of rms
     N / sqrt(dt) per sample, the same biases). Deterministic for ``seed``; the flight's
     own randomness comes from its seed. ``progress(fraction)`` is called per chunk.

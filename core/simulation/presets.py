@@ -14,7 +14,7 @@ them control.
 * ``dpa``: the full experiment: 12000 detectors, 10 km strip (40000 lines at 25 cm).
 * ``block``: 3 strips with 30 % side overlap flown in alternating directions, a roll
   manoeuvre (+-10 deg swing) in the middle strip so that boresight and per-strip
-  attitude offsets separate (SPEC section 3); binned by 4 (3000 detectors of 40 um,
+  attitude offsets separate (docs/formats.md, section 3); binned by 4 (3000 detectors of 40 um,
   1 m GSD) and 6 km strips by default, ``binning=1`` for the full DPA resolution.
 
 Every preset accepts any IMU grade and every option of :func:`resolve_options`.
@@ -196,7 +196,7 @@ def dpa_camera(binning=1, butting_offset_um=(3.0, 2.0), name=None) -> Camera:
     """The DPA stereo module (f = 80 mm, x = +-f tan 25 deg), detectors binned by
     ``binning``. Each channel is two butted arrays: the second half's detectors are
     shifted by ``butting_offset_um`` (along track, across track) against the first's,
-    given as a detector table (SPEC camera.json ``detector_table``)."""
+    given as a detector table (documented camera.json ``detector_table``)."""
     n = DPA_DETECTORS // binning
     pix = DPA_PIXEL_MM * binning
     x_off = DPA_FOCAL_MM * np.tan(np.radians(DPA_VIEW_DEG))

@@ -1,5 +1,5 @@
 """Pushbroom image rendering: every pixel's ray cast onto the terrain with the true pose
-of its scan line (SPEC section 3, the rigorous model of
+of its scan line (docs/formats.md, section 3, the rigorous model of
 :class:`~threeline.core.geometry.sensor_model.PushbroomModel`), texture integrated over the
 detector footprint, optics PSF, photon and read noise, 8-bit quantization.
 
@@ -31,7 +31,7 @@ Footprint integration. The detector integrates the radiance over its footprint: 
 texture is sampled at ``n_sub x n_sub`` sub-pixel positions (lines and detectors
 offset by (i + 1/2)/n_sub - 1/2), whose ground points are interpolated bilinearly
 between the exact hits of neighbouring pixel centres (the terrain is smooth over a
-pixel; time within a line is linear, SPEC section 4); pixels near a signalized plate get
+pixel; time within a line is linear, docs/formats.md, section 4); pixels near a signalized plate get
 8 x 8 sub-samples so the plate edges are integrated finely. The optics PSF is a Gaussian of
 ``psf_sigma_px`` applied in image space; it is the same whatever the terrain. Then
 electrons = DN * e_per_dn with photon (Poisson, as Gaussian) and read noise, and
@@ -457,7 +457,7 @@ class StripRenderer:
 
 
 class BlockWriter:
-    """A single-band Byte GeoTIFF (no georeference: rows = scan lines, SPEC section 4)
+    """A single-band Byte GeoTIFF (no georeference: rows = scan lines, docs/formats.md, section 4)
     written in row blocks."""
 
     def __init__(self, path, width, height, compress="DEFLATE"):

@@ -92,7 +92,8 @@ def place_terrain(dem_path, frame, bounds_m, base_height_m, relief_scale=1.0, sp
     arr = base_height_m + relief_scale * (src.array - h_ref)
     dem = Dem(arr, src.geotransform, src.crs_wkt, path=src.path)
     surface = TerrainSurface(dem, frame, spacing=spacing_m, bounds_m=bounds_m)
-    info = {"dem": os.path.abspath(os.fspath(dem_path)), "dem_crs": "EPSG:32611" if "32611" in src.crs_wkt else src.crs_wkt,
+    info = {"dem": os.path.abspath(os.fspath(dem_path)),
+            "dem_crs": "EPSG:32611" if "32611" in src.crs_wkt else src.crs_wkt,
             "transform": "h = base_height_m + relief_scale * (h_dem - h_ref), heights taken as ellipsoidal",
             "base_height_m": float(base_height_m), "relief_scale": float(relief_scale), "h_ref_m": h_ref,
             "surface_spacing_m": surface.spacing, "surface_bounds_m": [float(v) for v in bounds_m],
@@ -381,7 +382,8 @@ def write_truth_rasters(dem_path, ortho_path, surface, mission_crs, radiance, bo
         if nx < 1 or ny < 1:
             raise ValueError(f"truth {kind} raster would be empty")
         dtype = gdal.GDT_Float32 if kind == "dem" else gdal.GDT_Byte
-        ds = drv.Create(path, nx, ny, 1, dtype, ["COMPRESS=DEFLATE", "PREDICTOR=2" if kind == "ortho" else "PREDICTOR=1",
+        ds = drv.Create(path, nx, ny, 1, dtype, ["COMPRESS=DEFLATE",
+                                                 "PREDICTOR=2" if kind == "ortho" else "PREDICTOR=1",
                                                  "TILED=YES", "BIGTIFF=IF_SAFER"])
         ds.SetGeoTransform((x0, pixel, 0.0, y1, 0.0, -pixel))
         ds.SetProjection(wkt)

@@ -1,5 +1,5 @@
 """The mission simulator's top level: :func:`simulate_mission` writes a mission folder
-in the SPEC section 5 formats, with ``truth/``.
+in the docs/formats.md, section 5 formats, with ``truth/``.
 
 Layout of the output folder::
 
@@ -25,7 +25,7 @@ What is true and what is nominal:
 * ``strips/<s>/trajectory.csv`` (``store_trajectory``) is the true trajectory with
   the attitude errors of paper eq. 2 (offsets and drifts per strip, drawn from
   ``ins_offset_sigma_deg`` and ``ins_drift_sigma_deg_s``) and the GPS offset and
-  drift in its positions: stored = true - correction (SPEC section 3), so
+  drift in its positions: stored = true - correction (docs/formats.md, section 3), so
   ``truth/calibration.json`` holds these corrections per strip (t_ref = mid-strip).
   The GPS record has the same offset and drift (ENU, m frame, t_ref = mid-strip).
 
@@ -118,7 +118,8 @@ def plan_strips(cfg, frame):
         man = None
         if cfg["roll_manoeuvre_deg"] and k == (n // 2 if n > 1 else 0):
             man = Manoeuvre("roll", float(cfg["roll_manoeuvre_deg"]), 20.0)
-        plans.append({"name": f"strip{k + 1:02d}", "heading_deg": (cfg["heading_deg"] + (180.0 if rev else 0.0)) % 360.0,
+        plans.append({"name": f"strip{k + 1:02d}",
+                      "heading_deg": (cfg["heading_deg"] + (180.0 if rev else 0.0)) % 360.0,
                       "start_en_m": start, "across_offset_m": off, "reversed": bool(rev),
                       "t0": cfg["t0"] + k * (duration + TURN_S), "manoeuvre": man})
     return plans
@@ -142,7 +143,7 @@ def _draw_boresight(rng):
 
 
 def _write_blank_images(paths, camera, n_lines):
-    """Strip images of the right size (detectors x n_lines, Byte, SPEC section 4) with
+    """Strip images of the right size (detectors x n_lines, Byte, docs/formats.md, section 4) with
     no pixel written (``render_images=False``): sparse DEFLATE GeoTIFFs whose every
     pixel reads 0, for runs that only need the geometry (measurements, navigation).
     Returns the render statistics entry ``{"images": "not rendered"}``."""
@@ -157,7 +158,7 @@ def _write_blank_images(paths, camera, n_lines):
 
 
 def _stored_trajectory(truth: Trajectory, frame, corr: StripCorrection, gps_offset, gps_drift):
-    """The external navigation solution: true - correction (SPEC section 3)."""
+    """The external navigation solution: true - correction (docs/formats.md, section 3)."""
     rph = truth.rph - corr.attitude_correction(truth.time)
     rph[:, 2] = np.angle(np.exp(1j * rph[:, 2]))
     pos = frame.geodetic_to_m(truth.lat, truth.lon, truth.h)
@@ -354,7 +355,8 @@ def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
     ctrl = choose_control((A, C), int(cfg["n_control"]), box)
     role = np.array(["check"] * len(X_m), dtype=object)
     role[ctrl] = "control"
-    sig = np.array([cfg["control_sigma_m"] if r == "control" else cfg["check_sigma_m"] for r in role], float).reshape(-1, 3)
+    sig = np.array([cfg["control_sigma_m"] if r == "control" else cfg["check_sigma_m"] for r in role],
+                   float).reshape(-1, 3)
     xyz_true = np.round(mcrs.m_to_crs(X_m), 6) if len(X_m) else np.zeros((0, 3))
     xyz_survey = np.round(xyz_true + rng_pts.standard_normal(xyz_true.shape) * sig, 6)
     # 1e-7 px rounding: the files stay identical across runs even if a threaded BLAS
@@ -421,7 +423,8 @@ def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
                        boresight=np.zeros(3))
         strip_paths.append((name, sd))
         strip_info.append({"name": name, "plan": s["plan"], "flight": s["flight"].metadata,
-                           "line_times": {"t0": s["line_times"].t0, "dt": s["line_times"].dt, "n_lines": cfg["n_lines"]},
+                           "line_times": {"t0": s["line_times"].t0, "dt": s["line_times"].dt,
+                                          "n_lines": cfg["n_lines"]},
                            "t_ref": s["t_ref"], "imu": imu.truth_dict(), "gps": gps.params,
                            "render": render_stats[name]})
         check_cancel()
@@ -456,7 +459,7 @@ def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
     sim = {"format": FORMAT, "preset": cfg["preset"], "seed": seed, "parameters": cfg,
            "images": "rendered" if cfg["render_images"] else "not rendered",
            "frame": {"origin_deg_m": [float(np.degrees(frame.lat0)), float(np.degrees(frame.lon0)), frame.h0],
-                     "definition": "ENU tangent plane at the origin (SPEC section 1)"},
+                     "definition": "ENU tangent plane at the origin (docs/formats.md, section 1)"},
            "terrain": terrain_info, "radiance": radiance.describe(), "radiometry": radiometry.to_dict(),
            "camera": {"name": camera.name, "butting": "detector tables: second half of each line shifted by "
                       f"{cfg['butting_offset_um']} um (along, across)"},

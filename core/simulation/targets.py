@@ -52,7 +52,8 @@ class TargetField:
             taken = self.grid[r0:r1 + 1, c0:c1 + 1]
             if np.any(taken >= 0):
                 j = int(taken[taken >= 0][0])
-                raise ValueError(f"plates {k} and {j} are too close ({np.hypot(*(self.centres[k] - self.centres[j])):.2f} m)"
+                gap = np.hypot(*(self.centres[k] - self.centres[j]))
+                raise ValueError(f"plates {k} and {j} are too close ({gap:.2f} m)"
                                  f" for plates of {self.size} m with a {self.margin} m margin")
             taken[...] = k
 
@@ -106,7 +107,7 @@ def plate_centroids(image, lines, samples, plate_px=3.0, half_window=None, ring=
     nearest pixel; the background is the median of the ``ring`` pixels wide frame
     around the window (the plate's uniform surround); the weights are
     ``max(I - background, 0)`` and the centroid is their weighted mean of the pixel
-    centre coordinates (0-based, SPEC section 4). Returns (lines, samples, ok); ``ok``
+    centre coordinates (0-based, docs/formats.md, section 4). Returns (lines, samples, ok); ``ok``
     is False where the window leaves the image or the plate's contrast is below
     ``min_contrast`` DN.
     """

@@ -89,16 +89,20 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterNumber(self.OFFSET_SIGMA_DEG,
                                                        self.tr("A priori sigma of the attitude offsets (deg)"),
                                                        QgsProcessingParameterNumber.Double, 0.05, minValue=-1))
-        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_BORESIGHT, self.tr("Estimate the boresight"), True))
-        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_LEVER_ARMS, self.tr("Estimate the lever arm"), False))
-        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_GPS_OFFSET, self.tr("Estimate GPS offsets per strip"),
+        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_BORESIGHT, self.tr("Estimate the boresight"),
+                                                        True))
+        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_LEVER_ARMS, self.tr("Estimate the lever arm"),
+                                                        False))
+        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_GPS_OFFSET,
+                                                        self.tr("Estimate GPS offsets per strip"),
                                                         False))
         p = QgsProcessingParameterEnum(self.SELF_CALIBRATION, self.tr("Camera self-calibration"),
                                        options=SELF_CALIBRATIONS, defaultValue="none")
         p.setUsesStaticStrings(True)
         self.addParameter(p)
         self.addParameter(QgsProcessingParameterNumber(self.LOOPS, self.tr("Mechanization/adjustment loops"),
-                                                       QgsProcessingParameterNumber.Integer, 1, minValue=1, maxValue=20))
+                                                       QgsProcessingParameterNumber.Integer, 1, minValue=1,
+                                                       maxValue=20))
         p = QgsProcessingParameterEnum(self.INS_METHOD, self.tr("Mechanization method of the loops"),
                                        options=INS_METHODS, defaultValue="ekf")
         p.setUsesStaticStrings(True)

@@ -65,7 +65,7 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
 
     def check_mission(self, parameters, name="MISSION"):
         """(ok, message, parameters) for a MISSION value: a mission.json, or a folder
-        holding one (SPEC section 5; the stock File parameter rejects folders, e.g. in
+        holding one (docs/formats.md, section 5; the stock File parameter rejects folders, e.g. in
         qgis_process). The folder is replaced by its mission.json in the copy returned."""
         mission = parameters.get(name)
         if isinstance(mission, str) and mission and not os.path.exists(mission):
@@ -79,7 +79,7 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
         return True, "", parameters
 
     def enum_value(self, parameters, name, options, context):
-        """The string of a static-string enum (SPEC section 6: METHOD=ekf on the command
+        """The string of a static-string enum (docs/formats.md, section 6: METHOD=ekf on the command
         line); an index, as older callers pass it, is accepted too; a parameter not
         given takes its definition's default string (parameterAsEnum would give index 0
         for a string default)."""
@@ -103,7 +103,7 @@ def help_html(text):
 
 
 def resolve_mission_path(path):
-    """A folder holding a mission.json stands for that file (SPEC section 5)."""
+    """A folder holding a mission.json stands for that file (docs/formats.md, section 5)."""
     path = os.fspath(path)
     if os.path.isdir(path) and os.path.isfile(os.path.join(path, "mission.json")):
         return os.path.join(path, "mission.json")

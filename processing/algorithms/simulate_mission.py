@@ -1,4 +1,4 @@
-"""threeline:simulatemission -- write a simulated mission folder (SPEC section 5 + truth/)."""
+"""threeline:simulatemission -- write a simulated mission folder (docs/formats.md, section 5 + truth/)."""
 
 import traceback
 

@@ -58,7 +58,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         "predicted geometry, least-squares matching, back-matching and "
         "forward-nadir-backward closure. Low-contrast areas are reported in a coverage "
         "map rather than filled with weak matches.\n\n"
-        "MISSION: mission.json or its folder. OUTPUT: measurements.csv (SPEC) with "
+        "MISSION: mission.json or its folder. OUTPUT: measurements.csv (docs/formats.md) with "
         "source=tie (ids T000001...) and, with SIGNALIZED, source=auto measurements of "
         "the white plates of the mission's ground points, for the operator to confirm.\n"
         "DENSITY: grid cell size in pixels (one tie point per cell). STRIPS / CHANNELS: "

@@ -156,7 +156,8 @@ def write_rendered_mission(folder, noise=0.0, boresight_error_deg=(0.2, -0.15, 0
             cover = ((np.abs(R - r0) <= half) & (np.abs(C - c0) <= half)).mean(axis=(2, 3))
             tex[np.ix_(rr, cc)] = tex[np.ix_(rr, cc)] * (1 - cover) + 245.0 * cover
     rng = np.random.default_rng(seed)
-    images = {c: render_strip(truth, c, surface, tex, 1.5, noise=noise, rng=rng, blur_px=0.0 if plates is not None else 1.0)
+    blur = 0.0 if plates is not None else 1.0
+    images = {c: render_strip(truth, c, surface, tex, 1.5, noise=noise, rng=rng, blur_px=blur)
               for c in ("forward", "nadir", "backward")}
     frame = LocalFrame(*ORIGIN)
     crs = MissionCrs("EPSG:32611", frame)

@@ -1,6 +1,6 @@
 """The paper's loop (core/adjustment/loop.py) on a small simulated strip mechanized by
 core/ins from the simulator's flight, IMU and GPS (core/simulation/flight, imu, gps):
-the fed-back INS terms are honoured by both integration methods (SPEC section 3: the
+the fed-back INS terms are honoured by both integration methods (docs/formats.md, section 3: the
 trajectory's Euler angles change by the terms of paper eq. 2), and the loop converges
 with METHOD=ekf, to check-point figures at least as good as with METHOD=reset."""
 import numpy as np
@@ -72,7 +72,10 @@ def _observations(fl, n=100, noise_px=0.2, seed=3):
     for c in ("forward", "nadir", "backward"):
         lines, samples, flags = pj.ground_to_image(model, c, P)
         ok = flags == 0
-        pid += list(ids[ok]); ch += [c] * int(ok.sum()); line += list(lines[ok]); samp += list(samples[ok])
+        pid += list(ids[ok])
+        ch += [c] * int(ok.sum())
+        line += list(lines[ok])
+        samp += list(samples[ok])
     m = len(pid)
     obs = ImageObservations(np.array(pid, dtype=object), np.full(m, "s1", dtype=object), np.array(ch, dtype=object),
                             np.array(line) + rng.normal(0, noise_px, m), np.array(samp) + rng.normal(0, noise_px, m),

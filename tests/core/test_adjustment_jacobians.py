@@ -13,7 +13,8 @@ def _fd_check(bundle, rel_tol=2e-5):
     rng = np.random.default_rng(3)
     for b in params.blocks.values():
         f = b.free
-        scale = np.array([1e-3 / 30.0 ** (int(u.split("^")[1]) if "^" in u else 0) if u.startswith("rad") else (1e-2 if u in ("mm", "m") else 1e-6) for u in b.unit])
+        scale = np.array([1e-3 / 30.0 ** (int(u.split("^")[1]) if "^" in u else 0) if u.startswith("rad")
+                          else (1e-2 if u in ("mm", "m") else 1e-6) for u in b.unit])
         b.value[f] += rng.normal(0, 1, f.sum()) * scale[f]
     ev = geom.evaluate(params, pts.X, pts.pidx, jac=True)
     J = ev.J.toarray()

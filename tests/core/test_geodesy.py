@@ -31,7 +31,8 @@ def test_geodetic_to_ecef_agrees_with_osr_to_1mm():
 
 
 def test_ecef_round_trip_micrometre():
-    lat, lon, h = np.radians([0.0, 45.0, 89.999, -60.0]), np.radians([0.0, 10, -170, 100]), np.array([0, 2000, 100, -300.0])
+    lat, lon = np.radians([0.0, 45.0, 89.999, -60.0]), np.radians([0.0, 10, -170, 100])
+    h = np.array([0, 2000, 100, -300.0])
     la, lo, hh = el.ecef_to_geodetic(el.geodetic_to_ecef(lat, lon, h))
     assert np.max(np.abs(hh - h)) < 1e-6
     assert np.max(np.abs(la - lat)) < 1e-12

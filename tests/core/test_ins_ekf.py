@@ -163,7 +163,7 @@ def test_outage_bridged_and_blunders_rejected(line):
 
 
 def test_rates_form_ecef_gps_and_scan_line_poses():
-    """SPEC's other file forms (imu rates, gps ECEF) integrate alike; the scan-line
+    """the documented other file forms (imu rates, gps ECEF) integrate alike; the scan-line
     exterior orientation comes from the sensor model."""
     from threeline.core.geometry.camera import Camera, Channel
     from threeline.core.io.strip_io import StripDefinition

@@ -1,4 +1,4 @@
-"""mechanize_mission (core/ins/mission_run.py) on the sample mission: files per SPEC
+"""mechanize_mission (core/ins/mission_run.py) on the sample mission: files per docs/formats.md
 section 5, readable by core/io, consistent with the sample's truth; calibration fed back."""
 import json
 

@@ -1,4 +1,4 @@
-"""Readers/writers of every SPEC section 5 file: round trips and precise errors."""
+"""Readers/writers of every docs/formats.md, section 5 file: round trips and precise errors."""
 import json
 import os
 

@@ -80,7 +80,7 @@ def test_default_origin_is_mean_gps(sample, tmp_path):
 
 
 def test_sample_mission_geometry_is_consistent(sample):
-    """Every ground-point measurement lies on the collinearity ray (SPEC section 3)."""
+    """Every ground-point measurement lies on the collinearity ray (docs/formats.md, section 3)."""
     m = load_mission(sample)
     s = m.strip("strip01")
     frame = m.frame()
@@ -110,6 +110,7 @@ def test_sample_images_show_targets(sample):
         img = gdal.Open(s.images[ch]).ReadAsArray()
         assert img.shape == (800, 100) and img.dtype == np.uint8
         k = (meas.channel == ch) & (meas.source == "manual")
+        assert k.sum() >= 3, f"{ch}: only {k.sum()} manual measurements to check"
         vals = img[np.rint(meas.line[k]).astype(int), np.rint(meas.sample[k]).astype(int)]
         assert np.all(vals > 200), vals
 

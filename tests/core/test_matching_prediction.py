@@ -123,7 +123,10 @@ def test_point_surface_interpolates_ground_points():
     from threeline.core.matching.prediction import PointSurface
     rng = np.random.default_rng(2)
     en = rng.uniform(-1000, 1000, (60, 2))
-    plane = lambda e, n: 300.0 + 0.05 * e - 0.02 * n
+
+    def plane(e, n):
+        return 300.0 + 0.05 * e - 0.02 * n
+
     surf = PointSurface(np.column_stack([en, plane(en[:, 0], en[:, 1])]), spacing=25.0, margin_m=500.0)
     e, n = rng.uniform(-500, 500, (2, 200))
     np.testing.assert_allclose(surf.height_m(e, n), plane(e, n), atol=1e-6)

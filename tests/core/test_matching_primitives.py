@@ -19,7 +19,10 @@ def texture():
 
 def test_bicubic_reproduces_quadratics_and_derivatives():
     r, c = np.mgrid[0:40, 0:50].astype(float)
-    f = lambda r, c: 3.0 + 0.5 * r - 0.25 * c + 0.02 * r * r + 0.01 * r * c - 0.03 * c * c
+
+    def f(r, c):
+        return 3.0 + 0.5 * r - 0.25 * c + 0.02 * r * r + 0.01 * r * c - 0.03 * c * c
+
     img = f(r, c)
     rng = np.random.default_rng(3)
     rr, cc = rng.uniform(2, 37, 200), rng.uniform(2, 47, 200)

@@ -206,10 +206,13 @@ def test_simulated_mission_tie_points_match_truth(simulated):
     assert s["wrong_fraction"] < 0.01, s
     assert s["rms_px"] < 0.2, s
     assert set(channel) == {"forward", "backward"}
-    # most interest points predicted into a channel are matched there
-    for pair, st in summary["stats"].items():
-        if "predicted" in st:
-            assert st["matched"] >= 0.6 * st["predicted"], (pair, st)
+    # most interest points predicted into a channel are matched there: the single-strip
+    # mission predicts nadir -> forward and nadir -> backward, each with real counts
+    predicted = {pair: st for pair, st in summary["stats"].items() if "predicted" in st}
+    assert {pair.split("/")[-1] for pair in predicted} == {"forward", "backward"}, summary["stats"]
+    for pair, st in predicted.items():
+        assert st["predicted"] > 100, (pair, st)
+        assert st["matched"] >= 0.6 * st["predicted"], (pair, st)
     assert summary["tie_points"] > 100
 
 
@@ -218,7 +221,9 @@ def test_simulated_mission_prediction_boresight_near_truth(simulated):
     true = np.asarray(simulation_json(folder)["calibration_truth"]["boresight_deg"], float)
     # the refinement also absorbs the strip's INS attitude offsets (sigma 0.01, 0.01,
     # 0.03 deg in the simulator): 0.05 deg per axis
-    for strip, b in summary["prediction_boresight_deg"].items():
+    refined = summary["prediction_boresight_deg"]
+    assert set(refined) == set(load_mission(str(folder / "mission.json")).strip_names), refined
+    for strip, b in refined.items():
         np.testing.assert_allclose(b, true, atol=0.05, err_msg=strip)
 
 

@@ -9,7 +9,7 @@ from threeline.core.geometry.rotations import rph_to_matrix, boresight_matrix
 from threeline.core.geometry.terrain import Dem, HorizontalPlane, TerrainSurface
 from threeline.core.geodesy.local_frame import LocalFrame
 from threeline.core.simulation.presets import DATA_DIR
-from geometry_fixtures import make_model, ORIGIN
+from geometry_fixtures import make_model
 
 DEM_PATH = os.path.join(DATA_DIR, "dem", "bigtujunga.tif")
 

@@ -62,7 +62,8 @@ def test_velocity_and_acceleration_are_derivatives_of_position(flight):
     assert np.max(np.abs(a_num - st.acc_e)) < 1e-8
     # plain central differences converge at second order (error ratio ~4 when h halves)
     def err(h):
-        d = (flight.state(t + h, relative=True, geodetic=False).vel_m - flight.state(t - h, relative=True, geodetic=False).vel_m) / (2 * h)
+        d = (flight.state(t + h, relative=True, geodetic=False).vel_m
+             - flight.state(t - h, relative=True, geodetic=False).vel_m) / (2 * h)
         return np.max(np.abs(d - st.acc_m))
     e1, e2 = err(0.2), err(0.1)
     assert 3.5 < e1 / e2 < 4.5
@@ -87,7 +88,10 @@ def test_euler_rate_matrix_against_composed_rotation():
     ang = rng.uniform(-0.5, 0.5, (20, 3))
     rate = rng.uniform(-0.2, 0.2, (20, 3))
     h = 1e-5
-    R = lambda a: rph_to_matrix(a[:, 0], a[:, 1], a[:, 2])
+
+    def R(a):
+        return rph_to_matrix(a[:, 0], a[:, 1], a[:, 2])
+
     dR = (R(ang + h * rate) - R(ang - h * rate)) / (2 * h)
     S = np.swapaxes(R(ang), -1, -2) @ dR
     w, _ = euler_rates_to_body_rate(ang, rate)

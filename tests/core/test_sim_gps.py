@@ -62,7 +62,7 @@ def test_offset_and_drift_in_m_frame(flight):
     expect = np.array(off) + np.outer(g.time - 302500.0, drift)
     assert np.allclose(g.pos_m - g.true_pos_m, expect, atol=1e-9)
     assert np.allclose(g.error_m, expect, atol=1e-12)
-    # SPEC section 3: X + d0 + d1 (t - t_ref) with d0 = -offset, d1 = -drift is the truth
+    # docs/formats.md, section 3: X + d0 + d1 (t - t_ref) with d0 = -offset, d1 = -drift is the truth
     corrected = g.pos_m - np.array(off) - np.outer(g.time - 302500.0, drift)
     assert np.max(np.abs(corrected - g.true_pos_m)) < 1e-9
 

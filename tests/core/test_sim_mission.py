@@ -1,4 +1,4 @@
-"""The simulated mission as a whole (``mini``): files in SPEC formats, truth consistent
+"""The simulated mission as a whole (``mini``): files in the formats of docs/formats.md, truth consistent
 with the rendered images, measurements, navigation records, determinism, cancel,
 quick-looks."""
 import hashlib
@@ -170,7 +170,7 @@ def test_navigation_records_and_stored_trajectory(mini_mission):
     assert np.all(np.std(d, axis=0) < [0.04, 0.04, 0.08]) and np.all(np.abs(d.mean(axis=0)) < 0.02)
     imu = m.imu("strip01")
     assert imu.kind == "increments" and np.median(np.diff(imu.time)) == pytest.approx(1 / 200.0)
-    # stored trajectory + the truth corrections (SPEC section 3) = the truth
+    # stored trajectory + the truth corrections (docs/formats.md, section 3) = the truth
     stored = m.trajectory("strip01")
     corr: StripCorrection = cal.strips["strip01"]
     rph = stored.rph + corr.attitude_correction(stored.time)

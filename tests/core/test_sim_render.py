@@ -131,7 +131,8 @@ def test_occlusion_first_hit_on_a_steep_ridge():
             err = np.linalg.norm(got - ref, axis=1)
             if not np.nanmax(err) < 1e-4:
                 k = int(np.nanargmax(err))
-                raise AssertionError(f"{ch}: {err[k]} m, got {got[k]} ref {ref[k]} origin {O[k]} dir {D.reshape(-1, 3)[idx][k]}")
+                raise AssertionError(f"{ch}: {err[k]} m, got {got[k]} ref {ref[k]} origin {O[k]} "
+                                     f"dir {D.reshape(-1, 3)[idx][k]}")
             hidden += int(np.count_nonzero(behind))
     assert hidden > 20       # the scene really has occlusions
 

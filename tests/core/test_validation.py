@@ -84,7 +84,8 @@ def test_many_injected_problems_are_all_reported(mission):
     find(r, "image not found")
     p = find(r, "image channel 'side' is not a channel")
     assert p["file"] == "strip01/strip.json"
-    assert p["line"] == next(i + 1 for i, ln in enumerate(Path(s / "strip.json").read_text().splitlines()) if '"side"' in ln)
+    lines = Path(s / "strip.json").read_text().splitlines()
+    assert p["line"] == next(i + 1 for i, ln in enumerate(lines) if '"side"' in ln)
     p = find(r, "gps records")
     assert p["file"] == "strip01/gps.csv" and "do not cover" in p["message"]
     p = find(r, "value 'abc' is not a number")

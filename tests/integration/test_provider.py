@@ -124,7 +124,8 @@ def test_init_gui_and_unload_leave_nothing(no_threeline_provider, iface):
     assert [m for m in window.findChildren(QMenu) if m.title() == "&ThreeLine"] == []
     assert window.findChildren(QToolBar, "ThreeLineToolbar") == []
     assert len(window.findChildren(QToolBar)) == toolbars_before
-    leftovers = [a for a in window.findChildren(QAction) if id(a) not in actions_before and a.objectName().startswith("ThreeLine")]
+    leftovers = [a for a in window.findChildren(QAction)
+                 if id(a) not in actions_before and a.objectName().startswith("ThreeLine")]
     assert leftovers == []
     assert plugin.actions == [] and plugin.toolbar is None
 
@@ -145,7 +146,8 @@ def test_load_through_qgis_utils(no_threeline_provider, iface, monkeypatch):
     monkeypatch.setattr(qgis.utils, "iface", iface)
     # errors would open a modal stack-trace dialog and hang the test: record them
     monkeypatch.setattr(qgis.utils, "open_stack_dialog",
-                        lambda t, v, tb, msg, pop_error=True: messages.append(("stack dialog", "{}: {!r}".format(msg, v))))
+                        lambda t, v, tb, msg, pop_error=True: messages.append(
+                            ("stack dialog", "{}: {!r}".format(msg, v))))
     # discover the plugin as QGIS does: plugin_paths -> metadata.txt -> available_plugins
     plugins_dir = os.path.dirname(importlib.util.find_spec("threeline").submodule_search_locations[0])
     monkeypatch.setattr(qgis.utils, "plugin_paths", [plugins_dir])
