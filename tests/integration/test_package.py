@@ -87,7 +87,7 @@ def test_metadata_checker_finds_problems():
     meta = _metadata((REPO / "metadata.txt").read_text(encoding="utf-8"))
     names = [f"threeline/{n}" for n in ("__init__.py", "metadata.txt", "LICENSE", meta["icon"])]
     assert metadata_problems(meta, names) == []
-    bad = dict(meta, version="0.2", about="short", email="", homepage="/home/me/site",
+    bad = dict(meta, version="0.2", about="short", email="", homepage="/var/www/site",
                changelog="\n0.1.0\n- old")
     found = metadata_problems(bad, names[:2] + ["threeline/core/__pycache__/x.pyc", "other/a.py"])
     for text in ("email: missing", "version '0.2'", "about is shorter", "homepage: not an https URL",
