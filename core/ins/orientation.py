@@ -2,7 +2,7 @@
 
 This is the one strip -> sensor-model constructor behind every product (rectification,
 point determination, DTM, ortho, the measurement dock) and the tie-point prediction.
-It follows the ``CALIBRATION`` rule of docs/formats.md (docs/formats.md, section 6):
+It follows the ``CALIBRATION`` rule of docs/formats.md, section 6:
 
 * no calibration: direct georeferencing with the strips' a priori boresight and lever
   arms (strip.json) and no INS/GPS corrections;
