@@ -45,69 +45,11 @@ import numpy as np
 
 from ..geodesy.ellipsoid import GM, OMEGA_E, ecef_to_geodetic, ned_to_ecef_matrix
 from ..geometry.rotations import quaternion_to_matrix, rotation_vector_to_quaternion, skew
+from .imu_models import ImuErrorModel  # noqa: F401  (re-exported: the filter's model)
 from .mechanization import (OMEGA_IE, NavSolution, NavState, coning_sculling, compensate,
                             propagate, qmul as quaternion_multiply)
 
 CHI2_3DOF = {0.99: 11.345, 0.999: 16.266, 0.9999: 21.108, 0.99999: 25.902}
-DEG_H = np.pi / 180.0 / 3600.0
-MICRO_G = 9.80665e-6
-
-
-@dataclass
-class ImuErrorModel:
-    """Stochastic model of the IMU for the filter (1-sigma, SI units).
-
-    ``arw`` rad/sqrt(s), ``vrw`` m/s/sqrt(s); biases: ``gyro_bias_sigma`` rad/s,
-    ``accel_bias_sigma`` m/s^2 (a priori, turn-on + instability), Gauss-Markov driving
-    via ``gyro_bias_instability`` / ``accel_bias_instability`` and correlation times
-    ``*_corr_time`` (s); scale factor sigmas (dimensionless, used with
-    ``FilterOptions.scale_factors``)."""
-
-    name: str = "navigation"
-    arw: float = 0.003 * np.pi / 180 / 60
-    vrw: float = 0.003 / 60
-    gyro_bias_sigma: float = 0.011 * DEG_H
-    gyro_bias_instability: float = 0.01 * DEG_H
-    gyro_corr_time: float = 3600.0
-    accel_bias_sigma: float = 25.5 * MICRO_G
-    accel_bias_instability: float = 5.0 * MICRO_G
-    accel_corr_time: float = 3600.0
-    gyro_scale_sigma: float = 5e-6
-    accel_scale_sigma: float = 5e-6
-
-    @classmethod
-    def from_grade(cls, grade) -> "ImuErrorModel":
-        """From an ImuGrade-like object (attributes of core.simulation.imu_errors.ImuGrade):
-        the stated sensor specification becomes the filter's model. Quantization with
-        a dropped remainder adds white noise of N q^2/12 per increment at 200 Hz (N A/D
-        samples per increment, each rounded); axis misalignments are folded into the
-        scale-factor sigma."""
-        dt = 1.0 / 200.0
-        arw = grade.gyro_arw_deg_sqrt_h * np.pi / 180 / 60
-        vrw = grade.accel_vrw_m_s_sqrt_h / 60.0
-        if not getattr(grade, "quantization_carry", True):
-            n_s = getattr(grade, "adc_oversampling", 1)
-            arw = np.sqrt(arw ** 2 + n_s * grade.gyro_quantum_rad ** 2 / 12.0 / dt)
-            vrw = np.sqrt(vrw ** 2 + n_s * grade.accel_quantum_m_s ** 2 / 12.0 / dt)
-        gb = np.hypot(grade.gyro_bias_deg_h, grade.gyro_bias_instability_deg_h) * DEG_H
-        ab = np.hypot(grade.accel_bias_ug, grade.accel_bias_instability_ug) * MICRO_G
-        sf = grade.scale_factor_ppm * 1e-6
-        mis = grade.misalignment_urad * 1e-6
-        asf = (grade.accel_scale_factor_ppm if grade.accel_scale_factor_ppm is not None
-               else grade.scale_factor_ppm) * 1e-6
-        act = grade.accel_bias_corr_time_s or grade.gyro_bias_corr_time_s
-        tiny = 1e-12
-        return cls(grade.name, max(arw, 1e-9), max(vrw, 1e-8), max(gb, tiny),
-                   max(grade.gyro_bias_instability_deg_h * DEG_H, tiny), grade.gyro_bias_corr_time_s,
-                   max(ab, 1e-9), max(grade.accel_bias_instability_ug * MICRO_G, 1e-10), act,
-                   max(np.hypot(sf, mis), 1e-9), max(np.hypot(asf, mis), 1e-9))
-
-    @classmethod
-    def preset(cls, name) -> "ImuErrorModel":
-        """The model of a named grade of the simulator's table (perfect, navigation,
-        sagem, sagem-faulty, tactical)."""
-        from ..simulation.imu_errors import get_grade
-        return cls.from_grade(get_grade(name))
 
 
 @dataclass

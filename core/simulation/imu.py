@@ -39,7 +39,8 @@ import numpy as np
 
 from ..geodesy.ellipsoid import OMEGA_E
 from ..geodesy.gravity import gravity_ecef
-from .imu_errors import ImuGrade, apply_imu_errors, get_grade
+from ..ins.imu_models import ImuGrade, get_grade
+from .imu_errors import apply_imu_errors
 
 OMEGA_IE_E = np.array([0.0, 0.0, OMEGA_E])
 
@@ -165,7 +166,7 @@ def synthesize_imu(flight, rate_hz=200.0, grade="perfect", seed=0, t_start=None,
                    kind="increments", nodes=7, chunk=2000, progress=None) -> SyntheticImu:
     """Synthesize the IMU of ``flight`` at ``rate_hz`` (epochs at integer multiples of
     1/rate within [t_start, t_end], default the whole flight) with the errors of
-    ``grade`` (name in :data:`.imu_errors.IMU_GRADES` or an :class:`ImuGrade`).
+    ``grade`` (name in :data:`..ins.imu_models.IMU_GRADES` or an :class:`ImuGrade`).
 
     ``kind="increments"``: exact integrals (module docstring), errors applied per
     interval; ``"rates"``: samples of omega_ib^b and f^b at the epochs (SPEC's second

@@ -149,7 +149,7 @@ def resolve_options(preset, **options) -> dict:
         raise ValueError("n_strips must be at least 1")
     if int(cfg["n_control"]) < 0 or int(cfg["n_control"]) > int(cfg["n_points"]):
         raise ValueError("n_control must be between 0 and n_points")
-    from .imu_errors import IMU_GRADES
+    from ..ins.imu_models import IMU_GRADES
     if cfg["imu_grade"] not in IMU_GRADES:
         raise ValueError(f"unknown IMU grade {cfg['imu_grade']!r}; choose one of {', '.join(IMU_GRADES)}")
     return cfg

@@ -7,9 +7,10 @@ import tempfile
 from qgis.core import QgsProcessingAlgorithm, QgsProcessingParameterEnum
 from qgis.PyQt.QtCore import QCoreApplication
 
-# the IMU stochastic models of the simulator and the mechanization (new ones appended:
-# an index given by an older caller keeps its meaning)
-IMU_GRADES = ["navigation", "sagem", "sagem-faulty", "tactical", "perfect", "sagem-noisy", "sagem-faulty-undithered"]
+from ...core.ins.imu_models import GRADE_OPTIONS
+
+# the IMU stochastic models of the simulator and the mechanization: core owns the list
+IMU_GRADES = list(GRADE_OPTIONS)
 
 
 def imu_grade_parameter(name, label):
