@@ -196,39 +196,11 @@ def _node_indices(time, gps_time, node_interval_s):
     return nodes, np.where(inside, near, -1)
 
 
-def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuErrorModel,
-            options: FilterOptions | None = None, gyro_bias0=None, accel_bias0=None,
-            init_sigma=None, progress=None, is_canceled=None) -> EkfResult:
-    """Forward error-state Kalman filter with closed-loop feedback, then RTS smoothing.
-
-    ``time``, ``dtheta``, ``dv``: raw IMU increments (row k over (time[k-1], time[k]]);
-    ``gps``: GpsRecord of the antenna (positions ``ecef``, sigmas); ``lever_arm_gps``
-    (3,) m in b; ``state0``: initial navigation state at time[0] (from
-    :mod:`.alignment`); ``gyro_bias0`` / ``accel_bias0``: initial sensor corrections
-    (rad/s, m/s^2). ``init_sigma``: overrides options.init_sigma keys.
-    ``progress(fraction)``, ``is_canceled()``: optional callbacks.
-    """
-    opts = options or FilterOptions()
-    lay = _Layout(opts)
-    n_s = lay.n
+def state_scale(lay: _Layout, isig, model: ImuErrorModel, opts: FilterOptions):
+    """Scale (n,) of the error state: its a priori sigmas (physical units). The filter
+    works on x / scale (condition numbers of 1e20 otherwise)."""
     S = lay.sl
-    time = np.asarray(time, float)
-    lever = np.asarray(lever_arm_gps, float).reshape(3)
-    phi_all, dvc_all = coning_sculling(dtheta, dv)
-    gps_time = np.asarray(gps.time, float)
-    gps_pos = np.asarray(gps.ecef, float)
-    gps_cov = _gps_covariances(gps, opts.gps_sigma)
-    nodes, gps_node = _node_indices(time, gps_time, opts.node_interval_s)
-    meas_at = {}
-    for j, k in enumerate(gps_node):
-        if k > 0:
-            meas_at.setdefault(int(k), []).append(j)
-
-    # a priori sigmas -> scaling of the state
-    isig = dict(opts.init_sigma)
-    if init_sigma:
-        isig.update(init_sigma)
-    scale = np.empty(n_s)
+    scale = np.empty(lay.n)
     scale[S["r"]] = isig["position"]
     scale[S["v"]] = isig["velocity"]
     scale[S["psi"]] = max(isig["roll"], isig["pitch"], isig["heading"])
@@ -239,7 +211,17 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
         scale[S["sa"]] = model.accel_scale_sigma
     if opts.gps_offset:
         scale[S["d"]] = opts.gps_offset_sigma
-    P0 = np.zeros((n_s, n_s))
+    return scale
+
+
+def initial_covariance(lay: _Layout, isig, model: ImuErrorModel, opts: FilterOptions, state0: NavState):
+    """A priori covariance (n,n) of the error state at ``state0`` (physical units):
+    position, velocity from ``isig``; attitude psi^e from the roll/pitch/heading sigmas
+    mapped through the Euler-angle Jacobian at the initial attitude; sensor errors from
+    the IMU model; the GPS offset fully correlated with the position (the initial
+    position came from the same GPS)."""
+    S = lay.sl
+    P0 = np.zeros((lay.n, lay.n))
     P0[S["r"], S["r"]] = np.eye(3) * isig["position"] ** 2
     P0[S["v"], S["v"]] = np.eye(3) * isig["velocity"] ** 2
     lat0, lon0, _ = ecef_to_geodetic(state0.r)
@@ -259,60 +241,121 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
         P0[S["d"], S["d"]] = np.eye(3) * sd2
         P0[S["r"], S["r"]] += np.eye(3) * sd2
         P0[S["r"], S["d"]] = P0[S["d"], S["r"]] = -np.eye(3) * sd2
-    sc_out = scale[:, None] * scale[None, :]
-    P = P0 / sc_out                                       # scaled covariance
+    return P0
 
-    # continuous white noise spectral densities (physical units)
-    qc = np.zeros(n_s)
+
+def process_noise_density(lay: _Layout, model: ImuErrorModel, opts: FilterOptions):
+    """Continuous white-noise spectral densities (n,) of the error state (physical
+    units): VRW, ARW, the Gauss-Markov drivers 2 sigma^2 / tau, the GPS offset walk."""
+    S = lay.sl
+    qc = np.zeros(lay.n)
     qc[S["v"]] = model.vrw ** 2
     qc[S["psi"]] = model.arw ** 2
     qc[S["bg"]] = 2.0 * model.gyro_bias_instability ** 2 / model.gyro_corr_time
     qc[S["ba"]] = 2.0 * model.accel_bias_instability ** 2 / model.accel_corr_time
     if opts.gps_offset:
         qc[S["d"]] = opts.gps_offset_rw ** 2
+    return qc
 
-    nav = NavState(state0.time, state0.r, state0.v, state0.q)
-    bg = np.zeros(3) if gyro_bias0 is None else np.asarray(gyro_bias0, float).copy()
-    ba = np.zeros(3) if accel_bias0 is None else np.asarray(accel_bias0, float).copy()
-    sg, sa, d_est = np.zeros(3), np.zeros(3), np.zeros(3)
 
-    n = time.size
-    K = nodes.size
-    out_r = np.empty((n, 3))
-    out_v = np.empty((n, 3))
-    out_q = np.empty((n, 4))
-    out_r[0], out_v[0], out_q[0] = nav.r, nav.v, nav.q
-    Phis = np.empty((K, n_s, n_s))
-    P_pred = np.empty((K, n_s, n_s))
-    P_post = np.empty((K, n_s, n_s))
-    xhat = np.zeros((K, n_s))
-    sens = np.zeros((K, n_s))          # sensor-state totals (bg, ba, ...) after each node
-    P_post[0] = P_pred[0] = P
-    Phis[0] = np.eye(n_s)
-    rejected, innov_t, innov, streak, reinit, innov_nis = [], [], [], [], [], []
-    I_n = np.eye(n_s)
+def error_dynamics(lay: _Layout, model: ImuErrorModel):
+    """The constant part of the error dynamics matrix F (n,n) (module docstring): dr' = dv,
+    Coriolis and Earth rate, Gauss-Markov decay; the attitude- and position-dependent
+    blocks are set per segment by :func:`segment_transition`."""
+    S = lay.sl
+    F = np.zeros((lay.n, lay.n))
+    F[S["r"], S["v"]] = np.eye(3)
+    Om = skew(OMEGA_IE)
+    F[S["v"], S["v"]] = -2.0 * Om
+    F[S["psi"], S["psi"]] = -Om
+    F[S["bg"], S["bg"]] = -np.eye(3) / model.gyro_corr_time
+    F[S["ba"], S["ba"]] = -np.eye(3) / model.accel_corr_time
+    return F
 
-    def sensor_totals():
-        v = np.zeros(n_s)
-        v[S["bg"]], v[S["ba"]] = bg, ba
-        if opts.scale_factors:
-            v[S["sg"]], v[S["sa"]] = sg, sa
-        if opts.gps_offset:
-            v[S["d"]] = d_est
+
+def segment_transition(F, lay: _Layout, opts: FilterOptions, qc, C, r_mid, fe, wb, fb, dtseg):
+    """Transition Phi (n,n) and process noise Qd (n,n) (physical units) over one segment
+    of length ``dtseg`` s: F completed at the segment midpoint (gravity gradient at
+    ``r_mid``, -[f^e x] with the mean specific force ``fe``, C = C_b^e; ``wb``, ``fb``
+    mean body rate and specific force for the scale factors), Phi = I + F dt + (F dt)^2/2,
+    Qd = (Phi Q Phi^T + Q) / 2 with Q = qc dt (trapezoid). ``F`` is updated in place."""
+    S = lay.sl
+    F[S["v"], S["r"]] = gravity_gradient(r_mid)
+    F[S["v"], S["psi"]] = -skew(fe)
+    F[S["v"], S["ba"]] = C
+    F[S["psi"], S["bg"]] = C
+    if opts.scale_factors:
+        F[S["psi"], S["sg"]] = C * wb[None, :]
+        F[S["v"], S["sa"]] = C * fb[None, :]
+    Fd = F * dtseg
+    Phi = np.eye(lay.n) + Fd + 0.5 * (Fd @ Fd)
+    Qd = np.diag(qc * dtseg)
+    Qd = 0.5 * (Phi @ Qd @ Phi.T + Qd)
+    return Phi, Qd
+
+
+class _Nominal:
+    """The corrected navigation state and sensor-error totals of the closed loop."""
+
+    def __init__(self, lay: _Layout, opts: FilterOptions, state0: NavState, gyro_bias0, accel_bias0):
+        self.lay, self.opts = lay, opts
+        self.nav = NavState(state0.time, state0.r, state0.v, state0.q)
+        self.bg = np.zeros(3) if gyro_bias0 is None else np.asarray(gyro_bias0, float).copy()
+        self.ba = np.zeros(3) if accel_bias0 is None else np.asarray(accel_bias0, float).copy()
+        self.sg, self.sa, self.d_est = np.zeros(3), np.zeros(3), np.zeros(3)
+
+    def totals(self):
+        """Sensor-state totals (n,) (bg, ba, ...; zero elsewhere)."""
+        S, v = self.lay.sl, np.zeros(self.lay.n)
+        v[S["bg"]], v[S["ba"]] = self.bg, self.ba
+        if self.opts.scale_factors:
+            v[S["sg"]], v[S["sa"]] = self.sg, self.sa
+        if self.opts.gps_offset:
+            v[S["d"]] = self.d_est
         return v
 
-    def apply_measurements(k_imu, P):
+    def feedback(self, dx):
+        """Closed loop: remove the estimated error dx (physical) from the nominal."""
+        S, nav = self.lay.sl, self.nav
+        q = quaternion_multiply(rotation_vector_to_quaternion(-dx[S["psi"]]), nav.q)
+        self.nav = NavState(nav.time, nav.r - dx[S["r"]], nav.v - dx[S["v"]], q)
+        self.bg = self.bg + dx[S["bg"]]
+        self.ba = self.ba + dx[S["ba"]]
+        if self.opts.scale_factors:
+            self.sg = self.sg + dx[S["sg"]]
+            self.sa = self.sa + dx[S["sa"]]
+        if self.opts.gps_offset:
+            self.d_est = self.d_est - dx[S["d"]]
+
+
+class _GpsUpdater:
+    """Sequential GPS position updates at the nodes, with the chi-square innovation
+    test, the rejection report and the re-opening after consecutive rejections."""
+
+    def __init__(self, lay: _Layout, opts: FilterOptions, gps, lever, time, meas_at, scale):
+        self.lay, self.opts, self.lever, self.time, self.meas_at = lay, opts, lever, time, meas_at
+        self.gps_time = np.asarray(gps.time, float)
+        self.gps_pos = np.asarray(gps.ecef, float)
+        self.gps_cov = _gps_covariances(gps, opts.gps_sigma)
+        self.scale = scale
+        self.sc_out = scale[:, None] * scale[None, :]
+        self.rejected, self.innov_t, self.innov, self.streak, self.reinit, self.innov_nis = [], [], [], [], [], []
+
+    def update(self, k_imu, nominal: _Nominal, P):
         """Sequential GPS updates at node k_imu; returns (dx physical, P)."""
-        dx_tot = np.zeros(n_s)
-        for j in meas_at.get(int(k_imu), ()):
+        opts, S, lay, scale = self.opts, self.lay.sl, self.lay, self.scale
+        nav, time, streak = nominal.nav, self.time, self.streak
+        gps_time, gps_pos, gps_cov = self.gps_time, self.gps_pos, self.gps_cov
+        dx_tot = np.zeros(lay.n)
+        for j in self.meas_at.get(int(k_imu), ()):
             C = quaternion_to_matrix(nav.q)
-            la = C @ lever
+            la = C @ self.lever
             pred = nav.r + nav.v * (gps_time[j] - time[k_imu]) + la
             if opts.gps_offset:
-                pred = pred + d_est
+                pred = pred + nominal.d_est
             # the state already carries dx_tot from an earlier update at this node
             y = pred - gps_pos[j]
-            H = np.zeros((3, n_s))
+            H = np.zeros((3, lay.n))
             H[:, S["r"]] = np.eye(3)
             H[:, S["psi"]] = -skew(la)
             if opts.gps_offset:
@@ -332,144 +375,167 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
                 # divergence: re-open position and velocity to the innovation
                 span = max(gps_time[j] - streak[0]["time"], 0.5)
                 P = P.copy()
-                P[S["r"], S["r"]] += np.diag(y ** 2 + 0.01) / sc_out[S["r"], S["r"]]
-                P[S["v"], S["v"]] += np.diag((y / span) ** 2 + 0.01) / sc_out[S["v"], S["v"]]
-                reinit.append(float(gps_time[j]))
+                P[S["r"], S["r"]] += np.diag(y ** 2 + 0.01) / self.sc_out[S["r"], S["r"]]
+                P[S["v"], S["v"]] += np.diag((y / span) ** 2 + 0.01) / self.sc_out[S["v"], S["v"]]
+                self.reinit.append(float(gps_time[j]))
                 streak.clear()
                 Sm = Hs @ P @ Hs.T + gps_cov[j]
                 Si = _inv3(Sm)
                 nis = float(y @ Si @ y)
             else:
-                rejected.extend(streak)
+                self.rejected.extend(streak)
                 streak.clear()
             Kg = P @ Hs.T @ Si                                       # scaled gain
             dxs = Kg @ y
-            IKH = I_n - Kg @ Hs
+            IKH = np.eye(lay.n) - Kg @ Hs
             P = IKH @ P @ IKH.T + Kg @ gps_cov[j] @ Kg.T              # Joseph form
             dx_tot = dx_tot + dxs * scale
-            innov_t.append(float(gps_time[j]))
-            innov.append(-y)
-            innov_nis.append(nis)
+            self.innov_t.append(float(gps_time[j]))
+            self.innov.append(-y)
+            self.innov_nis.append(nis)
         return dx_tot, P
 
-    def feedback(dx):
-        nonlocal bg, ba, sg, sa, d_est, nav
-        q = quaternion_multiply(rotation_vector_to_quaternion(-dx[S["psi"]]), nav.q)
-        nav = NavState(nav.time, nav.r - dx[S["r"]], nav.v - dx[S["v"]], q)
-        bg = bg + dx[S["bg"]]
-        ba = ba + dx[S["ba"]]
-        if opts.scale_factors:
-            sg = sg + dx[S["sg"]]
-            sa = sa + dx[S["sa"]]
-        if opts.gps_offset:
-            d_est = d_est - dx[S["d"]]
+
+@dataclass
+class _ForwardPass:
+    """Forward filter record: nominal (post-feedback) r, v, q at the IMU epochs; at the
+    nodes the scaled transitions ``Phis``, predicted and updated covariances, the fed-back
+    corrections ``xhat`` (physical) and the sensor-state totals ``sens``."""
+
+    r: np.ndarray
+    v: np.ndarray
+    q: np.ndarray
+    Phis: np.ndarray
+    P_pred: np.ndarray
+    P_post: np.ndarray
+    xhat: np.ndarray
+    sens: np.ndarray
+
+
+def forward_filter(time, dtheta, dv, nodes, lay, opts, model, nominal: _Nominal, updater: _GpsUpdater,
+                   P, scale, qc, progress=None, is_canceled=None) -> _ForwardPass:
+    """The forward pass: free-inertial propagation between nodes (vectorized), covariance
+    prediction with the segment's transition, GPS updates and closed-loop feedback at
+    every node. ``P``: scaled a priori covariance at time[0]."""
+    S, n_s = lay.sl, lay.n
+    phi_all, dvc_all = coning_sculling(dtheta, dv)
+    n, K = time.size, nodes.size
+    sc_out = scale[:, None] * scale[None, :]
+    out_r = np.empty((n, 3))
+    out_v = np.empty((n, 3))
+    out_q = np.empty((n, 4))
+    out_r[0], out_v[0], out_q[0] = nominal.nav.r, nominal.nav.v, nominal.nav.q
+    Phis = np.empty((K, n_s, n_s))
+    P_pred = np.empty((K, n_s, n_s))
+    P_post = np.empty((K, n_s, n_s))
+    xhat = np.zeros((K, n_s))
+    sens = np.zeros((K, n_s))          # sensor-state totals (bg, ba, ...) after each node
+    P_post[0] = P_pred[0] = P
+    Phis[0] = np.eye(n_s)
 
     # measurements at the first epoch
-    dx, P = apply_measurements(0, P)
+    dx, P = updater.update(0, nominal, P)
     xhat[0] = dx
-    feedback(dx)
+    nominal.feedback(dx)
     P_post[0] = P
-    sens[0] = sensor_totals()
+    sens[0] = nominal.totals()
 
-    F = np.zeros((n_s, n_s))
-    F[S["r"], S["v"]] = np.eye(3)
-    Om = skew(OMEGA_IE)
-    F[S["v"], S["v"]] = -2.0 * Om
-    F[S["psi"], S["psi"]] = -Om
-    F[S["bg"], S["bg"]] = -np.eye(3) / model.gyro_corr_time
-    F[S["ba"], S["ba"]] = -np.eye(3) / model.accel_corr_time
+    F = error_dynamics(lay, model)
     ratio = scale[None, :] / scale[:, None]
     for kk in range(1, K):
         a, b = nodes[kk - 1], nodes[kk]
         if is_canceled is not None and kk % 200 == 0 and is_canceled():
             raise InterruptedError("canceled")
         rows = slice(a + 1, b + 1)
-        ph, dvc = compensate(time[a:b + 1], phi_all[a:b + 1], dvc_all[a:b + 1], bg, ba,
-                             sg if opts.scale_factors else None,
-                             sa if opts.scale_factors else None,
+        ph, dvc = compensate(time[a:b + 1], phi_all[a:b + 1], dvc_all[a:b + 1], nominal.bg, nominal.ba,
+                             nominal.sg if opts.scale_factors else None,
+                             nominal.sa if opts.scale_factors else None,
                              dtheta[a:b + 1], dv[a:b + 1])
-        q, v, r, dvf, _ = propagate(nav, time[a:b + 1], ph[1:], dvc[1:], iterations=1,
+        q, v, r, dvf, _ = propagate(nominal.nav, time[a:b + 1], ph[1:], dvc[1:], iterations=1,
                                     gravity_stride=max(b - a, 1))
         out_r[rows], out_v[rows], out_q[rows] = r[1:], v[1:], q[1:]
         dtseg = time[b] - time[a]
         m = (b - a) // 2
-        C = quaternion_to_matrix(q[m])
-        fe = dvf.sum(axis=0) / dtseg
-        F[S["v"], S["r"]] = gravity_gradient(r[m])
-        F[S["v"], S["psi"]] = -skew(fe)
-        F[S["v"], S["ba"]] = C
-        F[S["psi"], S["bg"]] = C
+        wb = fb = None
         if opts.scale_factors:
             wb = ph[1:].sum(axis=0) / dtseg
             fb = dvc[1:].sum(axis=0) / dtseg
-            F[S["psi"], S["sg"]] = C * wb[None, :]
-            F[S["v"], S["sa"]] = C * fb[None, :]
-        Fd = F * dtseg
-        Phi = I_n + Fd + 0.5 * (Fd @ Fd)
-        Qd = np.diag(qc * dtseg)
-        Qd = 0.5 * (Phi @ Qd @ Phi.T + Qd)
+        Phi, Qd = segment_transition(F, lay, opts, qc, quaternion_to_matrix(q[m]), r[m],
+                                     dvf.sum(axis=0) / dtseg, wb, fb, dtseg)
         Phis_s = Phi * ratio                        # scaled: Phi_ij s_j / s_i
         Pp = Phis_s @ P @ Phis_s.T + Qd / sc_out
         Pp = 0.5 * (Pp + Pp.T)
-        nav = NavState(time[b], r[-1], v[-1], q[-1])
+        nominal.nav = NavState(time[b], r[-1], v[-1], q[-1])
         Phis[kk] = Phis_s
         P_pred[kk] = Pp
-        dx, P = apply_measurements(b, Pp)
+        dx, P = updater.update(b, nominal, Pp)
         P = 0.5 * (P + P.T)
         xhat[kk] = dx
         P_post[kk] = P
-        feedback(dx)
-        sens[kk] = sensor_totals()
+        nominal.feedback(dx)
+        sens[kk] = nominal.totals()
         if progress is not None and kk % 200 == 0:
             progress(0.8 * kk / K)
+    return _ForwardPass(out_r, out_v, out_q, Phis, P_pred, P_post, xhat, sens)
 
-    rejected.extend(streak)
-    forward = NavSolution(time, out_r.copy(), out_v.copy(), out_q.copy())
-    # RTS smoother (scaled), xs relative to the post-update nominal at each node
+
+def rts_smooth(fw: _ForwardPass, scale, smoother=True):
+    """Rauch-Tung-Striebel smoother of the closed-loop error state (module docstring):
+    smoothed corrections xs (K,n) relative to the post-update nominal at each node and
+    their covariances Ps (K,n,n), both physical. ``smoother=False``: xs = 0, Ps = P_k|k."""
+    K, n_s = fw.xhat.shape
     xs = np.zeros((K, n_s))
     Ps = np.empty((K, n_s, n_s))
-    Ps[-1] = P_post[-1]
-    if opts.smoother and K > 1:
+    Ps[-1] = fw.P_post[-1]
+    if smoother and K > 1:
         # all gains at once (one batched LAPACK call; small solves in a loop are slow
         # with threaded BLAS): A_k = P_k|k Phi_k+1^T P_k+1|k^-1
-        A_all = np.swapaxes(np.linalg.solve(P_pred[1:], Phis[1:] @ P_post[:-1]), -1, -2)
+        A_all = np.swapaxes(np.linalg.solve(fw.P_pred[1:], fw.Phis[1:] @ fw.P_post[:-1]), -1, -2)
         for kk in range(K - 2, -1, -1):
             A = A_all[kk]
-            xs[kk] = A @ (xhat[kk + 1] / scale + xs[kk + 1])
-            Ps[kk] = P_post[kk] + A @ (Ps[kk + 1] - P_pred[kk + 1]) @ A.T
+            xs[kk] = A @ (fw.xhat[kk + 1] / scale + xs[kk + 1])
+            Ps[kk] = fw.P_post[kk] + A @ (Ps[kk + 1] - fw.P_pred[kk + 1]) @ A.T
     else:
-        Ps[:] = P_post
-    xs_phys = xs * scale[None, :]
-    P_phys = Ps * sc_out[None]
+        Ps[:] = fw.P_post
+    sc_out = scale[:, None] * scale[None, :]
+    return xs * scale[None, :], Ps * sc_out[None]
 
-    # corrections at the IMU epochs: per segment, linear from xs_k to xhat_{k+1} + xs_{k+1}
+
+def _interp_blocks(time, node_t, P_phys, first):
+    """Covariance blocks (N,3,3) of the states first..first+2, linear in time between
+    the nodes."""
+    out = np.empty((time.size, 3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[:, i, j] = np.interp(time, node_t, P_phys[:, first + i, first + j])
+    return out
+
+
+def solution_at_epochs(time, nodes, fw: _ForwardPass, xs_phys, P_phys, smoother=True) -> NavSolution:
+    """Smoothed solution at every IMU epoch: per segment the correction runs linearly from
+    xs_k to xhat_{k+1} + xs_{k+1}; the sigmas of position (n, e, u), velocity (n, e, d)
+    and roll/pitch/heading from the node covariances interpolated linearly in time."""
+    n, K = time.size, nodes.size
     node_t = time[nodes]
     start = xs_phys[:-1]
-    end = xhat[1:] + xs_phys[1:]
+    end = fw.xhat[1:] + xs_phys[1:]
     seg = np.clip(np.searchsorted(nodes, np.arange(n), side="left") - 1, 0, K - 2)
     u = ((time - node_t[seg]) / (node_t[seg + 1] - node_t[seg]))[:, None]
     corr = start[seg] * (1.0 - u) + end[seg] * u
     corr[0] = xs_phys[0]
-    if not opts.smoother:
+    if not smoother:
         corr[:] = 0.0
         corr[nodes[1:]] = 0.0
-    r_s = out_r - corr[:, S["r"]]
-    v_s = out_v - corr[:, S["v"]]
-    q_s = quaternion_multiply(rotation_vector_to_quaternion(-corr[:, S["psi"]]), out_q)
+    r_s = fw.r - corr[:, 0:3]
+    v_s = fw.v - corr[:, 3:6]
+    q_s = quaternion_multiply(rotation_vector_to_quaternion(-corr[:, 6:9]), fw.q)
     # covariances at the IMU epochs (linear between nodes)
-    Ppsi = np.empty((n, 3, 3))
-    for i in range(3):
-        for j in range(3):
-            Ppsi[:, i, j] = np.interp(time, node_t, P_phys[:, 6 + i, 6 + j])
+    Ppsi = _interp_blocks(time, node_t, P_phys, 6)
     lat, lon, _ = ecef_to_geodetic(r_s)
     R_n_e = ned_to_ecef_matrix(lat, lon)
     R_e_n = np.swapaxes(R_n_e, -1, -2)
-    Pr = np.empty((n, 3, 3))
-    Pv = np.empty((n, 3, 3))
-    for i in range(3):
-        for j in range(3):
-            Pr[:, i, j] = np.interp(time, node_t, P_phys[:, i, j])
-            Pv[:, i, j] = np.interp(time, node_t, P_phys[:, 3 + i, 3 + j])
+    Pr = _interp_blocks(time, node_t, P_phys, 0)
+    Pv = _interp_blocks(time, node_t, P_phys, 3)
     Pr_n = R_e_n @ Pr @ R_n_e
     Pv_n = R_e_n @ Pv @ R_n_e
     Prph = attitude_covariance_rph(Ppsi, quaternion_to_matrix(q_s), lat, lon)
@@ -477,9 +543,13 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
     sigmas = {"sigma_n": sig(Pr_n, 0), "sigma_e": sig(Pr_n, 1), "sigma_u": sig(Pr_n, 2),
               "sigma_v_n": sig(Pv_n, 0), "sigma_v_e": sig(Pv_n, 1), "sigma_v_d": sig(Pv_n, 2),
               "sigma_roll": sig(Prph, 0), "sigma_pitch": sig(Prph, 1), "sigma_heading": sig(Prph, 2)}
-    sol = NavSolution(time, r_s, v_s, q_s, sigmas)
+    return NavSolution(time, r_s, v_s, q_s, sigmas)
 
-    # sensor errors at the nodes: totals after the node's update, smoothed correction
+
+def sensor_error_history(node_t, lay: _Layout, fw: _ForwardPass, xs_phys, P_phys) -> SensorErrors:
+    """Sensor errors at the nodes: totals after the node's update plus the smoothed
+    correction, with their sigmas."""
+    S = lay.sl
     vals, sigs = {}, {}
     names = {"bg": "gyro_bias", "ba": "accel_bias", "sg": "gyro_scale", "sa": "accel_scale",
              "d": "gps_offset"}
@@ -488,10 +558,57 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
             continue
         sl = S[key]
         sgn = -1.0 if key == "d" else 1.0
-        vals[label] = sens[:, sl] + sgn * xs_phys[:, sl]
+        vals[label] = fw.sens[:, sl] + sgn * xs_phys[:, sl]
         sigs[label] = np.sqrt(np.maximum(np.einsum("kii->ki", P_phys[:, sl, sl]), 0.0))
+    return SensorErrors(node_t, vals, sigs)
+
+
+def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuErrorModel,
+            options: FilterOptions | None = None, gyro_bias0=None, accel_bias0=None,
+            init_sigma=None, progress=None, is_canceled=None) -> EkfResult:
+    """Forward error-state Kalman filter with closed-loop feedback, then RTS smoothing.
+
+    ``time``, ``dtheta``, ``dv``: raw IMU increments (row k over (time[k-1], time[k]]);
+    ``gps``: GpsRecord of the antenna (positions ``ecef``, sigmas); ``lever_arm_gps``
+    (3,) m in b; ``state0``: initial navigation state at time[0] (from
+    :mod:`.alignment`); ``gyro_bias0`` / ``accel_bias0``: initial sensor corrections
+    (rad/s, m/s^2). ``init_sigma``: overrides options.init_sigma keys.
+    ``progress(fraction)``, ``is_canceled()``: optional callbacks.
+
+    Steps: schedule (nodes, GPS epochs per node), a priori covariance
+    (:func:`initial_covariance`), forward filter (:func:`forward_filter`: propagation,
+    :func:`segment_transition`, GPS updates, feedback), smoother (:func:`rts_smooth`),
+    solution and sigmas at the IMU epochs (:func:`solution_at_epochs`) and the sensor
+    errors (:func:`sensor_error_history`).
+    """
+    opts = options or FilterOptions()
+    lay = _Layout(opts)
+    time = np.asarray(time, float)
+    lever = np.asarray(lever_arm_gps, float).reshape(3)
+    nodes, gps_node = _node_indices(time, np.asarray(gps.time, float), opts.node_interval_s)
+    meas_at = {}
+    for j, k in enumerate(gps_node):
+        if k > 0:
+            meas_at.setdefault(int(k), []).append(j)
+
+    isig = dict(opts.init_sigma)
+    if init_sigma:
+        isig.update(init_sigma)
+    scale = state_scale(lay, isig, model, opts)
+    P = initial_covariance(lay, isig, model, opts, state0) / (scale[:, None] * scale[None, :])
+    qc = process_noise_density(lay, model, opts)
+    nominal = _Nominal(lay, opts, state0, gyro_bias0, accel_bias0)
+    updater = _GpsUpdater(lay, opts, gps, lever, time, meas_at, scale)
+    fw = forward_filter(time, dtheta, dv, nodes, lay, opts, model, nominal, updater, P, scale, qc,
+                        progress, is_canceled)
+    updater.rejected.extend(updater.streak)
+    forward = NavSolution(time, fw.r.copy(), fw.v.copy(), fw.q.copy())
+    xs_phys, P_phys = rts_smooth(fw, scale, opts.smoother)
+    sol = solution_at_epochs(time, nodes, fw, xs_phys, P_phys, opts.smoother)
+    node_t = time[nodes]
+    sens = sensor_error_history(node_t, lay, fw, xs_phys, P_phys)
     if progress is not None:
         progress(1.0)
-    return EkfResult(sol, SensorErrors(node_t, vals, sigs), rejected,
-                     np.asarray(innov_t), np.asarray(innov).reshape(-1, 3), node_t, P_phys,
-                     forward, tuple(lay.names), reinit, np.asarray(innov_nis))
+    return EkfResult(sol, sens, updater.rejected, np.asarray(updater.innov_t),
+                     np.asarray(updater.innov).reshape(-1, 3), node_t, P_phys, forward,
+                     tuple(lay.names), updater.reinit, np.asarray(updater.innov_nis))
