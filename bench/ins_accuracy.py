@@ -6,8 +6,11 @@ methods (ekf = filter + RTS smoother, reset = the paper's scheme): RMS errors of
 centre position and of roll/pitch/heading over the imaged 10 km line against the
 simulator's truth, the median a posteriori sigmas, and the share of the attitude error a
 per-strip offset + drift (paper eq. 2) absorbs: a line fitted per angle over the strip,
-residual RMS beside the total RMS. Also: a 30 s GPS outage (ekf, navigation) and the
-heading with yaw manoeuvres before and after the line (observability).
+residual RMS beside the total RMS. Also: a 30 s GPS outage (ekf, navigation), the
+heading with yaw manoeuvres before and after the line (observability), the straight-line
+heading against the turbulence's horizontal accelerations (issue 15: what a straight
+line gives without turns), and a 60 s trailing outage (GPS ends 60 s before the IMU
+record: the free-inertial bridge, its error against its reported 3 sigma).
 
 Scenario: 48.9 N, line heading 60 deg, 1500 m, 70 m/s, default turbulence (3 deg crab),
 200 Hz IMU, GPS 2 Hz with 1 cm / 1 cm / 2 cm (N, E, U) white noise, lever arm
@@ -35,17 +38,20 @@ LEVER = np.array([0.1, 0.0, -1.2])
 TURN = {"lead_turn_deg": 180.0, "turn_bank_deg": 25.0, "run_in_s": 20.0}
 
 
-def scenario(grade, seed=3, manoeuvres=(), outage=None, lead=20.0, turn=False, length=10000.0, lead_out=True):
+def scenario(grade, seed=3, manoeuvres=(), outage=None, lead=20.0, turn=False, length=10000.0, lead_out=True,
+             turbulence=None, trailing_outage=None):
     from threeline.core.geodesy.local_frame import LocalFrame
     from threeline.core.simulation.flight import straight_line_flight
     from threeline.core.simulation.gps import synthesize_gps
     from threeline.core.simulation.imu import synthesize_imu
     frame = LocalFrame(np.radians(48.9), np.radians(8.9), 300.0)
     fl = straight_line_flight(frame, (0.0, 0.0), 60.0, length, 1500.0, 70.0, seed=seed,
-                              lead_s=lead, manoeuvres=manoeuvres,
+                              lead_s=lead, manoeuvres=manoeuvres, turbulence=turbulence,
                               **(dict(TURN, lead_out_turn_deg=None if lead_out else 0.0) if turn else {}))
     imu = synthesize_imu(fl, 200.0, grade, seed=1)
     outages = [] if outage is None else [(fl.t_line_start + outage[0], fl.t_line_start + outage[0] + outage[1])]
+    if trailing_outage is not None:
+        outages.append((imu.time[-1] - trailing_outage, imu.time[-1] + 1.0))
     sg = synthesize_gps(fl, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2, outages=outages)
     return fl, imu, sg
 
@@ -84,6 +90,20 @@ def evaluate(res, fl, window=None):
     s = tr.sigmas.get("sigma_n")
     out["sigma_n_m"] = None if s is None else float(np.median(s[sel]))
     return out
+
+
+def trailing_outage_figures(res, fl, gps_end):
+    """Free-inertial bridge after the last fix: position error (N, E, U) at the end, its
+    maximum over the span in units of the reported sigma, the sigma at the end."""
+    from threeline.core.geodesy.ellipsoid import ned_to_ecef_matrix
+    tr = res.trajectory
+    k = tr.time > gps_end
+    st = fl.state(tr.time[k])
+    e = np.einsum("nji,nj->ni", ned_to_ecef_matrix(st.lat, st.lon), (res.solution.r[k] - st.pos_e))
+    s = np.column_stack([tr.sigmas[c][k] for c in ("sigma_n", "sigma_e", "sigma_u")])
+    return {"span_s": float(tr.time[-1] - gps_end), "error_end_neu_m": e[-1].tolist(),
+            "sigma_end_neu_m": s[-1].tolist(), "max_error_over_sigma_neu": np.max(np.abs(e) / s, axis=0).tolist(),
+            "flagged_free": bool(not res.gps_aided[k][1:].any())}
 
 
 def main(argv=None):
@@ -133,9 +153,23 @@ def main(argv=None):
     res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "ekf", "navigation")
     rows["navigation/ekf, yaw manoeuvres"] = evaluate(res, fl)
     print("manoeuvre", json.dumps(rows["navigation/ekf, yaw manoeuvres"]), flush=True)
+    # straight line, no turns: heading against the turbulence's horizontal accelerations
+    from threeline.core.simulation.flight import Turbulence
+    for gust, wander in ((0.2, 3.0), (0.5, 3.0), (1.0, 3.0), (0.2, 10.0)):
+        turb = Turbulence(gust_m_s2=gust, wander_m=wander, along_m=wander / 3.0)
+        fl, imu, sg = scenario("navigation", turbulence=turb, length=10500.0)
+        key = f"navigation/ekf, straight 150 s, gusts {gust} m/s^2, wander {wander} m"
+        rows[key] = evaluate(integrate_strip(imu.to_record(), sg.to_record(), LEVER, "ekf", "navigation"), fl)
+        print(key, json.dumps(rows[key]), flush=True)
+    # 60 s trailing outage: the output goes on free inertial to the end of the IMU record
+    fl, imu, sg = scenario("navigation", trailing_outage=60.0)
+    gr = sg.to_record()
+    res = integrate_strip(imu.to_record(), gr, LEVER, "ekf", "navigation")
+    trailing = trailing_outage_figures(res, fl, float(gr.time[-1]))
+    print("trailing outage 60 s", json.dumps(trailing), flush=True)
     if a.json:
         with open(a.json, "w") as f:
-            json.dump(rows, f, indent=2)
+            json.dump({"rows": rows, "trailing_outage": trailing}, f, indent=2)
     print(markdown(rows))
     print()
     print(comparison(rows))

@@ -40,6 +40,7 @@ from ..geometry.rotations import matrix_to_quaternion, matrix_to_rph, quaternion
 from .mechanization import NavState, attitude, coning_sculling
 
 ALIGNMENTS = ("paper", "level", "motion")
+STATIONARY_M_S = 1.0     # GPS speed below which the track gives no heading (gyrocompassing instead)
 
 
 @dataclass
@@ -244,7 +245,11 @@ def level(time, dtheta, dv, gps, heading, window_s=10.0, half_window=1.0):
     w_ie, w_en = _earth_rates_n(lat, h, 0.5 * (vn0 + vn1))
     T = t[-1] - t[0]
     g_n = np.array([0.0, 0.0, float(normal_gravity(lat, h))])
-    w = (vn1 - vn0) + (np.cross(2 * w_ie + w_en, 0.5 * (vn0 + vn1)) - g_n) * T  # sum f^n dt
+    f_n = np.cross(2 * w_ie + w_en, 0.5 * (vn0 + vn1)) - g_n
+    w = (vn1 - vn0) + f_n * T                                                    # sum f^n dt
+    # ... referred to n(t0): n turns by (w_ie + w_en) against the inertial frame in which
+    # the gyros refer u to b(t0) (0.5 w_ie T = 0.02 deg of tilt over 10 s otherwise)
+    w = w + np.cross(w_ie + w_en, f_n) * T * T / 2.0
     wp = rph_to_matrix(0.0, 0.0, heading).T @ w
     # solve Ry(p) Rx(r) u = wp (Gauss-Newton from the gravity-only solution)
     r = np.arctan2(-u[1], -u[2])
@@ -263,23 +268,53 @@ def level(time, dtheta, dv, gps, heading, window_s=10.0, half_window=1.0):
     return float(r), float(p), float(np.linalg.norm(res))
 
 
+def gyrocompass(time, dtheta, roll, pitch, window_s=10.0):
+    """Heading (rad) of a stationary IMU from the Earth rate its gyros sense: the mean
+    body rate over the window, levelled with roll and pitch, has the horizontal
+    components (Omega_e cos(lat) cos(psi), -Omega_e cos(lat) sin(psi)) (gyrocompassing,
+    Titterton & Weston 2004, ch. 10). Accuracy sigma(gyro bias + noise
+    over the window) / (Omega_e cos(lat)): about 0.3 deg for a navigation grade in 10 s."""
+    time = np.asarray(time, float)
+    sel = np.flatnonzero(time <= time[0] + window_s)
+    w_b = np.asarray(dtheta, float)[sel[1:]].sum(axis=0) / (time[sel[-1]] - time[0])
+    w_l = rph_to_matrix(roll, pitch, 0.0) @ w_b
+    return float(np.arctan2(-w_l[1], w_l[0]))
+
+
+def gyrocompass_sigma(gyro_bias_sigma, arw, window_s, lat):
+    """A priori sigma (rad) of a gyrocompassed heading: the horizontal gyro error over the
+    window, turn-on/instability bias (rad/s) and angle random walk (rad/sqrt(s)) averaged
+    over ``window_s``, against the horizontal Earth rate Omega_e cos(lat)."""
+    return float(np.hypot(gyro_bias_sigma, arw / np.sqrt(window_s)) / (OMEGA_E * np.cos(lat)))
+
+
 def align_level(time, dtheta, dv, gps, lever_arm_gps=(0, 0, 0), window_s=10.0,
                 half_window=1.0) -> Alignment:
-    """Accelerometer levelling in motion + heading from the GPS track; biases zero."""
+    """Accelerometer levelling in motion + heading from the GPS track; biases zero. A
+    stationary start (GPS speed below STATIONARY_M_S, no track) takes its heading from
+    :func:`gyrocompass` instead."""
     time = np.asarray(time, float)
     lever = np.asarray(lever_arm_gps, float).reshape(3)
     v_e, _ = gps_kinematics(gps.time, gps.ecef, [time[0]], half_window)
     lat0, lon0, _ = ecef_to_geodetic(gps.ecef[int(np.argmin(np.abs(gps.time - time[0])))])
-    heading = track_heading(ned_to_ecef_matrix(lat0, lon0).T @ v_e[0])
+    v_n0 = ned_to_ecef_matrix(lat0, lon0).T @ v_e[0]
+    heading = track_heading(v_n0)
     roll, pitch, res = level(time, dtheta, dv, gps, heading, window_s, half_window)
+    stationary = bool(np.hypot(v_n0[0], v_n0[1]) < STATIONARY_M_S)
+    for _ in range(3 if stationary else 0):
+        # the levelling depends on the heading a little (the Earth turn over the window)
+        heading = gyrocompass(time, dtheta, roll, pitch, window_s)
+        roll, pitch, res = level(time, dtheta, dv, gps, heading, window_s, half_window)
     lat, lon, h, R_n_e, v_ned, _ = _start_state(
         time[0], gps, lever, lambda v: rph_to_matrix(roll, pitch, heading), half_window)
     rph = np.array([roll, pitch, heading])
     state = NavState(time[0], *_ecef_state(lat, lon, h, v_ned, rph))
     return Alignment(state, np.zeros(3), np.zeros(3), rph,
                      {"position": 0.1, "velocity": 0.1, "roll": np.radians(0.3),
-                      "pitch": np.radians(0.3), "heading": np.radians(6.0)}, "level",
-                     {"levelling_residual_m_s": res, "window_s": float(window_s)})
+                      "pitch": np.radians(0.3), "heading": np.radians(1.0 if stationary else 6.0)},
+                     "level", {"levelling_residual_m_s": res, "window_s": float(window_s),
+                               "heading_from": "gyrocompass" if stationary else "gps track",
+                               "latitude": float(lat)})
 
 
 def euler_rates_to_body(rph, rates):

@@ -47,9 +47,10 @@ from ..geodesy.ellipsoid import GM, OMEGA_E, ecef_to_geodetic, ned_to_ecef_matri
 from ..geometry.rotations import quaternion_to_matrix, rotation_vector_to_quaternion, skew
 from .imu_models import ImuErrorModel  # noqa: F401  (re-exported: the filter's model)
 from .mechanization import (OMEGA_IE, NavSolution, NavState, coning_sculling, compensate,
-                            propagate, qmul as quaternion_multiply)
+                            propagate, propagate_backward, qmul as quaternion_multiply)
 
 CHI2_3DOF = {0.99: 11.345, 0.999: 16.266, 0.9999: 21.108, 0.99999: 25.902}
+FREE_MARGIN_S = 10.0     # nodes farther than this from any GPS epoch use the free-inertial interval
 
 
 @dataclass
@@ -63,7 +64,9 @@ class FilterOptions:
     ``chi2``: innovation test threshold (3 dof); ``max_rejections``: after this many
     consecutive rejections the filter, not the GPS, is taken to be wrong: the position and
     velocity covariance is inflated to the innovation and the epoch accepted (reported
-    in ``EkfResult.reinitialized``); ``smoother``: run RTS;
+    in ``EkfResult.reinitialized``); ``smoother``: run RTS; ``free_node_interval_s``:
+    the node interval where no GPS epoch lies within 10 s (free inertial: the error
+    dynamics change on the Schuler time scale, and hours of record stay small);
     ``init_sigma``: a priori sigmas of position (m), velocity (m/s), roll, pitch,
     heading (rad)."""
 
@@ -73,6 +76,7 @@ class FilterOptions:
     gps_offset_rw: float = 1e-3
     gps_sigma: tuple = (0.02, 0.02, 0.04)
     node_interval_s: float = 0.1
+    free_node_interval_s: float = 1.0
     chi2: float = CHI2_3DOF[0.9999]
     max_rejections: int = 6
     smoother: bool = True
@@ -181,9 +185,18 @@ def _gps_covariances(gps, default_sigma):
     return R @ D @ np.swapaxes(R, -1, -2)
 
 
-def _node_indices(time, gps_time, node_interval_s):
+def gps_distance(t, gps_time):
+    """Time (s) from each of the epochs ``t`` to the nearest GPS epoch."""
+    gt = np.sort(np.asarray(gps_time, float))
+    t = np.asarray(t, float)
+    j = np.clip(np.searchsorted(gt, t), 1, max(gt.size - 1, 1))
+    return np.minimum(np.abs(t - gt[j - 1]), np.abs(t - gt[np.minimum(j, gt.size - 1)]))
+
+
+def _node_indices(time, gps_time, node_interval_s, free_interval_s=None):
     """IMU epoch indices of the nodes (sorted, unique, including 0 and the last) and,
-    for every GPS epoch inside the record, its node index."""
+    for every GPS epoch inside the record, its node index. ``free_interval_s``: the grid
+    interval farther than FREE_MARGIN_S from any GPS epoch (None: the same)."""
     n = time.size
     idx = np.clip(np.searchsorted(time, gps_time), 1, n - 1)
     prev = idx - 1
@@ -192,6 +205,10 @@ def _node_indices(time, gps_time, node_interval_s):
     dt = float(np.median(np.diff(time)))
     step = max(1, int(round(node_interval_s / dt)))
     grid = np.r_[np.arange(0, n, step), n - 1]
+    if free_interval_s and gps_time.size:
+        dist = gps_distance(time[grid], gps_time)
+        coarse = max(step, int(round(free_interval_s / dt)))
+        grid = grid[(dist <= FREE_MARGIN_S) | (grid % coarse == 0) | (grid == n - 1)]
     nodes = np.unique(np.r_[grid, near[inside]])
     return nodes, np.where(inside, near, -1)
 
@@ -278,7 +295,8 @@ def segment_transition(F, lay: _Layout, opts: FilterOptions, qc, C, r_mid, fe, w
     of length ``dtseg`` s: F completed at the segment midpoint (gravity gradient at
     ``r_mid``, -[f^e x] with the mean specific force ``fe``, C = C_b^e; ``wb``, ``fb``
     mean body rate and specific force for the scale factors), Phi = I + F dt + (F dt)^2/2,
-    Qd = (Phi Q Phi^T + Q) / 2 with Q = qc dt (trapezoid). ``F`` is updated in place."""
+    Qd = (Phi Q Phi^T + Q) / 2 with Q = qc |dt| (trapezoid; a negative ``dtseg`` steps
+    backward in time, the noise still adds). ``F`` is updated in place."""
     S = lay.sl
     F[S["v"], S["r"]] = gravity_gradient(r_mid)
     F[S["v"], S["psi"]] = -skew(fe)
@@ -289,7 +307,7 @@ def segment_transition(F, lay: _Layout, opts: FilterOptions, qc, C, r_mid, fe, w
         F[S["v"], S["sa"]] = C * fb[None, :]
     Fd = F * dtseg
     Phi = np.eye(lay.n) + Fd + 0.5 * (Fd @ Fd)
-    Qd = np.diag(qc * dtseg)
+    Qd = np.diag(qc * abs(dtseg))
     Qd = 0.5 * (Phi @ Qd @ Phi.T + Qd)
     return Phi, Qd
 
@@ -529,7 +547,13 @@ def solution_at_epochs(time, nodes, fw: _ForwardPass, xs_phys, P_phys, smoother=
     r_s = fw.r - corr[:, 0:3]
     v_s = fw.v - corr[:, 3:6]
     q_s = quaternion_multiply(rotation_vector_to_quaternion(-corr[:, 6:9]), fw.q)
-    # covariances at the IMU epochs (linear between nodes)
+    return NavSolution(time, r_s, v_s, q_s, epoch_sigmas(time, node_t, P_phys, r_s, q_s))
+
+
+def epoch_sigmas(time, node_t, P_phys, r_s, q_s):
+    """sigma_n/e/u (m), sigma_v_n/e/d (m/s), sigma_roll/pitch/heading (rad) at the epochs
+    ``time`` of the solution (r_s, q_s) from the node covariances P_phys (K,n,n) at
+    ``node_t``, interpolated linearly in time."""
     Ppsi = _interp_blocks(time, node_t, P_phys, 6)
     lat, lon, _ = ecef_to_geodetic(r_s)
     R_n_e = ned_to_ecef_matrix(lat, lon)
@@ -543,7 +567,57 @@ def solution_at_epochs(time, nodes, fw: _ForwardPass, xs_phys, P_phys, smoother=
     sigmas = {"sigma_n": sig(Pr_n, 0), "sigma_e": sig(Pr_n, 1), "sigma_u": sig(Pr_n, 2),
               "sigma_v_n": sig(Pv_n, 0), "sigma_v_e": sig(Pv_n, 1), "sigma_v_d": sig(Pv_n, 2),
               "sigma_roll": sig(Prph, 0), "sigma_pitch": sig(Prph, 1), "sigma_heading": sig(Prph, 2)}
-    return NavSolution(time, r_s, v_s, q_s, sigmas)
+    return sigmas
+
+
+def backward_free_inertial(time, dtheta, dv, state: NavState, model: ImuErrorModel,
+                           options: FilterOptions | None = None, gyro_bias=None, accel_bias=None,
+                           gyro_scale=None, accel_scale=None, P_end=None, is_canceled=None):
+    """Free-inertial solution over a leading span without GPS: the epochs ``time``
+    (increasing, time[-1] = state.time, the first GPS-aided epoch) are reached by
+    mechanizing backward (:func:`.mechanization.propagate_backward`) from ``state`` with
+    the sensor errors estimated there (rad/s, m/s^2, dimensionless). ``P_end``: the
+    (smoothed) error-state covariance (n,n, physical) at ``state``; it is propagated
+    backward node by node with the filter's error dynamics (:func:`segment_transition`
+    with negative steps), the process noise adding as in forward prediction, so the
+    sigmas grow away from the first fix as the filter predicts. Returns a NavSolution
+    (with sigma columns when ``P_end`` is given; the row at time[-1] is ``state``)."""
+    opts = options or FilterOptions()
+    lay = _Layout(opts)
+    time = np.asarray(time, float)
+    n = time.size
+    phi_all, dvc_all = coning_sculling(dtheta, dv)
+    ph, dvc = compensate(time, phi_all, dvc_all, gyro_bias, accel_bias, gyro_scale, accel_scale, dtheta, dv)
+    dt = float(np.median(np.diff(time)))
+    step = max(1, int(round(opts.free_node_interval_s / dt)))
+    nodes = np.unique(np.r_[0, np.arange(n - 1, -1, -step)])
+    out_r, out_v, out_q = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 4))
+    out_r[-1], out_v[-1], out_q[-1] = state.r, state.v, state.q
+    K = nodes.size
+    P_nodes = None if P_end is None else np.empty((K, lay.n, lay.n))
+    if P_end is not None:
+        P_nodes[-1] = P = np.asarray(P_end, float)
+        F, qc = error_dynamics(lay, model), process_noise_density(lay, model, opts)
+    nav = state
+    for kk in range(K - 1, 0, -1):
+        a, b = nodes[kk - 1], nodes[kk]
+        if is_canceled is not None and kk % 200 == 0 and is_canceled():
+            raise InterruptedError("canceled")
+        q, v, r = propagate_backward(nav, time[a:b + 1], ph[a + 1:b + 1], dvc[a + 1:b + 1], iterations=1,
+                                     gravity_stride=max(b - a, 1))
+        out_r[a:b], out_v[a:b], out_q[a:b] = r[:-1], v[:-1], q[:-1]
+        nav = NavState(time[a], r[0], v[0], q[0])
+        if P_end is not None:
+            dtseg = time[a] - time[b]
+            m = (b - a) // 2
+            C = quaternion_to_matrix(q[m])
+            fb = dvc[a + 1:b + 1].sum(axis=0) / -dtseg
+            wb = ph[a + 1:b + 1].sum(axis=0) / -dtseg
+            Phi, Qd = segment_transition(F, lay, opts, qc, C, r[m], C @ fb, wb, fb, dtseg)
+            P = Phi @ P @ Phi.T + Qd
+            P_nodes[kk - 1] = P = 0.5 * (P + P.T)
+    sigmas = {} if P_end is None else epoch_sigmas(time, time[nodes], P_nodes, out_r, out_q)
+    return NavSolution(time, out_r, out_v, out_q, sigmas)
 
 
 def sensor_error_history(node_t, lay: _Layout, fw: _ForwardPass, xs_phys, P_phys) -> SensorErrors:
@@ -585,7 +659,8 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
     lay = _Layout(opts)
     time = np.asarray(time, float)
     lever = np.asarray(lever_arm_gps, float).reshape(3)
-    nodes, gps_node = _node_indices(time, np.asarray(gps.time, float), opts.node_interval_s)
+    nodes, gps_node = _node_indices(time, np.asarray(gps.time, float), opts.node_interval_s,
+                                    opts.free_node_interval_s)
     meas_at = {}
     for j, k in enumerate(gps_node):
         if k > 0:

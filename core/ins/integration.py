@@ -19,21 +19,26 @@ import numpy as np
 
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
-from .alignment import ALIGNMENTS, Alignment, align_level, align_paper, apply_corrections, straight_part
-from .ekf import EkfResult, FilterOptions, ImuErrorModel, SensorErrors, run_ekf
+from .alignment import (ALIGNMENTS, Alignment, align_level, align_paper, apply_corrections,
+                        gyrocompass_sigma, straight_part)
+from .ekf import (EkfResult, FilterOptions, ImuErrorModel, SensorErrors, backward_free_inertial,
+                  gps_distance, run_ekf)
 from .mechanization import NavSolution, increments_from_imu
 from .reset import run_reset
 
 METHODS = ("ekf", "reset")
 STRAIGHT_TRACK_DEG = 10.0     # GPS track range beyond which the paper's alignment is warned about
 NIS_WARN = 4.5                # mean innovation NIS (3 dof, expected 3) beyond which the models are warned about
+OFFSET_WARN_SIGMA = 3.0       # reset alignment offsets beyond this many sigmas of the IMU grade are warned about
 
 
 @dataclass
 class IntegrationResult:
     """Result of one strip: ``trajectory`` (SPEC content, IMU centre, IMU rate, sigmas),
     ``solution`` (NavSolution in e), ``method``, ``alignment``, ``sensor_errors``
-    (SensorErrors or None for reset), ``rejected`` GPS epochs, ``summary`` (JSON-able)."""
+    (SensorErrors or None for reset), ``rejected`` GPS epochs, ``summary`` (JSON-able),
+    ``gps_aided`` (N,) bool: the epoch lies within GPS coverage (:func:`gps_coverage`),
+    False on the free-inertial spans."""
 
     trajectory: Trajectory
     solution: NavSolution
@@ -43,6 +48,7 @@ class IntegrationResult:
     rejected: list = field(default_factory=list)
     summary: dict = field(default_factory=dict)
     ekf: EkfResult | None = None
+    gps_aided: np.ndarray | None = None
 
 
 def _check_overlap(t_imu, gps):
@@ -53,6 +59,62 @@ def _check_overlap(t_imu, gps):
         raise ValueError(f"IMU ({t_imu[0]:.3f}..{t_imu[-1]:.3f} s) and GPS ({gps.time[0]:.3f}.."
                          f"{gps.time[-1]:.3f} s) records do not overlap (time scales?)")
     return lo, hi
+
+
+def gps_coverage(t, gps_time):
+    """(aided (N,) bool, spans): an IMU epoch is GPS-aided when a GPS epoch lies within
+    max(1 s, 1.5 GPS intervals) of it; spans: the free-inertial runs as dicts ``from``,
+    ``to`` (s), ``kind`` ("before the first GPS fix", "after the last GPS fix",
+    "GPS gap")."""
+    t = np.asarray(t, float)
+    gt = np.asarray(gps_time, float)
+    tol = max(1.0, 1.5 * float(np.median(np.diff(gt)))) if gt.size > 1 else 1.0
+    aided = gps_distance(t, gt) <= tol
+    free = np.r_[False, ~aided, False].astype(np.int8)
+    d = np.diff(free)
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1
+    spans = []
+    for a, b in zip(starts, ends):
+        kind = ("before the first GPS fix" if t[a] < gt[0] else
+                "after the last GPS fix" if t[b] > gt[-1] else "GPS gap")
+        spans.append({"from": float(t[a]), "to": float(t[b]), "kind": kind})
+    return aided, spans
+
+
+def reset_offset_warnings(al: Alignment, model: ImuErrorModel):
+    """Warnings about the paper's alignment offsets (METHOD=reset) beyond
+    OFFSET_WARN_SIGMA x the grade's bias sigmas (turn-on + instability). The straight-line
+    assumption turns the line's mean roll and pitch into accelerometer offsets
+    (b_a ~ g (pitch, -roll) for x forward, y right: 0.66 deg mean pitch reads as 11 mg)
+    and its mean turn rate into gyro drifts; the attitude starts with that error, which
+    the aerotriangulation's per-strip offset and drift absorbs (paper eq. 2)."""
+    out = []
+    g = 9.80665
+    ba_ug = al.accel_bias / 9.80665e-6
+    lim_a = OFFSET_WARN_SIGMA * model.accel_bias_sigma / 9.80665e-6
+    if np.any(np.abs(ba_ug) > lim_a):
+        tilt = np.degrees(np.arcsin(np.clip(al.accel_bias[:2] / g, -1, 1)))
+        out.append(f"METHOD=reset: the paper's alignment estimated accelerometer offsets of "
+                   f"({ba_ug[0]:.0f}, {ba_ug[1]:.0f}, {ba_ug[2]:.0f}) micro-g, beyond {OFFSET_WARN_SIGMA:g} sigma "
+                   f"({lim_a:.0f} micro-g) of the IMU grade '{model.name}': the line's mean attitude (about "
+                   f"{tilt[0]:.2f} deg pitch, {-tilt[1]:.2f} deg roll) is taken for sensor offsets, and the "
+                   "trajectory starts with that attitude error (the aerotriangulation's INS offset/drift absorbs "
+                   "most of it; METHOD=ekf estimates the attitude instead)")
+    bg_dh = np.degrees(al.gyro_bias) * 3600.0
+    lim_g = OFFSET_WARN_SIGMA * np.degrees(model.gyro_bias_sigma) * 3600.0
+    if np.any(np.abs(bg_dh) > lim_g):
+        out.append(f"METHOD=reset: the paper's alignment estimated gyro drifts of ({bg_dh[0]:.3g}, {bg_dh[1]:.3g}, "
+                   f"{bg_dh[2]:.3g}) deg/h, beyond {OFFSET_WARN_SIGMA:g} sigma ({lim_g:.3g} deg/h) of the IMU grade "
+                   f"'{model.name}': the line is not straight (its mean turn rate is read as a drift)")
+    return out
+
+
+def _concat(lead: NavSolution, sol: NavSolution) -> NavSolution:
+    """The leading free-inertial solution (its last row is sol's first) before sol."""
+    cat = lambda a, b: np.concatenate([a[:-1], b])   # noqa: E731
+    sig = {k: cat(lead.sigmas[k], v) if k in lead.sigmas else cat(np.full(lead.time.size, v[0]), v)
+           for k, v in sol.sigmas.items()}
+    return NavSolution(cat(lead.time, sol.time), cat(lead.r, sol.r), cat(lead.v, sol.v), cat(lead.q, sol.q), sig)
 
 
 def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
@@ -80,7 +142,13 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
 
     ``gyro_bias`` / ``accel_bias``: known
     sensor offsets (rad/s, m/s^2) added to the alignment's. The output covers the
-    IMU epochs inside the GPS time span (the first kept epoch starts the record).
+    whole IMU record: the alignment uses the GPS time span, the filter runs from the
+    first fix to the end of the IMU record (free inertial after the last fix, its
+    covariance predicted; the smoother leaves that span at the forward prediction, no
+    measurement follows it), and epochs before the first fix are mechanized backward
+    from the smoothed state at the first fix (:func:`.ekf.backward_free_inertial`, the
+    covariance propagated backward likewise). ``gps_aided`` and summary
+    ``free_inertial_spans`` / ``warnings`` name the spans without GPS.
     ``lines_span``: (first, last) time of the strip's scan lines; with ``reset`` (the
     paper's straight-line alignment) both records are then cut to the straight flight
     around them (:func:`.alignment.straight_part`: the paper processes each line on its
@@ -96,22 +164,33 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     if lines_span is not None and method == "reset" and alignment != "level":
         cut = straight_part(gps, float(lines_span[0]), float(lines_span[1]))
         gps = gps.subset((gps.time >= cut[0] - 1e-9) & (gps.time <= cut[1] + 1e-9))
+        keep = (t >= cut[0] - 1e-9) & (t <= cut[1] + 1e-9)
+        t, dth, dv = t[keep], dth[keep], dv[keep]
     lo, hi = _check_overlap(t, gps)
-    keep = (t >= lo - 1e-9) & (t <= hi + 1e-9)
-    if keep.sum() < 10:
+    inside = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+    if inside.sum() < 10:
         raise ValueError("fewer than 10 IMU epochs inside the GPS time span")
-    t, dth, dv = t[keep], dth[keep].copy(), dv[keep].copy()
+    k0, k1 = int(np.argmax(inside)), int(inside.size - 1 - np.argmax(inside[::-1]))
+    t_lead, dth_lead, dv_lead = t[:k0 + 1], dth[:k0 + 1], dv[:k0 + 1]
+    # from the first fix on: row 0 only starts the record
+    t, dth, dv = t[k0:], dth[k0:].copy(), dv[k0:].copy()
     dth[0] = 0.0
     dv[0] = 0.0
+    span = slice(0, k1 - k0 + 1)                    # the alignment sees the GPS time span only
     lever = np.asarray(lever_arm_gps, float).reshape(3)
     if isinstance(model, str) or model is None:
         model = ImuErrorModel.preset(model or "navigation")
     sub = (lambda a, b: (lambda f: progress(a + (b - a) * f))) if progress else (lambda a, b: None)
 
     if method == "reset" or alignment == "paper":
-        al = align_paper(t, dth, dv, gps, lever)
+        al = align_paper(t[span], dth[span], dv[span], gps, lever)
     else:
-        al = align_level(t, dth, dv, gps, lever)
+        al = align_level(t[span], dth[span], dv[span], gps, lever)
+    if al.info.get("heading_from") == "gyrocompass":
+        # a stationary start: the heading is as good as the gyros make it (a 1 deg prior
+        # would let the filter trade heading for velocity through the Earth rate)
+        al.sigma["heading"] = min(al.sigma["heading"], 3.0 * gyrocompass_sigma(
+            model.gyro_bias_sigma, model.arw, al.info["window_s"], al.info["latitude"]))
     al = apply_corrections(al, correction, drift_to_gyro=(method == "reset"))
     if gyro_bias is not None:
         al.gyro_bias = al.gyro_bias + np.asarray(gyro_bias, float)
@@ -138,8 +217,21 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
                 bg0 = ekf.sensor_errors.values["gyro_bias"][0]
                 ba0 = ekf.sensor_errors.values["accel_bias"][0]
                 sig = dict(sig)
-                sig["heading"] = max(np.radians(1.0), 10 * float(ekf.solution.sigmas["sigma_heading"][0]))
+                sig["heading"] = max(min(np.radians(1.0), al.sigma["heading"]),
+                                     10 * float(ekf.solution.sigmas["sigma_heading"][0]))
         sol, sens, rejected = ekf.solution, ekf.sensor_errors, ekf.rejected
+    if k0 > 0:
+        # leading span without GPS: backward from the (smoothed) first-fix state
+        if ekf is not None:
+            v0 = {k: x[0] for k, x in sens.values.items()}
+            lead = backward_free_inertial(t_lead, dth_lead, dv_lead, sol.state(0), model, opts,
+                                          v0["gyro_bias"], v0["accel_bias"], v0.get("gyro_scale"),
+                                          v0.get("accel_scale"), ekf.P[0], is_canceled)
+        else:
+            lead = backward_free_inertial(t_lead, dth_lead, dv_lead, sol.state(0), model, None,
+                                          al.gyro_bias, al.accel_bias, is_canceled=is_canceled)
+        sol = _concat(lead, sol)
+    aided, free_spans = gps_coverage(sol.time, gps.time)
     traj = sol.to_trajectory()
     if method == "ekf" and correction is not None:
         # the filter's attitude is its own GPS-aided estimate (the fed-back terms only
@@ -149,7 +241,8 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     summary = {
         "method": method, "alignment": al.method, "imu_epochs": int(t.size),
         "imu_rate_hz": float(1.0 / np.median(np.diff(t))), "gps_epochs": int(len(gps.time)),
-        "time_span": [float(t[0]), float(t[-1])], "lever_arm_gps_m": lever.tolist(),
+        "time_span": [float(sol.time[0]), float(sol.time[-1])], "lever_arm_gps_m": lever.tolist(),
+        "gps_time_span": [float(lo), float(hi)],
         "initial_rph_deg": np.degrees(al.rph).tolist(),
         "initial_gyro_bias_deg_h": (np.degrees(al.gyro_bias) * 3600).tolist(),
         "initial_accel_bias_ug": (al.accel_bias / 9.80665e-6).tolist(),
@@ -162,6 +255,21 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
         summary["straight_part_s"] = [float(cut[0]), float(cut[1])]
     track_range = al.info.get("track_range_deg", 0.0)
     summary["warnings"] = []
+    if method == "reset":
+        summary["warnings"].extend(reset_offset_warnings(al, model))
+    for sp in free_spans:
+        k = (sol.time >= sp["from"]) & (sol.time <= sp["to"])
+        if "sigma_n" in sol.sigmas and method == "ekf":
+            sp["max_sigma_horizontal_m"] = float(np.max(np.hypot(sol.sigmas["sigma_n"][k], sol.sigmas["sigma_e"][k])))
+            sig = f"; its horizontal position sigma grows to {sp['max_sigma_horizontal_m']:.3g} m"
+        else:
+            sig = " (METHOD=reset has no covariance: its sigmas there are the GPS's and mean nothing)"
+        how = {"before the first GPS fix": "mechanized backward from the first fix",
+               "after the last GPS fix": "mechanized forward from the last fix"}.get(sp["kind"], "bridged")
+        summary["warnings"].append(
+            f"no GPS for {sp['to'] - sp['from']:.1f} s, t = {sp['from']:.3f} .. {sp['to']:.3f} s "
+            f"({sp['kind']}): free inertial, {how}, flagged gps_aided = 0{sig}")
+    summary["free_inertial_spans"] = free_spans
     if al.method == "paper" and track_range > STRAIGHT_TRACK_DEG:
         # the paper's alignment takes the mean acceleration as zero: false across turns
         summary["warnings"].append(
@@ -192,7 +300,7 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     for k in ("sigma_n", "sigma_e", "sigma_u"):
         if k in traj.sigmas:
             summary[f"median_{k}_m"] = float(np.median(traj.sigmas[k]))
-    return IntegrationResult(traj, sol, method, al, sens, rejected, summary, ekf)
+    return IntegrationResult(traj, sol, method, al, sens, rejected, summary, ekf, aided)
 
 
 def lines_span(strip):

@@ -371,6 +371,25 @@ def propagate(state: NavState, time, phi, dvc, iterations=2, gravity_stride=8):
     return q, v, r, dvf, g
 
 
+def propagate_backward(state: NavState, time, phi, dvc, iterations=2, gravity_stride=16):
+    """Free-inertial propagation *backward* in time from ``state`` at time[-1] to the
+    epochs ``time`` (M+1,) (increasing, time[-1] = state.time), with the compensated
+    increments phi, dvc (M,3) of the intervals (row j over (time[j], time[j+1]]).
+
+    Time reversal of the e-frame equations: with s = -t the attitude, velocity and
+    position equations keep their form for the rotation increments exp(-phi_j) taken in
+    reverse order and the velocity increments -C_b(t_{j+1})^-1 C_b(t_j) dvc_j (the
+    sculled increment is referred to the body frame at the interval's end, which starts
+    the reversed interval); the Earth rotation, Coriolis and gravity terms are the exact
+    solutions of :func:`attitude` / :func:`velocity_position` at negative tau. Returns
+    (q, v, r) (M+1, .) at ``time`` (increasing order)."""
+    time = np.asarray(time, float)
+    phi = np.asarray(phi, float)
+    dvc_end = quat_rotate(rotation_vector_to_quaternion(-phi), np.asarray(dvc, float))
+    q, v, r, _, _ = propagate(state, time[::-1], -phi[::-1], -dvc_end[::-1], iterations, gravity_stride)
+    return q[::-1], v[::-1], r[::-1]
+
+
 def mechanize(time, dtheta, dv, state0: NavState, gyro_bias=None, accel_bias=None,
               gyro_scale=None, accel_scale=None, block=10000, iterations=2, gravity_stride=16,
               gravity=None):

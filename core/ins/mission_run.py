@@ -3,7 +3,8 @@
 For each strip with ``imu`` and ``gps`` (SPEC section 5): integrate
 (:func:`.integration.integrate_strip`), then write into ``OUTPUT_FOLDER/<strip>/``:
 
-* ``trajectory.csv`` (IMU centre at the IMU rate, sigma_* columns) and the SBET copy
+* ``trajectory.csv`` (IMU centre at the IMU rate over the whole IMU record, sigma_*
+  columns, ``gps_aided`` 1/0: 0 on the free-inertial spans without GPS) and the SBET copy
   ``trajectory.out`` (SPEC section 5, core/io/trajectory_io writers);
 * ``sensor_errors.csv``: estimated gyro biases (deg/h) and accelerometer biases
   (micro-g) with sigmas at the filter nodes (ekf);
@@ -147,6 +148,10 @@ def mechanize_mission(mission_path, output_folder, method="ekf", calibration=Non
         say(f"{s.name}: {len(imu.time)} IMU epochs, {len(gps.time)} GPS epochs, METHOD={method}")
         res = integrate_strip(imu, gps, lever, method, grade, alignment=alignment, correction=corr,
                               progress=sub, is_canceled=is_canceled, lines_span=lines_span(s))
+        if method == "reset":
+            say(f"{s.name}: METHOD=reset alignment offsets: gyro drift "
+                f"({', '.join(f'{x:.4g}' for x in res.summary['initial_gyro_bias_deg_h'])}) deg/h, accelerometer "
+                f"({', '.join(f'{x:.0f}' for x in res.summary['initial_accel_bias_ug'])}) micro-g")
         if "straight_part_s" in res.summary:
             a, b = res.summary["straight_part_s"]
             say(f"{s.name}: METHOD=reset on the straight flight {a:.2f}..{b:.2f} s (the paper's alignment "
@@ -154,7 +159,9 @@ def mechanize_mission(mission_path, output_folder, method="ekf", calibration=Non
         folder = os.path.join(output_folder, s.name)
         os.makedirs(folder, exist_ok=True)
         write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,
-                             comments=(f"threeline:mechanize METHOD={method}, IMU centre",))
+                             comments=(f"threeline:mechanize METHOD={method}, IMU centre; gps_aided = 0: "
+                                       "free inertial (no GPS within reach)",),
+                             extra={"gps_aided": res.gps_aided.astype(np.int8)})
         write_sbet(os.path.join(folder, "trajectory.out"), res.trajectory)
         summ = dict(res.summary)
         if res.sensor_errors is not None:

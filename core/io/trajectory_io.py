@@ -130,8 +130,10 @@ def read_trajectory_csv(path, problems=None) -> Trajectory:
     return Trajectory(t["time"], np.radians(lat), np.radians(lon), t["h"], v, rph, sigmas)
 
 
-def write_trajectory_csv(path, traj: Trajectory, comments=()):
-    """Write trajectory.csv atomically (radians -> degrees), sigma columns included."""
+def write_trajectory_csv(path, traj: Trajectory, comments=(), extra=None):
+    """Write trajectory.csv atomically (radians -> degrees), sigma columns included;
+    ``extra``: more columns {name: (N,) values} after them (SPEC allows extra columns;
+    the reader ignores them), e.g. mechanize's ``gps_aided`` flag (0/1)."""
     cols = [traj.time, np.degrees(traj.lat), np.degrees(traj.lon), traj.h,
             traj.v_ned[:, 0], traj.v_ned[:, 1], traj.v_ned[:, 2],
             *np.degrees(traj.rph).T]
@@ -140,6 +142,9 @@ def write_trajectory_csv(path, traj: Trajectory, comments=()):
         name = c if c.startswith("sigma_") else "sigma_" + c
         header.append(name)
         cols.append(np.degrees(arr) if _sigma_is_angle(name) else np.asarray(arr, float))
+    for name, arr in (extra or {}).items():
+        header.append(name)
+        cols.append(np.asarray(arr))
     write_csv(path, header, cols, comments=comments)
 
 

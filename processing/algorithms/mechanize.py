@@ -42,9 +42,12 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         "its antenna lever arm and the strip's INS offsets and drifts are fed back.\n"
         "IMU_GRADE: the stochastic model of the IMU; ALIGNMENT: motion (levelling + a second "
         "smoothed pass), level, or paper (roll = pitch = 0, heading from the GPS track).\n\n"
-        "Writes OUTPUT_FOLDER/<strip>/trajectory.csv (IMU centre, IMU rate), trajectory.out "
-        "(SBET), sensor_errors.csv, exterior_orientation.csv, mechanization.png and "
-        "OUTPUT_FOLDER/summary.json. Rejected GPS epochs are reported."
+        "Writes OUTPUT_FOLDER/<strip>/trajectory.csv (IMU centre, IMU rate, the whole IMU "
+        "record; column gps_aided = 0 where no GPS is within reach: free inertial, forward after "
+        "the last fix, backward before the first, each such span named in a warning), "
+        "trajectory.out (SBET), sensor_errors.csv, exterior_orientation.csv, mechanization.png "
+        "and OUTPUT_FOLDER/summary.json. Rejected GPS epochs are reported; METHOD=reset logs "
+        "its alignment offsets and warns when they exceed the IMU grade."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
