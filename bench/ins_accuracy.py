@@ -103,7 +103,7 @@ def trailing_outage_figures(res, fl, gps_end):
     s = np.column_stack([tr.sigmas[c][k] for c in ("sigma_n", "sigma_e", "sigma_u")])
     return {"span_s": float(tr.time[-1] - gps_end), "error_end_neu_m": e[-1].tolist(),
             "sigma_end_neu_m": s[-1].tolist(), "max_error_over_sigma_neu": np.max(np.abs(e) / s, axis=0).tolist(),
-            "flagged_free": bool(not res.gps_aided[k][1:].any())}
+            "flagged_free_after_1s": bool(not res.gps_aided[tr.time > gps_end + 1.0].any())}
 
 
 def main(argv=None):

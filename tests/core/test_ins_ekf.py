@@ -221,6 +221,12 @@ def test_gps_offset_state_is_honestly_unobservable(line):
     assert "gyro_scale" in res.sensor_errors.values
 
 
+def _not_offsets(warnings):
+    """The warnings but those about the reset alignment's offsets (tests/core/
+    test_ins_reset_offsets.py: a short turbulent line always has them)."""
+    return [w for w in warnings if not w.startswith("METHOD=reset: the paper's alignment estimated")]
+
+
 def test_reset_on_a_record_with_turns_is_warned_about():
     """The paper's alignment assumes a straight line (zero mean acceleration, roll =
     pitch = 0): on a record with a 180 deg turn it is wrong, and the summary says so;
@@ -236,7 +242,7 @@ def test_reset_on_a_record_with_turns_is_warned_about():
     imu = synthesize_imu(ok, 100.0, "navigation", seed=1)
     sg = synthesize_gps(ok, LEVER, 2.0, noise_m=(0.01, 0.01, 0.02), seed=2)
     res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "reset")
-    assert res.alignment.info["track_range_deg"] < 5 and res.summary["warnings"] == []
+    assert res.alignment.info["track_range_deg"] < 5 and _not_offsets(res.summary["warnings"]) == []
 
 
 def test_imu_model_too_optimistic_is_warned_about(line, nav_ekf):
@@ -272,7 +278,7 @@ def test_reset_is_cut_to_the_straight_part_around_the_lines():
     assert span[0] - 15.0 <= lo <= span[0] - 10.0, lo - span[0]
     assert span[1] + 10.0 <= hi <= span[1] + 15.0, hi - span[1]
     res = integrate_strip(imu.to_record(), sg.to_record(), LEVER, "reset", lines_span=span)
-    assert res.summary["straight_part_s"] == [lo, hi] and res.summary["warnings"] == []
+    assert res.summary["straight_part_s"] == [lo, hi] and _not_offsets(res.summary["warnings"]) == []
     tr = res.trajectory
     assert tr.time[0] >= lo - 0.01 and tr.time[-1] <= hi + 0.01
     da = (tr.rph - fl.trajectory(tr.time).rph + np.pi) % (2 * np.pi) - np.pi

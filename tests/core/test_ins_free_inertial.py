@@ -110,3 +110,22 @@ def test_reset_covers_the_whole_record_too(gapped):
     res = integrate_strip(imu, gps, LEVER, "reset", "navigation")
     assert res.trajectory.time.size == imu.time.size and not res.gps_aided[-10:].any()
     assert "METHOD=reset has no covariance" in " ".join(res.summary["warnings"])
+
+
+def test_smoother_leaves_the_trailing_span_at_the_forward_prediction(gapped):
+    """After the last fix no measurement follows: the smoothed sigmas there are the
+    forward filter's prediction, not shrunk (same run with the smoother off)."""
+    from threeline.core.ins.ekf import FilterOptions
+    fl, imu, gps, _ = gapped
+    sm = integrate_strip(imu, gps, LEVER, "ekf", "navigation", alignment="level")
+    fw = integrate_strip(imu, gps, LEVER, "ekf", "navigation", alignment="level",
+                         options=FilterOptions(smoother=False))
+    trail = sm.trajectory.time > gps.time[-1]
+    for k in ("sigma_n", "sigma_e", "sigma_u"):
+        assert np.allclose(sm.trajectory.sigmas[k][trail], fw.trajectory.sigmas[k][trail], rtol=1e-6)
+    # (attitude sigmas through the Euler Jacobian at the slightly different attitudes)
+    assert np.allclose(sm.trajectory.sigmas["sigma_heading"][trail], fw.trajectory.sigmas["sigma_heading"][trail],
+                       rtol=1e-3)
+    # ... while inside the GPS span the smoother does improve on the forward filter
+    mid = (sm.trajectory.time > gps.time[0] + 10) & (sm.trajectory.time < gps.time[-1] - 10)
+    assert np.median(sm.trajectory.sigmas["sigma_heading"][mid]) < 0.9 * np.median(fw.trajectory.sigmas["sigma_heading"][mid])
