@@ -10,6 +10,7 @@ from qgis.core import QgsProcessingProvider
 from qgis.PyQt.QtGui import QIcon
 
 from .algorithms.aerotriangulate import AerotriangulateAlgorithm
+from .algorithms.intersect import IntersectAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
 from .algorithms.simulate_mission import SimulateMissionAlgorithm
 from .algorithms.tiepoints import TiePointsAlgorithm
@@ -24,6 +25,7 @@ ALGORITHMS = [
     MechanizeAlgorithm,
     TiePointsAlgorithm,
     AerotriangulateAlgorithm,
+    IntersectAlgorithm,
 ]
 
 

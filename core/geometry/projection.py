@@ -8,6 +8,8 @@ plane to zero (reference paper, section 4.2), then the detector. Vectorized.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 OK = 0
@@ -31,17 +33,40 @@ def image_to_ground(model, channel, lines, samples, surface):
     return surface.intersect(X0, d)
 
 
-def along_track_offset(model, channel, lines, X_m):
-    """(dx_mm, sample) of ground points X_m (N,3) seen from fractional lines (N,)."""
-    X0, R = model.pose(lines)
+def along_track_offset(model, channel, lines, X_m, pose=None):
+    """(dx_mm, sample) of ground points X_m (N,3) seen from fractional lines (N,);
+    ``pose``: their (X0, R_c^m) when already computed (``lines`` is then unused)."""
+    X0, R = model.pose(lines) if pose is None else pose
     xc = np.einsum("nji,nj->ni", R, X_m - X0)         # R^T (X - X0): point in c
     x, y = model.camera.project_c(xc)
     s, dx = model.camera.detector_from_focal_plane(channel, x, y)
     return dx, s
 
 
+@dataclass(frozen=True)
+class PoseGrid:
+    """Poses of a strip on the coarse grid of lines that brackets the line search:
+    ``lines`` (M,), perspective centres ``X0`` (M,3) and ``R`` = R_c^m (M,3,3)."""
+
+    lines: np.ndarray
+    X0: np.ndarray
+    R: np.ndarray
+
+
+def pose_grid(model, coarse_step=None) -> PoseGrid:
+    """The bracketing grid of :func:`ground_to_image` (every ``coarse_step`` lines, default
+    ~ n_lines/100, at most 25, one step beyond both ends), computed once so that repeated
+    searches (interactive measurement) need no whole-strip pose evaluation."""
+    if model.n_lines is None:
+        raise ValueError("ground_to_image needs the strip's number of lines")
+    step = coarse_step or max(1.0, min(25.0, model.n_lines / 100.0))
+    grid = np.arange(-step, model.n_lines - 1 + 2 * step, step)
+    X0g, Rg = model.pose(grid)
+    return PoseGrid(grid, X0g, Rg)
+
+
 def ground_to_image(model, channel, X_m, line_guess=None, surface=None, tol_lines=1e-9,
-                    max_iter=30, coarse_step=None, chunk=4000, search=None):
+                    max_iter=30, coarse_step=None, chunk=4000, search=None, grid=None):
     """Image coordinates (lines, samples) and flags of ground points X_m (N,3) in m.
 
     With ``search`` (the default without ``line_guess``) the roots of the along-track
@@ -50,7 +75,8 @@ def ground_to_image(model, channel, X_m, line_guess=None, surface=None, tol_line
     point more than once, the root nearest ``line_guess`` (or the first in time) is
     returned and flagged DOUBLE (SPEC section 4). Without search, Newton iterations
     start at ``line_guess`` (the fast path for points whose line is known roughly). With ``surface``, points occluded by the terrain
-    are flagged HIDDEN. Lines/samples are NaN where no solution exists.
+    are flagged HIDDEN. Lines/samples are NaN where no solution exists. ``grid``: a
+    precomputed :func:`pose_grid` of the model (replaces ``coarse_step``).
     """
     X_m = np.atleast_2d(np.asarray(X_m, float))
     n = X_m.shape[0]
@@ -63,12 +89,10 @@ def ground_to_image(model, channel, X_m, line_guess=None, surface=None, tol_line
     if search is None:
         search = guess is None
     if search:
-        step = coarse_step or max(1.0, min(25.0, n_lines / 100.0))
-        grid = np.arange(-step, n_lines - 1 + 2 * step, step)
-        X0g, Rg = model.pose(grid)
+        g = grid if grid is not None else pose_grid(model, coarse_step)
         for a in range(0, n, chunk):
             sl = slice(a, a + chunk)
-            lo, hi, fl = _bracket(model, channel, X_m[sl], grid, X0g, Rg,
+            lo, hi, fl = _bracket(model, channel, X_m[sl], g.lines, g.X0, g.R,
                                   None if guess is None else guess[sl])
             lines[sl] = _refine(model, channel, X_m[sl], lo, hi, tol_lines, max_iter)
             flags[sl] |= fl
@@ -85,6 +109,31 @@ def ground_to_image(model, channel, X_m, line_guess=None, surface=None, tol_line
     if surface is not None:
         flags |= np.where(is_hidden(model, channel, lines, samples, X_m, surface), HIDDEN, 0)
     return lines, samples, flags
+
+
+def line_start(model, channel, X_m, grid: PoseGrid, line_guess=None):
+    """(start lines (N,), flags (N,)) for the Newton path of :func:`ground_to_image`
+    from a precomputed :func:`pose_grid`: the bracketed root of the along-track offset
+    nearest ``line_guess`` (or the first in time), interpolated linearly between its
+    two grid lines; flags DOUBLE where the channel images the point more than once (as
+    the search does), NO_SOLUTION (line NaN) where never. No pose is evaluated."""
+    X_m = np.atleast_2d(np.asarray(X_m, float))
+    guess = None if line_guess is None else np.broadcast_to(np.asarray(line_guess, float), (X_m.shape[0],))
+    lo, hi, flags = _bracket(model, channel, X_m, grid.lines, grid.X0, grid.R, guess)
+    ok = np.isfinite(lo)
+    start = np.full(X_m.shape[0], np.nan)
+    if ok.any():
+        k = np.flatnonzero(ok)
+        i = np.clip(np.searchsorted(grid.lines, lo[k]), 0, grid.lines.size - 2)
+        X0 = np.concatenate([grid.X0[i], grid.X0[i + 1]])
+        R = np.concatenate([grid.R[i], grid.R[i + 1]])
+        dx, _ = along_track_offset(model, channel, None, np.concatenate([X_m[k], X_m[k]]), pose=(X0, R))
+        fa, fb = dx[:k.size], dx[k.size:]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.clip(np.where(fa != fb, fa / (fa - fb), 0.5), 0.0, 1.0)
+        start[k] = grid.lines[i] + u * (grid.lines[i + 1] - grid.lines[i])
+    flags = flags | np.where(ok, 0, NO_SOLUTION)
+    return start, flags
 
 
 def is_hidden(model, channel, lines, samples, X_m, surface, tolerance_m=0.5):

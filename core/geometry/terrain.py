@@ -228,3 +228,48 @@ class TerrainSurface:
             X[k] = O[k] + lam[:, None] * D[k]
             ok[k] = np.isfinite(X[k, 2])
         return X, ok
+
+
+class EllipsoidalHeightSurface:
+    """The surface of constant WGS84 ellipsoidal height h = ``height`` in the m frame.
+
+    This is the "horizontal plane h = HEIGHT" of SPEC section 5 (rectified images,
+    rectified_measurements.csv) as docs/conventions.md reads it: a plane point (x, y, h)
+    of the mission CRS is the mission-CRS point (x, y, h). Unlike :class:`HorizontalPlane`
+    (U = const, a tangent plane of m) it follows the ellipsoid's curvature (about 0.3 m
+    over 2 km). Rays are intersected by Newton's method on the ray parameter with the
+    ellipsoid normal as the height gradient (converges to < 1e-6 m in 3 steps).
+    """
+
+    def __init__(self, height, frame, iterations=4):
+        self.height = float(height)
+        self.frame = frame
+        self.iterations = int(iterations)
+        self.u_min = self.u_max = self.height - frame.h0
+
+    def _up_m(self, lat, lon):
+        """Ellipsoid normal (up) in m at geodetic lat, lon: R_n^m (0, 0, -1)."""
+        return -self.frame.R_n_m(lat, lon)[..., :, 2]
+
+    def height_m(self, e, n):
+        """U (m frame) of the surface at m-frame (E, N)."""
+        e, n = np.broadcast_arrays(np.asarray(e, float), np.asarray(n, float))
+        X = np.stack([e.ravel(), n.ravel(), np.full(e.size, self.height - self.frame.h0)], axis=1)
+        for _ in range(self.iterations):
+            lat, lon, h = self.frame.m_to_geodetic(X)
+            X[:, 2] -= (h - self.height) / self._up_m(lat, lon)[:, 2]
+        return X[:, 2].reshape(e.shape)
+
+    def intersect(self, origins, directions):
+        """First intersection of rays (origins X0 (N,3), directions d (N,3), m) with the
+        surface: (X (N,3), ok (N,)); ok is False for rays that do not point towards it."""
+        O, D = np.atleast_2d(np.asarray(origins, float)), np.atleast_2d(np.asarray(directions, float))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = (self.height - self.frame.h0 - O[:, 2]) / D[:, 2]
+            for _ in range(self.iterations):
+                X = O + lam[:, None] * D
+                lat, lon, h = self.frame.m_to_geodetic(X)
+                lam = lam - (h - self.height) / np.einsum("ni,ni->n", self._up_m(lat, lon), D)
+        ok = np.isfinite(lam) & (lam > 0)
+        X = O + np.where(ok, lam, np.nan)[:, None] * D
+        return X, ok

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..io.measurements_io import Measurements
-from ..geometry.projection import OK, ground_to_image
+from ..geometry.projection import OK, ground_to_image, image_to_ground
 
 
 def truth_measurements(models, ids, X_m, surface, sigma_px=0.3, edge_px=1.5):
@@ -64,3 +64,59 @@ def seen_in_all_channels(m: Measurements, ids):
         need.setdefault((i, s), set()).add(c)
     full = {i for (i, s), chans in need.items() if len(chans) >= 3}
     return np.array([i in full for i in ids])
+
+
+def truth_models(mission, truth_folder, names=None):
+    """{strip: PushbroomModel} of the TRUE geometry of a simulated mission: the true
+    trajectories (``truth/<strip>/trajectory.csv``) with the truth calibration's
+    boresight, lever arms and interior orientation and no per-strip corrections (the
+    corrections of ``truth/calibration.json`` belong to the stored trajectories)."""
+    import dataclasses
+    import os
+
+    from ..ins.orientation import strip_models
+    from ..io.calibration_io import read_calibration
+
+    cal = read_calibration(os.path.join(os.fspath(truth_folder), "calibration.json"))
+    cal = dataclasses.replace(cal, strips={})
+    return strip_models(mission, cal, trajectories=os.fspath(truth_folder), names=names)
+
+
+def rectified_measurements(models, mission_crs, meas: Measurements, height, sigma_px=0.0, rng=None,
+                           pixel_size_m=None):
+    """Original-pixel measurements -> rectified_measurements on the plane h = ``height``
+    (mission CRS ellipsoidal height; docs/conventions.md): the point where the ray of
+    each pixel (``models``, e.g. :func:`truth_models`) meets the plane, in the mission CRS.
+
+    With ``sigma_px`` > 0, isotropic Gaussian noise of ``sigma_px`` pixels of size
+    ``pixel_size_m`` (a rectified image's pixel; default: the footprint of the original
+    pixel on the plane, sqrt|det d(x, y)/d(line, sample)|) is added to x and y, and that
+    sigma is written as ``sigma_m``; without, ``sigma_m`` is left empty (0.3 px of the
+    original strip). Rays that miss the plane are left out (returned as a mask)."""
+    from ..geometry.terrain import EllipsoidalHeightSurface
+    from ..io.rectified_measurements_io import RectifiedMeasurements
+
+    surface = EllipsoidalHeightSurface(height, mission_crs.frame)
+    n = len(meas)
+    xyz = np.full((n, 3), np.nan)
+    foot = np.full(n, np.nan)
+    for s, c in sorted({(a, b) for a, b in zip(meas.strip, meas.channel)}):
+        k = np.flatnonzero((meas.strip == s) & (meas.channel == c))
+        l, sm = meas.line[k], meas.sample[k]
+        pts = []
+        for dl, ds in ((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)):
+            X, ok = image_to_ground(models[s], c, l + dl, sm + ds, surface)
+            pts.append(np.where(ok[:, None], mission_crs.m_to_crs(X), np.nan))
+        xyz[k] = pts[0]
+        a, b = pts[1][:, :2] - pts[0][:, :2], pts[2][:, :2] - pts[0][:, :2]
+        foot[k] = np.sqrt(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
+    hit = np.all(np.isfinite(xyz), axis=1)
+    xyz[:, 2] = float(height)
+    sigma = np.full(n, np.nan)
+    if sigma_px and sigma_px > 0:
+        size = foot if pixel_size_m is None else np.full(n, float(pixel_size_m))
+        sigma = float(sigma_px) * size
+        rng = rng or np.random.default_rng(0)
+        xyz[:, :2] += rng.standard_normal((n, 2)) * sigma[:, None]
+    rm = RectifiedMeasurements(meas.ids, meas.strip, meas.channel, xyz, sigma)
+    return rm.subset(hit), hit

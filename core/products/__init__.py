@@ -1,0 +1,1 @@
+"""Products of an oriented mission: rectified images, intersected points, DTM, ortho images."""

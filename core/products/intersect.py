@@ -1,0 +1,633 @@
+"""Point determination: measurements in rectified (or original) images -> 3-D points
+(reference paper, section 4.2; SPEC section 5 "rectified_measurements.csv",
+"Intersected points").
+
+1. :func:`back_project`: a point measured in a rectified image is a point (x, y, h) of
+   its plane, the surface of constant ellipsoidal height h of the mission CRS
+   (docs/conventions.md). It is taken to the m frame (:class:`MissionCrs`) and brought
+   back into the original strip by the scan-line search of section 4.2
+   (:func:`..geometry.projection.ground_to_image`, on a cached coarse pose grid per
+   strip). A plane point the channel images more than once (scan lines folding back,
+   SPEC section 4) is left out and named. Its weight: ``sigma_m`` (isotropic on the
+   plane) becomes the image covariance ``sigma_m^2 J J^T`` with the local plane -> image
+   Jacobian ``J = d(line, sample)/d(x, y)``; without ``sigma_m``, 0.3 px in line and
+   sample of the original strip.
+2. :func:`intersect_points`: the rays of each id intersected by weighted least squares
+   in image space: the unknown is the point X (m frame), the observations the
+   (line, sample) of its rays, the model ``ground_to_image`` (collinearity, SPEC
+   section 3, with the line found by the search), weights ``W = C^-1`` per ray.
+   Gauss-Newton from the linear multi-ray intersection (the point nearest all rays),
+   the Jacobian by forward differences of ``ground_to_image`` (the line re-solved for
+   each perturbed point). Cofactors ``Qxx = (A^T W A)^-1``, NOT scaled by the residuals
+   (SPEC: sigmas propagated from the measurement sigmas), propagated to the mission CRS
+   through the Jacobian of m -> CRS.
+3. Blunder test (points with 3+ rays): normalized residuals ``w = v / sqrt(Qvv_ii)``,
+   ``Qvv = C - A Qxx A^T`` per image coordinate (Baarda's w-test for uncorrelated
+   coordinates); the ray with the largest |w| above ``w_critical`` (3.29, alpha 0.1 %) is
+   rejected and the point re-intersected, repeated while 3+ rays remain. A point seen
+   once per channel of one strip has 3 line coordinates for 2 unknowns (along track,
+   height): its line residuals are proportional and their |w| equal, so a line blunder
+   cannot be pinned to a ray; such a point (another ray within 0.8 of the largest |w|)
+   is left out whole and named, as the adjustment does (core/adjustment/quality.py).
+
+Residuals are computed - observed, original strip pixels. Every id that yields no
+point is returned in ``left_out`` with its reason; nothing is dropped silently.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError, OutputError
+from ..geometry.projection import (DOUBLE, NO_SOLUTION, NOT_CONVERGED, OK, OUTSIDE, along_track_offset,
+                                   describe_flags, line_start, pose_grid)
+from ..io.errors import MissionFileError
+from ..io.measurements_io import Measurements, read_measurements
+from ..io.rectified_measurements_io import RectifiedMeasurements, read_rectified_measurements, subset_rows
+from ..progress import Progress
+
+DEFAULT_SIGMA_PX = 0.3
+W_CRITICAL = 3.29          # Baarda, alpha = 0.1 % two-sided
+AMBIGUOUS_RATIO = 0.8      # another ray tests this high: the blunder cannot be pinned
+MIN_RAYS = 2
+JACOBIAN_STEP_M = 0.05     # forward-difference step of the image Jacobian (m)
+
+
+@dataclass
+class Rays:
+    """Observations of :func:`intersect_points`: ``ids``, ``strip``, ``channel`` (N,) str;
+    ``line``, ``sample`` (N,) original strip pixels; ``cov`` (N,2,2) px^2 of
+    (line, sample). ``files`` / ``rows``: file and physical line of each measurement
+    (for messages; None in memory)."""
+
+    ids: np.ndarray
+    strip: np.ndarray
+    channel: np.ndarray
+    line: np.ndarray
+    sample: np.ndarray
+    cov: np.ndarray
+    files: np.ndarray | None = None
+    rows: np.ndarray | None = None
+
+    def __post_init__(self):
+        for k in ("ids", "strip", "channel"):
+            setattr(self, k, np.asarray(getattr(self, k), dtype=object))
+        self.line, self.sample = np.asarray(self.line, float), np.asarray(self.sample, float)
+        self.cov = np.asarray(self.cov, float).reshape(-1, 2, 2)
+
+    def __len__(self):
+        return len(self.ids)
+
+    def subset(self, mask) -> "Rays":
+        return subset_rows(self, mask)
+
+    @classmethod
+    def from_measurements(cls, m: Measurements) -> "Rays":
+        """Rays of original-pixel measurements (measurements.csv): ``sigma_px^2 I``."""
+        cov = np.zeros((len(m), 2, 2))
+        cov[:, 0, 0] = cov[:, 1, 1] = m.sigma_px ** 2
+        return cls(m.ids, m.strip, m.channel, m.line, m.sample, cov, m.files, m.lines)
+
+    def label(self, i) -> str:
+        return f"{self.strip[i]}/{self.ids[i]}/{self.channel[i]}"
+
+
+@dataclass
+class IntersectionResult:
+    """Points (P,): ``ids``, ``X_m`` (P,3), ``cov_m`` (P,3,3) m^2, ``xyz`` (P,3) and
+    ``sigma`` (P,3) mission CRS (None without a CRS), ``n_rays`` (P,), ``rmse_px`` (P,).
+    Rays (N, the input order): ``point`` (index into ids, -1 for a left-out id),
+    ``residuals`` (N,2) px computed - observed (NaN where not computed), ``w`` (N,2)
+    normalized residuals (NaN: untested), ``rejected`` (N,) bool. ``left_out``: [{"id",
+    "reason"}]; ``rejections``: [{"ray", "id", "strip", "channel", "w_line", "w_sample"}]."""
+
+    ids: np.ndarray
+    X_m: np.ndarray
+    cov_m: np.ndarray
+    xyz: np.ndarray | None
+    sigma: np.ndarray | None
+    n_rays: np.ndarray
+    rmse_px: np.ndarray
+    point: np.ndarray
+    residuals: np.ndarray
+    w: np.ndarray
+    rejected: np.ndarray
+    left_out: list = field(default_factory=list)
+    rejections: list = field(default_factory=list)
+
+
+class LinearizedImage:
+    """Image coordinates of points in given rays' channels, to first order in the line
+    about the lines ``lines`` (one per ray): with the poses of lines l - h, l, l + h
+    (one pose evaluation per strip for all rays), a point X has the along-track offset
+    dx(l) and sample s(l) of :func:`..geometry.projection.along_track_offset`, and its
+    image line is the Newton step ``l - dx(l) / dx'(l)``, its sample ``s(l) + s'(l) dl``.
+    Exact where dx(l) = 0, i.e. when ``lines`` are the point's image lines; the
+    intersection therefore re-linearizes at the computed lines (second pass)."""
+
+    def __init__(self, models, strip, channel, lines, h=0.5):
+        self.models, self.h = models, float(h)
+        self.lines = np.asarray(lines, float)
+        self.groups = []
+        n = self.lines.size
+        for s in sorted(set(strip)):
+            ks = np.flatnonzero(strip == s)
+            X0, R = models[s].pose(np.concatenate([self.lines[ks] - h, self.lines[ks], self.lines[ks] + h]))
+            for c in sorted(set(channel[ks])):
+                sel = np.flatnonzero(channel[ks] == c)
+                idx = np.concatenate([sel, sel + ks.size, sel + 2 * ks.size])
+                self.groups.append((models[s], c, ks[sel], (X0[idx], R[idx])))
+        self.n = n
+
+    def image(self, X):
+        """(..., n, 2) (line, sample) of points X (..., n, 3) in m, one per ray (leading
+        axes: several point sets evaluated in one pass)."""
+        X = np.asarray(X, float)
+        lead = X.shape[:-2]
+        Xs = X.reshape(-1, self.n, 3)
+        m = Xs.shape[0]
+        out = np.full((m, self.n, 2), np.nan)
+        for model, c, k, (X0, R) in self.groups:
+            pts = np.broadcast_to(Xs[:, None, k], (m, 3, k.size, 3)).reshape(-1, 3)
+            pose = (np.tile(X0, (m, 1)), np.tile(R, (m, 1, 1)))
+            dx, sm = along_track_offset(model, c, None, pts, pose=pose)
+            dx, sm = dx.reshape(m, 3, k.size), sm.reshape(m, 3, k.size)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                dl = -dx[:, 1] / ((dx[:, 2] - dx[:, 0]) / (2 * self.h))
+            out[:, k, 0] = self.lines[k] + dl
+            out[:, k, 1] = sm[:, 1] + (sm[:, 2] - sm[:, 0]) / (2 * self.h) * dl
+        return out.reshape(lead + (self.n, 2))
+
+    def jacobian(self, X, step=JACOBIAN_STEP_M):
+        """(image (n,2), A (n,2,3) = d(line, sample)/dX px per m) by forward differences
+        (the four point sets in one pass)."""
+        X = np.asarray(X, float)
+        f = self.image(np.stack([X] + [X + step * e for e in np.eye(3)]))
+        return f[0], np.stack([(f[j + 1] - f[0]) / step for j in range(3)], axis=2)
+
+
+def image_coordinates(models, strip, channel, X, lines):
+    """(n,2) image coordinates of points X (n,3) in their rays' channels, from start
+    lines near their images: two :class:`LinearizedImage` passes (the second at the
+    lines of the first), exact to second order in the first pass's line error."""
+    first = LinearizedImage(models, strip, channel, lines).image(X)[:, 0]
+    return LinearizedImage(models, strip, channel, np.where(np.isfinite(first), first, lines)).image(X)
+
+
+class BackProjector:
+    """Plane points of the mission CRS -> original strip pixels (paper section 4.2).
+
+    The scan-line search brackets the line of every point on a coarse pose grid per
+    strip, cached on first use (:func:`..geometry.projection.line_start`, which also
+    flags double images as :func:`..geometry.projection.ground_to_image` does), and
+    Newton's method on the along-track offset finishes it, for all channels of a strip
+    together: one pose evaluation per iteration for all rays (:class:`LinearizedImage`),
+    so a single point takes a few pose evaluations and no whole-strip work.
+    """
+
+    def __init__(self, models: dict, mission_crs, tol_lines=1e-9, max_iter=12):
+        self.models = models
+        self.crs = mission_crs
+        self.tol, self.max_iter = float(tol_lines), int(max_iter)
+        self._grids = {}
+
+    def grid(self, strip):
+        if strip not in self._grids:
+            self._grids[strip] = pose_grid(self.models[strip])
+        return self._grids[strip]
+
+    def project(self, strip, channel, xyz, plane_jacobian=False):
+        """(lines, samples, flags[, J]) of mission-CRS points (N,3) in the named strips
+        and channels ((N,) arrays or one name each). ``plane_jacobian``: also J (N,2,2)
+        = d(line, sample)/d(x, y) on the plane h = const (NaN where not OK)."""
+        xyz = np.asarray(xyz, float).reshape(-1, 3)
+        n = xyz.shape[0]
+        strip = np.broadcast_to(np.asarray(strip, dtype=object), (n,))
+        channel = np.broadcast_to(np.asarray(channel, dtype=object), (n,))
+        X_m = self.crs.crs_to_m(xyz)
+        lines, flags = np.full(n, np.nan), np.zeros(n, np.int64)
+        step = np.ones(n)
+        for s, c in sorted({(a, b) for a, b in zip(strip, channel)}):
+            k = np.flatnonzero((strip == s) & (channel == c))
+            g = self.grid(s)
+            lines[k], flags[k] = line_start(self.models[s], c, X_m[k], g)
+            step[k] = g.lines[1] - g.lines[0]
+        go = np.isfinite(lines)
+        converged = np.zeros(n, bool)
+        img = np.full((n, 2), np.nan)
+        lin = None
+        for _ in range(self.max_iter):
+            k = np.flatnonzero(go & ~converged)
+            if not k.size:
+                break
+            lin = LinearizedImage(self.models, strip[k], channel[k], lines[k])
+            new = lin.image(X_m[k])
+            delta = np.clip(new[:, 0] - lines[k], -step[k], step[k])
+            img[k] = new
+            lines[k] = lines[k] + delta
+            converged[k] = np.abs(delta) < self.tol
+            go[k] &= np.isfinite(delta)
+        samples = img[:, 1]
+        flags |= np.where(np.isfinite(lines) & ~converged, NOT_CONVERGED, 0)
+        flags |= np.where(~np.isfinite(lines), NO_SOLUTION, 0)
+        lines = np.where(np.isfinite(lines) & go, lines, np.nan)
+        for s, c in sorted({(a, b) for a, b in zip(strip, channel)}):
+            k = np.flatnonzero((strip == s) & (channel == c))
+            n_l, det = self.models[s].n_lines, self.models[s].camera.channel(c).detectors
+            with np.errstate(invalid="ignore"):
+                out = (lines[k] < -0.5) | (lines[k] > n_l - 0.5) | (samples[k] < -0.5) | (samples[k] > det - 0.5)
+            flags[k] |= np.where(out, OUTSIDE, 0)
+        if not plane_jacobian:
+            return lines, samples, flags
+        J = np.full((n, 2, 2), np.nan)
+        k = np.flatnonzero(flags == OK)
+        if k.size:
+            d = 5e-7 if self.crs.is_geographic else JACOBIAN_STEP_M
+            Xd = self.crs.crs_to_m(np.concatenate([xyz[k] + [d, 0, 0], xyz[k] + [0, d, 0]])).reshape(2, k.size, 3)
+            D = np.stack([(Xd[0] - X_m[k]) / d, (Xd[1] - X_m[k]) / d], axis=2)          # (n,3,2)
+            _, A = LinearizedImage(self.models, strip[k], channel[k], lines[k]).jacobian(X_m[k])
+            J[k] = A @ D
+        return lines, samples, flags, J
+
+
+def back_project(models, mission_crs, meas: RectifiedMeasurements, projector=None, progress=None, chunk=2000):
+    """(Rays, left_out) of plane measurements: each brought into its original strip by
+    the scan-line search (:class:`BackProjector`); ``left_out`` lists {"id", "strip",
+    "channel", "reason", "line"} of those with no unique image (double image, outside the
+    strip, no solution), ``line`` naming the file line."""
+    progress = Progress.wrap(progress)
+    proj = projector or BackProjector(models, mission_crs)
+    n = len(meas)
+    line, sample = np.full(n, np.nan), np.full(n, np.nan)
+    flags = np.zeros(n, np.int64)
+    J = np.full((n, 2, 2), np.nan)
+    for a, step in progress.steps(range(0, n, chunk), "back-projection"):
+        sl = slice(a, a + chunk)
+        line[sl], sample[sl], flags[sl], J[sl] = proj.project(meas.strip[sl], meas.channel[sl], meas.xyz[sl],
+                                                              plane_jacobian=True)
+    cov = np.full((n, 2, 2), np.nan)
+    good = flags == OK
+    cov[good] = DEFAULT_SIGMA_PX ** 2 * np.eye(2)
+    given = good & np.isfinite(meas.sigma_m)
+    cov[given] = meas.sigma_m[given, None, None] ** 2 * np.einsum("nij,nkj->nik", J[given], J[given])
+    left = []
+    for i in np.flatnonzero(~good):
+        if flags[i] & DOUBLE:
+            why = (f"the plane point is imaged more than once by {meas.channel[i]} of {meas.strip[i]} "
+                   "(scan lines fold back, SPEC section 4)")
+        else:
+            why = f"back-projection into {meas.strip[i]}/{meas.channel[i]} failed: {describe_flags(int(flags[i]))}"
+        left.append({"id": str(meas.ids[i]), "strip": str(meas.strip[i]), "channel": str(meas.channel[i]),
+                     "reason": why, "line": _where(meas, i)})
+    rays = Rays(meas.ids[good], meas.strip[good], meas.channel[good], line[good], sample[good], cov[good],
+                None if meas.files is None else meas.files[good], None if meas.lines is None else meas.lines[good])
+    return rays, left
+
+
+def _where(table, i):
+    if table.files is None or table.lines is None:
+        return None
+    return f"{os.path.basename(str(table.files[i]))} line {int(table.lines[i])}"
+
+
+def linear_intersection(lin: "LinearizedImage", samples, pidx, n_points):
+    """Point nearest the rays of each point (m frame), the start of Gauss-Newton:
+    sum (I - u u^T) X = sum (I - u u^T) X0 over the unit ray directions u (SPEC section 3,
+    ``R_c^m x_c`` at the poses of ``lin``'s lines); NaN where the rays are (nearly) parallel."""
+    M = np.zeros((n_points, 3, 3))
+    b = np.zeros((n_points, 3))
+    for model, c, k, (X0, R) in lin.groups:
+        X0, R = X0[k.size:2 * k.size], R[k.size:2 * k.size]          # the poses of the lines themselves
+        d = np.einsum("nij,nj->ni", R, model.camera.ray_c(c, samples[k]))
+        u = d / np.linalg.norm(d, axis=1, keepdims=True)
+        P = np.eye(3) - u[:, :, None] * u[:, None, :]
+        np.add.at(M, pidx[k], P)
+        np.add.at(b, pidx[k], np.einsum("nij,nj->ni", P, X0))
+    X = np.full((n_points, 3), np.nan)
+    good = np.linalg.cond(M) < 1e10
+    X[good] = np.linalg.solve(M[good], b[good][..., None])[..., 0]
+    return X
+
+
+def _normal_equations(A, W, v, pidx, use, P):
+    AtW = np.einsum("nki,nkj->nij", A, W)                   # A^T W (n,3,2)
+    N = np.zeros((P, 3, 3))
+    g = np.zeros((P, 3))
+    np.add.at(N, pidx[use], np.einsum("nik,nkj->nij", AtW[use], A[use]))
+    np.add.at(g, pidx[use], -np.einsum("nik,nk->ni", AtW[use], v[use]))
+    return N, g
+
+
+def _gauss_newton(models, rays, idx, pidx, X, max_iter, tol_m, W, lin=None, passes=2):
+    """Weighted Gauss-Newton for the points ``X`` (P,3; NaN: start from the linear
+    intersection) from the rays ``idx`` (point index ``pidx``), linearized in the line
+    about the observed lines (``lin``, built here if None), then (second pass) about the
+    lines computed in the first; returns (X, Qxx (P,3,3), v (n,2), A (n,2,3), ok (P,),
+    the last LinearizedImage)."""
+    P = X.shape[0]
+    obs = np.stack([rays.line[idx], rays.sample[idx]], axis=1)
+    if lin is None:
+        lin = LinearizedImage(models, rays.strip[idx], rays.channel[idx], rays.line[idx])
+    start = ~np.all(np.isfinite(X), axis=1)
+    if start.any():
+        X = X.copy()
+        X[start] = linear_intersection(lin, rays.sample[idx], pidx, P)[start]
+    ok = np.all(np.isfinite(X), axis=1)
+    for pss in range(passes):
+        if pss:
+            new = lin.image(X[pidx])[:, 0]
+            lin = LinearizedImage(models, rays.strip[idx], rays.channel[idx],
+                                  np.where(np.isfinite(new), new, lin.lines))
+        active = ok.copy()
+        for _ in range(max_iter):
+            comp, A = lin.jacobian(X[pidx])
+            bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
+            ok[np.unique(pidx[bad])] = False
+            N, g = _normal_equations(A, W, comp - obs, pidx, ~bad & ok[pidx], P)
+            solvable = active & ok & (np.linalg.cond(N) < 1e12)
+            ok &= solvable | ~active
+            dX = np.zeros((P, 3))
+            dX[solvable] = np.linalg.solve(N[solvable], g[solvable][..., None])[..., 0]
+            X = X + dX
+            active = solvable & (np.max(np.abs(dX), axis=1) > tol_m)
+            if not active.any():
+                break
+    comp, A = lin.jacobian(X[pidx])
+    v = comp - obs
+    bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
+    ok[np.unique(pidx[bad])] = False
+    N, _ = _normal_equations(A, W, v, pidx, ~bad & ok[pidx], P)
+    inv = ok & (np.linalg.cond(N) < 1e12)
+    ok &= inv
+    Qxx = np.full((P, 3, 3), np.nan)
+    Qxx[inv] = np.linalg.inv(N[inv])
+    return X, Qxx, v, A, ok, lin
+
+
+def normalized_residuals(v, A, cov, Qxx_rays):
+    """w (n,2) = v / sqrt(diag(C - A Qxx A^T)) per image coordinate; NaN where the
+    coordinate has (almost) no redundancy (Qvv_ii < 1e-3 C_ii)."""
+    Qvv = cov - np.einsum("nij,njk,nlk->nil", A, Qxx_rays, A)
+    d = np.diagonal(Qvv, axis1=1, axis2=2)
+    c = np.diagonal(cov, axis1=1, axis2=2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(d > 1e-3 * c, v / np.sqrt(np.maximum(d, 1e-300)), np.nan)
+
+
+def intersect_points(models, rays: Rays, mission_crs=None, w_critical=W_CRITICAL, blunder_test=True,
+                     max_iter=10, tol_m=1e-5, progress=None) -> IntersectionResult:
+    """Intersect the rays of each id (module docstring, steps 2 and 3).
+
+    ``models``: {strip: PushbroomModel}; ``rays``: original-pixel observations with
+    covariances; ``mission_crs``: MissionCrs for ``xyz`` / ``sigma`` in the mission CRS
+    (propagated through the Jacobian of m -> CRS). Ids with fewer than 2 rays, parallel
+    rays, a failed projection or an unpinnable blunder are in ``left_out``.
+    """
+    progress = Progress.wrap(progress)
+    n = len(rays)
+    ids, inverse = np.unique(rays.ids.astype(str), return_inverse=True) if n else (np.array([], str), np.zeros(0, int))
+    # points in the order of their first ray
+    first = np.full(ids.size, n, np.int64)
+    np.minimum.at(first, inverse, np.arange(n))
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    ids, pidx_all = ids[order], rank[inverse]
+    P = ids.size
+    active = np.ones(n, bool)
+    rejected = np.zeros(n, bool)
+    w_all = np.full((n, 2), np.nan)
+    left = {}
+    counts = np.bincount(pidx_all, minlength=P)
+    for p in np.flatnonzero(counts < MIN_RAYS):
+        k = np.flatnonzero(pidx_all == p)
+        left[p] = (f"{counts[p]} ray ({', '.join(rays.label(i) for i in k)}): at least {MIN_RAYS} needed")
+    alive = counts >= MIN_RAYS
+    X = np.full((P, 3), np.nan)
+    Qxx = np.full((P, 3, 3), np.nan)
+    W_all = np.full((n, 2, 2), np.nan)
+    good_cov = np.all(np.isfinite(rays.cov), axis=(1, 2)) & (np.linalg.det(rays.cov) > 0) if n else np.zeros(0, bool)
+    W_all[good_cov] = np.linalg.inv(rays.cov[good_cov])
+    for i in np.flatnonzero(~good_cov):
+        p = pidx_all[i]
+        left.setdefault(p, f"ray {rays.label(i)} has no valid covariance")
+        alive[p] = False
+    rejections = []
+    comp_final = np.full((n, 2), np.nan)
+    todo = alive.copy()
+    start = True
+    rounds = 0
+    while todo.any():
+        progress.check()
+        rounds += 1
+        sel = np.flatnonzero(active & todo[pidx_all])
+        pts = np.flatnonzero(todo)
+        local = np.full(P, -1)
+        local[pts] = np.arange(pts.size)
+        lp = local[pidx_all[sel]]
+        X0 = np.full((pts.size, 3), np.nan) if start else X[pts]
+        Xs, Qs, v, A, ok, lin = _gauss_newton(models, rays, sel, lp, X0, max_iter, tol_m, W_all[sel])
+        comp_final[sel] = v + np.stack([rays.line[sel], rays.sample[sel]], axis=1)
+        X[pts], Qxx[pts] = Xs, Qs
+        for p in pts[~ok]:
+            left[p] = "the intersection did not converge (rays nearly parallel or projection failed)"
+            alive[p] = False
+        todo[:] = False
+        start = False
+        if not blunder_test:
+            break
+        with np.errstate(invalid="ignore"):
+            w = normalized_residuals(v, A, rays.cov[sel], Qs[lp])
+        nr = np.bincount(lp, minlength=pts.size)
+        testable = (nr >= 3)[lp] & ok[lp]
+        w_all[sel[testable]] = w[testable]          # the w of the last test each ray took part in
+        aw = np.where(testable, np.nanmax(np.where(np.isfinite(w), np.abs(w), -1.0), axis=1), -1.0)
+        for q in np.flatnonzero((nr >= 3) & ok):
+            mine = np.flatnonzero(lp == q)
+            best = mine[np.argmax(aw[mine])]
+            if aw[best] <= w_critical:
+                continue
+            p = pts[q]
+            others = aw[mine[mine != best]]
+            if others.size and np.max(others) >= AMBIGUOUS_RATIO * aw[best]:
+                left[p] = (f"blunder detected (|w| = {aw[best]:.1f}) but not attributable to one ray "
+                           f"(rays {', '.join(rays.label(sel[i]) for i in mine)} test alike: proportional "
+                           "residuals, e.g. a line blunder with a single along-track redundancy)")
+                alive[p] = False
+                continue
+            i = sel[best]
+            active[i], rejected[i] = False, True
+            rejections.append({"ray": int(i), "id": str(rays.ids[i]), "strip": str(rays.strip[i]),
+                               "channel": str(rays.channel[i]), "w_line": float(w[best, 0]),
+                               "w_sample": float(w[best, 1])})
+            todo[p] = True
+        if rounds > 2 * max(int(counts.max(initial=0)), 1):
+            break
+    # final residuals of every ray of a point (rejected rays against the final point)
+    keep = np.flatnonzero(alive)
+    point = np.full(n, -1)
+    point_index = np.full(P, -1)
+    point_index[keep] = np.arange(keep.size)
+    has = alive[pidx_all] if n else np.zeros(0, bool)
+    point[has] = point_index[pidx_all[has]]
+    # the active rays' image coordinates come from the last pass (linearized at their
+    # computed lines: exact); rejected rays are projected again against the final point
+    residuals = comp_final - np.stack([rays.line, rays.sample], axis=1)
+    sel = np.flatnonzero(has & rejected)
+    if sel.size:
+        comp = image_coordinates(models, rays.strip[sel], rays.channel[sel], X[pidx_all[sel]], rays.line[sel])
+        residuals[sel] = comp - np.stack([rays.line[sel], rays.sample[sel]], axis=1)
+    residuals[~has] = np.nan
+    used = has & active
+    n_rays = np.bincount(point[used], minlength=keep.size) if keep.size else np.zeros(0, int)
+    ss = np.bincount(point[used], weights=np.sum(residuals[used] ** 2, axis=1), minlength=keep.size) \
+        if keep.size else np.zeros(0)
+    rmse = np.sqrt(ss / np.maximum(2 * n_rays, 1))
+    Xk, Qk = X[keep], Qxx[keep]
+    xyz = sigma = None
+    if mission_crs is not None and keep.size:
+        xyz, J = _crs_jacobian(mission_crs, Xk)
+        C = np.einsum("nij,njk,nlk->nil", J, Qk, J)
+        sigma = np.sqrt(np.diagonal(C, axis1=1, axis2=2))
+    elif mission_crs is not None:
+        xyz, sigma = np.zeros((0, 3)), np.zeros((0, 3))
+    left_out = [{"id": str(ids[p]), "reason": left[p]} for p in sorted(left)]
+    return IntersectionResult(ids[keep], Xk, Qk, xyz, sigma, n_rays, rmse, point, residuals, w_all, rejected,
+                              left_out, rejections)
+
+
+def _crs_jacobian(mission_crs, X_m, step=1.0):
+    """(mission CRS points (P,3), J (P,3,3) = d(crs)/d(m)) by forward differences."""
+    P = X_m.shape[0]
+    pts = np.concatenate([X_m] + [X_m + step * e for e in np.eye(3)])
+    out = mission_crs.m_to_crs(pts).reshape(4, P, 3)
+    J = np.stack([(out[j + 1] - out[0]) / step for j in range(3)], axis=2)
+    return out[0], J
+
+
+# --- files -------------------------------------------------------------------------
+RECTIFIED_COLUMNS = {"x", "y", "h"}
+PIXEL_COLUMNS = {"line", "sample"}
+
+
+def read_point_measurements(path):
+    """RectifiedMeasurements or Measurements of a file, told apart by its header
+    (x, y, h: rectified_measurements.csv; line, sample: measurements.csv)."""
+    from ..io.csv_table import read_header
+    header, line = read_header(path)
+    names = set(header)
+    if RECTIFIED_COLUMNS <= names and not PIXEL_COLUMNS <= names:
+        return read_rectified_measurements(path)
+    if PIXEL_COLUMNS <= names and not RECTIFIED_COLUMNS <= names:
+        return read_measurements(path)
+    raise MissionFileError(path, "neither rectified_measurements.csv (id,strip,channel,x,y,h[,sigma_m]) nor "
+                           f"measurements.csv (id,strip,channel,line,sample[,sigma_px]); header: {','.join(header)}",
+                           line=line)
+
+
+def check_names(meas, mission):
+    """Raise MissionFileError (file, line, column) at the first measurement naming a
+    strip the mission does not have or a channel its camera does not have."""
+    strips = {s.name: s for s in mission.strips}
+    for i in range(len(meas)):
+        f = None if meas.files is None else meas.files[i]
+        ln = None if meas.lines is None else int(meas.lines[i])
+        s = strips.get(meas.strip[i])
+        if s is None:
+            raise MissionFileError(f, f"unknown strip '{meas.strip[i]}' (strips of the mission: "
+                                   f"{', '.join(strips) or 'none'})", line=ln, column="strip")
+        if meas.channel[i] not in s.camera.channels:
+            raise MissionFileError(f, f"strip '{meas.strip[i]}' has no channel '{meas.channel[i]}' "
+                                   f"(channels: {', '.join(s.camera.channel_names)})", line=ln, column="channel")
+
+
+def pixel_rays(models, meas: Measurements):
+    """(Rays, left_out) of original-pixel measurements; those outside their image are
+    left out and named."""
+    rays = Rays.from_measurements(meas)
+    inside = np.ones(len(rays), bool)
+    left = []
+    for i in range(len(rays)):
+        m = models[rays.strip[i]]
+        det = m.camera.channel(rays.channel[i]).detectors
+        if not (-0.5 <= rays.line[i] <= m.n_lines - 0.5 and -0.5 <= rays.sample[i] <= det - 0.5):
+            inside[i] = False
+            left.append({"id": str(rays.ids[i]), "strip": str(rays.strip[i]), "channel": str(rays.channel[i]),
+                         "reason": f"({rays.line[i]:g}, {rays.sample[i]:g}) is outside the image "
+                                   f"({m.n_lines} x {det})", "line": _where(meas, i)})
+    return rays.subset(inside), left
+
+
+def run_intersect(mission, calibration, measurements, output, residuals=None, trajectories=None,
+                  ins_grade="navigation", w_critical=W_CRITICAL, progress=None) -> dict:
+    """threeline:intersect: read the mission and the measurements (either format),
+    orient the strips (:func:`..ins.orientation.strip_models`: CALIBRATION empty =
+    direct georeferencing), back-project, intersect, write ``output`` (intersected
+    points) and optionally ``residuals`` (per-ray residuals), each atomically.
+    Returns a summary dict (counts, left-out ids with reasons, rejected rays, timings)."""
+    from ..ins.orientation import strip_models
+    from ..io.intersected_points_io import IntersectedPoints, write_intersected_points, write_ray_residuals
+    from ..io.mission_io import load_mission
+
+    progress = Progress.wrap(progress)
+    p_load, p_bp, p_int, p_write = progress.split(1, 1, 3, 0.2)
+    t0 = time.perf_counter()
+    measurements, output = os.fspath(measurements), os.fspath(output)
+    for out in filter(None, [output, residuals and os.fspath(residuals)]):
+        if os.path.abspath(out) == os.path.abspath(measurements):
+            raise OutputError(f"{out}: the output would overwrite the input measurements")
+    m = load_mission(mission)
+    for out in filter(None, [output, residuals and os.fspath(residuals)]):
+        if os.path.abspath(out) == os.path.abspath(m.path):
+            raise OutputError(f"{out}: the output would overwrite the mission file")
+    meas = read_point_measurements(measurements)
+    check_names(meas, m)
+    if not len(meas):
+        raise InputError(f"{measurements}: no measurements")
+    used = sorted(set(meas.strip))
+    warnings = []
+    models = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=used, log=progress.info,
+                          warnings=warnings)
+    for w in warnings:
+        progress.warning(str(w))
+    crs = m.mission_crs()
+    p_load.set(1.0)
+    t1 = time.perf_counter()
+    if isinstance(meas, RectifiedMeasurements):
+        rays, left_rays = back_project(models, crs, meas, progress=p_bp)
+        kind = "rectified"
+    else:
+        rays, left_rays = pixel_rays(models, meas)
+        kind = "pixels"
+    p_bp.set(1.0)
+    t2 = time.perf_counter()
+    res = intersect_points(models, rays, crs, w_critical=w_critical, progress=p_int)
+    t3 = time.perf_counter()
+    for r in left_rays:
+        progress.warning(f"{r['id']} ({r['strip']}/{r['channel']}"
+                         + (f", {r['line']}" if r.get("line") else "") + f"): ray left out: {r['reason']}")
+    # ids whose every ray was left out never reached intersect_points
+    seen = set(rays.ids.astype(str)) if len(rays) else set()
+    lost = sorted({r["id"] for r in left_rays} - seen)
+    left_out = res.left_out + [{"id": i, "reason": "no usable ray (" + "; ".join(
+        r["reason"] for r in left_rays if r["id"] == i) + ")"} for i in lost]
+    for r in left_out:
+        progress.warning(f"point {r['id']} left out: {r['reason']}")
+    for r in res.rejections:
+        progress.info(f"point {r['id']}: ray {r['strip']}/{r['channel']} rejected by the blunder test "
+                      f"(w line {r['w_line']:.1f}, w sample {r['w_sample']:.1f})")
+    pts = IntersectedPoints(res.ids, res.xyz, res.sigma, res.n_rays, res.rmse_px)
+    p_write.check()
+    if residuals:
+        write_ray_residuals(os.fspath(residuals), rays.ids, rays.strip, rays.channel, rays.line, rays.sample,
+                            res.residuals, res.w, res.rejected)
+    write_intersected_points(output, pts)
+    p_write.set(1.0)
+    return {"input": kind, "measurements": len(meas), "rays": len(rays), "points": int(len(res.ids)),
+            "left_out": left_out, "rays_left_out": left_rays, "rejected_rays": res.rejections,
+            "median_rmse_px": float(np.median(res.rmse_px)) if len(res.ids) else None,
+            "calibration": "direct" if not calibration else os.fspath(calibration),
+            "timings_s": {"load": t1 - t0, "back_projection": t2 - t1, "intersection": t3 - t2}}

@@ -1,0 +1,123 @@
+"""threeline:intersect -- 3-D points from measurements in rectified (or original) images."""
+
+import os
+import traceback
+
+from qgis.core import (
+    QgsProcessingException,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterFileDestination,
+)
+
+from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+
+
+class IntersectAlgorithm(ThreeLineAlgorithm):
+    MISSION = "MISSION"
+    CALIBRATION = "CALIBRATION"
+    MEASUREMENTS = "MEASUREMENTS"
+    TRAJECTORIES = "TRAJECTORIES"
+    IMU_GRADE = "IMU_GRADE"
+    OUTPUT = "OUTPUT"
+    RESIDUALS = "RESIDUALS"
+    N_POINTS = "N_POINTS"
+    N_LEFT_OUT = "N_LEFT_OUT"
+    N_REJECTED = "N_REJECTED"
+
+    NAME = "intersect"
+    DISPLAY_NAME = "Point determination (intersection)"
+    GROUP = "Products"
+    GROUP_ID = "products"
+    HELP = (
+        "3-D points from points measured in rectified images (reference paper, section "
+        "4.2): each measurement, a point (x, y, h) on its rectified image's plane in the "
+        "mission CRS, is brought back into its original strip by the scan-line search, and "
+        "the rays of each point id are intersected by weighted least squares in image "
+        "space. Points with 3 or more rays get a blunder test (normalized residuals, "
+        "critical value 3.29): the worst ray is rejected and the point re-intersected.\n\n"
+        "MISSION: mission.json or its folder. CALIBRATION: the adjustment output folder (or "
+        "its calibration.json, or a simulated mission's truth/calibration.json); empty = "
+        "direct georeferencing with the strips' a priori values. MEASUREMENTS: "
+        "rectified_measurements.csv (id,strip,channel,x,y,h[,sigma_m]) or measurements.csv "
+        "(id,strip,channel,line,sample[,sigma_px]), told apart by the header; without "
+        "sigma_m a plane point is weighted as 0.3 px of the original strip. TRAJECTORIES: "
+        "the OUTPUT_FOLDER of threeline:mechanize for strips given as raw IMU/GPS only "
+        "(without it they are mechanized here, EKF with the IMU_GRADE stochastic model).\n"
+        "OUTPUT: CSV id,x,y,z,sigma_x,sigma_y,sigma_z,rays,rmse_px in the mission CRS "
+        "(sigmas propagated from the measurement sigmas, not scaled by the residuals; "
+        "rmse_px: RMS of the ray residuals in original strip pixels). RESIDUALS (optional): "
+        "one row per ray: id,strip,channel,line,sample,residual_line_px,"
+        "residual_sample_px,rejected,w_line,w_sample. Ids with fewer than 2 usable rays, "
+        "double images (scan lines folding back) and rejected rays are named in the log."
+    )
+
+    def initAlgorithm(self, config=None):  # noqa: N802
+        self.addParameter(QgsProcessingParameterFile(
+            self.MISSION, self.tr("Mission (mission.json or its folder)"),
+            behavior=QgsProcessingParameterFile.File))
+        self.addParameter(QgsProcessingParameterFile(
+            self.CALIBRATION, self.tr("Calibration (adjustment output folder or calibration.json; empty: direct "
+                                      "georeferencing)"),
+            behavior=QgsProcessingParameterFile.File, optional=True))
+        self.addParameter(QgsProcessingParameterFile(
+            self.MEASUREMENTS, self.tr("Measurements (rectified_measurements.csv or measurements.csv)"),
+            behavior=QgsProcessingParameterFile.File, fileFilter=self.tr("CSV files (*.csv)")))
+        self.addParameter(QgsProcessingParameterFile(
+            self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
+            behavior=QgsProcessingParameterFile.Folder, optional=True))
+        self.addParameter(imu_grade_parameter(self.IMU_GRADE,
+                                              self.tr("IMU grade for strips mechanized here (stochastic model)")))
+        self.addParameter(QgsProcessingParameterFileDestination(
+            self.OUTPUT, self.tr("Intersected points"), fileFilter=self.tr("CSV files (*.csv)")))
+        self.addParameter(QgsProcessingParameterFileDestination(
+            self.RESIDUALS, self.tr("Ray residuals"), fileFilter=self.tr("CSV files (*.csv)"),
+            optional=True, createByDefault=False))
+        self.addOutput(QgsProcessingOutputNumber(self.N_POINTS, self.tr("Number of points")))
+        self.addOutput(QgsProcessingOutputNumber(self.N_LEFT_OUT, self.tr("Number of ids left out")))
+        self.addOutput(QgsProcessingOutputNumber(self.N_REJECTED, self.tr("Number of rejected rays")))
+
+    def checkParameterValues(self, parameters, context):  # noqa: N802
+        """CALIBRATION may be a folder (the adjustment output): the stock File parameter
+        rejects folders, so a folder holding a calibration.json is checked as that file."""
+        value = parameters.get(self.CALIBRATION)
+        if isinstance(value, str) and value:
+            if not os.path.exists(value):
+                return False, self.tr("CALIBRATION: {} does not exist").format(value)
+            if os.path.isdir(value):
+                cal = os.path.join(value, "calibration.json")
+                if not os.path.isfile(cal):
+                    return False, self.tr("CALIBRATION: folder {} holds no calibration.json").format(value)
+                parameters = dict(parameters)
+                parameters[self.CALIBRATION] = cal
+        return super().checkParameterValues(parameters, context)
+
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.errors import Canceled, ThreeLineError
+        from ...core.io.errors import MissionFileError
+        from ...core.products.intersect import run_intersect
+
+        mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
+        calibration = parameters.get(self.CALIBRATION) or None
+        if calibration is not None:
+            calibration = self.parameterAsFile(parameters, self.CALIBRATION, context) or str(calibration)
+        measurements = self.parameterAsFile(parameters, self.MEASUREMENTS, context)
+        output = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
+        residuals = self.parameterAsFileOutput(parameters, self.RESIDUALS, context) or None
+        feedback.pushInfo(self.tr("Intersecting {} ({})").format(
+            measurements, self.tr("direct georeferencing") if not calibration else calibration))
+        try:
+            summary = run_intersect(
+                mission, calibration, measurements, output, residuals=residuals,
+                trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
+                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context), progress=feedback)
+        except Canceled:
+            raise QgsProcessingException(self.tr("Canceled"))
+        except (ThreeLineError, MissionFileError, ValueError, OSError, KeyError) as exc:
+            feedback.pushDebugInfo(traceback.format_exc())
+            raise QgsProcessingException(str(exc))
+        feedback.pushInfo(self.tr("{} points from {} rays ({} input); {} ids left out, {} rays rejected").format(
+            summary["points"], summary["rays"], summary["input"], len(summary["left_out"]),
+            len(summary["rejected_rays"])))
+        return {self.OUTPUT: output, self.RESIDUALS: residuals, self.N_POINTS: summary["points"],
+                self.N_LEFT_OUT: len(summary["left_out"]), self.N_REJECTED: len(summary["rejected_rays"])}
