@@ -9,6 +9,9 @@ Steps (each one a `qgis_process.bin --json run threeline:<id>` call):
   5. aerotriangulate  bundle adjustment with system calibration on the signalized points and
                       the tie points, the paper's mechanization/adjustment loop, graded
                       against truth/
+     intersect        the check points measured in rectified images (truth projections onto
+                      the plane h = mean ground height + 0.3 px), intersected with the
+                      adjusted calibration, 3-D RMS against truth
   6. the paper        the reference paper's experiment (dpa preset: 10 km strip, 25 cm GSD,
                       6 control points, raw IMU/GPS, offset/drift model, 3 loops) with its
                       faulty Sagem IMU (sagem-faulty) and the nominal unit (sagem), geometry
@@ -16,7 +19,8 @@ Steps (each one a `qgis_process.bin --json run threeline:<id>` call):
 
 Outputs (under --out, default build/demo/): mission/ (with truth/), validation.json,
 mechanization/, tiepoints.csv, adjustment/ (calibration.json, summary.json, report.html,
-residuals.gpkg, points.csv), paper_<grade>/ (mission and adjustment),
+residuals.gpkg, points.csv), rectified_measurements.csv, intersected_points.csv,
+intersection_residuals.csv, paper_<grade>/ (mission and adjustment),
 qgis_process_<step>.json, and demo_summary.json with the key figures printed at the end.
 """
 
@@ -90,6 +94,61 @@ def _grade_mechanization(mission_json, mech_folder):
 
 
 PAPER_FIGURES = "3-4 px, 0.7-1.0 m planimetry, 1.5-2.0 m height"
+
+
+def _intersect(run, out, mission_json, adj, check, sigma_px=0.3, seed=12):
+    """Step 5b: the check points measured in the rectified images (their truth
+    projections onto the plane h = mean ground-point height, plus 0.3 px of a rectified
+    image's pixel, the nadir GSD on the plane), intersected with the adjusted
+    calibration by threeline:intersect; 3-D RMS against truth beside the adjustment's."""
+    import numpy as np
+
+    from threeline.core.io.ground_points_io import read_ground_points
+    from threeline.core.io.intersected_points_io import read_intersected_points
+    from threeline.core.io.measurements_io import read_measurements
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.io.rectified_measurements_io import write_rectified_measurements
+    from threeline.core.simulation.measurements import plane_points, rectified_measurements, truth_models
+
+    mission = load_mission(mission_json)
+    truth = os.path.join(os.path.dirname(mission_json), "truth")
+    gp = read_ground_points(os.path.join(truth, "ground_points.csv"))
+    checks = set(gp.ids[gp.role == "check"])
+    meas = read_measurements(os.path.join(truth, "measurements.csv"))
+    meas = meas.subset(np.array([p in checks for p in meas.ids], bool))
+    height = float(np.mean(gp.xyz[:, 2]))
+    models, crs = truth_models(mission, truth), mission.mission_crs()
+    _, foot = plane_points(models, crs, meas.subset(meas.channel == "nadir"), height)
+    pixel = float(np.nanmedian(foot))
+    rect, _ = rectified_measurements(models, crs, meas, height, sigma_px=sigma_px,
+                                     rng=np.random.default_rng(seed), pixel_size_m=pixel)
+    path = os.path.join(out, "rectified_measurements.csv")
+    write_rectified_measurements(path, rect)
+    points = os.path.join(out, "intersected_points.csv")
+    res, _ = run.run("intersect", "threeline:intersect", MISSION=mission_json, CALIBRATION=adj, MEASUREMENTS=path,
+                     OUTPUT=points, RESIDUALS=os.path.join(out, "intersection_residuals.csv"))
+    pts = read_intersected_points(points)
+    idx = {p: k for k, p in enumerate(gp.ids)}
+    err = pts.xyz - gp.xyz[[idx[p] for p in pts.ids]]
+    rms = np.sqrt(np.mean(err ** 2, axis=0))
+    row = {"n": len(pts), "plane_h_m": height, "pixel_m": pixel, "sigma_px": sigma_px,
+           "rmse_x_m": rms[0], "rmse_y_m": rms[1], "rmse_z_m": rms[2],
+           "rmse_3d_m": float(np.sqrt(np.mean(np.sum(err ** 2, axis=1)))),
+           "median_sigma_m": np.median(pts.sigma, axis=0).tolist(),
+           "error_over_sigma_rms": np.sqrt(np.mean((err / pts.sigma) ** 2, axis=0)).tolist(),
+           "median_rmse_px": float(np.median(pts.rmse_px)), "left_out": res["N_LEFT_OUT"],
+           "rejected_rays": res["N_REJECTED"]}
+    print("demo:   intersect: {} check points measured in the rectified images (plane h = {:.1f} m, "
+          "{:.2f} px noise of {:.2f} m): RMS x/y/z {:.3f}/{:.3f}/{:.3f} m, 3-D {:.3f} m; median sigma "
+          "x/y/z {:.3f}/{:.3f}/{:.3f} m; {} left out, {} rays rejected".format(
+              row["n"], height, sigma_px, pixel, *rms, row["rmse_3d_m"], *row["median_sigma_m"],
+              row["left_out"], row["rejected_rays"]))
+    if check:
+        print("demo:   beside the adjustment's check points (n={}): RMS x/y/z {:.3f}/{:.3f}/{:.3f} m, 3-D {:.3f} m"
+              .format(check.get("n"), check.get("rmse_x_m", float("nan")), check.get("rmse_y_m", float("nan")),
+                      check.get("rmse_z_m", float("nan")),
+                      math.sqrt(sum(check.get(k, float("nan")) ** 2 for k in ("rmse_x_m", "rmse_y_m", "rmse_z_m")))))
+    return row
 
 
 def _paper(run, out):
@@ -187,6 +246,9 @@ def main(argv=None):
     print("demo:   boresight (deg): estimated {} truth {}".format(
         [round(v, 4) for v in cal.get("boresight_deg", [])], [round(v, 4) for v in truth.get("boresight_deg", [])]))
     print("demo:   report: {}".format(os.path.join(adj, "report.html")))
+
+    if run.available("threeline:intersect"):
+        figures["intersect"] = _intersect(run, out, mission_json, adj, check)
 
     if not args.no_paper:
         figures["paper"] = _paper(run, out)

@@ -54,6 +54,7 @@ W_CRITICAL = 3.29          # Baarda, alpha = 0.1 % two-sided
 AMBIGUOUS_RATIO = 0.8      # another ray tests this high: the blunder cannot be pinned
 MIN_RAYS = 2
 JACOBIAN_STEP_M = 0.05     # forward-difference step of the image Jacobian (m)
+FIRST_PASS_TOL_M = 0.02    # Gauss-Newton tolerance of the first linearization pass (m)
 
 
 @dataclass
@@ -61,7 +62,8 @@ class Rays:
     """Observations of :func:`intersect_points`: ``ids``, ``strip``, ``channel`` (N,) str;
     ``line``, ``sample`` (N,) original strip pixels; ``cov`` (N,2,2) px^2 of
     (line, sample). ``files`` / ``rows``: file and physical line of each measurement
-    (for messages; None in memory)."""
+    (for messages; None in memory); ``linearization``: a :class:`LinearizedImage` at
+    (within 1e-9 lines of) the observed lines, when the back-projection made one.""" 
 
     ids: np.ndarray
     strip: np.ndarray
@@ -71,6 +73,7 @@ class Rays:
     cov: np.ndarray
     files: np.ndarray | None = None
     rows: np.ndarray | None = None
+    linearization: "LinearizedImage | None" = None
 
     def __post_init__(self):
         for k in ("ids", "strip", "channel"):
@@ -128,19 +131,38 @@ class LinearizedImage:
     Exact where dx(l) = 0, i.e. when ``lines`` are the point's image lines; the
     intersection therefore re-linearizes at the computed lines (second pass)."""
 
-    def __init__(self, models, strip, channel, lines, h=0.5):
+    def __init__(self, models, strip, channel, lines, h=0.5, poses=None):
         self.models, self.h = models, float(h)
+        self.strip = np.asarray(strip, dtype=object)
+        self.channel = np.asarray(channel, dtype=object)
         self.lines = np.asarray(lines, float)
-        self.groups = []
-        n = self.lines.size
-        for s in sorted(set(strip)):
-            ks = np.flatnonzero(strip == s)
-            X0, R = models[s].pose(np.concatenate([self.lines[ks] - h, self.lines[ks], self.lines[ks] + h]))
-            for c in sorted(set(channel[ks])):
-                sel = np.flatnonzero(channel[ks] == c)
-                idx = np.concatenate([sel, sel + ks.size, sel + 2 * ks.size])
-                self.groups.append((models[s], c, ks[sel], (X0[idx], R[idx])))
-        self.n = n
+        self.n = n = self.lines.size
+        if poses is None:
+            # poses (3, n, ...) of the lines l - h, l, l + h: one evaluation per strip
+            X0, R = np.full((3, n, 3), np.nan), np.full((3, n, 3, 3), np.nan)
+            for s in sorted(set(self.strip)):
+                k = np.flatnonzero(self.strip == s)
+                x, r = models[s].pose(np.concatenate([self.lines[k] - h, self.lines[k], self.lines[k] + h]))
+                X0[:, k], R[:, k] = x.reshape(3, k.size, 3), r.reshape(3, k.size, 3, 3)
+            poses = (X0, R)
+        self.X0, self.R = poses
+
+    def __getitem__(self, idx) -> "LinearizedImage":
+        """The same linearization for the rays ``idx`` (no pose evaluation)."""
+        return LinearizedImage(self.models, self.strip[idx], self.channel[idx], self.lines[idx], self.h,
+                               (self.X0[:, idx], self.R[:, idx]))
+
+    @staticmethod
+    def concatenate(items) -> "LinearizedImage":
+        a = items[0]
+        return LinearizedImage(a.models, np.concatenate([i.strip for i in items]),
+                               np.concatenate([i.channel for i in items]), np.concatenate([i.lines for i in items]),
+                               a.h, (np.concatenate([i.X0 for i in items], axis=1),
+                                     np.concatenate([i.R for i in items], axis=1)))
+
+    def center_pose(self, k):
+        """(X0, R_c^m) of the lines themselves for the rays ``k``."""
+        return self.X0[1, k], self.R[1, k]
 
     def image(self, X):
         """(..., n, 2) (line, sample) of points X (..., n, 3) in m, one per ray (leading
@@ -150,10 +172,12 @@ class LinearizedImage:
         Xs = X.reshape(-1, self.n, 3)
         m = Xs.shape[0]
         out = np.full((m, self.n, 2), np.nan)
-        for model, c, k, (X0, R) in self.groups:
+        for s, c in sorted({(a, b) for a, b in zip(self.strip, self.channel)}):
+            k = np.flatnonzero((self.strip == s) & (self.channel == c))
             pts = np.broadcast_to(Xs[:, None, k], (m, 3, k.size, 3)).reshape(-1, 3)
-            pose = (np.tile(X0, (m, 1)), np.tile(R, (m, 1, 1)))
-            dx, sm = along_track_offset(model, c, None, pts, pose=pose)
+            pose = (np.broadcast_to(self.X0[:, k], (m, 3, k.size, 3)).reshape(-1, 3),
+                    np.broadcast_to(self.R[:, k], (m, 3, k.size, 3, 3)).reshape(-1, 3, 3))
+            dx, sm = along_track_offset(self.models[s], c, None, pts, pose=pose)
             dx, sm = dx.reshape(m, 3, k.size), sm.reshape(m, 3, k.size)
             with np.errstate(invalid="ignore", divide="ignore"):
                 dl = -dx[:, 1] / ((dx[:, 2] - dx[:, 0]) / (2 * self.h))
@@ -199,10 +223,11 @@ class BackProjector:
             self._grids[strip] = pose_grid(self.models[strip])
         return self._grids[strip]
 
-    def project(self, strip, channel, xyz, plane_jacobian=False):
-        """(lines, samples, flags[, J]) of mission-CRS points (N,3) in the named strips
-        and channels ((N,) arrays or one name each). ``plane_jacobian``: also J (N,2,2)
-        = d(line, sample)/d(x, y) on the plane h = const (NaN where not OK)."""
+    def project(self, strip, channel, xyz, details=False):
+        """(lines, samples, flags) of mission-CRS points (N,3) in the named strips and
+        channels ((N,) arrays or one name each). ``details``: also J (N,2,2) = d(line,
+        sample)/d(x, y) on the plane h = const (NaN where not OK) and the
+        :class:`LinearizedImage` of the solutions (the intersection starts from it)."""
         xyz = np.asarray(xyz, float).reshape(-1, 3)
         n = xyz.shape[0]
         strip = np.broadcast_to(np.asarray(strip, dtype=object), (n,))
@@ -218,12 +243,14 @@ class BackProjector:
         go = np.isfinite(lines)
         converged = np.zeros(n, bool)
         img = np.full((n, 2), np.nan)
-        lin = None
+        # the linearization of each ray's last iteration (within tol of its solution)
+        lin_lines, X0, R = np.full(n, np.nan), np.full((3, n, 3), np.nan), np.full((3, n, 3, 3), np.nan)
         for _ in range(self.max_iter):
             k = np.flatnonzero(go & ~converged)
             if not k.size:
                 break
             lin = LinearizedImage(self.models, strip[k], channel[k], lines[k])
+            lin_lines[k], X0[:, k], R[:, k] = lines[k], lin.X0, lin.R
             new = lin.image(X_m[k])
             delta = np.clip(new[:, 0] - lines[k], -step[k], step[k])
             img[k] = new
@@ -240,17 +267,18 @@ class BackProjector:
             with np.errstate(invalid="ignore"):
                 out = (lines[k] < -0.5) | (lines[k] > n_l - 0.5) | (samples[k] < -0.5) | (samples[k] > det - 0.5)
             flags[k] |= np.where(out, OUTSIDE, 0)
-        if not plane_jacobian:
+        if not details:
             return lines, samples, flags
+        lin = LinearizedImage(self.models, strip, channel, lin_lines, poses=(X0, R))
         J = np.full((n, 2, 2), np.nan)
         k = np.flatnonzero(flags == OK)
         if k.size:
             d = 5e-7 if self.crs.is_geographic else JACOBIAN_STEP_M
             Xd = self.crs.crs_to_m(np.concatenate([xyz[k] + [d, 0, 0], xyz[k] + [0, d, 0]])).reshape(2, k.size, 3)
             D = np.stack([(Xd[0] - X_m[k]) / d, (Xd[1] - X_m[k]) / d], axis=2)          # (n,3,2)
-            _, A = LinearizedImage(self.models, strip[k], channel[k], lines[k]).jacobian(X_m[k])
+            _, A = lin[k].jacobian(X_m[k])
             J[k] = A @ D
-        return lines, samples, flags, J
+        return lines, samples, flags, J, lin
 
 
 def back_project(models, mission_crs, meas: RectifiedMeasurements, projector=None, progress=None, chunk=2000):
@@ -264,10 +292,12 @@ def back_project(models, mission_crs, meas: RectifiedMeasurements, projector=Non
     line, sample = np.full(n, np.nan), np.full(n, np.nan)
     flags = np.zeros(n, np.int64)
     J = np.full((n, 2, 2), np.nan)
+    lins = []
     for a, step in progress.steps(range(0, n, chunk), "back-projection"):
         sl = slice(a, a + chunk)
-        line[sl], sample[sl], flags[sl], J[sl] = proj.project(meas.strip[sl], meas.channel[sl], meas.xyz[sl],
-                                                              plane_jacobian=True)
+        line[sl], sample[sl], flags[sl], J[sl], lin = proj.project(meas.strip[sl], meas.channel[sl], meas.xyz[sl],
+                                                                   details=True)
+        lins.append(lin)
     cov = np.full((n, 2, 2), np.nan)
     good = flags == OK
     cov[good] = DEFAULT_SIGMA_PX ** 2 * np.eye(2)
@@ -283,7 +313,8 @@ def back_project(models, mission_crs, meas: RectifiedMeasurements, projector=Non
         left.append({"id": str(meas.ids[i]), "strip": str(meas.strip[i]), "channel": str(meas.channel[i]),
                      "reason": why, "line": _where(meas, i)})
     rays = Rays(meas.ids[good], meas.strip[good], meas.channel[good], line[good], sample[good], cov[good],
-                None if meas.files is None else meas.files[good], None if meas.lines is None else meas.lines[good])
+                None if meas.files is None else meas.files[good], None if meas.lines is None else meas.lines[good],
+                LinearizedImage.concatenate(lins)[good] if lins else None)
     return rays, left
 
 
@@ -299,9 +330,10 @@ def linear_intersection(lin: "LinearizedImage", samples, pidx, n_points):
     ``R_c^m x_c`` at the poses of ``lin``'s lines); NaN where the rays are (nearly) parallel."""
     M = np.zeros((n_points, 3, 3))
     b = np.zeros((n_points, 3))
-    for model, c, k, (X0, R) in lin.groups:
-        X0, R = X0[k.size:2 * k.size], R[k.size:2 * k.size]          # the poses of the lines themselves
-        d = np.einsum("nij,nj->ni", R, model.camera.ray_c(c, samples[k]))
+    for s, c in sorted({(a, b) for a, b in zip(lin.strip, lin.channel)}):
+        k = np.flatnonzero((lin.strip == s) & (lin.channel == c))
+        X0, R = lin.center_pose(k)
+        d = np.einsum("nij,nj->ni", R, lin.models[s].camera.ray_c(c, samples[k]))
         u = d / np.linalg.norm(d, axis=1, keepdims=True)
         P = np.eye(3) - u[:, :, None] * u[:, None, :]
         np.add.at(M, pidx[k], P)
@@ -341,7 +373,9 @@ def _gauss_newton(models, rays, idx, pidx, X, max_iter, tol_m, W, lin=None, pass
             new = lin.image(X[pidx])[:, 0]
             lin = LinearizedImage(models, rays.strip[idx], rays.channel[idx],
                                   np.where(np.isfinite(new), new, lin.lines))
-        active = ok.copy()
+        # the first pass only brings the lines close to the solution's
+        tol = tol_m if pss == passes - 1 else max(tol_m, FIRST_PASS_TOL_M)
+        active, converged = ok.copy(), False
         for _ in range(max_iter):
             comp, A = lin.jacobian(X[pidx])
             bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
@@ -352,10 +386,13 @@ def _gauss_newton(models, rays, idx, pidx, X, max_iter, tol_m, W, lin=None, pass
             dX = np.zeros((P, 3))
             dX[solvable] = np.linalg.solve(N[solvable], g[solvable][..., None])[..., 0]
             X = X + dX
-            active = solvable & (np.max(np.abs(dX), axis=1) > tol_m)
+            active = solvable & (np.max(np.abs(dX), axis=1) > tol)
             if not active.any():
+                converged = True
                 break
-    comp, A = lin.jacobian(X[pidx])
+    if not converged:
+        comp, A = lin.jacobian(X[pidx])
+    # else: comp, A of the last iteration, before a step below tol_m (1e-5 px effect)
     v = comp - obs
     bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
     ok[np.unique(pidx[bad])] = False
@@ -429,7 +466,8 @@ def intersect_points(models, rays: Rays, mission_crs=None, w_critical=W_CRITICAL
         local[pts] = np.arange(pts.size)
         lp = local[pidx_all[sel]]
         X0 = np.full((pts.size, 3), np.nan) if start else X[pts]
-        Xs, Qs, v, A, ok, lin = _gauss_newton(models, rays, sel, lp, X0, max_iter, tol_m, W_all[sel])
+        lin0 = rays.linearization[sel] if rays.linearization is not None else None
+        Xs, Qs, v, A, ok, lin = _gauss_newton(models, rays, sel, lp, X0, max_iter, tol_m, W_all[sel], lin=lin0)
         comp_final[sel] = v + np.stack([rays.line[sel], rays.sample[sel]], axis=1)
         X[pts], Qxx[pts] = Xs, Qs
         for p in pts[~ok]:

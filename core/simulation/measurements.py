@@ -82,19 +82,12 @@ def truth_models(mission, truth_folder, names=None):
     return strip_models(mission, cal, trajectories=os.fspath(truth_folder), names=names)
 
 
-def rectified_measurements(models, mission_crs, meas: Measurements, height, sigma_px=0.0, rng=None,
-                           pixel_size_m=None):
-    """Original-pixel measurements -> rectified_measurements on the plane h = ``height``
-    (mission CRS ellipsoidal height; docs/conventions.md): the point where the ray of
-    each pixel (``models``, e.g. :func:`truth_models`) meets the plane, in the mission CRS.
-
-    With ``sigma_px`` > 0, isotropic Gaussian noise of ``sigma_px`` pixels of size
-    ``pixel_size_m`` (a rectified image's pixel; default: the footprint of the original
-    pixel on the plane, sqrt|det d(x, y)/d(line, sample)|) is added to x and y, and that
-    sigma is written as ``sigma_m``; without, ``sigma_m`` is left empty (0.3 px of the
-    original strip). Rays that miss the plane are left out (returned as a mask)."""
+def plane_points(models, mission_crs, meas: Measurements, height):
+    """(xyz (N,3) mission CRS, footprint (N,) m) of original-pixel measurements on the
+    plane h = ``height`` (mission CRS ellipsoidal height; docs/conventions.md): where the
+    ray of each pixel (``models``, e.g. :func:`truth_models`) meets the plane, and the
+    size of that pixel there, sqrt|det d(x, y)/d(line, sample)|. NaN where a ray misses."""
     from ..geometry.terrain import EllipsoidalHeightSurface
-    from ..io.rectified_measurements_io import RectifiedMeasurements
 
     surface = EllipsoidalHeightSurface(height, mission_crs.frame)
     n = len(meas)
@@ -110,6 +103,23 @@ def rectified_measurements(models, mission_crs, meas: Measurements, height, sigm
         xyz[k] = pts[0]
         a, b = pts[1][:, :2] - pts[0][:, :2], pts[2][:, :2] - pts[0][:, :2]
         foot[k] = np.sqrt(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))
+    return xyz, foot
+
+
+def rectified_measurements(models, mission_crs, meas: Measurements, height, sigma_px=0.0, rng=None,
+                           pixel_size_m=None):
+    """Original-pixel measurements -> rectified_measurements on the plane h = ``height``
+    (:func:`plane_points`), as an operator would measure them in rectified images.
+
+    With ``sigma_px`` > 0, isotropic Gaussian noise of ``sigma_px`` pixels of size
+    ``pixel_size_m`` (a rectified image's pixel; default: the footprint of the original
+    pixel on the plane) is added to x and y, and that sigma is written as ``sigma_m``;
+    without, ``sigma_m`` is left empty (0.3 px of the original strip). Returns
+    (RectifiedMeasurements of the rays that meet the plane, mask of those rays)."""
+    from ..io.rectified_measurements_io import RectifiedMeasurements
+
+    xyz, foot = plane_points(models, mission_crs, meas, height)
+    n = len(meas)
     hit = np.all(np.isfinite(xyz), axis=1)
     xyz[:, 2] = float(height)
     sigma = np.full(n, np.nan)
