@@ -1,34 +1,38 @@
 """Point determination: measurements in rectified (or original) images -> 3-D points
 (reference paper, section 4.2; SPEC section 5 "rectified_measurements.csv",
-"Intersected points").
+"Intersected points"). Method, weights and figures: docs/intersect.md.
 
 1. :func:`back_project`: a point measured in a rectified image is a point (x, y, h) of
    its plane, the surface of constant ellipsoidal height h of the mission CRS
    (docs/conventions.md). It is taken to the m frame (:class:`MissionCrs`) and brought
-   back into the original strip by the scan-line search of section 4.2
-   (:func:`..geometry.projection.ground_to_image`, on a cached coarse pose grid per
-   strip). A plane point the channel images more than once (scan lines folding back,
-   SPEC section 4) is left out and named. Its weight: ``sigma_m`` (isotropic on the
-   plane) becomes the image covariance ``sigma_m^2 J J^T`` with the local plane -> image
-   Jacobian ``J = d(line, sample)/d(x, y)``; without ``sigma_m``, 0.3 px in line and
-   sample of the original strip.
+   back into the original strip by the scan-line search of section 4.2: the roots of the
+   along-track offset are bracketed on a coarse pose grid cached per strip
+   (:func:`..geometry.projection.line_start`, the bracketing of ``ground_to_image``,
+   which flags double images), then Newton's method on the line finishes them for all
+   channels of a strip at once (:class:`BackProjector`). A plane point the channel
+   images more than once (scan lines folding back, SPEC section 4) is left out and
+   named. Its weight: ``sigma_m`` (isotropic on the plane) becomes the image covariance
+   ``sigma_m^2 J J^T`` with the local plane -> image Jacobian ``J = d(line, sample)/
+   d(x, y)``; without ``sigma_m``, 0.3 px in line and sample of the original strip.
 2. :func:`intersect_points`: the rays of each id intersected by weighted least squares
    in image space: the unknown is the point X (m frame), the observations the
-   (line, sample) of its rays, the model ``ground_to_image`` (collinearity, SPEC
-   section 3, with the line found by the search), weights ``W = C^-1`` per ray.
+   (line, sample) of its rays, the model the collinearity of SPEC section 3 with the
+   line solved from the along-track condition (:class:`LinearizedImage`: exact at the
+   image lines, first order in the line about them), weights ``W = C^-1`` per ray.
    Gauss-Newton from the linear multi-ray intersection (the point nearest all rays),
-   the Jacobian by forward differences of ``ground_to_image`` (the line re-solved for
-   each perturbed point). Cofactors ``Qxx = (A^T W A)^-1``, NOT scaled by the residuals
-   (SPEC: sigmas propagated from the measurement sigmas), propagated to the mission CRS
-   through the Jacobian of m -> CRS.
+   linearized first about the observed lines, then about the computed ones; Jacobian
+   by forward differences. Cofactors ``Qxx = (A^T W A)^-1``, NOT scaled by the
+   residuals (SPEC: sigmas propagated from the measurement sigmas), propagated to the
+   mission CRS through the Jacobian of m -> CRS.
 3. Blunder test (points with 3+ rays): normalized residuals ``w = v / sqrt(Qvv_ii)``,
    ``Qvv = C - A Qxx A^T`` per image coordinate (Baarda's w-test for uncorrelated
    coordinates); the ray with the largest |w| above ``w_critical`` (3.29, alpha 0.1 %) is
    rejected and the point re-intersected, repeated while 3+ rays remain. A point seen
    once per channel of one strip has 3 line coordinates for 2 unknowns (along track,
-   height): its line residuals are proportional and their |w| equal, so a line blunder
-   cannot be pinned to a ray; such a point (another ray within 0.8 of the largest |w|)
-   is left out whole and named, as the adjustment does (core/adjustment/quality.py).
+   height): its line residuals are nearly proportional and their |w| alike, so a line
+   blunder may not be attributable to a ray; such a point (another ray within 0.8 of
+   the largest |w|) is left out whole and named, as the adjustment does
+   (core/adjustment/quality.py).
 
 Residuals are computed - observed, original strip pixels. Every id that yields no
 point is returned in ``left_out`` with its reason; nothing is dropped silently.

@@ -297,3 +297,17 @@ def test_rectified_reader_defaults_sigma(tmp_path):
     m = read_rectified_measurements(path)
     assert np.isnan(m.sigma_m[0]) and m.sigma_m[1] == 0.25
     np.testing.assert_array_equal(m.lines, [2, 3])
+
+
+def test_cancel_leaves_no_output(sim, tmp_path):
+    from threeline.core.errors import Canceled
+    from threeline.core.progress import Progress
+
+    path = tmp_path / "measurements.csv"
+    write_measurements(path, sim["meas"])
+    progress = Progress()
+    progress.cancel()
+    with pytest.raises(Canceled):
+        run_intersect(sim["folder"], sim["folder"] / "truth" / "calibration.json", path, tmp_path / "p.csv",
+                      residuals=tmp_path / "r.csv", progress=progress)
+    assert sorted(os.listdir(tmp_path)) == ["measurements.csv"]
