@@ -661,6 +661,10 @@ def run_intersect(mission, calibration, measurements, output, residuals=None, tr
     for r in res.rejections:
         progress.info(f"point {r['id']}: ray {r['strip']}/{r['channel']} rejected by the blunder test "
                       f"(w line {r['w_line']:.1f}, w sample {r['w_sample']:.1f})")
+    if not len(res.ids):
+        reasons = "; ".join(f"{r['id']}: {r['reason']}" for r in left_out[:5])
+        raise InputError(f"{measurements}: no point could be intersected ({len(left_out)} ids left out: "
+                         f"{reasons}{' ...' if len(left_out) > 5 else ''})")
     pts = IntersectedPoints(res.ids, res.xyz, res.sigma, res.n_rays, res.rmse_px)
     p_write.check()
     if residuals:

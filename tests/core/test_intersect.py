@@ -311,3 +311,14 @@ def test_cancel_leaves_no_output(sim, tmp_path):
         run_intersect(sim["folder"], sim["folder"] / "truth" / "calibration.json", path, tmp_path / "p.csv",
                       residuals=tmp_path / "r.csv", progress=progress)
     assert sorted(os.listdir(tmp_path)) == ["measurements.csv"]
+
+
+def test_no_point_at_all_is_an_error_not_an_empty_output(sim, tmp_path):
+    from threeline.core.errors import InputError
+
+    one = sim["meas"].subset(sim["meas"].channel == "nadir")            # one ray per id
+    path = tmp_path / "nadir_only.csv"
+    write_measurements(path, one)
+    with pytest.raises(InputError, match=r"nadir_only\.csv: no point could be intersected .*1 ray"):
+        run_intersect(sim["folder"], None, path, tmp_path / "p.csv")
+    assert not (tmp_path / "p.csv").exists()
