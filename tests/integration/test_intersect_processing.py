@@ -63,6 +63,19 @@ def test_processing_run_rectified_and_pixel_input(threeline_provider, good_missi
                                            str(good_mission.parent / "measurements.csv"), "OUTPUT": str(out2)})
     b = _check_points(mission, out2)
     assert np.max(np.abs(a.xyz - b.xyz)) < 1e-4
+    # CALIBRATION as a folder holding a calibration.json (here: the a priori values)
+    from threeline.core.geometry.calibration import Calibration
+    from threeline.core.io.calibration_io import write_calibration
+
+    s = mission.strips[0]
+    (tmp_path / "cal").mkdir()
+    write_calibration(tmp_path / "cal" / "calibration.json",
+                      Calibration(s.boresight, s.lever_arm_camera, s.lever_arm_gps))
+    out3 = tmp_path / "points_cal.csv"
+    res = processing.run("threeline:intersect", {"MISSION": str(good_mission), "CALIBRATION": str(tmp_path / "cal"),
+                                                 "MEASUREMENTS": str(good_mission.parent / "measurements.csv"),
+                                                 "OUTPUT": str(out3)})
+    assert np.max(np.abs(_check_points(mission, out3).xyz - b.xyz)) < 1e-6
 
 
 def test_processing_run_names_the_bad_row(threeline_provider, good_mission, tmp_path):
