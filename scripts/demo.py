@@ -140,9 +140,9 @@ def _intersect(run, out, mission_json, adj, check, sigma_px=0.3, seed=12):
            "rejected_rays": res["N_REJECTED"]}
     print("demo:   intersect: {} check points measured in the rectified images (plane h = {:.1f} m, "
           "{:.2f} px noise of {:.2f} m): RMS x/y/z {:.3f}/{:.3f}/{:.3f} m, 3-D {:.3f} m; median sigma "
-          "x/y/z {:.3f}/{:.3f}/{:.3f} m; {} left out, {} rays rejected".format(
+          "x/y/z {:.3f}/{:.3f}/{:.3f} m, error/sigma RMS {:.2f}/{:.2f}/{:.2f}; {} left out, {} rays rejected".format(
               row["n"], height, sigma_px, pixel, *rms, row["rmse_3d_m"], *row["median_sigma_m"],
-              row["left_out"], row["rejected_rays"]))
+              *row["error_over_sigma_rms"], row["left_out"], row["rejected_rays"]))
     if check:
         print("demo:   beside the adjustment's check points (n={}): RMS x/y/z {:.3f}/{:.3f}/{:.3f} m, 3-D {:.3f} m"
               .format(check.get("n"), check.get("rmse_x_m", float("nan")), check.get("rmse_y_m", float("nan")),
