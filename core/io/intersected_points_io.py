@@ -57,13 +57,15 @@ def read_intersected_points(path) -> IntersectedPoints:
 
 
 def write_ray_residuals(path, ids, strip, channel, line, sample, v, w, rejected):
-    """Write the per-ray residuals CSV atomically; ``v``, ``w`` (N,2) (w NaN: untested)."""
+    """Write the per-ray residuals CSV atomically; ``v``, ``w`` (N,2); NaN (a ray of an
+    id left out; w of an untested ray) is written as an empty cell."""
     v, w = np.asarray(v, float).reshape(-1, 2), np.asarray(w, float).reshape(-1, 2)
 
-    def opt(a):
-        return ["" if not np.isfinite(x) else format(float(x), ".3f") for x in a]
+    def opt(a, fmt):
+        return ["" if not np.isfinite(x) else format(float(x), fmt) for x in a]
 
     write_csv(path, list(RESIDUAL_HEADER),
               [list(ids), list(strip), list(channel), np.asarray(line, float), np.asarray(sample, float),
-               v[:, 0], v[:, 1], np.asarray(rejected, bool).astype(np.int64), opt(w[:, 0]), opt(w[:, 1])],
-              formats={"line": ".4f", "sample": ".4f", "residual_line_px": ".4f", "residual_sample_px": ".4f"})
+               opt(v[:, 0], ".4f"), opt(v[:, 1], ".4f"), np.asarray(rejected, bool).astype(np.int64),
+               opt(w[:, 0], ".3f"), opt(w[:, 1], ".3f")],
+              formats={"line": ".4f", "sample": ".4f"})

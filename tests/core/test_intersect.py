@@ -322,3 +322,13 @@ def test_no_point_at_all_is_an_error_not_an_empty_output(sim, tmp_path):
     with pytest.raises(InputError, match=r"nadir_only\.csv: no point could be intersected .*1 ray"):
         run_intersect(sim["folder"], None, path, tmp_path / "p.csv")
     assert not (tmp_path / "p.csv").exists()
+
+
+def test_residuals_file_leaves_untested_and_left_out_cells_empty(tmp_path):
+    from threeline.core.io.intersected_points_io import write_ray_residuals
+
+    path = tmp_path / "r.csv"
+    write_ray_residuals(path, ["A", "B"], ["s", "s"], ["nadir", "forward"], [1.0, 2.0], [3.0, 4.0],
+                        [[0.1, -0.2], [np.nan, np.nan]], [[1.5, np.nan], [np.nan, np.nan]], [False, True])
+    assert path.read_text().splitlines()[1:] == ["A,s,nadir,1.0000,3.0000,0.1000,-0.2000,0,1.500,",
+                                                 "B,s,forward,2.0000,4.0000,,,1,,"]
