@@ -167,7 +167,6 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
     are not modified."""
     from ..io.measurements_io import Measurements, read_measurements
     from ..io.mission_io import load_mission
-    from .observations import problem_from_mission
     from .outputs import write_results
     mission = load_mission(mission_path)
     extra = [read_measurements(p) for p in extra_measurements or ()]
@@ -176,6 +175,21 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
         if log is not None:
             log(f"{sum(len(m) for m in extra)} more image observations from "
                 f"{', '.join(os.fspath(p) for p in extra_measurements)}")
+    result = adjust_mission(mission, settings, loops, progress=None if progress is None else
+                            (lambda f: progress(0.9 * f)), cancel=cancel, log=log, ins_method=ins_method,
+                            ins_grade=ins_grade)
+    paths = write_results(output_folder, result)
+    if progress is not None:
+        progress(1.0)
+    return result, paths
+
+
+def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1, progress=None, cancel=None,
+                   log=None, ins_method="ekf", ins_grade="navigation"):
+    """The adjustment of a loaded mission (its measurements as they are), with the loop
+    where the strips have raw IMU/GPS and the mechanization driver is available.
+    Returns the AdjustmentResult; writes nothing."""
+    from .observations import problem_from_mission
     driver = find_mechanization_driver(ins_method, ins_grade)
     raw = all(s.imu_path and s.gps_path for s in mission.strips)
     has_trajectory = all(s.trajectory_path for s in mission.strips)
@@ -203,8 +217,7 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
                                      if driver is None else "the strips are given as trajectories only"))
     try:
         result = adjust_with_loop(lambda tr: problem_from_mission(mission, tr), remech, settings, loops,
-                                  progress=None if progress is None else (lambda f: progress(0.9 * f)),
-                                  cancel=cancel)
+                                  progress=progress, cancel=cancel)
     except AdjustmentError as e:
         if not mech_warnings:
             raise
@@ -217,7 +230,4 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
     if use_driver:
         result.loop["mechanization"] = {"method": ins_method, "imu_grade": grade_name, "warnings": mech_warnings}
         result.quality.setdefault("warnings", []).extend("mechanization: " + w for w in mech_warnings)
-    paths = write_results(output_folder, result)
-    if progress is not None:
-        progress(1.0)
-    return result, paths
+    return result

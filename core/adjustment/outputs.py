@@ -23,6 +23,7 @@ import numpy as np
 from ..geometry.calibration import Calibration, StripCorrection
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
+from ..io.names import join_name
 from .observations import CHECK, CONTROL
 
 
@@ -201,6 +202,7 @@ def summary_dict(result) -> dict:
         out[role] = ent
     if getattr(result, "loop", None):
         out["loop"] = result.loop
+    out.update(getattr(result, "extra_summary", None) or {})      # e.g. left_out_in_trajectory_gaps
     return out
 
 
@@ -269,8 +271,16 @@ def write_residuals_gpkg(path, result, arrow_scale=None):
         srs.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
     else:
         A, B, srs = Xg[ok], tip[ok], None
+    from ..io.atomic import atomic_path
+    with atomic_path(path) as tmp:
+        _write_residual_features(tmp, srs, obs, pts, result, v, w, r, ok, A, B, scale)
+    return path
+
+
+def _write_residual_features(path, srs, obs, pts, result, v, w, r, ok, A, B, scale):
+    from osgeo import ogr
     if os.path.exists(path):
-        os.remove(path)
+        os.remove(path)               # the empty temporary file: GPKG creates its own
     drv = ogr.GetDriverByName("GPKG")
     ds = drv.CreateDataSource(path)
     lyr = ds.CreateLayer("residuals", srs, ogr.wkbLineString25D)
@@ -307,7 +317,6 @@ def write_residuals_gpkg(path, result, arrow_scale=None):
         lyr.CreateFeature(f)
     ds.CommitTransaction()
     ds = None
-    return path
 
 
 def write_results(folder, result, report=True) -> dict:
@@ -320,7 +329,7 @@ def write_results(folder, result, report=True) -> dict:
     paths = {"calibration": write_calibration(os.path.join(folder, "calibration.json"),
                                               calibration_from_result(result))}
     for name in result.problem.strips:
-        d = os.path.join(folder, "strips", name)
+        d = join_name(os.path.join(folder, "strips"), name)
         os.makedirs(d, exist_ok=True)
         p = os.path.join(d, "trajectory.csv")
         write_trajectory(p, corrected_trajectory(result, name))

@@ -204,20 +204,33 @@ def lines_span(strip):
         return None
 
 
-def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None):
-    """{strip: Trajectory} of the strips of a loaded mission that have raw IMU and GPS
-    (``names``: only those), integrated by :func:`integrate_strip` with the GPS lever
-    arm and the per-strip INS terms of ``calibration`` (a Calibration; None: the
-    strips' a priori lever arms, no terms). Strips without raw records are left out.
-    ``warnings``: a list that receives the integrations' warnings as "strip: text"."""
-    out = {}
-    for s in mission.strips:
-        if (names is not None and s.name not in names) or s.imu_path is None or s.gps_path is None:
-            continue
+def integrate_strips(mission, method="ekf", model="navigation", calibration=None, names=None,
+                     alignment="motion", progress=None):
+    """The one mission-level mechanization loop: yields ``(strip, IntegrationResult)``
+    for the strips of a loaded mission that have raw IMU and GPS (``names``: only those),
+    each integrated by :func:`integrate_strip` with the GPS lever arm and the per-strip
+    INS terms of ``calibration`` (a Calibration; None: the strips' a priori lever arms,
+    no terms) and the strip's line times (``lines_span``). ``progress``: a Progress (or
+    a feedback), one sub-range per strip, checked for cancel before each strip."""
+    from ..progress import Progress
+    progress = Progress.wrap(progress)
+    todo = [s for s in mission.strips
+            if (names is None or s.name in names) and s.imu_path is not None and s.gps_path is not None]
+    for s, step in progress.steps(todo, "mechanizing strip"):
         lever = s.lever_arm_gps if calibration is None else calibration.lever_arm_gps
         corr = None if calibration is None else calibration.strips.get(s.name)
         res = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=model,
-                              correction=corr, lines_span=lines_span(s))
+                              alignment=alignment, correction=corr, lines_span=lines_span(s),
+                              progress=lambda f, step=step: step.set(f), is_canceled=lambda: step.canceled)
+        yield s, res
+
+
+def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None,
+                     progress=None):
+    """{strip: Trajectory} of :func:`integrate_strips` (the strips with raw IMU and GPS).
+    ``warnings``: a list that receives the integrations' warnings as "strip: text"."""
+    out = {}
+    for s, res in integrate_strips(mission, method, model, calibration, names, progress=progress):
         out[s.name] = res.trajectory
         if warnings is not None:
             warnings.extend(f"{s.name}: {w}" for w in res.summary.get("warnings", ()))

@@ -19,16 +19,10 @@ strip's, and the strip's INS terms are fed back (paper figure 1).
 """
 from __future__ import annotations
 
-import json
-import os
-
 import numpy as np
 
-from ..io.atomic import atomic_write_text
 from ..io.csv_table import write_csv
-from ..io.trajectory_io import write_sbet, write_trajectory_csv
 from ..geometry.rotations import matrix_to_opk
-from .integration import integrate_strip, lines_span, scan_line_orientation
 
 
 def _jsonable(o):
@@ -120,58 +114,11 @@ def plot_strip(path, result, frame):
 
 def mechanize_mission(mission_path, output_folder, method="ekf", calibration=None, grade="navigation",
                       alignment="motion", progress=None, is_canceled=None, log=None):
-    """Integrate all strips of a mission and write the outputs (module docstring).
+    """Integrate all strips of a mission and write the outputs (module docstring) through
+    the workflow :func:`...workflows.mechanize.mechanize` (atomic results folder, input
+    checks). ``progress(fraction)``, ``is_canceled()``, ``log(text)``: optional callbacks.
     Returns the summary dict (also written as summary.json)."""
-    from ..io.calibration_io import read_calibration
-    from ..io.mission_io import load_mission
-    say = log or (lambda msg: None)
-    mission = load_mission(mission_path)
-    cal = read_calibration(calibration) if calibration else None
-    frame = mission.frame()
-    strips = mission.strips
-    out = {"mission": mission.path, "method": method, "grade": grade, "alignment": alignment,
-           "calibration": None if cal is None else os.path.abspath(os.fspath(calibration)),
-           "strips": {}, "skipped": {}}
-    os.makedirs(output_folder, exist_ok=True)
-    for i, s in enumerate(strips):
-        if is_canceled is not None and is_canceled():
-            raise InterruptedError("canceled")
-        if s.imu_path is None or s.gps_path is None:
-            out["skipped"][s.name] = "no imu/gps (an external trajectory is used as it is)"
-            say(f"{s.name}: skipped (no imu and gps)")
-            continue
-        imu, gps = mission.imu(s.name), mission.gps(s.name)
-        lever = s.lever_arm_gps if cal is None else cal.lever_arm_gps
-        corr = None if cal is None else cal.strips.get(s.name)
-        sub = None if progress is None else (lambda f, i=i: progress((i + f) / len(strips)))
-        say(f"{s.name}: {len(imu.time)} IMU epochs, {len(gps.time)} GPS epochs, METHOD={method}")
-        res = integrate_strip(imu, gps, lever, method, grade, alignment=alignment, correction=corr,
-                              progress=sub, is_canceled=is_canceled, lines_span=lines_span(s))
-        if "straight_part_s" in res.summary:
-            a, b = res.summary["straight_part_s"]
-            say(f"{s.name}: METHOD=reset on the straight flight {a:.2f}..{b:.2f} s (the paper's alignment "
-                "assumes a straight line; the turns are left out)")
-        folder = os.path.join(output_folder, s.name)
-        os.makedirs(folder, exist_ok=True)
-        write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,
-                             comments=(f"threeline:mechanize METHOD={method}, IMU centre",))
-        write_sbet(os.path.join(folder, "trajectory.out"), res.trajectory)
-        summ = dict(res.summary)
-        if res.sensor_errors is not None:
-            write_sensor_errors(os.path.join(folder, "sensor_errors.csv"), res.sensor_errors)
-        try:
-            # the strip's INS terms are in res.trajectory already (fed into the mechanization)
-            eo = scan_line_orientation(res.trajectory, s, frame, cal, strip_correction=False)
-            write_exterior_orientation(os.path.join(folder, "exterior_orientation.csv"), eo)
-            summ["scan_lines"] = int(eo["line"].size)
-        except ValueError as exc:
-            summ["scan_lines"] = 0
-            say(f"{s.name}: no scan-line orientation ({exc})")
-        summ["plot"] = plot_strip(os.path.join(folder, "mechanization.png"), res, frame)
-        for r in res.rejected:
-            say(f"{s.name}: GPS epoch t={r['time']:.3f} rejected (NIS {r['nis']:.1f}, "
-                f"|innovation| {r['innovation_m']:.3f} m)")
-        out["strips"][s.name] = summ
-    atomic_write_text(os.path.join(output_folder, "summary.json"),
-                      json.dumps(_jsonable(out), indent=2) + "\n")
-    return out
+    from ..workflows.callbacks import CallbackFeedback
+    from ..workflows.mechanize import mechanize
+    return mechanize(mission_path, output_folder, method, calibration, grade, alignment,
+                     progress=CallbackFeedback(progress, is_canceled, log))

@@ -31,6 +31,7 @@ from ..errors import InputError
 from ..geometry.calibration import Calibration
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.trajectory import TrajectoryInterpolator
+from ..io.names import join_name
 
 
 def read_trajectories_folder(mission, folder, names=None) -> dict:
@@ -41,7 +42,7 @@ def read_trajectories_folder(mission, folder, names=None) -> dict:
     for s in mission.strips:
         if names is not None and s.name not in names:
             continue
-        path = os.path.join(folder, s.name, "trajectory.csv")
+        path = join_name(folder, s.name, "trajectory.csv")
         if not os.path.isfile(path):
             raise InputError(f"{path}: no trajectory of strip {s.name} in {folder}")
         out[s.name] = read_trajectory(path)

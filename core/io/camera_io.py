@@ -19,6 +19,9 @@ FORMAT = "threeline-camera/1"
 DISTORTION_TERMS = ("k1", "k2", "k3", "p1", "p2")
 
 
+MAX_DETECTORS = 1_000_000      # line sensors have up to some 10^4..10^5 detectors per channel
+
+
 def read_detector_table(path, detectors) -> np.ndarray:
     """(detectors, 2) x_mm, y_mm from a ``detector,x_mm,y_mm`` CSV; every detector
     0..detectors-1 exactly once (any row order), y_mm monotonic."""
@@ -66,6 +69,9 @@ def camera_from_doc(doc) -> Camera:
         if cname in channels:
             raise doc.error(f"duplicate channel name {cname!r}", *p, "name")
         n = get(doc, c, "detectors", "posint", *p)
+        if n > MAX_DETECTORS:
+            # checked before anything is allocated per detector (a MemoryError otherwise)
+            raise doc.error(f"{n} detectors: more than the {MAX_DETECTORS} of any line sensor", *p, "detectors")
         x = get(doc, c, "x_mm", "number", *p)
         y0 = get(doc, c, "y_first_mm", "number", *p)
         dy = get(doc, c, "y_step_mm", "number", *p)

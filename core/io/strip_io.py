@@ -13,6 +13,7 @@ import numpy as np
 from ..geometry.line_times import LineTimes
 from .csv_table import read_csv, write_csv
 from .jsonfile import check_format, get, read_json, resolve, write_json
+from .names import file_name_problem
 
 FORMAT = "threeline-strip/1"
 SBET_EXTENSIONS = (".out", ".sbet")
@@ -88,6 +89,10 @@ def read_strip(path) -> StripDefinition:
     check_format(doc, FORMAT)
     d = doc.data
     name = get(doc, d, "name", "str")
+    why = file_name_problem(name)
+    if why:
+        # the name becomes an output folder (OUTPUT_FOLDER/<strip>/, strips/<strip>/)
+        raise doc.error(f"strip name: {why}; it must be a plain file name", "name")
     cam = get(doc, d, "camera", "str", default=None)
     imgs = get(doc, d, "images", "dict")
     if not imgs:

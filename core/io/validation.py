@@ -22,18 +22,28 @@ them, collecting *all* problems instead of stopping at the first:
   across, with tolerances for crab and attitude; warning otherwise);
 * the mission origin is plausible (not radians, near the flown area).
 
-Result: ``{"ok": bool, "problems": [{"severity", "file", "line", "message"}]}`` with
-``ok`` = no problem of severity "error". ``file`` is relative to the mission folder
+* the cross-checks of :mod:`.cross_checks` (GPS against the trajectory: heights in
+  feet, time offsets; attitude in radians; flying height against the ground points;
+  line times against the records; gaps of the orienting record inside the lines);
+  skipped for a strip whose own files already have errors.
+
+Result: ``{"ok": bool, "problems": [{"severity", "file", "line", "message"}],
+"counts": {"error": n, "warning": n}}`` with ``ok`` = no problem of severity "error".
+Problems of one kind in one file are reported once, the first, with the number of
+the others in its message and in ``more`` (a bad file no longer cascades into
+hundreds of entries); ``counts`` counts them all. ``file`` is relative to the mission folder
 when the file lies inside it.
 """
 from __future__ import annotations
 
 import os
+import re
 
 import numpy as np
 
 from ..geodesy.ellipsoid import geodetic_to_ecef, ned_to_ecef_matrix
 from .camera_io import camera_from_doc
+from .cross_checks import strip_cross_checks
 from .errors import MissionFileError, Problem
 from .gps_io import looks_like_radians, read_gps
 from .ground_points_io import read_ground_points
@@ -91,16 +101,40 @@ def validate_mission(path) -> dict:
     return _result(col, os.path.dirname(mpath))
 
 
+def _kind(message):
+    """A problem's message with its names and numbers blanked: problems of one kind."""
+    return re.sub(r"'[^']*'|\"[^\"]*\"|[-+]?\d[\d.eE+-]*", "#", message)
+
+
+def collapse(problems):
+    """The first problem per (severity, file, kind) with the number of the others of
+    that kind in that file (``more``): one bad file no longer cascades into hundreds
+    of follow-on entries."""
+    first, order = {}, []
+    for p in problems:
+        key = (p.severity, p.file, _kind(p.message))
+        if key in first:
+            first[key][1] += 1
+        else:
+            first[key] = [p, 0]
+            order.append(key)
+    return [tuple(first[k]) for k in order]
+
+
 def _result(col, folder):
     out = []
-    for p in col.problems:
+    for p, more in collapse(col.problems):
         d = p.to_dict()
+        if more:
+            d["message"] += f" (and {more} more like it in this file)"
+            d["more"] = more
         if d["file"] and folder:
             ap = os.path.abspath(d["file"])
             if ap.startswith(folder + os.sep):
                 d["file"] = os.path.relpath(ap, folder).replace(os.sep, "/")
         out.append(d)
-    return {"ok": not any(p.severity == "error" for p in col.problems), "problems": out}
+    return {"ok": not any(p.severity == "error" for p in col.problems), "problems": out,
+            "counts": {sev: sum(p.severity == sev for p in col.problems) for sev in ("error", "warning")}}
 
 
 def format_report(report) -> str:
@@ -212,12 +246,14 @@ def _validate(mpath, col):
 
     tracks = {}
     sizes = {}
+    ground_h = gp.xyz[:, 2] if gp is not None and len(gp) else None
     for s in strips:
-        sizes[s.name], tracks[s.name] = _check_strip(s, col, origin)
+        sizes[s.name], tracks[s.name] = _check_strip(s, col, origin, ground_h)
 
     _check_origin(mpath, doc, origin, tracks, col)
     gp_geo = _check_ground_points(gp, srs, col) if gp is not None and srs is not None else None
-    _check_measurements(meas, strips, sizes, gp, col)
+    gp_unreadable = bool(d.get("ground_points")) and gp is None
+    _check_measurements(meas, strips, sizes, gp, col, check_ids=not gp_unreadable)
     if gp_geo is not None:
         _check_footprints(gp, gp_geo, strips, sizes, tracks, col)
 
@@ -242,8 +278,10 @@ def _check_crs(doc, crs, col):
     return srs
 
 
-def _check_strip(s, col, origin):
-    """Images, channels, time coverage. Returns ((n_lines, {channel: width}), track)."""
+def _check_strip(s, col, origin, ground_h=None):
+    """Images, channels, time coverage, the cross-checks of :mod:`.cross_checks`
+    (``ground_h``: heights of the ground points). Returns ((n_lines, {channel: width}),
+    track)."""
     cam = s.camera
     widths, heights = {}, {}
     if cam is not None:
@@ -305,6 +343,12 @@ def _check_strip(s, col, origin):
     src = recs.get("gps") or recs.get("trajectory")
     if src is not None:
         track = (src.time, src.lat, src.lon, src.h, t_first, t_last)
+    bad = {p.file for p in col.problems if p.severity == "error"}
+    if n_lines is not None and s.path not in bad and s.line_times_path not in bad:
+        # records with errors of their own are left out (their units are already named)
+        gps = recs.get("gps") if s.gps_path not in bad else None
+        traj = recs.get("trajectory") if s.trajectory_path not in bad else None
+        col.problems += strip_cross_checks(s, gps, traj, ground_h)
     return (n_lines, widths), track
 
 
@@ -355,7 +399,7 @@ def _check_ground_points(gp, srs, col):
     return np.radians(lat), np.radians(lon), gp.xyz[:, 2]
 
 
-def _check_measurements(meas, strips, sizes, gp, col):
+def _check_measurements(meas, strips, sizes, gp, col, check_ids=True):
     by_name = {s.name: s for s in strips}
     gp_ids = set(gp.ids) if gp is not None else set()
     seen = {}
@@ -376,7 +420,7 @@ def _check_measurements(meas, strips, sizes, gp, col):
         if ch not in s.images and (s.camera is None or ch not in s.camera.channels):
             col.error(f, f"strip '{sid}' has no channel '{ch}'", ln, "channel")
             continue
-        if src != "tie" and pid not in gp_ids:
+        if check_ids and src != "tie" and pid not in gp_ids:
             col.error(f, f"point '{pid}' is not in the ground points (only source=tie "
                       "measurements may lack ground coordinates)", ln, "id")
         n_lines, widths = sizes.get(sid, (None, {}))

@@ -27,6 +27,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..io.measurements_io import Measurements
+from ..io.names import join_name
 from ..io.image_io import read_image
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
@@ -424,7 +425,7 @@ def strip_trajectories(mission, folder=None, ins_grade="navigation", log=None):
     if folder:
         out = {}
         for s in mission.strips:
-            path = os.path.join(folder, s.name, "trajectory.csv")
+            path = join_name(folder, s.name, "trajectory.csv")
             if not os.path.exists(path):
                 raise ValueError(f"{path}: no trajectory of strip {s.name} in the TRAJECTORIES folder "
                                  "(the OUTPUT_FOLDER of threeline:mechanize)")

@@ -202,15 +202,8 @@ def _prepare_output(output_folder, overwrite):
 
 
 def _commit(tmp, out):
-    os.chmod(tmp, 0o755)
-    if os.path.exists(out):
-        old = tempfile.mkdtemp(prefix=f".{os.path.basename(out)}.old-", dir=os.path.dirname(out))
-        os.rmdir(old)
-        os.replace(out, old)
-        os.replace(tmp, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(tmp, out)
+    from ..io.atomic import replace_folder
+    replace_folder(tmp, out)
 
 
 def simulate_mission(preset="mini", seed=0, output_folder=None, progress=None, is_canceled=None,

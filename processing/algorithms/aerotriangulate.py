@@ -24,6 +24,20 @@ BLUNDERS = ["none", "data-snooping", "robust"]
 INS_METHODS = ["reset", "ekf"]
 
 
+class _LoggedFeedback:
+    """A feedback that passes everything on and remembers the warnings it logged."""
+
+    def __init__(self, feedback):
+        self.feedback, self.warnings = feedback, set()
+
+    def __getattr__(self, name):
+        return getattr(self.feedback, name)
+
+    def pushWarning(self, msg):  # noqa: N802
+        self.warnings.add(msg)
+        self.feedback.pushWarning(msg)
+
+
 class AerotriangulateAlgorithm(ThreeLineAlgorithm):
     MISSION = "MISSION"
     OUTPUT_FOLDER = "OUTPUT_FOLDER"
@@ -122,9 +136,10 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         return paths
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.adjustment.bundle import AdjustmentError, AdjustmentSettings, Cancelled
-        from ...core.adjustment.loop import aerotriangulate_mission
-        from ...core.io.errors import MissionFileError
+        from ...core.adjustment.bundle import AdjustmentError, AdjustmentSettings
+        from ...core.errors import ThreeLineError
+        from ...core.progress import Progress
+        from ...core.workflows.aerotriangulate import aerotriangulate
 
         mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
         folder = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
@@ -143,28 +158,20 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         )
         loops = self.parameterAsInt(parameters, self.LOOPS, context)
         feedback.pushInfo(self.tr("Adjusting {}").format(mission))
-        logged = set()
-
-        def log(msg):
-            logged.add(msg)
-            feedback.pushWarning(msg)
+        logged = _LoggedFeedback(feedback)
         try:
-            result, paths = aerotriangulate_mission(
-                mission, folder, settings, loops,
-                progress=lambda f: feedback.setProgress(100.0 * f),
-                cancel=feedback.isCanceled, log=log,
+            result, paths = aerotriangulate(
+                mission, folder, settings, loops, progress=Progress.wrap(logged),
                 ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
                 extra_measurements=self._measurement_files(parameters, context))
-        except Cancelled:
-            raise QgsProcessingException(self.tr("Cancelled"))
-        except (AdjustmentError, MissionFileError, ValueError) as exc:
-            raise QgsProcessingException(str(exc))
+        except (ThreeLineError, AdjustmentError) as exc:
+            raise QgsProcessingException(str(exc)) from None
         q = result.quality
         feedback.pushInfo(self.tr("sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)").format(
             q["sigma0"], q["image_rmse_px"], len(result.rejected)))
         for w in q["warnings"]:
-            if w not in logged:          # the mechanization's were logged as they came
+            if w not in logged.warnings:          # the mechanization's were logged as they came
                 feedback.pushWarning(w)
         return {self.OUTPUT_FOLDER: folder, "CALIBRATION": paths["calibration"], "SUMMARY": paths["summary"],
                 "REPORT": paths["report"], "SIGMA0": q["sigma0"]}

@@ -1,4 +1,4 @@
-"""threeline:mechanize -- GPS/INS integration of every strip (core/ins/mission_run.py)."""
+"""threeline:mechanize -- GPS/INS integration of every strip (core/workflows/mechanize.py)."""
 
 import os
 import traceback
@@ -78,7 +78,8 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         return super().checkParameterValues(parameters, context)
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.ins.mission_run import mechanize_mission
+        from ...core.errors import ThreeLineError
+        from ...core.workflows.mechanize import mechanize
 
         mission = self.parameterAsFile(parameters, self.MISSION, context)
         if not mission:
@@ -94,11 +95,9 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         feedback.pushInfo(self.tr("Mechanizing {} (METHOD={}, IMU_GRADE={}, ALIGNMENT={})").format(
             mission, method, grade, alignment))
         try:
-            summary = mechanize_mission(mission, out, method, cal, grade, alignment,
-                                        progress=lambda f: feedback.setProgress(100.0 * f),
-                                        is_canceled=feedback.isCanceled, log=feedback.pushInfo)
-        except InterruptedError:
-            raise QgsProcessingException(self.tr("Canceled")) from None
+            summary = mechanize(mission, out, method, cal, grade, alignment, progress=feedback)
+        except ThreeLineError as exc:
+            raise QgsProcessingException(str(exc)) from None
         except Exception as exc:
             feedback.pushDebugInfo(traceback.format_exc())
             raise QgsProcessingException("{}: {}".format(type(exc).__name__, exc)) from None

@@ -114,8 +114,8 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber("N_POINTS_OUT", self.tr("Ground points")))
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.simulation.errors import SimulationCanceled
-        from ...core.simulation.simulate import simulate_mission
+        from ...core.errors import ThreeLineError
+        from ...core.workflows.simulate import simulate
 
         preset = self.parameterAsString(parameters, self.PRESET, context)
         if preset not in PRESETS:   # an index given on the command line
@@ -156,17 +156,9 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         overwrite = self.parameterAsBool(parameters, self.OVERWRITE, context)
         feedback.pushInfo("Simulating preset {} (seed {}) into {}".format(preset, seed, out))
 
-        def progress(percent, message):
-            feedback.setProgress(percent)
-            if message:
-                feedback.setProgressText(message)
-
         try:
-            summary = simulate_mission(preset, seed, out, progress=progress, is_canceled=feedback.isCanceled,
-                                       overwrite=overwrite, **options)
-        except SimulationCanceled:
-            raise QgsProcessingException(self.tr("Simulation canceled; nothing was written")) from None
-        except ValueError as exc:
+            summary = simulate(preset, seed, out, overwrite=overwrite, progress=feedback, **options)
+        except ThreeLineError as exc:
             raise QgsProcessingException(str(exc)) from None
         except Exception as exc:
             feedback.pushDebugInfo(traceback.format_exc())

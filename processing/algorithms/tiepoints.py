@@ -117,8 +117,10 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.N_TARGETS, self.tr("Number of target measurements")))
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.errors import ThreeLineError
         from ...core.matching.targets import TargetSettings
-        from ...core.matching.tiepoints import Canceled, TiePointSettings, run_tiepoints
+        from ...core.matching.tiepoints import TiePointSettings
+        from ...core.workflows.tiepoints import tiepoints
 
         mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
         output = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
@@ -142,19 +144,18 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
             points = os.path.splitext(points.split("|")[0])[0] + ".gpkg"
         feedback.pushInfo(self.tr("Tie points of {}").format(mission))
         try:
-            summary = run_tiepoints(
+            summary = tiepoints(
                 mission, output, gpkg=points, coverage_folder=coverage, dem=dem, height=height,
                 settings=settings, signalized=self.parameterAsBool(parameters, self.SIGNALIZED, context),
                 target_settings=targets, calibration=calibration,
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=lambda f: feedback.setProgress(100.0 * f),
-                canceled=feedback.isCanceled, log=feedback.pushInfo)
-        except Canceled:
-            raise QgsProcessingException(self.tr("Canceled"))
+                progress=feedback)
+        except ThreeLineError as exc:
+            raise QgsProcessingException(str(exc)) from None
         except (ValueError, OSError, KeyError) as exc:
             feedback.pushDebugInfo(traceback.format_exc())
-            raise QgsProcessingException(str(exc))
+            raise QgsProcessingException(str(exc)) from None
         for strip, cells in summary.get("coverage", {}).items():
             feedback.pushInfo(self.tr("{}: coverage cells {}").format(strip, cells))
         if report:

@@ -1,6 +1,6 @@
 """threeline:validatemission -- check a mission's files and cross-references."""
 
-import traceback
+import os
 
 from qgis.core import (
     QgsProcessingException,
@@ -10,7 +10,7 @@ from qgis.core import (
     QgsProcessingParameterFileDestination,
 )
 
-from .base import resolve_mission_path, ThreeLineAlgorithm, write_json_atomic
+from .base import resolve_mission_path, ThreeLineAlgorithm
 
 
 def _format_problem(problem):
@@ -60,31 +60,30 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputBoolean(self.OK, self.tr("Mission is valid")))
         self.addOutput(QgsProcessingOutputNumber(self.N_PROBLEMS, self.tr("Number of problems")))
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.io.validation import validate_mission
+    def checkParameterValues(self, parameters, context):  # noqa: N802
+        """A missing mission (or a folder without mission.json) is reported in OUTPUT
+        like any other problem, so the MISSION check of the base class is skipped (a
+        folder is checked as the mission.json it should hold)."""
+        mission = parameters.get(self.MISSION)
+        if isinstance(mission, str) and os.path.isdir(mission):
+            parameters = dict(parameters)
+            parameters[self.MISSION] = os.path.join(mission, "mission.json")
+        return super(ThreeLineAlgorithm, self).checkParameterValues(parameters, context)
 
-        mission = self.parameterAsFile(parameters, self.MISSION, context)
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.errors import ThreeLineError
+        from ...core.workflows.validate import validate
+
+        mission = parameters.get(self.MISSION) or self.parameterAsFile(parameters, self.MISSION, context)
         output = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
         if not mission:
             raise QgsProcessingException(self.tr("No mission given"))
-        mission = resolve_mission_path(mission)
+        mission = resolve_mission_path(str(mission))
         feedback.pushInfo(self.tr("Validating {}").format(mission))
-
         try:
-            result = validate_mission(mission)
-        except Exception as exc:  # a crash is reported like any other error
-            feedback.pushDebugInfo(traceback.format_exc())
-            result = {
-                "ok": False,
-                "problems": [
-                    {
-                        "severity": "error",
-                        "file": mission,
-                        "line": None,
-                        "message": "validation failed: {}: {}".format(type(exc).__name__, exc),
-                    }
-                ],
-            }
+            result = validate(mission, output, progress=feedback)
+        except ThreeLineError as exc:
+            raise QgsProcessingException(str(exc)) from None
 
         problems = list(result.get("problems", []))
         n_errors = 0
@@ -100,10 +99,6 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
                 feedback.pushInfo("{}: {}".format(severity, text))
 
         ok = bool(result.get("ok", n_errors == 0)) and n_errors == 0
-        report = dict(result)
-        report["ok"] = ok
-        report["problems"] = problems
-        write_json_atomic(output, report)
         feedback.pushInfo(
             self.tr("{} problem(s), {} error(s); report written to {}").format(len(problems), n_errors, output)
         )

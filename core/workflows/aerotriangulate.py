@@ -1,0 +1,116 @@
+"""``threeline:aerotriangulate``: bundle adjustment with system calibration.
+
+:func:`aerotriangulate` loads the mission and the extra measurement files (reader,
+duplicate and cross-check errors stop the run, :func:`.inputs.load_for_run`), refuses
+an output folder in the mission, takes the results folder (:func:`..io.atomic.atomic_folder`:
+a lock, a temporary sibling moved into place at the end, nothing half-written on a
+failure), leaves out the observations of lines inside gaps of the orienting record
+(:func:`..io.cross_checks.gap_spans`), adjusts (:func:`..adjustment.loop.adjust_mission`)
+and refuses a result that lost its datum or most of its observations (data snooping
+rejecting every control point, or more than :data:`MAX_REJECTED_FRACTION` of the image
+observations): such a run says what the likely causes are instead of writing results.
+"""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..errors import Canceled, InputError
+from ..io.atomic import atomic_folder
+from ..io.cross_checks import gap_spans
+from ..io.output_guard import check_output
+from ..progress import Progress
+from .inputs import load_for_run
+
+MAX_REJECTED_FRACTION = 0.5
+
+LIKELY_CAUSES = ("units (trajectory angles in radians, heights in feet, GPS latitude/longitude in radians), "
+                 "a time offset between the line times and the trajectory or GPS, or a wrong file "
+                 "(measurements, ground points or trajectory of another mission or CRS)")
+
+
+def leave_out_gap_lines(mission, progress):
+    """Remove the measurements on lines inside record gaps; returns the left-out
+    entries ``{"key": "strip/id/channel", "line", "gap_s": [a, b]}``."""
+    m = mission.measurements
+    keep = np.ones(len(m), bool)
+    out = []
+    for s in mission.strips:
+        problems, spans = gap_spans(mission, s)
+        for p in problems:
+            progress.warning(str(p))
+        for a, b, la, lb in spans:
+            sel = (m.strip == s.name) & (m.line >= la - 0.5) & (m.line <= lb + 0.5)
+            for i in np.flatnonzero(sel & keep):
+                out.append({"key": f"{m.strip[i]}/{m.ids[i]}/{m.channel[i]}", "line": float(m.line[i]),
+                            "gap_s": [a, b]})
+            keep &= ~sel
+    if out:
+        mission.measurements = m.subset(keep)
+        progress.warning(f"{len(out)} observation(s) on lines inside trajectory gaps left out of the adjustment: "
+                         + ", ".join(e["key"] for e in out[:10]) + (" ..." if len(out) > 10 else ""))
+    return out
+
+
+def check_result(result, mission):
+    """Raise InputError when the adjustment lost its datum or most of its observations."""
+    obs = result.problem.observations
+    n = len(obs)
+    lost = int(np.count_nonzero(~result.active))
+    pts = result.points
+    q = result.quality
+    ctrl_given = int(np.count_nonzero(pts.role == "control"))
+    ctrl_left = int(q.get("control", {}).get("n", 0))
+    rejected = result.rejected
+    med = [max(abs(r.get("w_line") or 0.0), abs(r.get("w_sample") or 0.0)) for r in rejected]
+    detail = f" (median |w| of the rejected {np.median(med):.0f})" if med else ""
+    if ctrl_given and not ctrl_left:
+        raise InputError(f"the adjustment of {mission.path} lost its datum: data snooping rejected the "
+                         f"observations of all {ctrl_given} control point(s){detail}. The control points do "
+                         f"not fit the strips' orientation; likely causes: {LIKELY_CAUSES}. No results were "
+                         "written.")
+    if n and lost > MAX_REJECTED_FRACTION * n:
+        raise InputError(f"the adjustment of {mission.path} rejected or dropped {lost} of its {n} image "
+                         f"observations ({100.0 * lost / n:.0f} %){detail}: the data do not fit together; likely "
+                         f"causes: {LIKELY_CAUSES}. No results were written.")
+
+
+def aerotriangulate(mission_path, output_folder, settings=None, loops=1, progress=None, ins_method="ekf",
+                    ins_grade="navigation", extra_measurements=()) -> tuple:
+    """Adjust the mission and write the SPEC results into ``output_folder`` (module
+    docstring). Returns ``(result, paths)``; ``progress``: Progress or a feedback."""
+    from ..adjustment.bundle import AdjustmentError, Cancelled
+    from ..adjustment.loop import adjust_mission
+    from ..adjustment.outputs import write_results
+    progress = Progress.wrap(progress)
+    extra_measurements = [os.fspath(p) for p in extra_measurements or ()]
+    mission = load_for_run(mission_path, extra_measurements=extra_measurements)
+    check_output(output_folder, mission, inputs=extra_measurements)
+    for p in mission.problems:
+        progress.warning(str(p))
+    if extra_measurements:
+        progress.info(f"more image observations from {', '.join(extra_measurements)}")
+    final = os.path.abspath(os.fspath(output_folder))
+    with atomic_folder(final) as tmp:
+        left_out = leave_out_gap_lines(mission, progress)
+        try:
+            result = adjust_mission(mission, settings, loops, progress=lambda f: progress.set(0.9 * f),
+                                    cancel=lambda: progress.canceled, log=progress.warning,
+                                    ins_method=ins_method, ins_grade=ins_grade)
+        except (Cancelled, InterruptedError):
+            raise Canceled() from None
+        except AdjustmentError as exc:
+            raise InputError(f"{mission.path}: {exc}\nIf the data should determine the adjustment, the likely "
+                             f"causes are {LIKELY_CAUSES}; threeline:validatemission checks for them.") from None
+        progress.check()
+        check_result(result, mission)
+        if left_out:
+            result.extra_summary = {"left_out_in_trajectory_gaps": left_out}
+            result.quality.setdefault("warnings", []).append(
+                f"{len(left_out)} observation(s) on lines inside trajectory gaps were left out")
+        paths = write_results(tmp, result)
+        progress.check()
+    paths = {k: os.path.join(final, os.path.relpath(p, tmp)) for k, p in paths.items()}
+    progress.set(1.0)
+    return result, paths

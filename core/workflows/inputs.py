@@ -1,0 +1,121 @@
+"""Loading a mission for a run: every error the readers find stops it.
+
+The readers raise :class:`~..io.errors.MissionFileError` for unreadable files and
+collect plausibility findings (GPS latitude/longitude in radians, IMU increments in
+degrees, ...) as problems of severity "error" or "warning". Validation reports them;
+an algorithm must not run on them (issue 15: radians GPS gave a "successful" run with
+an 18 862 km check error). :func:`load_for_run` loads the mission, reads the records
+the run uses, adds the cross-checks of :mod:`..io.cross_checks` and raises one
+:class:`~..errors.InputError` naming each bad file by its path (the first problem per
+file, the number of further ones).
+"""
+from __future__ import annotations
+
+import os
+
+from ..errors import InputError
+from ..io.errors import MissionFileError, Problem
+
+
+def describe(exc: MissionFileError) -> str:
+    """``<full path>, line L, column 'c': message`` (validation uses the basename)."""
+    where = [exc.file] if exc.file else []
+    if exc.line is not None:
+        where.append(f"line {exc.line}")
+    if exc.column is not None:
+        where.append(f"column '{exc.column}'")
+    return (", ".join(where) + ": " if where else "") + exc.message
+
+
+def describe_problem(p: Problem) -> str:
+    return describe(MissionFileError(p.file, p.message, p.line, p.column))
+
+
+def summarize_problems(problems, limit=8) -> str:
+    """The first problem per file (and kind of message), with the number of further ones,
+    one per line."""
+    first, more = {}, {}
+    for p in problems:
+        key = (p.file, p.message.split(":")[0][:40])
+        if key in first:
+            more[key] = more.get(key, 0) + 1
+        else:
+            first[key] = p
+    lines = []
+    for key, p in list(first.items())[:limit]:
+        n = more.get(key, 0)
+        lines.append(describe_problem(p) + (f" (and {n} more like it in this file)" if n else ""))
+    if len(first) > limit:
+        lines.append(f"... and {len(first) - limit} more problem(s)")
+    return "\n".join(lines)
+
+
+def raise_on_errors(problems, what="the mission"):
+    """InputError listing the problems of severity "error" (none: nothing happens)."""
+    errors = [p for p in problems if p.severity == "error"]
+    if errors:
+        raise InputError(f"{what} has {len(errors)} error(s); fix them (threeline:validatemission "
+                         "lists every problem):\n" + summarize_problems(errors))
+
+
+def load_for_run(mission_path, names=None, extra_measurements=(), records=("imu", "gps", "trajectory"),
+                 cross_check=True, progress=None):
+    """A loaded Mission whose records (``records`` of the strips ``names``, default all)
+    were read without error; ``extra_measurements`` (more measurements.csv) joined to the
+    mission's own, each file once and each (strip, id, channel) once across all files.
+    Raises InputError (reader errors, duplicates, cross-check errors); the warnings stay
+    in ``mission.problems``."""
+    from ..io.measurements_io import Measurements, read_measurements
+    from ..io.mission_io import load_mission
+    try:
+        mission = load_mission(mission_path)
+        extra = [read_measurements(p) for p in extra_measurements or ()]
+        for s in mission.strips:
+            if names is not None and s.name not in names:
+                continue
+            for kind in records:
+                getattr(mission, kind)(s.name)
+    except MissionFileError as exc:
+        raise InputError(describe(exc)) from None
+    problems = list(mission.problems)
+    if extra:
+        mission.measurements = Measurements.concatenate([mission.measurements] + extra)
+        mission.measurement_paths = list(mission.measurement_paths) + [os.path.abspath(os.fspath(p))
+                                                                       for p in extra_measurements]
+    problems += duplicate_measurements(mission)
+    if cross_check:
+        from ..io.cross_checks import mission_cross_checks
+        problems += mission_cross_checks(mission, names)
+    mission.problems[:] = problems
+    raise_on_errors(problems, f"mission {mission.path}")
+    return mission
+
+
+def duplicate_measurements(mission) -> list:
+    """Errors for a measurement file listed twice and for the same (strip, id, channel)
+    in two files (the readers catch repeats inside one file): observations must not be
+    counted twice."""
+    out = []
+    seen = {}
+    for p in mission.measurement_paths:
+        rp = os.path.realpath(p)
+        if rp in seen:
+            out.append(Problem("error", p, None, f"measurement file listed twice (also as {seen[rp]}): "
+                               "its observations would count twice"))
+        seen.setdefault(rp, p)
+    if out:
+        return out
+    m = mission.measurements
+    if m.files is None or not len(m):
+        return out
+    first = {}
+    for i, key in enumerate(zip(m.strip, m.ids, m.channel)):
+        if key in first:
+            j = first[key]
+            out.append(Problem("error", m.files[i], int(m.lines[i]),
+                               f"point '{key[1]}' in strip '{key[0]}' channel '{key[2]}' is measured again "
+                               f"(also {m.files[j]} line {int(m.lines[j])}): an observation counts once",
+                               "id"))
+        else:
+            first[key] = i
+    return out

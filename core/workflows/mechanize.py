@@ -1,0 +1,94 @@
+"""``threeline:mechanize``: GPS/INS integration of every strip with raw IMU and GPS.
+
+:func:`mechanize` loads the mission (reader and cross-check errors stop the run,
+:func:`.inputs.load_for_run`), refuses an output folder in the mission
+(:func:`..io.output_guard.check_output`), integrates the strips with the one
+mission-level loop :func:`..ins.integration.integrate_strips` and writes, into a
+temporary sibling of ``output_folder`` moved into place at the end
+(:func:`..io.atomic.atomic_folder`), the files of :mod:`..ins.mission_run`:
+``<strip>/trajectory.csv``, ``trajectory.out``, ``sensor_errors.csv``,
+``exterior_orientation.csv``, ``mechanization.png`` and ``summary.json``.
+"""
+from __future__ import annotations
+
+import json
+import os
+
+from ..errors import Canceled, InputError
+from ..ins.integration import integrate_strips, scan_line_orientation
+from ..ins.mission_run import _jsonable, plot_strip, write_exterior_orientation, write_sensor_errors
+from ..io.atomic import atomic_folder, atomic_write_text, check_replaceable_folder
+from ..io.errors import MissionFileError
+from ..io.names import join_name
+from ..io.output_guard import check_output
+from ..io.trajectory_io import write_sbet, write_trajectory_csv
+from ..progress import Progress
+from .inputs import describe, load_for_run
+
+
+def mechanize(mission_path, output_folder, method="ekf", calibration=None, grade="navigation",
+              alignment="motion", progress=None) -> dict:
+    """Integrate all strips and write the outputs (module docstring). Returns the summary
+    (also written as summary.json); ``progress``: Progress or a feedback."""
+    from ..io.calibration_io import read_calibration
+    progress = Progress.wrap(progress)
+    mission = load_for_run(mission_path, records=("imu", "gps"))
+    check_output(output_folder, mission, inputs=[calibration] if calibration else ())
+    check_replaceable_folder(os.path.abspath(os.fspath(output_folder)))
+    for p in mission.problems:
+        progress.warning(str(p))
+    try:
+        cal = read_calibration(calibration) if calibration else None
+    except MissionFileError as exc:
+        raise InputError(describe(exc)) from None
+    frame = mission.frame()
+    out = {"mission": mission.path, "method": method, "grade": grade, "alignment": alignment,
+           "calibration": None if cal is None else os.path.abspath(os.fspath(calibration)),
+           "strips": {}, "skipped": {}}
+    for s in mission.strips:
+        if s.imu_path is None or s.gps_path is None:
+            out["skipped"][s.name] = "no imu/gps (an external trajectory is used as it is)"
+            progress.info(f"{s.name}: skipped (no imu and gps)")
+    if len(out["skipped"]) == len(mission.strips):
+        raise InputError(f"mission {mission.path}: no strip has raw imu and gps to mechanize")
+    with atomic_folder(output_folder) as tmp:
+        try:
+            for s, res in integrate_strips(mission, method, grade, cal, alignment=alignment, progress=progress):
+                _write_strip(join_name(tmp, s.name), s, res, out, frame, cal, method, progress)
+        except InterruptedError:
+            raise Canceled() from None
+        progress.check()
+        atomic_write_text(os.path.join(tmp, "summary.json"), json.dumps(_jsonable(out), indent=2) + "\n")
+    out["output_folder"] = os.path.abspath(os.fspath(output_folder))
+    out["summary"] = os.path.join(out["output_folder"], "summary.json")
+    return out
+
+
+def _write_strip(folder, s, res, out, frame, cal, method, progress):
+    """The files of one strip into ``folder``; its summary into ``out["strips"]``."""
+    imu_n, gps_n = res.summary.get("imu_epochs"), res.summary.get("gps_epochs")
+    progress.info(f"{s.name}: {imu_n} IMU epochs, {gps_n} GPS epochs, METHOD={method}")
+    if "straight_part_s" in res.summary:
+        a, b = res.summary["straight_part_s"]
+        progress.info(f"{s.name}: METHOD=reset on the straight flight {a:.2f}..{b:.2f} s (the paper's "
+                      "alignment assumes a straight line; the turns are left out)")
+    os.makedirs(folder, exist_ok=True)
+    write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,
+                         comments=(f"threeline:mechanize METHOD={method}, IMU centre",))
+    write_sbet(os.path.join(folder, "trajectory.out"), res.trajectory)
+    summ = dict(res.summary)
+    if res.sensor_errors is not None:
+        write_sensor_errors(os.path.join(folder, "sensor_errors.csv"), res.sensor_errors)
+    try:
+        # the strip's INS terms are in res.trajectory already (fed into the mechanization)
+        eo = scan_line_orientation(res.trajectory, s, frame, cal, strip_correction=False)
+        write_exterior_orientation(os.path.join(folder, "exterior_orientation.csv"), eo)
+        summ["scan_lines"] = int(eo["line"].size)
+    except ValueError as exc:
+        summ["scan_lines"] = 0
+        progress.info(f"{s.name}: no scan-line orientation ({exc})")
+    summ["plot"] = plot_strip(os.path.join(folder, "mechanization.png"), res, frame)
+    for r in res.rejected:
+        progress.info(f"{s.name}: GPS epoch t={r['time']:.3f} rejected (NIS {r['nis']:.1f}, "
+                      f"|innovation| {r['innovation_m']:.3f} m)")
+    out["strips"][s.name] = summ

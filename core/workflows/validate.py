@@ -1,0 +1,31 @@
+"""``threeline:validatemission``: check a mission and write the report.
+
+:func:`validate` refuses an ``output`` that is a folder or lies in the mission, runs
+:func:`..io.validation.validate_mission` (which never raises on bad input: a missing
+mission.json is a problem of the report) and writes the report ``{"ok", "problems"}``
+atomically in every case.
+"""
+from __future__ import annotations
+
+import json
+import os
+
+from ..io.atomic import atomic_write_text
+from ..io.output_guard import check_output
+from ..io.validation import validate_mission
+from ..progress import Progress
+
+
+def validate(mission_path, output, progress=None) -> dict:
+    """The validation report of ``mission_path`` (mission.json or its folder), also
+    written to ``output``. Raises OutputError for an unusable ``output``."""
+    progress = Progress.wrap(progress)
+    mission = os.path.abspath(os.fspath(mission_path))
+    folder = mission if os.path.isdir(mission) else os.path.dirname(mission)
+    check_output(output, folder if os.path.isdir(folder) else None, name="OUTPUT", folder=False,
+                 inputs=[mission] if os.path.isfile(mission) else ())
+    progress.set(0.0, "validating")
+    report = validate_mission(mission)
+    atomic_write_text(output, json.dumps(report, indent=2, ensure_ascii=False) + "\n")
+    progress.set(1.0)
+    return report
