@@ -26,6 +26,7 @@ from .reset import run_reset
 
 METHODS = ("ekf", "reset")
 STRAIGHT_TRACK_DEG = 10.0     # GPS track range beyond which the paper's alignment is warned about
+UNFIT_INNOVATION_M = 50.0     # GPS innovation RMS (m) beyond which IMU and GPS do not belong together
 NIS_WARN = 4.5                # mean innovation NIS (3 dof, expected 3) beyond which the models are warned about
 
 
@@ -222,7 +223,22 @@ def integrate_strips(mission, method="ekf", model="navigation", calibration=None
         res = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=model,
                               alignment=alignment, correction=corr, lines_span=lines_span(s),
                               progress=lambda f, step=step: step.set(f), is_canceled=lambda: step.canceled)
+        check_innovations(s, res)
         yield s, res
+
+
+def check_innovations(strip, res):
+    """Raise InputError when the GPS innovations are beyond any IMU grade
+    (:data:`UNFIT_INNOVATION_M`): the records do not fit together (issue 15: IMU
+    increments in degrees gave km innovations and a warning that blamed the IMU grade)."""
+    from ..errors import InputError
+    rms = res.summary.get("innovation_rms_m")
+    if rms is None or max(rms) <= UNFIT_INNOVATION_M:
+        return
+    raise InputError(f"strip {strip.name}: the GPS innovations of the mechanization are "
+                     f"{max(rms):.4g} m RMS, beyond what any IMU grade explains: {strip.imu_path} and "
+                     f"{strip.gps_path} do not fit together (IMU increments in degrees or rates in deg/s, "
+                     "accelerations in g, another time scale, or another flight's file)")
 
 
 def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None,

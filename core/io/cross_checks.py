@@ -89,9 +89,9 @@ def gps_vs_trajectory(gps, traj, strip_name, gps_path, traj_path) -> list:
             res = float(np.median(np.linalg.norm(G[ok] - _interp_ecef(t, traj, tg[ok] + tau), axis=1)))
             if res <= AGREE_M and abs(tau) > 0.01:
                 leap = " (the 18 s between GPS time and UTC?)" if abs(abs(tau) - 18.0) < 0.5 else ""
-                return [Problem("error", gps_path, None, f"strip '{strip_name}': the GPS times are {tau:+.3f} s "
+                return [Problem("error", gps_path, None, f"strip '{strip_name}': the GPS times are {tau:+.2f} s "
                                 f"off the trajectory's ({traj_path}): the antenna positions match the trajectory "
-                                f"{abs(tau):.3f} s {'later' if tau > 0 else 'earlier'}{leap}; one time scale "
+                                f"{abs(tau):.2f} s {'later' if tau > 0 else 'earlier'}{leap}; one time scale "
                                 "for all files of a mission (SPEC section 4)", "time")]
     return [Problem("error", gps_path, None, f"strip '{strip_name}': the GPS antenna positions are {med:.1f} m "
                     f"(median) from the trajectory {traj_path}: not the same flight, or different units or "

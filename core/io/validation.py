@@ -326,6 +326,7 @@ def _check_strip(s, col, origin, ground_h=None):
         recs["gps"] = col.attempt(read_gps, s.gps_path, col.problems, origin)
     if s.trajectory_path:
         recs["trajectory"] = col.attempt(read_trajectory, s.trajectory_path, col.problems)
+    bad = {p.file for p in col.problems if p.severity == "error"}     # the readers' findings
     for kind, rec in recs.items():
         if rec is None or t_first is None:
             continue
@@ -343,7 +344,6 @@ def _check_strip(s, col, origin, ground_h=None):
     src = recs.get("gps") or recs.get("trajectory")
     if src is not None:
         track = (src.time, src.lat, src.lon, src.h, t_first, t_last)
-    bad = {p.file for p in col.problems if p.severity == "error"}
     if n_lines is not None and s.path not in bad and s.line_times_path not in bad:
         # records with errors of their own are left out (their units are already named)
         gps = recs.get("gps") if s.gps_path not in bad else None

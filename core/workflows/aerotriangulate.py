@@ -40,8 +40,12 @@ def leave_out_gap_lines(mission, progress):
         problems, spans = gap_spans(mission, s)
         for p in problems:
             progress.warning(str(p))
+        mine = m.strip == s.name
+        t = np.full(len(m), np.nan)
+        if spans and mine.any():
+            t[mine] = s.line_times.time(m.line[mine])
         for a, b, la, lb in spans:
-            sel = (m.strip == s.name) & (m.line >= la - 0.5) & (m.line <= lb + 0.5)
+            sel = mine & (t > a) & (t < b)
             for i in np.flatnonzero(sel & keep):
                 out.append({"key": f"{m.strip[i]}/{m.ids[i]}/{m.channel[i]}", "line": float(m.line[i]),
                             "gap_s": [a, b]})
