@@ -242,11 +242,11 @@ def check_innovations(strip, res):
 
 
 def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None,
-                     progress=None):
+                     progress=None, alignment="motion"):
     """{strip: Trajectory} of :func:`integrate_strips` (the strips with raw IMU and GPS).
     ``warnings``: a list that receives the integrations' warnings as "strip: text"."""
     out = {}
-    for s, res in integrate_strips(mission, method, model, calibration, names, progress=progress):
+    for s, res in integrate_strips(mission, method, model, calibration, names, alignment, progress):
         out[s.name] = res.trajectory
         if warnings is not None:
             warnings.extend(f"{s.name}: {w}" for w in res.summary.get("warnings", ()))

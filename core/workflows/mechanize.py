@@ -15,7 +15,8 @@ import json
 import os
 
 from ..errors import Canceled, InputError
-from ..ins.integration import integrate_strips, scan_line_orientation
+from ..ins.alignment import ALIGNMENTS
+from ..ins.integration import METHODS, integrate_strips, scan_line_orientation
 from ..ins.mission_run import _jsonable, plot_strip, write_exterior_orientation, write_sensor_errors
 from ..io.atomic import atomic_folder, atomic_write_text, check_replaceable_folder
 from ..io.errors import MissionFileError
@@ -32,6 +33,9 @@ def mechanize(mission_path, output_folder, method="ekf", calibration=None, grade
     (also written as summary.json); ``progress``: Progress or a feedback."""
     from ..io.calibration_io import read_calibration
     progress = Progress.wrap(progress)
+    for name, value, options in (("METHOD", method, METHODS), ("ALIGNMENT", alignment, ALIGNMENTS)):
+        if value not in options:
+            raise InputError(f"{name} {value!r} is not one of {', '.join(options)}")
     mission = load_for_run(mission_path, records=("imu", "gps"))
     check_output(output_folder, mission, inputs=[calibration] if calibration else ())
     check_replaceable_folder(os.path.abspath(os.fspath(output_folder)))
