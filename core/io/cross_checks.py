@@ -7,9 +7,8 @@ file passes on its own but that contradict another file (issue 15).
   is named: heights in feet (ratio 0.3048), a time offset (estimated from the
   along-track difference over the velocity, e.g. the 18 s between GPS time and UTC),
   or else files that do not belong together.
-* :func:`attitude_units`: a trajectory's heading must follow its course over ground
-  (crab angles stay below :data:`CRAB_DEG`); a heading that agrees only when the file's
-  numbers are read as radians means the angles are radians, not degrees.
+* (angles in radians are found by the trajectory reader itself: the heading against
+  the flight direction, :mod:`.trajectory_io`);
 * :func:`heights_vs_ground`: the trajectory must fly above the ground points.
 * :func:`line_time_problems`: the scan lines' times must lie inside the records that
   orient them, with a line rate of a pushbroom scanner; a ``line,time`` table is named.
@@ -29,7 +28,6 @@ from .errors import Problem
 
 AGREE_M = 20.0          # GPS antenna vs trajectory IMU centre (lever arms of metres, GPS biases)
 FEET = 0.3048
-CRAB_DEG = 25.0
 GAP_FACTOR = 5.0
 GAP_MIN_S = 1.0
 LINE_DT_RANGE_S = (1e-5, 1.0)   # line periods of airborne pushbroom scanners
@@ -96,30 +94,6 @@ def gps_vs_trajectory(gps, traj, strip_name, gps_path, traj_path) -> list:
     return [Problem("error", gps_path, None, f"strip '{strip_name}': the GPS antenna positions are {med:.1f} m "
                     f"(median) from the trajectory {traj_path}: not the same flight, or different units or "
                     "time scales", "lat" if h_g is not None else "x")]
-
-
-def attitude_units(traj, path, strip_name) -> list:
-    """Heading against the course over ground (module docstring)."""
-    v = traj.v_ned
-    speed = np.hypot(v[:, 0], v[:, 1])
-    m = speed > 10.0
-    if np.count_nonzero(m) < 10:
-        return []
-    course = np.arctan2(v[m, 1], v[m, 0])
-    head = traj.rph[m, 2]
-
-    def dev(a):
-        return float(np.degrees(np.median(np.abs(np.angle(np.exp(1j * (a - course)))))))
-
-    as_deg, as_rad = dev(head), dev(np.degrees(head))
-    if as_deg > CRAB_DEG and as_rad < CRAB_DEG:
-        return [Problem("error", path, None, f"strip '{strip_name}': roll, pitch and heading look like radians: "
-                        f"read as degrees (SPEC) the heading is {as_deg:.0f} deg off the course over ground "
-                        f"(median), read as radians {as_rad:.1f} deg; the file must give degrees", "heading")]
-    if as_deg > 90.0:
-        return [Problem("warning", path, None, f"strip '{strip_name}': the heading is {as_deg:.0f} deg off the "
-                        "course over ground (median): heading convention or velocity columns wrong?", "heading")]
-    return []
 
 
 def heights_vs_ground(traj_h, path, strip_name, ground_h, camera=None, what="ground points") -> list:
@@ -207,7 +181,6 @@ def strip_cross_checks(strip, gps=None, traj=None, ground_h=None) -> list:
     out = []
     spans = {}
     if traj is not None:
-        out += attitude_units(traj, strip.trajectory_path, strip.name)
         if gps is not None:
             out += gps_vs_trajectory(gps, traj, strip.name, strip.gps_path, strip.trajectory_path)
         if ground_h is not None:

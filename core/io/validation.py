@@ -23,7 +23,7 @@ them, collecting *all* problems instead of stopping at the first:
 * the mission origin is plausible (not radians, near the flown area).
 
 * the cross-checks of :mod:`.cross_checks` (GPS against the trajectory: heights in
-  feet, time offsets; attitude in radians; flying height against the ground points;
+  feet, time offsets; flying height against the ground points;
   line times against the records; gaps of the orienting record inside the lines);
   skipped for a strip whose own files already have errors.
 

@@ -8,7 +8,8 @@ failure), leaves out the observations of lines inside gaps of the orienting reco
 (:func:`..io.cross_checks.gap_spans`), adjusts (:func:`..adjustment.loop.adjust_mission`)
 and refuses a result that lost its datum or most of its observations (data snooping
 rejecting every control point, or more than :data:`MAX_REJECTED_FRACTION` of the image
-observations): such a run says what the likely causes are instead of writing results.
+observations): such a run says what the likely causes are instead of writing results,
+with the specific one where :func:`.diagnosis.likely_causes` finds it.
 """
 from __future__ import annotations
 
@@ -57,6 +58,13 @@ def leave_out_gap_lines(mission, progress):
     return out
 
 
+def with_causes(message, mission) -> str:
+    """``message`` followed by the specific causes :func:`.diagnosis.likely_causes` finds."""
+    from .diagnosis import likely_causes
+    causes = likely_causes(mission)
+    return message + ("\nFound: " + "; ".join(causes) if causes else "")
+
+
 def check_result(result, mission):
     """Raise InputError when the adjustment lost its datum or most of its observations."""
     obs = result.problem.observations
@@ -70,14 +78,14 @@ def check_result(result, mission):
     med = [max(abs(r.get("w_line") or 0.0), abs(r.get("w_sample") or 0.0)) for r in rejected]
     detail = f" (median |w| of the rejected {np.median(med):.0f})" if med else ""
     if ctrl_given and not ctrl_left:
-        raise InputError(f"the adjustment of {mission.path} lost its datum: data snooping rejected the "
+        raise InputError(with_causes(f"the adjustment of {mission.path} lost its datum: data snooping rejected the "
                          f"observations of all {ctrl_given} control point(s){detail}. The control points do "
                          f"not fit the strips' orientation; likely causes: {LIKELY_CAUSES}. No results were "
-                         "written.")
+                         "written.", mission))
     if n and lost > MAX_REJECTED_FRACTION * n:
-        raise InputError(f"the adjustment of {mission.path} rejected or dropped {lost} of its {n} image "
+        raise InputError(with_causes(f"the adjustment of {mission.path} rejected or dropped {lost} of its {n} image "
                          f"observations ({100.0 * lost / n:.0f} %){detail}: the data do not fit together; likely "
-                         f"causes: {LIKELY_CAUSES}. No results were written.")
+                         f"causes: {LIKELY_CAUSES}. No results were written.", mission))
 
 
 def aerotriangulate(mission_path, output_folder, settings=None, loops=1, progress=None, ins_method="ekf",
@@ -105,8 +113,9 @@ def aerotriangulate(mission_path, output_folder, settings=None, loops=1, progres
         except (Cancelled, InterruptedError):
             raise Canceled() from None
         except AdjustmentError as exc:
-            raise InputError(f"{mission.path}: {exc}\nIf the data should determine the adjustment, the likely "
-                             f"causes are {LIKELY_CAUSES}; threeline:validatemission checks for them.") from None
+            raise InputError(with_causes(f"{mission.path}: {exc}\nIf the data should determine the adjustment, the "
+                                         f"likely causes are {LIKELY_CAUSES}; threeline:validatemission checks "
+                                         "for them.", mission)) from None
         progress.check()
         check_result(result, mission)
         if left_out:

@@ -21,9 +21,9 @@ def validate(mission_path, output, progress=None) -> dict:
     written to ``output``. Raises OutputError for an unusable ``output``."""
     progress = Progress.wrap(progress)
     mission = os.path.abspath(os.fspath(mission_path))
-    folder = mission if os.path.isdir(mission) else os.path.dirname(mission)
-    check_output(output, folder if os.path.isdir(folder) else None, name="OUTPUT", folder=False,
-                 inputs=[mission] if os.path.isfile(mission) else ())
+    mfile = os.path.join(mission, "mission.json") if os.path.isdir(mission) else mission
+    # a folder without mission.json is no mission: its report may go anywhere
+    check_output(output, mfile if os.path.isfile(mfile) else None, name="OUTPUT", folder=False)
     progress.set(0.0, "validating")
     report = validate_mission(mission)
     atomic_write_text(output, json.dumps(report, indent=2, ensure_ascii=False) + "\n")

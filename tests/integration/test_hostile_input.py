@@ -218,7 +218,8 @@ def test_trajectory_heights_in_feet_fail_with_the_likely_cause(threeline_provide
     _scale_columns(good_mission.parent / "strip01" / "trajectory.csv", ("h",), 1 / 0.3048)
     out = tmp_path / "at"
     msg = _fails("aerotriangulate", MISSION=good_mission, OUTPUT_FOLDER=out, **AT)
-    assert "feet" in msg and "No results were written" in msg or "likely causes" in msg, msg
+    assert "No results were written" in msg and "likely causes" in msg, msg
+    assert "heights in feet: " in msg and "datum defect" not in msg, msg     # found, not only listed
     assert not out.exists()
 
 

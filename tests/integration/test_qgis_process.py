@@ -54,5 +54,7 @@ def test_folder_without_mission_is_rejected(qgis_process_env, tmp_path):
     proc = _run(qgis_process_env, "run", "threeline:validatemission", "--",
                 "MISSION={}".format(tmp_path), "OUTPUT={}".format(tmp_path / "r.json"))
     assert proc.returncode != 0
-    assert "mission.json" in proc.stderr
-    assert not (tmp_path / "r.json").exists()
+    assert "mission.json" in proc.stderr + proc.stdout
+    # issue 15: the report is written in every case
+    report = json.loads((tmp_path / "r.json").read_text(encoding="utf-8"))
+    assert report["ok"] is False and "no mission.json" in report["problems"][0]["message"]
