@@ -227,5 +227,8 @@ def mission_cross_checks(mission, names=None) -> list:
         out += image_widths(s)
         gps = mission.gps(s.name) if s.gps_path else None
         traj = mission.trajectory(s.name) if s.trajectory_path else None
-        out += strip_cross_checks(s, gps, traj, ground_h)
+        # records with errors of their own are left out (their units are named already)
+        bad = {p.file for p in mission.problems if p.severity == "error"}
+        out += strip_cross_checks(s, gps if s.gps_path not in bad else None,
+                                  traj if s.trajectory_path not in bad else None, ground_h)
     return out

@@ -32,21 +32,14 @@ def describe_problem(p: Problem) -> str:
 
 
 def summarize_problems(problems, limit=8) -> str:
-    """The first problem per file (and kind of message), with the number of further ones,
-    one per line."""
-    first, more = {}, {}
-    for p in problems:
-        key = (p.file, p.message.split(":")[0][:40])
-        if key in first:
-            more[key] = more.get(key, 0) + 1
-        else:
-            first[key] = p
-    lines = []
-    for key, p in list(first.items())[:limit]:
-        n = more.get(key, 0)
-        lines.append(describe_problem(p) + (f" (and {n} more like it in this file)" if n else ""))
-    if len(first) > limit:
-        lines.append(f"... and {len(first) - limit} more problem(s)")
+    """The first problem per file and kind (:func:`..io.validation.collapse`), with the
+    number of further ones, one per line."""
+    from ..io.validation import collapse
+    groups = collapse(problems)
+    lines = [describe_problem(p) + (f" (and {n} more like it in this file)" if n else "")
+             for p, n in groups[:limit]]
+    if len(groups) > limit:
+        lines.append(f"... and {len(groups) - limit} more kind(s) of problem")
     return "\n".join(lines)
 
 
@@ -77,16 +70,19 @@ def load_for_run(mission_path, names=None, extra_measurements=(), records=("imu"
                 getattr(mission, kind)(s.name)
     except MissionFileError as exc:
         raise InputError(describe(exc)) from None
-    problems = list(mission.problems)
     if extra:
         mission.measurements = Measurements.concatenate([mission.measurements] + extra)
         mission.measurement_paths = list(mission.measurement_paths) + [os.path.abspath(os.fspath(p))
                                                                        for p in extra_measurements]
-    problems += duplicate_measurements(mission)
+    found = duplicate_measurements(mission)
     if cross_check:
         from ..io.cross_checks import mission_cross_checks
-        problems += mission_cross_checks(mission, names)
-    mission.problems[:] = problems
+        try:
+            found += mission_cross_checks(mission, names)     # may read more records (their findings too)
+        except MissionFileError as exc:
+            raise InputError(describe(exc)) from None
+    mission.problems.extend(found)
+    problems = mission.problems
     raise_on_errors(problems, f"mission {mission.path}")
     return mission
 

@@ -53,8 +53,6 @@ def mechanize(mission_path, output_folder, method="ekf", calibration=None, grade
         if s.imu_path is None or s.gps_path is None:
             out["skipped"][s.name] = "no imu/gps (an external trajectory is used as it is)"
             progress.info(f"{s.name}: skipped (no imu and gps)")
-    if len(out["skipped"]) == len(mission.strips):
-        raise InputError(f"mission {mission.path}: no strip has raw imu and gps to mechanize")
     with atomic_folder(output_folder) as tmp:
         try:
             for s, res in integrate_strips(mission, method, grade, cal, alignment=alignment, progress=progress):
