@@ -59,34 +59,47 @@ def projection_misfit(mission, trajectories=None) -> dict:
     return out
 
 
-def likely_causes(mission) -> list:
-    """Sentences naming the likely cause of a misfit (empty when direct georeferencing
-    fits or nothing can be tested)."""
+def misfit_problems(mission) -> list:
+    """:class:`~..io.errors.Problem` per strip whose ground points direct georeferencing
+    puts far from their measurements: an error on the trajectory file when another
+    reading of its units fits (named), else a warning (boresight, lever arms, wrong
+    files...). Empty when it fits or nothing can be tested."""
+    from ..io.errors import Problem
     try:
         base = projection_misfit(mission)
     except (ValueError, ArithmeticError):
         return []
     far = {k: v for k, v in base.items() if v > FAR_PX}
-    if not far:
-        return []
-    out = []
+    out = {}
     for what, fix in READINGS.items():
-        trajs = {n: fix(mission.trajectory(n)) for n in far}
+        pending = [n for n in far if n not in out]
+        if not pending:
+            break
         try:
-            fixed = projection_misfit(mission, trajs)
+            fixed = projection_misfit(mission, {n: fix(mission.trajectory(n)) for n in pending})
         except (ValueError, ArithmeticError):
             continue
-        for n, v in far.items():
+        for n in pending:
+            v = far[n]
             if fixed.get(n, np.inf) < min(FAR_PX, 0.2 * v):
-                s = mission.strip(n)
-                out.append(f"strip {n}: direct georeferencing puts the ground points "
-                           + (f"{v:.0f} px" if np.isfinite(v) else "outside the images")
-                           + f" (median) from their measurements, {fixed[n]:.1f} px when reading {what}: "
-                           f"{s.trajectory_path} likely gives {what.split(' in ')[0].replace('the trajectory ', '')} "
-                           f"in {what.split(' in ')[1]} (the file must give metres and degrees)")
-    if not out:
-        for n, v in far.items():
-            out.append(f"strip {n}: direct georeferencing puts the ground points "
-                       + (f"{v:.0f} px" if np.isfinite(v) else "outside the images")
-                       + " (median) from their measurements")
-    return out
+                unit, reading = what.replace("the trajectory ", "").split(" in ")
+                out[n] = Problem("error", mission.strip(n).trajectory_path, None,
+                                 f"strip {n}: direct georeferencing puts the ground points {_px(v)} (median) from "
+                                 f"their measurements, {fixed[n]:.1f} px when reading {what}: the file likely "
+                                 f"gives {unit} in {reading} (it must give metres and degrees)", None)
+    for n, v in far.items():
+        if n not in out:
+            out[n] = Problem("warning", mission.strip(n).trajectory_path, None,
+                             f"strip {n}: direct georeferencing puts the ground points {_px(v)} (median) from "
+                             "their measurements (boresight, lever arms, time offset or files of another "
+                             "mission?)", None)
+    return list(out.values())
+
+
+def _px(v):
+    return f"{v:.0f} px" if np.isfinite(v) else "outside the images"
+
+
+def likely_causes(mission) -> list:
+    """Sentences (with the file) naming the likely cause of a misfit."""
+    return [f"{p.file}: {p.message}" for p in misfit_problems(mission)]

@@ -221,6 +221,10 @@ def test_trajectory_heights_in_feet_fail_with_the_likely_cause(threeline_provide
     assert "No results were written" in msg and "likely causes" in msg, msg
     assert "heights in feet: " in msg and "datum defect" not in msg, msg     # found, not only listed
     assert not out.exists()
+    # validation finds it too (every single file is plausible on its own)
+    _fails("validatemission", MISSION=good_mission, OUTPUT=tmp_path / "r.json")
+    errs = [p for p in json.loads((tmp_path / "r.json").read_text())["problems"] if p["severity"] == "error"]
+    assert [p for p in errs if "feet" in p["message"] and p["file"] == "strip01/trajectory.csv"], errs
 
 
 def test_validation_names_feet_and_time_offsets_against_the_gps(threeline_provider, good_mission, tmp_path):
