@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
+
 from ..errors import InputError
 from ..io.errors import MissionFileError, Problem
 
@@ -90,7 +92,9 @@ def load_for_run(mission_path, names=None, extra_measurements=(), records=("imu"
 def duplicate_measurements(mission) -> list:
     """Errors for a measurement file listed twice and for the same (strip, id, channel)
     in two files (the readers catch repeats inside one file): observations must not be
-    counted twice."""
+    counted twice. One exception: a ``source=auto`` measurement (a detected plate, for
+    the operator to confirm) of a point measured otherwise is left out with a warning,
+    the other measurement is kept (``mission.measurements`` loses the auto rows)."""
     out = []
     seen = {}
     for p in mission.measurement_paths:
@@ -105,13 +109,26 @@ def duplicate_measurements(mission) -> list:
     if m.files is None or not len(m):
         return out
     first = {}
+    drop = []
     for i, key in enumerate(zip(m.strip, m.ids, m.channel)):
-        if key in first:
-            j = first[key]
-            out.append(Problem("error", m.files[i], int(m.lines[i]),
-                               f"point '{key[1]}' in strip '{key[0]}' channel '{key[2]}' is measured again "
-                               f"(also {m.files[j]} line {int(m.lines[j])}): an observation counts once",
-                               "id"))
-        else:
+        j = first.get(key)
+        if j is None:
             first[key] = i
+            continue
+        where = f"{m.files[j]} line {int(m.lines[j])}"
+        if (m.source[i] == "auto") != (m.source[j] == "auto"):
+            auto = i if m.source[i] == "auto" else j
+            drop.append(auto)
+            first[key] = j if auto == i else i
+            out.append(Problem("warning", m.files[auto], int(m.lines[auto]),
+                               f"point '{key[1]}' in strip '{key[0]}' channel '{key[2]}' is measured in "
+                               f"{m.files[first[key]]} too: the source=auto measurement is left out", "id"))
+            continue
+        out.append(Problem("error", m.files[i], int(m.lines[i]),
+                           f"point '{key[1]}' in strip '{key[0]}' channel '{key[2]}' is measured again "
+                           f"(also {where}): an observation counts once", "id"))
+    if drop:
+        keep = np.ones(len(m), bool)
+        keep[drop] = False
+        mission.measurements = m.subset(keep)
     return out

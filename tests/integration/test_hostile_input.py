@@ -170,6 +170,16 @@ def test_the_same_measurements_twice_is_an_error(threeline_provider, good_missio
     msg = _fails("aerotriangulate", MISSION=good_mission, OUTPUT_FOLDER=tmp_path / "b", MEASUREMENTS=[str(copy)],
                  **AT)
     assert "measured again" in msg and str(copy) in msg and str(meas) in msg, msg
+    # detected plates (source=auto, as threeline:tiepoints writes them) of measured points
+    # are left out, not doubled
+    def to_auto(header, rows):
+        k = header.index("source")
+        return header, [r[:k] + ["auto"] + r[k + 1:] for r in rows]
+    _edit_csv(copy, to_auto)
+    _run("aerotriangulate", MISSION=good_mission, OUTPUT_FOLDER=tmp_path / "d", MEASUREMENTS=[str(copy)], **AT)
+    _run("aerotriangulate", MISSION=good_mission, OUTPUT_FOLDER=tmp_path / "e", **AT)
+    sd, se = (json.loads((tmp_path / n / "summary.json").read_text()) for n in "de")
+    assert sd["image_observations"] == se["image_observations"] and sd["sigma0"] == pytest.approx(se["sigma0"])
     _edit_json(good_mission, measurements=["measurements.csv", "./measurements.csv"])
     msg = _fails("aerotriangulate", MISSION=good_mission, OUTPUT_FOLDER=tmp_path / "c", **AT)
     assert "listed twice" in msg
