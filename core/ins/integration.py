@@ -28,6 +28,7 @@ from .reset import run_reset
 
 METHODS = ("ekf", "reset")
 STRAIGHT_TRACK_DEG = 10.0     # GPS track range beyond which the paper's alignment is warned about
+UNFIT_INNOVATION_M = 50.0     # GPS innovation RMS (m) beyond which IMU and GPS do not belong together
 NIS_WARN = 4.5                # mean innovation NIS (3 dof, expected 3) beyond which the models are warned about
 OFFSET_WARN_SIGMA = 3.0       # reset alignment offsets beyond this many sigmas of the IMU grade are warned about
 
@@ -312,20 +313,48 @@ def lines_span(strip):
         return None
 
 
-def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None):
-    """{strip: Trajectory} of the strips of a loaded mission that have raw IMU and GPS
-    (``names``: only those), integrated by :func:`integrate_strip` with the GPS lever
-    arm and the per-strip INS terms of ``calibration`` (a Calibration; None: the
-    strips' a priori lever arms, no terms). Strips without raw records are left out.
-    ``warnings``: a list that receives the integrations' warnings as "strip: text"."""
-    out = {}
-    for s in mission.strips:
-        if (names is not None and s.name not in names) or s.imu_path is None or s.gps_path is None:
-            continue
+def integrate_strips(mission, method="ekf", model="navigation", calibration=None, names=None,
+                     alignment="motion", progress=None):
+    """The one mission-level mechanization loop: yields ``(strip, IntegrationResult)``
+    for the strips of a loaded mission that have raw IMU and GPS (``names``: only those),
+    each integrated by :func:`integrate_strip` with the GPS lever arm and the per-strip
+    INS terms of ``calibration`` (a Calibration; None: the strips' a priori lever arms,
+    no terms) and the strip's line times (``lines_span``). ``progress``: a Progress (or
+    a feedback), one sub-range per strip, checked for cancel before each strip."""
+    from ..progress import Progress
+    progress = Progress.wrap(progress)
+    todo = [s for s in mission.strips
+            if (names is None or s.name in names) and s.imu_path is not None and s.gps_path is not None]
+    for s, step in progress.steps(todo, "mechanizing strip"):
         lever = s.lever_arm_gps if calibration is None else calibration.lever_arm_gps
         corr = None if calibration is None else calibration.strips.get(s.name)
         res = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=model,
-                              correction=corr, lines_span=lines_span(s))
+                              alignment=alignment, correction=corr, lines_span=lines_span(s),
+                              progress=lambda f, step=step: step.set(f), is_canceled=lambda: step.canceled)
+        check_innovations(s, res)
+        yield s, res
+
+
+def check_innovations(strip, res):
+    """Raise InputError when the GPS innovations are beyond any IMU grade
+    (:data:`UNFIT_INNOVATION_M`): the records do not fit together (issue 15: IMU
+    increments in degrees gave km innovations and a warning that blamed the IMU grade)."""
+    from ..errors import InputError
+    rms = res.summary.get("innovation_rms_m")
+    if rms is None or max(rms) <= UNFIT_INNOVATION_M:
+        return
+    raise InputError(f"strip {strip.name}: the GPS innovations of the mechanization are "
+                     f"{max(rms):.4g} m RMS, beyond what any IMU grade explains: {strip.imu_path} and "
+                     f"{strip.gps_path} do not fit together (IMU increments in degrees or rates in deg/s, "
+                     "accelerations in g, another time scale, or another flight's file)")
+
+
+def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None,
+                     progress=None, alignment="motion"):
+    """{strip: Trajectory} of :func:`integrate_strips` (the strips with raw IMU and GPS).
+    ``warnings``: a list that receives the integrations' warnings as "strip: text"."""
+    out = {}
+    for s, res in integrate_strips(mission, method, model, calibration, names, alignment, progress):
         out[s.name] = res.trajectory
         if warnings is not None:
             warnings.extend(f"{s.name}: {w}" for w in res.summary.get("warnings", ()))
