@@ -132,9 +132,18 @@ def line_time_problems(strip, spans) -> list:
     for kind, (path, a, b) in spans.items():
         if t[0] < a or t[1] > b:
             what = "line,time table" if strip.line_times_path else "line_times (t0, dt)"
-            out.append(Problem("error", src, None, f"strip '{strip.name}': its {what} puts the lines at "
-                               f"{t[0]:.3f}..{t[1]:.3f} s, outside the {kind} record {path} ({a:.3f}..{b:.3f} s): "
-                               "the lines cannot be oriented (another time scale, or a wrong table?)", col))
+            if kind == "GPS":
+                # the mechanization covers the whole IMU record: lines beyond the GPS are
+                # oriented free inertial (flagged gps_aided = 0), with growing sigmas
+                out.append(Problem("warning", src, None, f"strip '{strip.name}': its {what} puts the lines at "
+                                   f"{t[0]:.3f}..{t[1]:.3f} s, beyond the GPS record {path} ({a:.3f}..{b:.3f} s): "
+                                   "those lines are oriented free inertial (or the times are on another "
+                                   "time scale)", col))
+            else:
+                out.append(Problem("error", src, None, f"strip '{strip.name}': its {what} puts the lines at "
+                                   f"{t[0]:.3f}..{t[1]:.3f} s, outside the {kind} record {path} "
+                                   f"({a:.3f}..{b:.3f} s): the lines cannot be oriented (another time scale, "
+                                   "or a wrong table?)", col))
             break
     return out
 
