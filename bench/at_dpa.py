@@ -33,6 +33,7 @@ def attitude_error_deg(res, folder, lines_fraction=(0.0, 1.0), n=200):
     from eval_tiepoints import truth_models
     from threeline.core.adjustment.outputs import adjusted_model
     from threeline.core.io.mission_io import load_mission
+    from threeline.core.geometry.rotations import rotation_angle
     truth = truth_models(load_mission(os.path.join(folder, "mission.json")))
     out = {}
     for name, s in res.problem.strips.items():
@@ -40,8 +41,7 @@ def attitude_error_deg(res, folder, lines_fraction=(0.0, 1.0), n=200):
         lines = np.linspace(lines_fraction[0] * (s.n_lines - 1), lines_fraction[1] * (s.n_lines - 1), n)
         _, Rt = truth[name].pose(lines)
         _, Re = est.pose(lines)
-        D = np.swapaxes(Rt, 1, 2) @ Re
-        out[name] = (lines, np.degrees(np.arccos(np.clip((np.trace(D, axis1=1, axis2=2) - 1) / 2, -1, 1))))
+        out[name] = (lines, np.degrees(rotation_angle(Rt, Re)))
     return out
 
 

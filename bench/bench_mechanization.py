@@ -105,7 +105,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     from threeline.core.geodesy.ellipsoid import geodetic_to_ecef, ned_to_ecef_matrix
     from threeline.core.ins.mechanization import NavState, mechanize
-    from threeline.core.geometry.rotations import matrix_to_quaternion, rph_to_matrix
+    from threeline.core.geometry.rotations import matrix_to_quaternion, rotation_angle, rph_to_matrix
 
     d = make_record(a.minutes, a.cache)
     t, dth, dv = d["time"], d["dtheta"], d["dv"]
@@ -126,10 +126,7 @@ def main(argv=None):
     def errs(r, R_b_e, ref_r, ref_R):
         lat, lon, _ = __import__("threeline.core.geodesy.ellipsoid", fromlist=["x"]).ecef_to_geodetic(ref_r)
         dn = np.einsum("nji,nj->ni", ned_to_ecef_matrix(lat, lon), r - ref_r)
-        dR = np.swapaxes(ref_R, -1, -2) @ R_b_e
-        # rotation angle from the skew part (arccos of the trace loses small angles)
-        ang = 0.5 * np.linalg.norm(np.stack([dR[:, 2, 1] - dR[:, 1, 2], dR[:, 0, 2] - dR[:, 2, 0],
-                                             dR[:, 1, 0] - dR[:, 0, 1]], axis=1), axis=1)
+        ang = rotation_angle(ref_R, R_b_e)
         return np.hypot(dn[:, 0], dn[:, 1]), np.abs(dn[:, 2]), ang
 
     tl = {k: errs(s.r[chk], s.R_b_e[chk], d["pos_e"], d["R_b_e"]) for k, s in

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .roots import illinois
+
 OK = 0
 OUTSIDE = 1          # the solution lies outside the strip's lines or detectors
 HIDDEN = 2           # the terrain occludes the point from that line's perspective centre
@@ -141,24 +143,10 @@ def _refine(model, channel, X, lo, hi, tol, max_iter):
     k = np.flatnonzero(np.isfinite(lo))
     if not k.size:
         return out
-    a, b = lo[k], hi[k]
-    fa, _ = along_track_offset(model, channel, a, X[k])
-    fb, _ = along_track_offset(model, channel, b, X[k])
-    side = np.zeros(k.size)
-    for _ in range(max_iter * 2):
-        denom = fb - fa
-        c = np.where(denom != 0, b - fb * (b - a) / np.where(denom != 0, denom, 1.0), 0.5 * (a + b))
-        fc, _ = along_track_offset(model, channel, c, X[k])
-        same_a = np.sign(fc) == np.sign(fa)
-        a_n, fa_n = np.where(same_a, c, a), np.where(same_a, fc, fa)
-        b_n, fb_n = np.where(same_a, b, c), np.where(same_a, fb, fc)
-        fb_n = np.where(same_a & (side == 1), fb_n * 0.5, fb_n)
-        fa_n = np.where(~same_a & (side == -1), fa_n * 0.5, fa_n)
-        side = np.where(same_a, 1, -1)
-        a, fa, b, fb = a_n, fa_n, b_n, fb_n
-        if np.all((np.abs(b - a) < tol) | (fc == 0)):
-            break
-    out[k] = np.where(np.abs(fa) < np.abs(fb), a, b)
+    fa, _ = along_track_offset(model, channel, lo[k], X[k])
+    fb, _ = along_track_offset(model, channel, hi[k], X[k])
+    out[k] = illinois(lambda c: along_track_offset(model, channel, c, X[k])[0], lo[k], fa, hi[k], fb,
+                      tol, max_iter * 2)
     return _newton(model, channel, X, out, tol, 3)
 
 

@@ -177,6 +177,19 @@ def slerp(q0, q1, u):
         quaternion_to_rotation_vector(rel) * u[..., None]))
 
 
+def rotation_angle(R_a, R_b=None):
+    """Angle (rad, in [0, pi]) of the rotation R_a^T R_b (of R_a alone when R_b is None),
+    matrices (...,3,3): atan2 of the skew part's norm and (trace - 1)/2, exact for small
+    angles too (the arccos of the trace alone loses them)."""
+    R = np.asarray(R_a, float)
+    if R_b is not None:
+        R = np.swapaxes(R, -1, -2) @ np.asarray(R_b, float)
+    s = 0.5 * np.linalg.norm(np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                                       R[..., 1, 0] - R[..., 0, 1]], axis=-1), axis=-1)
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    return np.arctan2(s, c)
+
+
 def skew(v):
     """Skew-symmetric matrices [v x] of vectors (...,3)."""
     v = np.asarray(v, float)

@@ -12,6 +12,7 @@ import numpy as np
 from osgeo import gdal
 
 from ..geodesy.crs import MissionCrs
+from .roots import illinois
 
 gdal.UseExceptions()
 
@@ -209,21 +210,8 @@ class TerrainSurface:
             a = hi[k] - np.minimum(step[k], hi[k] - lam_top[k])
             fa = self._f(O[k], D[k], a)
             b, fb = hi[k], f_hi[k]
-            side = np.zeros(k.size)
-            for _ in range(60):
-                c = b - fb * (b - a) / (fb - fa)
-                fc = self._f(O[k], D[k], c)
-                pos = fc > 0
-                a_new, fa_new = np.where(pos, c, a), np.where(pos, fc, fa)
-                b_new, fb_new = np.where(pos, b, c), np.where(pos, fb, fc)
-                # Illinois: halve the stagnant end's value
-                fb_new = np.where(pos & (side == 1), fb_new * 0.5, fb_new)
-                fa_new = np.where(~pos & (side == -1), fa_new * 0.5, fa_new)
-                side = np.where(pos, 1, -1)
-                a, fa, b, fb = a_new, fa_new, b_new, fb_new
-                if np.all(np.abs(b - a) * np.linalg.norm(D[k], axis=1) < 1e-7):
-                    break
-            lam = np.where(np.abs(fa) < np.abs(fb), a, b)
+            Ok, Dk = O[k], D[k]
+            lam = illinois(lambda c: self._f(Ok, Dk, c), a, fa, b, fb, 1e-7 / np.linalg.norm(Dk, axis=1), 60)
             lam = np.where(np.isfinite(lam), lam, b)
             X[k] = O[k] + lam[:, None] * D[k]
             ok[k] = np.isfinite(X[k, 2])

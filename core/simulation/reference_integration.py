@@ -40,7 +40,7 @@ from scipy.interpolate import make_interp_spline
 from ..geodesy.ellipsoid import OMEGA_E, ecef_to_geodetic
 from ..geodesy.gravity import gravity_ecef
 from ..geometry.rotations import (matrix_to_quaternion, quaternion_multiply, quaternion_to_matrix,
-                         rotation_vector_to_quaternion, rz)
+                         rotation_angle, rotation_vector_to_quaternion, rz)
 
 _WZ = np.array([0.0, 0.0, OMEGA_E])
 
@@ -191,10 +191,8 @@ def compare(solution: ReferenceSolution, flight):
     dp = np.linalg.norm(solution.pos_e - st.pos_e, axis=1)
     dvel = np.linalg.norm(solution.vel_e - st.vel_e, axis=1)
     dR = np.swapaxes(st.R_b_e, -1, -2) @ solution.R_b_e
-    c = np.clip((np.trace(dR, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    # small angles: use the skew part for precision
     skew = 0.5 * np.stack([dR[:, 2, 1] - dR[:, 1, 2], dR[:, 0, 2] - dR[:, 2, 0], dR[:, 1, 0] - dR[:, 0, 1]], axis=1)
-    ang = np.where(c > 0.99, np.arcsin(np.minimum(np.linalg.norm(skew, axis=1), 1.0)), np.arccos(c))
+    ang = rotation_angle(dR)
     return {"pos_max_m": float(dp.max()), "pos_final_m": float(dp[-1]),
             "vel_max_m_s": float(dvel.max()), "vel_final_m_s": float(dvel[-1]),
             "att_max_rad": float(ang.max()), "att_final_rad": float(ang[-1]),

@@ -15,7 +15,7 @@ from threeline.core.adjustment.observations import (GroundPointsM, ImageObservat
 from threeline.core.geometry.calibration import StripCorrection
 from threeline.core.geodesy.local_frame import LocalFrame
 from threeline.core.geometry.line_times import LineTimes
-from threeline.core.geometry.rotations import matrix_to_rph
+from threeline.core.geometry.rotations import matrix_to_rph, rotation_angle
 from threeline.core.geometry.sensor_model import PushbroomModel
 from threeline.core.geometry.trajectory import Trajectory, TrajectoryInterpolator
 
@@ -136,6 +136,5 @@ def effective_attitude_error_deg(result, truth, strip, n=50):
     lines = np.linspace(ol.min(), ol.max(), n)
     _, Rt = tm.pose(lines)
     _, Re = est.pose(lines)
-    D = np.swapaxes(Rt, 1, 2) @ Re
-    ang = np.arccos(np.clip((np.trace(D, axis1=1, axis2=2) - 1) / 2, -1, 1))
+    ang = rotation_angle(Rt, Re)
     return float(np.degrees(ang).max())

@@ -13,6 +13,7 @@ def test_mini_mission_navigation_imu(tmp_path):
     from threeline.core.io.calibration_io import read_calibration
     from threeline.core.io.trajectory_io import read_trajectory
     from threeline.core.geometry.sensor_model import PushbroomModel
+    from threeline.core.geometry.rotations import rotation_angle
     from threeline.core.simulation.simulate import simulate_mission
     from threeline.core.geometry.trajectory import TrajectoryInterpolator
     sim = simulate_mission("mini", seed=0, output_folder=str(tmp_path / "mini"))
@@ -35,7 +36,6 @@ def test_mini_mission_navigation_imu(tmp_path):
     lines = np.linspace(0.2 * s.n_lines, 0.8 * s.n_lines, 50)
     _, Rt = tm.pose(lines)
     _, Re = est.pose(lines)
-    D = np.swapaxes(Rt, 1, 2) @ Re
-    ang = np.degrees(np.arccos(np.clip((np.trace(D, axis1=1, axis2=2) - 1) / 2, -1, 1)))
+    ang = np.degrees(rotation_angle(Rt, Re))
     # the effective camera attitude within a quarter of a (binned) pixel
     assert ang.max() < 0.25 * np.degrees(0.12 / 80.0)

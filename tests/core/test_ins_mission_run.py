@@ -63,7 +63,7 @@ def test_exterior_orientation_carries_the_fed_terms_once(tmp_path):
     camera attitude of a calibration with h0 = 0.5 deg turns by 0.5 deg about the
     vertical against the same calibration without INS terms (formerly 1.0 deg, the terms
     applied a second time by the sensor model), in both methods."""
-    from threeline.core.geometry.rotations import opk_to_matrix
+    from threeline.core.geometry.rotations import opk_to_matrix, rotation_angle
     m = write_sample_mission(tmp_path / "mission")
     h0 = np.radians(0.5)
     kw = dict(lever_arm_gps=np.array([0.0, 0.0, -1.2]), lever_arm_camera=np.array([0.0, 0.0, -0.25]))
@@ -77,6 +77,5 @@ def test_exterior_orientation_carries_the_fed_terms_once(tmp_path):
             mechanize_mission(m, out, method, calibration=cp)
             eo = read_csv(out / "strip01" / "exterior_orientation.csv", required=("line", "omega", "phi", "kappa"))
             R[tag] = opk_to_matrix(*np.radians([eo["omega"], eo["phi"], eo["kappa"]]))
-        D = np.swapaxes(R["zero"], -1, -2) @ R["h0"]
-        ang = np.arccos(np.clip((np.trace(D, axis1=-2, axis2=-1) - 1) / 2, -1, 1))
+        ang = rotation_angle(R["zero"], R["h0"])
         assert np.max(np.abs(ang - h0)) < np.radians(0.01), method

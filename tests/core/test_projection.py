@@ -181,3 +181,19 @@ def _assert_true_images(model, ch, found, X, original):
     dx, _ = pj.along_track_offset(model, ch, found, X)
     assert np.max(np.abs(dx)) < 1e-6
     assert (np.abs(found - original) < 1e-6).mean() > 0.8
+
+
+def test_the_one_root_solver_against_brentq():
+    """illinois (core/geometry/roots.py) on many brackets at once: the roots of
+    x^3 - k x - 1 to 1e-12, as scipy's brentq finds them one by one."""
+    from scipy.optimize import brentq
+
+    from threeline.core.geometry.roots import illinois
+
+    k = np.linspace(-2.0, 5.0, 40)
+    f = lambda x: x ** 3 - k * x - 1.0          # noqa: E731
+    a, b = np.full(k.size, 0.5), np.full(k.size, 3.0)
+    a = np.where(f(a) * f(b) < 0, a, -3.0)      # a bracket with a sign change for every k
+    got = illinois(f, a, f(a), b, f(b), 1e-13, 100)
+    want = [brentq(lambda x, kk=kk: x ** 3 - kk * x - 1.0, lo, 3.0, xtol=1e-14) for kk, lo in zip(k, a)]
+    np.testing.assert_allclose(got, want, atol=1e-12)

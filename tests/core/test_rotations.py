@@ -61,3 +61,16 @@ def test_quaternion_edge_cases_and_slerp():
 def test_skew_is_cross_product(angle):
     a, b = np.array([1.0, 2, angle]), np.array([-0.5, 0.3, 2])
     np.testing.assert_allclose(r.skew(a) @ b, np.cross(a, b))
+
+
+@pytest.mark.parametrize("angle", [1e-9, 3e-6, 0.01, 1.0, 3.0])
+def test_rotation_angle_of_axis_angle_rotations(angle):
+    """The angle of R_a^T R_b for R_b = R_a Rot(axis, angle), exact at every size."""
+    rng = np.random.default_rng(3)
+    axis = rng.normal(size=(5, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    Ra = r.quaternion_to_matrix(r.rotation_vector_to_quaternion(rng.normal(size=(5, 3))))
+    Rd = r.quaternion_to_matrix(r.rotation_vector_to_quaternion(axis * angle))
+    got = r.rotation_angle(Ra, Ra @ Rd)
+    np.testing.assert_allclose(got, angle, rtol=1e-7, atol=1e-15)
+    np.testing.assert_allclose(r.rotation_angle(Rd), angle, rtol=1e-7, atol=1e-15)
