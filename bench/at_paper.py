@@ -41,6 +41,7 @@ def main():
     from threeline.core.adjustment.bundle import AdjustmentSettings
     from threeline.core.adjustment.loop import aerotriangulate_mission
     from threeline.core.matching.tiepoints import TiePointSettings, run_tiepoints
+    from threeline.core.progress import PrintFeedback
     os.makedirs(a.out, exist_ok=True)
     tp = os.path.join(a.out, "tie_points.csv")
     rows = {}
@@ -49,7 +50,7 @@ def main():
         summ = run_tiepoints(os.path.join(a.rendered, "mission.json"), tp,
                              dem=os.path.join(a.rendered, "truth", "dem.tif"),
                              settings=TiePointSettings(cell=a.cell), signalized=False, ins_grade="sagem-faulty",
-                             log=lambda x: print(x, flush=True))
+                             progress=PrintFeedback())
         rows["tie_points"] = {"seconds": time.perf_counter() - t, "tie_points": summ["tie_points"],
                               "observations": summ["observations"], "rays": summ["rays"]}
         print(json.dumps(rows["tie_points"]), flush=True)

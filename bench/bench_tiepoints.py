@@ -33,6 +33,7 @@ def main(argv=None):
     a = ap.parse_args(argv)
     from threeline.core.io.mission_io import load_mission
     from threeline.core.matching.tiepoints import TiePointSettings, find_tie_points, prediction_surface
+    from threeline.core.progress import PrintFeedback
     mission = load_mission(a.mission)
     if a.trace:
         tracemalloc.start()
@@ -41,7 +42,7 @@ def main(argv=None):
     surface = prediction_surface(mission, dem=dem)
     images = {}
     st = TiePointSettings(cell=a.cell, map_line_step=a.map_steps[0], map_sample_step=a.map_steps[1])
-    res = find_tie_points(mission, st, surface=surface, images=images, log=print)
+    res = find_tie_points(mission, st, surface=surface, images=images, progress=PrintFeedback())
     wall = time.perf_counter() - t0
     peak = tracemalloc.get_traced_memory()[1] if a.trace else float("nan")
     if a.trace:

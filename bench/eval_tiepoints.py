@@ -63,6 +63,7 @@ def main(argv=None):
     from threeline.core.io.mission_io import load_mission
     from threeline.core.matching.evaluation import summarize, tie_point_errors
     from threeline.core.matching.tiepoints import TiePointSettings, find_tie_points, prediction_surface
+    from threeline.core.progress import PrintFeedback
     mission = load_mission(a.mission)
     tmodels = truth_models(mission)
     tsurf = truth_surface(mission)
@@ -74,7 +75,7 @@ def main(argv=None):
     out = {"mission": mission.path, "cell": a.cell, "dem": a.dem}
     t = time.time()
     tracemalloc.start()
-    res = find_tie_points(mission, TiePointSettings(cell=a.cell), surface=surface, log=print)
+    res = find_tie_points(mission, TiePointSettings(cell=a.cell), surface=surface, progress=PrintFeedback())
     out["seconds"] = time.time() - t
     out["peak_traced_mb"] = tracemalloc.get_traced_memory()[1] / 1e6
     tracemalloc.stop()

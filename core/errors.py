@@ -12,11 +12,12 @@ class ThreeLineError(Exception):
     """Base of every ThreeLine error; its message is meant for the user."""
 
 
-class InputError(ThreeLineError):
-    """Bad input: a file, a parameter value or a combination of them."""
+class InputError(ThreeLineError, ValueError):
+    """Bad input: a file, a parameter value or a combination of them (a ValueError
+    too, so code that guards a computation with ``except ValueError`` still does)."""
 
 
-class OutputError(ThreeLineError):
+class OutputError(ThreeLineError, OSError):
     """An output cannot be written where it was asked for (read-only, inside the mission...)."""
 
 

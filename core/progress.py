@@ -151,7 +151,25 @@ class Progress:
     def pushWarning(self, message: str):  # noqa: N802
         self.warning(message)
 
+    def reportError(self, message: str, fatalError: bool = False):  # noqa: N802, N803
+        """A problem reported as an error (e.g. one validation finding); not an exception."""
+        fb = self._root.feedback
+        if fb is not None and hasattr(fb, "reportError"):
+            fb.reportError(message, fatalError)
+        else:
+            self.warning(message)
+
     def pushDebugInfo(self, message: str):  # noqa: N802
         fb = self._root.feedback
         if fb is not None and hasattr(fb, "pushDebugInfo"):
             fb.pushDebugInfo(message)
+
+
+class PrintFeedback:
+    """A feedback for scripts and benches: messages and warnings printed (flushed)."""
+
+    def pushInfo(self, message: str):  # noqa: N802
+        print(message, flush=True)
+
+    def pushWarning(self, message: str):  # noqa: N802
+        print("Warning: " + message, flush=True)

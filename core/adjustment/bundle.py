@@ -30,6 +30,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from ..errors import ThreeLineError
+from ..progress import Progress
 from .jacobians import CAM_SCALARS, CHANNEL_SCALARS, ObservationGeometry, camera_labels, camera_units
 from ..geometry.attitude_models import make_model
 from .observations import CONTROL, MIN_CONTROL_SIGMA_M, TIE
@@ -41,7 +43,7 @@ CHUNK_OBS = 16384      # observations per chunk of the dense normal equations
 DENSE_LIMIT = 4e7      # entries of the per-point N_tX blocks of the dense path (320 MB); 0: sparse
 
 
-class AdjustmentError(ValueError):
+class AdjustmentError(ThreeLineError, ValueError):
     """The adjustment cannot be set up or solved (message says why)."""
 
 
@@ -52,10 +54,6 @@ class DatumDefectError(AdjustmentError):
     def __init__(self, message, combinations=()):
         super().__init__(message)
         self.combinations = list(combinations)
-
-
-class Cancelled(Exception):
-    pass
 
 
 @dataclass
@@ -657,8 +655,10 @@ class Bundle:
             return True
         return False
 
-    def iterate(self, progress=None, cancel=None, max_iterations=None):
+    def iterate(self, progress=None, max_iterations=None):
         """Levenberg-Marquardt iterations to convergence. Returns (converged, iterations).
+        ``progress``: a :class:`..progress.Progress` or feedback (the fraction of the
+        iteration budget done; canceled between iterations).
 
         A step is accepted when the cost does not increase; the cost at the new point
         is evaluated first without derivatives (a sixth of a linearization), so a
@@ -667,6 +667,7 @@ class Bundle:
         the relative cost decrease of an iteration is at most ``settings.cost_tolerance``
         (the ``ftol`` criterion of scipy.optimize.least_squares)."""
         st = self.settings
+        progress = Progress.wrap(progress)
         max_it = max_iterations or st.max_iterations
         lam = 0.0
         s = self.normal_system(keep=False)
@@ -677,8 +678,7 @@ class Bundle:
         it = 0
         first = True
         for it in range(1, max_it + 1):
-            if cancel is not None and cancel():
-                raise Cancelled()
+            progress.check()
             cost0 = s["cost"]
             snap = self.params.snapshot()
             X_old = self.points.X.copy()
@@ -702,8 +702,7 @@ class Bundle:
             step = max(np.max(np.abs(dt) * sd_t, initial=0.0), np.max(np.abs(dX) * sd_X, initial=0.0))
             self.history.append({"iteration": it, "cost": cost1, "max_step_sigma": float(step),
                                  "damping": lam})
-            if progress is not None:
-                progress(it, max_it)
+            progress.set(it / max_it)
             if step < st.tolerance or abs(cost0 - cost1) <= st.cost_tolerance * max(cost0, 1.0):
                 converged = True
                 s = None                                 # linearized on demand (final_system)
@@ -726,27 +725,34 @@ class Bundle:
         return NormalSystem(ev.res, J, ev.JX, s["w"], s["pidx"], S, Dinv, G, s["cost"]), s
 
     # -- driver ------------------------------------------------------------------------
-    def run(self, progress=None, cancel=None) -> AdjustmentResult:
-        """Adjust, handle blunders (settings.blunders), compute the quality figures."""
+    def run(self, progress=None) -> AdjustmentResult:
+        """Adjust, handle blunders (settings.blunders), compute the quality figures.
+        ``progress``: a :class:`..progress.Progress` or feedback (raises
+        :class:`..errors.Canceled` between steps)."""
         from . import quality
+        progress = Progress.wrap(progress)
+        p_iter, p_blunders, p_quality = progress.split(60, 35, 5)
         t0 = time.perf_counter()
-        converged, its = self.iterate(progress=None if progress is None else lambda i, m: progress(0.6 * i / m),
-                                      cancel=cancel)
+        p_iter.text("bundle adjustment: iterations")
+        converged, its = self.iterate(progress=p_iter)
         rejected = []
         if self.settings.blunders != "none":
-            converged, its, rejected = quality.handle_blunders(self, progress, cancel)
+            p_blunders.text(f"bundle adjustment: blunder handling ({self.settings.blunders})")
+            converged, its, rejected = quality.handle_blunders(self, p_blunders)
+        p_quality.check()
+        p_quality.text("bundle adjustment: quality figures")
         normal, s = self.final_system()
         res = AdjustmentResult(self.problem, self.settings, self.params, self.models, self.blocks, self.geom,
                                self.points, self.active.copy(), normal, converged, its, list(self.history),
                                dict(self.dropped), rejected)
         res.timing["adjustment_s"] = time.perf_counter() - t0
+        p_quality.check()
         res.quality = quality.compute_quality(self, res, s)
         res.timing["total_s"] = time.perf_counter() - t0
-        if progress is not None:
-            progress(1.0)
+        progress.set(1.0)
         return res
 
 
-def adjust(problem, settings: AdjustmentSettings | None = None, progress=None, cancel=None) -> AdjustmentResult:
+def adjust(problem, settings: AdjustmentSettings | None = None, progress=None) -> AdjustmentResult:
     """Adjust ``problem`` (see :class:`Bundle`)."""
-    return Bundle(problem, settings).run(progress, cancel)
+    return Bundle(problem, settings).run(progress)

@@ -41,6 +41,8 @@ import os
 
 import numpy as np
 
+from ..errors import InputError
+from ..progress import Progress
 from .bundle import AdjustmentError, AdjustmentSettings, Bundle, DatumDefectError
 from .outputs import calibration_from_result
 
@@ -85,11 +87,15 @@ def _accumulate(total, step):
 
 
 def adjust_with_loop(make_problem, remechanize=None, settings: AdjustmentSettings | None = None,
-                     loops=1, tol_deg=1e-5, progress=None, cancel=None):
-    """Run the loop. ``make_problem(trajectories or None) -> Problem``. Returns the last
-    AdjustmentResult with ``result.loop = {"history": [...], "loops": k, "cumulative": {...}}``."""
+                     loops=1, tol_deg=1e-5, progress=None):
+    """Run the loop. ``make_problem(trajectories or None) -> Problem``;
+    ``remechanize(calibration, progress)``. Returns the last AdjustmentResult with
+    ``result.loop = {"history": [...], "loops": k, "cumulative": {...}}``. ``progress``:
+    a :class:`..progress.Progress` or feedback, one sub-range per loop (mechanization,
+    then adjustment); raises :class:`..errors.Canceled`."""
     import dataclasses
     settings = settings or AdjustmentSettings()
+    progress = Progress.wrap(progress)
     loops = max(1, int(loops))
     if remechanize is None:
         loops = 1
@@ -103,10 +109,12 @@ def adjust_with_loop(make_problem, remechanize=None, settings: AdjustmentSetting
     cumulative = None
     result = None
     applied = {}
-    for k in range(loops):
-        trajs = remechanize(cal) if remechanize is not None else None
+    final_pass = final_settings is not settings
+    p_loops, p_final = progress.split(loops, 1 if final_pass else 0)
+    for k, p_loop in p_loops.steps(range(loops), "adjustment loop"):
+        p_mech, p_adjust = p_loop.split(1, 1) if remechanize is not None else (p_loop.sub(0, 0), p_loop)
+        trajs = remechanize(cal, p_mech) if remechanize is not None else None
         problem = make_problem(trajs)
-        sub = None if progress is None else (lambda f, k=k: progress((k + f) / loops))
         bundle = Bundle(problem, settings)
         if result is not None:
             # the a priori constraints refer to the first mechanization: the corrections
@@ -118,7 +126,7 @@ def adjust_with_loop(make_problem, remechanize=None, settings: AdjustmentSetting
                     bundle.params[bn].prior -= applied[name]
             for cn, bn in bundle.blocks["boresight"].items():
                 bundle.params[bn].value = result.params[result.blocks["boresight"][cn]].value.copy()
-        result = bundle.run(sub, cancel)
+        result = bundle.run(p_adjust)
         for name in problem.strips:
             v = result.params[result.blocks["attitude"][name]].value
             applied[name] = applied.get(name, 0.0) + v
@@ -132,9 +140,10 @@ def adjust_with_loop(make_problem, remechanize=None, settings: AdjustmentSetting
                         "max_ins_term_deg": float(np.degrees(np.max(np.abs(vec)))) if vec.size else 0.0})
         if k > 0 and change < tol_deg:
             break
-    if final_settings is not settings:
-        problem = make_problem(remechanize(cal))
-        result = Bundle(problem, final_settings).run(None, cancel)
+    if final_pass:
+        p_mech, p_adjust = p_final.split(1, 1)
+        problem = make_problem(remechanize(cal, p_mech))
+        result = Bundle(problem, final_settings).run(p_adjust)
         history.append({"loop": len(history) + 1, "max_change_deg": None, "sigma0": result.quality["sigma0"],
                         "model": final_settings.attitude_model, "note": "final pass on the last mechanization"})
     result.loop = {"loops": len(history), "history": history, "remechanized": remechanize is not None}
@@ -152,30 +161,36 @@ def find_mechanization_driver(method="ekf", grade="navigation"):
     except ImportError:
         return None
 
-    def driver(mission, calibration=None, warnings=None):
-        return mechanize_strips(mission, method=method, model=grade, calibration=calibration, warnings=warnings)
+    def driver(mission, calibration=None, warnings=None, progress=None):
+        return mechanize_strips(mission, method=method, model=grade, calibration=calibration, warnings=warnings,
+                                progress=progress)
     return driver
 
 
 def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSettings | None = None,
-                            loops=1, progress=None, cancel=None, log=None, ins_method="ekf",
-                            ins_grade="navigation", extra_measurements=()):
+                            loops=1, progress=None, ins_method="ekf", ins_grade="navigation",
+                            extra_measurements=()):
     """Load a mission, adjust (with the loop where the strips have raw IMU/GPS and the
     mechanization driver is available), write all SPEC adjustment results. Returns
     (result, paths). ``extra_measurements``: more SPEC measurements.csv files (e.g. the
     tie points of threeline:tiepoints) added to the mission's own; the mission's files
-    are not modified."""
+    are not modified. ``progress``: a :class:`..progress.Progress` or feedback
+    (routine steps as info, the mechanization's and the adjustment's warnings as
+    warnings, each once); a cancel at any point (mechanization, iterations, output
+    writing, report) raises :class:`..errors.Canceled` and leaves ``output_folder`` as
+    it was."""
     from ..io.measurements_io import Measurements, read_measurements
     from ..io.mission_io import load_mission
     from .observations import problem_from_mission
     from .outputs import write_results
+    progress = Progress.wrap(progress)
+    p_adjust, p_write = progress.split(85, 15)
     mission = load_mission(mission_path)
     extra = [read_measurements(p) for p in extra_measurements or ()]
     if extra:
         mission.measurements = Measurements.concatenate([mission.measurements] + extra)
-        if log is not None:
-            log(f"{sum(len(m) for m in extra)} more image observations from "
-                f"{', '.join(os.fspath(p) for p in extra_measurements)}")
+        progress.info(f"{sum(len(m) for m in extra)} more image observations from "
+                      f"{', '.join(os.fspath(p) for p in extra_measurements)}")
     driver = find_mechanization_driver(ins_method, ins_grade)
     raw = all(s.imu_path and s.gps_path for s in mission.strips)
     has_trajectory = all(s.trajectory_path for s in mission.strips)
@@ -183,28 +198,26 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
     grade_name = str(getattr(ins_grade, "name", ins_grade))
     mech_warnings = []          # the mechanizations' warnings, each once
 
-    def mechanize(cal):
+    def mechanize(cal, p_mech):
         w = []
-        trajs = driver(mission, calibration=cal, warnings=w)
+        trajs = driver(mission, calibration=cal, warnings=w, progress=p_mech)
         for x in w:
             if x not in mech_warnings:
                 mech_warnings.append(x)
-                if log is not None:
-                    log("mechanization: " + x)
+                progress.warning("mechanization: " + x)
         return trajs
     remech = mechanize if use_driver else None
-    if use_driver and log is not None:
-        log(f"mechanizing every strip (core/ins, METHOD={ins_method}) in each of up to {loops} loop(s)")
+    if use_driver:
+        progress.info(f"mechanizing every strip (core/ins, METHOD={ins_method}) in each of up to {loops} loop(s)")
     if not use_driver and not has_trajectory:
-        raise ValueError("strips without a trajectory need the mechanization first (threeline:mechanize"
+        raise InputError("strips without a trajectory need the mechanization first (threeline:mechanize"
                          + (")" if driver is None else "; the strips lack raw imu/gps)"))
-    if not use_driver and loops > 1 and log is not None:
-        log("LOOPS > 1 ignored: " + ("the mechanization driver (core/ins) is not available"
-                                     if driver is None else "the strips are given as trajectories only"))
+    if not use_driver and loops > 1:
+        progress.warning("LOOPS > 1 ignored: " + ("the mechanization driver (core/ins) is not available"
+                                                  if driver is None else "the strips are given as trajectories only"))
     try:
         result = adjust_with_loop(lambda tr: problem_from_mission(mission, tr), remech, settings, loops,
-                                  progress=None if progress is None else (lambda f: progress(0.9 * f)),
-                                  cancel=cancel)
+                                  progress=p_adjust)
     except AdjustmentError as e:
         if not mech_warnings:
             raise
@@ -217,7 +230,11 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
     if use_driver:
         result.loop["mechanization"] = {"method": ins_method, "imu_grade": grade_name, "warnings": mech_warnings}
         result.quality.setdefault("warnings", []).extend("mechanization: " + w for w in mech_warnings)
-    paths = write_results(output_folder, result)
-    if progress is not None:
-        progress(1.0)
+    shown = {"mechanization: " + w for w in mech_warnings}
+    for w in result.quality.get("warnings", ()):
+        if w not in shown:
+            shown.add(w)
+            progress.warning(w)
+    paths = write_results(output_folder, result, progress=p_write)
+    progress.set(1.0)
     return result, paths

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InputError
 from ..geometry.calibration import StripCorrection
 
 MIN_CONTROL_SIGMA_M = 1e-4
@@ -43,7 +44,7 @@ class StripData:
 
     def __post_init__(self):
         if self.n_lines is None or int(self.n_lines) < 2:
-            raise ValueError(f"strip {self.name}: number of lines unknown (open the images "
+            raise InputError(f"strip {self.name}: number of lines unknown (open the images "
                              f"or give line_times with n_lines)")
         self.n_lines = int(self.n_lines)
         self.lever_arm_camera = np.asarray(self.lever_arm_camera, float)
@@ -80,11 +81,11 @@ class ImageObservations:
                        else np.asarray(self.source, dtype=object))
         for k in ("strip", "channel", "line", "sample", "sigma_px", "source"):
             if getattr(self, k).shape != (n,):
-                raise ValueError(f"observations: {k} has shape {getattr(self, k).shape}, expected ({n},)")
+                raise InputError(f"observations: {k} has shape {getattr(self, k).shape}, expected ({n},)")
         if np.any(~(self.sigma_px > 0)):
-            raise ValueError("observations: sigma_px must be positive")
+            raise InputError("observations: sigma_px must be positive")
         if not (np.all(np.isfinite(self.line)) and np.all(np.isfinite(self.sample))):
-            raise ValueError("observations: line and sample must be finite")
+            raise InputError("observations: line and sample must be finite")
 
     def __len__(self):
         return self.point_id.size
@@ -116,7 +117,7 @@ class GroundPointsM:
         self.role = np.asarray(self.role, dtype=object)
         bad = set(self.role) - {CONTROL, CHECK}
         if bad:
-            raise ValueError(f"ground points: unknown role(s) {sorted(bad)}")
+            raise InputError(f"ground points: unknown role(s) {sorted(bad)}")
 
     @classmethod
     def empty(cls):
@@ -139,17 +140,17 @@ class Problem:
 
     def __post_init__(self):
         if not self.strips:
-            raise ValueError("the problem has no strips")
+            raise InputError("the problem has no strips")
         unknown = set(self.observations.strip) - set(self.strips)
         if unknown:
-            raise ValueError(f"measurements name unknown strip(s): {', '.join(sorted(map(str, unknown)))}")
+            raise InputError(f"measurements name unknown strip(s): {', '.join(sorted(map(str, unknown)))}")
         obs = self.observations
         for name, s in self.strips.items():
             m = obs.strip == name
             chans = set(obs.channel[m])
             missing = chans - set(s.camera.channels)
             if missing:
-                raise ValueError(f"strip {name}: measurements in unknown channel(s) {sorted(missing)}")
+                raise InputError(f"strip {name}: measurements in unknown channel(s) {sorted(missing)}")
             # a margin of 2 px: measurement noise at the image edge is not an error
             mg = 2.5
             bad = m & ((obs.line < -mg) | (obs.line > s.n_lines - 1 + mg))
@@ -158,7 +159,7 @@ class Problem:
                 bad |= m & (obs.channel == ch) & ((obs.sample < -mg) | (obs.sample > c.detectors - 1 + mg))
             if bad.any():
                 i = np.flatnonzero(bad)[:5]
-                raise ValueError(f"strip {name}: {int(bad.sum())} measurement(s) outside the image "
+                raise InputError(f"strip {name}: {int(bad.sum())} measurement(s) outside the image "
                                  f"({s.n_lines} lines), e.g. " + ", ".join(
                                      f"{obs.point_id[k]}/{obs.channel[k]} line {obs.line[k]:.1f} sample "
                                      f"{obs.sample[k]:.1f}" for k in i))
@@ -187,7 +188,7 @@ def problem_from_mission(mission, trajectories=None, check_only=False) -> Proble
         if tr is None:
             tr = mission.trajectory(sd.name)
         if tr is None:
-            raise ValueError(f"strip {sd.name}: no trajectory (run threeline:mechanize on its "
+            raise InputError(f"strip {sd.name}: no trajectory (run threeline:mechanize on its "
                              f"imu/gps first, or give the mechanized trajectories)")
         strips[sd.name] = StripData(sd.name, sd.camera, sd.line_times, tr, sd.line_times.n_lines,
                                     sd.lever_arm_camera, sd.lever_arm_gps, sd.boresight)

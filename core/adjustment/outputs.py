@@ -15,11 +15,11 @@ drawn horizontally. A second layer ``points`` has the adjusted points with role 
 """
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
 
+from ..progress import Progress
 from ..geometry.calibration import Calibration, StripCorrection
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
@@ -220,8 +220,10 @@ def points_table(result):
 
 def write_residuals_gpkg(path, result, arrow_scale=None):
     """residuals.gpkg (see module docstring). Returns the path."""
-    from osgeo import ogr, osr
-    ogr.UseExceptions()
+    from osgeo import ogr
+
+    from ..geodesy.crs import spatial_reference
+    from ..io.gpkg import write_layer
     q = result.quality
     obs = result.problem.observations
     pts = result.points
@@ -261,97 +263,66 @@ def write_residuals_gpkg(path, result, arrow_scale=None):
     dirv = v[:, :1] * along + v[:, 1:] * across
     dirv[:, 2] = 0.0
     tip = Xg + scale * dirv
+    srs = None
     if crs is not None and crs.frame is not None:
         A = crs.m_to_crs(Xg[ok])
         B = crs.m_to_crs(tip[ok])
-        srs = osr.SpatialReference()
-        srs.SetFromUserInput(crs.crs_text)
-        srs.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
+        srs = spatial_reference(crs.crs_text)
     else:
-        A, B, srs = Xg[ok], tip[ok], None
-    if os.path.exists(path):
-        os.remove(path)
-    drv = ogr.GetDriverByName("GPKG")
-    ds = drv.CreateDataSource(path)
-    lyr = ds.CreateLayer("residuals", srs, ogr.wkbLineString25D)
-    fields = [("strip", ogr.OFTString), ("point", ogr.OFTString), ("channel", ogr.OFTString),
-              ("role", ogr.OFTString), ("line", ogr.OFTReal), ("sample", ogr.OFTReal),
-              ("v_line_px", ogr.OFTReal), ("v_sample_px", ogr.OFTReal), ("v_px", ogr.OFTReal),
-              ("w_line", ogr.OFTReal), ("w_sample", ogr.OFTReal), ("r_line", ogr.OFTReal),
-              ("r_sample", ogr.OFTReal), ("status", ogr.OFTString), ("arrow_scale_m_per_px", ogr.OFTReal)]
-    for nm, tp in fields:
-        lyr.CreateField(ogr.FieldDefn(nm, tp))
+        A, B = Xg[ok], tip[ok]
+    rows = np.flatnonzero(ok)
     rej = {x["key"] for x in result.rejected}
     keys = obs.keys()
-    ds.StartTransaction()
-    for k, i in enumerate(np.flatnonzero(ok)):
-        f = ogr.Feature(lyr.GetLayerDefn())
-        f.SetField("strip", str(obs.strip[i]))
-        f.SetField("point", str(obs.point_id[i]))
-        f.SetField("channel", str(obs.channel[i]))
-        f.SetField("role", str(pts.role[pts.pidx[i]]))
-        f.SetField("line", float(obs.line[i]))
-        f.SetField("sample", float(obs.sample[i]))
-        f.SetField("v_line_px", float(v[i, 0]))
-        f.SetField("v_sample_px", float(v[i, 1]))
-        f.SetField("v_px", float(np.hypot(v[i, 0], v[i, 1])))
-        for nm, arr, j in (("w_line", w, 0), ("w_sample", w, 1), ("r_line", r, 0), ("r_sample", r, 1)):
-            if np.isfinite(arr[i, j]):
-                f.SetField(nm, float(arr[i, j]))
-        f.SetField("status", "rejected" if keys[i] in rej else ("used" if result.active[i] else "unused"))
-        f.SetField("arrow_scale_m_per_px", float(scale))
-        g = ogr.Geometry(ogr.wkbLineString25D)
-        g.AddPoint(float(A[k, 0]), float(A[k, 1]), float(A[k, 2]))
-        g.AddPoint(float(B[k, 0]), float(B[k, 1]), float(B[k, 2]))
-        f.SetGeometry(g)
-        lyr.CreateFeature(f)
-    ds.CommitTransaction()
-    ds = None
-    return path
+    status = ["rejected" if keys[i] in rej else ("used" if result.active[i] else "unused") for i in rows]
+    fields = [("strip", "str", obs.strip[rows]), ("point", "str", obs.point_id[rows]),
+              ("channel", "str", obs.channel[rows]), ("role", "str", pts.role[pts.pidx[rows]]),
+              ("line", "real", obs.line[rows]), ("sample", "real", obs.sample[rows]),
+              ("v_line_px", "real", v[rows, 0]), ("v_sample_px", "real", v[rows, 1]),
+              ("v_px", "real", np.hypot(v[rows, 0], v[rows, 1])),
+              ("w_line", "real", w[rows, 0]), ("w_sample", "real", w[rows, 1]),
+              ("r_line", "real", r[rows, 0]), ("r_sample", "real", r[rows, 1]),
+              ("status", "str", status), ("arrow_scale_m_per_px", "real", np.full(rows.size, float(scale)))]
+    return write_layer(path, "residuals", srs, ogr.wkbLineString25D, np.stack([A, B], axis=1), fields)
 
 
-def write_results(folder, result, report=True) -> dict:
-    """Write every SPEC adjustment result into ``folder``; returns name -> path."""
-    from ..io.atomic import atomic_write_text
+def write_results(folder, result, report=True, progress=None) -> dict:
+    """Write every SPEC adjustment result into ``folder``; returns name -> path.
+    The files are written into a temporary sibling and moved into ``folder`` at the
+    end (:func:`..io.atomic.atomic_folder`): ``progress`` (a Progress or feedback)
+    canceled in between leaves ``folder`` as it was."""
+    from ..io.atomic import atomic_folder
     from ..io.calibration_io import write_calibration
     from ..io.ground_points_io import write_ground_points
+    from ..io.jsonfile import write_json
     from ..io.trajectory_io import write_trajectory
-    os.makedirs(folder, exist_ok=True)
-    paths = {"calibration": write_calibration(os.path.join(folder, "calibration.json"),
-                                              calibration_from_result(result))}
-    for name in result.problem.strips:
-        d = os.path.join(folder, "strips", name)
-        os.makedirs(d, exist_ok=True)
-        p = os.path.join(d, "trajectory.csv")
-        write_trajectory(p, corrected_trajectory(result, name))
-        paths[f"trajectory:{name}"] = p
-    gp, rays = points_table(result)
-    p = os.path.join(folder, "points.csv")
-    write_ground_points(p, gp, comments=("adjusted points: coordinates in the mission CRS, sigmas a posteriori",),
-                        extra={"rays": [str(int(x)) for x in rays]})
-    paths["points"] = p
-    paths["residuals"] = write_residuals_gpkg(os.path.join(folder, "residuals.gpkg"), result)
-    summ = summary_dict(result)
-    p = os.path.join(folder, "summary.json")
-    atomic_write_text(p, json.dumps(_jsonable(summ), indent=2) + "\n")
-    paths["summary"] = p
+    progress = Progress.wrap(progress)
+    p_files, p_report = progress.split(1, 3) if report else (progress, progress.sub(1, 1))
+    rel = {"calibration": "calibration.json", "points": "points.csv", "residuals": "residuals.gpkg",
+           "summary": "summary.json"}
+    rel.update({f"trajectory:{n}": os.path.join("strips", n, "trajectory.csv") for n in result.problem.strips})
     if report:
-        from .report import write_report
-        paths["report"] = write_report(os.path.join(folder, "report.html"), result)
-    return paths
-
-
-def _jsonable(o):
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, (np.floating, float)):
-        return None if not np.isfinite(o) else float(o)
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.bool_,)):
-        return bool(o)
-    return o
+        rel["report"] = "report.html"
+    with atomic_folder(folder) as tmp:
+        p_files.set(0.0, "writing the adjustment results")
+        write_calibration(os.path.join(tmp, rel["calibration"]), calibration_from_result(result))
+        for name in result.problem.strips:
+            p_files.check()
+            p = os.path.join(tmp, rel[f"trajectory:{name}"])
+            os.makedirs(os.path.dirname(p), exist_ok=True)
+            write_trajectory(p, corrected_trajectory(result, name))
+        p_files.check()
+        gp, rays = points_table(result)
+        write_ground_points(os.path.join(tmp, rel["points"]), gp,
+                            comments=("adjusted points: coordinates in the mission CRS, sigmas a posteriori",),
+                            extra={"rays": [str(int(x)) for x in rays]})
+        p_files.check()
+        write_residuals_gpkg(os.path.join(tmp, rel["residuals"]), result)
+        p_files.check()
+        write_json(os.path.join(tmp, rel["summary"]), summary_dict(result))
+        p_files.set(1.0)
+        if report:
+            from .report import write_report
+            write_report(os.path.join(tmp, rel["report"]), result, progress=p_report)
+        progress.check()
+    progress.set(1.0)
+    return {k: os.path.join(folder, v) for k, v in rel.items()}

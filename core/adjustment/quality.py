@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ..progress import Progress
 from .observations import CHECK, CONTROL
 
 CORRELATION_WARNING = 0.9
@@ -86,9 +87,12 @@ def _line_redundancy_per_point(pidx_all, act, rr, n_points):
     return s
 
 
-def handle_blunders(bundle, progress=None, cancel=None):
+def handle_blunders(bundle, progress=None):
     """Data snooping (and first robust reweighting if settings.blunders == 'robust').
-    Rejected observations become inactive; returns (converged, iterations, rejected)."""
+    Rejected observations become inactive; returns (converged, iterations, rejected).
+    ``progress``: a :class:`..progress.Progress` or feedback (canceled between rounds)."""
+    progress = Progress.wrap(progress)
+    p_robust, p_snoop = progress.split(20, 15) if bundle.settings.blunders == "robust" else progress.split(0, 1)
     st = bundle.settings
     obs = bundle.problem.observations
     keys = obs.keys()
@@ -103,9 +107,7 @@ def handle_blunders(bundle, progress=None, cancel=None):
             aw = np.max(np.abs(w), axis=1)
             f = np.where(aw <= c, 1.0, np.exp(-((aw - c) / c) ** 2))
             bundle.robust_w[act] = np.maximum(f, 1e-8)
-            converged, its = bundle.iterate(cancel=cancel)
-            if progress is not None:
-                progress(0.6 + 0.2 * (k + 1) / st.robust_rounds)
+            converged, its = bundle.iterate(p_robust.sub(k / st.robust_rounds, (k + 1) / st.robust_rounds))
         # observations the robust weights removed: reject them, then snoop the rest
         normal, _ = bundle.final_system()
         Qtt = reduced_cofactor(normal.S)
@@ -114,11 +116,10 @@ def handle_blunders(bundle, progress=None, cancel=None):
         bundle.robust_w[:] = 1.0
         if weak.size:
             rejected += _reject(bundle, weak, w, rr, act, keys, "robust weight < 0.05")
-            converged, its = bundle.iterate(cancel=cancel)
+            converged, its = bundle.iterate(p_robust)
     for rnd in range(st.max_snooping_rounds):
-        if cancel is not None and cancel():
-            from .bundle import Cancelled
-            raise Cancelled()
+        p_round = p_snoop.sub(rnd / st.max_snooping_rounds, (rnd + 1) / st.max_snooping_rounds)
+        p_round.check()
         normal, _ = bundle.final_system()
         Qtt = reduced_cofactor(normal.S)
         w, rr, act = w_tests(bundle, normal, Qtt)
@@ -136,9 +137,8 @@ def handle_blunders(bundle, progress=None, cancel=None):
         best = order[first]
         best = best[cand[best]]
         rejected += _reject(bundle, act[best], w, rr, act, keys, "w-test")
-        converged, its = bundle.iterate(cancel=cancel)
-        if progress is not None:
-            progress(0.8 + 0.15 * (rnd + 1) / st.max_snooping_rounds)
+        converged, its = bundle.iterate(p_round)
+    progress.set(1.0)
     return converged, its, rejected
 
 

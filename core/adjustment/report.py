@@ -14,6 +14,7 @@ import io
 import numpy as np
 
 from ..io.atomic import atomic_write_text
+from ..progress import Progress
 from .observations import CHECK, CONTROL
 from .parameters import file_unit_name, file_units
 
@@ -26,7 +27,7 @@ def _png(fig):
     return f'<img alt="plot" src="data:image/png;base64,{base64.b64encode(buf.getvalue()).decode()}"/>'
 
 
-def _plots(result):
+def _plots(result, progress):
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -57,6 +58,8 @@ def _plots(result):
             ax.set_ylabel("line", fontsize=7)
             ax.tick_params(labelsize=6)
     out.append("<h3>Image residuals</h3>" + _png(fig))
+    progress.set(0.6)
+    progress.check()
     chk = q.get(CHECK, {})
     if chk.get("n"):
         d = np.asarray(chk["differences"])
@@ -70,6 +73,8 @@ def _plots(result):
         ax[1].set_xlabel("dz (m)")
         ax[1].set_title("check points: height differences")
         out.append("<h3>Check point differences</h3>" + _png(fig))
+    progress.set(0.8)
+    progress.check()
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.2))
     for s in strips:
         st = result.problem.strips[s]
@@ -98,7 +103,11 @@ def _fmt(x):
     return str(x)
 
 
-def write_report(path, result) -> str:
+def write_report(path, result, progress=None) -> str:
+    """Write report.html (module docstring) atomically; ``progress``: a Progress or
+    feedback (canceled between the plots). Returns ``path``."""
+    progress = Progress.wrap(progress)
+    progress.set(0.0, "writing the report")
     q = result.quality
     st = result.settings
     parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>ThreeLine aerotriangulation</title>",
@@ -167,7 +176,9 @@ def write_report(path, result) -> str:
         parts.append("<p>No observation rejected.</p>")
     if result.dropped_points:
         parts.append("<h3>Points not used</h3>" + _table(sorted(result.dropped_points.items()), ["point", "reason"]))
-    parts += ["<h2>Plots</h2>"] + _plots(result)
+    parts += ["<h2>Plots</h2>"] + _plots(result, progress)
     parts.append("</body></html>")
+    progress.check()
     atomic_write_text(path, "\n".join(parts))
+    progress.set(1.0)
     return path

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..geodesy.ellipsoid import GM, OMEGA_E, ecef_to_geodetic, ned_to_ecef_matrix
 from ..geometry.rotations import quaternion_to_matrix, rotation_vector_to_quaternion, skew
+from ..progress import Progress
 from .mechanization import (OMEGA_IE, NavSolution, NavState, coning_sculling, compensate,
                             propagate, qmul as quaternion_multiply)
 
@@ -256,7 +257,7 @@ def _node_indices(time, gps_time, node_interval_s):
 
 def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuErrorModel,
             options: FilterOptions | None = None, gyro_bias0=None, accel_bias0=None,
-            init_sigma=None, progress=None, is_canceled=None) -> EkfResult:
+            init_sigma=None, progress=None) -> EkfResult:
     """Forward error-state Kalman filter with closed-loop feedback, then RTS smoothing.
 
     ``time``, ``dtheta``, ``dv``: raw IMU increments (row k over (time[k-1], time[k]]);
@@ -264,8 +265,10 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
     (3,) m in b; ``state0``: initial navigation state at time[0] (from
     :mod:`.alignment`); ``gyro_bias0`` / ``accel_bias0``: initial sensor corrections
     (rad/s, m/s^2). ``init_sigma``: overrides options.init_sigma keys.
-    ``progress(fraction)``, ``is_canceled()``: optional callbacks.
+    ``progress``: a :class:`..progress.Progress` or feedback (raises
+    :class:`..errors.Canceled`).
     """
+    progress = Progress.wrap(progress)
     opts = options or FilterOptions()
     lay = _Layout(opts)
     n_s = lay.n
@@ -439,8 +442,8 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
     ratio = scale[None, :] / scale[:, None]
     for kk in range(1, K):
         a, b = nodes[kk - 1], nodes[kk]
-        if is_canceled is not None and kk % 200 == 0 and is_canceled():
-            raise InterruptedError("canceled")
+        if kk % 200 == 0:
+            progress.check()
         rows = slice(a + 1, b + 1)
         ph, dvc = compensate(time[a:b + 1], phi_all[a:b + 1], dvc_all[a:b + 1], bg, ba,
                              sg if opts.scale_factors else None,
@@ -478,8 +481,8 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
         P_post[kk] = P
         feedback(dx)
         sens[kk] = sensor_totals()
-        if progress is not None and kk % 200 == 0:
-            progress(0.8 * kk / K)
+        if kk % 200 == 0:
+            progress.set(0.8 * kk / K)
 
     rejected.extend(streak)
     forward = NavSolution(time, out_r.copy(), out_v.copy(), out_q.copy())
@@ -548,8 +551,7 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
         sgn = -1.0 if key == "d" else 1.0
         vals[label] = sens[:, sl] + sgn * xs_phys[:, sl]
         sigs[label] = np.sqrt(np.maximum(np.einsum("kii->ki", P_phys[:, sl, sl]), 0.0))
-    if progress is not None:
-        progress(1.0)
+    progress.set(1.0)
     return EkfResult(sol, SensorErrors(node_t, vals, sigs), rejected,
                      np.asarray(innov_t), np.asarray(innov).reshape(-1, 3), node_t, P_phys,
                      forward, tuple(lay.names), reinit, np.asarray(innov_nis))

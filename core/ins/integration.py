@@ -17,11 +17,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InputError
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
 from .alignment import ALIGNMENTS, Alignment, align_level, align_paper, apply_corrections, straight_part
 from .ekf import EkfResult, FilterOptions, ImuErrorModel, SensorErrors, run_ekf
 from .mechanization import NavSolution, increments_from_imu
+from ..progress import Progress
 from .reset import run_reset
 
 METHODS = ("ekf", "reset")
@@ -47,17 +49,17 @@ class IntegrationResult:
 
 def _check_overlap(t_imu, gps):
     if len(gps.time) < 5:
-        raise ValueError(f"GPS record has {len(gps.time)} epochs; at least 5 are needed")
+        raise InputError(f"GPS record has {len(gps.time)} epochs; at least 5 are needed")
     lo, hi = max(t_imu[0], gps.time[0]), min(t_imu[-1], gps.time[-1])
     if hi - lo < 2.0:
-        raise ValueError(f"IMU ({t_imu[0]:.3f}..{t_imu[-1]:.3f} s) and GPS ({gps.time[0]:.3f}.."
+        raise InputError(f"IMU ({t_imu[0]:.3f}..{t_imu[-1]:.3f} s) and GPS ({gps.time[0]:.3f}.."
                          f"{gps.time[-1]:.3f} s) records do not overlap (time scales?)")
     return lo, hi
 
 
 def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
                     options: FilterOptions | None = None, alignment="motion", correction=None,
-                    gyro_bias=None, accel_bias=None, progress=None, is_canceled=None, lines_span=None
+                    gyro_bias=None, accel_bias=None, progress=None, lines_span=None
                     ) -> IntegrationResult:
     """Integrate one strip.
 
@@ -85,11 +87,15 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     paper's straight-line alignment) both records are then cut to the straight flight
     around them (:func:`.alignment.straight_part`: the paper processes each line on its
     own, and its alignment fails across turns); summary ``straight_part_s``.
+    ``progress``: a :class:`..progress.Progress` or feedback (raises
+    :class:`..errors.Canceled`).
     """
     if method not in METHODS:
-        raise ValueError(f"unknown METHOD {method!r}; choose one of {', '.join(METHODS)}")
+        raise InputError(f"unknown METHOD {method!r}; choose one of {', '.join(METHODS)}")
     if alignment not in ALIGNMENTS:
-        raise ValueError(f"unknown alignment {alignment!r}; choose one of {', '.join(ALIGNMENTS)}")
+        raise InputError(f"unknown alignment {alignment!r}; choose one of {', '.join(ALIGNMENTS)}")
+    progress = Progress.wrap(progress)
+    progress.check()
     wall = _time.perf_counter()
     t, dth, dv = increments_from_imu(imu)
     cut = None
@@ -99,15 +105,13 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     lo, hi = _check_overlap(t, gps)
     keep = (t >= lo - 1e-9) & (t <= hi + 1e-9)
     if keep.sum() < 10:
-        raise ValueError("fewer than 10 IMU epochs inside the GPS time span")
+        raise InputError("fewer than 10 IMU epochs inside the GPS time span")
     t, dth, dv = t[keep], dth[keep].copy(), dv[keep].copy()
     dth[0] = 0.0
     dv[0] = 0.0
     lever = np.asarray(lever_arm_gps, float).reshape(3)
     if isinstance(model, str) or model is None:
         model = ImuErrorModel.preset(model or "navigation")
-    sub = (lambda a, b: (lambda f: progress(a + (b - a) * f))) if progress else (lambda a, b: None)
-
     if method == "reset" or alignment == "paper":
         al = align_paper(t, dth, dv, gps, lever)
     else:
@@ -120,17 +124,14 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
 
     ekf = None
     if method == "reset":
-        sol = run_reset(t, dth, dv, gps, lever, al.state, al.gyro_bias, al.accel_bias,
-                        progress=sub(0.0, 1.0), is_canceled=is_canceled)
+        sol = run_reset(t, dth, dv, gps, lever, al.state, al.gyro_bias, al.accel_bias, progress=progress)
         sens, rejected = None, []
     else:
         opts = options or FilterOptions()
         passes = 2 if alignment == "motion" else 1
         state0, bg0, ba0, sig = al.state, al.gyro_bias, al.accel_bias, dict(al.sigma)
-        for p in range(passes):
-            frac = (p / passes, (p + 1) / passes)
-            ekf = run_ekf(t, dth, dv, gps, lever, state0, model, opts, bg0, ba0, sig,
-                          progress=sub(*frac), is_canceled=is_canceled)
+        for p, p_pass in enumerate(progress.split(*[1] * passes)):
+            ekf = run_ekf(t, dth, dv, gps, lever, state0, model, opts, bg0, ba0, sig, progress=p_pass)
             if p + 1 < passes:
                 # in-motion alignment: restart from the smoothed initial state; the a priori
                 # sigmas stay wide (no double counting), only the linearization improves
@@ -204,20 +205,23 @@ def lines_span(strip):
         return None
 
 
-def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None):
+def mechanize_strips(mission, method="ekf", model="navigation", calibration=None, names=None, warnings=None,
+                     progress=None):
     """{strip: Trajectory} of the strips of a loaded mission that have raw IMU and GPS
     (``names``: only those), integrated by :func:`integrate_strip` with the GPS lever
     arm and the per-strip INS terms of ``calibration`` (a Calibration; None: the
     strips' a priori lever arms, no terms). Strips without raw records are left out.
-    ``warnings``: a list that receives the integrations' warnings as "strip: text"."""
+    ``warnings``: a list that receives the integrations' warnings as "strip: text".
+    ``progress``: a :class:`..progress.Progress` or feedback, one sub-range per strip
+    (raises :class:`..errors.Canceled`)."""
     out = {}
-    for s in mission.strips:
-        if (names is not None and s.name not in names) or s.imu_path is None or s.gps_path is None:
-            continue
+    todo = [s for s in mission.strips
+            if (names is None or s.name in names) and s.imu_path is not None and s.gps_path is not None]
+    for s, p_strip in Progress.wrap(progress).steps(todo, "mechanizing strip"):
         lever = s.lever_arm_gps if calibration is None else calibration.lever_arm_gps
         corr = None if calibration is None else calibration.strips.get(s.name)
         res = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=model,
-                              correction=corr, lines_span=lines_span(s))
+                              correction=corr, lines_span=lines_span(s), progress=p_strip)
         out[s.name] = res.trajectory
         if warnings is not None:
             warnings.extend(f"{s.name}: {w}" for w in res.summary.get("warnings", ()))

@@ -16,31 +16,23 @@ and ``OUTPUT_FOLDER/summary.json`` with the per-strip summaries. Strips holding 
 external trajectory are skipped (reported). ``calibration``: a calibration.json (or its
 folder) of a previous aerotriangulation: its lever arm of the antenna replaces the
 strip's, and the strip's INS terms are fed back (paper figure 1).
+
+Everything is written into a temporary sibling of ``OUTPUT_FOLDER`` and moved into it
+at the end: a cancel or a failure leaves no half-written strip folder.
 """
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
 
-from ..io.atomic import atomic_write_text
+from ..io.atomic import atomic_folder
 from ..io.csv_table import write_csv
+from ..io.jsonfile import write_json
 from ..io.trajectory_io import write_sbet, write_trajectory_csv
 from ..geometry.rotations import matrix_to_opk
+from ..progress import Progress
 from .integration import integrate_strip, lines_span, scan_line_orientation
-
-
-def _jsonable(o):
-    if isinstance(o, dict):
-        return {k: _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    return o
 
 
 def write_sensor_errors(path, sens):
@@ -119,59 +111,61 @@ def plot_strip(path, result, frame):
 
 
 def mechanize_mission(mission_path, output_folder, method="ekf", calibration=None, grade="navigation",
-                      alignment="motion", progress=None, is_canceled=None, log=None):
+                      alignment="motion", progress=None):
     """Integrate all strips of a mission and write the outputs (module docstring).
-    Returns the summary dict (also written as summary.json)."""
+    Returns the summary dict (also written as summary.json). ``progress``: a
+    :class:`..progress.Progress` or feedback (messages, one sub-range per strip; raises
+    :class:`..errors.Canceled`, leaving ``output_folder`` as it was)."""
     from ..io.calibration_io import read_calibration
     from ..io.mission_io import load_mission
-    say = log or (lambda msg: None)
+    progress = Progress.wrap(progress)
     mission = load_mission(mission_path)
     cal = read_calibration(calibration) if calibration else None
     frame = mission.frame()
-    strips = mission.strips
     out = {"mission": mission.path, "method": method, "grade": grade, "alignment": alignment,
            "calibration": None if cal is None else os.path.abspath(os.fspath(calibration)),
            "strips": {}, "skipped": {}}
-    os.makedirs(output_folder, exist_ok=True)
-    for i, s in enumerate(strips):
-        if is_canceled is not None and is_canceled():
-            raise InterruptedError("canceled")
-        if s.imu_path is None or s.gps_path is None:
-            out["skipped"][s.name] = "no imu/gps (an external trajectory is used as it is)"
-            say(f"{s.name}: skipped (no imu and gps)")
-            continue
-        imu, gps = mission.imu(s.name), mission.gps(s.name)
-        lever = s.lever_arm_gps if cal is None else cal.lever_arm_gps
-        corr = None if cal is None else cal.strips.get(s.name)
-        sub = None if progress is None else (lambda f, i=i: progress((i + f) / len(strips)))
-        say(f"{s.name}: {len(imu.time)} IMU epochs, {len(gps.time)} GPS epochs, METHOD={method}")
-        res = integrate_strip(imu, gps, lever, method, grade, alignment=alignment, correction=corr,
-                              progress=sub, is_canceled=is_canceled, lines_span=lines_span(s))
-        if "straight_part_s" in res.summary:
-            a, b = res.summary["straight_part_s"]
-            say(f"{s.name}: METHOD=reset on the straight flight {a:.2f}..{b:.2f} s (the paper's alignment "
-                "assumes a straight line; the turns are left out)")
-        folder = os.path.join(output_folder, s.name)
-        os.makedirs(folder, exist_ok=True)
-        write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,
-                             comments=(f"threeline:mechanize METHOD={method}, IMU centre",))
-        write_sbet(os.path.join(folder, "trajectory.out"), res.trajectory)
-        summ = dict(res.summary)
-        if res.sensor_errors is not None:
-            write_sensor_errors(os.path.join(folder, "sensor_errors.csv"), res.sensor_errors)
-        try:
-            # the strip's INS terms are in res.trajectory already (fed into the mechanization)
-            eo = scan_line_orientation(res.trajectory, s, frame, cal, strip_correction=False)
-            write_exterior_orientation(os.path.join(folder, "exterior_orientation.csv"), eo)
-            summ["scan_lines"] = int(eo["line"].size)
-        except ValueError as exc:
-            summ["scan_lines"] = 0
-            say(f"{s.name}: no scan-line orientation ({exc})")
-        summ["plot"] = plot_strip(os.path.join(folder, "mechanization.png"), res, frame)
-        for r in res.rejected:
-            say(f"{s.name}: GPS epoch t={r['time']:.3f} rejected (NIS {r['nis']:.1f}, "
-                f"|innovation| {r['innovation_m']:.3f} m)")
-        out["strips"][s.name] = summ
-    atomic_write_text(os.path.join(output_folder, "summary.json"),
-                      json.dumps(_jsonable(out), indent=2) + "\n")
+    with atomic_folder(output_folder) as tmp:
+        for s, p_strip in progress.steps(mission.strips, "mechanizing strip"):
+            if s.imu_path is None or s.gps_path is None:
+                out["skipped"][s.name] = "no imu/gps (an external trajectory is used as it is)"
+                progress.info(f"{s.name}: skipped (no imu and gps)")
+                continue
+            p_integrate, p_write = p_strip.split(9, 1)
+            imu, gps = mission.imu(s.name), mission.gps(s.name)
+            lever = s.lever_arm_gps if cal is None else cal.lever_arm_gps
+            corr = None if cal is None else cal.strips.get(s.name)
+            progress.info(f"{s.name}: {len(imu.time)} IMU epochs, {len(gps.time)} GPS epochs, METHOD={method}")
+            res = integrate_strip(imu, gps, lever, method, grade, alignment=alignment, correction=corr,
+                                  progress=p_integrate, lines_span=lines_span(s))
+            if "straight_part_s" in res.summary:
+                a, b = res.summary["straight_part_s"]
+                progress.info(f"{s.name}: METHOD=reset on the straight flight {a:.2f}..{b:.2f} s (the paper's "
+                              "alignment assumes a straight line; the turns are left out)")
+            p_write.check()
+            folder = os.path.join(tmp, s.name)
+            os.makedirs(folder, exist_ok=True)
+            write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,
+                                 comments=(f"threeline:mechanize METHOD={method}, IMU centre",))
+            write_sbet(os.path.join(folder, "trajectory.out"), res.trajectory)
+            summ = dict(res.summary)
+            if res.sensor_errors is not None:
+                write_sensor_errors(os.path.join(folder, "sensor_errors.csv"), res.sensor_errors)
+            try:
+                # the strip's INS terms are in res.trajectory already (fed into the mechanization)
+                eo = scan_line_orientation(res.trajectory, s, frame, cal, strip_correction=False)
+                write_exterior_orientation(os.path.join(folder, "exterior_orientation.csv"), eo)
+                summ["scan_lines"] = int(eo["line"].size)
+            except ValueError as exc:
+                summ["scan_lines"] = 0
+                progress.info(f"{s.name}: no scan-line orientation ({exc})")
+            p_write.check()
+            summ["plot"] = plot_strip(os.path.join(folder, "mechanization.png"), res, frame)
+            for r in res.rejected:
+                progress.info(f"{s.name}: GPS epoch t={r['time']:.3f} rejected (NIS {r['nis']:.1f}, "
+                              f"|innovation| {r['innovation_m']:.3f} m)")
+            out["strips"][s.name] = summ
+        write_json(os.path.join(tmp, "summary.json"), out)
+        progress.check()
+    progress.set(1.0)
     return out

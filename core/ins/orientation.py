@@ -31,6 +31,7 @@ from ..errors import InputError
 from ..geometry.calibration import Calibration
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.trajectory import TrajectoryInterpolator
+from ..progress import Progress
 
 
 def read_trajectories_folder(mission, folder, names=None) -> dict:
@@ -64,9 +65,12 @@ def load_calibration(calibration):
 
 
 def strip_models(mission, calibration=None, trajectories=None, ins_grade="navigation", names=None,
-                 log=None, warnings=None) -> dict:
+                 progress=None, warnings=None) -> dict:
     """{strip name: PushbroomModel} of the strips of a loaded mission (``names``: only
-    those) with the orientation of ``calibration`` (see the module docstring)."""
+    those) with the orientation of ``calibration`` (see the module docstring).
+    ``progress``: a :class:`..progress.Progress` or feedback for the mechanization of
+    raw strips (messages, cancel)."""
+    progress = Progress.wrap(progress)
     cal, corrected_folder = load_calibration(calibration)
     wanted = [s for s in mission.strips if names is None or s.name in names]
     if isinstance(trajectories, (str, os.PathLike)) and os.fspath(trajectories):
@@ -80,11 +84,10 @@ def strip_models(mission, calibration=None, trajectories=None, ins_grade="naviga
                if s.name not in trajectories and s.trajectory_path is None and s.imu_path and s.gps_path]
         if raw:
             from .integration import mechanize_strips
-            if log is not None:
-                log(f"{', '.join(raw)}: no trajectory; mechanizing the raw IMU/GPS "
-                    f"(EKF + RTS, {ins_grade} noise model)")
+            progress.info(f"{', '.join(raw)}: no trajectory; mechanizing the raw IMU/GPS "
+                          f"(EKF + RTS, {ins_grade} noise model)")
             trajectories.update(mechanize_strips(mission, method="ekf", model=ins_grade, calibration=cal,
-                                                 names=raw, warnings=warnings))
+                                                 names=raw, warnings=warnings, progress=progress))
             mechanized.update(raw)
     frame = mission.frame()
     models = {}

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.rotations import quaternion_to_matrix
+from ..progress import Progress
 from .alignment import gps_kinematics
 from .ekf import _gps_covariances, _node_indices
 from .mechanization import NavSolution, NavState, coning_sculling, compensate, propagate
@@ -24,10 +25,12 @@ from .mechanization import NavSolution, NavState, coning_sculling, compensate, p
 
 def run_reset(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, gyro_bias=None,
               accel_bias=None, reset_velocity=True, default_sigma=(0.02, 0.02, 0.04),
-              progress=None, is_canceled=None) -> NavSolution:
+              progress=None) -> NavSolution:
     """Mechanize with GPS position resets (module docstring). Returns a NavSolution at
     the IMU epochs; its sigmas are those of the GPS positions (sigma_n, sigma_e,
-    sigma_u, interpolated), the only accuracy this scheme knows."""
+    sigma_u, interpolated), the only accuracy this scheme knows. ``progress``: a
+    :class:`..progress.Progress` or feedback (raises :class:`..errors.Canceled`)."""
+    progress = Progress.wrap(progress)
     time = np.asarray(time, float)
     lever = np.asarray(lever_arm_gps, float).reshape(3)
     phi_all, dvc_all = coning_sculling(dtheta, dv)
@@ -53,15 +56,15 @@ def run_reset(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, gyro_bias=
     r_out[0], v_out[0], q_out[0] = nav.r, nav.v, nav.q
     for kk in range(1, nodes.size):
         a, b = nodes[kk - 1], nodes[kk]
-        if is_canceled is not None and kk % 100 == 0 and is_canceled():
-            raise InterruptedError("canceled")
+        if kk % 100 == 0:
+            progress.check()
         q, v, r, _, _ = propagate(nav, time[a:b + 1], phi_all[a + 1:b + 1], dvc_all[a + 1:b + 1],
                                   iterations=1, gravity_stride=16)
         nav = reset(b, NavState(time[b], r[-1], v[-1], q[-1]))
         r_out[a + 1:b + 1], v_out[a + 1:b + 1], q_out[a + 1:b + 1] = r[1:], v[1:], q[1:]
         r_out[b], v_out[b] = nav.r, nav.v
-        if progress is not None and kk % 100 == 0:
-            progress(kk / nodes.size)
+        if kk % 100 == 0:
+            progress.set(kk / nodes.size)
     cov = _gps_covariances(gps, default_sigma)
     from ..geodesy.ellipsoid import ned_to_ecef_matrix
     R = ned_to_ecef_matrix(gps.lat, gps.lon)

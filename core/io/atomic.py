@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 
 
@@ -69,3 +70,47 @@ def atomic_write_bytes(path, data: bytes):
     """Write ``data`` to ``path`` atomically."""
     with atomic_open(path, "wb") as f:
         f.write(data)
+
+
+def _replace_entry(src, dst):
+    """Move ``src`` onto ``dst``; an existing folder ``dst`` is swapped out first
+    (os.replace cannot overwrite a non-empty folder) and removed afterwards."""
+    if os.path.isdir(dst) and not os.path.islink(dst):
+        old = tempfile.mkdtemp(prefix=f".{os.path.basename(dst)}.old-", dir=os.path.dirname(dst))
+        os.rmdir(old)
+        os.replace(dst, old)
+        os.replace(src, dst)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(src, dst)
+
+
+@contextlib.contextmanager
+def atomic_folder(path, replace=False):
+    """Yield a temporary sibling folder of ``path`` for a run's outputs.
+
+    On success its entries are moved into ``path`` (created as needed), each one
+    replacing the entry of the same name, so every output file or sub-folder appears
+    whole or not at all and other files of ``path`` stay; with ``replace`` the whole
+    folder ``path`` is replaced. On an exception (a failure or
+    :class:`..errors.Canceled`) the temporary folder is removed and ``path`` is left
+    as it was.
+    """
+    path = os.path.abspath(os.fspath(path))
+    parent = os.path.dirname(path)
+    os.makedirs(parent, exist_ok=True)
+    tmp = tempfile.mkdtemp(prefix=f".{os.path.basename(path)}.tmp-", dir=parent)
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)           # mkdtemp makes 0700; use the usual mode
+        if replace or not os.path.isdir(path):
+            _replace_entry(tmp, path)
+        else:
+            for name in sorted(os.listdir(tmp)):
+                _replace_entry(os.path.join(tmp, name), os.path.join(path, name))
+            os.rmdir(tmp)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -9,6 +9,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
+from ..errors import InputError
+
 
 def _where(file, line, column, display=None):
     parts = []
@@ -21,7 +23,7 @@ def _where(file, line, column, display=None):
     return ", ".join(parts)
 
 
-class MissionFileError(Exception):
+class MissionFileError(InputError):
     """A mission file that cannot be read as SPEC section 5 describes.
 
     Attributes: ``file`` (path as given to the reader), ``line`` (1-based physical

@@ -7,6 +7,8 @@ import math
 import os
 import re
 
+import numpy as np
+
 from .atomic import atomic_write_text
 from .errors import MissionFileError
 
@@ -123,9 +125,37 @@ def read_json(path, what="JSON file") -> JsonDoc:
     return JsonDoc(path, data, _positions(text), text)
 
 
+def jsonable(value):
+    """``value`` with numpy arrays and scalars as lists and Python numbers, dict keys
+    as strings, dataclass-like objects as their ``vars()``, and every non-finite
+    float (NaN, inf) as None: strict JSON (RFC 8259 has no NaN) that reads back
+    everywhere."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if hasattr(value, "__dataclass_fields__"):
+        return jsonable(dict(vars(value)))
+    return value
+
+
+def json_text(data) -> str:
+    """Indented UTF-8 JSON text of ``data`` (:func:`jsonable`; NaN/inf as null)."""
+    return json.dumps(jsonable(data), indent=2, ensure_ascii=False, allow_nan=False) + "\n"
+
+
 def write_json(path, data):
-    """Write ``data`` atomically as indented UTF-8 JSON (NaN/inf refused)."""
-    atomic_write_text(path, json.dumps(data, indent=2, ensure_ascii=False, allow_nan=False) + "\n")
+    """Write ``data`` atomically as indented UTF-8 JSON (:func:`json_text`: numpy
+    values converted, NaN/inf as null)."""
+    atomic_write_text(path, json_text(data))
 
 
 # typed getters ---------------------------------------------------------------------

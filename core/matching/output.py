@@ -20,10 +20,10 @@ import numpy as np
 from osgeo import gdal, ogr
 
 from ..geodesy.crs import spatial_reference
+from ..io.gpkg import write_layer
 from ..io.measurements_io import Measurements, write_measurements
 
 gdal.UseExceptions()
-ogr.UseExceptions()
 
 # BGR colours of the coverage states for the PNG
 COVERAGE_COLOURS = {0: (90, 90, 90), 1: (40, 40, 220), 2: (40, 200, 240), 3: (60, 180, 60)}
@@ -38,35 +38,15 @@ def write_measurements_csv(path, *parts, comments=()):
 
 
 def write_tie_point_layer(path, tie_points, mission, layer="tie_points"):
-    """GeoPackage point layer of the tie points in the mission CRS."""
+    """GeoPackage point layer of the tie points in the mission CRS (points without a
+    finite ground position left out)."""
     crs = mission.mission_crs()
     xyz = crs.m_to_crs(tie_points.ground_m) if len(tie_points.ids) else np.zeros((0, 3))
-    if os.path.exists(path):
-        os.remove(path)
-    drv = ogr.GetDriverByName("GPKG")
-    ds = drv.CreateDataSource(path)
-    srs = spatial_reference(mission.crs)
-    lyr = ds.CreateLayer(layer, srs, ogr.wkbPoint)
-    for name, kind in (("id", ogr.OFTString), ("strip", ogr.OFTString), ("rays", ogr.OFTInteger),
-                       ("z", ogr.OFTReal)):
-        lyr.CreateField(ogr.FieldDefn(name, kind))
-    defn = lyr.GetLayerDefn()
-    lyr.StartTransaction()
-    for i, pid in enumerate(tie_points.ids):
-        if not np.isfinite(xyz[i]).all():
-            continue
-        f = ogr.Feature(defn)
-        f.SetField("id", str(pid))
-        f.SetField("strip", str(tie_points.strip[i]))
-        f.SetField("rays", int(tie_points.rays[i]))
-        f.SetField("z", float(xyz[i, 2]))
-        g = ogr.Geometry(ogr.wkbPoint)
-        g.AddPoint_2D(float(xyz[i, 0]), float(xyz[i, 1]))
-        f.SetGeometry(g)
-        lyr.CreateFeature(f)
-    lyr.CommitTransaction()
-    ds = None
-    return path
+    ok = np.isfinite(xyz).all(axis=1)
+    return write_layer(path, layer, spatial_reference(mission.crs), ogr.wkbPoint, xyz[ok, None, :2],
+                       [("id", "str", np.asarray(tie_points.ids, object)[ok]),
+                        ("strip", "str", np.asarray(tie_points.strip, object)[ok]),
+                        ("rays", "int", np.asarray(tie_points.rays)[ok]), ("z", "real", xyz[ok, 2])])
 
 
 def write_coverage(folder, tie_points, prefix="coverage"):

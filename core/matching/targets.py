@@ -32,6 +32,7 @@ import numpy as np
 
 from ..io.measurements_io import Measurements
 from ..geometry.projection import OK, ground_to_image
+from ..progress import Progress
 from .lsm import lsm
 from .ncc import ncc_match
 from .patches import crop, crop_padded
@@ -400,13 +401,15 @@ def consistent_offsets(predicted, detected, neighbours=6, tol_px=3.0):
 
 
 def detect_targets(models, images, ids, X_m, settings: TargetSettings | None = None, surface=None,
-                   channels=None, canceled=None, progress=None):
+                   channels=None, progress=None):
     """Find the plates of targets ``ids`` at approximate m-frame points ``X_m`` (N,3)
     in every channel of every strip model. ``images``: callable (strip, channel) ->
     array. Returns (Measurements with source=auto, list of per-detection dicts);
     ``settings.plate_size_m`` None is estimated first (`estimate_plate_size`) and
-    set in ``settings``."""
+    set in ``settings``. ``progress``: a :class:`..progress.Progress` or feedback
+    (canceled between strip channels, raises :class:`..errors.Canceled`)."""
     st = settings or TargetSettings()
+    progress = Progress.wrap(progress)
     X_m = np.atleast_2d(np.asarray(X_m, float))
     ids = np.asarray(ids, object)
     if st.plate_size_m is None:
@@ -417,9 +420,8 @@ def detect_targets(models, images, ids, X_m, settings: TargetSettings | None = N
     jobs = [(s, c) for s, m in models.items() for c in m.camera.channel_names
             if channels is None or c in channels]
     for j, (s, c) in enumerate(jobs):
-        if canceled is not None and canceled():
-            from .tiepoints import Canceled
-            raise Canceled()
+        progress.check()
+        progress.text(f"signalized points in {s}/{c} ({j + 1}/{len(jobs)})")
         model = models[s]
         l, smp, vis = _predict(model, c, X_m, surface, st)
         vis = np.flatnonzero(vis)
@@ -451,8 +453,7 @@ def detect_targets(models, images, ids, X_m, settings: TargetSettings | None = N
             if r["ok"]:
                 rows.append((r["id"], s, c, r["position"][0], r["position"][1],
                              max(st.sigma_px, float(np.max(r["sigma"])))))
-        if progress is not None:
-            progress((j + 1) / len(jobs))
+        progress.set((j + 1) / len(jobs))
     if not rows:
         return Measurements.empty(), report
     r = list(zip(*rows))

@@ -20,17 +20,20 @@ filled with weak matches.
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..errors import InputError
 from ..io.measurements_io import Measurements
 from ..io.image_io import read_image
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
 from ..geometry.trajectory import TrajectoryInterpolator
+from ..progress import Progress
 from .consistency import back_match, closure
 from .interest_points import grid_interest_points
 from .matcher import REASONS, MatchSettings, match_batch, templates_at
@@ -39,10 +42,6 @@ from .prediction import (CachedPoseModel, ChannelMap, PointSurface, ground_of_pi
 
 # coverage cell states
 NO_TEXTURE, NOT_MATCHED, TWO_RAYS, MULTI_RAY = 0, 1, 2, 3
-
-
-class Canceled(Exception):
-    """Raised when the caller's ``canceled()`` returns True."""
 
 
 @dataclass
@@ -112,7 +111,7 @@ def mission_models(mission, calibration=None, trajectories=None) -> dict:
     for s in mission.strips:
         traj = (trajectories or {}).get(s.name) or mission.trajectory(s.name)
         if traj is None:
-            raise ValueError(f"strip {s.name}: no trajectory (only raw IMU/GPS); run "
+            raise InputError(f"strip {s.name}: no trajectory (only raw IMU/GPS); run "
                              "threeline:mechanize and pass its trajectories")
         cam = s.camera
         bore, la_c, la_g, corr = s.boresight, s.lever_arm_camera, s.lever_arm_gps, None
@@ -141,7 +140,7 @@ def prediction_surface(mission, dem=None, height=None):
         return HorizontalPlane(float(np.atleast_2d(mission.frame().geodetic_to_m(lat0, lon0, float(height)))[0, 2]))
     gp = mission.ground_points
     if gp is None or len(gp.ids) == 0:
-        raise ValueError("tie points need a DEM, a mean terrain height or ground points "
+        raise InputError("tie points need a DEM, a mean terrain height or ground points "
                          "to predict corresponding points")
     X = mission.mission_crs().crs_to_m(gp.xyz)
     if len(X) >= 3:
@@ -158,7 +157,7 @@ def _pass1(ref_img, pix, w, T_ref, tgt_img, fmap, imap, rad, st):
     return order[b1], r1.position[b1]
 
 
-def _refined_model(mission, S, channels, model, surface, st, images, log):
+def _refined_model(mission, S, channels, model, surface, st, images, progress):
     """The strip's model with its boresight corrected from pass-1 matches of the
     reference channel in the other channels of the strip (`prediction.refine_boresight`),
     so that the prediction maps follow the DEM at the right place."""
@@ -173,6 +172,7 @@ def _refined_model(mission, S, channels, model, surface, st, images, log):
     for c in channels:
         if c == st.reference_channel:
             continue
+        progress.check()
         tgt_img = _load(mission, S, c, images, st.smooth_px)
         # pass 1 searches whole pixels: maps twice as coarse as for the matching
         steps = tuple(2.0 * v for v in map_steps(mission, S, st))
@@ -196,11 +196,11 @@ def _refined_model(mission, S, channels, model, surface, st, images, log):
         matches[c] = (ok, P)
     n = sum(int(v[0].sum()) for v in matches.values())
     if n < 10:
-        log(f"{S}: too few pass-1 matches ({n}) to refine the boresight for the prediction")
+        progress.warning(f"{S}: too few pass-1 matches ({n}) to refine the boresight for the prediction")
         return model
     delta, rms0, rms1, used = refine_boresight(model, st.reference_channel, pix, matches, surface,
                                                prior_sigma=bs)
-    log(f"{S}: prediction boresight correction {np.degrees(delta).round(4).tolist()} deg from {used} "
+    progress.info(f"{S}: prediction boresight correction {np.degrees(delta).round(4).tolist()} deg from {used} "
         f"coordinates: prediction rms {rms0:.2f} -> {rms1:.2f} px")
     return with_boresight(model, model.boresight + delta)
 
@@ -247,33 +247,34 @@ def _load(mission, strip, channel, cache, smooth_px=0.0):
 
 
 def find_tie_points(mission, settings: TiePointSettings | None = None, surface=None, models=None,
-                    progress=None, canceled=None, images=None, log=None) -> TiePoints:
+                    progress=None, images=None) -> TiePoints:
     """Tie points of ``mission`` (a loaded Mission). ``surface`` from
     `prediction_surface` (default: mean height of the ground points); ``models`` from
-    `mission_models`; ``progress(fraction)``, ``canceled()`` callbacks; ``images``: a
-    dict cache (strip, channel) -> array; ``log(text)``."""
+    `mission_models`; ``progress``: a :class:`..progress.Progress` or feedback
+    (messages; canceled between channel pairs, raises :class:`..errors.Canceled`);
+    ``images``: a dict cache (strip, channel) -> array."""
     st = settings or TiePointSettings()
+    progress = Progress.wrap(progress)
     models = models or mission_models(mission)
     models = {k: (v if isinstance(v, CachedPoseModel) else CachedPoseModel(v)) for k, v in models.items()}
     surface = surface or prediction_surface(mission)
     images = {} if images is None else images
-    log = log or (lambda text: None)
     strips = [s for s in mission.strip_names if st.strips is None or s in st.strips]
     if not strips:
-        raise ValueError(f"no strip selected (mission strips: {', '.join(mission.strip_names)})")
+        raise InputError(f"no strip selected (mission strips: {', '.join(mission.strip_names)})")
     chans = {s: [c for c in mission.strip(s).channel_names if st.channels is None or c in st.channels]
              for s in strips}
     jobs = [(S, T, c) for S in strips if st.reference_channel in chans[S]
             for T in strips for c in chans[T] if not (T == S and c == st.reference_channel)]
     if not jobs:
-        raise ValueError(f"no channel pairs to match: the reference channel "
+        raise InputError(f"no channel pairs to match: the reference channel "
                          f"{st.reference_channel!r} must be selected with at least one other")
     bs = np.radians(st.boresight_sigma_deg)
+    p_refine, p_match = progress.split(1 if st.refine_boresight else 0, 4)
     if st.refine_boresight:
-        for S in strips:
-            if st.reference_channel not in chans[S]:
-                continue
-            models[S] = _refined_model(mission, S, chans[S], models[S], surface, st, images, log)
+        refined = [S for S in strips if st.reference_channel in chans[S]]
+        for S, p_strip in p_refine.steps(refined, "refining the prediction boresight of strip"):
+            models[S] = _refined_model(mission, S, chans[S], models[S], surface, st, images, p_strip)
         bs = np.radians(st.refined_sigma_deg)
     done = 0
     rows = []          # (point index, strip, channel, line, sample, sigma)
@@ -287,15 +288,15 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
         ip = _interest_points(S, ref_img, st, images)
         pix = ip.pixel
         N = len(pix)
-        log(f"{S}: {N} interest points in {ip.cell_w.size} cells of {st.cell} px")
+        progress.info(f"{S}: {N} interest points in {ip.cell_w.size} cells of {st.cell} px")
         T_ref = templates_at(ref_img, pix, st.match.half)
         model_S = models[S]
         X, hit = ground_of_pixels(model_S, st.reference_channel, pix[:, 0].astype(float),
                                   pix[:, 1].astype(float), surface)
         accepted = {}   # (T, c) -> [ok (N,), position (N,2), sigma (N,)]
         for (S_, T, c) in [j for j in jobs if j[0] == S]:
-            if canceled is not None and canceled():
-                raise Canceled()
+            p_match.check()
+            p_match.text(f"matching {S} -> {T}/{c} ({done + 1}/{len(jobs)})")
             t0 = time.time()
             tgt_img = _load(mission, T, c, images, st.smooth_px)
             model_T = models[T]
@@ -350,10 +351,9 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
             stats[f"{S}->{T}/{c}"] = {"predicted": int(k.size), "matched": int(res_ok.sum()),
                                       "rejected": {REASONS[i]: int(v) for i, v in enumerate(reasons) if v and i},
                                       "seconds": round(time.time() - t0, 2)}
-            log(f"{S} -> {T}/{c}: {int(res_ok.sum())} of {k.size} predicted points matched")
+            progress.info(f"{S} -> {T}/{c}: {int(res_ok.sum())} of {k.size} predicted points matched")
             done += 1
-            if progress is not None:
-                progress(done / len(jobs))
+            p_match.set(done / len(jobs))
         # closure between every pair of non-reference channels of one strip
         for T in strips:
             cs = [c for c in chans[T] if (T, c) in accepted]
@@ -363,6 +363,7 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
                     both = a[0] & b[0]
                     if not both.any():
                         continue
+                    p_match.check()
                     img_a = _load(mission, T, cs[i], images, st.smooth_px)
                     img_b = _load(mission, T, cs[j], images, st.smooth_px)
                     mab = ChannelMap(models[T], cs[i], models[T], cs[j], surface, img_a.shape,
@@ -413,65 +414,66 @@ def free_id_start(mission, prefix="T"):
     return max(nums, default=0) + 1
 
 
-def strip_trajectories(mission, folder=None, ins_grade="navigation", log=None):
+def strip_trajectories(mission, folder=None, ins_grade="navigation", progress=None):
     """{strip: Trajectory} for the strips without a stored trajectory: read from
     ``folder`` (the OUTPUT_FOLDER of threeline:mechanize, ``<folder>/<strip>/
     trajectory.csv``), else mechanized here from the strip's raw IMU/GPS (core/ins
-    EKF + RTS with the ``ins_grade`` noise model). Strips with a trajectory are left
-    out (`mission_models` uses theirs)."""
-    import os
-    from ..io.trajectory_io import read_trajectory
+    EKF + RTS with the ``ins_grade`` noise model; ``progress``: a Progress or
+    feedback, the mechanization cancellable). Strips with a trajectory are left out
+    (`mission_models` uses theirs)."""
+    from ..ins.orientation import read_trajectories_folder
     if folder:
-        out = {}
-        for s in mission.strips:
-            path = os.path.join(folder, s.name, "trajectory.csv")
-            if not os.path.exists(path):
-                raise ValueError(f"{path}: no trajectory of strip {s.name} in the TRAJECTORIES folder "
-                                 "(the OUTPUT_FOLDER of threeline:mechanize)")
-            out[s.name] = read_trajectory(path)
-        return out
+        return read_trajectories_folder(mission, folder)
     names = [s.name for s in mission.strips if s.trajectory_path is None and s.imu_path and s.gps_path]
     if not names:
         return {}
     from ..ins.integration import mechanize_strips
-    if log is not None:
-        log(f"{', '.join(names)}: no trajectory; mechanizing the raw IMU/GPS for the prediction "
-            f"(EKF, {ins_grade} noise model)")
-    return mechanize_strips(mission, method="ekf", model=ins_grade, names=names)
+    progress = Progress.wrap(progress)
+    progress.info(f"{', '.join(names)}: no trajectory; mechanizing the raw IMU/GPS for the prediction "
+                  f"(EKF, {ins_grade} noise model)")
+    return mechanize_strips(mission, method="ekf", model=ins_grade, names=names, progress=progress)
 
 
 def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=None, height=None,
                   settings: TiePointSettings | None = None, signalized=True, target_settings=None,
-                  calibration=None, progress=None, canceled=None, log=None, trajectories=None,
-                  ins_grade="navigation"):
+                  calibration=None, progress=None, trajectories=None, ins_grade="navigation",
+                  report=None):
     """The whole step behind ``threeline:tiepoints``: load the mission, find the tie
     points, detect the signalized points (``signalized``: the mission's ground points
     as approximate target coordinates), write measurements.csv (``source=tie`` and
-    ``auto``), the GeoPackage layer and the coverage maps. Returns a summary dict
-    (counts, per-pair stats, ``prediction_boresight_deg`` per strip, targets).
+    ``auto``), the GeoPackage layer, the coverage maps and (``report``) the summary
+    as JSON. Returns the summary dict (counts, per-pair stats,
+    ``prediction_boresight_deg`` per strip, targets).
 
     Without ``dem`` or ``height`` the prediction surface is interpolated from the
     ground points (`prediction_surface`); without ``target_settings.plate_size_m`` the
     plate size is estimated from the images (`targets.estimate_plate_size`).
     ``trajectories``: folder of threeline:mechanize output for strips given as raw
-    IMU/GPS only (without it they are mechanized here, `strip_trajectories`)."""
+    IMU/GPS only (without it they are mechanized here, `strip_trajectories`).
+    ``progress``: a :class:`..progress.Progress` or feedback: the mechanization, the
+    matching and the target detection report into it and are canceled through it
+    (:class:`..errors.Canceled`); the outputs are written only after the last check,
+    each atomically, so a cancel leaves none of them."""
+    from ..io.atomic import atomic_folder
     from ..io.calibration_io import read_calibration
+    from ..io.jsonfile import write_json
     from ..io.mission_io import load_mission
     from .output import coverage_summary, write_coverage, write_measurements_csv, write_tie_point_layer
     from .targets import TargetSettings, detect_targets
-    log = log or (lambda text: None)
+    progress = Progress.wrap(progress)
     mission = load_mission(mission_path)
     st = settings or TiePointSettings()
     if st.first_id == 1:
         st.first_id = free_id_start(mission, st.id_prefix)
     cal = read_calibration(calibration) if calibration else None
+    raw = [s for s in mission.strips if s.trajectory_path is None and s.imu_path and s.gps_path]
+    p_mech, p_ties, p_targets = progress.split(1 if raw and not trajectories else 0, 85 if signalized else 100,
+                                               15 if signalized else 0)
     models = mission_models(mission, calibration=cal,
-                            trajectories=strip_trajectories(mission, trajectories, ins_grade, log))
+                            trajectories=strip_trajectories(mission, trajectories, ins_grade, p_mech))
     surface = prediction_surface(mission, dem=dem, height=height)
     images = {}
-    share = 0.85 if signalized else 1.0
-    res = find_tie_points(mission, st, surface=surface, models=models, images=images, log=log,
-                          canceled=canceled, progress=(lambda f: progress(share * f)) if progress else None)
+    res = find_tie_points(mission, st, surface=surface, models=models, images=images, progress=p_ties)
     auto = None
     summary = {"tie_points": int(len(res.ids)), "observations": int(len(res.measurements)),
                "rays": {str(k): int(v) for k, v in enumerate(np.bincount(res.rays)) if v},
@@ -482,19 +484,26 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
         if st.refine_boresight:
             tst.boresight_sigma_deg = st.refined_sigma_deg
         X = mission.mission_crs().crs_to_m(mission.ground_points.xyz)
-        auto, report = detect_targets(res.models, lambda s, c: _load(mission, s, c, images), mission.ground_points.ids,
-                                      X, tst, surface=surface, channels=st.channels, canceled=canceled,
-                                      progress=(lambda f: progress(share + (1 - share) * f)) if progress else None)
-        summary["targets_searched"] = len(report)
+        auto, found = detect_targets(res.models, lambda s, c: _load(mission, s, c, images), mission.ground_points.ids,
+                                     X, tst, surface=surface, channels=st.channels, progress=p_targets)
+        summary["targets_searched"] = len(found)
         summary["targets_found"] = int(len(auto))
         summary["plate_size_m"] = float(tst.plate_size_m)
-        log(f"signalized points: {len(auto)} of {len(report)} predicted plate images found "
-            f"(plates of {tst.plate_size_m:.2f} m)")
+        progress.info(f"signalized points: {len(auto)} of {len(found)} predicted plate images found "
+                      f"(plates of {tst.plate_size_m:.2f} m)")
+    progress.check()
+    progress.text("writing the tie points")
     write_measurements_csv(output_csv, res.measurements, auto,
                            comments=[f"threeline:tiepoints of {mission.path}"])
     summary["output"] = output_csv
     if gpkg:
         summary["gpkg"] = write_tie_point_layer(gpkg, res, mission)
     if coverage_folder:
-        summary["coverage_files"] = write_coverage(coverage_folder, res)
+        with atomic_folder(coverage_folder) as tmp:
+            files = write_coverage(tmp, res)
+        summary["coverage_files"] = {s: tuple(os.path.join(coverage_folder, os.path.basename(f)) for f in fs)
+                                     for s, fs in files.items()}
+    if report:
+        write_json(report, summary)
+    progress.set(1.0)
     return summary

@@ -25,6 +25,7 @@ import copy
 
 import numpy as np
 
+from ..errors import InputError
 from ..geometry.camera import Camera, Channel
 
 DATA_DIR = "/work/shared/data"
@@ -113,17 +114,17 @@ def resolve_options(preset, **options) -> dict:
     (unknown names are errors). Derived values (gsd_m, detectors, pixel_mm, dt_line_s,
     plate_size_m, ...) are added."""
     if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
+        raise InputError(f"unknown preset {preset!r}; choose one of {', '.join(PRESETS)}")
     cfg = copy.deepcopy(_COMMON)
     cfg.update(copy.deepcopy(PRESETS[preset]))
     unknown = sorted(set(options) - set(cfg))
     if unknown:
-        raise ValueError(f"unknown simulator option(s): {', '.join(unknown)}")
+        raise InputError(f"unknown simulator option(s): {', '.join(unknown)}")
     cfg.update({k: v for k, v in options.items() if v is not None})
     cfg["preset"] = preset
     b = int(cfg["binning"])
     if b < 1 or DPA_DETECTORS % b:
-        raise ValueError(f"binning must divide {DPA_DETECTORS}, got {b}")
+        raise InputError(f"binning must divide {DPA_DETECTORS}, got {b}")
     cfg["detectors"] = DPA_DETECTORS // b
     cfg["pixel_mm"] = DPA_PIXEL_MM * b
     cfg["focal_length_mm"] = DPA_FOCAL_MM
@@ -135,7 +136,7 @@ def resolve_options(preset, **options) -> dict:
         cfg["n_lines"] = int(round(cfg["strip_length_m"] / gsd))
     cfg["n_lines"] = int(cfg["n_lines"])
     if cfg["n_lines"] < 10:
-        raise ValueError(f"a strip needs at least 10 lines, got {cfg['n_lines']}")
+        raise InputError(f"a strip needs at least 10 lines, got {cfg['n_lines']}")
     cfg["strip_length_m"] = cfg["n_lines"] * gsd
     cfg["swath_m"] = cfg["detectors"] * cfg["pixel_mm"] / DPA_FOCAL_MM * cfg["height_above_terrain_m"]
     if cfg["plate_size_m"] is None:
@@ -146,12 +147,12 @@ def resolve_options(preset, **options) -> dict:
         cfg["block_lines"] = int(max(16, min(256, 1_500_000 // cfg["detectors"])))
     cfg["n_strips"] = int(cfg["n_strips"])
     if cfg["n_strips"] < 1:
-        raise ValueError("n_strips must be at least 1")
+        raise InputError("n_strips must be at least 1")
     if int(cfg["n_control"]) < 0 or int(cfg["n_control"]) > int(cfg["n_points"]):
-        raise ValueError("n_control must be between 0 and n_points")
+        raise InputError("n_control must be between 0 and n_points")
     from .imu_errors import IMU_GRADES
     if cfg["imu_grade"] not in IMU_GRADES:
-        raise ValueError(f"unknown IMU grade {cfg['imu_grade']!r}; choose one of {', '.join(IMU_GRADES)}")
+        raise InputError(f"unknown IMU grade {cfg['imu_grade']!r}; choose one of {', '.join(IMU_GRADES)}")
     return cfg
 
 

@@ -50,7 +50,8 @@ import cv2
 import numpy as np
 from osgeo import gdal
 
-from .errors import SimulationCanceled
+from ..errors import Canceled
+from ..progress import Progress
 from .scene import height_gradient
 
 gdal.UseExceptions()
@@ -390,14 +391,15 @@ class StripRenderer:
         dn = dn + sigma * rng.standard_normal(dn.shape, dtype=np.float32)
         return np.clip(np.rint(dn), 0, 255).astype(np.uint8)
 
-    def render(self, paths, n_lines=None, progress=None, is_canceled=None, compress="DEFLATE"):
+    def render(self, paths, n_lines=None, progress=None, compress="DEFLATE"):
         """Render every channel of ``paths`` (channel -> GeoTIFF path) for lines
         0..n_lines-1 (default the model's), block by block straight to disk, channels
         in ``threads`` parallel threads (numpy and OpenCV release the GIL; the noise of
         every block has its own seed, so the result does not depend on the order).
-        ``progress(fraction)`` in [0, 1]; ``is_canceled()`` is polled while rendering
-        (raises SimulationCanceled; the partial files are removed). Returns the ray
-        casting statistics."""
+        ``progress``: a :class:`..progress.Progress` or feedback, polled while rendering
+        (raises :class:`..errors.Canceled`; the partial files are removed). Returns the
+        ray casting statistics."""
+        progress = Progress.wrap(progress)
         n_lines = int(n_lines or self.model.n_lines)
         cam = self.model.camera
         names = list(paths)
@@ -414,7 +416,7 @@ class StripRenderer:
             try:
                 for l0 in range(0, n_lines, self.block_lines):
                     if stop.is_set():
-                        raise SimulationCanceled("stopped")
+                        raise Canceled()
                     l1 = min(n_lines, l0 + self.block_lines)
                     writer.write(l0, self.render_block(ch, l0, l1, cam.channel_names.index(ch), casters[ch]))
                     with lock:
@@ -432,13 +434,13 @@ class StripRenderer:
                     wait(futures, timeout=0.2, return_when=FIRST_EXCEPTION)
                     if any(f.done() and f.exception() is not None for f in futures):
                         stop.set()
-                    if is_canceled is not None and is_canceled():
+                    if progress.canceled:
                         stop.set()
                         wait(futures)
-                        raise SimulationCanceled("simulation canceled")
-                    if progress is not None:
-                        with lock:
-                            progress(done[0] / total)
+                        progress.check()
+                    with lock:
+                        fraction = done[0] / total
+                    progress.set(fraction)
                 for f in futures:
                     f.result()
             except BaseException:

@@ -26,6 +26,7 @@ from osgeo import gdal
 
 from ..geodesy.crs import MissionCrs
 from ..geometry.terrain import Dem, TerrainSurface
+from ..progress import Progress
 
 gdal.UseExceptions()
 
@@ -334,17 +335,21 @@ def crs_box_of_m_bounds(mission_crs, bounds_m, pixel):
 
 
 def write_truth_rasters(dem_path, ortho_path, surface, mission_crs, radiance, box, dem_pixel, ortho_pixel,
-                        block_rows=512, is_canceled=None):
+                        block_rows=512, progress=None):
     """Write ``truth/dem.tif`` (Float32 ellipsoidal heights of the truth surface at the
     pixel centres of a grid of the mission CRS) and ``truth/ortho.tif`` (Byte,
-    255 x reflectance, 2 x 2 samples per pixel) over ``box`` (x0, y0, x1, y1)."""
+    255 x reflectance, 2 x 2 samples per pixel) over ``box`` (x0, y0, x1, y1).
+    ``progress``: a :class:`..progress.Progress` or feedback, checked per block of
+    rows (raises :class:`..errors.Canceled`; the caller removes its folder)."""
+    progress = Progress.wrap(progress)
     x0, y0, x1, y1 = box
     frame = surface.frame
     crs_map = CrsToM(mission_crs, (x0 - 500, y0 - 500, x1 + 500, y1 + 500),
                      (surface.u_min + frame.h0 - 50, surface.u_max + frame.h0 + 50))
     wkt = mission_crs.wkt()
     drv = gdal.GetDriverByName("GTiff")
-    for path, pixel, kind in ((dem_path, dem_pixel, "dem"), (ortho_path, ortho_pixel, "ortho")):
+    for (path, pixel, kind), p_raster in zip(((dem_path, dem_pixel, "dem"), (ortho_path, ortho_pixel, "ortho")),
+                                             progress.split(1, 3)):
         nx, ny = int(round((x1 - x0) / pixel)), int(round((y1 - y0) / pixel))
         if nx < 1 or ny < 1:
             raise ValueError(f"truth {kind} raster would be empty")
@@ -358,9 +363,10 @@ def write_truth_rasters(dem_path, ortho_path, surface, mission_crs, radiance, bo
             band.SetNoDataValue(-9999.0)
         xs = x0 + (np.arange(nx) + 0.5) * pixel
         for r0 in range(0, ny, block_rows):
-            if is_canceled is not None and is_canceled():
+            if p_raster.canceled:
                 ds = None
-                raise _canceled()
+                p_raster.check()
+            p_raster.set(r0 / ny)
             r1 = min(ny, r0 + block_rows)
             ys = y1 - (np.arange(r0, r1) + 0.5) * pixel
             if kind == "dem":
@@ -404,7 +410,3 @@ def _remap(grid, col, row, border_value=0.0):
         out[m:] = cv2.remap(grid, col[m:, None], row[m:, None], **kw).ravel()
     return out.reshape(shape)
 
-
-def _canceled():
-    from .errors import SimulationCanceled
-    return SimulationCanceled("simulation canceled")

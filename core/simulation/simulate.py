@@ -51,16 +51,16 @@ last-bit difference of a threaded BLAS cannot change a file.
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 import time as _time
 
 import numpy as np
 from osgeo import gdal
 
+from ..errors import InputError, OutputError
 from ..geometry.calibration import Calibration, StripCorrection
 from ..geodesy.crs import MissionCrs
 from ..geodesy.local_frame import LocalFrame
+from ..io.atomic import atomic_folder
 from ..io.calibration_io import write_calibration
 from ..io.camera_io import write_camera
 from ..io.ground_points_io import GroundPoints, write_ground_points
@@ -71,7 +71,7 @@ from ..io.trajectory_io import write_trajectory
 from ..geometry.line_times import LineTimes
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
-from .errors import SimulationCanceled
+from ..progress import Progress
 from .flight import Manoeuvre, Turbulence, straight_line_flight
 from .gps import synthesize_gps
 from .imu import synthesize_imu
@@ -170,88 +170,44 @@ def _stored_trajectory(truth: Trajectory, frame, corr: StripCorrection, gps_offs
     return Trajectory(truth.time, lat, lon, h, v_ned, rph)
 
 
-def _jsonable(v):
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return _jsonable(v.tolist())
-    if isinstance(v, (np.floating,)):
-        return float(v)
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, Manoeuvre):
-        return dict(vars(v))
-    if isinstance(v, float) and not np.isfinite(v):
-        return None
-    return v
-
-
-def _prepare_output(output_folder, overwrite):
+def _check_output(output_folder, overwrite):
     out = os.path.abspath(os.fspath(output_folder))
     if os.path.exists(out):
         if not os.path.isdir(out):
-            raise ValueError(f"output folder {out} exists and is not a folder")
+            raise OutputError(f"output folder {out} exists and is not a folder")
         if os.listdir(out) and not overwrite:
-            raise ValueError(f"output folder {out} is not empty (pass overwrite=True to replace it)")
-    parent = os.path.dirname(out)
-    os.makedirs(parent, exist_ok=True)
-    tmp = tempfile.mkdtemp(prefix=f".{os.path.basename(out)}.tmp-", dir=parent)
-    return out, tmp
+            raise OutputError(f"output folder {out} is not empty (pass overwrite=True to replace it)")
+    return out
 
 
-def _commit(tmp, out):
-    os.chmod(tmp, 0o755)
-    if os.path.exists(out):
-        old = tempfile.mkdtemp(prefix=f".{os.path.basename(out)}.old-", dir=os.path.dirname(out))
-        os.rmdir(old)
-        os.replace(out, old)
-        os.replace(tmp, out)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.replace(tmp, out)
-
-
-def simulate_mission(preset="mini", seed=0, output_folder=None, progress=None, is_canceled=None,
-                     overwrite=False, **options) -> dict:
+def simulate_mission(preset="mini", seed=0, output_folder=None, progress=None, overwrite=False,
+                     **options) -> dict:
     """Simulate a mission (module doc) and write it to ``output_folder``.
 
     ``preset``: "mini", "dpa" or "block" (:mod:`.presets`); ``seed``: every random
     draw derives from it; ``options``: any key of :func:`.presets.resolve_options`
     (e.g. ``imu_grade``, ``gps_offset_m``, ``gps_drift_m_s``, ``gps_noise_m``,
     ``n_lines`` / ``strip_length_m``, ``n_strips``, ``n_control``, ``binning``,
-    ``render_images``);
-    ``progress(percent, message)``; ``is_canceled()`` -> bool (raises
-    :class:`SimulationCanceled`, nothing is left behind). Returns a summary dict
-    (paths, counts, timings in seconds, renderer statistics).
+    ``render_images``); ``progress``: a :class:`..progress.Progress` or feedback
+    (fraction and step messages; raises :class:`..errors.Canceled`). The mission is
+    written into a temporary sibling folder and moved into place at the end, so a
+    cancel or a failure leaves nothing behind. Returns a summary dict (paths,
+    counts, timings in seconds, renderer statistics).
     """
     if output_folder is None:
-        raise ValueError("simulate_mission needs an output_folder")
+        raise InputError("simulate_mission needs an output_folder")
+    progress = Progress.wrap(progress)
     t_all = _time.perf_counter()
     cfg = resolve_options(preset, **options)
     cfg["seed"] = int(seed)
-    out, tmp = _prepare_output(output_folder, overwrite)
+    out = _check_output(output_folder, overwrite)
     timings = {}
-
-    def report(pct, msg):
-        if progress is not None:
-            progress(float(pct), msg)
-
-    def check_cancel():
-        if is_canceled is not None and is_canceled():
-            raise SimulationCanceled("simulation canceled")
-
-    try:
-        summary = _simulate(cfg, tmp, report, check_cancel, is_canceled, timings)
-        check_cancel()
-        _commit(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    with atomic_folder(out, replace=True) as tmp:
+        summary = _simulate(cfg, tmp, progress, timings)
+        progress.check()
     timings["total_s"] = _time.perf_counter() - t_all
     summary.update({"output_folder": out, "mission": os.path.join(out, "mission.json"), "timings": timings})
-    report(100.0, "done")
+    progress.set(1.0, "done")
     return summary
 
 
@@ -292,8 +248,12 @@ def true_strip(cfg, scene, k, boresight, la_cam, la_gps):
     return {"plan": p, "flight": fl, "truth": truth_traj, "line_times": lt, "model": model, "t_ref": t_ref}
 
 
-def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
+def _simulate(cfg, tmp, progress, timings):
     seed = cfg["seed"]
+
+    def report(pct, msg):
+        progress.set(pct / 100.0, msg)
+    check_cancel = progress.check
     t = _time.perf_counter()
     report(0.0, "scene")
     sc = prepare_scene(cfg)
@@ -382,9 +342,9 @@ def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
         if cfg["render_images"]:
             r = StripRenderer(s["model"], surface, radiance, radiometry, seed=seed, strip_index=k,
                               block_lines=cfg["block_lines"], threads=cfg["threads"])
-            render_stats[name] = r.render(paths, progress=lambda f, k=k: report(5.0 + 80.0 * (k + f) / n_s,
-                                                                                 f"rendering strip {k + 1}/{n_s}"),
-                                          is_canceled=is_canceled, compress=cfg["compress"])
+            p_render = progress.sub((5.0 + 80.0 * k / n_s) / 100.0, (5.0 + 80.0 * (k + 1) / n_s) / 100.0)
+            p_render.text(f"rendering strip {k + 1}/{n_s}")
+            render_stats[name] = r.render(paths, progress=p_render, compress=cfg["compress"])
         else:
             render_stats[name] = _write_blank_images(paths, camera, cfg["n_lines"])
         image_paths[name] = paths
@@ -452,7 +412,7 @@ def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
     ortho_pixel = cfg["ortho_pixel_m"] if cfg["render_images"] else max(cfg["ortho_pixel_m"], cfg["dem_pixel_m"])
     box_crs = crs_box_of_m_bounds(mcrs, inner, max(cfg["dem_pixel_m"], ortho_pixel))
     write_truth_rasters(os.path.join(tmp, "truth", "dem.tif"), os.path.join(tmp, "truth", "ortho.tif"), surface, mcrs,
-                        radiance, box_crs, cfg["dem_pixel_m"], ortho_pixel, is_canceled=is_canceled)
+                        radiance, box_crs, cfg["dem_pixel_m"], ortho_pixel, progress=progress.sub(0.92, 0.99))
     sim = {"format": FORMAT, "preset": cfg["preset"], "seed": seed, "parameters": cfg,
            "images": "rendered" if cfg["render_images"] else "not rendered",
            "frame": {"origin_deg_m": [float(np.degrees(frame.lat0)), float(np.degrees(frame.lon0)), frame.h0],
@@ -473,7 +433,7 @@ def _simulate(cfg, tmp, report, check_cancel, is_canceled, timings):
                              "ortho_pixel_m": ortho_pixel,
                              "dem": "ellipsoidal heights of the truth surface at the pixel centres",
                              "ortho": "255 x reflectance (texture and plates, no shading), 2 x 2 samples/pixel"}}
-    write_json(os.path.join(tmp, "simulation.json"), _jsonable(sim))
+    write_json(os.path.join(tmp, "simulation.json"), sim)
     timings["files_s"] = _time.perf_counter() - t
     return {"preset": cfg["preset"], "seed": seed, "strips": [s["plan"]["name"] for s in strips],
             "n_points": int(len(ids)), "n_control": int(len(ctrl)), "n_measurements": int(len(truth_meas.ids)),

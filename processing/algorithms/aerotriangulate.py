@@ -121,10 +121,9 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
             raise QgsProcessingException(self.tr("MEASUREMENTS: {} not found").format(", ".join(missing)))
         return paths
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.adjustment.bundle import AdjustmentError, AdjustmentSettings, Cancelled
+    def process(self, parameters, context, progress):
+        from ...core.adjustment.bundle import AdjustmentSettings
         from ...core.adjustment.loop import aerotriangulate_mission
-        from ...core.io.errors import MissionFileError
 
         mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
         folder = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
@@ -142,29 +141,15 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
             blunders=self.enum_value(parameters, self.BLUNDER_HANDLING, BLUNDERS, context),
         )
         loops = self.parameterAsInt(parameters, self.LOOPS, context)
-        feedback.pushInfo(self.tr("Adjusting {}").format(mission))
-        logged = set()
-
-        def log(msg):
-            logged.add(msg)
-            feedback.pushWarning(msg)
-        try:
-            result, paths = aerotriangulate_mission(
-                mission, folder, settings, loops,
-                progress=lambda f: feedback.setProgress(100.0 * f),
-                cancel=feedback.isCanceled, log=log,
-                ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
-                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                extra_measurements=self._measurement_files(parameters, context))
-        except Cancelled:
-            raise QgsProcessingException(self.tr("Cancelled"))
-        except (AdjustmentError, MissionFileError, ValueError) as exc:
-            raise QgsProcessingException(str(exc))
+        progress.info(self.tr("Adjusting {}").format(mission))
+        # the mechanization's and the adjustment's warnings are pushed by the core, each once
+        result, paths = aerotriangulate_mission(
+            mission, folder, settings, loops, progress=progress,
+            ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
+            ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
+            extra_measurements=self._measurement_files(parameters, context))
         q = result.quality
-        feedback.pushInfo(self.tr("sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)").format(
+        progress.info(self.tr("sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)").format(
             q["sigma0"], q["image_rmse_px"], len(result.rejected)))
-        for w in q["warnings"]:
-            if w not in logged:          # the mechanization's were logged as they came
-                feedback.pushWarning(w)
         return {self.OUTPUT_FOLDER: folder, "CALIBRATION": paths["calibration"], "SUMMARY": paths["summary"],
                 "REPORT": paths["report"], "SIGMA0": q["sigma0"]}

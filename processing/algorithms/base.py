@@ -1,11 +1,22 @@
-"""Common base of the ThreeLine Processing algorithms."""
+"""Common base of the ThreeLine Processing algorithms.
 
-import json
+:meth:`ThreeLineAlgorithm.processAlgorithm` is implemented once, here: it wraps the
+feedback in the one progress protocol (:class:`..core.progress.Progress`) and calls
+the subclass's :meth:`ThreeLineAlgorithm.process`; every
+:class:`..core.errors.ThreeLineError` (bad input, output, adjustment errors, and
+:class:`..core.errors.Canceled`) becomes a ``QgsProcessingException`` carrying its
+message, and any other exception one naming its type (the traceback goes to the debug
+log only), so no user error reaches QGIS as a traceback.
+"""
+
 import os
-import tempfile
+import traceback
 
-from qgis.core import QgsProcessingAlgorithm, QgsProcessingParameterEnum
+from qgis.core import QgsProcessingAlgorithm, QgsProcessingException, QgsProcessingParameterEnum
 from qgis.PyQt.QtCore import QCoreApplication
+
+from ...core.errors import Canceled, ThreeLineError
+from ...core.progress import Progress
 
 # the IMU stochastic models of the simulator and the mechanization (new ones appended:
 # an index given by an older caller keeps its meaning)
@@ -31,6 +42,28 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
 
     def tr(self, text):
         return QCoreApplication.translate("ThreeLine", text)
+
+    def process(self, parameters, context, progress):
+        """The algorithm's work (subclasses): ``progress`` is a
+        :class:`..core.progress.Progress` around the feedback, to hand to the core
+        functions. Returns the results dict."""
+        raise NotImplementedError
+
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        progress = Progress.wrap(feedback)
+        try:
+            return self.process(parameters, context, progress)
+        except QgsProcessingException:
+            raise
+        except Canceled:
+            raise QgsProcessingException(
+                self.tr("{}: canceled; no output was written").format(self.displayName())) from None
+        except ThreeLineError as exc:
+            raise QgsProcessingException(str(exc)) from None
+        except Exception as exc:  # a bug: the message names it, the traceback goes to the debug log
+            if feedback is not None:
+                feedback.pushDebugInfo(traceback.format_exc())
+            raise QgsProcessingException("{}: {}: {}".format(self.displayName(), type(exc).__name__, exc)) from None
 
     def createInstance(self):  # noqa: N802
         return type(self)()
@@ -98,21 +131,3 @@ def resolve_mission_path(path):
     if os.path.isdir(path) and os.path.isfile(os.path.join(path, "mission.json")):
         return os.path.join(path, "mission.json")
     return path
-
-
-def write_json_atomic(path, data):
-    """Write ``data`` as JSON to ``path`` via a temporary file and os.replace."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(data, f, indent=2, ensure_ascii=False)
-            f.write("\n")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

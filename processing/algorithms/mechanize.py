@@ -1,7 +1,6 @@
 """threeline:mechanize -- GPS/INS integration of every strip (core/ins/mission_run.py)."""
 
 import os
-import traceback
 
 from qgis.core import (
     QgsProcessingException,
@@ -77,7 +76,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
             parameters[self.CALIBRATION] = path
         return super().checkParameterValues(parameters, context)
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+    def process(self, parameters, context, progress):
         from ...core.ins.mission_run import mechanize_mission
 
         mission = self.parameterAsFile(parameters, self.MISSION, context)
@@ -91,24 +90,16 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         cal = parameters.get(self.CALIBRATION) or None
         if isinstance(cal, str) and os.path.isdir(cal):
             cal = os.path.join(cal, "calibration.json")
-        feedback.pushInfo(self.tr("Mechanizing {} (METHOD={}, IMU_GRADE={}, ALIGNMENT={})").format(
+        progress.info(self.tr("Mechanizing {} (METHOD={}, IMU_GRADE={}, ALIGNMENT={})").format(
             mission, method, grade, alignment))
-        try:
-            summary = mechanize_mission(mission, out, method, cal, grade, alignment,
-                                        progress=lambda f: feedback.setProgress(100.0 * f),
-                                        is_canceled=feedback.isCanceled, log=feedback.pushInfo)
-        except InterruptedError:
-            raise QgsProcessingException(self.tr("Canceled")) from None
-        except Exception as exc:
-            feedback.pushDebugInfo(traceback.format_exc())
-            raise QgsProcessingException("{}: {}".format(type(exc).__name__, exc)) from None
+        summary = mechanize_mission(mission, out, method, cal, grade, alignment, progress=progress)
         for name, why in summary["skipped"].items():
-            feedback.pushWarning(self.tr("{}: skipped, {}").format(name, why))
+            progress.warning(self.tr("{}: skipped, {}").format(name, why))
         for name, s in summary["strips"].items():
             if s["n_rejected"]:
-                feedback.pushWarning(self.tr("{}: {} GPS epoch(s) rejected by the innovation test").format(
+                progress.warning(self.tr("{}: {} GPS epoch(s) rejected by the innovation test").format(
                     name, s["n_rejected"]))
             for w in s.get("warnings", ()):
-                feedback.pushWarning("{}: {}".format(name, w))
+                progress.warning("{}: {}".format(name, w))
         return {self.SUMMARY: os.path.join(out, "summary.json"), self.N_STRIPS: len(summary["strips"]),
                 self.OUTPUT_FOLDER: out}

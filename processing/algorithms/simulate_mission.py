@@ -1,7 +1,5 @@
 """threeline:simulatemission -- write a simulated mission folder (SPEC section 5 + truth/)."""
 
-import traceback
-
 from qgis.core import (
     QgsProcessingException,
     QgsProcessingOutputFile,
@@ -113,8 +111,7 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputFile(self.MISSION, self.tr("mission.json")))
         self.addOutput(QgsProcessingOutputNumber("N_POINTS_OUT", self.tr("Ground points")))
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.simulation.errors import SimulationCanceled
+    def process(self, parameters, context, progress):
         from ...core.simulation.simulate import simulate_mission
 
         preset = self.parameterAsString(parameters, self.PRESET, context)
@@ -154,25 +151,10 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         options["render_images"] = self.parameterAsBool(parameters, self.RENDER_IMAGES, context)
         options["store_trajectory"] = self.parameterAsBool(parameters, self.STORE_TRAJECTORY, context)
         overwrite = self.parameterAsBool(parameters, self.OVERWRITE, context)
-        feedback.pushInfo("Simulating preset {} (seed {}) into {}".format(preset, seed, out))
-
-        def progress(percent, message):
-            feedback.setProgress(percent)
-            if message:
-                feedback.setProgressText(message)
-
-        try:
-            summary = simulate_mission(preset, seed, out, progress=progress, is_canceled=feedback.isCanceled,
-                                       overwrite=overwrite, **options)
-        except SimulationCanceled:
-            raise QgsProcessingException(self.tr("Simulation canceled; nothing was written")) from None
-        except ValueError as exc:
-            raise QgsProcessingException(str(exc)) from None
-        except Exception as exc:
-            feedback.pushDebugInfo(traceback.format_exc())
-            raise QgsProcessingException("simulation failed: {}: {}".format(type(exc).__name__, exc)) from None
+        progress.info("Simulating preset {} (seed {}) into {}".format(preset, seed, out))
+        summary = simulate_mission(preset, seed, out, progress=progress, overwrite=overwrite, **options)
         t = summary["timings"]
-        feedback.pushInfo("{} strip(s), {} ground points ({} control), {} image measurements; rendered at "
+        progress.info("{} strip(s), {} ground points ({} control), {} image measurements; rendered at "
                           "{:.2f} Mpixel/s, total {:.1f} s".format(len(summary["strips"]), summary["n_points"],
                                                                    summary["n_control"], summary["n_measurements"],
                                                                    t.get("render_mpix_s", 0.0), t["total_s"]))

@@ -1,10 +1,8 @@
 """threeline:tiepoints -- automatic tie points and signalized-point detection."""
 
 import os
-import traceback
 
 from qgis.core import (
-    QgsProcessingException,
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterFile,
@@ -16,7 +14,7 @@ from qgis.core import (
     QgsProcessingParameterVectorDestination,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm, write_json_atomic
+from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
 
 
 def _names(text):
@@ -116,9 +114,9 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.N_TIE_POINTS, self.tr("Number of tie points")))
         self.addOutput(QgsProcessingOutputNumber(self.N_TARGETS, self.tr("Number of target measurements")))
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+    def process(self, parameters, context, progress):
         from ...core.matching.targets import TargetSettings
-        from ...core.matching.tiepoints import Canceled, TiePointSettings, run_tiepoints
+        from ...core.matching.tiepoints import TiePointSettings, run_tiepoints
 
         mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
         output = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
@@ -140,24 +138,15 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         targets = TargetSettings(plate_size_m=plate)
         if points and not points.lower().endswith(".gpkg"):
             points = os.path.splitext(points.split("|")[0])[0] + ".gpkg"
-        feedback.pushInfo(self.tr("Tie points of {}").format(mission))
-        try:
-            summary = run_tiepoints(
-                mission, output, gpkg=points, coverage_folder=coverage, dem=dem, height=height,
-                settings=settings, signalized=self.parameterAsBool(parameters, self.SIGNALIZED, context),
-                target_settings=targets, calibration=calibration,
-                trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
-                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=lambda f: feedback.setProgress(100.0 * f),
-                canceled=feedback.isCanceled, log=feedback.pushInfo)
-        except Canceled:
-            raise QgsProcessingException(self.tr("Canceled"))
-        except (ValueError, OSError, KeyError) as exc:
-            feedback.pushDebugInfo(traceback.format_exc())
-            raise QgsProcessingException(str(exc))
+        progress.info(self.tr("Tie points of {}").format(mission))
+        summary = run_tiepoints(
+            mission, output, gpkg=points, coverage_folder=coverage, dem=dem, height=height,
+            settings=settings, signalized=self.parameterAsBool(parameters, self.SIGNALIZED, context),
+            target_settings=targets, calibration=calibration,
+            trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
+            ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
+            progress=progress, report=report)
         for strip, cells in summary.get("coverage", {}).items():
-            feedback.pushInfo(self.tr("{}: coverage cells {}").format(strip, cells))
-        if report:
-            write_json_atomic(report, summary)
+            progress.info(self.tr("{}: coverage cells {}").format(strip, cells))
         return {self.OUTPUT: output, self.POINTS: points, self.COVERAGE: coverage, self.REPORT: report,
                 self.N_TIE_POINTS: summary["tie_points"], self.N_TARGETS: summary.get("targets_found", 0)}

@@ -10,7 +10,8 @@ from qgis.core import (
     QgsProcessingParameterFileDestination,
 )
 
-from .base import resolve_mission_path, ThreeLineAlgorithm, write_json_atomic
+from ...core.io.jsonfile import write_json
+from .base import resolve_mission_path, ThreeLineAlgorithm
 
 
 def _format_problem(problem):
@@ -60,7 +61,7 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputBoolean(self.OK, self.tr("Mission is valid")))
         self.addOutput(QgsProcessingOutputNumber(self.N_PROBLEMS, self.tr("Number of problems")))
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+    def process(self, parameters, context, feedback):
         from ...core.io.validation import validate_mission
 
         mission = self.parameterAsFile(parameters, self.MISSION, context)
@@ -103,7 +104,7 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
         report = dict(result)
         report["ok"] = ok
         report["problems"] = problems
-        write_json_atomic(output, report)
+        write_json(output, report)
         feedback.pushInfo(
             self.tr("{} problem(s), {} error(s); report written to {}").format(len(problems), n_errors, output)
         )

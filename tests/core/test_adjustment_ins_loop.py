@@ -16,6 +16,7 @@ from threeline.core.geodesy.local_frame import LocalFrame
 from threeline.core.ins.integration import integrate_strip
 from threeline.core.geometry.line_times import LineTimes
 from threeline.core.geometry.sensor_model import PushbroomModel
+from threeline.core.geometry.rotations import rotation_angle
 from threeline.core.simulation.flight import straight_line_flight
 from threeline.core.simulation.gps import synthesize_gps
 from threeline.core.simulation.imu import synthesize_imu
@@ -136,7 +137,7 @@ def test_loop_converges_with_ekf_to_figures_at_least_as_good_as_reset():
     for method in ("ekf", "reset"):
         calls = []
 
-        def remech(cal, method=method):
+        def remech(cal, progress=None, method=method):
             calls.append(cal)
             corr = None if cal is None else cal.strips["s1"]
             return {"s1": integrate_strip(imu, gps, LEVER_GPS, method, "navigation", correction=corr).trajectory}
@@ -165,6 +166,5 @@ def test_loop_converges_with_ekf_to_figures_at_least_as_good_as_reset():
     worst = {}
     for method, res in out.items():
         _, Re = adjusted_model(res, "s1").pose(lines)
-        D = np.swapaxes(Rt, 1, 2) @ Re
-        worst[method] = np.degrees(np.arccos(np.clip((np.trace(D, axis1=1, axis2=2) - 1) / 2, -1, 1))).max()
+        worst[method] = np.degrees(rotation_angle(Rt, Re)).max()
     assert worst["ekf"] < 0.03 and worst["ekf"] <= worst["reset"]

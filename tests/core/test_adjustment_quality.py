@@ -130,7 +130,7 @@ def test_loop_feeds_corrections_back_until_they_stop_changing():
     base = {n: s.trajectory for n, s in prob.strips.items()}
     state = {"calls": 0}
 
-    def remechanize(cal):
+    def remechanize(cal, progress=None):
         # an ideal mechanization: the raw solution with the cumulative INS terms applied
         state["calls"] += 1
         if cal is None:

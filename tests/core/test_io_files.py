@@ -434,3 +434,29 @@ def test_calibration_errors(tmp_path):
     with pytest.raises(MissionFileError) as e:
         read_calibration(p)
     assert e.value.line == 3 and e.value.column == "strips.s.ins.r0"
+
+
+def test_the_one_geopackage_writer(tmp_path):
+    """core/io/gpkg.write_layer: features reopen with their geometry, fields and nulls;
+    a failure leaves no file."""
+    import numpy as np
+    from osgeo import ogr
+
+    from threeline.core.geodesy.crs import spatial_reference
+    from threeline.core.io.gpkg import write_layer
+
+    path = tmp_path / "l.gpkg"
+    xyz = np.array([[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]], [[7.0, 8.0, 9.0], [10.0, 11.0, 12.0]]])
+    write_layer(str(path), "arrows", spatial_reference("EPSG:25832"), ogr.wkbLineString25D, xyz,
+                [("name", "str", ["a", "b"]), ("n", "int", np.array([3, 4])), ("v", "real", [0.5, np.nan])])
+    ds = ogr.Open(str(path))
+    lyr = ds.GetLayerByName("arrows")
+    assert lyr.GetFeatureCount() == 2 and lyr.GetSpatialRef().GetAuthorityCode(None) == "25832"
+    f = [lyr.GetNextFeature() for _ in range(2)]
+    assert [x.GetField("name") for x in f] == ["a", "b"] and [x.GetField("n") for x in f] == [3, 4]
+    assert f[0].GetField("v") == 0.5 and not f[1].IsFieldSetAndNotNull("v")
+    assert f[1].GetGeometryRef().GetPoint(1) == (10.0, 11.0, 12.0)
+    ds = None
+    with pytest.raises(ValueError, match="field n: 1 values for 2 features"):
+        write_layer(str(tmp_path / "bad.gpkg"), "x", None, ogr.wkbPoint, xyz[:, :1, :2], [("n", "int", [1])])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["l.gpkg"]

@@ -17,6 +17,7 @@ from threeline.core.matching.evaluation import summarize, tie_point_errors
 from threeline.core.matching.tiepoints import (MULTI_RAY, NO_TEXTURE, TiePointSettings, find_tie_points,
                                                mission_models, run_tiepoints)
 
+from feedback import Feedback
 from matching_synth import write_rendered_mission
 
 ERROR_DEG = (0.2, -0.15, 0.25)
@@ -241,9 +242,9 @@ def test_strips_without_trajectory_use_the_mechanize_folder_or_are_mechanized(mi
         strip_trajectories(mission, str(tmp_path))
     assert strip_trajectories(mission) == {}                 # stored trajectories are used as they are
     s.trajectory_path = None                                  # raw IMU/GPS only
-    msgs = []
-    mech_traj = strip_trajectories(mission, log=msgs.append)[s.name]
-    assert "mechanizing" in msgs[0]
+    fb = Feedback()
+    mech_traj = strip_trajectories(mission, progress=fb)[s.name]
+    assert "mechanizing" in fb.infos[0] and fb.values[-1] == pytest.approx(100.0)
     truth = read_trajectory(str(folder / "truth" / s.name / "trajectory.csv"))
     t = s.line_times.time(np.array([0.0, s.line_times.n_lines - 1.0]))
     from threeline.core.ins.trajectory_comparison import compare_trajectories

@@ -67,3 +67,62 @@ def test_duck_compatible_with_feedback_and_wrap():
     silent = Progress.wrap(None)
     silent.set(0.3, "x")
     silent.check()
+
+
+def test_atomic_folder_moves_whole_outputs_or_nothing(tmp_path):
+    import os
+
+    from threeline.core.io.atomic import atomic_folder
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("other file")
+    (out / "strip01").mkdir()
+    (out / "strip01" / "old.csv").write_text("old")
+    with pytest.raises(Canceled):
+        with atomic_folder(out) as tmp:
+            open(os.path.join(tmp, "summary.json"), "w").close()
+            Progress(Feedback(cancel_after=0)).check()
+    assert sorted(os.listdir(out)) == ["keep.txt", "strip01"] and os.listdir(out / "strip01") == ["old.csv"]
+    assert sorted(os.listdir(tmp_path)) == ["out"]                 # no temporary sibling left
+    with atomic_folder(out) as tmp:
+        os.makedirs(os.path.join(tmp, "strip01"))
+        open(os.path.join(tmp, "strip01", "trajectory.csv"), "w").close()
+    # the strip folder is replaced whole, the other file stays
+    assert sorted(os.listdir(out)) == ["keep.txt", "strip01"] and os.listdir(out / "strip01") == ["trajectory.csv"]
+    with atomic_folder(tmp_path / "new" / "folder", replace=True) as tmp:
+        open(os.path.join(tmp, "a"), "w").close()
+    assert os.listdir(tmp_path / "new" / "folder") == ["a"]
+    assert sorted(os.listdir(tmp_path)) == ["new", "out"]
+
+
+def test_the_one_json_writer_writes_nan_as_null(tmp_path):
+    import json
+
+    import numpy as np
+
+    from threeline.core.io.jsonfile import read_json, write_json
+
+    p = tmp_path / "s.json"
+    write_json(p, {"a": np.float64("nan"), "b": [1.5, float("inf"), np.int64(3)], 4: np.array([np.nan, 2.0]),
+                   "ok": np.bool_(True)})
+    text = p.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    data = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard constant {c}"))
+    assert data == {"a": None, "b": [1.5, None, 3], "4": [None, 2.0], "ok": True}
+    assert read_json(str(p)).data == data
+
+
+def test_printing_feedback_and_report_error(capsys):
+    from threeline.core.progress import PrintFeedback
+
+    p = Progress(PrintFeedback())
+    p.info("routine")
+    p.warning("problem")
+    p.reportError("an error")
+    assert capsys.readouterr().out.splitlines() == ["routine", "Warning: problem", "Warning: an error"]
+    fb = Feedback()
+    fb.errors = []
+    fb.reportError = lambda m, fatal=False: fb.errors.append((m, fatal))
+    Progress(fb).sub(0.2, 0.4).reportError("bad line", True)
+    assert fb.errors == [("bad line", True)]

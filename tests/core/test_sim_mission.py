@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from osgeo import gdal
+from feedback import Feedback
 from sim_fixtures import mini_mission, mini_smooth_mission, simulation_json  # noqa: F401  (fixtures)
 
 from threeline.core.geometry.calibration import StripCorrection
@@ -21,7 +22,7 @@ from threeline.core.io.trajectory_io import read_trajectory
 from threeline.core.geometry.projection import OK, ground_to_image
 from threeline.core.geometry.rotations import rph_to_matrix
 from threeline.core.geometry.sensor_model import PushbroomModel
-from threeline.core.simulation.errors import SimulationCanceled
+from threeline.core.errors import Canceled, OutputError
 from threeline.core.simulation.simulate import simulate_mission
 from threeline.core.simulation.targets import plate_centroids
 from threeline.core.geometry.trajectory import TrajectoryInterpolator
@@ -230,22 +231,15 @@ def test_deterministic_per_seed_and_cancel_leaves_nothing(tmp_path, mini_mission
     b7 = read_calibration(mini_mission[0] / "truth" / "calibration.json").boresight
     assert np.all(b3 != b7)
     # a non-empty output folder is refused unless overwrite
-    with pytest.raises(ValueError, match="not empty"):
+    with pytest.raises(OutputError, match="not empty"):
         simulate_mission("mini", 3, tmp_path / "a", **opts)
     # cancel in the middle: no output, no temporary folder
-    calls = [0]
-
-    def cancel():
-        calls[0] += 1
-        return calls[0] > 3
-
-    progress = []
-    with pytest.raises(SimulationCanceled):
-        simulate_mission("mini", 3, tmp_path / "d", progress=lambda p, m: progress.append(p), is_canceled=cancel,
-                         **opts)
+    fb = Feedback(cancel_after_polls=3)
+    with pytest.raises(Canceled):
+        simulate_mission("mini", 3, tmp_path / "d", progress=fb, **opts)
     assert not (tmp_path / "d").exists()
     assert sorted(os.listdir(tmp_path)) == ["a", "b"]
-    assert progress and progress == sorted(progress)
+    assert fb.values and fb.values == sorted(fb.values) and fb.texts
 
 
 def test_quicklooks(mini_mission, tmp_path):

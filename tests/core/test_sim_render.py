@@ -9,7 +9,8 @@ from threeline.core.geodesy.local_frame import LocalFrame
 from threeline.core.geometry.line_times import LineTimes
 from threeline.core.geometry.projection import OK, ground_to_image
 from threeline.core.geometry.sensor_model import PushbroomModel
-from threeline.core.simulation.errors import SimulationCanceled
+from threeline.core.errors import Canceled
+from feedback import Feedback
 from threeline.core.simulation.flight import Turbulence, straight_line_flight
 from threeline.core.simulation.presets import DATA_DIR, dpa_camera
 from threeline.core.simulation.render import RayCaster, SensorRadiometry, StripRenderer
@@ -180,20 +181,14 @@ def test_render_block_radiometry_and_determinism(renderer):
 
 def test_render_writes_blocks_to_disk_and_cancel_removes_files(renderer, tmp_path):
     paths = {ch: str(tmp_path / f"{ch}.tif") for ch in ("forward", "nadir")}
-    calls = []
-    renderer.render(paths, n_lines=120, progress=calls.append)
-    assert calls and calls[-1] == pytest.approx(1.0)
+    fb = Feedback()
+    renderer.render(paths, n_lines=120, progress=fb)
+    assert fb.values and fb.values[-1] == pytest.approx(100.0)
     ds = gdal.Open(paths["nadir"])
     assert (ds.RasterYSize, ds.RasterXSize) == (120, 500)
     np.testing.assert_array_equal(ds.GetRasterBand(1).ReadAsArray()[50:100], renderer.render_block("nadir", 50, 100, 1))
     ds = None
     paths2 = {ch: str(tmp_path / f"c_{ch}.tif") for ch in ("forward", "nadir")}
-    n = [0]
-
-    def cancel():
-        n[0] += 1
-        return n[0] > 1
-
-    with pytest.raises(SimulationCanceled):
-        renderer.render(paths2, n_lines=600, is_canceled=cancel)
+    with pytest.raises(Canceled):
+        renderer.render(paths2, n_lines=600, progress=Feedback(cancel_after_polls=1))
     assert not any((tmp_path / f"c_{ch}.tif").exists() for ch in ("forward", "nadir"))
