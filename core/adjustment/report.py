@@ -19,21 +19,27 @@ from .observations import CHECK, CONTROL
 from .parameters import file_unit_name, file_units
 
 
-def _png(fig):
+def _png(fig, progress):
+    """The figure as an inline PNG (closed); canceled before the rendering, the slow part."""
+    import matplotlib.pyplot as plt
+    if progress.canceled:
+        plt.close(fig)
+        progress.check()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
-    import matplotlib.pyplot as plt
     plt.close(fig)
     return f'<img alt="plot" src="data:image/png;base64,{base64.b64encode(buf.getvalue()).decode()}"/>'
 
 
 def _plots(result, progress):
+    progress.check()
     try:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
         return ["<p>(matplotlib is not installed: no plots)</p>"]
+    progress.check()
     from .outputs import strip_correction
     out = []
     q = result.quality
@@ -57,7 +63,7 @@ def _plots(result, progress):
             ax.set_xlabel("sample", fontsize=7)
             ax.set_ylabel("line", fontsize=7)
             ax.tick_params(labelsize=6)
-    out.append("<h3>Image residuals</h3>" + _png(fig))
+    out.append("<h3>Image residuals</h3>" + _png(fig, progress))
     progress.set(0.6)
     progress.check()
     chk = q.get(CHECK, {})
@@ -72,7 +78,7 @@ def _plots(result, progress):
         ax[1].hist(d[:, 2], bins=20)
         ax[1].set_xlabel("dz (m)")
         ax[1].set_title("check points: height differences")
-        out.append("<h3>Check point differences</h3>" + _png(fig))
+        out.append("<h3>Check point differences</h3>" + _png(fig, progress))
     progress.set(0.8)
     progress.check()
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.2))
@@ -87,7 +93,7 @@ def _plots(result, progress):
         axes[a].set_title(f"{nm} correction (deg)", fontsize=9)
         axes[a].set_xlabel("time in strip (s)", fontsize=8)
         axes[a].legend(fontsize=6)
-    out.append("<h3>Trajectory attitude corrections over time</h3>" + _png(fig))
+    out.append("<h3>Trajectory attitude corrections over time</h3>" + _png(fig, progress))
     return out
 
 

@@ -66,6 +66,15 @@ def _read_lines(path):
         raise MissionFileError(path, f"cannot read: {exc.strerror or exc}") from None
     if raw.startswith(b"\xef\xbb\xbf"):
         raw = raw[3:]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        text = None                         # find the line below
+    if text is not None:
+        out = text.split("\n")
+        if out and out[-1] == "":
+            out.pop()
+        return [ln.rstrip("\r") for ln in out]
     lines = raw.split(b"\n")
     if lines and lines[-1] == b"":
         lines.pop()
@@ -80,13 +89,30 @@ def _read_lines(path):
 
 
 def _split(text):
+    if '"' not in text and "\0" not in text:
+        # no quoting: what csv.reader returns, an order of magnitude faster (imu.csv)
+        return [c.strip() for c in text.split(",")]
     return [c.strip() for c in next(csv.reader([text], skipinitialspace=True))]
+
+
+def _columns_unquoted(rows, ncol):
+    """The cells of ``rows`` by column (stripped), when no row is quoted and every row
+    has exactly ``ncol`` fields: what the row-by-row parser gives, in a few C-level
+    passes (an imu.csv has 10^5 rows and more). None otherwise: the row-by-row parser
+    then also names the first bad row."""
+    text = "\n".join(rows)
+    if '"' in text or "\0" in text or any(c != ncol - 1 for c in map(str.count, rows, [","] * len(rows))):
+        return None
+    flat = text.replace("\n", ",").split(",") if rows else []
+    if " " in text or "\t" in text:
+        flat = [c.strip() for c in flat]
+    return [flat[k::ncol] for k in range(ncol)]
 
 
 def _parse_float(path, name, values, lines):
     """float64 array of cells, errors at the first bad cell (index, MissionFileError)."""
     try:
-        arr = np.array(values, dtype=float) if values else np.zeros(0)
+        arr = np.fromiter(map(float, values), float, len(values))
         bad = ~np.isfinite(arr)
         if not bad.any():
             return arr, None
@@ -156,16 +182,20 @@ def read_csv(path, required=(), optional=(), text=(), defaults=None, min_rows=1)
                                + f" (header: {','.join(header)})", line=header_line)
     lines = np.asarray(lines, dtype=np.int64)
     ncol = len(header)
-    cells = []
-    for s, ln in zip(rows, lines):
-        f = _split(s)
-        if len(f) > ncol and all(c == "" for c in f[ncol:]):
-            f = f[:ncol]                                # trailing separators
-        if len(f) != ncol:
-            raise MissionFileError(path, f"{len(f)} fields, the header has {ncol}", line=int(ln))
-        cells.append(f)
-    if len(cells) < min_rows:
-        raise MissionFileError(path, f"{len(cells)} data row(s), at least {min_rows} needed",
+    by_column = _columns_unquoted(rows, ncol)
+    if by_column is None:
+        cells = []
+        for s, ln in zip(rows, lines):
+            f = _split(s)
+            if len(f) > ncol and all(c == "" for c in f[ncol:]):
+                f = f[:ncol]                                # trailing separators
+            if len(f) != ncol:
+                raise MissionFileError(path, f"{len(f)} fields, the header has {ncol}", line=int(ln))
+            cells.append(f)
+        by_column = [[r[k] for r in cells] for k in range(ncol)]
+    n_rows = len(rows)
+    if n_rows < min_rows:
+        raise MissionFileError(path, f"{n_rows} data row(s), at least {min_rows} needed",
                                line=len(raw))
     index = {h: k for k, h in enumerate(header)}
     wanted = list(required) + [c for c in optional if c not in required]
@@ -174,13 +204,13 @@ def read_csv(path, required=(), optional=(), text=(), defaults=None, min_rows=1)
     for name in wanted:
         if name not in index:
             if name in defaults:
-                n = len(cells)
+                n = n_rows
                 cols[name] = (np.array([defaults[name]] * n, dtype=object) if name in text
                               else np.full(n, float(defaults[name])))
             continue
         present.add(name)
         k = index[name]
-        vals = [r[k] for r in cells]
+        vals = by_column[k]
         if name in defaults:
             d = defaults[name] if name in text else repr(float(defaults[name]))
             vals = [d if v == "" else v for v in vals]
