@@ -423,7 +423,10 @@ def strip_trajectories(mission, folder=None, ins_grade="navigation", progress=No
     (`mission_models` uses theirs)."""
     from ..ins.orientation import read_trajectories_folder
     if folder:
-        return read_trajectories_folder(mission, folder)
+        try:
+            return read_trajectories_folder(mission, folder)
+        except InputError as exc:
+            raise InputError(f"{exc} (the TRAJECTORIES folder: the OUTPUT_FOLDER of threeline:mechanize)") from None
     names = [s.name for s in mission.strips if s.trajectory_path is None and s.imu_path and s.gps_path]
     if not names:
         return {}

@@ -59,6 +59,7 @@ def _run_canceled(alg, params, feedback, outputs):
         processing.run(alg, params, feedback=feedback)
     stopped = time.monotonic()
     assert feedback.canceled_at is not None, "the run ended before the cancel: make the test's mission longer"
+    print(f"{alg}: stopped {stopped - feedback.canceled_at:.2f} s after the cancel")   # shown with -rP
     assert stopped - feedback.canceled_at < STOP_WITHIN_S, f"stopped {stopped - feedback.canceled_at:.1f} s after the cancel"
     for out in outputs:
         out = str(out)
@@ -165,3 +166,38 @@ def test_bad_mission_file_is_named_not_a_traceback(threeline_provider, good_miss
         processing.run(alg, params)
     assert "Traceback" not in str(err.value)
     assert not (tmp_path / "t.csv").exists()
+
+
+def test_the_base_class_maps_errors_to_messages(qgis_processing):
+    """ThreeLineAlgorithm.processAlgorithm: a ThreeLineError keeps its message, Canceled
+    says so, a bug names its exception type; none reaches QGIS as a traceback."""
+    import processing
+
+    from threeline.core.errors import Canceled, InputError
+    from threeline.processing.algorithms.base import ThreeLineAlgorithm
+
+    class Failing(ThreeLineAlgorithm):
+        NAME, DISPLAY_NAME = "failing", "Failing"
+        raised = None
+
+        def initAlgorithm(self, config=None):  # noqa: N802
+            pass
+
+        def createInstance(self):  # noqa: N802
+            inst = Failing()
+            inst.raised = self.raised
+            return inst
+
+        def process(self, parameters, context, progress):
+            progress.info("about to fail")
+            raise self.raised
+
+    for exc, pattern in ((InputError("gps.csv, line 4, column 'lat': value 'x' is not a number"),
+                          r"gps\.csv, line 4, column 'lat': value 'x' is not a number"),
+                         (Canceled(), r"Failing: canceled; no output was written"),
+                         (ZeroDivisionError("division by zero"), r"Failing: ZeroDivisionError: division by zero")):
+        alg = Failing()
+        alg.raised = exc
+        alg.initAlgorithm()
+        with pytest.raises(QgsProcessingException, match=pattern):
+            processing.run(alg, {})
