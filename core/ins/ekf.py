@@ -45,6 +45,7 @@ import numpy as np
 
 from ..geodesy.ellipsoid import GM, OMEGA_E, ecef_to_geodetic, ned_to_ecef_matrix
 from ..geometry.rotations import quaternion_to_matrix, rotation_vector_to_quaternion, skew
+from ..progress import Progress
 from .imu_models import ImuErrorModel  # noqa: F401  (re-exported: the filter's model)
 from .mechanization import (OMEGA_IE, NavSolution, NavState, coning_sculling, compensate,
                             propagate, propagate_backward, qmul as quaternion_multiply)
@@ -431,11 +432,12 @@ class _ForwardPass:
 
 
 def forward_filter(time, dtheta, dv, nodes, lay, opts, model, nominal: _Nominal, updater: _GpsUpdater,
-                   P, scale, qc, progress=None, is_canceled=None) -> _ForwardPass:
+                   P, scale, qc, progress=None) -> _ForwardPass:
     """The forward pass: free-inertial propagation between nodes (vectorized), covariance
     prediction with the segment's transition, GPS updates and closed-loop feedback at
     every node. ``P``: scaled a priori covariance at time[0]."""
-    S, n_s = lay.sl, lay.n
+    progress = Progress.wrap(progress)
+    n_s = lay.n
     phi_all, dvc_all = coning_sculling(dtheta, dv)
     n, K = time.size, nodes.size
     sc_out = scale[:, None] * scale[None, :]
@@ -462,8 +464,8 @@ def forward_filter(time, dtheta, dv, nodes, lay, opts, model, nominal: _Nominal,
     ratio = scale[None, :] / scale[:, None]
     for kk in range(1, K):
         a, b = nodes[kk - 1], nodes[kk]
-        if is_canceled is not None and kk % 200 == 0 and is_canceled():
-            raise InterruptedError("canceled")
+        if kk % 200 == 0:
+            progress.check()
         rows = slice(a + 1, b + 1)
         ph, dvc = compensate(time[a:b + 1], phi_all[a:b + 1], dvc_all[a:b + 1], nominal.bg, nominal.ba,
                              nominal.sg if opts.scale_factors else None,
@@ -492,8 +494,8 @@ def forward_filter(time, dtheta, dv, nodes, lay, opts, model, nominal: _Nominal,
         P_post[kk] = P
         nominal.feedback(dx)
         sens[kk] = nominal.totals()
-        if progress is not None and kk % 200 == 0:
-            progress(0.8 * kk / K)
+        if kk % 200 == 0:
+            progress.set(0.8 * kk / K)
     return _ForwardPass(out_r, out_v, out_q, Phis, P_pred, P_post, xhat, sens)
 
 
@@ -572,7 +574,7 @@ def epoch_sigmas(time, node_t, P_phys, r_s, q_s):
 
 def backward_free_inertial(time, dtheta, dv, state: NavState, model: ImuErrorModel,
                            options: FilterOptions | None = None, gyro_bias=None, accel_bias=None,
-                           gyro_scale=None, accel_scale=None, P_end=None, is_canceled=None):
+                           gyro_scale=None, accel_scale=None, P_end=None, progress=None):
     """Free-inertial solution over a leading span without GPS: the epochs ``time``
     (increasing, time[-1] = state.time, the first GPS-aided epoch) are reached by
     mechanizing backward (:func:`.mechanization.propagate_backward`) from ``state`` with
@@ -582,6 +584,7 @@ def backward_free_inertial(time, dtheta, dv, state: NavState, model: ImuErrorMod
     with negative steps), the process noise adding as in forward prediction, so the
     sigmas grow away from the first fix as the filter predicts. Returns a NavSolution
     (with sigma columns when ``P_end`` is given; the row at time[-1] is ``state``)."""
+    progress = Progress.wrap(progress)
     opts = options or FilterOptions()
     lay = _Layout(opts)
     time = np.asarray(time, float)
@@ -601,8 +604,8 @@ def backward_free_inertial(time, dtheta, dv, state: NavState, model: ImuErrorMod
     nav = state
     for kk in range(K - 1, 0, -1):
         a, b = nodes[kk - 1], nodes[kk]
-        if is_canceled is not None and kk % 200 == 0 and is_canceled():
-            raise InterruptedError("canceled")
+        if kk % 200 == 0:
+            progress.check()
         q, v, r = propagate_backward(nav, time[a:b + 1], ph[a + 1:b + 1], dvc[a + 1:b + 1], iterations=1,
                                      gravity_stride=max(b - a, 1))
         out_r[a:b], out_v[a:b], out_q[a:b] = r[:-1], v[:-1], q[:-1]
@@ -639,7 +642,7 @@ def sensor_error_history(node_t, lay: _Layout, fw: _ForwardPass, xs_phys, P_phys
 
 def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuErrorModel,
             options: FilterOptions | None = None, gyro_bias0=None, accel_bias0=None,
-            init_sigma=None, progress=None, is_canceled=None) -> EkfResult:
+            init_sigma=None, progress=None) -> EkfResult:
     """Forward error-state Kalman filter with closed-loop feedback, then RTS smoothing.
 
     ``time``, ``dtheta``, ``dv``: raw IMU increments (row k over (time[k-1], time[k]]);
@@ -647,7 +650,8 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
     (3,) m in b; ``state0``: initial navigation state at time[0] (from
     :mod:`.alignment`); ``gyro_bias0`` / ``accel_bias0``: initial sensor corrections
     (rad/s, m/s^2). ``init_sigma``: overrides options.init_sigma keys.
-    ``progress(fraction)``, ``is_canceled()``: optional callbacks.
+    ``progress``: a :class:`..progress.Progress` or feedback (raises
+    :class:`..errors.Canceled`).
 
     Steps: schedule (nodes, GPS epochs per node), a priori covariance
     (:func:`initial_covariance`), forward filter (:func:`forward_filter`: propagation,
@@ -655,6 +659,7 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
     solution and sigmas at the IMU epochs (:func:`solution_at_epochs`) and the sensor
     errors (:func:`sensor_error_history`).
     """
+    progress = Progress.wrap(progress)
     opts = options or FilterOptions()
     lay = _Layout(opts)
     time = np.asarray(time, float)
@@ -675,15 +680,14 @@ def run_ekf(time, dtheta, dv, gps, lever_arm_gps, state0: NavState, model: ImuEr
     nominal = _Nominal(lay, opts, state0, gyro_bias0, accel_bias0)
     updater = _GpsUpdater(lay, opts, gps, lever, time, meas_at, scale)
     fw = forward_filter(time, dtheta, dv, nodes, lay, opts, model, nominal, updater, P, scale, qc,
-                        progress, is_canceled)
+                        progress)
     updater.rejected.extend(updater.streak)
     forward = NavSolution(time, fw.r.copy(), fw.v.copy(), fw.q.copy())
     xs_phys, P_phys = rts_smooth(fw, scale, opts.smoother)
     sol = solution_at_epochs(time, nodes, fw, xs_phys, P_phys, opts.smoother)
     node_t = time[nodes]
     sens = sensor_error_history(node_t, lay, fw, xs_phys, P_phys)
-    if progress is not None:
-        progress(1.0)
+    progress.set(1.0)
     return EkfResult(sol, sens, updater.rejected, np.asarray(updater.innov_t),
                      np.asarray(updater.innov).reshape(-1, 3), node_t, P_phys, forward,
                      tuple(lay.names), updater.reinit, np.asarray(updater.innov_nis))

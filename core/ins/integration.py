@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InputError
 from ..geometry.sensor_model import PushbroomModel
 from ..geometry.trajectory import Trajectory, TrajectoryInterpolator
 from .alignment import (ALIGNMENTS, Alignment, align_level, align_paper, apply_corrections,
@@ -24,6 +25,7 @@ from .alignment import (ALIGNMENTS, Alignment, align_level, align_paper, apply_c
 from .ekf import (EkfResult, FilterOptions, ImuErrorModel, SensorErrors, backward_free_inertial,
                   gps_distance, run_ekf)
 from .mechanization import NavSolution, increments_from_imu
+from ..progress import Progress
 from .reset import run_reset
 
 METHODS = ("ekf", "reset")
@@ -54,10 +56,10 @@ class IntegrationResult:
 
 def _check_overlap(t_imu, gps):
     if len(gps.time) < 5:
-        raise ValueError(f"GPS record has {len(gps.time)} epochs; at least 5 are needed")
+        raise InputError(f"GPS record has {len(gps.time)} epochs; at least 5 are needed")
     lo, hi = max(t_imu[0], gps.time[0]), min(t_imu[-1], gps.time[-1])
     if hi - lo < 2.0:
-        raise ValueError(f"IMU ({t_imu[0]:.3f}..{t_imu[-1]:.3f} s) and GPS ({gps.time[0]:.3f}.."
+        raise InputError(f"IMU ({t_imu[0]:.3f}..{t_imu[-1]:.3f} s) and GPS ({gps.time[0]:.3f}.."
                          f"{gps.time[-1]:.3f} s) records do not overlap (time scales?)")
     return lo, hi
 
@@ -120,7 +122,7 @@ def _concat(lead: NavSolution, sol: NavSolution) -> NavSolution:
 
 def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
                     options: FilterOptions | None = None, alignment="motion", correction=None,
-                    gyro_bias=None, accel_bias=None, progress=None, is_canceled=None, lines_span=None
+                    gyro_bias=None, accel_bias=None, progress=None, lines_span=None
                     ) -> IntegrationResult:
     """Integrate one strip.
 
@@ -154,11 +156,15 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     paper's straight-line alignment) both records are then cut to the straight flight
     around them (:func:`.alignment.straight_part`: the paper processes each line on its
     own, and its alignment fails across turns); summary ``straight_part_s``.
+    ``progress``: a :class:`..progress.Progress` or feedback (raises
+    :class:`..errors.Canceled`).
     """
     if method not in METHODS:
-        raise ValueError(f"unknown METHOD {method!r}; choose one of {', '.join(METHODS)}")
+        raise InputError(f"unknown METHOD {method!r}; choose one of {', '.join(METHODS)}")
     if alignment not in ALIGNMENTS:
-        raise ValueError(f"unknown alignment {alignment!r}; choose one of {', '.join(ALIGNMENTS)}")
+        raise InputError(f"unknown alignment {alignment!r}; choose one of {', '.join(ALIGNMENTS)}")
+    progress = Progress.wrap(progress)
+    progress.check()
     wall = _time.perf_counter()
     t, dth, dv = increments_from_imu(imu)
     cut = None
@@ -170,7 +176,7 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     lo, hi = _check_overlap(t, gps)
     inside = (t >= lo - 1e-9) & (t <= hi + 1e-9)
     if inside.sum() < 10:
-        raise ValueError("fewer than 10 IMU epochs inside the GPS time span")
+        raise InputError("fewer than 10 IMU epochs inside the GPS time span")
     k0, k1 = int(np.argmax(inside)), int(inside.size - 1 - np.argmax(inside[::-1]))
     t_lead, dth_lead, dv_lead = t[:k0 + 1], dth[:k0 + 1], dv[:k0 + 1]
     # from the first fix on: row 0 only starts the record
@@ -181,8 +187,6 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
     lever = np.asarray(lever_arm_gps, float).reshape(3)
     if isinstance(model, str) or model is None:
         model = ImuErrorModel.preset(model or "navigation")
-    sub = (lambda a, b: (lambda f: progress(a + (b - a) * f))) if progress else (lambda a, b: None)
-
     if method == "reset" or alignment == "paper":
         al = align_paper(t[span], dth[span], dv[span], gps, lever)
     else:
@@ -200,17 +204,14 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
 
     ekf = None
     if method == "reset":
-        sol = run_reset(t, dth, dv, gps, lever, al.state, al.gyro_bias, al.accel_bias,
-                        progress=sub(0.0, 1.0), is_canceled=is_canceled)
+        sol = run_reset(t, dth, dv, gps, lever, al.state, al.gyro_bias, al.accel_bias, progress=progress)
         sens, rejected = None, []
     else:
         opts = options or FilterOptions()
         passes = 2 if alignment == "motion" else 1
         state0, bg0, ba0, sig = al.state, al.gyro_bias, al.accel_bias, dict(al.sigma)
-        for p in range(passes):
-            frac = (p / passes, (p + 1) / passes)
-            ekf = run_ekf(t, dth, dv, gps, lever, state0, model, opts, bg0, ba0, sig,
-                          progress=sub(*frac), is_canceled=is_canceled)
+        for p, p_pass in enumerate(progress.split(*[1] * passes)):
+            ekf = run_ekf(t, dth, dv, gps, lever, state0, model, opts, bg0, ba0, sig, progress=p_pass)
             if p + 1 < passes:
                 # in-motion alignment: restart from the smoothed initial state; the a priori
                 # sigmas stay wide (no double counting), only the linearization improves
@@ -227,10 +228,10 @@ def integrate_strip(imu, gps, lever_arm_gps=(0, 0, 0), method="ekf", model=None,
             v0 = {k: x[0] for k, x in sens.values.items()}
             lead = backward_free_inertial(t_lead, dth_lead, dv_lead, sol.state(0), model, opts,
                                           v0["gyro_bias"], v0["accel_bias"], v0.get("gyro_scale"),
-                                          v0.get("accel_scale"), ekf.P[0], is_canceled)
+                                          v0.get("accel_scale"), ekf.P[0], progress)
         else:
             lead = backward_free_inertial(t_lead, dth_lead, dv_lead, sol.state(0), model, None,
-                                          al.gyro_bias, al.accel_bias, is_canceled=is_canceled)
+                                          al.gyro_bias, al.accel_bias, progress=progress)
         sol = _concat(lead, sol)
     aided, free_spans = gps_coverage(sol.time, gps.time)
     traj = sol.to_trajectory()
@@ -330,7 +331,7 @@ def integrate_strips(mission, method="ekf", model="navigation", calibration=None
         corr = None if calibration is None else calibration.strips.get(s.name)
         res = integrate_strip(mission.imu(s.name), mission.gps(s.name), lever, method=method, model=model,
                               alignment=alignment, correction=corr, lines_span=lines_span(s),
-                              progress=lambda f, step=step: step.set(f), is_canceled=lambda: step.canceled)
+                              progress=step)
         check_innovations(s, res)
         yield s, res
 

@@ -17,6 +17,9 @@ and ``OUTPUT_FOLDER/summary.json`` with the per-strip summaries. Strips holding 
 external trajectory are skipped (reported). ``calibration``: a calibration.json (or its
 folder) of a previous aerotriangulation: its lever arm of the antenna replaces the
 strip's, and the strip's INS terms are fed back (paper figure 1).
+
+Everything is written into a temporary sibling of ``OUTPUT_FOLDER`` and moved into it
+at the end: a cancel or a failure leaves no half-written strip folder.
 """
 from __future__ import annotations
 
@@ -24,18 +27,6 @@ import numpy as np
 
 from ..io.csv_table import write_csv
 from ..geometry.rotations import matrix_to_opk
-
-
-def _jsonable(o):
-    if isinstance(o, dict):
-        return {k: _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    return o
 
 
 def write_sensor_errors(path, sens):
@@ -114,12 +105,11 @@ def plot_strip(path, result, frame):
 
 
 def mechanize_mission(mission_path, output_folder, method="ekf", calibration=None, grade="navigation",
-                      alignment="motion", progress=None, is_canceled=None, log=None):
+                      alignment="motion", progress=None):
     """Integrate all strips of a mission and write the outputs (module docstring) through
     the workflow :func:`...workflows.mechanize.mechanize` (atomic results folder, input
-    checks). ``progress(fraction)``, ``is_canceled()``, ``log(text)``: optional callbacks.
-    Returns the summary dict (also written as summary.json)."""
-    from ..workflows.callbacks import CallbackFeedback
+    checks). ``progress``: a :class:`..progress.Progress` or feedback (messages, one
+    sub-range per strip; raises :class:`..errors.Canceled`, leaving ``output_folder`` as
+    it was). Returns the summary dict (also written as summary.json)."""
     from ..workflows.mechanize import mechanize
-    return mechanize(mission_path, output_folder, method, calibration, grade, alignment,
-                     progress=CallbackFeedback(progress, is_canceled, log))
+    return mechanize(mission_path, output_folder, method, calibration, grade, alignment, progress=progress)

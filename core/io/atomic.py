@@ -152,17 +152,20 @@ def replace_folder(tmp, path):
 
 
 @contextlib.contextmanager
-def atomic_folder(path, replace_foreign=False):
+def atomic_folder(path, replace_foreign=False, replace=None):
     """Yield a temporary sibling folder of ``path`` to write a whole run into; on
     success it replaces ``path`` whole (``os.replace``; an earlier results folder is
     moved aside and removed: no stale files of the old run stay), on an exception or a
     cancel it is removed and ``path`` is untouched. A lock file ``.<name>.lock`` beside
     ``path`` keeps two runs from writing the same folder at once (the second fails
     with an OutputError naming the lock). ``path`` must be absent, empty or an earlier
-    results folder (:func:`check_replaceable_folder`). Errors of the file system
+    results folder (:func:`check_replaceable_folder`), unless ``replace_foreign`` (or
+    ``replace``) says the user agreed to replace it. Errors of the file system
     (read-only, ``path`` a file) are :class:`OutputError` with the folder in the message.
     """
     from ..errors import OutputError
+    if replace:                  # the caller checked the user's consent (e.g. OVERWRITE)
+        replace_foreign = True
     path = os.path.abspath(os.fspath(path))
     parent, base = os.path.split(path)
     check_replaceable_folder(path, replace_foreign)

@@ -67,7 +67,7 @@ class Rays:
     ``line``, ``sample`` (N,) original strip pixels; ``cov`` (N,2,2) px^2 of
     (line, sample). ``files`` / ``rows``: file and physical line of each measurement
     (for messages; None in memory); ``linearization``: a :class:`LinearizedImage` at
-    (within 1e-9 lines of) the observed lines, when the back-projection made one.""" 
+    (within 1e-9 lines of) the observed lines, when the back-projection made one."""
 
     ids: np.ndarray
     strip: np.ndarray

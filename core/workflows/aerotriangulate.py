@@ -17,7 +17,7 @@ import os
 
 import numpy as np
 
-from ..errors import Canceled, InputError
+from ..errors import InputError
 from ..io.atomic import atomic_folder
 from ..io.cross_checks import gap_spans
 from ..io.output_guard import check_output
@@ -92,7 +92,7 @@ def aerotriangulate(mission_path, output_folder, settings=None, loops=1, progres
                     ins_grade="navigation", extra_measurements=()) -> tuple:
     """Adjust the mission and write the SPEC results into ``output_folder`` (module
     docstring). Returns ``(result, paths)``; ``progress``: Progress or a feedback."""
-    from ..adjustment.bundle import AdjustmentError, Cancelled
+    from ..adjustment.bundle import AdjustmentError
     from ..adjustment.loop import adjust_mission
     from ..adjustment.outputs import write_results
     progress = Progress.wrap(progress)
@@ -106,12 +106,10 @@ def aerotriangulate(mission_path, output_folder, settings=None, loops=1, progres
     final = os.path.abspath(os.fspath(output_folder))
     with atomic_folder(final) as tmp:
         left_out = leave_out_gap_lines(mission, progress)
+        p_adjust, p_write = progress.split(85, 15)
         try:
-            result = adjust_mission(mission, settings, loops, progress=lambda f: progress.set(0.9 * f),
-                                    cancel=lambda: progress.canceled, log=progress.warning,
-                                    ins_method=ins_method, ins_grade=ins_grade)
-        except (Cancelled, InterruptedError):
-            raise Canceled() from None
+            result = adjust_mission(mission, settings, loops, progress=p_adjust, ins_method=ins_method,
+                                    ins_grade=ins_grade)
         except AdjustmentError as exc:
             raise InputError(with_causes(f"{mission.path}: {exc}\nIf the data should determine the adjustment, the "
                                          f"likely causes are {LIKELY_CAUSES}; threeline:validatemission checks "
@@ -122,7 +120,7 @@ def aerotriangulate(mission_path, output_folder, settings=None, loops=1, progres
             result.extra_summary = {"left_out_in_trajectory_gaps": left_out}
             result.quality.setdefault("warnings", []).append(
                 f"{len(left_out)} observation(s) on lines inside trajectory gaps were left out")
-        paths = write_results(tmp, result)
+        paths = write_results(tmp, result, progress=p_write)
         progress.check()
     paths = {k: os.path.join(final, os.path.relpath(p, tmp)) for k, p in paths.items()}
     progress.set(1.0)

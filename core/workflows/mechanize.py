@@ -11,16 +11,16 @@ temporary sibling of ``output_folder`` moved into place at the end
 """
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
 
-from ..errors import Canceled, InputError
+from ..errors import InputError
 from ..ins.alignment import ALIGNMENTS
 from ..ins.integration import METHODS, integrate_strips, scan_line_orientation
-from ..ins.mission_run import _jsonable, plot_strip, write_exterior_orientation, write_sensor_errors
-from ..io.atomic import atomic_folder, atomic_write_text, check_replaceable_folder
+from ..ins.mission_run import plot_strip, write_exterior_orientation, write_sensor_errors
+from ..io.atomic import atomic_folder, check_replaceable_folder
+from ..io.jsonfile import write_json
 from ..io.errors import MissionFileError
 from ..io.names import join_name
 from ..io.output_guard import check_output
@@ -56,13 +56,11 @@ def mechanize(mission_path, output_folder, method="ekf", calibration=None, grade
             out["skipped"][s.name] = "no imu/gps (an external trajectory is used as it is)"
             progress.info(f"{s.name}: skipped (no imu and gps)")
     with atomic_folder(output_folder) as tmp:
-        try:
-            for s, res in integrate_strips(mission, method, grade, cal, alignment=alignment, progress=progress):
-                _write_strip(join_name(tmp, s.name), s, res, out, frame, cal, method, progress)
-        except InterruptedError:
-            raise Canceled() from None
+        for s, res in integrate_strips(mission, method, grade, cal, alignment=alignment, progress=progress):
+            progress.check()
+            _write_strip(join_name(tmp, s.name), s, res, out, frame, cal, method, progress)
         progress.check()
-        atomic_write_text(os.path.join(tmp, "summary.json"), json.dumps(_jsonable(out), indent=2) + "\n")
+        write_json(os.path.join(tmp, "summary.json"), out)
     out["output_folder"] = os.path.abspath(os.fspath(output_folder))
     out["summary"] = os.path.join(out["output_folder"], "summary.json")
     return out

@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import os
 
-from ..errors import Canceled, InputError, OutputError
+from ..errors import InputError, OutputError
 from ..progress import Progress
 
 
 def simulate(preset="mini", seed=0, output_folder=None, overwrite=False, progress=None, **options) -> dict:
     """Simulate a mission (``options``: see :func:`..simulation.presets.resolve_options`).
     Returns the simulator's summary; ``progress``: Progress or a feedback."""
-    from ..simulation.errors import SimulationCanceled
     from ..simulation.simulate import simulate_mission
     progress = Progress.wrap(progress)
     if not output_folder:
@@ -27,10 +26,7 @@ def simulate(preset="mini", seed=0, output_folder=None, overwrite=False, progres
     if os.path.isdir(out) and os.listdir(out) and not overwrite:
         raise OutputError(f"OUTPUT_FOLDER {out} is not empty (set OVERWRITE to replace it)")
     try:
-        return simulate_mission(preset, seed, out, progress=lambda pct, msg: progress.set(pct / 100.0, msg),
-                                is_canceled=lambda: progress.canceled, overwrite=overwrite, **options)
-    except SimulationCanceled:
-        raise Canceled("simulation canceled; nothing was written") from None
+        return simulate_mission(preset, seed, out, progress=progress, overwrite=overwrite, **options)
     except PermissionError as exc:
         raise OutputError(f"OUTPUT_FOLDER {out}: {exc.strerror or exc}") from None
     except (KeyError, ValueError) as exc:

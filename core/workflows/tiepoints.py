@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import os
 
-from ..errors import Canceled, InputError
+from ..errors import InputError
 from ..io.atomic import atomic_folder
 from ..io.errors import MissionFileError
 from ..io.output_guard import check_output
@@ -22,10 +22,10 @@ from .inputs import describe, load_for_run
 
 def tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=None, height=None, settings=None,
               signalized=True, target_settings=None, calibration=None, trajectories=None,
-              ins_grade="navigation", progress=None) -> dict:
+              ins_grade="navigation", progress=None, report=None) -> dict:
     """Tie points of the mission written to ``output_csv`` (and the optional GeoPackage
     layer and coverage maps); returns the summary of run_tiepoints."""
-    from ..matching.tiepoints import Canceled as MatchingCanceled, run_tiepoints
+    from ..matching.tiepoints import run_tiepoints
     progress = Progress.wrap(progress)
     names = settings.strips if settings is not None else None
     mission = load_for_run(mission_path, names=names)
@@ -35,6 +35,8 @@ def tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=Non
         check_output(gpkg, mission, name="POINTS", folder=False, inputs=inputs)
     if coverage_folder:
         check_output(coverage_folder, mission, name="COVERAGE", inputs=inputs)
+    if report:
+        check_output(report, mission, name="REPORT", folder=False, inputs=inputs)
     for p in mission.problems:
         progress.warning(str(p))
     cov = atomic_folder(coverage_folder) if coverage_folder else contextlib.nullcontext(None)
@@ -43,11 +45,8 @@ def tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=Non
             summary = run_tiepoints(mission.path, output_csv, gpkg=gpkg, coverage_folder=tmp, dem=dem,
                                     height=height, settings=settings, signalized=signalized,
                                     target_settings=target_settings, calibration=calibration,
-                                    trajectories=trajectories, ins_grade=ins_grade,
-                                    progress=lambda f: progress.set(f), canceled=lambda: progress.canceled,
-                                    log=progress.info)
-    except (MatchingCanceled, InterruptedError):
-        raise Canceled() from None
+                                    trajectories=trajectories, ins_grade=ins_grade, progress=progress,
+                                    report=report)
     except MissionFileError as exc:
         raise InputError(describe(exc)) from None
     if coverage_folder and "coverage_files" in summary:

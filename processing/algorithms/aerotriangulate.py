@@ -24,20 +24,6 @@ BLUNDERS = ["none", "data-snooping", "robust"]
 INS_METHODS = ["reset", "ekf"]
 
 
-class _LoggedFeedback:
-    """A feedback that passes everything on and remembers the warnings it logged."""
-
-    def __init__(self, feedback):
-        self.feedback, self.warnings = feedback, set()
-
-    def __getattr__(self, name):
-        return getattr(self.feedback, name)
-
-    def pushWarning(self, msg):  # noqa: N802
-        self.warnings.add(msg)
-        self.feedback.pushWarning(msg)
-
-
 class AerotriangulateAlgorithm(ThreeLineAlgorithm):
     MISSION = "MISSION"
     OUTPUT_FOLDER = "OUTPUT_FOLDER"
@@ -139,10 +125,8 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
             raise QgsProcessingException(self.tr("MEASUREMENTS: {} not found").format(", ".join(missing)))
         return paths
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.adjustment.bundle import AdjustmentError, AdjustmentSettings
-        from ...core.errors import ThreeLineError
-        from ...core.progress import Progress
+    def process(self, parameters, context, progress):
+        from ...core.adjustment.bundle import AdjustmentSettings
         from ...core.workflows.aerotriangulate import aerotriangulate
 
         mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
@@ -161,21 +145,15 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
             blunders=self.enum_value(parameters, self.BLUNDER_HANDLING, BLUNDERS, context),
         )
         loops = self.parameterAsInt(parameters, self.LOOPS, context)
-        feedback.pushInfo(self.tr("Adjusting {}").format(mission))
-        logged = _LoggedFeedback(feedback)
-        try:
-            result, paths = aerotriangulate(
-                mission, folder, settings, loops, progress=Progress.wrap(logged),
-                ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
-                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                extra_measurements=self._measurement_files(parameters, context))
-        except (ThreeLineError, AdjustmentError) as exc:
-            raise QgsProcessingException(str(exc)) from None
+        progress.info(self.tr("Adjusting {}").format(mission))
+        # the mechanization's and the adjustment's warnings are pushed by the core, each once
+        result, paths = aerotriangulate(
+            mission, folder, settings, loops, progress=progress,
+            ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
+            ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
+            extra_measurements=self._measurement_files(parameters, context))
         q = result.quality
-        feedback.pushInfo(self.tr("sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)").format(
+        progress.info(self.tr("sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)").format(
             q["sigma0"], q["image_rmse_px"], len(result.rejected)))
-        for w in q["warnings"]:
-            if w not in logged.warnings:          # the mechanization's were logged as they came
-                feedback.pushWarning(w)
         return {self.OUTPUT_FOLDER: folder, "CALIBRATION": paths["calibration"], "SUMMARY": paths["summary"],
                 "REPORT": paths["report"], "SIGMA0": q["sigma0"]}

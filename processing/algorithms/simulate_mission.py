@@ -1,7 +1,5 @@
 """threeline:simulatemission -- write a simulated mission folder (docs/formats.md, section 5 + truth/)."""
 
-import traceback
-
 from qgis.core import (
     QgsProcessing,
     QgsProcessingException,
@@ -133,8 +131,7 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputFile(self.MISSION, self.tr("mission.json")))
         self.addOutput(QgsProcessingOutputNumber("N_POINTS_OUT", self.tr("Ground points")))
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.errors import ThreeLineError
+    def process(self, parameters, context, progress):
         from ...core.workflows.simulate import simulate
 
         preset = self.parameterAsString(parameters, self.PRESET, context)
@@ -175,17 +172,10 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         options["store_trajectory"] = self.parameterAsBool(parameters, self.STORE_TRAJECTORY, context)
         options.update(self._terrain_options(parameters, context))
         overwrite = self.parameterAsBool(parameters, self.OVERWRITE, context)
-        feedback.pushInfo("Simulating preset {} (seed {}) into {}".format(preset, seed, out))
-
-        try:
-            summary = simulate(preset, seed, out, overwrite=overwrite, progress=feedback, **options)
-        except ThreeLineError as exc:
-            raise QgsProcessingException(str(exc)) from None
-        except Exception as exc:
-            feedback.pushDebugInfo(traceback.format_exc())
-            raise QgsProcessingException("simulation failed: {}: {}".format(type(exc).__name__, exc)) from None
+        progress.info("Simulating preset {} (seed {}) into {}".format(preset, seed, out))
+        summary = simulate(preset, seed, out, overwrite=overwrite, progress=progress, **options)
         t = summary["timings"]
-        feedback.pushInfo("{} strip(s), {} ground points ({} control), {} image measurements; rendered at "
+        progress.info("{} strip(s), {} ground points ({} control), {} image measurements; rendered at "
                           "{:.2f} Mpixel/s, total {:.1f} s".format(len(summary["strips"]), summary["n_points"],
                                                                    summary["n_control"], summary["n_measurements"],
                                                                    t.get("render_mpix_s", 0.0), t["total_s"]))

@@ -128,4 +128,5 @@ def test_smoother_leaves_the_trailing_span_at_the_forward_prediction(gapped):
                        rtol=1e-3)
     # ... while inside the GPS span the smoother does improve on the forward filter
     mid = (sm.trajectory.time > gps.time[0] + 10) & (sm.trajectory.time < gps.time[-1] - 10)
-    assert np.median(sm.trajectory.sigmas["sigma_heading"][mid]) < 0.9 * np.median(fw.trajectory.sigmas["sigma_heading"][mid])
+    sig_sm, sig_fw = sm.trajectory.sigmas["sigma_heading"][mid], fw.trajectory.sigmas["sigma_heading"][mid]
+    assert np.median(sig_sm) < 0.9 * np.median(sig_fw)

@@ -244,7 +244,7 @@ def test_run_intersect_writes_reopenable_files(sim, tmp_path):
         def pushInfo(self, m):  # noqa: N802
             messages.append(m)
 
-        pushWarning = pushInfo
+        pushWarning = pushInfo  # noqa: N815
 
     summary = run_intersect(sim["folder"], sim["folder"] / "truth" / "calibration.json", path, out,
                             residuals=resid, progress=Feedback())
