@@ -77,7 +77,8 @@ def ground_to_image(model, channel, X_m, line_guess=None, surface=None, tol_line
     point more than once, the root nearest ``line_guess`` (or the first in time) is
     returned and flagged DOUBLE (docs/formats.md, section 4). Without search, Newton
     iterations start at ``line_guess`` (the fast path for points whose line is known
-    roughly). With ``surface``, points occluded by the terrain are flagged HIDDEN. Lines/samples are NaN where no solution exists. ``grid``: a
+    roughly). With ``surface``, points occluded by the terrain are flagged HIDDEN.
+    Lines/samples are NaN where no solution exists. ``grid``: a
     precomputed :func:`pose_grid` of the model (replaces ``coarse_step``).
     """
     X_m = np.atleast_2d(np.asarray(X_m, float))
