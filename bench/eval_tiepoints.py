@@ -7,8 +7,11 @@ Truth model of each strip: truth/<strip>/trajectory.csv with the boresight and l
 arms of truth/calibration.json (the truth trajectory is the true one: no INS terms),
 the mission's camera; truth surface: truth/dem.tif. Tie points: the error of every
 non-reference observation against the truth projection of the ground point of its
-reference observation (core.matching.evaluation). Targets: detections against
-truth/measurements.csv (noise-free projections of the plate centres).
+reference observation (core.matching.evaluation). Heights: every tie point's rays
+intersected with the truth models, its height above the truth surface (percentiles
+of |dh|, share within GSD/3, by slope class, channel combination and number of rays;
+`evaluation.tie_point_heights`). Targets: detections against truth/measurements.csv
+(noise-free projections of the plate centres).
 """
 from __future__ import annotations
 
@@ -25,12 +28,12 @@ import numpy as np
 def truth_models(mission):
     from threeline.core.io.calibration_io import read_calibration
     from threeline.core.io.trajectory_io import read_trajectory
-    from threeline.core.matching.tiepoints import mission_models
+    from threeline.core.ins.orientation import strip_models
     folder = mission.folder
     cal = read_calibration(os.path.join(folder, "truth", "calibration.json"))
     cal.strips = {}          # the truth trajectory needs no INS correction
     trajs = {s: read_trajectory(os.path.join(folder, "truth", s, "trajectory.csv")) for s in mission.strip_names}
-    return mission_models(mission, calibration=cal, trajectories=trajs)
+    return strip_models(mission, calibration=cal, trajectories=trajs)
 
 
 def truth_surface(mission, exact=True):
@@ -61,7 +64,8 @@ def main(argv=None):
     a = ap.parse_args(argv)
     from threeline.core.io.measurements_io import read_measurements
     from threeline.core.io.mission_io import load_mission
-    from threeline.core.matching.evaluation import summarize, tie_point_errors
+    from threeline.core.matching.evaluation import (summarize, summarize_heights, tie_point_errors,
+                                                    tie_point_heights)
     from threeline.core.matching.tiepoints import TiePointSettings, find_tie_points, prediction_surface
     mission = load_mission(a.mission)
     tmodels = truth_models(mission)
@@ -87,6 +91,9 @@ def main(argv=None):
         for s in np.unique(st):
             sel = (ch == c) & (st == s)
             out[f"{s}/{c}"] = summarize(err[sel], ok[sel])
+    sim = json.load(open(os.path.join(mission.folder, "simulation.json")))
+    gsd = float(sim.get("parameters", {}).get("gsd_m", np.nan))
+    out["heights"] = summarize_heights(tie_point_heights(res.measurements, tmodels, tsurf), gsd)
     cov = {s: np.bincount(v.ravel(), minlength=4).tolist() for s, v in res.coverage.items()}
     out["coverage_cells[no texture, not matched, 2 rays, 3+ rays]"] = cov
     if a.output:

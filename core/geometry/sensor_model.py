@@ -44,12 +44,20 @@ class PushbroomModel:
             R_b_n = rph_to_matrix(rph[:, 0], rph[:, 1], rph[:, 2])
         return s.R_n_m @ R_b_n, s
 
-    def pose_at_time(self, t):
-        """Perspective centre X0 (N,3) and R_c^m (N,3,3) at GPS times t."""
+    def body_pose_at_time(self, t):
+        """Perspective centre X0 (N,3) and the corrected body attitude R_b^m (N,3,3) at
+        GPS times t: X0 = X_imu + R_b^m' a_cam + d0 + d1 (t - t_ref) (module docstring).
+        The pose without the boresight, for callers that keep R_c^b apart (the
+        tie-point prediction's cached poses with a boresight that changes)."""
         R_b_m, s = self.body_attitude(t)
         X0 = s.pos_m + R_b_m @ self.lever_arm_camera
         if self.correction is not None:
             X0 = X0 + self.correction.gps_correction(s.time)
+        return X0, R_b_m
+
+    def pose_at_time(self, t):
+        """Perspective centre X0 (N,3) and R_c^m = R_b^m' R_c^b (N,3,3) at GPS times t."""
+        X0, R_b_m = self.body_pose_at_time(t)
         return X0, R_b_m @ self.R_c_b
 
     def pose(self, lines):

@@ -54,7 +54,17 @@ class MatchSettings:
     stops when its step is below this (5e-3 px: a tenth of the matching precision;
     1e-3 costs a third more time and loses points to the iteration limit);
     ``exact_windows``: LSM windows through the map's rigorous ``exact`` (the DEM's
-    kinks), else through its interpolation."""
+    kinks), else through its interpolation; ``curvature``: estimate the second-order
+    displacement along the parallax direction in LSM (`lsm.lsm_mapped`; the map's
+    ``parallax_direction``), which removes the height bias of the affine fit where
+    the terrain is curved inside the window relative to the prediction surface; None
+    (the default): `tiepoints.find_tie_points` turns it on for a prediction surface
+    that is not a DEM (ground points or a plane: the windows carry the relief), off
+    with a DEM (the maps follow the relief and the three terms would only add noise:
+    on the mini preset 0.085 instead of 0.070 px); ``curvature_chi2``: the terms are
+    kept only where their test statistic exceeds this (chi-square, 3 degrees of
+    freedom, 7.81 = 95 %), elsewhere the affine solution is used (None: always
+    kept)."""
 
     half: int = 10
     ncc_min: float = 0.6
@@ -65,6 +75,8 @@ class MatchSettings:
     max_shift_px: float = 1.5
     lsm_tol_px: float = 5e-3
     exact_windows: bool = True
+    curvature: bool | None = None
+    curvature_chi2: float | None = 7.81
 
 
 def templates_at(image, pixels, half):
@@ -179,8 +191,21 @@ def _match_chunk(p, target_image, cmap, corr, radius, st, T):
                      axis=1)
         shift0 = np.einsum("nij,nj->ni", J, frac)
         shift0 = np.where(np.isfinite(shift0), shift0, 0.0)
+        e = None
+        if st.curvature and hasattr(cmap, "parallax_direction"):
+            e = cmap.parallax_direction(p[k, 0] + io[:, 0], p[k, 1] + io[:, 1])
+            e = np.where(np.isfinite(e), e, [1.0, 0.0])
         res = lsm_mapped(T[k], target_image, br, bc, shift=shift0, affine=st.affine,
-                         max_shift_px=st.max_shift_px, tol_px=st.lsm_tol_px)
+                         max_shift_px=st.max_shift_px, tol_px=st.lsm_tol_px, curvature=e)
+        if e is not None and st.curvature_chi2 is not None:
+            # model selection: the curvature terms cost precision; keep them where significant
+            flat = ~(res.curvature_chi2 > st.curvature_chi2)
+            if flat.any():
+                f = np.flatnonzero(flat)
+                ra = lsm_mapped(T[k[f]], target_image, br[f], bc[f], shift=shift0[f], affine=st.affine,
+                                max_shift_px=st.max_shift_px, tol_px=st.lsm_tol_px)
+                for name in ("position", "sigma", "rho", "ok"):
+                    getattr(res, name)[f] = getattr(ra, name)
         pos[k] = res.position
         sigma[k] = res.sigma
         rho[k] = res.rho

@@ -158,20 +158,27 @@ def search_radius(ref_model, ref_channel, lines, samples, target_model, target_c
 
 
 class PointSurface:
-    """Terrain U = g(E, N) (m frame) interpolated from surveyed points (N,3) m: linear
-    on their Delaunay triangulation, nearest point outside its hull, sampled on a grid
-    of ``spacing`` m over the points' extent plus ``margin_m``; the grid then behaves
-    like a `terrain.TerrainSurface` (bilinear heights, first-hit ray marching).
+    """Terrain U = g(E, N) (m frame) interpolated from surveyed points (N,3) m by a
+    thin-plate spline (``smooth``: its smoothing, m^2 of height misfit scale; 0 passes
+    through the points) or, with ``method="linear"``, linearly on their Delaunay
+    triangulation; sampled on a grid of ``spacing`` m over the points' extent plus
+    ``margin_m`` (beyond the points' hull the spline is held within the points' height
+    range); the grid then behaves like a `terrain.TerrainSurface` (bilinear heights,
+    first-hit ray marching).
 
     The prediction surface of a mission without DEM: its ground points (signalized
     control and check points, surveyed heights) follow the terrain far better than one
     horizontal plane at their mean height, whose height errors of +-100 m over rolling
     terrain shift the predictions along track in the tilted channels by tan(25 deg) /
     GSD px per m (15 px at 3 m GSD), bias the boresight refinement and hide points
-    below the plane."""
+    below the plane. The spline, not the triangulation: the matching windows are
+    resampled through this surface, and the kinks of a triangulated surface along its
+    edges (and of a coarse grid) put a non-quadratic displacement into the windows
+    that least-squares matching cannot model -- a parallax error of decimetres to
+    metres in height (bench/eval_tiepoints.py, mini preset)."""
 
-    def __init__(self, points_m, spacing=50.0, margin_m=3000.0):
-        from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator
+    def __init__(self, points_m, spacing=20.0, margin_m=3000.0, method="tps", smooth=0.0):
+        from scipy.interpolate import LinearNDInterpolator, NearestNDInterpolator, RBFInterpolator
         from ..geometry.terrain import TerrainSurface
         P = np.atleast_2d(np.asarray(points_m, float))
         P = P[np.isfinite(P).all(axis=1)]
@@ -183,12 +190,24 @@ class PointSurface:
         e = self.e0 + np.arange(int(np.ceil((hi[0] - lo[0]) / spacing)) + 1) * spacing
         n = self.n0 + np.arange(int(np.ceil((hi[1] - lo[1]) / spacing)) + 1) * spacing
         E, N = np.meshgrid(e, n)
-        try:
-            g = LinearNDInterpolator(P[:, :2], P[:, 2])(E, N)
-        except Exception:            # collinear points: no triangulation
-            g = np.full(E.shape, np.nan)
+        g = np.full(E.shape, np.nan)
+        if method == "tps":
+            try:
+                # centred coordinates: the spline's polynomial part stays well conditioned
+                c = P[:, :2].mean(axis=0)
+                f = RBFInterpolator(P[:, :2] - c, P[:, 2], kernel="thin_plate_spline", smoothing=smooth)
+                g = f(np.column_stack([E.ravel() - c[0], N.ravel() - c[1]])).reshape(E.shape)
+                g = np.clip(g, P[:, 2].min(), P[:, 2].max())
+            except Exception:        # collinear or coincident points: no spline
+                g = np.full(E.shape, np.nan)
+        else:
+            try:
+                g = LinearNDInterpolator(P[:, :2], P[:, 2])(E, N)
+            except Exception:            # collinear points: no triangulation
+                g = np.full(E.shape, np.nan)
         near = ~np.isfinite(g)
-        g[near] = NearestNDInterpolator(P[:, :2], P[:, 2])(E[near], N[near])
+        if near.any():
+            g[near] = NearestNDInterpolator(P[:, :2], P[:, 2])(E[near], N[near])
         self.grid = g
         self.u_min, self.u_max = float(g.min()), float(g.max())
         self._impl = TerrainSurface.__new__(TerrainSurface)
@@ -318,6 +337,26 @@ class ChannelMap:
             out_s[k] = np.where(bad, np.nan, ts)
         return out_l.reshape(shp), out_s.reshape(shp)
 
+    def parallax_direction(self, lines, samples, dh=10.0):
+        """Unit direction (N,2) (target line, sample) in which the target image of
+        reference pixels moves when their ground point moves up the reference ray: the
+        parallax of a height error (the epipolar line). NaN where a projection fails."""
+        lines, samples = np.atleast_1d(np.asarray(lines, float)), np.atleast_1d(np.asarray(samples, float))
+        X0, d = self.ref_model.rays_m(self.ref_channel, lines, samples)
+        X, hit = intersect_surface(self.surface, X0, d)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Xu = X + d * (dh / d[:, 2:3])              # dh metres higher on the same ray
+        gl, _ = self(lines, samples)
+        out = np.full((lines.size, 2), np.nan)
+        k = np.flatnonzero(hit & np.isfinite(gl) & np.isfinite(Xu).all(axis=1))
+        if k.size:
+            P = [np.column_stack(ground_to_image(self.target_model, self.target_channel, Y[k], line_guess=gl[k],
+                                                 search=False)[:2]) for Y in (X, Xu)]
+            v = P[1] - P[0]
+            with np.errstate(invalid="ignore"):
+                out[k] = v / np.linalg.norm(v, axis=1)[:, None]
+        return out
+
     def jacobian(self, lines, samples, d=1.0):
         """Local affine map (N,2,2) d(target)/d(reference) by central differences."""
         lines, samples = np.asarray(lines, float), np.asarray(samples, float)
@@ -382,11 +421,8 @@ class CachedPoseModel:
         self.step = float(step)
         self.l0 = -float(margin)
         self.lines = np.arange(self.l0, n - 1 + margin + step, step)
-        t = model.line_times.time(self.lines)
-        R_b_m, s = model.body_attitude(t)
-        X0 = s.pos_m + R_b_m @ model.lever_arm_camera
-        if model.correction is not None:
-            X0 = X0 + model.correction.gps_correction(s.time)
+        # the sensor model's pose equation (SPEC section 3), without the boresight
+        X0, R_b_m = model.body_pose_at_time(model.line_times.time(self.lines))
         self.X0 = X0
         self.dX0 = np.diff(X0, axis=0)
         self.R_b_m = R_b_m
@@ -411,9 +447,9 @@ class CachedPoseModel:
         R = Rt[i] + f[:, None, None] * dR[i]
         if not inside.all():
             k = ~inside
-            X0e, Re = self.model.pose_at_time(self.line_times.time(lines[k]))
+            X0e, R_b_m = self.model.body_pose_at_time(self.line_times.time(lines[k]))
             X0[k] = X0e
-            R[k] = Re @ self.model.R_c_b.T @ self.R_c_b
+            R[k] = R_b_m @ self.R_c_b
         return X0, R
 
     rays_m = PushbroomModel.rays_m      # the same rays, from the cached poses

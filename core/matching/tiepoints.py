@@ -20,6 +20,7 @@ filled with weak matches.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -28,9 +29,8 @@ from scipy.spatial import cKDTree
 
 from ..io.measurements_io import Measurements
 from ..io.image_io import read_image
-from ..geometry.sensor_model import PushbroomModel
 from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
-from ..geometry.trajectory import TrajectoryInterpolator
+from ..ins.orientation import strip_models
 from .consistency import back_match, closure
 from .interest_points import grid_interest_points
 from .matcher import REASONS, MatchSettings, match_batch, templates_at
@@ -100,32 +100,6 @@ class TiePoints:
     cell: int
     stats: dict
     models: dict = field(default_factory=dict)
-
-
-def mission_models(mission, calibration=None, trajectories=None) -> dict:
-    """PushbroomModel of every strip: the strip's trajectory (or ``trajectories[name]``
-    e.g. from mechanization), its a priori lever arms and boresight (strip.json), or
-    those of ``calibration`` (a Calibration: boresight, lever arms, per-strip INS/GPS
-    corrections, interior orientation)."""
-    frame = mission.frame()
-    models = {}
-    for s in mission.strips:
-        traj = (trajectories or {}).get(s.name) or mission.trajectory(s.name)
-        if traj is None:
-            raise ValueError(f"strip {s.name}: no trajectory (only raw IMU/GPS); run "
-                             "threeline:mechanize and pass its trajectories")
-        cam = s.camera
-        bore, la_c, la_g, corr = s.boresight, s.lever_arm_camera, s.lever_arm_gps, None
-        if calibration is not None:
-            bore, la_c, la_g = calibration.boresight, calibration.lever_arm_camera, calibration.lever_arm_gps
-            corr = calibration.strips.get(s.name)
-            if calibration.camera:
-                cam = cam.with_interior(calibration.camera.get("focal_length_mm"),
-                                        calibration.camera.get("principal_point_mm"))
-        n_lines = s.line_times.n_lines
-        models[s.name] = PushbroomModel(cam, s.line_times, TrajectoryInterpolator(traj, frame),
-                                        la_c, la_g, bore, corr, n_lines=n_lines, name=s.name)
-    return models
 
 
 def prediction_surface(mission, dem=None, height=None):
@@ -250,12 +224,16 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
                     progress=None, canceled=None, images=None, log=None) -> TiePoints:
     """Tie points of ``mission`` (a loaded Mission). ``surface`` from
     `prediction_surface` (default: mean height of the ground points); ``models`` from
-    `mission_models`; ``progress(fraction)``, ``canceled()`` callbacks; ``images``: a
+    `ins.orientation.strip_models` (default: direct georeferencing); ``progress(fraction)``, ``canceled()`` callbacks; ``images``: a
     dict cache (strip, channel) -> array; ``log(text)``."""
     st = settings or TiePointSettings()
-    models = models or mission_models(mission)
+    models = models or strip_models(mission)
     models = {k: (v if isinstance(v, CachedPoseModel) else CachedPoseModel(v)) for k, v in models.items()}
     surface = surface or prediction_surface(mission)
+    if st.match.curvature is None:
+        # without a DEM the windows carry the relief the surface misses (MatchSettings)
+        st = dataclasses.replace(st, match=dataclasses.replace(
+            st.match, curvature=not isinstance(surface, TerrainSurface)))
     images = {} if images is None else images
     log = log or (lambda text: None)
     strips = [s for s in mission.strip_names if st.strips is None or s in st.strips]
@@ -413,33 +391,6 @@ def free_id_start(mission, prefix="T"):
     return max(nums, default=0) + 1
 
 
-def strip_trajectories(mission, folder=None, ins_grade="navigation", log=None):
-    """{strip: Trajectory} for the strips without a stored trajectory: read from
-    ``folder`` (the OUTPUT_FOLDER of threeline:mechanize, ``<folder>/<strip>/
-    trajectory.csv``), else mechanized here from the strip's raw IMU/GPS (core/ins
-    EKF + RTS with the ``ins_grade`` noise model). Strips with a trajectory are left
-    out (`mission_models` uses theirs)."""
-    import os
-    from ..io.trajectory_io import read_trajectory
-    if folder:
-        out = {}
-        for s in mission.strips:
-            path = os.path.join(folder, s.name, "trajectory.csv")
-            if not os.path.exists(path):
-                raise ValueError(f"{path}: no trajectory of strip {s.name} in the TRAJECTORIES folder "
-                                 "(the OUTPUT_FOLDER of threeline:mechanize)")
-            out[s.name] = read_trajectory(path)
-        return out
-    names = [s.name for s in mission.strips if s.trajectory_path is None and s.imu_path and s.gps_path]
-    if not names:
-        return {}
-    from ..ins.integration import mechanize_strips
-    if log is not None:
-        log(f"{', '.join(names)}: no trajectory; mechanizing the raw IMU/GPS for the prediction "
-            f"(EKF, {ins_grade} noise model)")
-    return mechanize_strips(mission, method="ekf", model=ins_grade, names=names)
-
-
 def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=None, height=None,
                   settings: TiePointSettings | None = None, signalized=True, target_settings=None,
                   calibration=None, progress=None, canceled=None, log=None, trajectories=None,
@@ -453,9 +404,10 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
     Without ``dem`` or ``height`` the prediction surface is interpolated from the
     ground points (`prediction_surface`); without ``target_settings.plate_size_m`` the
     plate size is estimated from the images (`targets.estimate_plate_size`).
-    ``trajectories``: folder of threeline:mechanize output for strips given as raw
-    IMU/GPS only (without it they are mechanized here, `strip_trajectories`)."""
-    from ..io.calibration_io import read_calibration
+    ``calibration``, ``trajectories``, ``ins_grade``: the orientation of the strips
+    (`ins.orientation.strip_models`: a calibration.json or adjustment folder;
+    threeline:mechanize's OUTPUT_FOLDER for strips given as raw IMU/GPS only, without
+    it they are mechanized here with the ``ins_grade`` noise model)."""
     from ..io.mission_io import load_mission
     from .output import coverage_summary, write_coverage, write_measurements_csv, write_tie_point_layer
     from .targets import TargetSettings, detect_targets
@@ -464,9 +416,8 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
     st = settings or TiePointSettings()
     if st.first_id == 1:
         st.first_id = free_id_start(mission, st.id_prefix)
-    cal = read_calibration(calibration) if calibration else None
-    models = mission_models(mission, calibration=cal,
-                            trajectories=strip_trajectories(mission, trajectories, ins_grade, log))
+    models = strip_models(mission, calibration=calibration, trajectories=trajectories, ins_grade=ins_grade,
+                          log=log)
     surface = prediction_surface(mission, dem=dem, height=height)
     images = {}
     share = 0.85 if signalized else 1.0

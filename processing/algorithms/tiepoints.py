@@ -118,6 +118,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.matching.targets import TargetSettings
+        from ...core.errors import ThreeLineError
         from ...core.matching.tiepoints import Canceled, TiePointSettings, run_tiepoints
 
         mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
@@ -152,7 +153,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
                 canceled=feedback.isCanceled, log=feedback.pushInfo)
         except Canceled:
             raise QgsProcessingException(self.tr("Canceled"))
-        except (ValueError, OSError, KeyError) as exc:
+        except (ThreeLineError, ValueError, OSError, KeyError) as exc:
             feedback.pushDebugInfo(traceback.format_exc())
             raise QgsProcessingException(str(exc))
         for strip, cells in summary.get("coverage", {}).items():

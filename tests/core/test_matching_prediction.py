@@ -116,25 +116,54 @@ def test_refine_boresight_recovers_a_known_error(model):
 
 
 def test_point_surface_interpolates_ground_points():
-    """PointSurface: linear between the points (exact on a tilted plane inside their
-    hull), nearest point outside it, and rays hit it where the plane says."""
-    import numpy as np
+    """PointSurface: exact on a tilted plane (the spline's affine part; the
+    triangulation inside the points' hull), held within the points' height range
+    beyond them (nearest point for the triangulation), and rays hit it where the plane
+    says."""
     from threeline.core.matching.prediction import PointSurface
     rng = np.random.default_rng(2)
     en = rng.uniform(-1000, 1000, (60, 2))
     plane = lambda e, n: 300.0 + 0.05 * e - 0.02 * n
-    surf = PointSurface(np.column_stack([en, plane(en[:, 0], en[:, 1])]), spacing=25.0, margin_m=500.0)
+    P = np.column_stack([en, plane(en[:, 0], en[:, 1])])
     e, n = rng.uniform(-500, 500, (2, 200))
-    np.testing.assert_allclose(surf.height_m(e, n), plane(e, n), atol=1e-6)
-    far = surf.height_m(np.array([1400.0]), np.array([0.0]))[0]
-    assert np.isfinite(far) and np.min(np.abs(far - plane(en[:, 0], en[:, 1]))) < 1e-6
-    O = np.column_stack([e[:20], n[:20], np.full(20, 2500.0)])
-    D = np.tile([0.1, 0.05, -1.0], (20, 1))
-    X, ok = surf.intersect(O, D)
-    assert ok.all()
-    np.testing.assert_allclose(X[:, 2], plane(X[:, 0], X[:, 1]), atol=1e-4)
+    for method in ("tps", "linear"):
+        surf = PointSurface(P, spacing=25.0, margin_m=500.0, method=method)
+        np.testing.assert_allclose(surf.height_m(e, n), plane(e, n), atol=1e-6)
+        O = np.column_stack([e[:20], n[:20], np.full(20, 2500.0)])
+        D = np.tile([0.1, 0.05, -1.0], (20, 1))
+        X, ok = surf.intersect(O, D)
+        assert ok.all()
+        np.testing.assert_allclose(X[:, 2], plane(X[:, 0], X[:, 1]), atol=1e-4)
+    far = np.array([1400.0]), np.array([-1400.0])             # beyond the hull, above every point
+    assert PointSurface(P, spacing=25.0, margin_m=500.0).height_m(*far)[0] == pytest.approx(P[:, 2].max())
+    near = PointSurface(P, spacing=25.0, margin_m=500.0, method="linear").height_m(*far)[0]
+    assert np.min(np.abs(near - P[:, 2])) < 1e-6
     with pytest.raises(ValueError, match="at least 3"):
         PointSurface(np.zeros((2, 3)))
+
+
+def test_point_surface_spline_is_smooth_inside_a_matching_window():
+    """Scattered heights of smooth terrain: over a 60 m matching window the spline
+    surface departs from a quadratic by 2 mm RMS, the triangulation by 5 cm (twenty
+    times more: its kinks, which the LSM's curvature terms cannot absorb and which
+    become the height bias of tie points without a DEM, bench/eval_tiepoints.py)."""
+    from threeline.core.matching.prediction import PointSurface
+    rng = np.random.default_rng(5)
+    en = rng.uniform(-1500, 1500, (150, 2))
+    terrain = lambda e, n: 80.0 * np.sin(e / 700.0) * np.cos(n / 500.0)
+    P = np.column_stack([en, terrain(en[:, 0], en[:, 1])])
+    o = np.arange(-30.0, 31.0, 3.0)
+    dE, dN = (a.ravel() for a in np.meshgrid(o, o))
+    A = np.column_stack([np.ones_like(dE), dE, dN, dE * dE, dE * dN, dN * dN])
+    centres = rng.uniform(-1000, 1000, (80, 2))
+    out = {}
+    for method in ("tps", "linear"):
+        surf = PointSurface(P, method=method)
+        H = surf.height_m(centres[:, 0, None] + dE, centres[:, 1, None] + dN)       # (80, n)
+        coef = np.linalg.lstsq(A, H.T, rcond=None)[0]
+        out[method] = np.sqrt(np.mean((A @ coef - H.T) ** 2))
+    assert out["tps"] < 0.03, out
+    assert out["linear"] > 5 * out["tps"], out
 
 
 def test_channel_map_on_grid_equals_pointwise_bicubic():

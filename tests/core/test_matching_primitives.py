@@ -218,3 +218,34 @@ def test_remap_and_warp_work_on_strips_longer_than_opencv_limit():
     np.testing.assert_allclose(a, b, atol=1e-4)
     w = warp_window(img, (39005.0, 20.0), np.eye(2), 5)
     np.testing.assert_allclose(w, img[39000:39011, 15:26].astype(np.float32), atol=1e-3)
+
+
+@pytest.mark.parametrize("direction", [(1.0, 0.0), (0.8, 0.6)])
+def test_lsm_curvature_terms_remove_the_bias_of_a_curved_displacement(texture, direction):
+    """A target displaced along e by a field curved over the window (the parallax of
+    relief the prediction surface misses): the affine fit is biased at the centre by
+    the mean of the curvature, the fit with the three curvature terms is not."""
+    from threeline.core.matching.lsm import lsm_mapped
+    from threeline.core.matching.patches import patch_grid
+    e = np.asarray(direction, float)
+    h = 10
+    dl, ds = patch_grid(h)
+    errs = {False: [], True: []}
+    rng = np.random.default_rng(4)
+    for _ in range(6):
+        r0, c0 = rng.integers(0, texture.shape[0] - 96, 2)
+        bl = BandLimited(texture[r0:r0 + 96, c0:c0 + 96], 0.8)
+        image = bl.grid()
+        c = np.array([48.0, 48.0])
+        k = (0.12 * dl * dl + 0.05 * dl * ds - 0.08 * ds * ds) / h       # px along e, 1.2 px at the edge
+        # the template shows the target at c + x + e k(x): exact samples of the band-limited image
+        T = bl.sample(c[0] + dl + e[0] * k, c[1] + ds + e[1] * k)
+        for curved in (False, True):
+            res = lsm_mapped(T[None], image, (c[0] + dl)[None], (c[1] + ds)[None], affine=True,
+                             curvature=e[None] if curved else None)
+            assert res.ok[0]
+            errs[curved].append(res.position[0] - c)
+    affine = np.sqrt(np.mean(np.sum(np.square(errs[False]), axis=1)))
+    curved = np.sqrt(np.mean(np.sum(np.square(errs[True]), axis=1)))
+    assert affine > 0.15, affine            # 0.19-0.21 px
+    assert curved < 0.02, curved            # 0.002-0.007 px

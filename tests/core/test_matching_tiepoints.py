@@ -13,9 +13,11 @@ from osgeo import gdal, ogr
 
 from threeline.core.io.measurements_io import read_measurements
 from threeline.core.io.mission_io import load_mission
-from threeline.core.matching.evaluation import summarize, tie_point_errors
+from threeline.core.matching.evaluation import summarize, summarize_heights, tie_point_errors, tie_point_heights
+from threeline.core.errors import InputError
+from threeline.core.ins.orientation import strip_models
 from threeline.core.matching.tiepoints import (MULTI_RAY, NO_TEXTURE, TiePointSettings, find_tie_points,
-                                               mission_models, run_tiepoints)
+                                               run_tiepoints)
 
 from matching_synth import write_rendered_mission
 
@@ -53,7 +55,7 @@ def test_prediction_boresight_is_recovered(rendered):
     refined = res.models["strip01"].boresight
     # the a priori (strip.json) was truth + ERROR; the refinement removes it
     np.testing.assert_allclose(np.degrees(refined - truth.boresight), 0.0, atol=0.03)
-    apriori = mission_models(mission)["strip01"].boresight
+    apriori = strip_models(mission)["strip01"].boresight
     np.testing.assert_allclose(np.degrees(apriori - truth.boresight), ERROR_DEG, atol=1e-9)
 
 
@@ -166,7 +168,7 @@ def _truth_models_and_surface(folder):
     t = json.loads((folder / "simulation.json").read_text())["terrain"]
     _, surface, _ = place_terrain(t["dem"], mission.frame(), t["surface_bounds_m"], t["base_height_m"],
                                   t["relief_scale"], t["surface_spacing_m"])
-    return mission_models(mission, calibration=cal, trajectories=trajs), surface
+    return strip_models(mission, calibration=cal, trajectories=trajs), surface
 
 
 @pytest.fixture(scope="module")
@@ -213,6 +215,23 @@ def test_simulated_mission_tie_points_match_truth(simulated):
     assert summary["tie_points"] > 100
 
 
+def test_simulated_mission_tie_point_heights_within_a_third_of_the_gsd(simulated):
+    """Issue 15: the tie points' rays (truth orientation) intersect within GSD/3 of the
+    true surface for >= 95 % of them. Two-ray points cannot show an along-track
+    parallax error in their residuals; without a DEM (run_tiepoints' default: the
+    surface from the ground points) 12 % of them were off by more than 1 m before the
+    spline surface and the LSM curvature terms (87.7 % within, 252 tie points)."""
+    folder, summary, m = simulated
+    models, surface = _truth_models_and_surface(folder)
+    h = tie_point_heights(m.subset(m.source == "tie"), models, surface)
+    gsd = simulation_json(folder)["parameters"]["gsd_m"]
+    s = summarize_heights(h, gsd)
+    assert len(h.ids) == summary["tie_points"] > 100
+    assert s["all"]["within_gsd_3"] >= 0.95, s["all"]
+    assert abs(s["all"]["mean_m"]) < 0.1, s["all"]            # no height bias
+    assert set(s["by_rays"]) == {"2", "3"}
+
+
 def test_simulated_mission_prediction_boresight_near_truth(simulated):
     folder, summary, m = simulated
     true = np.asarray(simulation_json(folder)["calibration_truth"]["boresight_deg"], float)
@@ -224,10 +243,10 @@ def test_simulated_mission_prediction_boresight_near_truth(simulated):
 
 def test_strips_without_trajectory_use_the_mechanize_folder_or_are_mechanized(mini_mission, tmp_path):
     """A mission given as raw IMU/GPS only (the paper's set-up) still gets its tie
-    points: the prediction uses threeline:mechanize's output folder, or mechanizes."""
+    points: the prediction (run_tiepoints' strip_models) uses threeline:mechanize's
+    output folder, or mechanizes."""
     import shutil
     from threeline.core.io.trajectory_io import read_trajectory
-    from threeline.core.matching.tiepoints import strip_trajectories
     folder, _ = mini_mission
     mission = load_mission(str(folder / "mission.json"))
     s = mission.strips[0]
@@ -235,14 +254,13 @@ def test_strips_without_trajectory_use_the_mechanize_folder_or_are_mechanized(mi
     mech = tmp_path / "mech" / s.name
     mech.mkdir(parents=True)
     shutil.copy(s.trajectory_path, mech / "trajectory.csv")
-    got = strip_trajectories(mission, str(tmp_path / "mech"))
-    np.testing.assert_array_equal(got[s.name].time, stored.time)
-    with pytest.raises(ValueError, match=r"no trajectory of strip .* TRAJECTORIES folder"):
-        strip_trajectories(mission, str(tmp_path))
-    assert strip_trajectories(mission) == {}                 # stored trajectories are used as they are
+    got = strip_models(mission, trajectories=str(tmp_path / "mech"))[s.name].interpolator.trajectory
+    np.testing.assert_array_equal(got.time, stored.time)
+    with pytest.raises(InputError, match=r"no trajectory of strip strip01 in"):
+        strip_models(mission, trajectories=str(tmp_path))
     s.trajectory_path = None                                  # raw IMU/GPS only
     msgs = []
-    mech_traj = strip_trajectories(mission, log=msgs.append)[s.name]
+    mech_traj = strip_models(mission, log=msgs.append)[s.name].interpolator.trajectory
     assert "mechanizing" in msgs[0]
     truth = read_trajectory(str(folder / "truth" / s.name / "trajectory.csv"))
     t = s.line_times.time(np.array([0.0, s.line_times.n_lines - 1.0]))
