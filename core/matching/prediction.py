@@ -159,8 +159,8 @@ def search_radius(ref_model, ref_channel, lines, samples, target_model, target_c
 
 class PointSurface:
     """Terrain U = g(E, N) (m frame) interpolated from surveyed points (N,3) m by a
-    thin-plate spline (``smooth``: its smoothing, m^2 of height misfit scale; 0 passes
-    through the points) or, with ``method="linear"``, linearly on their Delaunay
+    thin-plate spline (``smooth``: its smoothing parameter, scipy's RBFInterpolator;
+    0 passes through the points) or, with ``method="linear"``, linearly on their Delaunay
     triangulation; sampled on a grid of ``spacing`` m over the points' extent plus
     ``margin_m`` (beyond the points' hull the spline is held within the points' height
     range); the grid then behaves like a `terrain.TerrainSurface` (bilinear heights,

@@ -244,6 +244,8 @@ def test_lsm_curvature_terms_remove_the_bias_of_a_curved_displacement(texture, d
             res = lsm_mapped(T[None], image, (c[0] + dl)[None], (c[1] + ds)[None], affine=True,
                              curvature=e[None] if curved else None)
             assert res.ok[0]
+            if curved:                   # the matcher keeps the terms only where significant
+                assert res.curvature_chi2[0] > 7.81
             errs[curved].append(res.position[0] - c)
     affine = np.sqrt(np.mean(np.sum(np.square(errs[False]), axis=1)))
     curved = np.sqrt(np.mean(np.sum(np.square(errs[True]), axis=1)))
