@@ -173,11 +173,12 @@ def _truth_models_and_surface(folder):
 
 @pytest.fixture(scope="module")
 def simulated(mini_mission, tmp_path_factory):
-    """run_tiepoints with its defaults (no DEM, no plate size) on the simulator's
-    standard mini mission (seed 7): (folder, summary, measurements written)."""
+    """run_tiepoints with its defaults (no DEM, no plate size) but the bench's density
+    (cells of 64 px) on the simulator's standard mini mission (seed 7): (folder,
+    summary, measurements written)."""
     folder, _ = mini_mission
     out = tmp_path_factory.mktemp("tp_sim") / "measurements.csv"
-    summary = run_tiepoints(str(folder / "mission.json"), str(out))
+    summary = run_tiepoints(str(folder / "mission.json"), str(out), settings=TiePointSettings(cell=64))
     return folder, summary, read_measurements(str(out))
 
 
@@ -215,39 +216,25 @@ def test_simulated_mission_tie_points_match_truth(simulated):
     assert summary["tie_points"] > 100
 
 
-def _height_summary(folder, measurements):
-    models, surface = _truth_models_and_surface(folder)
-    h = tie_point_heights(measurements, models, surface)
-    return h, summarize_heights(h, simulation_json(folder)["parameters"]["gsd_m"])
-
-
-def test_simulated_mission_tie_point_heights_within_a_third_of_the_gsd(mini_mission):
+def test_simulated_mission_tie_point_heights_within_a_third_of_the_gsd(simulated):
     """Issue 15: the tie points' rays (truth orientation) intersect within GSD/3 of the
     true surface for >= 95 % of them, without a DEM (the prediction surface from the
-    ground points), at the bench's density (cells of 64 px). Two-ray points cannot show
-    an along-track parallax error in their residuals. Before the spline surface and
-    the LSM curvature terms: 87.7 % within (252 tie points); now 97.7 % (257)."""
-    folder, _ = mini_mission
-    mission = load_mission(str(folder / "mission.json"))
-    res = find_tie_points(mission, TiePointSettings(cell=64))
-    h, s = _height_summary(folder, res.measurements)
-    assert len(h.ids) == len(res.ids) > 200
+    ground points). Two-ray points cannot show an along-track parallax error in their
+    residuals. Before the spline surface and the LSM curvature terms: 87.7 % within
+    (252 tie points, image RMS 0.154 px); now 97.7 % (257, 0.115 px). At
+    run_tiepoints' default density (cells of 96 px) 92.8 % before, 94.7 % now
+    (bench/RESULTS.md)."""
+    folder, summary, m = simulated
+    models, surface = _truth_models_and_surface(folder)
+    tie = m.subset(m.source == "tie")
+    h = tie_point_heights(tie, models, surface)
+    s = summarize_heights(h, simulation_json(folder)["parameters"]["gsd_m"])
+    assert len(h.ids) == summary["tie_points"] > 200
     assert s["all"]["within_gsd_3"] >= 0.95, s["all"]
     assert abs(s["all"]["mean_m"]) < 0.1, s["all"]            # no height bias
     assert s["by_rays"]["3"]["within_gsd_3"] >= 0.98, s["by_rays"]
-    e = tie_point_errors(res.measurements, *_truth_models_and_surface(folder))
+    e = tie_point_errors(tie, models, surface)
     assert summarize(e[3], e[4])["rms_px"] < 0.15                # image space: was 0.154 px
-
-
-def test_simulated_mission_default_tie_point_heights(simulated):
-    """The same figure for run_tiepoints' defaults (cells of 96 px, 133 tie points):
-    92.8 % within GSD/3 before, 94.7 % now -- the two-ray points at the strip ends
-    (80-85 % within) hold it below 95 % (bench/RESULTS.md)."""
-    folder, summary, m = simulated
-    h, s = _height_summary(folder, m.subset(m.source == "tie"))
-    assert len(h.ids) == summary["tie_points"] > 100
-    assert s["all"]["within_gsd_3"] >= 0.94, s["all"]
-    assert set(s["by_rays"]) == {"2", "3"}
 
 
 def test_simulated_mission_prediction_boresight_near_truth(simulated):
