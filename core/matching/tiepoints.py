@@ -223,9 +223,10 @@ def _load(mission, strip, channel, cache, smooth_px=0.0):
 def find_tie_points(mission, settings: TiePointSettings | None = None, surface=None, models=None,
                     progress=None, canceled=None, images=None, log=None) -> TiePoints:
     """Tie points of ``mission`` (a loaded Mission). ``surface`` from
-    `prediction_surface` (default: mean height of the ground points); ``models`` from
-    `ins.orientation.strip_models` (default: direct georeferencing); ``progress(fraction)``, ``canceled()`` callbacks; ``images``: a
-    dict cache (strip, channel) -> array; ``log(text)``."""
+    `prediction_surface` (default: the spline surface of the ground points);
+    ``models`` from `ins.orientation.strip_models` (default: direct georeferencing);
+    ``progress(fraction)``, ``canceled()`` callbacks; ``images``: a dict cache
+    (strip, channel) -> array; ``log(text)``."""
     st = settings or TiePointSettings()
     models = models or strip_models(mission)
     models = {k: (v if isinstance(v, CachedPoseModel) else CachedPoseModel(v)) for k, v in models.items()}
