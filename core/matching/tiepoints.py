@@ -21,6 +21,7 @@ filled with weak matches.
 from __future__ import annotations
 
 import os
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -30,10 +31,10 @@ from scipy.spatial import cKDTree
 from ..errors import InputError
 from ..io.measurements_io import Measurements
 from ..io.image_io import read_image
-from ..geometry.sensor_model import PushbroomModel
 from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
 from ..geometry.trajectory import TrajectoryInterpolator
 from ..progress import Progress
+from ..ins.orientation import strip_models
 from .consistency import back_match, closure
 from .interest_points import grid_interest_points
 from .matcher import REASONS, MatchSettings, match_batch, templates_at
@@ -99,32 +100,6 @@ class TiePoints:
     cell: int
     stats: dict
     models: dict = field(default_factory=dict)
-
-
-def mission_models(mission, calibration=None, trajectories=None) -> dict:
-    """PushbroomModel of every strip: the strip's trajectory (or ``trajectories[name]``
-    e.g. from mechanization), its a priori lever arms and boresight (strip.json), or
-    those of ``calibration`` (a Calibration: boresight, lever arms, per-strip INS/GPS
-    corrections, interior orientation)."""
-    frame = mission.frame()
-    models = {}
-    for s in mission.strips:
-        traj = (trajectories or {}).get(s.name) or mission.trajectory(s.name)
-        if traj is None:
-            raise InputError(f"strip {s.name}: no trajectory (only raw IMU/GPS); run "
-                             "threeline:mechanize and pass its trajectories")
-        cam = s.camera
-        bore, la_c, la_g, corr = s.boresight, s.lever_arm_camera, s.lever_arm_gps, None
-        if calibration is not None:
-            bore, la_c, la_g = calibration.boresight, calibration.lever_arm_camera, calibration.lever_arm_gps
-            corr = calibration.strips.get(s.name)
-            if calibration.camera:
-                cam = cam.with_interior(calibration.camera.get("focal_length_mm"),
-                                        calibration.camera.get("principal_point_mm"))
-        n_lines = s.line_times.n_lines
-        models[s.name] = PushbroomModel(cam, s.line_times, TrajectoryInterpolator(traj, frame),
-                                        la_c, la_g, bore, corr, n_lines=n_lines, name=s.name)
-    return models
 
 
 def prediction_surface(mission, dem=None, height=None):
@@ -249,15 +224,20 @@ def _load(mission, strip, channel, cache, smooth_px=0.0):
 def find_tie_points(mission, settings: TiePointSettings | None = None, surface=None, models=None,
                     progress=None, images=None) -> TiePoints:
     """Tie points of ``mission`` (a loaded Mission). ``surface`` from
-    `prediction_surface` (default: mean height of the ground points); ``models`` from
-    `mission_models`; ``progress``: a :class:`..progress.Progress` or feedback
-    (messages; canceled between channel pairs, raises :class:`..errors.Canceled`);
-    ``images``: a dict cache (strip, channel) -> array."""
+    `prediction_surface` (default: the spline surface of the ground points);
+    ``models`` from `ins.orientation.strip_models` (default: direct georeferencing);
+    ``progress``: a :class:`..progress.Progress` or feedback (messages; canceled
+    between channel pairs, raises :class:`..errors.Canceled`); ``images``: a dict
+    cache (strip, channel) -> array."""
     st = settings or TiePointSettings()
     progress = Progress.wrap(progress)
-    models = models or mission_models(mission)
+    models = models or strip_models(mission)
     models = {k: (v if isinstance(v, CachedPoseModel) else CachedPoseModel(v)) for k, v in models.items()}
     surface = surface or prediction_surface(mission)
+    if st.match.curvature is None:
+        # without a DEM the windows carry the relief the surface misses (MatchSettings)
+        st = dataclasses.replace(st, match=dataclasses.replace(
+            st.match, curvature=not isinstance(surface, TerrainSurface)))
     images = {} if images is None else images
     strips = [s for s in mission.strip_names if st.strips is None or s in st.strips]
     if not strips:
@@ -414,29 +394,6 @@ def free_id_start(mission, prefix="T"):
     return max(nums, default=0) + 1
 
 
-def strip_trajectories(mission, folder=None, ins_grade="navigation", progress=None):
-    """{strip: Trajectory} for the strips without a stored trajectory: read from
-    ``folder`` (the OUTPUT_FOLDER of threeline:mechanize, ``<folder>/<strip>/
-    trajectory.csv``), else mechanized here from the strip's raw IMU/GPS (core/ins
-    EKF + RTS with the ``ins_grade`` noise model; ``progress``: a Progress or
-    feedback, the mechanization cancellable). Strips with a trajectory are left out
-    (`mission_models` uses theirs)."""
-    from ..ins.orientation import read_trajectories_folder
-    if folder:
-        try:
-            return read_trajectories_folder(mission, folder)
-        except InputError as exc:
-            raise InputError(f"{exc} (the TRAJECTORIES folder: the OUTPUT_FOLDER of threeline:mechanize)") from None
-    names = [s.name for s in mission.strips if s.trajectory_path is None and s.imu_path and s.gps_path]
-    if not names:
-        return {}
-    from ..ins.integration import mechanize_strips
-    progress = Progress.wrap(progress)
-    progress.info(f"{', '.join(names)}: no trajectory; mechanizing the raw IMU/GPS for the prediction "
-                  f"(EKF, {ins_grade} noise model)")
-    return mechanize_strips(mission, method="ekf", model=ins_grade, names=names, progress=progress)
-
-
 def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=None, height=None,
                   settings: TiePointSettings | None = None, signalized=True, target_settings=None,
                   calibration=None, progress=None, trajectories=None, ins_grade="navigation",
@@ -451,14 +408,15 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
     Without ``dem`` or ``height`` the prediction surface is interpolated from the
     ground points (`prediction_surface`); without ``target_settings.plate_size_m`` the
     plate size is estimated from the images (`targets.estimate_plate_size`).
-    ``trajectories``: folder of threeline:mechanize output for strips given as raw
-    IMU/GPS only (without it they are mechanized here, `strip_trajectories`).
+    ``calibration``, ``trajectories``, ``ins_grade``: the orientation of the strips
+    (`ins.orientation.strip_models`: a calibration.json or adjustment folder;
+    threeline:mechanize's OUTPUT_FOLDER for strips given as raw IMU/GPS only, without
+    it they are mechanized here with the ``ins_grade`` noise model).
     ``progress``: a :class:`..progress.Progress` or feedback: the mechanization, the
     matching and the target detection report into it and are canceled through it
     (:class:`..errors.Canceled`); the outputs are written only after the last check,
     each atomically, so a cancel leaves none of them."""
     from ..io.atomic import atomic_folder
-    from ..io.calibration_io import read_calibration
     from ..io.jsonfile import write_json
     from ..io.mission_io import load_mission
     from .output import coverage_summary, write_coverage, write_measurements_csv, write_tie_point_layer
@@ -468,12 +426,11 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
     st = settings or TiePointSettings()
     if st.first_id == 1:
         st.first_id = free_id_start(mission, st.id_prefix)
-    cal = read_calibration(calibration) if calibration else None
     raw = [s for s in mission.strips if s.trajectory_path is None and s.imu_path and s.gps_path]
     p_mech, p_ties, p_targets = progress.split(1 if raw and not trajectories else 0, 85 if signalized else 100,
                                                15 if signalized else 0)
-    models = mission_models(mission, calibration=cal,
-                            trajectories=strip_trajectories(mission, trajectories, ins_grade, p_mech))
+    models = strip_models(mission, calibration=calibration, trajectories=trajectories, ins_grade=ins_grade,
+                          progress=p_mech)
     surface = prediction_surface(mission, dem=dem, height=height)
     images = {}
     res = find_tie_points(mission, st, surface=surface, models=models, images=images, progress=p_ties)
