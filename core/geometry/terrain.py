@@ -228,3 +228,38 @@ class TerrainSurface:
             X[k] = O[k] + lam[:, None] * D[k]
             ok[k] = np.isfinite(X[k, 2])
         return X, ok
+
+
+class EllipsoidalHeightSurface:
+    """The surface of constant ellipsoidal height ``height`` (m, WGS84), in the m frame.
+
+    This is the rectification plane ``h = HEIGHT`` of SPEC section 5 read as the
+    mission-CRS points (x, y, HEIGHT) (docs/conventions.md). Unlike
+    :class:`HorizontalPlane` (U = const, a tangent plane, which 5 km from the origin
+    lies ~2 m below the ellipsoidal height surface) it follows the Earth's curvature.
+    ``intersect`` cuts a ray with the tangent plane U = u, then moves u by the
+    ellipsoidal height error of the hit (``frame.m_to_geodetic``) and repeats:
+    the surface's normal deviates from U by < 1e-3 rad within 6 km, so each iteration
+    gains three orders of magnitude (converged to < 1 um after ``iterations``).
+    """
+
+    def __init__(self, height, frame, iterations=4):
+        self.height = float(height)
+        self.frame = frame
+        self.iterations = int(iterations)
+        self.u_min = self.u_max = self.height - frame.h0
+
+    def intersect(self, origins, directions):
+        """First intersection of rays (m frame) with the surface: (X (N,3), ok (N,))."""
+        O, D = np.atleast_2d(origins), np.atleast_2d(directions)
+        u = np.full(O.shape[0], self.height - self.frame.h0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for _ in range(self.iterations):
+                lam = (u - O[:, 2]) / D[:, 2]
+                X = O + lam[:, None] * D
+                _, _, h = self.frame.m_to_geodetic(X)
+                u = u - (h - self.height)
+            lam = (u - O[:, 2]) / D[:, 2]
+        ok = np.isfinite(lam) & (lam > 0)
+        X = O + np.where(ok, lam, np.nan)[:, None] * D
+        return X, ok

@@ -1,0 +1,1 @@
+"""Raster products of oriented strips: rectified images (rectify), later DTM, ortho, mosaic."""

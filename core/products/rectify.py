@@ -1,0 +1,667 @@
+"""Rectification of one channel of a strip onto a horizontal plane (reference paper, 4.1).
+
+The plane is the surface of constant ellipsoidal height ``h = HEIGHT`` (SPEC section 5,
+docs/conventions.md), the grid the strip's flight-aligned grid
+(:mod:`.rectified_grid`). Two methods:
+
+``indirect`` (default): every output pixel's plane point is brought back into the strip
+by ground-to-image (paper section 4.2, :func:`..geometry.projection.ground_to_image`)
+on a coarse lattice of nodes (``step_cols`` along track, ``step_rows`` across), the
+node solutions are interpolated to every pixel by tensor-product cubic B-splines, and
+the image is resampled by ``cv2.remap`` (bilinear or bicubic). The interpolation is
+checked against the exact solution at the centre of every lattice cell; a cell whose
+centre is off by more than ``tolerance_px``, or that touches a node without a clean
+solution (a strip end, a fold), is solved exactly pixel by pixel. Where the scan lines
+fold back (pitch rate > V/H, SPEC section 4), detected from the channel's footprint
+moving backwards, the points are searched for in the window of lines around the fold
+and the first image in time is taken (flag DOUBLE), like ground_to_image without a
+prediction.
+
+``direct`` (the paper's): every pixel of the channel is projected with its scan line's
+pose onto the plane (:func:`..geometry.projection.image_to_ground` with
+:class:`..geometry.terrain.EllipsoidalHeightSurface`) and the irregular points are
+gridded by inverse-distance weighting (power 2) of the ``idw_neighbours`` nearest
+within ``idw_radius_px`` output pixels (scipy cKDTree); several scan lines imaging one
+cell (folds) all contribute.
+
+Both work in bands of output columns (along track) written block-wise by
+:class:`..io.raster_io.GeoTiffWriter`; the source lines a band needs are read once
+through a sliding line cache, so memory stays bounded whatever the strip length and
+OpenCV's 32767-row limit is never reached (remap works on crops of the source).
+The geometry uses the sensor model only through :func:`..ins.orientation.strip_models`
+and :mod:`..geometry.projection`; line poses are tabulated once (:class:`..geometry.pose_table.PoseTable`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import time
+
+import cv2
+import numpy as np
+from osgeo import gdal
+from scipy.interpolate import make_interp_spline
+from scipy.spatial import cKDTree
+
+from ..errors import InputError, OutputError
+from ..geometry.pose_table import PoseTable
+from ..geometry.projection import DOUBLE, ground_to_image, image_to_ground
+from ..geometry.terrain import EllipsoidalHeightSurface
+from ..io.raster_io import GeoTiffWriter
+from ..parallel import thread_map, workers
+from ..progress import Progress
+from .rectified_grid import PlaneLattice, RectifiedGrid, rectified_grid, strip_track
+
+gdal.UseExceptions()
+
+METHODS = ("indirect", "direct")
+RESAMPLINGS = ("bilinear", "bicubic")
+_CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
+
+
+@dataclasses.dataclass
+class RectifySettings:
+    """Tuning of the rectification (defaults meet 0.02 px RMS / 0.05 px max)."""
+
+    step_cols: int | None = None  # node spacing along track (px); None: from the motion (smoothness of the footprint)
+    step_rows: int = 16           # node spacing across track (px)
+    tolerance_px: float = 0.02    # max interpolation error accepted at a cell centre
+    band_cols: int = 1024         # output columns per band (multiple of 512)
+    window_rows: int = 2048       # output rows per piece of work inside a band
+    idw_radius_px: float = 1.5
+    idw_neighbours: int = 8
+    idw_tile: int = 512
+
+
+# --------------------------------------------------------------------------- geometry
+class _Window:
+    """Lines l0 .. l1 of a pose table as a strip of their own (for a local search)."""
+
+    def __init__(self, table, l0, l1):
+        self.table, self.l0 = table, float(l0)
+        self.camera, self.frame = table.camera, table.frame
+        self.n_lines = int(l1 - l0 + 1)
+
+    def pose(self, lines):
+        return self.table.pose(np.asarray(lines, float) + self.l0)
+
+
+class ChannelGeometry:
+    """Back-projection of plane points of ``grid`` into ``channel`` of a strip.
+
+    Holds the pose table, the plane lattice, a line predictor (the channel's footprint
+    on the plane, line by line, at a few detectors) and the fold intervals.
+    """
+
+    def __init__(self, model, channel, grid: RectifiedGrid, crs, lattice=None, n_tracks=5):
+        self.model, self.channel, self.grid = model, channel, grid
+        self.n_lines = model.n_lines
+        self.margin_lines = 48.0
+        self.detectors = model.camera.channel(channel).detectors
+        self.table = PoseTable(model)
+        self.lattice = lattice or PlaneLattice(grid, crs)
+        self.surface = EllipsoidalHeightSurface(grid.plane_h, model.frame)
+        self._footprint_tracks(crs, n_tracks)
+        self._step = {}
+
+    def step_cols(self, tolerance_px):
+        if tolerance_px not in self._step:
+            self._step[tolerance_px] = self.node_step(tolerance_px)
+        return self._step[tolerance_px]
+
+    def _footprint_tracks(self, crs, n_tracks, fold_min_px=0.05, fold_pad_px=20.0):
+        """(col, row) on the grid of every line at ``n_tracks`` detectors: the line
+        predictor and the folds (lines whose footprint moves backwards by more than
+        ``fold_min_px``; smaller ones are left to the cell check)."""
+        step = 1 if self.n_lines <= 20000 else 2
+        L = np.arange(-16, self.n_lines + 16, step, dtype=float)
+        S = np.linspace(0, self.detectors - 1, n_tracks)
+        LL, SS = np.meshgrid(L, S)
+        X, ok = image_to_ground(self.table, self.channel, LL.ravel(), SS.ravel(), self.surface)
+        x = crs.m_to_crs(X)
+        a, b = self.grid.pixel(x[:, 0], x[:, 1])
+        self.track_lines = L
+        self.track_a = a.reshape(LL.shape) - 0.5          # pixel index coordinates
+        self.track_b = b.reshape(LL.shape) - 0.5
+        self.track_a_mono = np.maximum.accumulate(self.track_a, axis=1)
+        folds = []
+        for k in range(n_tracks):
+            back = self.track_a[k] < self.track_a_mono[k] - 1e-6
+            if not back.any():
+                continue
+            idx = np.flatnonzero(back)
+            runs = np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1)
+            for r in runs:
+                i0, i1 = r[0] - 1, r[-1]
+                a_lo, a_hi = self.track_a[k, i0:i1 + 1].min(), self.track_a_mono[k, i1]
+                if a_hi - a_lo > fold_min_px:
+                    folds.append((a_lo, a_hi))
+        # merged along-track intervals (grid columns) imaged more than once, widened
+        # for the across-track variation of the fold and the lattice
+        self.fold_extents = folds
+        self.folds = _merge([(lo - fold_pad_px, hi + fold_pad_px) for lo, hi in folds])
+        self.fold_windows = []
+        for lo, hi in self.folds:
+            inside = (self.track_a >= lo - 8) & (self.track_a <= hi + 8)
+            ls = self.track_lines[inside.any(axis=0)]
+            self.fold_windows.append((lo, hi, ls.min() - 8, ls.max() + 8))
+
+    def node_step(self, tolerance_px, steps=(32, 16, 8, 4, 2, 1)):
+        """The largest along-track node spacing (px) at which a cubic spline through the
+        footprint tracks (grid position of every line, at a few detectors) reproduces
+        them to ``tolerance_px`` / 2 (99th percentile; folds are solved apart): the
+        attitude motion, not the strip's size, sets how fine the lattice must be."""
+        L = self.track_lines
+        for s in steps:
+            if L.size < 8 * s:
+                continue
+            idx = np.arange(0, L.size, s)
+            inner = (L >= L[idx[0]]) & (L <= L[idx[-1]])
+            err = []
+            for tr in (self.track_a, self.track_b):
+                fit = make_interp_spline(L[idx], tr[:, idx], k=3, axis=1)(L[inner])
+                err.append(np.abs(fit - tr[:, inner]))
+            e = np.max(err, axis=0)
+            e = e[:, ~self.in_fold(self.track_a_mono[0, inner] + 0.0)] if self.folds else e
+            if e.size == 0 or np.percentile(e, 99) <= 0.5 * tolerance_px:
+                return s
+        return 1
+
+    def predict_lines(self, cols, rows):
+        """Approximate line (a few lines off at most) of pixel centres (cols, rows)."""
+        cols, rows = np.ravel(cols).astype(float), np.ravel(rows).astype(float)
+        K = self.track_a.shape[0]
+        G = np.empty((cols.size, K))
+        B = np.empty((cols.size, K))
+        for k in range(K):
+            G[:, k] = np.interp(cols, self.track_a_mono[k], self.track_lines)
+            B[:, k] = np.interp(G[:, k], self.track_lines, self.track_b[k])
+        if B[0, -1] < B[0, 0]:
+            G, B = G[:, ::-1], B[:, ::-1]
+        j = np.clip(np.sum(B < rows[:, None], axis=1) - 1, 0, K - 2)
+        n = np.arange(cols.size)
+        b0, b1 = B[n, j], B[n, j + 1]
+        w = np.where(b1 != b0, (rows - b0) / np.where(b1 != b0, b1 - b0, 1.0), 0.0)
+        return G[n, j] + w * (G[n, j + 1] - G[n, j])
+
+    def in_fold(self, cols):
+        cols = np.ravel(cols).astype(float)
+        m = np.zeros(cols.size, bool)
+        for lo, hi in self.folds:
+            m |= (cols >= lo) & (cols <= hi)
+        return m
+
+    def solve(self, cols, rows, guess=None):
+        """Exact (lines, samples, double) of pixel centres (cols, rows) (flattened):
+        Newton from ``guess`` (default the predictor), the window search in folds.
+        NaN where there is no solution."""
+        cols, rows = np.ravel(cols), np.ravel(rows)
+        X = self.lattice.points(cols, rows)
+        guess = np.full(cols.size, np.nan) if guess is None else np.ravel(guess).astype(float)
+        unknown = ~np.isfinite(guess)
+        if unknown.any():
+            guess[unknown] = self.predict_lines(cols[unknown], rows[unknown])
+        lines = np.full(cols.size, np.nan)
+        samples = np.full(cols.size, np.nan)
+        double = np.zeros(cols.size, bool)
+        fold = self.in_fold(cols)
+        # points predicted far outside the strip's lines need no solution (their pixels
+        # are empty; the lattice extrapolates there) and would only stall the iteration
+        hopeless = (guess < -self.margin_lines) | (guess > self.n_lines - 1 + self.margin_lines)
+        plain = np.flatnonzero(~fold & np.isfinite(guess) & ~hopeless)
+        if plain.size:
+            l, s, f = ground_to_image(self.table, self.channel, X[plain], line_guess=guess[plain], search=False,
+                                      max_iter=15)
+            good = (f & ~1) == 0                  # OUTSIDE is fine: the mask comes later
+            lines[plain[good]], samples[plain[good]] = l[good], s[good]
+        for lo, hi, l0, l1 in self.fold_windows:
+            k = np.flatnonzero(fold & (cols >= lo) & (cols <= hi))
+            if not k.size:
+                continue
+            win = _Window(self.table, l0, l1)
+            l, s, f = ground_to_image(win, self.channel, X[k], coarse_step=2.0)
+            good = np.isfinite(l) & ((f & ~(1 | DOUBLE)) == 0)
+            lines[k[good]], samples[k[good]] = l[good] + win.l0, s[good]
+            double[k] = (f & DOUBLE) != 0
+        return lines, samples, double
+
+    def valid(self, lines, samples, margin=0.0):
+        return (np.isfinite(lines) & (lines >= -0.5 - margin) & (lines <= self.n_lines - 0.5 + margin)
+                & (samples >= -0.5 - margin) & (samples <= self.detectors - 0.5 + margin))
+
+
+def exact_map(model, channel, grid, crs, cols, rows):
+    """(lines, samples, flags) of the pixel centres (cols, rows) by the exact route: plane
+    points through OSR, ground_to_image of the sensor model itself with a search over
+    the whole strip (the first image in time where it folds). The reference of the tests."""
+    X = grid.plane_points_m(crs, np.ravel(cols) + 0.5, np.ravel(rows) + 0.5)
+    return ground_to_image(model, channel, X)
+
+
+def _merge(intervals):
+    out = []
+    for lo, hi in sorted(intervals):
+        if out and lo <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], hi))
+        else:
+            out.append((lo, hi))
+    return out
+
+
+def _fill_rows(a):
+    """NaNs of each row of ``a`` filled: linear extrapolation at the ends, linear
+    interpolation inside (keeps the splines smooth at strip ends); all-NaN rows take
+    the nearest filled row."""
+    a = a.copy()
+    x = np.arange(a.shape[1], dtype=float)
+    ok_rows = []
+    for i in range(a.shape[0]):
+        f = np.isfinite(a[i])
+        n = int(f.sum())
+        if n == a.shape[1]:
+            ok_rows.append(i)
+            continue
+        if n < 2:
+            continue
+        xi, yi = x[f], a[i, f]
+        v = np.interp(x, xi, yi)
+        lo, hi = x < xi[0], x > xi[-1]
+        v[lo] = yi[0] + (x[lo] - xi[0]) * (yi[1] - yi[0]) / (xi[1] - xi[0])
+        v[hi] = yi[-1] + (x[hi] - xi[-1]) * (yi[-1] - yi[-2]) / (xi[-1] - xi[-2])
+        a[i] = v
+        ok_rows.append(i)
+    if len(ok_rows) < a.shape[0]:
+        if not ok_rows:
+            return np.zeros_like(a)
+        ok = np.array(ok_rows)
+        for i in range(a.shape[0]):
+            if i not in ok_rows:
+                a[i] = a[ok[np.argmin(np.abs(ok - i))]]
+    return a
+
+
+def indirect_map(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | None = None, stats=None):
+    """(lines, samples) (r1-r0, c1-c0) float64 of the pixel centres of the window
+    [c0, c1) x [r0, r1): node solutions interpolated by cubic B-splines, cells whose
+    centre fails the check (or touching an unsolved/double node) solved per pixel."""
+    st = st or RectifySettings()
+    sc, sr = st.step_cols or geom.step_cols(st.tolerance_px), st.step_rows
+    ncol = np.arange(c0 - 2 * sc, c1 - 1 + 3 * sc, sc, dtype=float)
+    nrow = np.arange(r0 - 2 * sr, r1 - 1 + 3 * sr, sr, dtype=float)
+    C, R = np.meshgrid(ncol, nrow)
+    nl, ns, nd = geom.solve(C, R)
+    nl, ns, nd = nl.reshape(C.shape), ns.reshape(C.shape), nd.reshape(C.shape)
+    bad_node = ~np.isfinite(nl) | nd
+    cols = np.arange(c0, c1, dtype=float)
+    rows = np.arange(r0, r1, dtype=float)
+
+    def interp(values, at_rows, at_cols):
+        v = make_interp_spline(nrow, _fill_rows(values), k=3, axis=0)(at_rows)
+        return make_interp_spline(ncol, v, k=3, axis=1)(at_cols)
+
+    lines = interp(nl, rows, cols)
+    samples = interp(ns, rows, cols)
+    # check at the cell centres
+    cc = ncol[:-1] + sc // 2
+    rc = nrow[:-1] + sr // 2
+    ci = np.flatnonzero((cc >= c0) & (cc < c1))
+    ri = np.flatnonzero((rc >= r0) & (rc < r1))
+    CC, RR = np.meshgrid(cc[ci], rc[ri])
+    il = lines[(RR - r0).astype(int), (CC - c0).astype(int)]
+    is_ = samples[(RR - r0).astype(int), (CC - c0).astype(int)]
+    el, es, ed = geom.solve(CC, RR, guess=il.ravel())
+    el, es, ed = el.reshape(CC.shape), es.reshape(CC.shape), ed.reshape(CC.shape)
+    # cells wholly outside the image need no check (the map scale is ~1 px/px)
+    reach = 0.6 * max(sc, sr) + 2.0
+    near = geom.valid(il, is_, margin=reach) | geom.valid(el, es, margin=reach)
+    err = np.maximum(np.abs(el - il), np.abs(es - is_))
+    corners = (bad_node[:-1, :-1] | bad_node[1:, :-1] | bad_node[:-1, 1:] | bad_node[1:, 1:])[np.ix_(ri, ci)]
+    redo = near & (corners | ed | ~(err <= st.tolerance_px))
+    if stats is not None:
+        stats["nodes"] = stats.get("nodes", 0) + C.size + CC.size
+        stats["cells"] = stats.get("cells", 0) + CC.size
+        stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
+    if redo.any():
+        pix_c, pix_r = [], []
+        for i, j in zip(*np.nonzero(redo)):
+            ca = int(max(c0, cc[ci[j]] - sc // 2))
+            cb = int(min(c1, cc[ci[j]] - sc // 2 + sc))
+            ra = int(max(r0, rc[ri[i]] - sr // 2))
+            rb = int(min(r1, rc[ri[i]] - sr // 2 + sr))
+            pc, pr = np.meshgrid(np.arange(ca, cb), np.arange(ra, rb))
+            pix_c.append(pc.ravel()), pix_r.append(pr.ravel())
+        pc, pr = np.concatenate(pix_c), np.concatenate(pix_r)
+        ir, ic = pr - r0, pc - c0
+        g = lines[ir, ic]
+        xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan))
+        lines[ir, ic], samples[ir, ic] = xl, xs
+    return lines, samples
+
+
+# --------------------------------------------------------------------------- source
+class SourceLines:
+    """Read-only access to consecutive lines of a strip raster with a sliding cache:
+    lines requested in increasing order are read once (bounded memory)."""
+
+    def __init__(self, path):
+        try:
+            self.ds = gdal.Open(os.fspath(path), gdal.GA_ReadOnly)
+        except RuntimeError as exc:
+            raise InputError(f"{path}: GDAL cannot open the image: {str(exc).strip()}") from None
+        self.path = os.fspath(path)
+        self.band = self.ds.GetRasterBand(1)
+        self.n_lines, self.detectors = self.ds.RasterYSize, self.ds.RasterXSize
+        self.dtype = np.dtype(gdal.GetDataTypeName(self.band.DataType).lower().replace("byte", "uint8"))
+        self.l0, self.data = 0, np.zeros((0, self.detectors), self.dtype)
+
+    def lines(self, l0, l1):
+        """Rows l0 .. l1-1 (clipped to the raster) and the first row's index."""
+        l0, l1 = max(0, int(l0)), min(self.n_lines, int(l1))
+        if l1 <= l0:
+            return np.zeros((0, self.detectors), self.dtype), l0
+        c0, c1 = self.l0, self.l0 + self.data.shape[0]
+        if not (c0 <= l0 and l1 <= c1):
+            keep = self.data[max(0, l0 - c0):max(0, l1 - c0)] if c0 <= l0 < c1 else None
+            start = c1 if keep is not None else l0
+            new = self.band.ReadAsArray(0, start, self.detectors, l1 - start) if l1 > start else None
+            parts = [p for p in (keep, new) if p is not None and p.size]
+            self.data = np.concatenate(parts) if len(parts) > 1 else parts[0].copy()
+            self.l0 = l0
+        return self.data[l0 - self.l0:l1 - self.l0], l0
+
+
+def _remap(src, s0, l0, lines, samples, valid, interp):
+    """cv2.remap of the crop ``src`` (first line l0, first sample s0) at (lines, samples)."""
+    out = np.zeros(lines.shape, src.dtype)
+    if not valid.any() or src.size == 0:
+        return out
+    mx = np.where(valid, samples - s0, -10.0).astype(np.float32)
+    my = np.where(valid, lines - l0, -10.0).astype(np.float32)
+    # remap's maps are limited to 32767 columns: split wide windows
+    for a in range(0, lines.shape[1], 32000):
+        b = min(lines.shape[1], a + 32000)
+        out[:, a:b] = cv2.remap(src, mx[:, a:b], my[:, a:b], interp, borderMode=cv2.BORDER_REPLICATE)
+    out[~valid] = 0
+    return out
+
+
+def _crop_range(values, valid, size, pad):
+    v = values[valid]
+    return max(0, int(np.floor(v.min())) - pad), min(size, int(np.ceil(v.max())) + pad + 1)
+
+
+# --------------------------------------------------------------------------- methods
+def _indirect_window(geom, source, source_crop, c0, c1, r0, r1, st, interp, stats):
+    src, l0 = source_crop
+    lines, samples = indirect_map(geom, c0, c1, r0, r1, st, stats)
+    valid = geom.valid(lines, samples)
+    if not valid.any():
+        return np.zeros(lines.shape, src.dtype), valid
+    pad = 3
+    a, b = _crop_range(lines, valid, geom.n_lines, pad)
+    s_a, s_b = _crop_range(samples, valid, geom.detectors, pad)
+    if a >= l0 and b <= l0 + src.shape[0]:
+        crop = src[a - l0:b - l0, s_a:s_b]
+    else:   # beyond the band's cached lines (extreme motion): read the crop itself
+        crop = source.band.ReadAsArray(s_a, a, s_b - s_a, b - a)
+    if crop.shape[0] > 32000:
+        raise InputError("a window of the rectification needs more than 32000 source lines; "
+                         "reduce the band width")
+    return _remap(crop, s_a, a, lines, samples, valid, interp), valid
+
+
+def _direct_window(geom, model, source_crop, c0, c1, r0, r1, st, stats):
+    """IDW gridding of every source pixel of the lines/samples the window can see."""
+    src, l0 = source_crop
+    out = np.zeros((r1 - r0, c1 - c0), src.dtype)
+    valid = np.zeros(out.shape, bool)
+    # the source pixels the window sees: from a coarse solution of its outline
+    cc = np.linspace(c0 - 4, c1 + 3, 9)
+    rr = np.linspace(r0 - 4, r1 + 3, 9)
+    C, R = np.meshgrid(cc, rr)
+    nl, ns, _ = geom.solve(C, R)
+    ok = np.isfinite(nl)
+    if not ok.any():
+        return out, valid
+    la, lb = int(np.floor(nl[ok].min())) - 4, int(np.ceil(nl[ok].max())) + 5
+    for lo, hi, w0, w1 in geom.fold_windows:
+        if hi >= c0 - 4 and lo <= c1 + 4:
+            la, lb = min(la, int(w0)), max(lb, int(w1) + 1)
+    la, lb = max(la, l0, 0), min(lb, l0 + src.shape[0], geom.n_lines)
+    sa = max(0, int(np.floor(ns[ok].min())) - 4)
+    sb = min(geom.detectors, int(np.ceil(ns[ok].max())) + 5)
+    if lb <= la or sb <= sa:
+        return out, valid
+    L = np.arange(la, lb, dtype=float)
+    S = np.arange(sa, sb, dtype=float)
+    X0, R_cm = model.pose(L)                    # each scan line's own pose
+    d = np.einsum("lij,sj->lsi", R_cm, model.camera.ray_c(geom.channel, S))
+    O = np.broadcast_to(X0[:, None, :], d.shape)
+    X, hit = geom.surface.intersect(O.reshape(-1, 3), d.reshape(-1, 3))
+    values = src[la - l0:lb - l0, sa:sb].reshape(-1).astype(np.float64)
+    # ground points -> grid pixel coordinates: affine fit to the lattice (exact to
+    # micrometres over a window, see PlaneLattice)
+    fc, fr = np.meshgrid(np.linspace(c0 - 8, c1 + 8, 5), np.linspace(r0 - 8, r1 + 8, 5))
+    P = geom.lattice.points(fc, fr)
+    A = np.column_stack([P[:, 0], P[:, 1], np.ones(P.shape[0])])
+    coef, *_ = np.linalg.lstsq(A, np.column_stack([fc.ravel(), fr.ravel()]), rcond=None)
+    pts = np.column_stack([X[hit, 0], X[hit, 1], np.ones(int(hit.sum()))]) @ coef
+    values = values[hit]
+    keep = ((pts[:, 0] > c0 - 2 - st.idw_radius_px) & (pts[:, 0] < c1 + 1 + st.idw_radius_px)
+            & (pts[:, 1] > r0 - 2 - st.idw_radius_px) & (pts[:, 1] < r1 + 1 + st.idw_radius_px))
+    pts, values = pts[keep], values[keep]
+    if stats is not None:
+        stats["source_pixels"] = stats.get("source_pixels", 0) + int(keep.sum())
+    if pts.shape[0] == 0:
+        return out, valid
+    tree = cKDTree(pts)
+    qc, qr = np.meshgrid(np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float))
+    k = min(st.idw_neighbours, pts.shape[0])
+    dist, idx = tree.query(np.column_stack([qc.ravel(), qr.ravel()]), k=k,
+                           distance_upper_bound=st.idw_radius_px)
+    dist, idx = dist.reshape(-1, k), idx.reshape(-1, k)
+    found = np.isfinite(dist)
+    w = np.where(found, 1.0 / np.maximum(dist, 1e-3) ** 2, 0.0)
+    v = np.where(found, values[np.minimum(idx, values.size - 1)], 0.0)
+    sw = w.sum(axis=1)
+    got = sw > 0
+    res = np.where(got, (w * v).sum(axis=1) / np.where(got, sw, 1.0), 0.0)
+    if np.issubdtype(out.dtype, np.integer):
+        info = np.iinfo(out.dtype)
+        res = np.clip(np.rint(res), info.min, info.max)
+    out[:] = res.reshape(out.shape).astype(out.dtype)
+    valid[:] = got.reshape(out.shape)
+    return out, valid
+
+
+# --------------------------------------------------------------------------- products
+def calibration_label(calibration):
+    """THREELINE_CALIBRATION: ``direct`` or "<file name> sha256=<hex>" of the calibration.json."""
+    if calibration is None or (isinstance(calibration, (str, os.PathLike)) and not os.fspath(calibration)):
+        return "direct"
+    if not isinstance(calibration, (str, os.PathLike)):
+        return "in-memory calibration"
+    from ..io.calibration_io import calibration_path
+    path = calibration_path(os.fspath(calibration))
+    with open(path, "rb") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()
+    return f"{os.path.basename(path)} sha256={digest}"
+
+
+def default_height(mission, dem=None):
+    """SPEC: the mean height of the mission's ground points, or of ``dem`` when the
+    mission has none (m, ellipsoidal)."""
+    gp = mission.ground_points
+    if gp is not None and len(gp.ids):
+        return float(np.mean(gp.xyz[:, 2]))
+    if dem:
+        from ..geometry.terrain import Dem
+        try:
+            d = Dem.open(dem)
+        except ValueError as exc:
+            raise InputError(f"DEM {dem}: {exc}") from None
+        if np.isfinite(d.array).any():
+            return float(np.nanmean(d.array))
+        raise InputError(f"DEM {dem}: holds no valid height")
+    raise InputError("HEIGHT is needed: the mission has no ground points and no DEM was given")
+
+
+def check_height(height, model, crs, reference=None):
+    """InputError when the plane is not below the aircraft or far from the terrain
+    (more than the flying height away from the ``reference`` terrain height)."""
+    _, h_pc = strip_track(model, crs)
+    if reference is None:
+        lo, hi = -np.inf, h_pc - 50.0
+    else:
+        agl = h_pc - reference
+        lo, hi = reference - agl, reference + 0.5 * agl
+    if not (lo <= height <= hi):
+        where = f"the perspective centres are at {h_pc:.1f} m"
+        if reference is not None:
+            where += f", the terrain at {reference:.1f} m"
+        raise InputError(f"HEIGHT {height:.1f} m is far outside the terrain ({where}; "
+                         f"accepted {lo:.1f} .. {hi:.1f} m)")
+
+
+def nadir_gsd(model, crs, height):
+    """Ground sampling distance (m) of a detector at the plane, mean over the strip."""
+    _, h_pc = strip_track(model, crs)
+    return float((h_pc - height) * model.camera.pixel_size_mm / model.camera.focal_length_mm)
+
+
+def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, method="indirect",
+                  resampling="bilinear", metadata=None, settings=None, progress=None, cog=False):
+    """Write the rectified image of ``channel`` of the strip ``model`` on ``grid`` to
+    ``output`` (GeoTIFF, alpha band). Returns a summary dict (sizes, seconds, Mpixel/s,
+    cells solved exactly)."""
+    progress = Progress.wrap(progress)
+    st = settings or RectifySettings()
+    if method not in METHODS:
+        raise InputError(f"METHOD must be one of {', '.join(METHODS)}, got {method!r}")
+    if resampling not in RESAMPLINGS:
+        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
+    t_start = time.perf_counter()
+    model.camera.channel(channel)
+    source = SourceLines(image_path)
+    det = model.camera.channel(channel).detectors
+    if (source.n_lines, source.detectors) != (model.n_lines, det):
+        raise InputError(f"{image_path}: {source.n_lines} x {source.detectors} pixels, the strip has "
+                         f"{model.n_lines} lines of {det} detectors")
+    prep, work = progress.split(1, 20)
+    prep.set(0.0, "rectification: geometry")
+    geom = ChannelGeometry(model, channel, grid, crs)
+    prep.set(1.0)
+    stats = {}
+    interp = _CV_INTERP[resampling]
+    band = max(512, (st.band_cols // 512) * 512)
+    bands = [(c, min(grid.cols, c + band)) for c in range(0, grid.cols, band)]
+    md = {"THREELINE_PRODUCT": "rectified", "THREELINE_PLANE_H": f"{grid.plane_h:.3f}",
+          "THREELINE_TRACK_DEG": f"{grid.track_deg:.6f}", "THREELINE_METHOD": method,
+          "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}"}
+    if method == "indirect":
+        md["THREELINE_RESAMPLING"] = resampling
+    md.update(metadata or {})
+    wrows = st.idw_tile if method == "direct" else st.window_rows
+    with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), source.dtype,
+                       alpha=True, metadata=md, cog=cog) as writer:
+        for (c0, c1), p in work.steps(bands, "rectifying band"):
+            # the source lines this band can see: predictor +- turbulence margin
+            lines_of_band = geom.predict_lines(np.repeat([c0, c1 - 1], 5),
+                                               np.tile(np.linspace(0, grid.rows - 1, 5), 2))
+            la = np.nanmin(lines_of_band) - 64 - 0.3 * band
+            lb = np.nanmax(lines_of_band) + 64 + 0.3 * band
+            for lo, hi, w0, w1 in geom.fold_windows:
+                if hi >= c0 and lo <= c1:
+                    la, lb = min(la, w0), max(lb, w1)
+            crop = source.lines(np.floor(la), np.ceil(lb) + 1)
+            windows = [(r, min(grid.rows, r + wrows)) for r in range(0, grid.rows, wrows)]
+
+            def run(rw, c0=c0, c1=c1, crop=crop):
+                p.check()
+                if method == "indirect":
+                    return _indirect_window(geom, source, crop, c0, c1, rw[0], rw[1], st, interp, stats)
+                out = np.zeros((rw[1] - rw[0], c1 - c0), source.dtype)
+                val = np.zeros(out.shape, bool)
+                for a in range(c0, c1, st.idw_tile):
+                    b = min(c1, a + st.idw_tile)
+                    o, v = _direct_window(geom, model, crop, a, b, rw[0], rw[1], st, stats)
+                    out[:, a - c0:b - c0], val[:, a - c0:b - c0] = o, v
+                return out, val
+
+            results = thread_map(run, windows)
+            p.check()
+            for (r0, r1), (data, valid) in zip(windows, results):
+                writer.write(data, c0, r0, alpha=valid)
+        progress.text("rectification: overviews")
+    seconds = time.perf_counter() - t_start
+    n = grid.cols * grid.rows
+    return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "plane_h_m": grid.plane_h,
+            "track_deg": grid.track_deg, "seconds": seconds, "mpixel_per_s": n / seconds / 1e6,
+            "method": method, "threads": workers(), **stats}
+
+
+def rectify(mission, output, strip=None, channel="nadir", calibration=None, height=None, pixel_size=None,
+            method="indirect", resampling="bilinear", dem=None, trajectories=None, ins_grade="navigation",
+            settings=None, progress=None, log=None):
+    """threeline:rectify: ``channel`` of ``strip`` (default the first) of a mission (path or
+    loaded Mission) onto the plane h = ``height`` (default per SPEC) with pixels of
+    ``pixel_size`` m (default the nadir GSD on the plane), written to ``output``."""
+    from ..io.mission_io import Mission, load_mission
+    from ..ins.orientation import strip_models
+    progress = Progress.wrap(progress)
+    m = mission if isinstance(mission, Mission) else load_mission(mission)
+    if not m.strips:
+        raise InputError(f"{m.path}: the mission has no strips")
+    strip = strip or m.strips[0].name
+    if strip not in m.strip_names:
+        raise InputError(f"STRIP: the mission has no strip {strip!r} (strips: {', '.join(m.strip_names)})")
+    sdef = m.strip(strip)
+    if channel not in sdef.camera.channels:
+        raise InputError(f"CHANNEL: camera {sdef.camera.name!r} of strip {strip} has no channel {channel!r} "
+                         f"(channels: {', '.join(sdef.camera.channels)})")
+    if channel not in sdef.images:
+        raise InputError(f"{sdef.path}: strip {strip} has no image of channel {channel!r}")
+    if pixel_size is not None and not pixel_size > 0:
+        raise InputError(f"PIXEL_SIZE must be > 0 m, got {pixel_size}")
+    if method not in METHODS:
+        raise InputError(f"METHOD must be one of {', '.join(METHODS)}, got {method!r}")
+    if resampling not in RESAMPLINGS:
+        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
+    _check_output(output, m)
+    orient, rest = progress.split(1, 10)
+    orient.set(0.0, "orientation of the strip")
+    model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], log=log)[strip]
+    orient.set(1.0)
+    crs = m.mission_crs()
+    reference = None
+    try:
+        reference = default_height(m, dem)
+    except InputError:
+        if height is None:
+            raise
+    if height is None:
+        height = reference
+    check_height(float(height), model, crs, reference)
+    if pixel_size is None:
+        pixel_size = nadir_gsd(model, crs, float(height))
+    grid = rectified_grid(model, float(height), float(pixel_size), crs)
+    if log:
+        log(f"grid {grid.cols} x {grid.rows} px of {grid.pixel_size:.4f} m on h = {grid.plane_h:.3f} m, "
+            f"track {grid.track_deg:.3f} deg")
+    md = {"THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
+          "THREELINE_CALIBRATION": calibration_label(calibration)}
+    summary = rectify_model(model, channel, sdef.images[channel], grid, crs, output, method, resampling,
+                            md, settings, rest)
+    summary.update(strip=strip, channel=channel, output=os.fspath(output))
+    return summary
+
+
+def _check_output(output, mission):
+    out = os.path.abspath(os.fspath(output))
+    if not out.lower().endswith((".tif", ".tiff")):
+        raise OutputError(f"OUTPUT {output}: a GeoTIFF (.tif) is written")
+    folder = os.path.abspath(mission.folder)
+    if out == folder or out.startswith(folder + os.sep):
+        raise OutputError(f"OUTPUT {output} lies inside the mission folder {folder}; "
+                         "no algorithm writes into its input mission")
