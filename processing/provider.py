@@ -11,6 +11,7 @@ from qgis.PyQt.QtGui import QIcon
 
 from .algorithms.aerotriangulate import AerotriangulateAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
+from .algorithms.rectify import RectifyAlgorithm
 from .algorithms.simulate_mission import SimulateMissionAlgorithm
 from .algorithms.tiepoints import TiePointsAlgorithm
 from .algorithms.validate_mission import ValidateMissionAlgorithm
@@ -24,6 +25,7 @@ ALGORITHMS = [
     MechanizeAlgorithm,
     TiePointsAlgorithm,
     AerotriangulateAlgorithm,
+    RectifyAlgorithm,
 ]
 
 

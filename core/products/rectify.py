@@ -231,12 +231,13 @@ class ChannelGeometry:
                 & (samples >= -0.5 - margin) & (samples <= self.detectors - 0.5 + margin))
 
 
-def exact_map(model, channel, grid, crs, cols, rows):
+def exact_map(model, channel, grid, crs, cols, rows, coarse_step=1.0):
     """(lines, samples, flags) of the pixel centres (cols, rows) by the exact route: plane
     points through OSR, ground_to_image of the sensor model itself with a search over
-    the whole strip (the first image in time where it folds). The reference of the tests."""
+    the whole strip every ``coarse_step`` lines (the first image in time where it
+    folds; a line step resolves the folds). The reference of the tests."""
     X = grid.plane_points_m(crs, np.ravel(cols) + 0.5, np.ravel(rows) + 0.5)
-    return ground_to_image(model, channel, X)
+    return ground_to_image(model, channel, X, coarse_step=coarse_step)
 
 
 def _merge(intervals):
@@ -317,7 +318,9 @@ def indirect_map(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | No
     near = geom.valid(il, is_, margin=reach) | geom.valid(el, es, margin=reach)
     err = np.maximum(np.abs(el - il), np.abs(es - is_))
     corners = (bad_node[:-1, :-1] | bad_node[1:, :-1] | bad_node[:-1, 1:] | bad_node[1:, 1:])[np.ix_(ri, ci)]
-    redo = near & (corners | ed | ~(err <= st.tolerance_px))
+    # around folds the map is irregular between the checks: a 4x stricter check there
+    tol = np.where(geom.in_fold(CC).reshape(CC.shape), 0.25 * st.tolerance_px, st.tolerance_px)
+    redo = near & (corners | ed | ~(err <= tol))
     if stats is not None:
         stats["nodes"] = stats.get("nodes", 0) + C.size + CC.size
         stats["cells"] = stats.get("cells", 0) + CC.size

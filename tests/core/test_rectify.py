@@ -125,7 +125,7 @@ def test_grid_is_flight_aligned_and_shared(mini_mission, out_root):
     assert gts.pop()[2:] == tuple(np.round(gt, 9))
 
 
-@pytest.mark.parametrize("channel", ["nadir", "forward"])
+@pytest.mark.parametrize("channel", CHANNELS)
 def test_indirect_map_matches_exact_back_projection(mini_mission, channel):
     folder, _ = mini_mission
     m, cal, model, crs, grid = _setup(folder)

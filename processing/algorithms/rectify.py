@@ -1,0 +1,135 @@
+"""threeline:rectify -- one channel of a strip onto a horizontal plane (SPEC sections 5, 6)."""
+
+import traceback
+
+from qgis.core import (
+    QgsProcessingException,
+    QgsProcessingOutputNumber,
+    QgsProcessingParameterEnum,
+    QgsProcessingParameterFile,
+    QgsProcessingParameterNumber,
+    QgsProcessingParameterRasterDestination,
+    QgsProcessingParameterRasterLayer,
+    QgsProcessingParameterString,
+)
+
+from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+
+CHANNELS = ["forward", "nadir", "backward"]
+
+
+class RectifyAlgorithm(ThreeLineAlgorithm):
+    MISSION = "MISSION"
+    STRIP = "STRIP"
+    CHANNEL = "CHANNEL"
+    CALIBRATION = "CALIBRATION"
+    HEIGHT = "HEIGHT"
+    PIXEL_SIZE = "PIXEL_SIZE"
+    METHOD = "METHOD"
+    RESAMPLING = "RESAMPLING"
+    DEM = "DEM"
+    TRAJECTORIES = "TRAJECTORIES"
+    IMU_GRADE = "IMU_GRADE"
+    OUTPUT = "OUTPUT"
+    PLANE_H = "PLANE_H"
+    TRACK_DEG = "TRACK_DEG"
+
+    NAME = "rectify"
+    DISPLAY_NAME = "Rectify to a horizontal plane"
+    GROUP = "Products"
+    GROUP_ID = "products"
+    HELP = (
+        "One channel of one strip projected onto the horizontal plane h = HEIGHT (the "
+        "surface of constant ellipsoidal height in the mission CRS; reference paper, "
+        "section 4.1), on a grid aligned with the strip's mean track (rotated "
+        "geotransform: columns in the flight direction, rows to its right), so that the "
+        "forward, nadir and backward images of a strip on the same plane share one grid "
+        "and are quasi-epipolar (parallax along rows).\n\n"
+        "MISSION: mission.json or its folder. STRIP: strip name (empty: the first). "
+        "CHANNEL: forward, nadir, backward (or another channel name of the camera). "
+        "CALIBRATION: adjustment output folder or a calibration.json (empty: direct "
+        "georeferencing with the strips' a priori values). HEIGHT: plane height (m, "
+        "ellipsoidal; empty: the mean height of the ground points, or of DEM). "
+        "PIXEL_SIZE: m (empty: the nadir ground sampling distance on the plane). "
+        "METHOD: indirect (each output pixel brought back into the strip, checked "
+        "lattice + cv2.remap; RESAMPLING bilinear or bicubic) or direct (the paper's: "
+        "every strip pixel projected onto the plane, inverse-distance weighting). "
+        "TRAJECTORIES: threeline:mechanize's OUTPUT_FOLDER for strips given as raw "
+        "IMU/GPS only (else they are mechanized here with IMU_GRADE).\n"
+        "OUTPUT: tiled DEFLATE GeoTIFF with overviews and an alpha band, metadata "
+        "THREELINE_PRODUCT=rectified, THREELINE_STRIP, THREELINE_CHANNEL, "
+        "THREELINE_CALIBRATION, THREELINE_PLANE_H, THREELINE_TRACK_DEG."
+    )
+
+    def initAlgorithm(self, config=None):  # noqa: N802
+        self.addParameter(QgsProcessingParameterFile(
+            self.MISSION, self.tr("Mission (mission.json or its folder)"),
+            behavior=QgsProcessingParameterFile.File))
+        self.addParameter(QgsProcessingParameterString(
+            self.STRIP, self.tr("Strip (empty: the first)"), defaultValue="", optional=True))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.CHANNEL, self.tr("Channel"), options=CHANNELS, defaultValue="nadir", usesStaticStrings=True))
+        self.addParameter(QgsProcessingParameterFile(
+            self.CALIBRATION, self.tr("Calibration (adjustment output folder or calibration.json; empty: direct)"),
+            behavior=QgsProcessingParameterFile.File, optional=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.HEIGHT, self.tr("Plane height (m, ellipsoidal; empty: mean of the ground points)"),
+            type=QgsProcessingParameterNumber.Double, optional=True))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.PIXEL_SIZE, self.tr("Pixel size (m; empty: nadir GSD on the plane)"),
+            type=QgsProcessingParameterNumber.Double, optional=True))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.METHOD, self.tr("Method"), options=["indirect", "direct"], defaultValue="indirect",
+            usesStaticStrings=True))
+        self.addParameter(QgsProcessingParameterEnum(
+            self.RESAMPLING, self.tr("Resampling (indirect)"), options=["bilinear", "bicubic"],
+            defaultValue="bilinear", usesStaticStrings=True))
+        self.addParameter(QgsProcessingParameterRasterLayer(
+            self.DEM, self.tr("DEM (for the default height when the mission has no ground points)"),
+            optional=True))
+        self.addParameter(QgsProcessingParameterFile(
+            self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
+            behavior=QgsProcessingParameterFile.Folder, optional=True))
+        self.addParameter(imu_grade_parameter(self.IMU_GRADE,
+                                              self.tr("IMU grade for strips mechanized here (stochastic model)")))
+        self.addParameter(QgsProcessingParameterRasterDestination(
+            self.OUTPUT, self.tr("Rectified image (GeoTIFF)")))
+        self.addOutput(QgsProcessingOutputNumber(self.PLANE_H, self.tr("Plane height (m)")))
+        self.addOutput(QgsProcessingOutputNumber(self.TRACK_DEG, self.tr("Grid column azimuth (deg)")))
+
+    def _optional_double(self, parameters, name, context):
+        value = parameters.get(name)
+        return None if value in (None, "") else self.parameterAsDouble(parameters, name, context)
+
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.errors import Canceled, ThreeLineError
+        from ...core.io.errors import MissionFileError
+        from ...core.products.rectify import rectify
+
+        channel = parameters.get(self.CHANNEL)
+        if not isinstance(channel, str) or not channel:
+            channel = self.enum_value(parameters, self.CHANNEL, CHANNELS, context)
+        dem_layer = self.parameterAsRasterLayer(parameters, self.DEM, context)
+        output = self.parameterAsOutputLayer(parameters, self.OUTPUT, context)
+        mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
+        try:
+            summary = rectify(
+                mission, output, strip=self.parameterAsString(parameters, self.STRIP, context) or None,
+                channel=channel,
+                calibration=self.parameterAsFile(parameters, self.CALIBRATION, context) or None,
+                height=self._optional_double(parameters, self.HEIGHT, context),
+                pixel_size=self._optional_double(parameters, self.PIXEL_SIZE, context),
+                method=self.enum_value(parameters, self.METHOD, ["indirect", "direct"], context),
+                resampling=self.enum_value(parameters, self.RESAMPLING, ["bilinear", "bicubic"], context),
+                dem=dem_layer.source() if dem_layer is not None else None,
+                trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
+                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
+                progress=feedback, log=feedback.pushInfo)
+        except Canceled:
+            raise QgsProcessingException(self.tr("Canceled")) from None
+        except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:
+            feedback.pushDebugInfo(traceback.format_exc())
+            raise QgsProcessingException(str(exc)) from None
+        feedback.pushInfo(self.tr("{strip} {channel}: {cols} x {rows} px of {pixel_size_m:.3f} m on h = "
+                                  "{plane_h_m:.2f} m, track {track_deg:.3f} deg, {seconds:.1f} s").format(**summary))
+        return {self.OUTPUT: output, self.PLANE_H: summary["plane_h_m"], self.TRACK_DEG: summary["track_deg"]}
