@@ -9,14 +9,16 @@ Steps (each one a `qgis_process.bin --json run threeline:<id>` call):
   5. aerotriangulate  bundle adjustment with system calibration on the signalized points and
                       the tie points, the paper's mechanization/adjustment loop, graded
                       against truth/
-  6. the paper        the reference paper's experiment (dpa preset: 10 km strip, 25 cm GSD,
+  6. rectify          the three channels of the strip onto the mean ground-point height
+                      with the adjusted calibration (flight-aligned grid, indirect method)
+  7. the paper        the reference paper's experiment (dpa preset: 10 km strip, 25 cm GSD,
                       6 control points, raw IMU/GPS, offset/drift model, 3 loops) with its
                       faulty Sagem IMU (sagem-faulty) and the nominal unit (sagem), geometry
                       only (--no-paper skips it)
 
 Outputs (under --out, default build/demo/): mission/ (with truth/), validation.json,
 mechanization/, tiepoints.csv, adjustment/ (calibration.json, summary.json, report.html,
-residuals.gpkg, points.csv), paper_<grade>/ (mission and adjustment),
+residuals.gpkg, points.csv), rectified/<strip>_<channel>.tif, paper_<grade>/ (mission and adjustment),
 qgis_process_<step>.json, and demo_summary.json with the key figures printed at the end.
 """
 
@@ -117,6 +119,30 @@ def _paper(run, out):
     return rows
 
 
+def _rectify(run, mission_dir, adj, out):
+    """Step 6: threeline:rectify of the three channels of the first strip with the
+    adjusted calibration; their grid, pixel size, plane height and time."""
+    from threeline.core.io.mission_io import load_mission
+
+    strip = load_mission(mission_dir, open_images=False).strips[0].name
+    figures = {}
+    for channel in ("forward", "nadir", "backward"):
+        tif = os.path.join(out, "rectified", "{}_{}.tif".format(strip, channel))
+        res, dt = run.run("rectify-" + channel, "threeline:rectify", MISSION=mission_dir, STRIP=strip,
+                          CHANNEL=channel, CALIBRATION=adj, METHOD="indirect", OUTPUT=tif)
+        from osgeo import gdal
+        ds = gdal.Open(tif)
+        gt = ds.GetGeoTransform()
+        figures[channel] = {"file": tif, "cols": ds.RasterXSize, "rows": ds.RasterYSize,
+                            "pixel_size_m": math.hypot(gt[1], gt[4]), "plane_h_m": res["PLANE_H"],
+                            "track_deg": res["TRACK_DEG"], "seconds": round(dt, 1)}
+        f = figures[channel]
+        print("demo:   rectified {} {}: {} x {} px of {:.3f} m on h = {:.2f} m, track {:.2f} deg, "
+              "{:.1f} s".format(strip, channel, f["cols"], f["rows"], f["pixel_size_m"], f["plane_h_m"],
+                                f["track_deg"], f["seconds"]))
+    return figures
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=os.path.join(REPO, "build", "demo"))
@@ -124,7 +150,7 @@ def main(argv=None):
     ap.add_argument("--preset", default="mini")
     ap.add_argument("--imu-grade", default="navigation")
     ap.add_argument("--seed", default=7, type=int)
-    ap.add_argument("--no-paper", action="store_true", help="skip step 6 (the paper's experiment)")
+    ap.add_argument("--no-paper", action="store_true", help="skip step 7 (the paper's experiment)")
     args = ap.parse_args(argv)
     import_threeline()
 
@@ -187,6 +213,9 @@ def main(argv=None):
     print("demo:   boresight (deg): estimated {} truth {}".format(
         [round(v, 4) for v in cal.get("boresight_deg", [])], [round(v, 4) for v in truth.get("boresight_deg", [])]))
     print("demo:   report: {}".format(os.path.join(adj, "report.html")))
+
+    if run.available("threeline:rectify"):
+        figures["rectified"] = _rectify(run, mission_dir, adj, out)
 
     if not args.no_paper:
         figures["paper"] = _paper(run, out)

@@ -1,0 +1,337 @@
+"""Rectification of one full DPA channel (12000 x 40000): ours indirect, gdalwarp -geoloc, ours direct.
+
+    PYTHONPATH=$P .venv/bin/python bench/bench_rectify.py [--lines 40000] [--out build/bench_rectify]
+        [--direct-cols 1024] [--geoloc-step 16]
+
+Simulates the ``dpa`` preset without rendering (the geometry is what matters) and
+writes a synthetic 12000 x N uint8 texture as the nadir image. On the same grid
+(flight-aligned, nadir GSD, mean ground-point height) and with bilinear resampling it
+runs, each in its own process (peak RSS from getrusage of the child):
+
+* ours ``indirect`` end to end (geometry, maps, cv2.remap, DEFLATE tiles, overviews);
+* ``gdalwarp`` with geolocation arrays (GDAL's backmap) built from the same poses on
+  the plane, every ``--geoloc-step`` pixels and lines, into the same rotated grid;
+* ours ``direct`` (IDW) on ``--direct-cols`` output columns (extrapolated).
+
+Geolocation error against the exact per-pixel solution (ground_to_image of the sensor
+model): ours from the maps, gdalwarp's and the IDW's by warping images whose values are
+the source line and sample. Also ``cv2.remap`` bilinear alone on this machine.
+Writes the section "Rectification" of bench/RESULTS.md.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SECTION = "## Rectification"
+
+
+def _setup(out, lines):
+    """(mission folder) of a geometry-only dpa mission with a synthetic nadir texture."""
+    from osgeo import gdal
+    from threeline.core.simulation.simulate import simulate_mission
+    folder = os.path.join(out, f"dpa_{lines}")
+    if not os.path.exists(os.path.join(folder, "mission.json")):
+        simulate_mission("dpa", 1, folder, n_lines=lines, n_points=40, render_images=False)
+    path = os.path.join(folder, "strips", "strip01", "nadir.tif")
+    ds = gdal.Open(path)
+    if ds.GetRasterBand(1).Checksum() == 0:           # blank: write the texture once
+        ds = None
+        det = 12000
+        drv = gdal.GetDriverByName("GTiff")
+        ds = drv.Create(path + ".tmp.tif", det, lines, 1, gdal.GDT_Byte, ["TILED=YES", "COMPRESS=NONE",
+                                                                          "BIGTIFF=IF_SAFER"])
+        s = np.arange(det, dtype=np.float32)
+        rng = np.random.default_rng(0)
+        for a in range(0, lines, 1024):
+            b = min(lines, a + 1024)
+            ll = np.arange(a, b, dtype=np.float32)[:, None]
+            img = 128 + 50 * np.sin(0.05 * s + 0.031 * ll) * np.cos(0.013 * s - 0.07 * ll) \
+                + rng.normal(0, 12, (b - a, det)).astype(np.float32)
+            ds.GetRasterBand(1).WriteArray(np.clip(img, 0, 255).astype(np.uint8), 0, a)
+        ds = None
+        os.replace(path + ".tmp.tif", path)
+    return folder
+
+
+def _context(folder):
+    from threeline.core.ins.orientation import strip_models
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.products import rectify as R
+    from threeline.core.products.rectified_grid import rectified_grid
+    m = load_mission(folder)
+    cal = os.path.join(folder, "truth", "calibration.json")
+    model = strip_models(m, cal)["strip01"]
+    crs = m.mission_crs()
+    H = R.default_height(m)
+    grid = rectified_grid(model, H, R.nadir_gsd(model, crs, H), crs)
+    return m, cal, model, crs, grid
+
+
+def _sample_pixels(grid, n=4000, seed=5):
+    rng = np.random.default_rng(seed)
+    return rng.integers(0, grid.cols, n), rng.integers(0, grid.rows, n)
+
+
+def _errors(model, grid, crs, cols, rows, lines, samples):
+    """RMS and max (px) of (lines, samples) against the exact solution, valid pixels."""
+    from threeline.core.products import rectify as R
+    el, es, fl = R.exact_map(model, "nadir", grid, crs, cols, rows, coarse_step=None)
+    n, det = model.n_lines, model.camera.channel("nadir").detectors
+    ok = np.isfinite(el) & ((fl & ~1) == 0) & (el > 2) & (el < n - 3) & (es > 2) & (es < det - 3)
+    ok &= np.isfinite(lines) & np.isfinite(samples)
+    d = np.hypot(lines - el, samples - es)[ok]
+    return {"rms_px": float(np.sqrt(np.mean(d ** 2))), "max_px": float(d.max()), "n": int(ok.sum())}
+
+
+# ------------------------------------------------------------------------ children
+def child_indirect(folder, out):
+    from threeline.core.products import rectify as R
+    m, cal, model, crs, grid = _context(folder)
+    t = time.perf_counter()
+    s = R.rectify(m, os.path.join(out, "ours_indirect.tif"), channel="nadir", calibration=cal)
+    s["wall_s"] = time.perf_counter() - t
+    # geolocation error of the maps at random pixels
+    geom = R.ChannelGeometry(model, "nadir", grid, crs)
+    cols, rows = _sample_pixels(grid)
+    L = np.full(cols.size, np.nan)
+    S = np.full(cols.size, np.nan)
+    band = 1024
+    for c0 in range(0, grid.cols, band):
+        k = np.flatnonzero((cols >= c0) & (cols < c0 + band))
+        if k.size:
+            r0, r1 = int(rows[k].min()), int(rows[k].max()) + 1
+            ll, ss = R.indirect_map(geom, c0, min(grid.cols, c0 + band), r0, r1)
+            L[k], S[k] = ll[rows[k] - r0, cols[k] - c0], ss[rows[k] - r0, cols[k] - c0]
+    s["geolocation"] = _errors(model, grid, crs, cols, rows, L, S)
+    return s
+
+
+def _geoloc_vrt(folder, out, step, value_image=None):
+    """A VRT of the nadir image (or of ``value_image``) with GEOLOCATION metadata: the
+    mission-CRS (x, y) on the plane of every ``step``-th pixel centre of every ``step``-th line."""
+    from osgeo import gdal
+    from threeline.core.geometry.projection import image_to_ground
+    from threeline.core.geometry.terrain import EllipsoidalHeightSurface
+    m, cal, model, crs, grid = _context(folder)
+    n, det = model.n_lines, model.camera.channel("nadir").detectors
+    geo = os.path.join(out, f"geoloc_{step}.tif")
+    if not os.path.exists(geo):
+        li = np.arange(0, n + step - 1, step, dtype=float)
+        si = np.arange(0, det + step - 1, step, dtype=float)
+        LL, SS = np.meshgrid(li, si, indexing="ij")
+        X, _ = image_to_ground(model, "nadir", LL.ravel(), SS.ravel(),
+                               EllipsoidalHeightSurface(grid.plane_h, model.frame))
+        xy = crs.m_to_crs(X)
+        ds = gdal.GetDriverByName("GTiff").Create(geo, si.size, li.size, 2, gdal.GDT_Float64)
+        ds.GetRasterBand(1).WriteArray(xy[:, 0].reshape(LL.shape))
+        ds.GetRasterBand(2).WriteArray(xy[:, 1].reshape(LL.shape))
+        ds = None
+    src = value_image or os.path.join(folder, "strips", "strip01", "nadir.tif")
+    vrt = os.path.join(out, f"geoloc_{step}_{os.path.basename(src)}.vrt")
+    gdal.Translate(vrt, src, format="VRT")
+    ds = gdal.Open(vrt, gdal.GA_Update)
+    ds.SetMetadata({"X_DATASET": geo, "X_BAND": "1", "Y_DATASET": geo, "Y_BAND": "2",
+                    "PIXEL_OFFSET": "0", "LINE_OFFSET": "0", "PIXEL_STEP": str(step), "LINE_STEP": str(step),
+                    "SRS": crs.wkt(), "GEOREFERENCING_CONVENTION": "PIXEL_CENTER"}, "GEOLOCATION")
+    ds = None
+    return vrt, grid, crs
+
+
+def _warp_into(vrt, path, grid, crs, dtype, cols=None, bands=1):
+    from osgeo import gdal
+    c0, c1 = cols or (0, grid.cols)
+    gt = list(grid.geotransform)
+    gt[0], gt[3] = gt[0] + c0 * gt[1], gt[3] + c0 * gt[4]
+    ds = gdal.GetDriverByName("GTiff").Create(path, c1 - c0, grid.rows, bands, dtype,
+                                              ["TILED=YES", "COMPRESS=DEFLATE", "NUM_THREADS=2", "BIGTIFF=IF_SAFER"])
+    ds.SetGeoTransform(gt)
+    ds.SetProjection(crs.wkt())
+    t = time.perf_counter()
+    gdal.Warp(ds, vrt, geoloc=True, resampleAlg="bilinear", multithread=True,
+              warpOptions=["NUM_THREADS=2"], warpMemoryLimit=512, dstNodata=0 if bands == 1 else -1e9)
+    ds.FlushCache()
+    return ds, time.perf_counter() - t
+
+
+def child_gdalwarp(folder, out, step):
+    from osgeo import gdal
+    vrt, grid, crs = _geoloc_vrt(folder, out, step)
+    ds, dt = _warp_into(vrt, os.path.join(out, "gdalwarp.tif"), grid, crs, gdal.GDT_Byte)
+    ds = None
+    # its geolocation: warp the source line and sample indices over a band of columns
+    m, cal, model, crs, grid = _context(folder)
+    n, det = model.n_lines, model.camera.channel("nadir").detectors
+    idx = os.path.join(out, "line_sample.tif")
+    if not os.path.exists(idx):
+        d = gdal.GetDriverByName("GTiff").Create(idx, det, n, 2, gdal.GDT_Float32, ["TILED=YES", "BIGTIFF=YES"])
+        for a in range(0, n, 1024):
+            b = min(n, a + 1024)
+            d.GetRasterBand(1).WriteArray(np.repeat(np.arange(a, b, dtype=np.float32)[:, None], det, 1), 0, a)
+            d.GetRasterBand(2).WriteArray(np.repeat(np.arange(det, dtype=np.float32)[None], b - a, 0), 0, a)
+        d = None
+    vrt2, _, _ = _geoloc_vrt(folder, out, step, idx)
+    c0 = grid.cols // 2 - 512
+    w, _ = _warp_into(vrt2, os.path.join(out, "gdalwarp_idx.tif"), grid, crs, gdal.GDT_Float32, (c0, c0 + 1024), 2)
+    L, S = w.GetRasterBand(1).ReadAsArray().astype(float), w.GetRasterBand(2).ReadAsArray().astype(float)
+    cols, rows = _sample_pixels(grid)
+    cols = c0 + cols % 1024
+    ll, ss = L[rows, cols - c0], S[rows, cols - c0]
+    bad = (ll < -1e8) | (ss < -1e8)
+    ll[bad], ss[bad] = np.nan, np.nan
+    return {"wall_s": dt, "cols": grid.cols, "rows": grid.rows, "geoloc_step": step,
+            "geolocation": _errors(model, grid, crs, cols, rows, ll, ss)}
+
+
+def child_direct(folder, out, ncols):
+    from threeline.core.products import rectify as R
+    from threeline.core.products.rectify import SourceLines, _direct_window
+    m, cal, model, crs, grid = _context(folder)
+    geom = R.ChannelGeometry(model, "nadir", grid, crs)
+    st = R.RectifySettings()
+    src = SourceLines(m.strip("strip01").images["nadir"])
+    c0 = grid.cols // 2 - ncols // 2
+    lines = geom.predict_lines(np.repeat([c0, c0 + ncols], 5), np.tile(np.linspace(0, grid.rows - 1, 5), 2))
+    crop = src.lines(np.nanmin(lines) - 200, np.nanmax(lines) + 200)
+    t = time.perf_counter()
+    for a in range(c0, c0 + ncols, st.idw_tile):
+        for r in range(0, grid.rows, st.idw_tile):
+            _direct_window(geom, model, crop, a, min(a + st.idw_tile, c0 + ncols), r,
+                           min(grid.rows, r + st.idw_tile), st, None)
+    dt = time.perf_counter() - t
+    # geolocation of the IDW: grid the source line / sample indices themselves
+    cols, rows = _sample_pixels(grid, 600)
+    cols = c0 + cols % min(ncols, 512)
+    rows = rows % 512
+    la, n0 = crop[1], crop[0].shape[0]
+    det = crop[0].shape[1]
+    L = np.full(cols.size, np.nan)
+    S = np.full(cols.size, np.nan)
+    lines_img = (np.repeat(np.arange(la, la + n0, dtype=float)[:, None], det, 1), la)
+    samp_img = (np.repeat(np.arange(det, dtype=float)[None], n0, 0), la)
+    ol, vl = _direct_window(geom, model, lines_img, c0, c0 + 512, 0, 512, st, None)
+    os_, _ = _direct_window(geom, model, samp_img, c0, c0 + 512, 0, 512, st, None)
+    ok = vl[rows, cols - c0]
+    L[ok], S[ok] = ol[rows, cols - c0][ok], os_[rows, cols - c0][ok]
+    n_px = ncols * grid.rows
+    return {"wall_s": dt, "pixels": n_px, "mpixel_per_s": n_px / dt / 1e6,
+            "full_channel_s_extrapolated": dt * grid.cols / ncols,
+            "geolocation": _errors(model, grid, crs, cols, rows, L, S)}
+
+
+def remap_throughput():
+    import cv2
+    rng = np.random.default_rng(1)
+    src = rng.integers(0, 255, (2048, 12000), dtype=np.uint8)
+    my, mx = np.mgrid[0:2000, 0:4096].astype(np.float32)
+    mx = mx * 1.3 + 0.37 + 0.1 * my
+    my = my * 0.9 + 3.21
+    out = {}
+    for threads in (1, 2):
+        cv2.setNumThreads(threads)
+        cv2.remap(src, mx, my, cv2.INTER_LINEAR)
+        t = time.perf_counter()
+        for _ in range(5):
+            cv2.remap(src, mx, my, cv2.INTER_LINEAR)
+        out[threads] = 5 * mx.size / (time.perf_counter() - t) / 1e6
+    return out
+
+
+# ------------------------------------------------------------------------ driver
+def _run_child(args):
+    t = time.perf_counter()
+    proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--child"] + args,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if proc.returncode != 0:
+        sys.stderr.write(proc.stderr[-3000:])
+        raise SystemExit(f"child {args[0]} failed")
+    res = json.loads(proc.stdout.strip().splitlines()[-1])
+    res["peak_rss_mb"] = res.pop("_rss_mb")
+    res["process_s"] = time.perf_counter() - t
+    return res
+
+
+def write_section(text, path=os.path.join(HERE, "RESULTS.md")):
+    old = open(path, encoding="utf-8").read() if os.path.exists(path) else "# Benchmarks\n"
+    if SECTION in old:
+        head, rest = old.split(SECTION, 1)
+        nxt = rest.find("\n## ")
+        old = head.rstrip("\n") + ("\n" + rest[nxt:] if nxt >= 0 else "")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(old.rstrip("\n") + "\n\n" + text)
+    return path
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lines", type=int, default=40000)
+    ap.add_argument("--out", default=os.path.join(os.path.dirname(HERE), "build", "bench_rectify"))
+    ap.add_argument("--direct-cols", type=int, default=1024)
+    ap.add_argument("--geoloc-step", type=int, default=16)
+    ap.add_argument("--skip", nargs="*", default=[], choices=["gdalwarp", "direct"])
+    ap.add_argument("--child", nargs="+")
+    a = ap.parse_args(argv)
+    os.makedirs(a.out, exist_ok=True)
+    if a.child:
+        kind, folder = a.child[0], a.child[1]
+        res = {"indirect": lambda: child_indirect(folder, a.out),
+               "gdalwarp": lambda: child_gdalwarp(folder, a.out, a.geoloc_step),
+               "direct": lambda: child_direct(folder, a.out, a.direct_cols)}[kind]()
+        res["_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(json.dumps(res, default=float))
+        return 0
+    t = time.perf_counter()
+    folder = _setup(a.out, a.lines)
+    setup_s = time.perf_counter() - t
+    res = {"indirect": _run_child(["indirect", folder])}
+    for k in ("gdalwarp", "direct"):
+        if k not in a.skip:
+            res[k] = _run_child([k, folder])
+    rm = remap_throughput()
+    ours = res["indirect"]
+    npx = ours["cols"] * ours["rows"]
+    rows = [("ours indirect (bilinear)", ours["wall_s"], npx / ours["wall_s"] / 1e6, ours["peak_rss_mb"],
+             ours["geolocation"])]
+    if "gdalwarp" in res:
+        g = res["gdalwarp"]
+        rows.append((f"gdalwarp -geoloc (step {g['geoloc_step']}, bilinear)", g["wall_s"], npx / g["wall_s"] / 1e6,
+                     g["peak_rss_mb"], g["geolocation"]))
+    if "direct" in res:
+        d = res["direct"]
+        rows.append((f"ours direct IDW ({a.direct_cols} columns, extrapolated)", d["full_channel_s_extrapolated"],
+                     d["mpixel_per_s"], d["peak_rss_mb"], d["geolocation"]))
+    load = os.getloadavg()
+    lines = [SECTION, "",
+             f"`bench/bench_rectify.py --lines {a.lines}` on {os.cpu_count()} cores (load {load[0]:.1f}): "
+             f"nadir channel 12000 x {a.lines} (synthetic texture, dpa geometry, truth calibration), output "
+             f"{ours['cols']} x {ours['rows']} = {npx / 1e6:.0f} Mpixel of {ours['pixel_size_m']:.3f} m on "
+             f"h = {ours['plane_h_m']:.1f} m, track {ours['track_deg']:.2f} deg. Geolocation error: (line, "
+             "sample) used per output pixel against the exact per-pixel ground-to-image, "
+             "4000 random pixels (600 for IDW).", "",
+             "| method | wall s | Mpixel/s | peak RSS MB | geolocation RMS px | max px |",
+             "|---|---|---|---|---|---|"]
+    for name, wall, mps, rss, geo in rows:
+        lines.append(f"| {name} | {wall:.1f} | {mps:.1f} | {rss:.0f} | {geo['rms_px']:.4f} | {geo['max_px']:.4f} |")
+    lines += ["", f"cv2.remap bilinear alone (uint8, 8 Mpixel maps): {rm[1]:.0f} Mpixel/s on 1 thread, "
+              f"{rm[2]:.0f} on 2. Ours: nodes {ours.get('nodes', 0)}, cells solved per pixel "
+              f"{ours.get('cells_exact', 0)} of {ours.get('cells', 0)}; setup (simulation + texture) "
+              f"{setup_s:.0f} s, not counted.", ""]
+    if "gdalwarp" in res:
+        lines.insert(-1, f"ours / gdalwarp speed: {res['gdalwarp']['wall_s'] / ours['wall_s']:.1f}x.")
+    path = write_section("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(json.dumps(res, indent=1, default=float))
+    print("written", path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
