@@ -62,6 +62,9 @@ def _setup(out, lines):
     return folder
 
 
+SECTION_COLS = int(os.environ.get("BENCH_SECTION_COLS", "0"))
+
+
 def _context(folder):
     from threeline.core.ins.orientation import strip_models
     from threeline.core.io.mission_io import load_mission
@@ -73,6 +76,11 @@ def _context(folder):
     crs = m.mission_crs()
     H = R.default_height(m)
     grid = rectified_grid(model, H, R.nadir_gsd(model, crs, H), crs)
+    if SECTION_COLS and SECTION_COLS < grid.cols:
+        # the middle SECTION_COLS columns of the strip's grid (same pixels, shorter run)
+        import dataclasses
+        c0 = (grid.cols - SECTION_COLS) // 2
+        grid = dataclasses.replace(grid, cols=SECTION_COLS, origin=tuple(float(v) for v in grid.xy(c0, 0)))
     return m, cal, model, crs, grid
 
 
@@ -89,6 +97,8 @@ def _errors(model, grid, crs, cols, rows, lines, samples):
     ok = np.isfinite(el) & ((fl & ~1) == 0) & (el > 2) & (el < n - 3) & (es > 2) & (es < det - 3)
     ok &= np.isfinite(lines) & np.isfinite(samples)
     d = np.hypot(lines - el, samples - es)[ok]
+    if not d.size:
+        return {"rms_px": float("nan"), "max_px": float("nan"), "n": 0}
     return {"rms_px": float(np.sqrt(np.mean(d ** 2))), "max_px": float(d.max()), "n": int(ok.sum())}
 
 
@@ -97,7 +107,8 @@ def child_indirect(folder, out):
     from threeline.core.products import rectify as R
     m, cal, model, crs, grid = _context(folder)
     t = time.perf_counter()
-    s = R.rectify(m, os.path.join(out, "ours_indirect.tif"), channel="nadir", calibration=cal)
+    s = R.rectify_model(model, "nadir", m.strip("strip01").images["nadir"], grid, crs,
+                        os.path.join(out, "ours_indirect.tif"))
     s["wall_s"] = time.perf_counter() - t
     # geolocation error of the maps at random pixels
     geom = R.ChannelGeometry(model, "nadir", grid, crs)
@@ -179,11 +190,12 @@ def child_gdalwarp(folder, out, step):
             d.GetRasterBand(2).WriteArray(np.repeat(np.arange(det, dtype=np.float32)[None], b - a, 0), 0, a)
         d = None
     vrt2, _, _ = _geoloc_vrt(folder, out, step, idx)
-    c0 = grid.cols // 2 - 512
-    w, _ = _warp_into(vrt2, os.path.join(out, "gdalwarp_idx.tif"), grid, crs, gdal.GDT_Float32, (c0, c0 + 1024), 2)
+    c0 = max(0, grid.cols // 2 - 512)
+    w, _ = _warp_into(vrt2, os.path.join(out, "gdalwarp_idx.tif"), grid, crs, gdal.GDT_Float32,
+                      (c0, min(grid.cols, c0 + 1024)), 2)
     L, S = w.GetRasterBand(1).ReadAsArray().astype(float), w.GetRasterBand(2).ReadAsArray().astype(float)
     cols, rows = _sample_pixels(grid)
-    cols = c0 + cols % 1024
+    cols = c0 + cols % min(1024, grid.cols - c0)
     ll, ss = L[rows, cols - c0], S[rows, cols - c0]
     bad = (ll < -1e8) | (ss < -1e8)
     ll[bad], ss[bad] = np.nan, np.nan
@@ -198,6 +210,7 @@ def child_direct(folder, out, ncols):
     geom = R.ChannelGeometry(model, "nadir", grid, crs)
     st = R.RectifySettings()
     src = SourceLines(m.strip("strip01").images["nadir"])
+    ncols = min(ncols, grid.cols)
     c0 = grid.cols // 2 - ncols // 2
     lines = geom.predict_lines(np.repeat([c0, c0 + ncols], 5), np.tile(np.linspace(0, grid.rows - 1, 5), 2))
     crop = src.lines(np.nanmin(lines) - 200, np.nanmax(lines) + 200)
@@ -210,17 +223,18 @@ def child_direct(folder, out, ncols):
     # geolocation of the IDW: grid the source line / sample indices themselves
     cols, rows = _sample_pixels(grid, 600)
     cols = c0 + cols % min(ncols, 512)
-    rows = rows % 512
+    r0 = max(0, grid.rows // 2 - 256)
+    rows = r0 + rows % 512
     la, n0 = crop[1], crop[0].shape[0]
     det = crop[0].shape[1]
     L = np.full(cols.size, np.nan)
     S = np.full(cols.size, np.nan)
     lines_img = (np.repeat(np.arange(la, la + n0, dtype=float)[:, None], det, 1), la)
     samp_img = (np.repeat(np.arange(det, dtype=float)[None], n0, 0), la)
-    ol, vl = _direct_window(geom, model, lines_img, c0, c0 + 512, 0, 512, st, None)
-    os_, _ = _direct_window(geom, model, samp_img, c0, c0 + 512, 0, 512, st, None)
-    ok = vl[rows, cols - c0]
-    L[ok], S[ok] = ol[rows, cols - c0][ok], os_[rows, cols - c0][ok]
+    ol, vl = _direct_window(geom, model, lines_img, c0, c0 + 512, r0, r0 + 512, st, None)
+    os_, _ = _direct_window(geom, model, samp_img, c0, c0 + 512, r0, r0 + 512, st, None)
+    ok = vl[rows - r0, cols - c0]
+    L[ok], S[ok] = ol[rows - r0, cols - c0][ok], os_[rows - r0, cols - c0][ok]
     n_px = ncols * grid.rows
     return {"wall_s": dt, "pixels": n_px, "mpixel_per_s": n_px / dt / 1e6,
             "full_channel_s_extrapolated": dt * grid.cols / ncols,
@@ -277,8 +291,14 @@ def main(argv=None):
     ap.add_argument("--direct-cols", type=int, default=1024)
     ap.add_argument("--geoloc-step", type=int, default=16)
     ap.add_argument("--skip", nargs="*", default=[], choices=["gdalwarp", "direct"])
+    ap.add_argument("--section-cols", type=int, default=0,
+                    help="only the middle N output columns of the grid (0: the whole strip)")
     ap.add_argument("--child", nargs="+")
     a = ap.parse_args(argv)
+    global SECTION_COLS
+    if a.section_cols:
+        os.environ["BENCH_SECTION_COLS"] = str(a.section_cols)
+        SECTION_COLS = a.section_cols
     os.makedirs(a.out, exist_ok=True)
     if a.child:
         kind, folder = a.child[0], a.child[1]
@@ -310,7 +330,7 @@ def main(argv=None):
                      d["mpixel_per_s"], d["peak_rss_mb"], d["geolocation"]))
     load = os.getloadavg()
     lines = [SECTION, "",
-             f"`bench/bench_rectify.py --lines {a.lines}` on {os.cpu_count()} cores (load {load[0]:.1f}): "
+             f"`bench/bench_rectify.py --lines {a.lines} --section-cols {a.section_cols}` on {os.cpu_count()} cores (load {load[0]:.1f}): "
              f"nadir channel 12000 x {a.lines} (synthetic texture, dpa geometry, truth calibration), output "
              f"{ours['cols']} x {ours['rows']} = {npx / 1e6:.0f} Mpixel of {ours['pixel_size_m']:.3f} m on "
              f"h = {ours['plane_h_m']:.1f} m, track {ours['track_deg']:.2f} deg. Geolocation error: (line, "
