@@ -69,13 +69,24 @@ def test_rectify_bad_parameters_fail_with_message(threeline_provider, short_miss
 def test_rectify_through_qgis_process(qgis_process_env, short_mission, tmp_path):
     folder, _ = short_mission
     out = tmp_path / "backward.tif"
+    # CALIBRATION as a folder holding a calibration.json (an adjustment output folder or truth/)
     proc = subprocess.run(["/usr/bin/qgis_process.bin", "--json", "run", "threeline:rectify", "--",
-                           f"MISSION={folder}", "CHANNEL=backward", "METHOD=indirect", f"OUTPUT={out}"],
+                           f"MISSION={folder}", "CHANNEL=backward", "METHOD=indirect",
+                           f"CALIBRATION={folder / 'truth'}", f"OUTPUT={out}"],
                           env=qgis_process_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                           timeout=600)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert doc["results"]["OUTPUT"] == str(out)
     ds = gdal.Open(str(out))
-    assert ds.GetMetadataItem("THREELINE_CALIBRATION") == "direct"
+    assert ds.GetMetadataItem("THREELINE_CALIBRATION").startswith("calibration.json sha256=")
     assert ds.GetMetadataItem("THREELINE_CHANNEL") == "backward"
+
+
+def test_rectify_direct_georeferencing_metadata(threeline_provider, short_mission, tmp_path):
+    import processing
+
+    folder, _ = short_mission
+    out = tmp_path / "fwd.tif"
+    processing.run("threeline:rectify", {"MISSION": str(folder), "CHANNEL": "forward", "OUTPUT": str(out)})
+    assert gdal.Open(str(out)).GetMetadataItem("THREELINE_CALIBRATION") == "direct"
