@@ -12,6 +12,7 @@ from qgis.PyQt.QtGui import QIcon
 from .algorithms.aerotriangulate import AerotriangulateAlgorithm
 from .algorithms.intersect import IntersectAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
+from .algorithms.rectify import RectifyAlgorithm
 from .algorithms.simulate_mission import SimulateMissionAlgorithm
 from .algorithms.tiepoints import TiePointsAlgorithm
 from .algorithms.validate_mission import ValidateMissionAlgorithm
@@ -26,6 +27,7 @@ ALGORITHMS = [
     TiePointsAlgorithm,
     AerotriangulateAlgorithm,
     IntersectAlgorithm,
+    RectifyAlgorithm,
 ]
 
 

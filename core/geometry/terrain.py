@@ -221,7 +221,7 @@ class TerrainSurface:
 class EllipsoidalHeightSurface:
     """The surface of constant WGS84 ellipsoidal height h = ``height`` in the m frame.
 
-    This is the "horizontal plane h = HEIGHT" of SPEC section 5 (rectified images,
+    This is the "horizontal plane h = HEIGHT" of docs/formats.md, section 5 (rectified images,
     rectified_measurements.csv) as docs/conventions.md reads it: a plane point (x, y, h)
     of the mission CRS is the mission-CRS point (x, y, h). Unlike :class:`HorizontalPlane`
     (U = const, a tangent plane of m) it follows the ellipsoid's curvature (about 0.3 m
