@@ -28,6 +28,7 @@ class ThreeLinePlugin:
         self.provider = None
         self.actions = []
         self.toolbar = None
+        self.desktop = None
 
     # -- Processing -----------------------------------------------------------
     def initProcessing(self):  # noqa: N802 (QGIS API name)
@@ -68,6 +69,9 @@ class ThreeLinePlugin:
         self.toolbar.setObjectName(TOOLBAR_OBJECT_NAME)
         self.toolbar.addAction(action)
 
+        from ..ui.desktop import Desktop     # the desktop only with a GUI, never under qgis_process
+        self.desktop = Desktop(self.iface, MENU_NAME, self.toolbar)
+
     def open_toolbox(self):
         """Show the Processing toolbox with its search box set to 'threeline'."""
         try:
@@ -86,6 +90,9 @@ class ThreeLinePlugin:
         return True
 
     def unload(self):
+        if self.desktop is not None:
+            self.desktop.unload()
+            self.desktop = None
         if self.iface is not None:
             for action in self.actions:
                 self.iface.removePluginRasterMenu(MENU_NAME, action)

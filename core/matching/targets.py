@@ -226,7 +226,7 @@ def weighted_centroid(window):
     return np.array([wt.sum(axis=1) @ o / tot, wt.sum(axis=0) @ o / tot])
 
 
-def centroid_plate(image, predicted, jacobian, radius, st: TargetSettings):
+def centroid_plate(image, predicted, jacobian, radius, st: TargetSettings, compare_lsm=True):
     """(position (2,), sigma (2,), ok, info) of the plate near ``predicted``.
 
     ``jacobian``: d(line, sample)/d(E, N); ``radius``: search radius px. Detection by
@@ -234,7 +234,8 @@ def centroid_plate(image, predicted, jacobian, radius, st: TargetSettings):
     it (twice). The centroid beats LSM of the synthetic plate on textured ground in
     the tests (0.06 against 0.12 px RMS): its weights keep only the upper half of the
     plate's contrast, where LSM also fits the texture around a small plate.
-    ``info['lsm']`` keeps the LSM centre for comparison.
+    ``info['lsm']`` keeps the LSM centre for comparison (``compare_lsm``; the
+    interactive refinement skips it).
     """
     J = np.asarray(jacobian, float)
     ext = np.abs(J).sum(axis=1) * st.plate_size_m / 2           # half extent in px
@@ -271,8 +272,9 @@ def centroid_plate(image, predicted, jacobian, radius, st: TargetSettings):
     d = pos - q
     sig = np.array([np.sqrt(np.sum(((o[:, None] - d[0]) ** 2) * sel)),
                     np.sqrt(np.sum(((o[None, :] - d[1]) ** 2) * sel))]) * sn / max(tot, 1e-9)
-    res = lsm(tmpl[None], image, pos[None], np.eye(2)[None], affine=False, max_shift_px=1.5)
-    info["lsm"] = res.position[0] if res.ok[0] else nan2
+    if compare_lsm:
+        res = lsm(tmpl[None], image, pos[None], np.eye(2)[None], affine=False, max_shift_px=1.5)
+        info["lsm"] = res.position[0] if res.ok[0] else nan2
     ok = (info["contrast"] >= st.min_contrast and np.hypot(*(pos - (np.round(predicted) + r.offset))) <= 1.5
           and np.nanmax(sig) <= st.sigma_max)
     return pos, sig, bool(ok), info

@@ -1,0 +1,75 @@
+"""GUI tests of the operator's desktop (pytest-qgis, offscreen): a desktop-capable
+fake iface, the simulated mission (made once per session) and helpers for synthetic
+mouse and key events."""
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "core"))      # sim_fixtures (session cache of missions)
+sys.path.insert(0, str(HERE))                      # desk_helpers
+
+from desk_helpers import flush  # noqa: E402
+
+_spec = importlib.util.spec_from_file_location("threeline_tests_fake_iface_gui",
+                                               HERE.parent / "integration" / "fake_iface.py")
+_fake = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_fake)
+
+
+class DesktopIface(_fake.FakeIface):
+    """FakeIface plus the parts of QgisInterface the desktop uses: dock widgets and
+    custom drop handlers."""
+
+    def __init__(self, canvas, message_bar, main_window):
+        super().__init__(canvas, message_bar, main_window)
+        self.drop_handlers = []
+
+    def addDockWidget(self, area, dock):  # noqa: N802
+        self.mainWindow().addDockWidget(area, dock)
+
+    def removeDockWidget(self, dock):  # noqa: N802
+        self.mainWindow().removeDockWidget(dock)
+
+    def registerCustomDropHandler(self, handler):  # noqa: N802
+        self.drop_handlers.append(handler)
+
+    def unregisterCustomDropHandler(self, handler):  # noqa: N802
+        self.drop_handlers.remove(handler)
+
+
+@pytest.fixture(scope="session")
+def desk_mission(tmp_path_factory):
+    """A turbulent ``mini`` mission, 1100 lines, 60 points: (folder, summary)."""
+    from sim_fixtures import make_mission
+    return make_mission(tmp_path_factory, "desk", n_lines=1100, n_points=60)
+
+
+@pytest.fixture()
+def desk_iface(qgis_iface, qgis_canvas):
+    from qgis.PyQt.QtWidgets import QMainWindow
+    window = QMainWindow()
+    window.resize(1400, 900)
+    iface = DesktopIface(qgis_canvas, qgis_iface.messageBar(), window)
+    yield iface
+    window.deleteLater()
+    flush()
+
+
+@pytest.fixture()
+def plugin(desk_iface, qgis_new_project):
+    """The plugin with a GUI (initGui on the desktop iface); unloaded after the test."""
+    from qgis.core import QgsApplication
+    from threeline.plugin.threeline_plugin import ThreeLinePlugin
+    registry = QgsApplication.processingRegistry()
+    had_provider = registry.providerById("threeline") is not None
+    p = ThreeLinePlugin(desk_iface)
+    p.initGui()
+    desk_iface.mainWindow().show()
+    yield p
+    p.unload()
+    flush()
+    assert had_provider or registry.providerById("threeline") is None

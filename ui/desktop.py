@@ -1,0 +1,193 @@
+"""The operator's desktop: actions (menu, toolbar), the mission drop handler, the
+open mission (its layer group and the measurement dock), the adjustment's layers and
+the dock's state in the project. Created by the plugin only when ``iface`` exists."""
+
+import os
+
+from qgis.core import Qgis, QgsApplication, QgsProject
+from qgis.gui import QgsCustomDropHandler
+from qgis.PyQt.QtCore import QCoreApplication, Qt
+from qgis.PyQt.QtGui import QIcon
+from qgis.PyQt.QtWidgets import QAction, QFileDialog
+
+from ..core.errors import ThreeLineError
+from ..core.io.errors import MissionFileError
+from .measurement_dock import PROJECT_SCOPE, MeasurementDock
+from .mission_layers import MissionLayers
+from .session import MissionSession
+
+ICONS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "icons")
+
+
+def tr(text):
+    return QCoreApplication.translate("ThreeLine", text)
+
+
+def icon(name):
+    return QIcon(os.path.join(ICONS, name))
+
+
+class MissionDropHandler(QgsCustomDropHandler):
+    """A dropped ``mission.json`` opens the mission instead of a (JSON) layer."""
+
+    def __init__(self, desktop):
+        super().__init__()
+        self.desktop = desktop
+
+    def handleFileDrop(self, file):  # noqa: N802 (QGIS API)
+        if os.path.basename(file).lower() != "mission.json":
+            return False
+        self.desktop.open_mission(file)
+        return True
+
+
+class Desktop:
+    """Everything of the GUI beyond the toolbox entry."""
+
+    def __init__(self, iface, menu_name, toolbar):
+        self.iface = iface
+        self.menu_name = menu_name
+        self.toolbar = toolbar
+        self.actions = []
+        self.session = None
+        self.layers = None
+        self.result_layer_ids = []
+        self.dock = MeasurementDock(iface.mainWindow())
+        self.dock.hide()
+        iface.addDockWidget(Qt.DockWidgetArea.BottomDockWidgetArea, self.dock)
+        self.dock.store_changed.connect(self._store_changed)
+        self.dock.adjusted.connect(self._adjusted)
+        self.dock.point_selected.connect(lambda _p: self.write_state())
+        self.drop_handler = MissionDropHandler(self)
+        iface.registerCustomDropHandler(self.drop_handler)
+        self._add_action("ThreeLineOpenMission", "mission_open.svg", tr("Open mission…"),
+                         tr("Open a ThreeLine mission.json: its layers and the measurement dock"),
+                         self.open_mission_dialog)
+        self.dock_action = self._add_action("ThreeLineMeasurementDockAction", "measure.svg",
+                                            tr("Measurement dock"),
+                                            tr("Show or hide the three-view measurement dock"), None)
+        self.dock_action.setCheckable(True)
+        self.dock_action.toggled.connect(self.dock.setVisible)
+        self.dock.visibilityChanged.connect(self.dock_action.setChecked)
+        self._add_action("ThreeLineAdjustNow", "adjust.svg", tr("Adjust now"),
+                         tr("Adjust the measurements of the open mission in the background"),
+                         lambda: self.dock.run_adjustment())
+        self._add_action("ThreeLineLoadAdjustment", "residuals.svg", tr("Load adjustment results…"),
+                         tr("Load an adjustment output folder as residual layers"), self.load_adjustment_dialog)
+        QgsProject.instance().readProject.connect(self._project_read)
+
+    def _add_action(self, name, icon_name, text, tip, slot):
+        a = QAction(icon(icon_name), text, self.iface.mainWindow())
+        a.setObjectName(name)
+        a.setToolTip(tip)
+        a.setStatusTip(tip)
+        if slot is not None:
+            a.triggered.connect(lambda _c=False: slot())
+        self.iface.addPluginToRasterMenu(self.menu_name, a)
+        self.toolbar.addAction(a)
+        self.actions.append(a)
+        return a
+
+    # mission ---------------------------------------------------------------------
+    def open_mission_dialog(self):
+        path, _ = QFileDialog.getOpenFileName(self.iface.mainWindow(), tr("Open ThreeLine mission"), "",
+                                              "mission.json (mission.json);;JSON (*.json)")
+        if path:
+            self.open_mission(path)
+
+    def store_path_for(self, mission_path):
+        project = QgsProject.instance().fileName() or None
+        from ..core.measurement.store import default_store_path
+        return default_store_path(mission_path, project, QgsApplication.qgisSettingsDirPath())
+
+    def open_mission(self, path, store_path=None, calibration="", dem=None):
+        """Open a mission: its layer group, the dock on its first strip. Returns the
+        session, or None after a message naming the problem."""
+        try:
+            session = MissionSession(path, store_path or self.store_path_for(path), calibration, dem)
+        except (ThreeLineError, MissionFileError, ValueError, OSError) as exc:
+            self.iface.messageBar().pushMessage("ThreeLine", tr("Cannot open the mission: {0}").format(exc),
+                                                Qgis.MessageLevel.Critical)
+            return None
+        self.close_mission()
+        self.session = session
+        self.layers = MissionLayers(session)
+        self.dock.set_session(session)
+        self.dock.show()
+        self.write_state()
+        return session
+
+    def close_mission(self):
+        self._remove_result_layers()
+        if self.layers is not None:
+            self.layers.remove()
+            self.layers = None
+        if self.session is not None:
+            self.dock.set_session(None)
+            self.session.close()
+            self.session = None
+
+    def _store_changed(self):
+        if self.layers is not None:
+            self.layers.refresh_counts()
+
+    # adjustment results --------------------------------------------------------------
+    def load_adjustment_dialog(self):
+        folder = QFileDialog.getExistingDirectory(self.iface.mainWindow(), tr("Adjustment output folder"))
+        if folder:
+            self.dock.load_adjustment(folder)
+
+    def _remove_result_layers(self):
+        project = QgsProject.instance()
+        for i in self.result_layer_ids:
+            if project.mapLayer(i) is not None:
+                project.removeMapLayer(i)
+        self.result_layer_ids = []
+
+    def _adjusted(self, folder):
+        """Residual layers of the new adjustment replace the previous ones in the group."""
+        from .mission_layers import qgis_crs
+        from .residual_layers import points_layer, residual_layer, trajectory_layer
+        if self.layers is None:
+            return
+        self._remove_result_layers()
+        crs = qgis_crs(self.session)
+        for layer in (trajectory_layer(self.session, folder, crs), points_layer(folder, crs), residual_layer(folder)):
+            if layer.isValid():
+                self.layers.add_group_layer(layer)
+                self.result_layer_ids.append(layer.id())
+        self.write_state()
+
+    # project state -------------------------------------------------------------------
+    def write_state(self):
+        p = QgsProject.instance()
+        if self.session is not None:
+            p.writeEntry(PROJECT_SCOPE, "mission", self.session.mission_path)
+            p.writeEntry(PROJECT_SCOPE, "store", self.session.store.path)
+            self.dock.write_state(p)
+
+    def _project_read(self, *_):
+        p = QgsProject.instance()
+        mission, ok = p.readEntry(PROJECT_SCOPE, "mission", "")
+        store, _ = p.readEntry(PROJECT_SCOPE, "store", "")
+        if ok and mission and os.path.exists(mission):
+            if self.open_mission(mission, store or None) is not None:
+                self.dock.read_state(p)
+
+    def unload(self):
+        try:
+            QgsProject.instance().readProject.disconnect(self._project_read)
+        except TypeError:
+            pass
+        self.dock.release()
+        self.close_mission()
+        self.iface.unregisterCustomDropHandler(self.drop_handler)
+        for a in self.actions:
+            self.iface.removePluginRasterMenu(self.menu_name, a)
+            self.toolbar.removeAction(a)
+            a.deleteLater()
+        self.actions = []
+        self.iface.removeDockWidget(self.dock)
+        self.dock.setParent(None)
+        self.dock.deleteLater()
+        self.dock = None

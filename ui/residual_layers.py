@@ -1,0 +1,126 @@
+"""An adjustment output folder on the map: residual vectors (exaggeration in the layer
+name, colour by normalized residual |w|, rejected observations marked), the adjusted
+points with the check-point errors, each strip's corrected trajectory coloured by its
+attitude correction; and the readers the dock uses (summary, residual per observation)."""
+
+import json
+import os
+
+import numpy as np
+from qgis.core import (QgsGraduatedSymbolRenderer, QgsLineSymbol, QgsRendererRange, QgsRuleBasedRenderer,
+                       QgsVectorLayer)
+from qgis.PyQt.QtCore import QCoreApplication
+from qgis.PyQt.QtGui import QColor
+
+W_CLASSES = ((0.0, 1.0, "#1a9641"), (1.0, 2.0, "#a6d96a"), (2.0, 3.0, "#fdae61"), (3.0, 1e9, "#d7191c"))
+
+
+def tr(text):
+    return QCoreApplication.translate("ThreeLine", text)
+
+
+def read_summary(folder):
+    """summary.json of an adjustment folder, with the boresight and its sigma of
+    calibration.json (deg) added."""
+    with open(os.path.join(folder, "summary.json"), encoding="utf-8") as f:
+        s = json.load(f)
+    cal = os.path.join(folder, "calibration.json")
+    if os.path.isfile(cal):
+        with open(cal, encoding="utf-8") as f:
+            c = json.load(f)
+        s["boresight_deg"] = c.get("boresight_deg")
+        s["boresight_sigma_deg"] = c.get("boresight_sigma_deg")
+    return s
+
+
+def read_residuals(folder):
+    """{(strip, point, channel): {"v_line", "v_sample", "v_px", "w", "status"}} of
+    residuals.gpkg (w: the larger |w| of line and sample, NaN when not tested)."""
+    from osgeo import ogr
+    ogr.UseExceptions()
+    ds = ogr.Open(os.path.join(folder, "residuals.gpkg"))
+    out = {}
+    for f in ds.GetLayer(0):
+        w = [f.GetField(k) for k in ("w_line", "w_sample")]
+        w = [abs(x) for x in w if x is not None]
+        out[(f.GetField("strip"), f.GetField("point"), f.GetField("channel"))] = {
+            "v_line": f.GetField("v_line_px"), "v_sample": f.GetField("v_sample_px"),
+            "v_px": f.GetField("v_px"), "w": max(w) if w else float("nan"), "status": f.GetField("status")}
+    return out
+
+
+def observations_sorted(residuals):
+    """[(key, entry)] by decreasing normalized residual (untested last)."""
+    return sorted(residuals.items(), key=lambda kv: -(kv[1]["w"] if np.isfinite(kv[1]["w"]) else -1.0))
+
+
+def residual_layer(folder):
+    """residuals.gpkg styled: arrows coloured by |w|, rejected ones dashed black."""
+    path = os.path.join(folder, "residuals.gpkg")
+    layer = QgsVectorLayer(path + "|layername=residuals", tr("Residuals"), "ogr")
+    scale = None
+    for f in layer.getFeatures():
+        scale = f["arrow_scale_m_per_px"]
+        break
+    if scale is not None:
+        layer.setName(tr("Residuals (1 px = {0:.0f} m)").format(scale))
+    root = QgsRuleBasedRenderer.Rule(None)
+    expr_w = 'max(abs(coalesce("w_line", 0)), abs(coalesce("w_sample", 0)))'
+    for lo, hi, colour in W_CLASSES:
+        sym = QgsLineSymbol.createSimple({"color": colour, "width": "0.7"})
+        sym.symbolLayer(0).setColor(QColor(colour))
+        label = "|w| {0:g} – {1:g}".format(lo, hi) if hi < 1e8 else "|w| > {0:g}".format(lo)
+        root.appendChild(QgsRuleBasedRenderer.Rule(
+            sym, 0, 0, '"status" <> \'rejected\' AND {0} >= {1} AND {0} < {2}'.format(expr_w, lo, hi), label))
+    rej = QgsLineSymbol.createSimple({"color": "#000000", "width": "0.9", "line_style": "dash"})
+    root.appendChild(QgsRuleBasedRenderer.Rule(rej, 0, 0, '"status" = \'rejected\'', tr("rejected")))
+    layer.setRenderer(QgsRuleBasedRenderer(root))
+    return layer
+
+
+def points_layer(folder, crs):
+    """points.csv (adjusted points) as a point layer with the a posteriori sigmas."""
+    path = os.path.join(folder, "points.csv")
+    uri = "file://{}?type=csv&xField=x&yField=y&zField=z&crs={}&commentChar=%23&detectTypes=yes".format(
+        path, crs.authid() or "")
+    layer = QgsVectorLayer(uri, tr("Adjusted points"), "delimitedtext")
+    if not crs.authid():
+        layer.setCrs(crs)
+    return layer
+
+
+def trajectory_layer(session, folder, crs):
+    """Each strip's corrected trajectory as line segments coloured by the size of
+    the attitude correction (corrected minus stored angles, deg)."""
+    from qgis.core import QgsFeature, QgsField, QgsGeometry, QgsPointXY
+    from qgis.PyQt.QtCore import QVariant
+    from ..core.adjustment.attitude_series import attitude_correction_series
+    layer = QgsVectorLayer("LineString", tr("Attitude correction"), "memory")
+    layer.setCrs(crs)
+    layer.dataProvider().addAttributes([QgsField("strip", QVariant.String), QgsField("time", QVariant.Double),
+                                        QgsField("correction_deg", QVariant.Double)])
+    layer.updateFields()
+    feats = []
+    for s in session.strip_names:
+        ser = attitude_correction_series(session.mission, folder, s)
+        if ser is None:
+            continue
+        t, d, xyz = ser["time"], ser["correction_deg"], ser["xyz"]
+        mag = np.linalg.norm(d, axis=1)
+        for i in range(len(t) - 1):
+            f = QgsFeature(layer.fields())
+            f.setGeometry(QgsGeometry.fromPolylineXY([QgsPointXY(*xyz[i, :2]), QgsPointXY(*xyz[i + 1, :2])]))
+            f["strip"], f["time"], f["correction_deg"] = s, float(t[i]), float(mag[i])
+            feats.append(f)
+    layer.dataProvider().addFeatures(feats)
+    if feats:
+        vals = np.array([f["correction_deg"] for f in feats])
+        edges = np.linspace(vals.min(), vals.max() + 1e-12, 6)
+        colours = ["#2c7bb6", "#abd9e9", "#ffffbf", "#fdae61", "#d7191c"]
+        ranges = []
+        for i in range(5):
+            sym = QgsLineSymbol.createSimple({"color": colours[i], "width": "1.2"})
+            ranges.append(QgsRendererRange(float(edges[i]), float(edges[i + 1]), sym,
+                                           "{:.4f} – {:.4f} deg".format(edges[i], edges[i + 1])))
+        layer.setRenderer(QgsGraduatedSymbolRenderer("correction_deg", ranges))
+    return layer
