@@ -468,7 +468,8 @@ class MeasurementDock(QDockWidget):
             X = np.array(list(s.ground_m.values())) if s.ground_m else None
             size = math.nan
             if X is not None:
-                size = estimate_plate_size({self.strip: s.model(self.strip)}, s.image, X,
+                # the uncached model: the size estimate varies its boresight
+                size = estimate_plate_size({self.strip: s.model(self.strip).model}, s.image, X,
                                            TargetSettings(), n_targets=10)
             self.plate_size_m = size if np.isfinite(size) else 1.0
         return self.plate_size_m

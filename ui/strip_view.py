@@ -27,6 +27,24 @@ def raster_layer(path, name):
     return QgsRasterLayer(str(path), name, "gdal", options)
 
 
+def guarded(method):
+    """Run a Qt event handler; an exception goes to the message log (an exception
+    escaping a Qt virtual would abort QGIS)."""
+    import functools
+    import traceback
+
+    @functools.wraps(method)
+    def wrapper(*args, **kwargs):
+        try:
+            return method(*args, **kwargs)
+        except Exception as exc:  # noqa: BLE001
+            from qgis.core import Qgis, QgsMessageLog
+            QgsMessageLog.logMessage("{}: {}\n{}".format(type(exc).__name__, exc, traceback.format_exc()),
+                                     "ThreeLine", Qgis.MessageLevel.Critical)
+            return None
+    return wrapper
+
+
 class PixelTool(QgsMapTool):
     """Reports cursor moves, left clicks and keys of a view to the dock."""
 
@@ -34,13 +52,16 @@ class PixelTool(QgsMapTool):
         super().__init__(view.canvas)
         self.view = view
 
+    @guarded
     def canvasMoveEvent(self, e):  # noqa: N802
         self.view.dock.on_move(self.view, e.mapPoint())
 
+    @guarded
     def canvasReleaseEvent(self, e):  # noqa: N802
         if e.button() == Qt.MouseButton.LeftButton:
             self.view.dock.on_click(self.view, e.mapPoint())
 
+    @guarded
     def keyPressEvent(self, e):  # noqa: N802
         if self.view.dock.on_key(self.view, e):
             e.accept()

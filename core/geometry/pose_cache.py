@@ -29,7 +29,10 @@ class CachedPoseModel:
         self._R = R.reshape(-1, 9)
 
     def __getattr__(self, name):          # camera, n_lines, name, frame, boresight, ...
-        return getattr(self.__dict__["model"], name)
+        model = self.__dict__.get("model")
+        if model is None:                 # copy/pickle probing an uninitialized instance
+            raise AttributeError(name)
+        return getattr(model, name)
 
     def pose(self, lines):
         """Perspective centre X0 (N,3) and R_c^m (N,3,3) of fractional scan lines."""
