@@ -40,6 +40,7 @@ class AdjustTask(QgsTask):
         self.active = True
         self.message = ""
         self.result = None
+        self.elapsed_s = float("nan")
         m = session.mission
         self.work = tempfile.mkdtemp(prefix="threeline-adjust-")
         meas = os.path.join(self.work, "measurements.csv")
@@ -49,7 +50,9 @@ class AdjustTask(QgsTask):
             m.ground_points_path, [meas], m.origin_given)
 
     def run(self):
+        import time
         from ..core.adjustment.loop import aerotriangulate_mission
+        t0 = time.perf_counter()
         partial = self.folder + ".partial"
         shutil.rmtree(partial, ignore_errors=True)
         try:
@@ -60,6 +63,7 @@ class AdjustTask(QgsTask):
                 raise ThreeLineError(tr("canceled"))
             os.makedirs(os.path.dirname(self.folder), exist_ok=True)
             os.replace(partial, self.folder)
+            self.elapsed_s = time.perf_counter() - t0
             return True
         except Exception as exc:  # noqa: BLE001 -- reported to the dock
             self.message = str(exc) or type(exc).__name__

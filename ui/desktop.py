@@ -147,12 +147,14 @@ class Desktop:
     def _adjusted(self, folder):
         """Residual layers of the new adjustment replace the previous ones in the group."""
         from .mission_layers import qgis_crs
-        from .residual_layers import points_layer, residual_layer, trajectory_layer
+        from .residual_layers import check_error_layer, points_layer, residual_layer, trajectory_layer
         if self.layers is None:
             return
         self._remove_result_layers()
         crs = qgis_crs(self.session)
-        for layer in (trajectory_layer(self.session, folder, crs), points_layer(folder, crs), residual_layer(folder)):
+        points = points_layer(self.session, folder, crs)
+        for layer in (trajectory_layer(self.session, folder, crs), points, check_error_layer(points),
+                      residual_layer(folder)):
             if layer.isValid():
                 self.layers.add_group_layer(layer)
                 self.result_layer_ids.append(layer.id())

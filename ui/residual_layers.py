@@ -78,14 +78,67 @@ def residual_layer(folder):
     return layer
 
 
-def points_layer(folder, crs):
-    """points.csv (adjusted points) as a point layer with the a posteriori sigmas."""
-    path = os.path.join(folder, "points.csv")
-    uri = "file://{}?type=csv&xField=x&yField=y&zField=z&crs={}&commentChar=%23&detectTypes=yes".format(
-        path, crs.authid() or "")
-    layer = QgsVectorLayer(uri, tr("Adjusted points"), "delimitedtext")
-    if not crs.authid():
-        layer.setCrs(crs)
+def points_layer(session, folder, crs):
+    """points.csv (the adjusted points, a posteriori sigmas, rays) as a point layer;
+    points of the mission's ground_points.csv carry their error in object space,
+    adjusted minus surveyed (dx, dy, dz, m): for check points the check-point error."""
+    from qgis.core import QgsFeature, QgsField, QgsGeometry, QgsMarkerSymbol, QgsCategorizedSymbolRenderer, \
+        QgsRendererCategory
+    from qgis.PyQt.QtCore import QVariant
+    from ..core.io.ground_points_io import read_ground_points
+    pts = read_ground_points(os.path.join(folder, "points.csv"), roles=None, extra_columns=("rays",))
+    layer = QgsVectorLayer("PointZ", tr("Adjusted points"), "memory")
+    layer.setCrs(crs)
+    names = ["id", "role", "rays", "sigma_x", "sigma_y", "sigma_z", "dx", "dy", "dz", "d_xy"]
+    layer.dataProvider().addAttributes([QgsField(n, QVariant.String if n in ("id", "role") else
+                                                 (QVariant.Int if n == "rays" else QVariant.Double)) for n in names])
+    layer.updateFields()
+    ref = session.mission.ground_points
+    feats = []
+    for i, pid in enumerate(pts.ids):
+        f = QgsFeature(layer.fields())
+        x, y, z = (float(v) for v in pts.xyz[i])
+        f.setGeometry(QgsGeometry.fromWkt(f"POINT Z ({x!r} {y!r} {z!r})"))
+        f["id"], f["role"], f["rays"] = str(pid), str(pts.role[i]), int(pts.extra["rays"][i])
+        f["sigma_x"], f["sigma_y"], f["sigma_z"] = (float(v) for v in pts.sigma[i])
+        if pid in ref:
+            d = pts.xyz[i] - ref.xyz[ref.index(pid)]
+            f["dx"], f["dy"], f["dz"] = (float(v) for v in d)
+            f["d_xy"] = float(np.hypot(d[0], d[1]))
+        feats.append(f)
+    layer.dataProvider().addFeatures(feats)
+    cats = []
+    for role, colour in (("control", "#e31a1c"), ("check", "#1f78b4"), ("tie", "#ff7f00"), ("new", "#6a3d9a")):
+        cats.append(QgsRendererCategory(role, QgsMarkerSymbol.createSimple(
+            {"name": "circle", "color": colour, "size": "1.8"}), tr(role)))
+    layer.setRenderer(QgsCategorizedSymbolRenderer("role", cats))
+    return layer
+
+
+def check_error_layer(points, exaggeration=100.0):
+    """The check points' object-space errors as arrows (surveyed -> adjusted, times
+    ``exaggeration``, in the layer name)."""
+    from qgis.core import QgsFeature, QgsField, QgsGeometry, QgsPointXY, QgsSingleSymbolRenderer
+    from qgis.PyQt.QtCore import QVariant
+    layer = QgsVectorLayer("LineString", tr("Check point errors (x {0:g})").format(exaggeration), "memory")
+    layer.setCrs(points.crs())
+    layer.dataProvider().addAttributes([QgsField("id", QVariant.String), QgsField("d_xy", QVariant.Double),
+                                        QgsField("dz", QVariant.Double)])
+    layer.updateFields()
+    feats = []
+    for p in points.getFeatures():
+        if p["role"] != "check" or p["dx"] is None:
+            continue
+        a = p.geometry().asPoint()
+        ref = QgsPointXY(a.x() - p["dx"], a.y() - p["dy"])
+        tip = QgsPointXY(ref.x() + exaggeration * p["dx"], ref.y() + exaggeration * p["dy"])
+        f = QgsFeature(layer.fields())
+        f.setGeometry(QgsGeometry.fromPolylineXY([ref, tip]))
+        f["id"], f["d_xy"], f["dz"] = p["id"], p["d_xy"], p["dz"]
+        feats.append(f)
+    layer.dataProvider().addFeatures(feats)
+    sym = QgsLineSymbol.createSimple({"color": "#1f78b4", "width": "0.8"})
+    layer.setRenderer(QgsSingleSymbolRenderer(sym))
     return layer
 
 

@@ -63,7 +63,7 @@ def default_store_path(mission_path, project_path=None, profile_folder=None) -> 
     else in ``profile_folder``/threeline; the mission name is the name of the folder
     holding mission.json."""
     mission_path = os.path.abspath(os.fspath(mission_path))
-    folder = mission_path if os.path.isdir(mission_path) else os.path.dirname(mission_path)
+    folder = os.path.dirname(mission_path) if mission_path.lower().endswith(".json") else mission_path
     name = os.path.basename(folder.rstrip(os.sep)) or "mission"
     if project_path:
         base = os.path.dirname(os.path.abspath(os.fspath(project_path)))
@@ -250,13 +250,13 @@ class MeasurementStore:
         now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
         verb = "INSERT OR REPLACE" if replace else "INSERT OR IGNORE"
         with self._transaction():
-            before = self._con.total_changes
+            n = 0
             for m in rows:
                 plane = m.plane if m.plane is not None else (None, None, None)
-                self._con.execute(f"{verb} INTO {TABLE} ({', '.join(_COLUMNS)}) VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                n += self._con.execute(f"{verb} INTO {TABLE} ({', '.join(_COLUMNS)}) VALUES (?,?,?,?,?,?,?,?,?,?,?)",
                                   (m.point_id, m.strip, m.channel, m.line, m.sample, m.sigma_px, m.source,
-                                   *plane, now))
-            return self._con.total_changes - before
+                                   *plane, now)).rowcount
+            return n
 
     def export_csv(self, path) -> int:
         """Write every measurement as measurements.csv (SPEC); returns the row count."""
