@@ -6,7 +6,8 @@ temporary mission.json that names the mission's own camera, strips and ground po
 (`core.adjustment.loop.aerotriangulate_mission`, the back-end of
 threeline:aerotriangulate) runs in the task's thread and writes into
 ``<folder>.partial``, renamed to ``folder`` on success (a cancel or failure leaves
-nothing)."""
+nothing). The report (matplotlib figures, seconds) is written when the operator
+opens it."""
 
 import datetime as _dt
 import os
@@ -58,7 +59,7 @@ class AdjustTask(QgsTask):
         try:
             self.result, _ = aerotriangulate_mission(self.mission_path, partial, self.settings,
                                                      progress=lambda f: self.setProgress(100.0 * f),
-                                                     cancel=self.isCanceled)
+                                                     cancel=self.isCanceled, report=False)
             if self.isCanceled():
                 raise ThreeLineError(tr("canceled"))
             os.makedirs(os.path.dirname(self.folder), exist_ok=True)

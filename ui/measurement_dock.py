@@ -59,6 +59,7 @@ class MeasurementDock(QDockWidget):
         self.last_link_ms = math.nan
         self.last_refine_ms = math.nan
         self.last_refined = None
+        self._result = None
         self._predictions = {}
         self.task = None
         self.undo_stack = QUndoStack(self)
@@ -623,18 +624,21 @@ class MeasurementDock(QDockWidget):
         if not ok:
             self.status.setText(tr("Adjustment failed: {0}").format(message))
             return
-        self.load_adjustment(folder)
-        self.status.setText(tr("Adjusted: {0}").format(self.summary_text()))
+        self.load_adjustment(folder, self.task.result)
+        self.status.setText(tr("Adjusted in {0:.1f} s: {1}").format(self.task.elapsed_s, self.summary_text()))
 
-    def load_adjustment(self, folder):
+    def load_adjustment(self, folder, result=None):
         """Read an adjustment output folder: summary, residuals per observation;
-        the views switch to its orientation."""
+        the views switch to its orientation. ``result``: the core result of an
+        "Adjust now" run (its report is written on demand)."""
+        self._result = result
         from .residual_layers import read_residuals, read_summary
         self.adjustment_folder = folder
         self.summary = read_summary(folder)
         self.residuals = read_residuals(folder)
         self.summary_label.setText(self.summary_text())
-        self.buttons["report"].setEnabled(os.path.isfile(os.path.join(folder, "report.html")))
+        self.buttons["report"].setEnabled(os.path.isfile(os.path.join(folder, "report.html"))
+                                          or self._result is not None)
         self.set_orientation(folder)
         self.adjusted.emit(folder)
 
@@ -655,10 +659,19 @@ class MeasurementDock(QDockWidget):
         return ";  ".join(parts)
 
     def open_report(self):
-        if self.adjustment_folder:
+        """Open report.html of the last adjustment (written now for an "Adjust now" run)."""
+        if not self.adjustment_folder:
+            return None
+        path = os.path.join(self.adjustment_folder, "report.html")
+        if not os.path.isfile(path) and self._result is not None:
+            from ..core.adjustment.report import write_report
+            write_report(path, self._result)
+        if os.path.isfile(path):
             from qgis.PyQt.QtCore import QUrl
             from qgis.PyQt.QtGui import QDesktopServices
-            QDesktopServices.openUrl(QUrl.fromLocalFile(os.path.join(self.adjustment_folder, "report.html")))
+            QDesktopServices.openUrl(QUrl.fromLocalFile(path))
+            return path
+        return None
 
     # project state --------------------------------------------------------------------------
     def write_state(self, project=None):

@@ -28,7 +28,16 @@ def qgis_crs(session):
     return crs if crs.isValid() else QgsCoordinateReferenceSystem.fromWkt(session.mission.mission_crs().wkt())
 
 
-def _memory_layer(kind, name, crs, fields):
+def point_feature(layer, xyz, point_id, role):
+    """A PointZ feature of ``layer`` at the mission-CRS point ``xyz`` with its id and role."""
+    f = QgsFeature(layer.fields())
+    x, y, z = (float(v) for v in xyz)
+    f.setGeometry(QgsGeometry.fromWkt(f"POINT Z ({x!r} {y!r} {z!r})"))
+    f["id"], f["role"] = str(point_id), str(role)
+    return f
+
+
+def memory_layer(kind, name, crs, fields):
     layer = QgsVectorLayer(kind, name, "memory")
     layer.setCrs(crs)
     layer.dataProvider().addAttributes([QgsField(n, t) for n, t in fields])
@@ -42,8 +51,8 @@ def _line(points):
 
 def flight_layers(session, crs):
     """(flight lines of the imaged parts, whole flight tracks)."""
-    lines = _memory_layer("LineString", tr("Flight lines"), crs, [("strip", QVariant.String)])
-    track = _memory_layer("LineString", tr("Flight track"), crs, [("strip", QVariant.String)])
+    lines = memory_layer("LineString", tr("Flight lines"), crs, [("strip", QVariant.String)])
+    track = memory_layer("LineString", tr("Flight track"), crs, [("strip", QVariant.String)])
     mcrs = session.mission.mission_crs()
     fl, ft = [], []
     for s in session.strip_names:
@@ -67,7 +76,7 @@ def flight_layers(session, crs):
 
 
 def footprint_layer(session, crs):
-    layer = _memory_layer("Polygon", tr("Strip footprints"), crs,
+    layer = memory_layer("Polygon", tr("Strip footprints"), crs,
                           [("strip", QVariant.String), ("channel", QVariant.String)])
     mcrs = session.mission.mission_crs()
     feats, cats = [], []
@@ -98,15 +107,11 @@ def points_layer(session, crs):
     """Ground points (control, check) with ``n_<channel>`` measurement counts."""
     chans = count_fields(session)
     fields = [("id", QVariant.String), ("role", QVariant.String)] + [("n_" + c, QVariant.Int) for c in chans]
-    layer = _memory_layer("PointZ", tr("Ground points"), crs, fields)
+    layer = memory_layer("PointZ", tr("Ground points"), crs, fields)
     gp = session.mission.ground_points
     feats = []
     for i, pid in enumerate(gp.ids):
-        f = QgsFeature(layer.fields())
-        x, y, z = (float(v) for v in gp.xyz[i])
-        f.setGeometry(QgsGeometry.fromWkt(f"POINT Z ({x!r} {y!r} {z!r})"))
-        f["id"], f["role"] = str(pid), str(gp.role[i])
-        feats.append(f)
+        feats.append(point_feature(layer, gp.xyz[i], pid, gp.role[i]))
     layer.dataProvider().addFeatures(feats)
     cats = []
     for role, (shape, colour, size) in ROLE_STYLE.items():

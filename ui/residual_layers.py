@@ -82,24 +82,20 @@ def points_layer(session, folder, crs):
     """points.csv (the adjusted points, a posteriori sigmas, rays) as a point layer;
     points of the mission's ground_points.csv carry their error in object space,
     adjusted minus surveyed (dx, dy, dz, m): for check points the check-point error."""
-    from qgis.core import QgsFeature, QgsField, QgsGeometry, QgsMarkerSymbol, QgsCategorizedSymbolRenderer, \
-        QgsRendererCategory
+    from qgis.core import QgsCategorizedSymbolRenderer, QgsMarkerSymbol, QgsRendererCategory
     from qgis.PyQt.QtCore import QVariant
     from ..core.io.ground_points_io import read_ground_points
     pts = read_ground_points(os.path.join(folder, "points.csv"), roles=None, extra_columns=("rays",))
-    layer = QgsVectorLayer("PointZ", tr("Adjusted points"), "memory")
-    layer.setCrs(crs)
+    from .mission_layers import memory_layer, point_feature
     names = ["id", "role", "rays", "sigma_x", "sigma_y", "sigma_z", "dx", "dy", "dz", "d_xy"]
-    layer.dataProvider().addAttributes([QgsField(n, QVariant.String if n in ("id", "role") else
-                                                 (QVariant.Int if n == "rays" else QVariant.Double)) for n in names])
-    layer.updateFields()
+    layer = memory_layer("PointZ", tr("Adjusted points"), crs,
+                         [(n, QVariant.String if n in ("id", "role") else
+                           (QVariant.Int if n == "rays" else QVariant.Double)) for n in names])
     ref = session.mission.ground_points
     feats = []
     for i, pid in enumerate(pts.ids):
-        f = QgsFeature(layer.fields())
-        x, y, z = (float(v) for v in pts.xyz[i])
-        f.setGeometry(QgsGeometry.fromWkt(f"POINT Z ({x!r} {y!r} {z!r})"))
-        f["id"], f["role"], f["rays"] = str(pid), str(pts.role[i]), int(pts.extra["rays"][i])
+        f = point_feature(layer, pts.xyz[i], pid, pts.role[i])
+        f["rays"] = int(pts.extra["rays"][i])
         f["sigma_x"], f["sigma_y"], f["sigma_z"] = (float(v) for v in pts.sigma[i])
         if pid in ref:
             d = pts.xyz[i] - ref.xyz[ref.index(pid)]

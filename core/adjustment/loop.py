@@ -159,12 +159,13 @@ def find_mechanization_driver(method="ekf", grade="navigation"):
 
 def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSettings | None = None,
                             loops=1, progress=None, cancel=None, log=None, ins_method="ekf",
-                            ins_grade="navigation", extra_measurements=()):
+                            ins_grade="navigation", extra_measurements=(), report=True):
     """Load a mission, adjust (with the loop where the strips have raw IMU/GPS and the
     mechanization driver is available), write all SPEC adjustment results. Returns
     (result, paths). ``extra_measurements``: more SPEC measurements.csv files (e.g. the
     tie points of threeline:tiepoints) added to the mission's own; the mission's files
-    are not modified."""
+    are not modified. ``report=False`` skips report.html (interactive runs write it on
+    demand with `report.write_report`)."""
     from ..io.measurements_io import Measurements, read_measurements
     from ..io.mission_io import load_mission
     from .observations import problem_from_mission
@@ -217,7 +218,7 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
     if use_driver:
         result.loop["mechanization"] = {"method": ins_method, "imu_grade": grade_name, "warnings": mech_warnings}
         result.quality.setdefault("warnings", []).extend("mechanization: " + w for w in mech_warnings)
-    paths = write_results(output_folder, result)
+    paths = write_results(output_folder, result, report=report)
     if progress is not None:
         progress(1.0)
     return result, paths

@@ -50,7 +50,7 @@ def test_killed_qgis_process_keeps_the_measurement(desk_mission, tmp_path):
     assert np.hypot(m.line - tl, m.sample - ts) < 0.3
 
 
-def test_adjust_now_updates_the_residual_layer(plugin, desk_mission, tmp_path):
+def test_adjust_now_updates_the_residual_layer(plugin, desk_mission, tmp_path, monkeypatch):
     from qgis.core import QgsProject
     folder, _ = desk_mission
     d = plugin.desktop
@@ -100,6 +100,13 @@ def test_adjust_now_updates_the_residual_layer(plugin, desk_mission, tmp_path):
     dxy_rms = np.sqrt(np.mean(dxy ** 2))
     assert dxy_rms == pytest.approx(np.hypot(summary["check"]["rmse_x_m"], summary["check"]["rmse_y_m"]), rel=1e-3)
     print("adjust now: {:.2f} s, {} observations".format(task.elapsed_s, n_obs))
+    # the report is written when it is opened
+    assert not os.path.exists(os.path.join(dock.adjustment_folder, "report.html"))
+    from qgis.PyQt.QtGui import QDesktopServices
+    opened = []
+    monkeypatch.setattr(QDesktopServices, "openUrl", lambda url: opened.append(url.toLocalFile()) or True)
+    path = dock.open_report()
+    assert opened == [path] and os.path.getsize(path) > 1000
 
 
 def _rectified_image(session, channel, plane_h, path, gsd=3.0):
