@@ -19,14 +19,15 @@ from qgis.PyQt.QtCore import QCoreApplication, Qt, pyqtSignal
 from qgis.PyQt.QtGui import QColor, QKeySequence
 from qgis.PyQt.QtWidgets import (QAbstractItemView, QComboBox, QDockWidget, QDoubleSpinBox, QFileDialog,
                                  QHBoxLayout, QHeaderView, QLabel, QPushButton, QSplitter, QTableWidget,
-                                 QTableWidgetItem, QUndoStack, QVBoxLayout, QWidget)
+                                 QTableWidgetItem, QTabWidget, QUndoStack, QVBoxLayout, QWidget)
 
 from ..core.geometry.footprint import mean_ground_height_m
 from ..core.matching.targets import TargetSettings, estimate_plate_size
 from ..core.measurement.refine import refine_lsm, refine_target
 from ..core.measurement.store import Measurement
 from ..core.measurement.transfer import RectifiedLink
-from .strip_view import StripView, raster_layer
+from .attitude_plot import AttitudePlot
+from .strip_view import StripView
 from .undo import delete_command, put_command
 
 PROJECT_SCOPE = "ThreeLine"
@@ -157,7 +158,22 @@ class MeasurementDock(QDockWidget):
         self.table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
         self.table.itemSelectionChanged.connect(self._table_selected)
         self.table.setToolTip(tr("Points: per channel measured / predicted / missing, the last adjustment's residual"))
-        outer.addWidget(self.table, 2)
+        self.tabs = QTabWidget(body)
+        self.tabs.addTab(self.table, tr("Points"))
+        self.obs_table = QTableWidget(0, 7, body)
+        self.obs_table.setObjectName("ThreeLineObservations")
+        self.obs_table.setHorizontalHeaderLabels([tr("Strip"), tr("Point"), tr("Channel"), tr("v line px"),
+                                                  tr("v sample px"), "|w|", tr("Status")])
+        self.obs_table.setEditTriggers(QAbstractItemView.EditTrigger.NoEditTriggers)
+        self.obs_table.setSelectionBehavior(QAbstractItemView.SelectionBehavior.SelectRows)
+        self.obs_table.horizontalHeader().setSectionResizeMode(QHeaderView.ResizeMode.Stretch)
+        self.obs_table.setToolTip(tr("The last adjustment's observations by normalized residual (w-test); "
+                                     "double-click goes to the point"))
+        self.obs_table.cellDoubleClicked.connect(self._observation_chosen)
+        self.tabs.addTab(self.obs_table, tr("Observations"))
+        self.plot = AttitudePlot(body)
+        self.tabs.addTab(self.plot, tr("Attitude correction"))
+        outer.addWidget(self.tabs, 2)
         self.summary_label = QLabel("", body)
         self.summary_label.setObjectName("ThreeLineSummary")
         self.summary_label.setWordWrap(True)
@@ -636,11 +652,32 @@ class MeasurementDock(QDockWidget):
         self.adjustment_folder = folder
         self.summary = read_summary(folder)
         self.residuals = read_residuals(folder)
+        self._fill_observations()
+        self.plot.show_adjustment(self.session, folder)
         self.summary_label.setText(self.summary_text())
         self.buttons["report"].setEnabled(os.path.isfile(os.path.join(folder, "report.html"))
                                           or self._result is not None)
         self.set_orientation(folder)
         self.adjusted.emit(folder)
+
+    def _fill_observations(self):
+        from .residual_layers import observations_sorted
+        rows = observations_sorted(self.residuals)
+        self.obs_table.setRowCount(len(rows))
+        for r, (key, e) in enumerate(rows):
+            vals = list(key) + ["{:.2f}".format(e["v_line"]), "{:.2f}".format(e["v_sample"]),
+                                "" if not np.isfinite(e["w"]) else "{:.2f}".format(e["w"]), tr(e["status"])]
+            for c, v in enumerate(vals):
+                self.obs_table.setItem(r, c, QTableWidgetItem(str(v)))
+
+    def _observation_chosen(self, row, _column=0):
+        """Double-click in the observation table: the point in the dock."""
+        strip, point, channel = (self.obs_table.item(row, c).text() for c in range(3))
+        if strip != self.strip:
+            self.set_strip(strip)
+        self.active_channel = channel
+        self.select_point(point)
+        self.tabs.setCurrentIndex(0)
 
     def summary_text(self):
         s = self.summary or {}

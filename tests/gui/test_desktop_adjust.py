@@ -88,7 +88,18 @@ def test_adjust_now_updates_the_residual_layer(plugin, desk_mission, tmp_path, m
     f = next(f for f in res[0].getFeatures() if f["point"] == pid and f["channel"] == "nadir")
     assert f["v_px"] == pytest.approx(new)
     assert len(QgsProject.instance().layerTreeRoot().findGroup("ThreeLine: mission").findLayers()) == 8
-    # the attitude correction layer and the observation table
+    # the observation table, sorted by |w|: the moved observation first; double-click goes to it
+    ot = dock.obs_table
+    ws = [float(ot.item(r, 5).text()) for r in range(ot.rowCount()) if ot.item(r, 5).text()]
+    assert ws == sorted(ws, reverse=True) and len(ws) > 100
+    assert (ot.item(0, 1).text(), ot.item(0, 2).text()) == (pid, "nadir")
+    dock.select_point(dock._point_ids()[0])
+    ot.cellDoubleClicked.emit(0, 0)
+    assert dock.point == pid
+    # the attitude plot shows the correction of the strip
+    ax = dock.plot.figure.axes[0]
+    assert len(ax.lines) == 3 and "strip01" in dock.plot.series
+    # the attitude correction layer
     att = [l for l in d.layers.layers() if l.name() == "Attitude correction"]
     assert len(att) == 1 and att[0].featureCount() > 10
     pts = next(l for l in d.layers.layers() if l.name() == "Adjusted points")
