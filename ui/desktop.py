@@ -52,6 +52,7 @@ class Desktop:
         self.session = None
         self.layers = None
         self.result_layer_ids = []
+        self._restoring = False
         self.dock = MeasurementDock(iface.mainWindow())
         self.dock.hide()
         iface.addDockWidget(Qt.DockWidgetArea.BottomDockWidgetArea, self.dock)
@@ -163,7 +164,7 @@ class Desktop:
     # project state -------------------------------------------------------------------
     def write_state(self):
         p = QgsProject.instance()
-        if self.session is not None:
+        if self.session is not None and not self._restoring:
             p.writeEntry(PROJECT_SCOPE, "mission", self.session.mission_path)
             p.writeEntry(PROJECT_SCOPE, "store", self.session.store.path)
             self.dock.write_state(p)
@@ -173,8 +174,12 @@ class Desktop:
         mission, ok = p.readEntry(PROJECT_SCOPE, "mission", "")
         store, _ = p.readEntry(PROJECT_SCOPE, "store", "")
         if ok and mission and os.path.exists(mission):
-            if self.open_mission(mission, store or None) is not None:
-                self.dock.read_state(p)
+            self._restoring = True           # opening writes the state: keep the project's
+            try:
+                if self.open_mission(mission, store or None) is not None:
+                    self.dock.read_state(p)
+            finally:
+                self._restoring = False
 
     def unload(self):
         try:

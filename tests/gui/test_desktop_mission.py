@@ -89,3 +89,27 @@ def test_unload_and_reload_leave_nothing(desk_iface, desk_mission, tmp_path, qgi
         assert [a for a in window.findChildren(QAction) if a.objectName().startswith("ThreeLine")] == []
         assert window.findChildren(QToolBar, "ThreeLineToolbar") == []
         assert desk_iface.drop_handlers == []
+
+
+def test_dock_state_is_remembered_per_project(plugin, desk_mission, tmp_path):
+    from qgis.core import QgsProject
+    folder, _ = desk_mission
+    d = plugin.desktop
+    store = tmp_path / "state.gpkg"
+    d.open_mission(str(folder / "mission.json"), str(store), str(folder / "truth" / "calibration.json"))
+    dock = d.dock
+    pid = dock._point_ids()[7]
+    dock.zoom_spin.setValue(8.0)
+    dock.radius_spin.setValue(4.5)
+    dock.select_point(pid)
+    project = QgsProject.instance()
+    path = str(tmp_path / "work.qgz")
+    assert project.write(path)
+    d.close_mission()
+    project.clear()
+    dock.zoom_spin.setValue(2.0)
+    assert project.read(path)
+    assert d.session is not None and d.session.store.path == str(store)
+    assert d.session.calibration == str(folder / "truth" / "calibration.json")
+    assert dock.point == pid
+    assert (dock.zoom_spin.value(), dock.radius_spin.value()) == (8.0, 4.5)
