@@ -107,7 +107,11 @@ def _in_qgis_main():
 
 
 # --------------------------------------------------------------- launcher
-def launch(qgis_bin="/usr/bin/qgis.bin", timeout=300, keep=None):
+def launch(qgis_bin="/usr/bin/qgis.bin", timeout=300, keep=None, code=None, env_extra=None,
+           screen="1280x1024x24"):
+    """Run ``code`` (default: this file's checks) in the QGIS desktop under Xvfb with a
+    throwaway profile holding the plugin; returns the result JSON the code wrote to
+    $THREELINE_DESKTOP_RESULT. ``env_extra``: more environment for QGIS."""
     import shutil
     import subprocess
     import tempfile
@@ -129,9 +133,10 @@ def launch(qgis_bin="/usr/bin/qgis.bin", timeout=300, keep=None):
     env.pop("QT_QPA_PLATFORM", None)  # a real X server (Xvfb)
     env.pop("QGIS_CUSTOM_CONFIG_PATH", None)
     env.update({RESULT_ENV: result_path, "XDG_RUNTIME_DIR": runtime, "HOME": work})
-    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24", qgis_bin,
+    env.update(env_extra or {})
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 " + screen, qgis_bin,
            "--profiles-path", profiles, "--nologo", "--noversioncheck",
-           "--code", os.path.abspath(__file__)]
+           "--code", os.path.abspath(code or __file__)]
     try:
         proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                               text=True, timeout=timeout)

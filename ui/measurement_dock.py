@@ -19,7 +19,7 @@ from qgis.PyQt.QtCore import QCoreApplication, Qt, pyqtSignal
 from qgis.PyQt.QtGui import QColor, QKeySequence
 from qgis.PyQt.QtWidgets import (QAbstractItemView, QComboBox, QDockWidget, QDoubleSpinBox, QFileDialog,
                                  QHBoxLayout, QHeaderView, QLabel, QPushButton, QSplitter, QTableWidget,
-                                 QTableWidgetItem, QTabWidget, QUndoStack, QVBoxLayout, QWidget)
+                                 QSizePolicy, QTableWidgetItem, QTabWidget, QUndoStack, QVBoxLayout, QWidget)
 
 from ..core.geometry.footprint import mean_ground_height_m
 from ..core.matching.targets import TargetSettings, estimate_plate_size
@@ -111,6 +111,8 @@ class MeasurementDock(QDockWidget):
         row = QHBoxLayout()
         self.status = QLabel(tr("No mission open"), body)
         self.status.setObjectName("ThreeLineStatus")
+        # long messages must not resize the views (it would move their extents)
+        self.status.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
         row.addWidget(self.status, 1)
         self.magnifier = QgsMapCanvas(body)
         self.magnifier.setObjectName("ThreeLineMagnifier")

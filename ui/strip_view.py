@@ -94,6 +94,13 @@ class StripView(QWidget):
         self.rectified = None          # RectifiedLink in L1 mode
         self.size = None               # (rows, cols) of the raster
         self.markers = {}
+        # markers follow every change of the map transform (resizes move the extent)
+        self.canvas.extentsChanged.connect(self._update_markers)
+        self.canvas.mapCanvasRefreshed.connect(self._update_markers)
+
+    def _update_markers(self):
+        for m in self.markers.values():
+            m.updatePosition()
 
     # layer and coordinates --------------------------------------------------------
     def set_layer(self, path, rectified=None):
@@ -199,6 +206,11 @@ class StripView(QWidget):
     def release(self):
         """Remove the map tool, markers and layer (unload)."""
         self.clear_markers()
+        for signal in (self.canvas.extentsChanged, self.canvas.mapCanvasRefreshed):
+            try:
+                signal.disconnect(self._update_markers)
+            except TypeError:
+                pass
         self.canvas.unsetMapTool(self.tool)
         self.canvas.setLayers([])
         if self.layer is not None:

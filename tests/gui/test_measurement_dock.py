@@ -175,3 +175,10 @@ def test_linked_contrast_stretch_and_magnifier(plugin, desk_mission, tmp_path):
     # the magnifier shows 4 x the view's zoom (beyond 1:1)
     assert dock.magnifier.mapUnitsPerPixel() == pytest.approx(v.canvas.mapUnitsPerPixel() / 4, rel=0.05)
     assert v.canvas.mapUnitsPerPixel() == pytest.approx(1 / dock.zoom_spin.value(), rel=0.05)
+    # markers stay on their pixel when the views are resized
+    dock.resize(900, 600)
+    QTest.qWait(800)
+    for v in dock.views.values():
+        m = v.markers["measured"]
+        where = v.canvas.getCoordinateTransform().transform(m.center())
+        assert abs(m.pos().x() - where.x()) < 1.0 and abs(m.pos().y() - where.y()) < 1.0
