@@ -57,9 +57,13 @@ def _shoot(out):
     base = QgsRasterLayer(os.path.join(folder, "truth", "ortho.tif"), "ortho (base layer)")
     QgsProject.instance().addMapLayer(base)
     store = os.path.join(out, ".screenshots.threeline.gpkg")
-    if os.path.exists(store):
-        os.remove(store)
+    for f in (store, store + "-wal", store + "-shm"):
+        if os.path.exists(f):
+            os.remove(f)
     session = desktop.open_mission(mission, store)
+    if session is None:
+        raise RuntimeError("the mission did not open: " + str(iface.messageBar().currentItem().text()
+                                                              if iface.messageBar().currentItem() else ""))
     dock = desktop.dock
     dock.hide()
     canvas = iface.mapCanvas()
@@ -79,18 +83,23 @@ def _shoot(out):
     dock.move(40, 40)
     dock.show()
     _wait(1.0)
-    def central(p):
+    def margin(p):       # distance of the point from the strip's side edges, worst channel
         pos = dock.point_positions(p)
-        return all(pos[c]["predicted"] is not None and 250 < pos[c]["predicted"][1] < 750
-                   for c in ("forward", "nadir", "backward"))
-    pid = next(p for p in session.point_ids() if session.role(p) == "control" and central(p))
+        if any(pos[c]["predicted"] is None for c in ("forward", "nadir", "backward")):
+            return -1.0
+        return min(min(pos[c]["predicted"][1], 999 - pos[c]["predicted"][1]) for c in ("forward", "nadir", "backward"))
+    ranked = sorted(session.point_ids(), key=lambda p: (session.role(p) != "control", -margin(p)))
+    pid = next(p for p in ranked if margin(p) > 120) if any(margin(p) > 120 for p in ranked) else ranked[0]
     dock.zoom_spin.setValue(8.0)
     dock.select_point(pid)
     dock.stretch_to_view()
+    from threeline.core.io.measurements_io import read_measurements
+    truth = read_measurements(os.path.join(folder, "truth", "measurements.csv"))
     for c in ("forward", "nadir", "backward"):
         v = dock.views[c]
-        pr = dock.point_positions(pid)[c]["predicted"]
-        sp = v.screen_point(pr[0] + 1.0, pr[1] - 1.0)
+        k = next(i for i in range(len(truth)) if truth.ids[i] == pid and truth.channel[i] == c)
+        # the operator clicks near the plate (the noise-free truth + 1 px), then refines
+        sp = v.screen_point(truth.line[k] + 0.8, truth.sample[k] - 0.6)
         QTest.mouseClick(v.canvas.viewport(), Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier,
                          QPoint(int(sp.x()), int(sp.y())))
         QTest.keyClick(v.canvas, Qt.Key.Key_R)

@@ -31,6 +31,7 @@ from .strip_view import StripView
 from .undo import delete_command, put_command
 
 PROJECT_SCOPE = "ThreeLine"
+MAGNIFICATION = 2.0          # the magnifier's zoom over the view's
 
 
 def tr(text):
@@ -116,9 +117,9 @@ class MeasurementDock(QDockWidget):
         row.addWidget(self.status, 1)
         self.magnifier = QgsMapCanvas(body)
         self.magnifier.setObjectName("ThreeLineMagnifier")
-        self.magnifier.setFixedSize(120, 120)
+        self.magnifier.setFixedSize(160, 160)
         self.magnifier.setCanvasColor(QColor("#101010"))
-        self.magnifier.setToolTip(tr("Magnifier: the cursor's surroundings, 4 x the view's zoom"))
+        self.magnifier.setToolTip(tr("Magnifier: the cursor's surroundings, 2 x the view's zoom"))
         self._mag_cross = QgsVertexMarker(self.magnifier)
         self._mag_cross.setIconType(QgsVertexMarker.IconType.ICON_CROSS)
         self._mag_cross.setColor(QColor("#ff2d2d"))
@@ -433,7 +434,7 @@ class MeasurementDock(QDockWidget):
         if self.magnifier.layers() != [view.layer]:
             self.magnifier.setDestinationCrs(view.canvas.mapSettings().destinationCrs())
             self.magnifier.setLayers([view.layer])
-        half = 60 / (4 * self.zoom_spin.value()) * view.map_units_per_pixel()
+        half = self.magnifier.width() / 2 / (MAGNIFICATION * self.zoom_spin.value()) * view.map_units_per_pixel()
         self.magnifier.setExtent(QgsRectangle(map_point.x() - half, map_point.y() - half,
                                               map_point.x() + half, map_point.y() + half))
         self._mag_cross.setCenter(map_point)

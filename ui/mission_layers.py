@@ -152,6 +152,7 @@ class MissionLayers:
         self.flight_lines, self.track = flight_layers(session, crs)
         root = self.project.layerTreeRoot()
         self.group = root.insertGroup(0, GROUP_PREFIX + session.name)
+        self.group.setExpanded(True)
         self.layer_ids = []
         for layer in (self.points, self.flight_lines, self.footprints, self.track):
             self.project.addMapLayer(layer, False)

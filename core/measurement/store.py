@@ -111,6 +111,9 @@ class MeasurementStore:
         self.path = os.path.abspath(os.fspath(path))
         if not os.path.exists(self.path):
             os.makedirs(os.path.dirname(self.path), exist_ok=True)
+            for side in ("-wal", "-shm"):       # left by a deleted store: they would corrupt the new one
+                if os.path.exists(self.path + side):
+                    os.remove(self.path + side)
             _create_geopackage(self.path)
         try:
             self._con = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
