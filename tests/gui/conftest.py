@@ -1,6 +1,5 @@
-"""GUI tests of the operator's desktop (pytest-qgis, offscreen): a desktop-capable
-fake iface, the simulated mission (made once per session) and helpers for synthetic
-mouse and key events."""
+"""GUI tests of the operator's desktop (pytest-qgis, offscreen): the fake iface of
+tests/integration, the simulated mission (made once per session)."""
 import importlib.util
 import os
 import sys
@@ -20,25 +19,7 @@ _fake = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_fake)
 
 
-class DesktopIface(_fake.FakeIface):
-    """FakeIface plus the parts of QgisInterface the desktop uses: dock widgets and
-    custom drop handlers."""
-
-    def __init__(self, canvas, message_bar, main_window):
-        super().__init__(canvas, message_bar, main_window)
-        self.drop_handlers = []
-
-    def addDockWidget(self, area, dock):  # noqa: N802
-        self.mainWindow().addDockWidget(area, dock)
-
-    def removeDockWidget(self, dock):  # noqa: N802
-        self.mainWindow().removeDockWidget(dock)
-
-    def registerCustomDropHandler(self, handler):  # noqa: N802
-        self.drop_handlers.append(handler)
-
-    def unregisterCustomDropHandler(self, handler):  # noqa: N802
-        self.drop_handlers.remove(handler)
+DesktopIface = _fake.FakeIface      # with dock widgets and drop handlers
 
 
 @pytest.fixture(scope="session")

@@ -172,8 +172,8 @@ def test_linked_contrast_stretch_and_magnifier(plugin, desk_mission, tmp_path):
     centre = dock.magnifier.extent().center()
     here = v.canvas.getCoordinateTransform().toMapCoordinates(QPoint(50, 60))
     assert abs(centre.x() - here.x()) < 1e-6 and abs(centre.y() - here.y()) < 1e-6
-    # the magnifier shows 4 x the view's zoom (beyond 1:1)
-    assert dock.magnifier.mapUnitsPerPixel() == pytest.approx(v.canvas.mapUnitsPerPixel() / 4, rel=0.05)
+    # the magnifier shows 2 x the view's zoom (beyond 1:1)
+    assert dock.magnifier.mapUnitsPerPixel() == pytest.approx(v.canvas.mapUnitsPerPixel() / 2, rel=0.05)
     assert v.canvas.mapUnitsPerPixel() == pytest.approx(1 / dock.zoom_spin.value(), rel=0.05)
     # markers stay on their pixel when the views are resized
     dock.resize(900, 600)

@@ -3,7 +3,8 @@
 pytest-qgis's mock iface has no Raster menu; this one adds a real QMenu
 "&Raster" and mirrors QGIS's addPluginToRasterMenu/removePluginRasterMenu
 (the sub-menu disappears with its last action) and addToolBar (a real QToolBar
-added to the main window).
+added to the main window); dock widgets go into the main window, custom drop
+handlers into ``drop_handlers``.
 """
 
 from pytest_qgis.qgis_interface import QgisInterface
@@ -15,6 +16,7 @@ class FakeIface(QgisInterface):
         super().__init__(canvas, message_bar, main_window)
         self._raster_menu = QMenu("&Raster", main_window)
         main_window.menuBar().addMenu(self._raster_menu)
+        self.drop_handlers = []
 
     def rasterMenu(self):  # noqa: N802
         return self._raster_menu
@@ -45,3 +47,15 @@ class FakeIface(QgisInterface):
 
     def toolbars(self):
         return self.mainWindow().findChildren(QToolBar)
+
+    def addDockWidget(self, area, dock):  # noqa: N802
+        self.mainWindow().addDockWidget(area, dock)
+
+    def removeDockWidget(self, dock):  # noqa: N802
+        self.mainWindow().removeDockWidget(dock)
+
+    def registerCustomDropHandler(self, handler):  # noqa: N802
+        self.drop_handlers.append(handler)
+
+    def unregisterCustomDropHandler(self, handler):  # noqa: N802
+        self.drop_handlers.remove(handler)

@@ -113,9 +113,13 @@ def test_init_gui_and_unload_leave_nothing(no_threeline_provider, iface):
     assert len(_threeline_providers()) == 1
     submenus = [a.menu() for a in iface.rasterMenu().actions() if a.menu() is not None]
     assert [m.title() for m in submenus] == ["&ThreeLine"]
-    assert [a.objectName() for a in submenus[0].actions()] == ["ThreeLineOpenToolbox"]
+    assert [a.objectName() for a in submenus[0].actions()] == [
+        "ThreeLineOpenToolbox", "ThreeLineOpenMission", "ThreeLineMeasurementDockAction", "ThreeLineAdjustNow",
+        "ThreeLineLoadAdjustment"]
+    assert all(not a.icon().isNull() and a.toolTip() for a in submenus[0].actions())
     toolbars = window.findChildren(QToolBar, "ThreeLineToolbar")
-    assert len(toolbars) == 1 and toolbars[0].actions() == plugin.actions
+    assert len(toolbars) == 1 and toolbars[0].actions() == plugin.actions + plugin.desktop.actions
+    assert len(iface.drop_handlers) == 1
 
     plugin.unload()
     _flush_deletes()
@@ -126,7 +130,8 @@ def test_init_gui_and_unload_leave_nothing(no_threeline_provider, iface):
     assert len(window.findChildren(QToolBar)) == toolbars_before
     leftovers = [a for a in window.findChildren(QAction) if id(a) not in actions_before and a.objectName().startswith("ThreeLine")]
     assert leftovers == []
-    assert plugin.actions == [] and plugin.toolbar is None
+    assert plugin.actions == [] and plugin.toolbar is None and plugin.desktop is None
+    assert iface.drop_handlers == []
 
 
 def test_load_through_qgis_utils(no_threeline_provider, iface, monkeypatch):
