@@ -1,11 +1,12 @@
 """A pushbroom model whose scan-line poses come from a table: interactive speed.
 
 `CachedPoseModel` evaluates the strip's exterior orientation (`PushbroomModel.pose`,
-SPEC section 3) once at every ``step`` lines (default every line) over the strip and
-a margin, and interpolates linearly in between: perspective centre and the elements
-of R_c^m. Between neighbouring scan lines the attitude turns by far less than 1e-3
-rad, so the interpolation error (~ angle^2 / 8 of the turn, a few mm on the ground
-at most) is below any measurement. Lines outside the table use the model itself.
+SPEC section 3) once on a grid of lines over the strip and a margin and interpolates
+linearly in between: perspective centre and the elements of R_c^m. The grid step
+(default) is the trajectory's sample interval in lines, at most one line, so the
+table resolves every trajectory sample; between samples the attitude turns by far
+less than 1e-3 rad and the linear interpolation differs from the model's slerp by
+~ angle^2 / 8 (below 1e-6 rad). Lines outside the table use the model itself.
 Everything else (camera, rays, ground_to_image) is the wrapped model's.
 """
 from __future__ import annotations
@@ -17,9 +18,14 @@ class CachedPoseModel:
     """``model`` (PushbroomModel) with tabulated poses; same interface for
     `projection.image_to_ground` / `ground_to_image`."""
 
-    def __init__(self, model, step=1.0, margin_lines=60):
+    def __init__(self, model, step=None, margin_lines=60):
         self.model = model
         n = model.n_lines
+        if step is None:
+            t = np.asarray(getattr(model.interpolator, "time", [0.0, 1.0]), float)
+            dt_traj = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+            dt_line = abs(float(model.line_times.time(np.array([1.0]))[0] - model.line_times.time(np.array([0.0]))[0]))
+            step = min(1.0, dt_traj / dt_line) if dt_line > 0 else 1.0
         self.step = float(step)
         self.first = -float(margin_lines)
         grid = np.arange(self.first, n - 1 + margin_lines + step, step)
