@@ -4,7 +4,7 @@ accept / reject / delete / next / previous by keyboard, undo/redo, a linked cont
 stretch, a magnifier, "Adjust now" and the adjustment's summary and residuals.
 
 Keys (in any view): R refine, Return/Enter accept, Escape reject the pending
-measurement, Delete delete the stored one, N / P next / previous point, + / - zoom,
+measurement, Delete delete the stored one, N / P next / previous point, T new point, + / - zoom,
 Ctrl+Z / Ctrl+Shift+Z undo / redo. A left click puts a pending measurement.
 All computation is done by core through the MissionSession."""
 
@@ -132,6 +132,7 @@ class MeasurementDock(QDockWidget):
         for key, text, tip, slot in (
                 ("stretch", tr("Stretch"), tr("Linked contrast stretch: 2-98 % of the active view, all views"),
                  self.stretch_to_view),
+                ("new", tr("New point"), tr("Create a new (tie) point to measure in the views (T)"), self.new_point),
                 ("undo", tr("Undo"), tr("Undo the last change of the measurement store (Ctrl+Z)"), self.undo_stack.undo),
                 ("redo", tr("Redo"), tr("Redo (Ctrl+Shift+Z)"), self.undo_stack.redo),
                 ("import", tr("Import…"), tr("Import measurements.csv or rectified_measurements.csv into the store"),
@@ -400,6 +401,20 @@ class MeasurementDock(QDockWidget):
         i = ids.index(self.point) if self.point in ids else -step
         self.select_point(ids[(i + step) % len(ids)])
 
+    def new_point(self, role="new"):
+        """A new point id (N001, N002, ...) in the store's point table, made current."""
+        if self.session is None:
+            return None
+        taken = set(self._point_ids())
+        k = 1
+        while "N{:03d}".format(k) in taken:
+            k += 1
+        pid = "N{:03d}".format(k)
+        self.session.store.add_point(pid, role)
+        self.refresh_points()
+        self.select_point(pid)
+        return pid
+
     def _recentre(self):
         if self.point:
             self.select_point(self.point)
@@ -467,6 +482,8 @@ class MeasurementDock(QDockWidget):
             self.reject(view.channel)
         elif key in (Qt.Key.Key_Delete, Qt.Key.Key_Backspace):
             self.delete(view.channel)
+        elif key == Qt.Key.Key_T:
+            self.new_point()
         elif key == Qt.Key.Key_N:
             self.next_point(1)
         elif key == Qt.Key.Key_P:
@@ -539,7 +556,12 @@ class MeasurementDock(QDockWidget):
         p = self.pending.pop(channel, None)
         if p is None or self.point is None:
             return False
-        m = Measurement(self.point, self.strip, channel, p[0], p[1], p[3], p[2])
+        plane = None
+        link = self.views[channel].rectified
+        if link is not None:          # measured in the rectified image: keep its plane point
+            xy = link.from_strip([p[0]], [p[1]])[0]
+            plane = (float(xy[0]), float(xy[1]), link.plane_h)
+        m = Measurement(self.point, self.strip, channel, p[0], p[1], p[3], p[2], plane)
         self.undo_stack.push(put_command(self.session.store, m, self._store_changed))
         self.views[channel].set_marker("pending", None)
         return True

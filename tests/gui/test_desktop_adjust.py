@@ -182,6 +182,9 @@ def test_rectified_view_measures_in_the_original_strip(plugin, desk_mission, tmp
     m = session.store.get("strip01", pid, "nadir")
     tl, ts = truth[("strip01", pid, "nadir")]
     assert np.hypot(m.line - tl, m.sample - ts) < 0.3
+    assert m.plane is not None and m.plane[2] == pytest.approx(xyz[2])
+    out = tmp_path / "rect.csv"
+    assert session.store.export_rectified_csv(out) == 1
     # the marker shows the strip measurement at its plane point
     mx = view.markers["measured"].center()
     assert np.hypot(mx.x() - xyz[0], mx.y() - xyz[1]) < 0.3 * 3.0 + 0.1

@@ -182,3 +182,32 @@ def test_linked_contrast_stretch_and_magnifier(plugin, desk_mission, tmp_path):
         m = v.markers["measured"]
         where = v.canvas.getCoordinateTransform().transform(m.center())
         assert abs(m.pos().x() - where.x()) < 1.0 and abs(m.pos().y() - where.y()) < 1.0
+
+
+def test_new_point_measured_by_lsm_from_another_channel(plugin, desk_mission, tmp_path):
+    """A new (tie) point: measured in nadir, the forward view predicts it by the link
+    and R refines the click there by LSM against the nadir patch."""
+    folder, _ = desk_mission
+    truth = truth_measurements(folder)
+    d, dock = _open(plugin, folder, tmp_path / "s.gpkg", str(folder / "truth" / "calibration.json"))
+    dock.set_dem(str(folder / "truth" / "dem.tif"))
+    v = dock.views["nadir"]
+    _key(v, Qt.Key.Key_T)
+    pid = dock.point
+    assert pid == "N001" and dock.session.role(pid) == "new"
+    # the plate of a known point stands in for a natural tie point
+    tl, ts = truth[("strip01", "P020", "nadir")]
+    dock.measure("nadir", tl, ts)
+    dock.accept("nadir")
+    dock.select_point(pid)
+    fwd = dock.views["forward"]
+    pred = fwd.marker_pixel("predicted")
+    ft = truth[("strip01", "P020", "forward")]
+    assert pred is not None and np.hypot(pred[0] - ft[0], pred[1] - ft[1]) < 1.0
+    _click(fwd, pred[0] + 1.2, pred[1] - 0.9)
+    _key(fwd, Qt.Key.Key_R)
+    assert dock.last_refined.method == "lsm" and dock.last_refined.ok
+    _key(fwd, Qt.Key.Key_Return)
+    m = dock.session.store.get("strip01", pid, "forward")
+    assert np.hypot(m.line - ft[0], m.sample - ft[1]) < 0.3
+    assert dock.channel_state(pid, "forward") == "measured"
