@@ -16,12 +16,11 @@ import numpy as np
 from qgis.core import QgsProject, QgsRectangle
 from qgis.gui import QgsMapCanvas, QgsVertexMarker
 from qgis.PyQt.QtCore import QCoreApplication, Qt, pyqtSignal
-from qgis.PyQt.QtGui import QColor, QKeySequence
+from qgis.PyQt.QtGui import QColor
 from qgis.PyQt.QtWidgets import (QAbstractItemView, QComboBox, QDockWidget, QDoubleSpinBox, QFileDialog,
                                  QHBoxLayout, QHeaderView, QLabel, QPushButton, QSplitter, QTableWidget,
                                  QSizePolicy, QTableWidgetItem, QTabWidget, QUndoStack, QVBoxLayout, QWidget)
 
-from ..core.geometry.footprint import mean_ground_height_m
 from ..core.matching.targets import TargetSettings, estimate_plate_size
 from ..core.measurement.refine import refine_lsm, refine_target
 from ..core.measurement.store import Measurement

@@ -12,7 +12,7 @@ from ..core.geometry.projection import OK, ground_to_image
 from ..core.ins.orientation import strip_models
 from ..core.io.image_io import read_image
 from ..core.io.mission_io import load_mission
-from ..core.measurement.store import MeasurementStore, default_store_path
+from ..core.measurement.store import MeasurementStore
 from ..core.measurement.transfer import LinkedViews
 
 DIRECT = ""          # CALIBRATION value of direct georeferencing (SPEC section 6)
@@ -120,7 +120,3 @@ class MissionSession:
         if f[0] != OK:
             return None
         return float(l[0]), float(s[0])
-
-    def default_store_path(mission_path, project_path=None, profile_folder=None):
-        return default_store_path(mission_path, project_path, profile_folder)
-    default_store_path = staticmethod(default_store_path)

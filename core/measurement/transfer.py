@@ -18,7 +18,6 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.projection import OK, ground_to_image, image_to_ground
-from ..geometry.terrain import HorizontalPlane
 
 
 class LinkedViews:
@@ -145,7 +144,3 @@ class RectifiedLink:
         r, c = 0.5 * self.size[0], 0.5 * self.size[1]
         return gt[0] + c * gt[1] + r * gt[2], gt[3] + c * gt[4] + r * gt[5]
 
-
-def horizontal_plane_at(mission_crs, xy, h):
-    """HorizontalPlane (m frame) through the mission-CRS point (x, y, h)."""
-    return HorizontalPlane(float(mission_crs.crs_to_m(np.array([[xy[0], xy[1], h]]))[0, 2]))

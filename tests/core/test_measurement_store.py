@@ -124,6 +124,9 @@ def test_a_killed_writer_loses_nothing_confirmed(tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
+        for pipe in (proc.stdout, proc.stderr):
+            if pipe is not None:
+                pipe.close()
     assert proc.returncode == -signal.SIGKILL
     with MeasurementStore(path) as st:
         rows = st.all()

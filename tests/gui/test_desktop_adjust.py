@@ -41,6 +41,9 @@ def test_killed_qgis_process_keeps_the_measurement(desk_mission, tmp_path):
     finally:
         if proc.poll() is None:
             proc.kill()
+        for pipe in (proc.stdout, proc.stderr):
+            if pipe is not None:
+                pipe.close()
     assert proc.returncode == -signal.SIGKILL
     _, l_txt, s_txt = line.split()
     from threeline.core.measurement.store import MeasurementStore
