@@ -169,7 +169,7 @@ def find_mechanization_driver(method="ekf", grade="navigation"):
 
 def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSettings | None = None,
                             loops=1, progress=None, ins_method="ekf", ins_grade="navigation",
-                            extra_measurements=()):
+                            extra_measurements=(), report=True):
     """Load a mission, adjust (with the loop where the strips have raw IMU/GPS and the
     mechanization driver is available), write all documented adjustment results. Returns
     (result, paths). ``extra_measurements``: more documented measurements.csv files (e.g. the
@@ -178,7 +178,8 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
     (routine steps as info, the mechanization's and the adjustment's warnings as
     warnings, each once); a cancel at any point (mechanization, iterations, output
     writing, report) raises :class:`..errors.Canceled` and leaves ``output_folder`` as
-    it was."""
+    it was. ``report=False`` skips report.html (interactive runs write it on demand
+    with `report.write_report`)."""
     from ..io.measurements_io import Measurements, read_measurements
     from ..io.mission_io import load_mission
     from .outputs import write_results
@@ -192,7 +193,7 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
                       f"{', '.join(os.fspath(p) for p in extra_measurements)}")
     result = adjust_mission(mission, settings, loops, progress=p_adjust, ins_method=ins_method,
                             ins_grade=ins_grade)
-    paths = write_results(output_folder, result, progress=p_write)
+    paths = write_results(output_folder, result, report=report, progress=p_write)
     progress.set(1.0)
     return result, paths
 
