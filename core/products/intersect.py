@@ -631,7 +631,7 @@ def run_intersect(mission, calibration, measurements, output, residuals=None, tr
         raise InputError(f"{measurements}: no measurements")
     used = sorted(set(meas.strip))
     warnings = []
-    models = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=used, log=progress.info,
+    models = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=used, progress=p_load,
                           warnings=warnings)
     for w in warnings:
         progress.warning(str(w))

@@ -616,7 +616,7 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
 
 def rectify(mission, output, strip=None, channel="nadir", calibration=None, height=None, pixel_size=None,
             method="indirect", resampling="bilinear", dem=None, trajectories=None, ins_grade="navigation",
-            settings=None, progress=None, log=None):
+            settings=None, progress=None):
     """threeline:rectify: ``channel`` of ``strip`` (default the first) of a mission (path or
     loaded Mission) onto the plane h = ``height`` (default per SPEC) with pixels of
     ``pixel_size`` m (default the nadir GSD on the plane), written to ``output``."""
@@ -644,7 +644,7 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
     _check_output(output, m)
     orient, rest = progress.split(1, 10)
     orient.set(0.0, "orientation of the strip")
-    model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], log=log)[strip]
+    model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]
     orient.set(1.0)
     crs = m.mission_crs()
     reference = None

@@ -142,7 +142,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
                 dem=dem_layer.source() if dem_layer is not None else None,
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=feedback, log=feedback.pushInfo)
+                progress=feedback)
         except Canceled:
             raise QgsProcessingException(self.tr("Canceled")) from None
         except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:
