@@ -177,7 +177,7 @@ def child_gdalwarp(folder, out, step):
     from osgeo import gdal
     vrt, grid, crs = _geoloc_vrt(folder, out, step)
     ds, dt = _warp_into(vrt, os.path.join(out, "gdalwarp.tif"), grid, crs, gdal.GDT_Byte)
-    ds = None
+    del ds                      # closes the file
     # its geolocation: warp the source line and sample indices over a band of columns
     m, cal, model, crs, grid = _context(folder)
     n, det = model.n_lines, model.camera.channel("nadir").detectors
@@ -330,7 +330,8 @@ def main(argv=None):
                      d["mpixel_per_s"], d["peak_rss_mb"], d["geolocation"]))
     load = os.getloadavg()
     lines = [SECTION, "",
-             f"`bench/bench_rectify.py --lines {a.lines} --section-cols {a.section_cols}` on {os.cpu_count()} cores (load {load[0]:.1f}): "
+             f"`bench/bench_rectify.py --lines {a.lines} --section-cols {a.section_cols}` on {os.cpu_count()} "
+             f"cores (load {load[0]:.1f}): "
              f"nadir channel 12000 x {a.lines} (synthetic texture, dpa geometry, truth calibration), output "
              f"{ours['cols']} x {ours['rows']} = {npx / 1e6:.0f} Mpixel of {ours['pixel_size_m']:.3f} m on "
              f"h = {ours['plane_h_m']:.1f} m, track {ours['track_deg']:.2f} deg. Geolocation error: (line, "

@@ -132,7 +132,8 @@ class MeasurementDock(QDockWidget):
                 ("stretch", tr("Stretch"), tr("Linked contrast stretch: 2-98 % of the active view, all views"),
                  self.stretch_to_view),
                 ("new", tr("New point"), tr("Create a new (tie) point to measure in the views (T)"), self.new_point),
-                ("undo", tr("Undo"), tr("Undo the last change of the measurement store (Ctrl+Z)"), self.undo_stack.undo),
+                ("undo", tr("Undo"), tr("Undo the last change of the measurement store (Ctrl+Z)"),
+                 self.undo_stack.undo),
                 ("redo", tr("Redo"), tr("Redo (Ctrl+Shift+Z)"), self.undo_stack.redo),
                 ("import", tr("Import…"), tr("Import measurements.csv or rectified_measurements.csv into the store"),
                  self._import_dialog),
@@ -336,7 +337,8 @@ class MeasurementDock(QDockWidget):
                 res = self.residuals.get((self.strip, p, c))
                 if res is not None and (worst is None or res["v_px"] > worst["v_px"]):
                     worst = res
-            txt = "" if worst is None else "{:.2f}{}".format(worst["v_px"], " ✗" if worst["status"] == "rejected" else "")
+            mark = "" if worst is None or worst["status"] != "rejected" else " ✗"
+            txt = "" if worst is None else "{:.2f}{}".format(worst["v_px"], mark)
             self.table.setItem(r, 5, QTableWidgetItem(txt))
             if p == self.point:
                 self.table.selectRow(r)

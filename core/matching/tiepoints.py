@@ -32,7 +32,6 @@ from ..errors import InputError
 from ..io.measurements_io import Measurements
 from ..io.image_io import read_image
 from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
-from ..geometry.trajectory import TrajectoryInterpolator
 from ..progress import Progress
 from ..ins.orientation import strip_models
 from .consistency import back_match, closure

@@ -213,10 +213,10 @@ class MeasurementStore:
         con = self._con
 
         class _Tx:
-            def __enter__(self_):
+            def __enter__(self):
                 con.execute("BEGIN IMMEDIATE")
 
-            def __exit__(self_, exc_type, exc, tb):
+            def __exit__(self, exc_type, exc, tb):
                 con.execute("COMMIT" if exc_type is None else "ROLLBACK")
                 return False
         return _Tx()
@@ -271,7 +271,8 @@ class MeasurementStore:
         """Write the measurements made in rectified images (those with a plane point)
         as rectified_measurements.csv; returns the row count."""
         rows = [m for m in self.all() if m.plane is not None]
-        r = RectifiedMeasurements(np.array([m.point_id for m in rows], object), np.array([m.strip for m in rows], object),
+        r = RectifiedMeasurements(np.array([m.point_id for m in rows], object),
+                                  np.array([m.strip for m in rows], object),
                                   np.array([m.channel for m in rows], object),
                                   np.array([m.plane for m in rows], float).reshape(-1, 3),
                                   np.full(len(rows), np.nan))

@@ -659,9 +659,8 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
     if pixel_size is None:
         pixel_size = nadir_gsd(model, crs, float(height))
     grid = rectified_grid(model, float(height), float(pixel_size), crs)
-    if log:
-        log(f"grid {grid.cols} x {grid.rows} px of {grid.pixel_size:.4f} m on h = {grid.plane_h:.3f} m, "
-            f"track {grid.track_deg:.3f} deg")
+    progress.info(f"grid {grid.cols} x {grid.rows} px of {grid.pixel_size:.4f} m on h = {grid.plane_h:.3f} m, "
+                  f"track {grid.track_deg:.3f} deg")
     md = {"THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
           "THREELINE_CALIBRATION": calibration_label(calibration)}
     summary = rectify_model(model, channel, sdef.images[channel], grid, crs, output, method, resampling,

@@ -154,7 +154,10 @@ def test_point_surface_spline_is_smooth_inside_a_matching_window():
     from threeline.core.matching.prediction import PointSurface
     rng = np.random.default_rng(5)
     en = rng.uniform(-1500, 1500, (150, 2))
-    terrain = lambda e, n: 80.0 * np.sin(e / 700.0) * np.cos(n / 500.0)
+
+    def terrain(e, n):
+        return 80.0 * np.sin(e / 700.0) * np.cos(n / 500.0)
+
     P = np.column_stack([en, terrain(en[:, 0], en[:, 1])])
     o = np.arange(-30.0, 31.0, 3.0)
     dE, dN = (a.ravel() for a in np.meshgrid(o, o))

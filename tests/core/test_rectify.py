@@ -4,8 +4,6 @@ parallax, direct vs indirect, errors and cancel (the simulated ``mini`` mission 
 truth calibration)."""
 from __future__ import annotations
 
-import os
-import threading
 import time
 
 import numpy as np

@@ -1,7 +1,6 @@
 """GUI tests of the operator's desktop (pytest-qgis, offscreen): the fake iface of
 tests/integration, the simulated mission (made once per session)."""
 import importlib.util
-import os
 import sys
 from pathlib import Path
 
