@@ -15,7 +15,7 @@ from ..core.io.mission_io import load_mission
 from ..core.measurement.store import MeasurementStore
 from ..core.measurement.transfer import LinkedViews
 
-DIRECT = ""          # CALIBRATION value of direct georeferencing (SPEC section 6)
+DIRECT = ""          # CALIBRATION value of direct georeferencing (docs/formats.md, section 6)
 
 
 class MissionSession:

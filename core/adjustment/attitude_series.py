@@ -1,6 +1,6 @@
 """The attitude correction an adjustment estimated for a strip, over time: the
 corrected trajectory (``strips/<name>/trajectory.csv`` of the output folder) minus the
-mission's stored one, in roll, pitch and heading (SPEC section 3, eq. 2: the
+mission's stored one, in roll, pitch and heading (docs/formats.md, section 3, eq. 2: the
 corrected angles are the estimate of the true ones), over the strip's scan lines."""
 from __future__ import annotations
 

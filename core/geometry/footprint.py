@@ -2,7 +2,7 @@
 
 Footprint: the image border (first and last scan line, first and last detector,
 sampled along each edge) cast onto a surface with `projection.image_to_ground`
-(SPEC section 3), in the m frame; the caller converts to the mission CRS
+(docs/formats.md, section 3), in the m frame; the caller converts to the mission CRS
 (`MissionCrs.m_to_crs`). Flight line: the perspective centres of the scan lines
 (`PushbroomModel.pose`), or the trajectory / GPS record of the whole flight.
 """

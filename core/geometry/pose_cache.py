@@ -1,7 +1,7 @@
 """A pushbroom model whose scan-line poses come from a table: interactive speed.
 
 `CachedPoseModel` evaluates the strip's exterior orientation (`PushbroomModel.pose`,
-SPEC section 3) once on a grid of lines over the strip and a margin and interpolates
+docs/formats.md, section 3) once on a grid of lines over the strip and a margin and interpolates
 linearly in between: perspective centre and the elements of R_c^m. The grid step
 (default) is the trajectory's sample interval in lines, at most one line, so the
 table resolves every trajectory sample; between samples the attitude turns by far

@@ -90,7 +90,7 @@ def gps_vs_trajectory(gps, traj, strip_name, gps_path, traj_path) -> list:
                 return [Problem("error", gps_path, None, f"strip '{strip_name}': the GPS times are {tau:+.2f} s "
                                 f"off the trajectory's ({traj_path}): the antenna positions match the trajectory "
                                 f"{abs(tau):.2f} s {'later' if tau > 0 else 'earlier'}{leap}; one time scale "
-                                "for all files of a mission (SPEC section 4)", "time")]
+                                "for all files of a mission (docs/formats.md, section 4)", "time")]
     return [Problem("error", gps_path, None, f"strip '{strip_name}': the GPS antenna positions are {med:.1f} m "
                     f"(median) from the trajectory {traj_path}: not the same flight, or different units or "
                     "time scales", "lat" if h_g is not None else "x")]

@@ -1,4 +1,4 @@
-"""Outputs of threeline:intersect (SPEC section 5, "Intersected points").
+"""Outputs of threeline:intersect (docs/formats.md, section 5, "Intersected points").
 
 * intersected points: ``id,x,y,z,sigma_x,sigma_y,sigma_z,rays,rmse_px`` in the mission
   CRS (sigmas propagated from the measurement sigmas, CRS units; ``rays`` the rays used;

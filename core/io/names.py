@@ -1,6 +1,6 @@
 """Plain file names: the names that become folders of the outputs.
 
-A strip's ``name`` (SPEC section 5) names the folders ``OUTPUT_FOLDER/<strip>/`` of
+A strip's ``name`` (docs/formats.md, section 5) names the folders ``OUTPUT_FOLDER/<strip>/`` of
 ``threeline:mechanize`` and ``strips/<strip>/`` of the adjustment results, so it must
 be a plain file name on every platform the plugin runs on: not empty, no path
 separator (``/`` or ``\\``), not ``.`` or ``..``, no drive or absolute path, no control

@@ -1,4 +1,4 @@
-"""No algorithm writes into its input mission (SPEC section 5: "No algorithm modifies
+"""No algorithm writes into its input mission (docs/formats.md, section 5: "No algorithm modifies
 the mission's own files").
 
 :func:`check_output` refuses an output file or folder that is the mission folder, lies

@@ -1,4 +1,4 @@
-"""The GeoTIFF writer of every raster product (SPEC section 5, "Rasters written by the plugin").
+"""The GeoTIFF writer of every raster product (docs/formats.md, section 5, "Rasters written by the plugin").
 
 :class:`GeoTiffWriter` writes a product window by window with bounded memory into a
 temporary file next to the output: tiled 512 x 512, DEFLATE (compressed by

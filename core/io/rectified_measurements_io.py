@@ -1,4 +1,4 @@
-"""rectified_measurements.csv (SPEC section 5) <-> :class:`RectifiedMeasurements`.
+"""rectified_measurements.csv (docs/formats.md, section 5) <-> :class:`RectifiedMeasurements`.
 
 ``id,strip,channel,x,y,h,sigma_m``: a point measured in a rectified image of channel
 ``channel`` of strip ``strip``, given as the point (x, y, h) of the image's plane in the

@@ -132,7 +132,7 @@ def read_trajectory_csv(path, problems=None) -> Trajectory:
 
 def write_trajectory_csv(path, traj: Trajectory, comments=(), extra=None):
     """Write trajectory.csv atomically (radians -> degrees), sigma columns included;
-    ``extra``: more columns {name: (N,) values} after them (SPEC allows extra columns;
+    ``extra``: more columns {name: (N,) values} after them (extra columns are allowed, docs/formats.md section 5;
     the reader ignores them), e.g. mechanize's ``gps_aided`` flag (0/1)."""
     cols = [traj.time, np.degrees(traj.lat), np.degrees(traj.lon), traj.h,
             traj.v_ned[:, 0], traj.v_ned[:, 1], traj.v_ned[:, 2],

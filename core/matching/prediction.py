@@ -421,7 +421,7 @@ class CachedPoseModel:
         self.step = float(step)
         self.l0 = -float(margin)
         self.lines = np.arange(self.l0, n - 1 + margin + step, step)
-        # the sensor model's pose equation (SPEC section 3), without the boresight
+        # the sensor model's pose equation (docs/formats.md, section 3), without the boresight
         X0, R_b_m = model.body_pose_at_time(model.line_times.time(self.lines))
         self.X0 = X0
         self.dX0 = np.diff(X0, axis=0)

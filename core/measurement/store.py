@@ -1,7 +1,7 @@
 """The measurement store: a GeoPackage (SQLite) holding the operator's image measurements.
 
 Table ``measurements`` (a GeoPackage attributes table): ``point_id, strip, channel,
-line, sample, sigma_px, source`` (the columns of measurements.csv, SPEC section 5),
+line, sample, sigma_px, source`` (the columns of measurements.csv, docs/formats.md, section 5),
 ``plane_x, plane_y, plane_h`` (the point on the rectified image's plane in the
 mission CRS when it was measured in a rectified view, else NULL) and ``updated``
 (UTC, ISO 8601); (strip, point_id, channel) is unique. Table ``threeline_points``:
@@ -41,7 +41,7 @@ _COLUMNS = ("point_id", "strip", "channel", "line", "sample", "sigma_px", "sourc
 @dataclass(frozen=True)
 class Measurement:
     """One image observation: ``point_id`` in ``strip``/``channel`` at (``line``,
-    ``sample``) px of the original strip (SPEC section 4); ``plane``: (x, y, h) in
+    ``sample``) px of the original strip (docs/formats.md, section 4); ``plane``: (x, y, h) in
     the mission CRS when measured in a rectified image, else None."""
 
     point_id: str
@@ -221,7 +221,7 @@ class MeasurementStore:
                 return False
         return _Tx()
 
-    # exchange with SPEC files --------------------------------------------------------
+    # exchange with the documented files --------------------------------------------------------
     def import_csv(self, path, replace=True) -> int:
         """Add the rows of a measurements.csv (strictly read) in one transaction;
         ``replace``: an existing (strip, id, channel) is overwritten, else kept.
@@ -262,7 +262,7 @@ class MeasurementStore:
             return n
 
     def export_csv(self, path) -> int:
-        """Write every measurement as measurements.csv (SPEC); returns the row count."""
+        """Write every measurement as measurements.csv (docs/formats.md); returns the row count."""
         m = self.measurements()
         write_measurements(path, m, comments=[f"exported from {os.path.basename(self.path)}"])
         return len(m)

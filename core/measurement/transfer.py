@@ -7,7 +7,7 @@ into the other channels by `projection.ground_to_image` with Newton iterations s
 at the line where the channel saw the strip centre's ground point (``line_offsets``),
 or at the previous answer: a few pose evaluations per cursor move.
 
-Rectified image (L1, SPEC "Rectified image"): a map position (x, y) on it is the
+Rectified image (L1, docs/formats.md "Rectified image"): a map position (x, y) on it is the
 mission-CRS point (x, y, THREELINE_PLANE_H); `ground_to_image` brings it into the
 original strip, and a strip pixel is shown on the image as its ray's point at that
 ellipsoidal height.
@@ -83,7 +83,7 @@ class LinkedViews:
 
 
 class RectifiedLink:
-    """The link of one rectified GeoTIFF (SPEC "Rectified image") with its strip:
+    """The link of one rectified GeoTIFF (docs/formats.md "Rectified image") with its strip:
     ``plane_h`` (THREELINE_PLANE_H, ellipsoidal, mission CRS), ``strip``, ``channel``
     from the metadata; ``mission_crs``: the mission's MissionCrs; ``model``: the
     strip's PushbroomModel."""

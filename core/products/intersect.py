@@ -1,5 +1,5 @@
 """Point determination: measurements in rectified (or original) images -> 3-D points
-(reference paper, section 4.2; SPEC section 5 "rectified_measurements.csv",
+(reference paper, section 4.2; docs/formats.md, section 5 "rectified_measurements.csv",
 "Intersected points"). Method, weights and figures: docs/intersect.md.
 
 1. :func:`back_project`: a point measured in a rectified image is a point (x, y, h) of
@@ -10,19 +10,19 @@
    (:func:`..geometry.projection.line_start`, the bracketing of ``ground_to_image``,
    which flags double images), then Newton's method on the line finishes them for all
    channels of a strip at once (:class:`BackProjector`). A plane point the channel
-   images more than once (scan lines folding back, SPEC section 4) is left out and
+   images more than once (scan lines folding back, docs/formats.md, section 4) is left out and
    named. Its weight: ``sigma_m`` (isotropic on the plane) becomes the image covariance
    ``sigma_m^2 J J^T`` with the local plane -> image Jacobian ``J = d(line, sample)/
    d(x, y)``; without ``sigma_m``, 0.3 px in line and sample of the original strip.
 2. :func:`intersect_points`: the rays of each id intersected by weighted least squares
    in image space: the unknown is the point X (m frame), the observations the
-   (line, sample) of its rays, the model the collinearity of SPEC section 3 with the
+   (line, sample) of its rays, the model the collinearity of docs/formats.md, section 3 with the
    line solved from the along-track condition (:class:`LinearizedImage`: exact at the
    image lines, first order in the line about them), weights ``W = C^-1`` per ray.
    Gauss-Newton from the linear multi-ray intersection (the point nearest all rays),
    linearized first about the observed lines, then about the computed ones; Jacobian
    by forward differences. Cofactors ``Qxx = (A^T W A)^-1``, NOT scaled by the
-   residuals (SPEC: sigmas propagated from the measurement sigmas), propagated to the
+   residuals (docs/formats.md: sigmas propagated from the measurement sigmas), propagated to the
    mission CRS through the Jacobian of m -> CRS.
 3. Blunder test (points with 3+ rays): normalized residuals ``w = v / sqrt(Qvv_ii)``,
    ``Qvv = C - A Qxx A^T`` per image coordinate (Baarda's w-test for uncorrelated
@@ -311,7 +311,7 @@ def back_project(models, mission_crs, meas: RectifiedMeasurements, projector=Non
     for i in np.flatnonzero(~good):
         if flags[i] & DOUBLE:
             why = (f"the plane point is imaged more than once by {meas.channel[i]} of {meas.strip[i]} "
-                   "(scan lines fold back, SPEC section 4)")
+                   "(scan lines fold back, docs/formats.md, section 4)")
         else:
             why = f"back-projection into {meas.strip[i]}/{meas.channel[i]} failed: {describe_flags(int(flags[i]))}"
         left.append({"id": str(meas.ids[i]), "strip": str(meas.strip[i]), "channel": str(meas.channel[i]),
@@ -330,7 +330,7 @@ def _where(table, i):
 
 def linear_intersection(lin: "LinearizedImage", samples, pidx, n_points):
     """Point nearest the rays of each point (m frame), the start of Gauss-Newton:
-    sum (I - u u^T) X = sum (I - u u^T) X0 over the unit ray directions u (SPEC section 3,
+    sum (I - u u^T) X = sum (I - u u^T) X0 over the unit ray directions u (docs/formats.md, section 3,
     ``R_c^m x_c`` at the poses of ``lin``'s lines); NaN where the rays are (nearly) parallel."""
     M = np.zeros((n_points, 3, 3))
     b = np.zeros((n_points, 3))

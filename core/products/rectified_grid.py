@@ -1,4 +1,4 @@
-"""The flight-aligned grid of a rectified image (SPEC section 5, "Rectified image").
+"""The flight-aligned grid of a rectified image (docs/formats.md, section 5, "Rectified image").
 
 The grid lies on the surface of constant ellipsoidal height ``plane_h`` and is
 described in the mission CRS (x, y): the pixel whose centre is at (x, y) shows the

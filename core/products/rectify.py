@@ -1,6 +1,6 @@
 """Rectification of one channel of a strip onto a horizontal plane (reference paper, 4.1).
 
-The plane is the surface of constant ellipsoidal height ``h = HEIGHT`` (SPEC section 5,
+The plane is the surface of constant ellipsoidal height ``h = HEIGHT`` (docs/formats.md, section 5,
 docs/conventions.md), the grid the strip's flight-aligned grid
 (:mod:`.rectified_grid`). Two methods:
 
@@ -12,7 +12,7 @@ the image is resampled by ``cv2.remap`` (bilinear or bicubic). The interpolation
 checked against the exact solution at the centre of every lattice cell; a cell whose
 centre is off by more than ``tolerance_px``, or that touches a node without a clean
 solution (a strip end, a fold), is solved exactly pixel by pixel. Where the scan lines
-fold back (pitch rate > V/H, SPEC section 4), detected from the channel's footprint
+fold back (pitch rate > V/H, docs/formats.md, section 4), detected from the channel's footprint
 moving backwards, the points are searched for in the window of lines around the fold
 and the first image in time is taken (flag DOUBLE), like ground_to_image without a
 prediction.
@@ -503,7 +503,7 @@ def calibration_label(calibration):
 
 
 def default_height(mission, dem=None):
-    """SPEC: the mean height of the mission's ground points, or of ``dem`` when the
+    """docs/formats.md: the mean height of the mission's ground points, or of ``dem`` when the
     mission has none (m, ellipsoidal)."""
     gp = mission.ground_points
     if gp is not None and len(gp.ids):
@@ -618,7 +618,7 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
             method="indirect", resampling="bilinear", dem=None, trajectories=None, ins_grade="navigation",
             settings=None, progress=None):
     """threeline:rectify: ``channel`` of ``strip`` (default the first) of a mission (path or
-    loaded Mission) onto the plane h = ``height`` (default per SPEC) with pixels of
+    loaded Mission) onto the plane h = ``height`` (default per docs/formats.md) with pixels of
     ``pixel_size`` m (default the nadir GSD on the plane), written to ``output``."""
     from ..io.mission_io import Mission, load_mission
     from ..ins.orientation import strip_models

@@ -90,7 +90,7 @@ def check_result(result, mission):
 
 def aerotriangulate(mission_path, output_folder, settings=None, loops=1, progress=None, ins_method="ekf",
                     ins_grade="navigation", extra_measurements=()) -> tuple:
-    """Adjust the mission and write the SPEC results into ``output_folder`` (module
+    """Adjust the mission and write the documented results into ``output_folder`` (module
     docstring). Returns ``(result, paths)``; ``progress``: Progress or a feedback."""
     from ..adjustment.bundle import AdjustmentError
     from ..adjustment.loop import adjust_mission

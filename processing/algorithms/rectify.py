@@ -1,4 +1,4 @@
-"""threeline:rectify -- one channel of a strip onto a horizontal plane (SPEC sections 5, 6)."""
+"""threeline:rectify -- one channel of a strip onto a horizontal plane (docs/formats.md, sections 5 and 6)."""
 
 import os
 import traceback
@@ -99,7 +99,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.TRACK_DEG, self.tr("Grid column azimuth (deg)")))
 
     def checkParameterValues(self, parameters, context):  # noqa: N802
-        """CALIBRATION may be an adjustment output folder (SPEC section 6): it is checked
+        """CALIBRATION may be an adjustment output folder (docs/formats.md, section 6): it is checked
         as its calibration.json, and passed on as the folder (corrected trajectories)."""
         cal = parameters.get(self.CALIBRATION)
         if isinstance(cal, str) and os.path.isdir(cal):

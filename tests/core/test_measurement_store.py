@@ -1,5 +1,5 @@
 """The GeoPackage measurement store (core/measurement/store.py): one committed
-transaction per change, SPEC CSV exchange, strict errors, a killed writer loses
+transaction per change, CSV exchange in the documented formats, strict errors, a killed writer loses
 nothing it confirmed."""
 import os
 import signal

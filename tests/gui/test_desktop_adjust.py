@@ -124,7 +124,7 @@ def test_adjust_now_updates_the_residual_layer(plugin, desk_mission, tmp_path, m
 
 
 def _rectified_image(session, channel, plane_h, path, gsd=3.0):
-    """A rectified image in the SPEC layout made in the test: a flight-aligned grid
+    """A rectified image in the documented layout made in the test: a flight-aligned grid
     (rotated geotransform) on the plane h = plane_h, each cell the strip pixel that
     ground_to_image gives for (x, y, plane_h)."""
     from threeline.core.geometry.projection import ground_to_image
