@@ -11,6 +11,8 @@ from qgis.PyQt.QtGui import QIcon
 
 from .algorithms.aerotriangulate import AerotriangulateAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
+from .algorithms.mosaic import MosaicAlgorithm
+from .algorithms.ortho import OrthoAlgorithm
 from .algorithms.rectify import RectifyAlgorithm
 from .algorithms.simulate_mission import SimulateMissionAlgorithm
 from .algorithms.tiepoints import TiePointsAlgorithm
@@ -26,6 +28,8 @@ ALGORITHMS = [
     TiePointsAlgorithm,
     AerotriangulateAlgorithm,
     RectifyAlgorithm,
+    OrthoAlgorithm,
+    MosaicAlgorithm,
 ]
 
 

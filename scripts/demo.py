@@ -11,14 +11,16 @@ Steps (each one a `qgis_process.bin --json run threeline:<id>` call):
                       against truth/
   6. rectify          the three channels of the strip onto the mean ground-point height
                       with the adjusted calibration (flight-aligned grid, indirect method)
-  7. the paper        the reference paper's experiment (dpa preset: 10 km strip, 25 cm GSD,
+  7. ortho            the nadir channel on the truth DEM (indirect and direct), NCC with the
+                      truth ortho and the signalized targets' offsets against it
+  8. the paper        the reference paper's experiment (dpa preset: 10 km strip, 25 cm GSD,
                       6 control points, raw IMU/GPS, offset/drift model, 3 loops) with its
                       faulty Sagem IMU (sagem-faulty) and the nominal unit (sagem), geometry
                       only (--no-paper skips it)
 
 Outputs (under --out, default build/demo/): mission/ (with truth/), validation.json,
 mechanization/, tiepoints.csv, adjustment/ (calibration.json, summary.json, report.html,
-residuals.gpkg, points.csv), rectified/<strip>_<channel>.tif, paper_<grade>/ (mission and adjustment),
+residuals.gpkg, points.csv), rectified/<strip>_<channel>.tif, ortho/<strip>_nadir_<method>.tif, paper_<grade>/ (mission and adjustment),
 qgis_process_<step>.json, and demo_summary.json with the key figures printed at the end.
 """
 
@@ -143,6 +145,31 @@ def _rectify(run, mission_dir, adj, out):
     return figures
 
 
+def _ortho(run, mission_dir, adj, out):
+    """Step 7: threeline:ortho of the strip's nadir channel on the truth DEM with the
+    adjusted calibration, both methods; NCC with the truth ortho and the signalized
+    targets' RMS offset (GSD) against it."""
+    from threeline.core.io.ground_points_io import read_ground_points
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.products.ortho_check import ortho_against_reference
+
+    strip = load_mission(mission_dir, open_images=False).strips[0].name
+    truth = os.path.join(mission_dir, "truth")
+    xyz = read_ground_points(os.path.join(truth, "ground_points.csv")).xyz
+    figures = {}
+    for method in ("indirect", "direct"):
+        tif = os.path.join(out, "ortho", "{}_nadir_{}.tif".format(strip, method))
+        res, dt = run.run("ortho-" + method, "threeline:ortho", MISSION=mission_dir, STRIP=strip, CHANNEL="nadir",
+                          CALIBRATION=adj, DTM=os.path.join(truth, "dem.tif"), METHOD=method, OUTPUT=tif)
+        ncc, offs = ortho_against_reference(tif, os.path.join(truth, "ortho.tif"), xyz[:, :2])
+        rms = [float(v) for v in (offs ** 2).mean(axis=0) ** 0.5] if len(offs) else [float("nan")] * 2
+        figures[method] = {"file": tif, "ncc_truth": ncc, "targets": len(offs), "target_rms_gsd_xy": rms,
+                           "hidden_cells": res.get("HIDDEN_CELLS"), "seconds": round(dt, 1)}
+        print("demo:   ortho {} nadir {}: NCC with truth {:.3f}, {} targets RMS x/y {:.2f}/{:.2f} GSD, "
+              "{:.1f} s".format(strip, method, ncc, len(offs), rms[0], rms[1], dt))
+    return figures
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=os.path.join(REPO, "build", "demo"))
@@ -216,6 +243,9 @@ def main(argv=None):
 
     if run.available("threeline:rectify"):
         figures["rectified"] = _rectify(run, mission_dir, adj, out)
+
+    if run.available("threeline:ortho"):
+        figures["ortho"] = _ortho(run, mission_dir, adj, out)
 
     if not args.no_paper:
         figures["paper"] = _paper(run, out)

@@ -1,0 +1,458 @@
+"""Ortho image of one channel of a strip on a DTM (reference paper, section 4; SPEC 5).
+
+The grid is north-up in the mission CRS (square pixels of ``pixel_size`` m, origin
+snapped to whole pixels), covering the channel's footprint on the DTM. The DTM (any
+GDAL raster of ellipsoidal heights, any CRS) is reprojected once onto that grid with
+``gdal.Warp`` (bilinear, a temporary file) and read tile by tile: each cell's ground
+point is (x, y, h_DTM(x, y)) at the cell centre.
+
+``indirect`` (default): the cells' ground points are brought back into the strip by
+scan-line search (:func:`..geometry.projection.ground_to_image`, paper section 4.2) at a
+coarse lattice of nodes in x, y (every ``node_step`` px) and at a few height layers
+(spacing <= ``layer_m``) spanning the tile's heights; (line, sample) are interpolated to
+every cell by bicubic splines in x, y (scipy ``RectBivariateSpline`` through the nodes)
+and linearly in height, then the image is resampled by ``cv2.remap`` from crops of the
+source lines (so strips longer than OpenCV's 32767 rows work). The interpolation error
+in height is ~ (dh/2)^2 / (H - h)^2 times the cell's image offset from the principal
+point, 0.02 px for dh = 25 m at H - h = 2000 m and 500 px.
+
+``direct`` (the paper's): every strip pixel the tile can see is projected with its scan
+line's pose onto the DTM (:func:`..geometry.projection.image_to_ground` with
+:class:`..geometry.terrain.TerrainSurface`) and the irregular points are gridded by
+inverse-distance weighting (power 2, ``idw_neighbours`` within ``idw_radius_px``).
+
+Visibility: a cell whose ray from the perspective centre of its scan line meets the DTM
+before the cell's ground point (:func:`..geometry.projection.is_hidden`) is hidden:
+alpha 0 (both methods), not smeared with the occluding slope's pixels.
+
+For the mosaic each ortho carries ``THREELINE_NADIR_TRACK``: the strip's nadir track
+(the perspective centres' mission-CRS x, y, about 64 vertices) as a WKT LINESTRING, from
+which :mod:`.mosaic` computes every cell's distance to nadir.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import shutil
+import tempfile
+import time
+
+import cv2
+import numpy as np
+from osgeo import gdal
+from scipy import ndimage
+from scipy.interpolate import RectBivariateSpline
+from scipy.spatial import cKDTree
+
+from ..errors import InputError
+from ..geodesy.crs import MissionCrs
+from ..geometry.pose_table import PoseTable
+from ..geometry.projection import ground_to_image, image_to_ground, is_hidden
+from ..geometry.terrain import Dem, TerrainSurface
+from ..io.raster_io import GeoTiffWriter
+from ..progress import Progress
+from .rectify import (RESAMPLINGS, SourceLines, _check_output, _crop_range, _fill_rows, _remap,
+                      calibration_label, nadir_gsd)
+
+gdal.UseExceptions()
+
+METHODS = ("indirect", "direct")
+_CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
+
+
+@dataclasses.dataclass
+class OrthoSettings:
+    node_step: int = 8           # lattice spacing in x and y (px)
+    tolerance_px: float = 0.02   # max interpolation error accepted at a lattice cell's centre
+    layer_m: float = 25.0        # largest spacing of the height layers (m)
+    tile: int = 512              # output tile (px), a multiple of the writer's 512 block
+    idw_radius_px: float = 1.5
+    idw_neighbours: int = 8
+    hidden_tolerance_m: float = 0.5     # along the ray, at least ...
+    hidden_tolerance_px: float = 2.0    # ... this many ortho pixels
+    track_vertices: int = 64
+
+
+@dataclasses.dataclass(frozen=True)
+class OrthoGrid:
+    """North-up grid: pixel (row, col) covers x0 + p*(col .. col+1), y0 - p*(row .. row+1)."""
+
+    x0: float
+    y0: float
+    pixel_size: float
+    cols: int
+    rows: int
+
+    @property
+    def geotransform(self):
+        return (self.x0, self.pixel_size, 0.0, self.y0, 0.0, -self.pixel_size)
+
+    def xy(self, cols, rows):
+        """Mission-CRS (x, y) of pixel-index coordinates (centre of pixel (r, c) at (c, r))."""
+        return (self.x0 + (np.asarray(cols, float) + 0.5) * self.pixel_size,
+                self.y0 - (np.asarray(rows, float) + 0.5) * self.pixel_size)
+
+
+# --------------------------------------------------------------------------- grid, DTM
+def ortho_grid(model, channel, crs, surface, pixel_size, n_edge=200) -> OrthoGrid:
+    """The north-up grid covering the outline of ``channel`` (pixel edges of its first
+    and last lines and detectors) on the terrain ``surface``."""
+    if not pixel_size > 0:
+        raise InputError(f"PIXEL_SIZE must be > 0 m, got {pixel_size}")
+    n, det = model.n_lines, model.camera.channel(channel).detectors
+    el, es = np.linspace(-0.5, n - 0.5, n_edge), np.linspace(-0.5, det - 0.5, n_edge)
+    lines = np.concatenate([el, el, np.full(n_edge, -0.5), np.full(n_edge, n - 0.5)])
+    samples = np.concatenate([np.full(n_edge, -0.5), np.full(n_edge, det - 0.5), es, es])
+    X, ok = image_to_ground(model, channel, lines, samples, surface)
+    if ok.sum() < 0.5 * ok.size:
+        raise InputError(f"DTM: it does not cover the footprint of strip {model.name}, channel {channel} "
+                         f"({int(ok.sum())} of {ok.size} outline rays meet it)")
+    xy = crs.m_to_crs(X[ok])[:, :2]
+    p = float(pixel_size)
+    c0, c1 = np.floor(xy[:, 0].min() / p), np.ceil(xy[:, 0].max() / p)
+    r0, r1 = np.floor(-xy[:, 1].max() / p), np.ceil(-xy[:, 1].min() / p)
+    cols, rows = int(c1 - c0), int(r1 - r0)
+    if cols * rows > 4e9:
+        raise InputError(f"PIXEL_SIZE {p} m gives a {cols} x {rows} grid; choose a larger pixel")
+    return OrthoGrid(float(c0 * p), float(-r0 * p), p, cols, rows)
+
+
+def open_dtm(path):
+    try:
+        return Dem.open(path)
+    except (ValueError, RuntimeError) as exc:
+        raise InputError(f"DTM {path}: {exc}") from None
+
+
+def terrain_surface(dem, model, channel, crs, margin_m=200.0):
+    """The DTM as a TerrainSurface of the m frame, cut to the channel's footprint between
+    the DTM's lowest and highest heights (plus ``margin_m``)."""
+    from .rectified_grid import footprint_xy
+    lo, hi = float(np.nanmin(dem.array)), float(np.nanmax(dem.array))
+    xy = np.concatenate([footprint_xy(model, crs, h, [channel], n_edge=50) for h in (lo, hi)])
+    E = crs.crs_to_m(np.column_stack([xy, np.full(len(xy), 0.5 * (lo + hi))]))
+    bounds = (E[:, 0].min() - margin_m, E[:, 1].min() - margin_m, E[:, 0].max() + margin_m, E[:, 1].max() + margin_m)
+    # kept inside the DTM's own nodes (as TerrainSurface's default bounds)
+    dcrs = MissionCrs(dem.crs_wkt, model.frame)
+    xs, ys = dem.node_coordinates()
+    X, Y = np.meshgrid(xs[[0, -1]], ys[[0, -1]])
+    C = dcrs.crs_to_m(np.column_stack([X.ravel(), Y.ravel(), np.zeros(4)]))
+    (e0, e1), (n0, n1) = np.sort(C[:, 0])[[1, 2]], np.sort(C[:, 1])[[1, 2]]
+    bounds = (max(bounds[0], e0), max(bounds[1], n0), min(bounds[2], e1), min(bounds[3], n1))
+    if bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
+        raise InputError(f"DTM {dem.path}: it does not cover the footprint of strip {model.name}, channel {channel}")
+    return TerrainSurface(dem, model.frame, bounds_m=bounds)
+
+
+def warp_dtm(path, grid: OrthoGrid, crs_wkt, folder):
+    """The DTM reprojected (bilinear) onto ``grid`` as a float32 GeoTIFF in ``folder``
+    (nodata NaN); returns its path."""
+    out = os.path.join(folder, "dtm_on_ortho_grid.tif")
+    x1, y1 = grid.x0 + grid.cols * grid.pixel_size, grid.y0 - grid.rows * grid.pixel_size
+    try:
+        gdal.Warp(out, os.fspath(path), format="GTiff", dstSRS=crs_wkt, outputBounds=(grid.x0, y1, x1, grid.y0),
+                  width=grid.cols, height=grid.rows, resampleAlg="bilinear", outputType=gdal.GDT_Float32,
+                  dstNodata=float("nan"), creationOptions=["TILED=YES", "BIGTIFF=IF_SAFER"], multithread=True)
+    except RuntimeError as exc:
+        raise InputError(f"DTM {path}: GDAL cannot reproject it onto the ortho grid: {str(exc).strip()}") from None
+    return out
+
+
+def nadir_track_wkt(model, crs, vertices=64):
+    """WKT LINESTRING of the perspective centres' mission-CRS (x, y) (the nadir track)."""
+    X0, _ = model.pose(np.linspace(0, model.n_lines - 1, max(2, vertices)))
+    xy = crs.m_to_crs(X0)[:, :2]
+    return "LINESTRING (" + ", ".join(f"{x:.3f} {y:.3f}" for x, y in xy) + ")"
+
+
+# --------------------------------------------------------------------------- geometry
+class OrthoGeometry:
+    """Back-projection of ortho cells (x, y, h) into ``channel`` of the strip ``model``."""
+
+    def __init__(self, model, channel, grid: OrthoGrid, crs, surface, settings: OrthoSettings):
+        self.model, self.channel, self.grid, self.crs, self.surface = model, channel, grid, crs, surface
+        self.st = settings
+        self.table = PoseTable(model)
+        self.n_lines = model.n_lines
+        self.detectors = model.camera.channel(channel).detectors
+        # line predictor: the channel's footprint on the terrain every few lines at a few detectors
+        L = np.arange(0, self.n_lines, 4.0)
+        S = np.linspace(0, self.detectors - 1, 9)
+        LL, SS = np.meshgrid(L, S)
+        X, ok = image_to_ground(self.table, channel, LL.ravel(), SS.ravel(), surface)
+        xy = crs.m_to_crs(X[ok])[:, :2]
+        self._tree, self._tree_lines = cKDTree(xy), LL.ravel()[ok]
+
+    def points_m(self, cols, rows, h):
+        x, y = self.grid.xy(cols, rows)
+        return self.crs.crs_to_m(np.column_stack([np.ravel(x), np.ravel(y), np.ravel(h)]))
+
+    def solve(self, X, guess=None):
+        """Exact (lines, samples) of m-frame points X (N,3): Newton from ``guess`` (default
+        the predictor), a scan-line search over the strip where that fails; NaN without
+        a solution."""
+        if guess is None or not np.all(np.isfinite(guess)):
+            _, i = self._tree.query(self.crs.m_to_crs(X)[:, :2])
+            guess = self._tree_lines[i] if guess is None else np.where(np.isfinite(guess), guess, self._tree_lines[i])
+        lines, samples, flags = ground_to_image(self.table, self.channel, X, line_guess=guess, search=False,
+                                                max_iter=20)
+        bad = ~np.isfinite(lines) | ((flags & ~1) != 0)
+        if bad.any():
+            l2, s2, f2 = ground_to_image(self.table, self.channel, X[bad], line_guess=guess[bad], search=True)
+            lines[bad], samples[bad] = l2, s2
+            bad[bad] = ~np.isfinite(l2) | ((f2 & ~(1 | 8)) != 0)
+        lines[bad], samples[bad] = np.nan, np.nan
+        return lines, samples
+
+    def valid(self, lines, samples):
+        return (np.isfinite(lines) & (lines >= -0.5) & (lines <= self.n_lines - 0.5)
+                & (samples >= -0.5) & (samples <= self.detectors - 0.5))
+
+    def indirect_map(self, c0, c1, r0, r1, H, stats=None):
+        """(lines, samples) (r1-r0, c1-c0) of the cells of the window with DTM heights H:
+        nodes every node_step px at height layers, bicubic in x, y, linear in h."""
+        st = self.st
+        s = st.node_step
+        ncol = np.arange(c0 - s, c1 + 2 * s, s, dtype=float)
+        nrow = np.arange(r0 - s, r1 + 2 * s, s, dtype=float)
+        ok = np.isfinite(H)
+        lo, hi = float(H[ok].min()), float(H[ok].max())
+        n_layers = max(2, int(np.ceil((hi - lo) / st.layer_m)) + 1)
+        layers = np.linspace(lo - 0.5, hi + 0.5, n_layers)
+        C, R = np.meshgrid(ncol, nrow)
+        Cn, Rn, Hn = (np.broadcast_to(a, (n_layers,) + C.shape) for a in (C, R, layers[:, None, None]))
+        nl, ns = self.solve(self.points_m(Cn, Rn, Hn))
+        nl, ns = nl.reshape(Cn.shape), ns.reshape(Cn.shape)
+        if stats is not None:
+            stats["nodes"] = stats.get("nodes", 0) + nl.size
+        cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
+        Hc = np.where(ok, H, lo)
+        k = np.clip(np.searchsorted(layers, Hc) - 1, 0, n_layers - 2)
+        w = (Hc - layers[k]) / (layers[k + 1] - layers[k])
+        out = []
+        for nodes in (nl, ns):
+            vals = np.stack([RectBivariateSpline(nrow, ncol, _fill_rows(nodes[j]), kx=3, ky=3)(rows, cols)
+                             for j in range(n_layers)])
+            a = np.take_along_axis(vals, k[None], 0)[0]
+            b = np.take_along_axis(vals, (k + 1)[None], 0)[0]
+            out.append(np.where(ok, a + w * (b - a), np.nan))
+        # a node without a solution spoils the cells around it: those cells are dropped
+        bad = ndimage.binary_dilation(~np.isfinite(nl).all(axis=0), np.ones((5, 5), bool))
+        if bad.any():
+            bi = np.clip(((rows - nrow[0]) // s).astype(int), 0, nrow.size - 1)
+            bj = np.clip(((cols - ncol[0]) // s).astype(int), 0, ncol.size - 1)
+            m = bad[np.ix_(bi, bj)]
+            out[0][m], out[1][m] = np.nan, np.nan
+        lines, samples = out
+        # check at every lattice cell's centre; cells off by more than tolerance_px (fast
+        # attitude changes, folds) are solved exactly pixel by pixel
+        cc = np.arange(c0 + s // 2, c1, s)
+        rc = np.arange(r0 + s // 2, r1, s)
+        CC, RR = np.meshgrid(cc, rc)
+        il, is_ = lines[RR - r0, CC - c0], samples[RR - r0, CC - c0]
+        hc = H[RR - r0, CC - c0]
+        chk = np.isfinite(il) & np.isfinite(hc)
+        el, es = np.full(il.shape, np.nan), np.full(il.shape, np.nan)
+        if chk.any():
+            el[chk], es[chk] = self.solve(self.points_m(CC[chk], RR[chk], hc[chk]), il[chk])
+        err = np.maximum(np.abs(el - il), np.abs(es - is_))
+        redo = chk & ~(err <= st.tolerance_px) & (self.valid(il, is_) | self.valid(el, es))
+        if stats is not None:
+            stats["lattice_cells"] = stats.get("lattice_cells", 0) + int(chk.sum())
+            stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
+        if redo.any():
+            m = np.zeros(lines.shape, bool)
+            for i, j in zip(*np.nonzero(redo)):
+                a, b = RR[i, j] - r0 - s // 2, CC[i, j] - c0 - s // 2
+                m[max(0, a):a + s, max(0, b):b + s] = True
+            m &= ok
+            pr, pc = np.nonzero(m)
+            lines[pr, pc], samples[pr, pc] = self.solve(self.points_m(pc + c0, pr + r0, H[pr, pc]), lines[pr, pc])
+        return out[0], out[1]
+
+    def hidden(self, lines, samples, c0, c1, r0, r1, H):
+        """True where the terrain hides the cell from its scan line's perspective centre."""
+        sel = self.valid(lines, samples)
+        hid = np.zeros(lines.shape, bool)
+        if sel.any():
+            cc, rr = np.meshgrid(np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float))
+            X = self.points_m(cc[sel], rr[sel], H[sel])
+            # the tolerance absorbs the difference between the two resamplings of the DTM
+            # (TerrainSurface on the m grid, gdal.Warp on the ortho grid)
+            tol = max(self.st.hidden_tolerance_m, self.st.hidden_tolerance_px * self.grid.pixel_size)
+            hid[sel] = is_hidden(self.table, self.channel, lines[sel], samples[sel], X, self.surface, tol)
+        return hid
+
+
+# --------------------------------------------------------------------------- methods
+def _indirect_tile(geom, source, lines, samples, valid, interp):
+    pad = 3
+    a, b = _crop_range(lines, valid, geom.n_lines, pad)
+    sa, sb = _crop_range(samples, valid, geom.detectors, pad)
+    if b - a > 32000:
+        raise InputError("an ortho tile needs more than 32000 source lines; reduce the tile size")
+    crop, l0 = source.lines(a, b)
+    return _remap(crop[:, sa:sb], sa, l0, lines, samples, valid, interp)
+
+
+def _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, dtype):
+    """IDW gridding of every source pixel in the range of lines/samples the tile sees."""
+    st = geom.st
+    out = np.zeros(lines.shape, dtype)
+    got = np.zeros(lines.shape, bool)
+    la, lb = _crop_range(lines, valid, geom.n_lines, 3)
+    sa, sb = _crop_range(samples, valid, geom.detectors, 3)
+    LL, SS = np.meshgrid(np.arange(la, lb, dtype=float), np.arange(sa, sb, dtype=float), indexing="ij")
+    X, hit = image_to_ground(geom.table, geom.channel, LL.ravel(), SS.ravel(), geom.surface)
+    crop, l0 = source.lines(la, lb)
+    values = crop[:, sa:sb].reshape(-1).astype(np.float64)[hit]
+    xy = geom.crs.m_to_crs(X[hit])[:, :2]
+    p = geom.grid.pixel_size
+    pc = (xy[:, 0] - geom.grid.x0) / p - 0.5
+    pr = (geom.grid.y0 - xy[:, 1]) / p - 0.5
+    r = st.idw_radius_px
+    keep = (pc > c0 - 1 - r) & (pc < c1 + r) & (pr > r0 - 1 - r) & (pr < r1 + r)
+    if not keep.any():
+        return out, got
+    tree = cKDTree(np.column_stack([pc[keep], pr[keep]]))
+    values = values[keep]
+    qc, qr = np.meshgrid(np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float))
+    k = min(st.idw_neighbours, values.size)
+    dist, idx = tree.query(np.column_stack([qc.ravel(), qr.ravel()]), k=k, distance_upper_bound=r)
+    dist, idx = dist.reshape(-1, k), idx.reshape(-1, k)
+    found = np.isfinite(dist)
+    w = np.where(found, 1.0 / np.maximum(dist, 1e-3) ** 2, 0.0)
+    v = np.where(found, values[np.minimum(idx, values.size - 1)], 0.0)
+    sw = w.sum(axis=1)
+    res = np.where(sw > 0, (w * v).sum(axis=1) / np.where(sw > 0, sw, 1.0), 0.0)
+    if np.issubdtype(dtype, np.integer):
+        info = np.iinfo(dtype)
+        res = np.clip(np.rint(res), info.min, info.max)
+    out[:] = res.reshape(out.shape)
+    got[:] = (sw > 0).reshape(out.shape)
+    return out, got
+
+
+# --------------------------------------------------------------------------- product
+def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=None, method="indirect",
+                resampling="bilinear", metadata=None, settings=None, progress=None):
+    """Write the ortho image of ``channel`` of the strip ``model`` on the DTM ``dtm_path``
+    to ``output`` (GeoTIFF, the channel's data type + alpha). Returns a summary dict."""
+    progress = Progress.wrap(progress)
+    st = settings or OrthoSettings()
+    if method not in METHODS:
+        raise InputError(f"METHOD must be one of {', '.join(METHODS)}, got {method!r}")
+    if resampling not in RESAMPLINGS:
+        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
+    t_start = time.perf_counter()
+    source = SourceLines(image_path)
+    det = model.camera.channel(channel).detectors
+    if (source.n_lines, source.detectors) != (model.n_lines, det):
+        raise InputError(f"{image_path}: {source.n_lines} x {source.detectors} pixels, the strip has "
+                         f"{model.n_lines} lines of {det} detectors")
+    prep, work = progress.split(1, 20)
+    prep.set(0.0, "ortho: DTM and geometry")
+    dem = open_dtm(dtm_path)
+    if not np.isfinite(dem.array).any():
+        raise InputError(f"DTM {dtm_path}: holds no valid height")
+    surface = terrain_surface(dem, model, channel, crs)
+    if pixel_size is None:
+        pixel_size = nadir_gsd(model, crs, float(np.nanmean(dem.array)))
+    grid = ortho_grid(model, channel, crs, surface, pixel_size)
+    geom = OrthoGeometry(model, channel, grid, crs, surface, st)
+    interp = _CV_INTERP[resampling]
+    md = {"THREELINE_PRODUCT": "ortho", "THREELINE_METHOD": method, "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}",
+          "THREELINE_DTM": os.path.basename(os.fspath(dtm_path)),
+          "THREELINE_NADIR_TRACK": nadir_track_wkt(model, crs, st.track_vertices)}
+    if method == "indirect":
+        md["THREELINE_RESAMPLING"] = resampling
+    md.update(metadata or {})
+    stats = {"hidden_cells": 0, "cells": 0}
+    tmp = tempfile.mkdtemp(prefix="threeline_ortho_")
+    try:
+        dtm_ds = gdal.Open(warp_dtm(dtm_path, grid, crs.wkt(), tmp))
+        dtm_band = dtm_ds.GetRasterBand(1)
+        prep.set(1.0)
+        T = max(512, st.tile // 512 * 512)
+        tiles = [(c, min(grid.cols, c + T), r, min(grid.rows, r + T))
+                 for r in range(0, grid.rows, T) for c in range(0, grid.cols, T)]
+        with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), source.dtype,
+                           alpha=True, metadata=md) as writer:
+            for (c0, c1, r0, r1), p in work.steps(tiles, "ortho tile"):
+                p.check()
+                H = dtm_band.ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
+                if not np.isfinite(H).any():
+                    continue
+                lines, samples = geom.indirect_map(c0, c1, r0, r1, H, stats)
+                valid = geom.valid(lines, samples)
+                if not valid.any():
+                    continue
+                hid = geom.hidden(lines, samples, c0, c1, r0, r1, H)
+                if method == "indirect":
+                    data = _indirect_tile(geom, source, lines, samples, valid, interp)
+                else:
+                    data, got = _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, source.dtype)
+                    valid &= got
+                stats["hidden_cells"] += int((hid & valid).sum())
+                valid &= ~hid
+                stats["cells"] += int(valid.sum())
+                data[~valid] = 0
+                writer.write(data, c0, r0, alpha=valid)
+            progress.text("ortho: overviews")
+        dtm_ds = None
+    finally:
+        with contextlib.suppress(OSError):
+            shutil.rmtree(tmp)
+    seconds = time.perf_counter() - t_start
+    n = grid.cols * grid.rows
+    return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "seconds": seconds,
+            "mpixel_per_s": n / seconds / 1e6, "method": method, **stats}
+
+
+def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, pixel_size=None, method="indirect",
+          resampling="bilinear", trajectories=None, ins_grade="navigation", settings=None, progress=None, log=None):
+    """threeline:ortho: ``channel`` of ``strip`` (default the first) of a mission (path or
+    loaded Mission) on the DTM ``dtm`` with pixels of ``pixel_size`` m (default the
+    nadir GSD at the DTM's mean height), written to ``output``."""
+    from ..io.mission_io import Mission, load_mission
+    from ..ins.orientation import strip_models
+    progress = Progress.wrap(progress)
+    m = mission if isinstance(mission, Mission) else load_mission(mission)
+    if not m.strips:
+        raise InputError(f"{m.path}: the mission has no strips")
+    strip = strip or m.strips[0].name
+    if strip not in m.strip_names:
+        raise InputError(f"STRIP: the mission has no strip {strip!r} (strips: {', '.join(m.strip_names)})")
+    sdef = m.strip(strip)
+    if channel not in sdef.camera.channels:
+        raise InputError(f"CHANNEL: camera {sdef.camera.name!r} of strip {strip} has no channel {channel!r} "
+                         f"(channels: {', '.join(sdef.camera.channels)})")
+    if channel not in sdef.images:
+        raise InputError(f"{sdef.path}: strip {strip} has no image of channel {channel!r}")
+    if not dtm:
+        raise InputError("DTM: a raster of ellipsoidal heights is needed")
+    if pixel_size is not None and not pixel_size > 0:
+        raise InputError(f"PIXEL_SIZE must be > 0 m, got {pixel_size}")
+    if method not in METHODS:
+        raise InputError(f"METHOD must be one of {', '.join(METHODS)}, got {method!r}")
+    if resampling not in RESAMPLINGS:
+        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
+    _check_output(output, m)
+    open_dtm(dtm)
+    orient, rest = progress.split(1, 10)
+    orient.set(0.0, "orientation of the strip")
+    model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], log=log)[strip]
+    orient.set(1.0)
+    md = {"THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
+          "THREELINE_CALIBRATION": calibration_label(calibration)}
+    summary = ortho_model(model, channel, sdef.images[channel], dtm, m.mission_crs(), output, pixel_size, method,
+                          resampling, md, settings, rest)
+    summary.update(strip=strip, channel=channel, output=os.fspath(output))
+    if log:
+        log(f"ortho {summary['cols']} x {summary['rows']} px of {summary['pixel_size_m']:.3f} m, "
+            f"{summary['hidden_cells']} hidden cells masked, {summary['seconds']:.1f} s")
+    return summary
+
+
+__all__ = ["OrthoGrid", "OrthoSettings", "ortho", "ortho_grid", "ortho_model"]

@@ -1,0 +1,66 @@
+"""threeline:mosaic -- one ortho image from the orthos of several strips (SPEC section 6)."""
+
+import traceback
+
+from qgis.core import (
+    QgsProcessing,
+    QgsProcessingException,
+    QgsProcessingParameterBoolean,
+    QgsProcessingParameterMultipleLayers,
+    QgsProcessingParameterNumber,
+    QgsProcessingParameterRasterDestination,
+)
+
+from .base import ThreeLineAlgorithm
+
+
+class MosaicAlgorithm(ThreeLineAlgorithm):
+    INPUTS = "INPUTS"
+    FEATHER = "FEATHER"
+    BALANCE = "BALANCE"
+    OUTPUT = "OUTPUT"
+
+    NAME = "mosaic"
+    DISPLAY_NAME = "Mosaic of ortho images"
+    GROUP = "Products"
+    GROUP_ID = "products"
+    HELP = (
+        "Ortho images of several strips (threeline:ortho, same CRS and PIXEL_SIZE) joined "
+        "into one. Seamlines keep each cell from the strip that sees it closest to nadir "
+        "(nearest nadir track, from each ortho's THREELINE_NADIR_TRACK); FEATHER: blending "
+        "width in pixels either side of the seams (0: hard seams). BALANCE: a gain and "
+        "offset per strip estimated from the overlaps by least squares.\n"
+        "OUTPUT: tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELINE_PRODUCT=ortho."
+    )
+
+    def initAlgorithm(self, config=None):  # noqa: N802
+        self.addParameter(QgsProcessingParameterMultipleLayers(
+            self.INPUTS, self.tr("Ortho images (threeline:ortho)"), layerType=QgsProcessing.TypeRaster))
+        self.addParameter(QgsProcessingParameterNumber(
+            self.FEATHER, self.tr("Feathering across the seams (px)"), type=QgsProcessingParameterNumber.Double,
+            defaultValue=8.0, minValue=0.0))
+        self.addParameter(QgsProcessingParameterBoolean(
+            self.BALANCE, self.tr("Radiometric balancing (gain/offset per strip from the overlaps)"),
+            defaultValue=False))
+        self.addParameter(QgsProcessingParameterRasterDestination(self.OUTPUT, self.tr("Mosaic (GeoTIFF)")))
+
+    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
+        from ...core.errors import Canceled, ThreeLineError
+        from ...core.products.mosaic import mosaic
+
+        layers = self.parameterAsLayerList(parameters, self.INPUTS, context)
+        if not layers:
+            raise QgsProcessingException(self.tr("INPUTS: at least one ortho image is needed"))
+        output = self.parameterAsOutputLayer(parameters, self.OUTPUT, context)
+        try:
+            summary = mosaic([lyr.source() for lyr in layers], output,
+                             feather_px=self.parameterAsDouble(parameters, self.FEATHER, context),
+                             radiometric_balance=self.parameterAsBoolean(parameters, self.BALANCE, context),
+                             progress=feedback, log=feedback.pushInfo)
+        except Canceled:
+            raise QgsProcessingException(self.tr("Canceled")) from None
+        except (ThreeLineError, ValueError, OSError) as exc:
+            feedback.pushDebugInfo(traceback.format_exc())
+            raise QgsProcessingException(str(exc)) from None
+        feedback.pushInfo(self.tr("mosaic of {inputs} orthos: {cols} x {rows} px, {seconds:.1f} s").format(**summary))
+        return {self.OUTPUT: output}

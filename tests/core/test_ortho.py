@@ -1,0 +1,237 @@
+"""threeline:ortho and threeline:mosaic in core on simulated missions (``mini`` with its
+truth calibration, DEM and ortho; a small ``block`` for the mosaic): the indirect map
+against the exact per-pixel back-projection, signalized targets and NCC against the
+truth ortho for both methods, cells hidden by a tower masked, seamlines, feathering,
+radiometric balancing, errors."""
+from __future__ import annotations
+
+import tempfile
+
+import numpy as np
+import pytest
+from osgeo import gdal
+from sim_fixtures import make_mission, mini_mission  # noqa: F401
+
+from threeline.core.errors import InputError, OutputError
+from threeline.core.ins.orientation import strip_models
+from threeline.core.io.ground_points_io import read_ground_points
+from threeline.core.io.mission_io import load_mission
+from threeline.core.products import mosaic as MO
+from threeline.core.products import ortho as O
+from threeline.core.products.ortho_check import ortho_against_reference
+
+_CACHE = {}
+
+
+def _ortho(folder, out_dir, method="indirect", channel="nadir", dtm=None, pixel_size=None, strip=None):
+    key = (str(folder), method, channel, str(dtm), pixel_size, strip)
+    if key not in _CACHE:
+        out = out_dir / f"{strip or 's'}_{channel}_{method}_{pixel_size}_{len(_CACHE)}.tif"
+        s = O.ortho(folder, out, dtm or str(folder / "truth" / "dem.tif"), strip=strip, channel=channel,
+                    calibration=str(folder / "truth" / "calibration.json"), method=method, pixel_size=pixel_size)
+        _CACHE[key] = (out, s)
+    return _CACHE[key]
+
+
+@pytest.fixture(scope="module")
+def out_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("ortho")
+
+
+def _against_truth(path, folder):
+    """(NCC with the truth ortho, (n, 2) target offsets in px against it)."""
+    xyz = read_ground_points(str(folder / "truth" / "ground_points.csv")).xyz
+    return ortho_against_reference(path, folder / "truth" / "ortho.tif", xyz[:, :2])
+
+
+def test_indirect_map_agrees_with_exact_solution(mini_mission):
+    folder, _ = mini_mission
+    m = load_mission(folder)
+    crs = m.mission_crs()
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    for channel in ("nadir", "forward"):
+        dem = O.open_dtm(folder / "truth" / "dem.tif")
+        surface = O.terrain_surface(dem, model, channel, crs)
+        grid = O.ortho_grid(model, channel, crs, surface, 3.0)
+        geom = O.OrthoGeometry(model, channel, grid, crs, surface, O.OrthoSettings())
+        with tempfile.TemporaryDirectory() as d:
+            H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
+                grid.cols // 2 - 128, grid.rows // 2 - 128, 256, 256).astype(float)
+        c0, r0 = grid.cols // 2 - 128, grid.rows // 2 - 128
+        lines, samples = geom.indirect_map(c0, c0 + 256, r0, r0 + 256, H)
+        i, j = np.random.default_rng(1).integers(0, 256, (2, 1500))
+        # exact: scan-line search over the whole strip, no predictor
+        from threeline.core.geometry.projection import ground_to_image
+        el, es, _ = ground_to_image(model, channel, geom.points_m(c0 + j, r0 + i, H[i, j]))
+        err = np.hypot(lines[i, j] - el, samples[i, j] - es)
+        assert np.isfinite(err).all() and H.max() - H.min() > 50     # real relief in the tile
+        assert err.max() <= 0.05, (channel, err.max())
+
+
+@pytest.mark.parametrize("method", ["indirect", "direct"])
+def test_ortho_against_truth(mini_mission, out_dir, method):
+    folder, _ = mini_mission
+    out, s = _ortho(folder, out_dir, method)
+    ds = gdal.Open(str(out))
+    md = ds.GetMetadata()
+    assert md["THREELINE_PRODUCT"] == "ortho" and md["THREELINE_CHANNEL"] == "nadir"
+    assert md["THREELINE_METHOD"] == method and md["THREELINE_CALIBRATION"].startswith("calibration.json sha256=")
+    assert md["THREELINE_NADIR_TRACK"].startswith("LINESTRING (")
+    gt = ds.GetGeoTransform()
+    assert gt[2] == 0 and gt[4] == 0 and gt[5] < 0                       # north-up
+    assert ds.GetRasterBand(1).DataType == gdal.GDT_Byte
+    assert ds.GetRasterBand(2).GetColorInterpretation() == gdal.GCI_AlphaBand
+    assert ds.GetRasterBand(1).GetOverviewCount() >= 1
+    assert ds.GetRasterBand(1).GetBlockSize() == [512, 512]
+    ncc, offs = _against_truth(out, folder)
+    assert ncc >= 0.9, ncc
+    assert len(offs) >= 50
+    rms = np.sqrt(np.mean(offs ** 2, axis=0))
+    assert np.all(rms <= 0.5), rms                                      # 0.5 GSD per coordinate
+    if method == "direct":
+        a = gdal.Open(str(_ortho(folder, out_dir, "indirect")[0])).ReadAsArray().astype(float)
+        b = ds.ReadAsArray().astype(float)
+        both = (a[1] > 0) & (b[1] > 0)
+        assert both.mean() > 0.7
+        assert np.corrcoef(a[0][both], b[0][both])[0, 1] > 0.95
+
+
+def test_cells_hidden_by_a_tower_are_masked(mini_mission, out_dir):
+    folder, _ = mini_mission
+    ds = gdal.Open(str(folder / "truth" / "dem.tif"))
+    dem = ds.ReadAsArray().astype(np.float32)
+    gt = ds.GetGeoTransform()
+    m = load_mission(folder)
+    crs = m.mission_crs()
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    X0, _ = model.pose(np.array([1000.0, 1001.0]))
+    pc = crs.m_to_crs(X0)
+    flight = (pc[1, :2] - pc[0, :2]) / np.linalg.norm(pc[1, :2] - pc[0, :2])
+    # a 300 m tower of 60 x 60 m under the middle of the strip, 0.7 km ahead of line 1000
+    tx, ty = pc[0, :2] + 700 * flight
+    cols = (np.arange(dem.shape[1]) + 0.5) * gt[1] + gt[0]
+    rows = (np.arange(dem.shape[0]) + 0.5) * gt[5] + gt[3]
+    inside = (np.abs(cols[None] - tx) <= 30) & (np.abs(rows[:, None] - ty) <= 30)
+    assert inside.sum() >= 4
+    tower_top = float(dem[inside].max()) + 300.0
+    dem[inside] = tower_top
+    path = out_dir / "dem_tower.tif"
+    gdal.Translate(str(path), gdal.Open(str(folder / "truth" / "dem.tif")))
+    w = gdal.Open(str(path), gdal.GA_Update)
+    w.GetRasterBand(1).WriteArray(dem)
+    w = None
+    out, s = _ortho(folder, out_dir, "indirect", "forward", dtm=str(path), pixel_size=6.0)
+    o = gdal.Open(str(out))
+    alpha = o.GetRasterBand(2).ReadAsArray()
+    ogt = o.GetGeoTransform()
+    X, Y = np.meshgrid((np.arange(o.RasterXSize) + 0.5) * ogt[1] + ogt[0], (np.arange(o.RasterYSize) + 0.5) * ogt[5] + ogt[3])
+    rel = np.stack([X - tx, Y - ty], axis=-1)
+    along = rel @ flight
+    across = rel @ np.array([-flight[1], flight[0]])
+    near = (np.abs(across) < 150) & (np.abs(along) < 400)
+    holes = near & (alpha == 0)
+    # forward channel looks ~26 deg ahead: the tower hides the ground up to 300 tan(26) = 146 m
+    # beyond it in the flight direction, over its width
+    assert s["hidden_cells"] > 0
+    assert holes.sum() > 0.5 * 60 * 110 / 36
+    assert np.all(along[holes] > 0) and np.all(along[holes] < 30 + 300 * np.tan(np.radians(30)) + 12)
+    assert np.all(np.abs(across[holes]) < 30 + 12)
+    # the tower's top itself is visible
+    top = (np.abs(along) < 20) & (np.abs(across) < 20)
+    assert np.all(alpha[top] == 255)
+
+
+def test_ortho_errors(mini_mission, out_dir):
+    folder, _ = mini_mission
+    dtm = str(folder / "truth" / "dem.tif")
+    with pytest.raises(InputError, match="METHOD"):
+        O.ortho(folder, out_dir / "x.tif", dtm, method="sideways")
+    with pytest.raises(InputError, match="CHANNEL"):
+        O.ortho(folder, out_dir / "x.tif", dtm, channel="oblique")
+    with pytest.raises(InputError, match="DTM .*nope.tif"):
+        O.ortho(folder, out_dir / "x.tif", str(out_dir / "nope.tif"))
+    with pytest.raises(OutputError, match="inside the mission folder"):
+        O.ortho(folder, folder / "ortho.tif", dtm)
+    with pytest.raises(InputError, match="PIXEL_SIZE"):
+        O.ortho(folder, out_dir / "x.tif", dtm, pixel_size=-1)
+    assert not (out_dir / "x.tif").exists()
+
+
+@pytest.fixture(scope="module")
+def block_orthos(tmp_path_factory, out_dir):
+    folder, _ = make_mission(tmp_path_factory, "block_small", preset="block", binning=12, n_lines=900,
+                             n_points=30)
+    names = load_mission(folder).strip_names
+    return folder, [_ortho(folder, out_dir, strip=n, pixel_size=6.0)[0] for n in names]
+
+
+def test_mosaic_seamlines_and_truth(block_orthos, out_dir):
+    folder, orthos = block_orthos
+    out = out_dir / "mosaic.tif"
+    s = MO.mosaic([str(p) for p in orthos], out, feather_px=0.0)
+    ds = gdal.Open(str(out))
+    mos = ds.ReadAsArray()
+    assert ds.GetMetadata()["THREELINE_PRODUCT"] == "ortho" and s["inputs"] == len(orthos)
+    gt = ds.GetGeoTransform()
+    X, Y = np.meshgrid((np.arange(ds.RasterXSize) + 0.5) * gt[1] + gt[0], (np.arange(ds.RasterYSize) + 0.5) * gt[5] + gt[3])
+    ins = [MO.OrthoInput(p) for p in orthos]
+    MO._align(ins)
+    vals, dist = [], []
+    for o in ins:
+        v, m = o.window(0, ds.RasterXSize, 0, ds.RasterYSize)
+        vals.append(v)
+        dist.append(np.where(m, MO.distance_to_track(X, Y, o.track), np.inf))
+    D = np.stack(dist)
+    best = np.argmin(D, axis=0)
+    covered = np.isfinite(D).any(axis=0)
+    assert np.array_equal(mos[1] > 0, covered)                          # union of the inputs
+    overlap = np.isfinite(D).sum(axis=0) >= 2
+    assert overlap.sum() > 1000
+    expect = np.take_along_axis(np.stack(vals), best[None], 0)[0]
+    assert np.array_equal(mos[0][covered], expect[covered].astype(np.uint8))   # nearest nadir wins
+    ncc, offs = _against_truth(out, folder)
+    assert ncc >= 0.9 and np.all(np.sqrt(np.mean(offs ** 2, axis=0)) <= 0.5)
+    # feathering: the seam's step shrinks, cells far from seams unchanged
+    out2 = out_dir / "mosaic_feather.tif"
+    MO.mosaic([str(p) for p in orthos], out2, feather_px=8.0)
+    fe = gdal.Open(str(out2)).ReadAsArray()
+    d2 = np.sort(D, axis=0)
+    far = covered & ~(np.isfinite(d2[1]) & (d2[1] - d2[0] < 8 * gt[1]))
+    assert np.array_equal(fe[0][far], mos[0][far])
+    seam = overlap & (d2[1] - d2[0] < 4 * gt[1])
+    assert seam.sum() > 50 and not np.array_equal(fe[0][seam], mos[0][seam])
+
+
+def test_mosaic_radiometric_balance(block_orthos, out_dir):
+    folder, orthos = block_orthos
+    # the second strip 20 % brighter + 10: balancing finds the relative gain and offset
+    src = gdal.Open(str(orthos[1]))
+    bright = out_dir / "bright.tif"
+    gdal.Translate(str(bright), src)
+    b = gdal.Open(str(bright), gdal.GA_Update)
+    a = src.GetRasterBand(1).ReadAsArray().astype(float)
+    b.GetRasterBand(1).WriteArray(np.clip(np.rint(a / 1.25 + 10), 0, 255).astype(np.uint8))
+    b = None
+    inputs = [str(orthos[0]), str(bright)] + [str(p) for p in orthos[2:]]
+    s = MO.mosaic(inputs, out_dir / "balanced.tif", radiometric_balance=True)
+    g, o = np.array(s["gains"]), np.array(s["offsets"])
+    assert s["overlap_pairs"] >= 2
+    assert g[1] / g[0] == pytest.approx(1.25, rel=0.03)
+    # the balanced value of strip 2 on strip 1's scale: g1 v + o1 = g0 v_orig + o0
+    assert (g[1] * 10 + o[1] - o[0]) / g[0] == pytest.approx(0.0, abs=2.0)
+
+
+def test_mosaic_errors(block_orthos, out_dir):
+    folder, orthos = block_orthos
+    with pytest.raises(InputError, match="not an ortho image"):
+        MO.mosaic([str(orthos[0]), str(folder / "truth" / "dem.tif")], out_dir / "bad.tif")
+    src = gdal.Open(str(orthos[1]))
+    gt = src.GetGeoTransform()
+    shifted = out_dir / "shifted.tif"
+    gdal.Translate(str(shifted), src, outputBounds=[gt[0] + gt[1] / 2, gt[3], gt[0] + gt[1] * (src.RasterXSize + 0.5),
+                                                    gt[3] + gt[5] * src.RasterYSize])
+    with pytest.raises(InputError, match="shifted.tif: its grid is not aligned"):
+        MO.mosaic([str(orthos[0]), str(shifted)], out_dir / "bad.tif")
+    with pytest.raises(OutputError, match="one of the INPUTS"):
+        MO.mosaic([str(orthos[0])], orthos[0])
+    assert not (out_dir / "bad.tif").exists()
