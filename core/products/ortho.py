@@ -64,7 +64,7 @@ _CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
 @dataclasses.dataclass
 class OrthoSettings:
     node_step: int = 8           # lattice spacing in x and y (px)
-    tolerance_px: float = 0.02   # max interpolation error accepted at a lattice cell's centre
+    tolerance_px: float = 0.01   # max interpolation error accepted at a lattice cell's centre
     layer_m: float = 25.0        # largest spacing of the height layers (m)
     tile: int = 512              # output tile (px), a multiple of the writer's 512 block
     idw_radius_px: float = 1.5

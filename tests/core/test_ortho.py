@@ -204,7 +204,7 @@ def test_mosaic_seamlines_and_truth(block_orthos, out_dir):
 
 def test_mosaic_radiometric_balance(block_orthos, out_dir):
     folder, orthos = block_orthos
-    # the second strip 20 % brighter + 10: balancing finds the relative gain and offset
+    # the second strip scaled by 1 / 1.25 and shifted by 10: balancing finds the relative gain and offset
     src = gdal.Open(str(orthos[1]))
     bright = out_dir / "bright.tif"
     gdal.Translate(str(bright), src)

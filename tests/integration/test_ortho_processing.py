@@ -53,7 +53,9 @@ def test_ortho_and_mosaic_through_processing_run(threeline_provider, short_missi
     assert ds.GetMetadataItem("THREELINE_PRODUCT") == "ortho"
     assert ds.GetMetadataItem("THREELINE_CHANNEL") == "mixed"
     a = ds.GetRasterBand(2).ReadAsArray() > 0
-    assert a.sum() >= max(int((gdal.Open(str(p)).GetRasterBand(2).ReadAsArray() > 0).sum()) for p in outs)
+    # the dataset is kept alive while its band is read (GDAL's Python bindings)
+    sizes = [int((gdal.Open(str(p)).ReadAsArray()[1] > 0).sum()) for p in outs]
+    assert a.sum() >= max(sizes)
     from qgis.core import QgsRasterLayer
     layer = QgsRasterLayer(str(mos), "m")
     assert layer.isValid() and layer.crs().authid() == "EPSG:32611"
