@@ -199,6 +199,7 @@ def mosaic(inputs, output, feather_px=8.0, radiometric_balance=False, progress=N
                 continue
             D = np.stack(dist)
             dmin = D.min(axis=0)
+            dmin[~np.isfinite(dmin)] = 0.0             # cells no input covers: all weights 0 below
             W = np.clip(1.0 - (D - dmin) / F, 0.0, 1.0) if feather_px > 0 else (D == dmin).astype(float)
             W[~np.isfinite(D)] = 0.0
             sw = W.sum(axis=0)

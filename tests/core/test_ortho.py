@@ -134,6 +134,9 @@ def test_cells_hidden_by_a_tower_are_masked(mini_mission, out_dir):
     # beyond it in the flight direction, over its width
     assert s["hidden_cells"] > 0
     assert holes.sum() > 0.5 * 60 * 110 / 36
+    # the tower's walls (one DEM pixel of bilinear ramp around it) may be masked too: the two
+    # resamplings of the DTM place a 300 m wall differently; every other hole is in the shadow
+    holes &= ~((np.abs(along) <= 40) & (np.abs(across) <= 40))
     assert np.all(along[holes] > 0) and np.all(along[holes] < 30 + 300 * np.tan(np.radians(30)) + 12)
     assert np.all(np.abs(across[holes]) < 30 + 12)
     # the tower's top itself is visible
