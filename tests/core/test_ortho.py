@@ -5,6 +5,7 @@ truth ortho for both methods, cells hidden by a tower masked, seamlines, feather
 radiometric balancing, errors."""
 from __future__ import annotations
 
+import os
 import tempfile
 
 import numpy as np
@@ -238,3 +239,27 @@ def test_mosaic_errors(block_orthos, out_dir):
     with pytest.raises(OutputError, match="one of the INPUTS"):
         MO.mosaic([str(orthos[0])], orthos[0])
     assert not (out_dir / "bad.tif").exists()
+
+
+class _CancelAfter:
+    """Feedback that reports a cancel from its ``n``-th isCanceled() call on."""
+
+    def __init__(self, n):
+        self.n, self.calls = n, 0
+
+    def isCanceled(self):  # noqa: N802
+        self.calls += 1
+        return self.calls >= self.n
+
+
+def test_cancel_leaves_no_file(mini_mission, tmp_path):
+    import glob
+    from threeline.core.errors import Canceled
+    folder, _ = mini_mission
+    before = set(glob.glob(os.path.join(tempfile.gettempdir(), "threeline_ortho_*")))
+    fb = _CancelAfter(4)
+    with pytest.raises(Canceled):
+        O.ortho(folder, tmp_path / "c.tif", str(folder / "truth" / "dem.tif"), pixel_size=6.0, progress=fb)
+    assert fb.calls >= 4
+    assert list(tmp_path.iterdir()) == []
+    assert set(glob.glob(os.path.join(tempfile.gettempdir(), "threeline_ortho_*"))) == before
