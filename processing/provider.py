@@ -12,6 +12,8 @@ from qgis.PyQt.QtGui import QIcon
 from .algorithms.aerotriangulate import AerotriangulateAlgorithm
 from .algorithms.intersect import IntersectAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
+from .algorithms.mosaic import MosaicAlgorithm
+from .algorithms.ortho import OrthoAlgorithm
 from .algorithms.rectify import RectifyAlgorithm
 from .algorithms.simulate_mission import SimulateMissionAlgorithm
 from .algorithms.tiepoints import TiePointsAlgorithm
@@ -28,6 +30,8 @@ ALGORITHMS = [
     AerotriangulateAlgorithm,
     IntersectAlgorithm,
     RectifyAlgorithm,
+    OrthoAlgorithm,
+    MosaicAlgorithm,
 ]
 
 
