@@ -125,7 +125,8 @@ def test_cells_hidden_by_a_tower_are_masked(mini_mission, out_dir):
     o = gdal.Open(str(out))
     alpha = o.GetRasterBand(2).ReadAsArray()
     ogt = o.GetGeoTransform()
-    X, Y = np.meshgrid((np.arange(o.RasterXSize) + 0.5) * ogt[1] + ogt[0], (np.arange(o.RasterYSize) + 0.5) * ogt[5] + ogt[3])
+    X, Y = np.meshgrid((np.arange(o.RasterXSize) + 0.5) * ogt[1] + ogt[0],
+                       (np.arange(o.RasterYSize) + 0.5) * ogt[5] + ogt[3])
     rel = np.stack([X - tx, Y - ty], axis=-1)
     along = rel @ flight
     across = rel @ np.array([-flight[1], flight[0]])
@@ -177,7 +178,8 @@ def test_mosaic_seamlines_and_truth(block_orthos, out_dir):
     mos = ds.ReadAsArray()
     assert ds.GetMetadata()["THREELINE_PRODUCT"] == "ortho" and s["inputs"] == len(orthos)
     gt = ds.GetGeoTransform()
-    X, Y = np.meshgrid((np.arange(ds.RasterXSize) + 0.5) * gt[1] + gt[0], (np.arange(ds.RasterYSize) + 0.5) * gt[5] + gt[3])
+    X, Y = np.meshgrid((np.arange(ds.RasterXSize) + 0.5) * gt[1] + gt[0],
+                       (np.arange(ds.RasterYSize) + 0.5) * gt[5] + gt[3])
     ins = [MO.OrthoInput(p) for p in orthos]
     MO._align(ins)
     vals, dist = [], []

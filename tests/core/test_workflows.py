@@ -73,7 +73,7 @@ def test_late_aerotriangulation_failure_leaves_nothing(tmp_path, good_mission, m
 
     out = tmp_path / "at"
 
-    def broken(path, result):
+    def broken(path, result, **kwargs):
         raise OSError("disk full (simulated)")
     monkeypatch.setattr(report, "write_report", broken)
     with pytest.raises(OSError):
