@@ -20,25 +20,26 @@ from .parameters import file_unit_name, file_units
 
 
 def _png(fig, progress):
-    """The figure as an inline PNG (closed); canceled before the rendering, the slow part."""
-    import matplotlib.pyplot as plt
-    if progress.canceled:
-        plt.close(fig)
-        progress.check()
+    """The figure as an inline PNG; canceled before the rendering, the slow part."""
+    progress.check()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
-    plt.close(fig)
     return f'<img alt="plot" src="data:image/png;base64,{base64.b64encode(buf.getvalue()).decode()}"/>'
 
 
 def _plots(result, progress):
     progress.check()
     try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
     except ImportError:
         return ["<p>(matplotlib is not installed: no plots)</p>"]
+
+    def subplots(rows, cols, figsize, **kw):
+        # matplotlib's object API: no pyplot, no global backend switch in the QGIS process
+        fig = Figure(figsize=figsize)
+        FigureCanvasAgg(fig)
+        return fig, fig.subplots(rows, cols, **kw)
     progress.check()
     from .outputs import strip_correction
     out = []
@@ -48,7 +49,7 @@ def _plots(result, progress):
     v = result.normal.res
     strips = list(result.problem.strips)
     chans = ["forward", "nadir", "backward"]
-    fig, axes = plt.subplots(len(strips), 3, figsize=(12, 3.2 * len(strips)), squeeze=False)
+    fig, axes = subplots(len(strips), 3, figsize=(12, 3.2 * len(strips)), squeeze=False)
     vmax = max(float(np.max(np.abs(v))) if v.size else 1.0, 1e-6)
     for i, s in enumerate(strips):
         for j, ch in enumerate(chans):
@@ -69,7 +70,7 @@ def _plots(result, progress):
     chk = q.get(CHECK, {})
     if chk.get("n"):
         d = np.asarray(chk["differences"])
-        fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+        fig, ax = subplots(1, 2, figsize=(10, 4))
         ax[0].scatter(d[:, 0], d[:, 1], s=8)
         ax[0].set_xlabel("dx (m)")
         ax[0].set_ylabel("dy (m)")
@@ -81,7 +82,7 @@ def _plots(result, progress):
         out.append("<h3>Check point differences</h3>" + _png(fig, progress))
     progress.set(0.8)
     progress.check()
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.2))
+    fig, axes = subplots(1, 3, figsize=(12, 3.2))
     for s in strips:
         st = result.problem.strips[s]
         t0, t1 = st.t_span

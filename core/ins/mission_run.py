@@ -60,15 +60,17 @@ def plot_strip(path, result, frame):
     """PNG with the trajectory (m frame), attitude and its sigmas, and the estimated
     sensor errors. Returns False when matplotlib is missing."""
     try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
     except ImportError:
         return False
     tr = result.trajectory
     t = tr.time - tr.time[0]
     xm = frame.geodetic_to_m(tr.lat, tr.lon, tr.h)
-    fig, ax = plt.subplots(2, 2, figsize=(12, 8))
+    # matplotlib's object API: no pyplot, no global backend switch in the QGIS process
+    fig = Figure(figsize=(12, 8))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots(2, 2)
     ax[0, 0].plot(xm[:, 0], xm[:, 1], lw=0.8)
     ax[0, 0].set_xlabel("east (m)"), ax[0, 0].set_ylabel("north (m)")
     ax[0, 0].set_title(f"trajectory ({result.method})"), ax[0, 0].axis("equal")
@@ -100,16 +102,4 @@ def plot_strip(path, result, frame):
     ax[1, 1].set_title("estimated sensor errors")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    plt.close(fig)
     return True
-
-
-def mechanize_mission(mission_path, output_folder, method="ekf", calibration=None, grade="navigation",
-                      alignment="motion", progress=None):
-    """Integrate all strips of a mission and write the outputs (module docstring) through
-    the workflow :func:`...workflows.mechanize.mechanize` (atomic results folder, input
-    checks). ``progress``: a :class:`..progress.Progress` or feedback (messages, one
-    sub-range per strip; raises :class:`..errors.Canceled`, leaving ``output_folder`` as
-    it was). Returns the summary dict (also written as summary.json)."""
-    from ..workflows.mechanize import mechanize
-    return mechanize(mission_path, output_folder, method, calibration, grade, alignment, progress=progress)

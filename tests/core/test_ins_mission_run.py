@@ -1,4 +1,5 @@
-"""mechanize_mission (core/ins/mission_run.py) on the sample mission: files per docs/formats.md
+"""The mechanize workflow (core/workflows/mechanize.py; files of core/ins/mission_run.py) on
+the sample mission: files per docs/formats.md
 section 5, readable by core/io, consistent with the sample's truth; calibration fed back."""
 import json
 
@@ -6,7 +7,7 @@ import numpy as np
 
 from threeline.core.geometry.calibration import Calibration, StripCorrection
 from threeline.core.geodesy.ellipsoid import geodetic_to_ecef
-from threeline.core.ins.mission_run import mechanize_mission
+from threeline.core.workflows.mechanize import mechanize as mechanize_mission
 from threeline.core.io.calibration_io import write_calibration
 from threeline.core.io.csv_table import read_csv
 from threeline.core.io.mission_io import load_mission
