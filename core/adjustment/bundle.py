@@ -56,6 +56,14 @@ class DatumDefectError(AdjustmentError):
         self.combinations = list(combinations)
 
 
+# The option lists of the adjustment, in the index order threeline:aerotriangulate offers
+# them (new ones are appended: an index given by an older caller keeps its meaning).
+ATTITUDE_MODELS = ("offset-drift", "polynomial", "orientation-fixes")
+GPS_MODELS = ("none", "offset", "offset-drift")
+SELF_CALIBRATIONS = ("none", "interior", "full")
+BLUNDER_HANDLING = ("none", "data-snooping", "robust")
+
+
 @dataclass
 class AdjustmentSettings:
     """Switches of the adjustment. Angles in rad, rad/s; lengths m; focal plane mm.
@@ -105,14 +113,12 @@ class AdjustmentSettings:
     min_rays: int = 2
 
     def check(self):
-        if self.attitude_model not in ("offset-drift", "polynomial", "orientation-fixes"):
-            raise AdjustmentError(f"unknown attitude model {self.attitude_model!r}")
-        if self.gps not in ("none", "offset", "offset-drift"):
-            raise AdjustmentError(f"unknown GPS model {self.gps!r} (none, offset, offset-drift)")
-        if self.self_calibration not in ("none", "interior", "full"):
-            raise AdjustmentError(f"unknown self-calibration {self.self_calibration!r} (none, interior, full)")
-        if self.blunders not in ("none", "data-snooping", "robust"):
-            raise AdjustmentError(f"unknown blunder handling {self.blunders!r}")
+        for what, value, options in (("attitude model", self.attitude_model, ATTITUDE_MODELS),
+                                     ("GPS model", self.gps, GPS_MODELS),
+                                     ("self-calibration", self.self_calibration, SELF_CALIBRATIONS),
+                                     ("blunder handling", self.blunders, BLUNDER_HANDLING)):
+            if value not in options:
+                raise AdjustmentError(f"unknown {what} {value!r} ({', '.join(options)})")
 
 
 TRAJECTORY_ANGLE_SIGMAS = ("sigma_roll", "sigma_pitch", "sigma_heading")

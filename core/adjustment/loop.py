@@ -47,6 +47,9 @@ from .bundle import AdjustmentError, AdjustmentSettings, Bundle, DatumDefectErro
 from .outputs import calibration_from_result
 
 
+# threeline:aerotriangulate INS_METHOD, in the index order older callers used
+INS_METHODS = ("reset", "ekf")
+
 def _ins_vector(cal, problem):
     out = []
     for name, sc in cal.strips.items():

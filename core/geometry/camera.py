@@ -16,6 +16,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 
+# the channels of a three-line camera (docs/formats.md, section 5: camera.json), in the
+# order the algorithms offer them
+CHANNELS = ("forward", "nadir", "backward")
+
 @dataclass(frozen=True)
 class Distortion:
     k1: float = 0.0

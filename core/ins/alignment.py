@@ -39,7 +39,7 @@ from ..geodesy.gravity import normal_gravity
 from ..geometry.rotations import matrix_to_quaternion, matrix_to_rph, quaternion_to_matrix, rph_to_matrix
 from .mechanization import NavState, attitude, coning_sculling
 
-ALIGNMENTS = ("paper", "level", "motion")
+ALIGNMENTS = ("motion", "level", "paper")      # in the index order threeline:mechanize offers
 STATIONARY_M_S = 1.0     # GPS speed below which the track gives no heading (gyrocompassing instead)
 
 

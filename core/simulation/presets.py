@@ -27,7 +27,7 @@ import os
 import numpy as np
 
 from ..errors import InputError
-from ..geometry.camera import Camera, Channel
+from ..geometry.camera import CHANNELS, Camera, Channel  # noqa: F401  (CHANNELS re-exported)
 
 # the shipped DEM and photos (data/README.md): the plugin folder's data/, found relative
 # to this file so that an installed plugin finds them wherever QGIS keeps it
@@ -39,7 +39,6 @@ DPA_FOCAL_MM = 80.0
 DPA_DETECTORS = 12000
 DPA_PIXEL_MM = 0.010
 DPA_VIEW_DEG = 25.0
-CHANNELS = ("forward", "nadir", "backward")
 
 _COMMON = {
     # terrain and scene

@@ -18,10 +18,12 @@ from qgis.core import (
 
 from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
 
-ATTITUDE_MODELS = ["offset-drift", "polynomial", "orientation-fixes"]
-SELF_CALIBRATIONS = ["none", "interior", "full"]
-BLUNDERS = ["none", "data-snooping", "robust"]
-INS_METHODS = ["reset", "ekf"]
+from ...core.adjustment.bundle import ATTITUDE_MODELS, BLUNDER_HANDLING, SELF_CALIBRATIONS
+from ...core.adjustment.loop import INS_METHODS
+
+# core owns the lists, in the Processing index order (an index keeps its meaning)
+ATTITUDE_MODELS, SELF_CALIBRATIONS, BLUNDERS = list(ATTITUDE_MODELS), list(SELF_CALIBRATIONS), list(BLUNDER_HANDLING)
+INS_METHODS = list(INS_METHODS)
 
 
 class AerotriangulateAlgorithm(ThreeLineAlgorithm):

@@ -13,8 +13,11 @@ from qgis.core import (
 
 from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
 
-METHODS = ["ekf", "reset"]
-ALIGNMENTS = ["motion", "level", "paper"]
+from ...core.ins.alignment import ALIGNMENTS as _ALIGNMENTS
+from ...core.ins.integration import METHODS as _METHODS
+
+# core owns the lists, in the Processing index order (an index keeps its meaning)
+METHODS, ALIGNMENTS = list(_METHODS), list(_ALIGNMENTS)
 
 
 class MechanizeAlgorithm(ThreeLineAlgorithm):

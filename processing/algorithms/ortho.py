@@ -15,9 +15,11 @@ from qgis.core import (
 
 from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
 
-CHANNELS = ["forward", "nadir", "backward"]
-METHODS = ["indirect", "direct"]
-RESAMPLINGS = ["bilinear", "bicubic"]
+from ...core.products.ortho import METHODS as _METHODS
+from ...core.products.rectify import RESAMPLINGS as _RESAMPLINGS
+from ...core.geometry.camera import CHANNELS as _CHANNELS
+
+CHANNELS, METHODS, RESAMPLINGS = list(_CHANNELS), list(_METHODS), list(_RESAMPLINGS)
 
 
 class OrthoAlgorithm(ThreeLineAlgorithm):

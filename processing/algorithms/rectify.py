@@ -16,7 +16,10 @@ from qgis.core import (
 
 from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
 
-CHANNELS = ["forward", "nadir", "backward"]
+from ...core.products.rectify import METHODS, RESAMPLINGS
+from ...core.geometry.camera import CHANNELS as _CHANNELS
+
+CHANNELS = list(_CHANNELS)
 
 
 class RectifyAlgorithm(ThreeLineAlgorithm):
@@ -80,10 +83,10 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
             self.PIXEL_SIZE, self.tr("Pixel size (m; empty: nadir GSD on the plane)"),
             type=QgsProcessingParameterNumber.Double, optional=True))
         self.addParameter(QgsProcessingParameterEnum(
-            self.METHOD, self.tr("Method"), options=["indirect", "direct"], defaultValue="indirect",
+            self.METHOD, self.tr("Method"), options=list(METHODS), defaultValue="indirect",
             usesStaticStrings=True))
         self.addParameter(QgsProcessingParameterEnum(
-            self.RESAMPLING, self.tr("Resampling (indirect)"), options=["bilinear", "bicubic"],
+            self.RESAMPLING, self.tr("Resampling (indirect)"), options=list(RESAMPLINGS),
             defaultValue="bilinear", usesStaticStrings=True))
         self.addParameter(QgsProcessingParameterRasterLayer(
             self.DEM, self.tr("DEM (for the default height when the mission has no ground points)"),
@@ -137,8 +140,8 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
                 calibration=self._calibration(parameters, context),
                 height=self._optional_double(parameters, self.HEIGHT, context),
                 pixel_size=self._optional_double(parameters, self.PIXEL_SIZE, context),
-                method=self.enum_value(parameters, self.METHOD, ["indirect", "direct"], context),
-                resampling=self.enum_value(parameters, self.RESAMPLING, ["bilinear", "bicubic"], context),
+                method=self.enum_value(parameters, self.METHOD, list(METHODS), context),
+                resampling=self.enum_value(parameters, self.RESAMPLING, list(RESAMPLINGS), context),
                 dem=dem_layer.source() if dem_layer is not None else None,
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),

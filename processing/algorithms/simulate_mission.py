@@ -16,7 +16,9 @@ from qgis.core import (
 
 from .base import IMU_GRADES, imu_grade_parameter, ThreeLineAlgorithm
 
-PRESETS = ["mini", "dpa", "block"]
+from ...core.simulation.presets import PRESETS as _PRESETS
+
+PRESETS = list(_PRESETS)     # core owns the list (dict order: mini, dpa, block)
 
 
 def _vector3(text, name):
