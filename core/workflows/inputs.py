@@ -89,12 +89,19 @@ def load_for_run(mission_path, names=None, extra_measurements=(), records=("imu"
     return mission
 
 
+# two measurements of one point closer than this (px) in line and sample are one observation
+SAME_PX = 1e-6
+
+
 def duplicate_measurements(mission) -> list:
     """Errors for a measurement file listed twice and for the same (strip, id, channel)
     in two files (the readers catch repeats inside one file): observations must not be
-    counted twice. One exception: a ``source=auto`` measurement (a detected plate, for
-    the operator to confirm) of a point measured otherwise is left out with a warning,
-    the other measurement is kept (``mission.measurements`` loses the auto rows)."""
+    counted twice. Measurements of one point by different sources (an operator's
+    ``manual`` one and a plate detected by threeline:tiepoints, ``auto``) are two
+    observations and both count, as the adjustment has always used them; but an
+    ``auto`` row with the very same line and sample as the other one is a copy of it
+    (a file relabelled): it is left out with a warning (``mission.measurements`` loses
+    those rows)."""
     out = []
     seen = {}
     for p in mission.measurement_paths:
@@ -116,13 +123,17 @@ def duplicate_measurements(mission) -> list:
             first[key] = i
             continue
         where = f"{m.files[j]} line {int(m.lines[j])}"
+        same_values = abs(m.line[i] - m.line[j]) <= SAME_PX and abs(m.sample[i] - m.sample[j]) <= SAME_PX
+        if m.source[i] != m.source[j] and not same_values:
+            continue                     # e.g. a detected plate beside the operator's measurement
         if (m.source[i] == "auto") != (m.source[j] == "auto"):
             auto = i if m.source[i] == "auto" else j
             drop.append(auto)
             first[key] = j if auto == i else i
             out.append(Problem("warning", m.files[auto], int(m.lines[auto]),
                                f"point '{key[1]}' in strip '{key[0]}' channel '{key[2]}' is measured in "
-                               f"{m.files[first[key]]} too: the source=auto measurement is left out", "id"))
+                               f"{m.files[first[key]]} too, at the same line and sample: the source=auto copy "
+                               "is left out", "id"))
             continue
         out.append(Problem("error", m.files[i], int(m.lines[i]),
                            f"point '{key[1]}' in strip '{key[0]}' channel '{key[2]}' is measured again "

@@ -89,12 +89,32 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
         return HELP_URL
 
     def checkParameterValues(self, parameters, context):  # noqa: N802
-        """Every algorithm with a MISSION parameter accepts a mission folder too."""
+        """Every algorithm with a MISSION parameter accepts a mission folder too, and one
+        with a CALIBRATION parameter an adjustment output folder (docs/formats.md,
+        section 6): the stock File parameter rejects folders, so a folder is checked as
+        the file it must hold."""
         if self.parameterDefinition("MISSION") is not None:
             ok, message, parameters = self.check_mission(parameters)
             if not ok:
                 return False, message
+        cal = parameters.get("CALIBRATION")
+        if self.parameterDefinition("CALIBRATION") is not None and isinstance(cal, str) and cal:
+            if not os.path.exists(cal):
+                return False, self.tr("CALIBRATION: {} does not exist").format(cal)
+            if os.path.isdir(cal):
+                if not os.path.isfile(os.path.join(cal, "calibration.json")):
+                    return False, self.tr("CALIBRATION: folder {} holds no calibration.json").format(cal)
+                parameters = dict(parameters, CALIBRATION=os.path.join(cal, "calibration.json"))
         return super().checkParameterValues(parameters, context)
+
+    def calibration_value(self, parameters, context, name="CALIBRATION"):
+        """The CALIBRATION value for core (``ins.orientation.strip_models``): an adjustment
+        output folder as it is (its corrected trajectories are used), a file's path, or
+        None (direct georeferencing)."""
+        cal = parameters.get(name)
+        if isinstance(cal, str) and os.path.isdir(cal):
+            return cal
+        return self.parameterAsFile(parameters, name, context) or None
 
     def check_mission(self, parameters, name="MISSION"):
         """(ok, message, parameters) for a MISSION value: a mission.json, or a folder

@@ -1,6 +1,5 @@
 """threeline:intersect -- 3-D points from measurements in rectified (or original) images."""
 
-import os
 import traceback
 
 from qgis.core import (
@@ -77,30 +76,13 @@ class IntersectAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.N_LEFT_OUT, self.tr("Number of ids left out")))
         self.addOutput(QgsProcessingOutputNumber(self.N_REJECTED, self.tr("Number of rejected rays")))
 
-    def checkParameterValues(self, parameters, context):  # noqa: N802
-        """CALIBRATION may be a folder (the adjustment output): the stock File parameter
-        rejects folders, so a folder holding a calibration.json is checked as that file."""
-        value = parameters.get(self.CALIBRATION)
-        if isinstance(value, str) and value:
-            if not os.path.exists(value):
-                return False, self.tr("CALIBRATION: {} does not exist").format(value)
-            if os.path.isdir(value):
-                cal = os.path.join(value, "calibration.json")
-                if not os.path.isfile(cal):
-                    return False, self.tr("CALIBRATION: folder {} holds no calibration.json").format(value)
-                parameters = dict(parameters)
-                parameters[self.CALIBRATION] = cal
-        return super().checkParameterValues(parameters, context)
-
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.errors import Canceled, ThreeLineError
         from ...core.io.errors import MissionFileError
         from ...core.products.intersect import run_intersect
 
         mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
-        calibration = parameters.get(self.CALIBRATION) or None
-        if calibration is not None:
-            calibration = self.parameterAsFile(parameters, self.CALIBRATION, context) or str(calibration)
+        calibration = self.calibration_value(parameters, context)
         measurements = self.parameterAsFile(parameters, self.MEASUREMENTS, context)
         output = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
         residuals = self.parameterAsFileOutput(parameters, self.RESIDUALS, context) or None

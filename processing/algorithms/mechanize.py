@@ -71,17 +71,6 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputFile(self.SUMMARY, self.tr("Summary JSON")))
         self.addOutput(QgsProcessingOutputNumber(self.N_STRIPS, self.tr("Strips mechanized")))
 
-    def checkParameterValues(self, parameters, context):  # noqa: N802
-        """Accept folders for MISSION and CALIBRATION (the File parameter rejects them)."""
-        parameters = dict(parameters)
-        cal = parameters.get(self.CALIBRATION)
-        if isinstance(cal, str) and cal:
-            path = os.path.join(cal, "calibration.json") if os.path.isdir(cal) else cal
-            if not os.path.isfile(path):
-                return False, self.tr("CALIBRATION: {} not found").format(path)
-            parameters[self.CALIBRATION] = path
-        return super().checkParameterValues(parameters, context)
-
     def process(self, parameters, context, progress):
         from ...core.workflows.mechanize import mechanize
 
@@ -93,9 +82,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         grade = self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context)
         alignment = self.enum_value(parameters, self.ALIGNMENT, ALIGNMENTS, context)
         out = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
-        cal = parameters.get(self.CALIBRATION) or None
-        if isinstance(cal, str) and os.path.isdir(cal):
-            cal = os.path.join(cal, "calibration.json")
+        cal = self.calibration_value(parameters, context)
         progress.info(self.tr("Mechanizing {} (METHOD={}, IMU_GRADE={}, ALIGNMENT={})").format(
             mission, method, grade, alignment))
         summary = mechanize(mission, out, method, cal, grade, alignment, progress=progress)

@@ -104,7 +104,7 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
                 mission, output, dtm_layer.source(),
                 strip=self.parameterAsString(parameters, self.STRIP, context) or None,
                 channel=self.enum_value(parameters, self.CHANNEL, CHANNELS, context),
-                calibration=self.parameterAsFile(parameters, self.CALIBRATION, context) or None,
+                calibration=self.calibration_value(parameters, context),
                 pixel_size=None if pixel in (None, "") else self.parameterAsDouble(parameters, self.PIXEL_SIZE,
                                                                                    context),
                 method=self.enum_value(parameters, self.METHOD, METHODS, context),

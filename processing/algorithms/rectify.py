@@ -1,6 +1,5 @@
 """threeline:rectify -- one channel of a strip onto a horizontal plane (docs/formats.md, sections 5 and 6)."""
 
-import os
 import traceback
 
 from qgis.core import (
@@ -101,23 +100,6 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.PLANE_H, self.tr("Plane height (m)")))
         self.addOutput(QgsProcessingOutputNumber(self.TRACK_DEG, self.tr("Grid column azimuth (deg)")))
 
-    def checkParameterValues(self, parameters, context):  # noqa: N802
-        """CALIBRATION may be an adjustment output folder (docs/formats.md, section 6): it is checked
-        as its calibration.json, and passed on as the folder (corrected trajectories)."""
-        cal = parameters.get(self.CALIBRATION)
-        if isinstance(cal, str) and os.path.isdir(cal):
-            if not os.path.isfile(os.path.join(cal, "calibration.json")):
-                return False, self.tr("CALIBRATION: folder {} holds no calibration.json").format(cal)
-            parameters = dict(parameters)
-            parameters[self.CALIBRATION] = os.path.join(cal, "calibration.json")
-        return super().checkParameterValues(parameters, context)
-
-    def _calibration(self, parameters, context):
-        cal = parameters.get(self.CALIBRATION)
-        if isinstance(cal, str) and os.path.isdir(cal):
-            return cal
-        return self.parameterAsFile(parameters, self.CALIBRATION, context) or None
-
     def _optional_double(self, parameters, name, context):
         value = parameters.get(name)
         return None if value in (None, "") else self.parameterAsDouble(parameters, name, context)
@@ -137,7 +119,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
             summary = rectify(
                 mission, output, strip=self.parameterAsString(parameters, self.STRIP, context) or None,
                 channel=channel,
-                calibration=self._calibration(parameters, context),
+                calibration=self.calibration_value(parameters, context),
                 height=self._optional_double(parameters, self.HEIGHT, context),
                 pixel_size=self._optional_double(parameters, self.PIXEL_SIZE, context),
                 method=self.enum_value(parameters, self.METHOD, list(METHODS), context),

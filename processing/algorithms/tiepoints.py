@@ -125,7 +125,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         dem = dem_layer.source() if dem_layer is not None else None
         height = parameters.get(self.HEIGHT)
         height = None if height in (None, "") else self.parameterAsDouble(parameters, self.HEIGHT, context)
-        calibration = self.parameterAsFile(parameters, self.CALIBRATION, context) or None
+        calibration = self.calibration_value(parameters, context)
         points = self.parameterAsOutputLayer(parameters, self.POINTS, context) or None
         coverage = self.parameterAsString(parameters, self.COVERAGE, context) or None
         report = self.parameterAsFileOutput(parameters, self.REPORT, context) or None

@@ -98,3 +98,46 @@ def test_mechanize_workflow_and_the_old_entry_point_share_the_loop(tmp_path, goo
     with pytest.raises(InputError):
         mechanize(good_mission, tmp_path / "m2", "nonsense-method")
     assert not (tmp_path / "m2").exists()
+
+
+def test_a_detected_plate_beside_a_manual_measurement_counts_a_relabelled_copy_does_not(tmp_path, good_mission):
+    """Two sources of one point (manual and a plate detected by threeline:tiepoints,
+    source=auto) are two observations, as the adjustment always used them (the demo's
+    check-point figures depend on it); an auto row at the very same line and sample is
+    a relabelled copy and is left out with a warning."""
+    import json
+
+    from threeline.core.io.measurements_io import read_measurements
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.workflows.inputs import duplicate_measurements
+
+    folder = good_mission.parent
+    doc = json.loads(good_mission.read_text(encoding="utf-8"))
+    base = folder / doc["measurements"][0]
+    manual = read_measurements(base)
+    lines = base.read_text(encoding="utf-8").splitlines()
+    header = lines[0].split(",")
+    rows = [ln.split(",") for ln in lines[1:] if ln and not ln.startswith("#")]
+    k_src, k_line = header.index("source"), header.index("line")
+
+    def write(name, shift):
+        out = [",".join(header)]
+        for r in rows:
+            r = list(r)
+            r[k_src] = "auto"
+            r[k_line] = repr(float(r[k_line]) + shift)
+            out.append(",".join(r))
+        (folder / name).write_text("\n".join(out) + "\n", encoding="utf-8")
+
+    write("detected.csv", 0.07)
+    doc["measurements"] = [doc["measurements"][0], "detected.csv"]
+    good_mission.write_text(json.dumps(doc), encoding="utf-8")
+    mission = load_mission(good_mission, open_images=False)
+    assert duplicate_measurements(mission) == []
+    assert len(mission.measurements) == 2 * len(manual)
+
+    write("detected.csv", 0.0)
+    mission = load_mission(good_mission, open_images=False)
+    problems = duplicate_measurements(mission)
+    assert len(problems) == len(manual) and all(p.severity == "warning" for p in problems)
+    assert "same line and sample" in str(problems[0]) and len(mission.measurements) == len(manual)
