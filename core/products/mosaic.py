@@ -147,7 +147,7 @@ def balance(inputs, samples=20000, seed=0):
     return sol[:n], sol[n:], len(rows)
 
 
-def mosaic(inputs, output, feather_px=8.0, radiometric_balance=False, progress=None, log=None, tile=512):
+def mosaic(inputs, output, feather_px=8.0, radiometric_balance=False, progress=None, tile=512):
     """threeline:mosaic: the orthos ``inputs`` (paths) joined into ``output`` (GeoTIFF,
     data type of the inputs + alpha). Returns a summary dict."""
     progress = Progress.wrap(progress)
@@ -167,9 +167,8 @@ def mosaic(inputs, output, feather_px=8.0, radiometric_balance=False, progress=N
     if radiometric_balance and len(ins) > 1:
         progress.text("mosaic: radiometric balancing")
         gains, offsets, pairs = balance(ins)
-        if log:
-            log("gains " + ", ".join(f"{g:.4f}" for g in gains) + "; offsets "
-                + ", ".join(f"{o:.2f}" for o in offsets))
+        progress.info("gains " + ", ".join(f"{g:.4f}" for g in gains) + "; offsets "
+                      + ", ".join(f"{o:.2f}" for o in offsets))
     dtype = np.dtype(gdal.GetDataTypeName(ins[0].dtype).lower().replace("byte", "uint8"))
     vals = lambda key: sorted({o.metadata.get(key, "") for o in ins})  # noqa: E731
     md = {"THREELINE_PRODUCT": "ortho", "THREELINE_STRIP": ",".join(o.metadata.get("THREELINE_STRIP", "") for o in ins),

@@ -411,7 +411,7 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
 
 
 def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, pixel_size=None, method="indirect",
-          resampling="bilinear", trajectories=None, ins_grade="navigation", settings=None, progress=None, log=None):
+          resampling="bilinear", trajectories=None, ins_grade="navigation", settings=None, progress=None):
     """threeline:ortho: ``channel`` of ``strip`` (default the first) of a mission (path or
     loaded Mission) on the DTM ``dtm`` with pixels of ``pixel_size`` m (default the
     nadir GSD at the DTM's mean height), written to ``output``."""
@@ -442,16 +442,15 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
     open_dtm(dtm)
     orient, rest = progress.split(1, 10)
     orient.set(0.0, "orientation of the strip")
-    model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], log=log)[strip]
+    model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]
     orient.set(1.0)
     md = {"THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
           "THREELINE_CALIBRATION": calibration_label(calibration)}
     summary = ortho_model(model, channel, sdef.images[channel], dtm, m.mission_crs(), output, pixel_size, method,
                           resampling, md, settings, rest)
     summary.update(strip=strip, channel=channel, output=os.fspath(output))
-    if log:
-        log(f"ortho {summary['cols']} x {summary['rows']} px of {summary['pixel_size_m']:.3f} m, "
-            f"{summary['hidden_cells']} hidden cells masked, {summary['seconds']:.1f} s")
+    progress.info(f"ortho {summary['cols']} x {summary['rows']} px of {summary['pixel_size_m']:.3f} m, "
+                  f"{summary['hidden_cells']} hidden cells masked, {summary['seconds']:.1f} s")
     return summary
 
 

@@ -56,7 +56,7 @@ class MosaicAlgorithm(ThreeLineAlgorithm):
             summary = mosaic([lyr.source() for lyr in layers], output,
                              feather_px=self.parameterAsDouble(parameters, self.FEATHER, context),
                              radiometric_balance=self.parameterAsBoolean(parameters, self.BALANCE, context),
-                             progress=feedback, log=feedback.pushInfo)
+                             progress=feedback)
         except Canceled:
             raise QgsProcessingException(self.tr("Canceled")) from None
         except (ThreeLineError, ValueError, OSError) as exc:

@@ -111,7 +111,7 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
                 resampling=self.enum_value(parameters, self.RESAMPLING, RESAMPLINGS, context),
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=feedback, log=feedback.pushInfo)
+                progress=feedback)
         except Canceled:
             raise QgsProcessingException(self.tr("Canceled")) from None
         except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:
