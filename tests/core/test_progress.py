@@ -74,26 +74,37 @@ def test_atomic_folder_moves_whole_outputs_or_nothing(tmp_path):
 
     from threeline.core.io.atomic import atomic_folder
 
+    from threeline.core.errors import OutputError
+    from threeline.core.io.atomic import RESULTS_MARKER
+
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "keep.txt").write_text("other file")
-    (out / "strip01").mkdir()
-    (out / "strip01" / "old.csv").write_text("old")
+    with atomic_folder(out) as tmp:                      # a first run: the folder appears whole
+        os.makedirs(os.path.join(tmp, "strip01"))
+        open(os.path.join(tmp, "strip01", "old.csv"), "w").close()
+    assert sorted(os.listdir(out)) == [RESULTS_MARKER, "strip01"]
     with pytest.raises(Canceled):
         with atomic_folder(out) as tmp:
             open(os.path.join(tmp, "summary.json"), "w").close()
             Progress(Feedback(cancel_after=0)).check()
-    assert sorted(os.listdir(out)) == ["keep.txt", "strip01"] and os.listdir(out / "strip01") == ["old.csv"]
-    assert sorted(os.listdir(tmp_path)) == ["out"]                 # no temporary sibling left
+    # canceled: the earlier results are untouched, no temporary sibling or lock is left
+    assert sorted(os.listdir(out)) == [RESULTS_MARKER, "strip01"] and os.listdir(out / "strip01") == ["old.csv"]
+    assert sorted(os.listdir(tmp_path)) == ["out"]
     with atomic_folder(out) as tmp:
-        os.makedirs(os.path.join(tmp, "strip01"))
-        open(os.path.join(tmp, "strip01", "trajectory.csv"), "w").close()
-    # the strip folder is replaced whole, the other file stays
-    assert sorted(os.listdir(out)) == ["keep.txt", "strip01"] and os.listdir(out / "strip01") == ["trajectory.csv"]
-    with atomic_folder(tmp_path / "new" / "folder", replace=True) as tmp:
+        os.makedirs(os.path.join(tmp, "strip02"))
+        open(os.path.join(tmp, "strip02", "trajectory.csv"), "w").close()
+    # a re-run replaces the folder whole: no stale strip01/ of the old run
+    assert sorted(os.listdir(out)) == [RESULTS_MARKER, "strip02"]
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "keep.txt").write_text("a user's file")
+    with pytest.raises(OutputError, match="not empty"):
+        with atomic_folder(user):
+            pass
+    assert os.listdir(user) == ["keep.txt"]
+    with atomic_folder(user, replace=True) as tmp:       # the user agreed (OVERWRITE)
         open(os.path.join(tmp, "a"), "w").close()
-    assert os.listdir(tmp_path / "new" / "folder") == ["a"]
-    assert sorted(os.listdir(tmp_path)) == ["new", "out"]
+    assert sorted(os.listdir(user)) == [RESULTS_MARKER, "a"]
+    assert sorted(os.listdir(tmp_path)) == ["out", "user"]
 
 
 def test_the_one_json_writer_writes_nan_as_null(tmp_path):

@@ -129,7 +129,9 @@ def _venv_site_packages():
     spec = importlib.util.find_spec("cv2")
     assert spec is not None and spec.origin, "opencv (cv2) is not importable in the test environment"
     site = Path(spec.origin).resolve().parents[1]
-    assert REPO not in site.parents and site != REPO
+    # the venv may live inside the checkout (.venv); what matters is that the folder
+    # holds no copy of the plugin: neither the checkout nor its parent
+    assert site not in (REPO, REPO.parent) and not (site / "threeline").exists()
     return str(site)
 
 
