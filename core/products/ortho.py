@@ -52,7 +52,7 @@ from ..geometry.projection import ground_to_image, image_to_ground, is_hidden
 from ..geometry.terrain import Dem, TerrainSurface
 from ..io.raster_io import GeoTiffWriter
 from ..progress import Progress
-from .rectify import (RESAMPLINGS, SourceLines, _check_output, _crop_range, _fill_rows, _remap,
+from .rectify import (RESAMPLINGS, SourceLines, product_inputs, _crop_range, _fill_rows, _remap,
                       calibration_label, nadir_gsd)
 
 gdal.UseExceptions()
@@ -415,30 +415,11 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
     """threeline:ortho: ``channel`` of ``strip`` (default the first) of a mission (path or
     loaded Mission) on the DTM ``dtm`` with pixels of ``pixel_size`` m (default the
     nadir GSD at the DTM's mean height), written to ``output``."""
-    from ..io.mission_io import Mission, load_mission
     from ..ins.orientation import strip_models
     progress = Progress.wrap(progress)
-    m = mission if isinstance(mission, Mission) else load_mission(mission)
-    if not m.strips:
-        raise InputError(f"{m.path}: the mission has no strips")
-    strip = strip or m.strips[0].name
-    if strip not in m.strip_names:
-        raise InputError(f"STRIP: the mission has no strip {strip!r} (strips: {', '.join(m.strip_names)})")
-    sdef = m.strip(strip)
-    if channel not in sdef.camera.channels:
-        raise InputError(f"CHANNEL: camera {sdef.camera.name!r} of strip {strip} has no channel {channel!r} "
-                         f"(channels: {', '.join(sdef.camera.channels)})")
-    if channel not in sdef.images:
-        raise InputError(f"{sdef.path}: strip {strip} has no image of channel {channel!r}")
     if not dtm:
         raise InputError("DTM: a raster of ellipsoidal heights is needed")
-    if pixel_size is not None and not pixel_size > 0:
-        raise InputError(f"PIXEL_SIZE must be > 0 m, got {pixel_size}")
-    if method not in METHODS:
-        raise InputError(f"METHOD must be one of {', '.join(METHODS)}, got {method!r}")
-    if resampling not in RESAMPLINGS:
-        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
-    _check_output(output, m)
+    m, strip, sdef = product_inputs(mission, output, strip, channel, pixel_size, method, METHODS, resampling)
     open_dtm(dtm)
     orient, rest = progress.split(1, 10)
     orient.set(0.0, "orientation of the strip")

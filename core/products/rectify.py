@@ -620,28 +620,9 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
     """threeline:rectify: ``channel`` of ``strip`` (default the first) of a mission (path or
     loaded Mission) onto the plane h = ``height`` (default per docs/formats.md) with pixels of
     ``pixel_size`` m (default the nadir GSD on the plane), written to ``output``."""
-    from ..io.mission_io import Mission, load_mission
     from ..ins.orientation import strip_models
     progress = Progress.wrap(progress)
-    m = mission if isinstance(mission, Mission) else load_mission(mission)
-    if not m.strips:
-        raise InputError(f"{m.path}: the mission has no strips")
-    strip = strip or m.strips[0].name
-    if strip not in m.strip_names:
-        raise InputError(f"STRIP: the mission has no strip {strip!r} (strips: {', '.join(m.strip_names)})")
-    sdef = m.strip(strip)
-    if channel not in sdef.camera.channels:
-        raise InputError(f"CHANNEL: camera {sdef.camera.name!r} of strip {strip} has no channel {channel!r} "
-                         f"(channels: {', '.join(sdef.camera.channels)})")
-    if channel not in sdef.images:
-        raise InputError(f"{sdef.path}: strip {strip} has no image of channel {channel!r}")
-    if pixel_size is not None and not pixel_size > 0:
-        raise InputError(f"PIXEL_SIZE must be > 0 m, got {pixel_size}")
-    if method not in METHODS:
-        raise InputError(f"METHOD must be one of {', '.join(METHODS)}, got {method!r}")
-    if resampling not in RESAMPLINGS:
-        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
-    _check_output(output, m)
+    m, strip, sdef = product_inputs(mission, output, strip, channel, pixel_size, method, METHODS, resampling)
     orient, rest = progress.split(1, 10)
     orient.set(0.0, "orientation of the strip")
     model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]
@@ -667,6 +648,35 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
                             md, settings, rest)
     summary.update(strip=strip, channel=channel, output=os.fspath(output))
     return summary
+
+
+def product_inputs(mission, output, strip, channel, pixel_size, method, methods, resampling):
+    """(Mission, strip name, StripDefinition) of a product of one channel of one strip
+    (rectify, ortho), after the checks every such product makes: the strip (default the
+    first) and its channel image exist, PIXEL_SIZE > 0, METHOD in ``methods``,
+    RESAMPLING known, OUTPUT a GeoTIFF outside the mission; InputError/OutputError
+    name the parameter otherwise."""
+    from ..io.mission_io import Mission, load_mission
+    m = mission if isinstance(mission, Mission) else load_mission(mission)
+    if not m.strips:
+        raise InputError(f"{m.path}: the mission has no strips")
+    strip = strip or m.strips[0].name
+    if strip not in m.strip_names:
+        raise InputError(f"STRIP: the mission has no strip {strip!r} (strips: {', '.join(m.strip_names)})")
+    sdef = m.strip(strip)
+    if channel not in sdef.camera.channels:
+        raise InputError(f"CHANNEL: camera {sdef.camera.name!r} of strip {strip} has no channel {channel!r} "
+                         f"(channels: {', '.join(sdef.camera.channels)})")
+    if channel not in sdef.images:
+        raise InputError(f"{sdef.path}: strip {strip} has no image of channel {channel!r}")
+    if pixel_size is not None and not pixel_size > 0:
+        raise InputError(f"PIXEL_SIZE must be > 0 m, got {pixel_size}")
+    if method not in methods:
+        raise InputError(f"METHOD must be one of {', '.join(methods)}, got {method!r}")
+    if resampling not in RESAMPLINGS:
+        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
+    _check_output(output, m)
+    return m, strip, sdef
 
 
 def _check_output(output, mission):
