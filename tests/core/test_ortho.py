@@ -5,7 +5,6 @@ truth ortho for both methods, cells hidden by a tower masked, seamlines, feather
 radiometric balancing, errors."""
 from __future__ import annotations
 
-import os
 import tempfile
 
 import numpy as np
@@ -254,14 +253,18 @@ class _CancelAfter:
         return self.calls >= self.n
 
 
-def test_cancel_leaves_no_file(mini_mission, tmp_path):
-    import glob
+def test_cancel_leaves_no_file(mini_mission, tmp_path, monkeypatch):
     from threeline.core.errors import Canceled
     folder, _ = mini_mission
-    before = set(glob.glob(os.path.join(tempfile.gettempdir(), "threeline_ortho_*")))
+    # the temporary DTM goes to a temp folder of this test alone (other runs may share /tmp)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    out = tmp_path / "out"
+    out.mkdir()
     fb = _CancelAfter(4)
     with pytest.raises(Canceled):
-        O.ortho(folder, tmp_path / "c.tif", str(folder / "truth" / "dem.tif"), pixel_size=6.0, progress=fb)
+        O.ortho(folder, out / "c.tif", str(folder / "truth" / "dem.tif"), pixel_size=6.0, progress=fb)
     assert fb.calls >= 4
-    assert list(tmp_path.iterdir()) == []
-    assert set(glob.glob(os.path.join(tempfile.gettempdir(), "threeline_ortho_*"))) == before
+    assert list(out.iterdir()) == []
+    assert list(scratch.iterdir()) == []
