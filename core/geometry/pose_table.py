@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .sensor_model import PushbroomModel
+
 
 class PoseTable:
     """Poses of ``model`` tabulated every ``step`` lines over ``first .. last`` (clamped
@@ -54,10 +56,5 @@ class PoseTable:
         p += (u - i)[:, None] * np.take(self._d, i, axis=0)
         return p[:, :3], p[:, 3:].reshape(-1, 3, 3)
 
-    def rays_m(self, channel, lines, samples):
-        """Ray origins X0 (N,3) and directions R_c^m x_c (N,3) (not normalized, m)."""
-        lines, samples = np.broadcast_arrays(np.atleast_1d(np.asarray(lines, float)),
-                                             np.atleast_1d(np.asarray(samples, float)))
-        X0, R = self.pose(lines)
-        d = np.einsum("nij,nj->ni", R, self.camera.ray_c(channel, samples))
-        return X0, d
+    # the sensor model's rays from this table's poses (it needs only pose() and camera)
+    rays_m = PushbroomModel.rays_m

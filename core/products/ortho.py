@@ -52,7 +52,7 @@ from ..geometry.projection import ground_to_image, image_to_ground, is_hidden
 from ..geometry.terrain import Dem, TerrainSurface
 from ..io.raster_io import GeoTiffWriter
 from ..progress import Progress
-from .rectify import (RESAMPLINGS, SourceLines, product_inputs, _crop_range, _fill_rows, _remap,
+from .rectify import (SourceLines, check_method, product_inputs, _crop_range, _fill_rows, _remap,
                       calibration_label, nadir_gsd)
 
 gdal.UseExceptions()
@@ -341,10 +341,7 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
     to ``output`` (GeoTIFF, the channel's data type + alpha). Returns a summary dict."""
     progress = Progress.wrap(progress)
     st = settings or OrthoSettings()
-    if method not in METHODS:
-        raise InputError(f"METHOD must be one of {', '.join(METHODS)}, got {method!r}")
-    if resampling not in RESAMPLINGS:
-        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
+    check_method(method, METHODS, resampling)
     t_start = time.perf_counter()
     source = SourceLines(image_path)
     det = model.camera.channel(channel).detectors

@@ -550,10 +550,7 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     cells solved exactly)."""
     progress = Progress.wrap(progress)
     st = settings or RectifySettings()
-    if method not in METHODS:
-        raise InputError(f"METHOD must be one of {', '.join(METHODS)}, got {method!r}")
-    if resampling not in RESAMPLINGS:
-        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
+    check_method(method, METHODS, resampling)
     t_start = time.perf_counter()
     model.camera.channel(channel)
     source = SourceLines(image_path)
@@ -650,6 +647,14 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
     return summary
 
 
+def check_method(method, methods, resampling):
+    """InputError naming METHOD or RESAMPLING when one is not among the options."""
+    if method not in methods:
+        raise InputError(f"METHOD must be one of {', '.join(methods)}, got {method!r}")
+    if resampling not in RESAMPLINGS:
+        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
+
+
 def product_inputs(mission, output, strip, channel, pixel_size, method, methods, resampling):
     """(Mission, strip name, StripDefinition) of a product of one channel of one strip
     (rectify, ortho), after the checks every such product makes: the strip (default the
@@ -671,10 +676,7 @@ def product_inputs(mission, output, strip, channel, pixel_size, method, methods,
         raise InputError(f"{sdef.path}: strip {strip} has no image of channel {channel!r}")
     if pixel_size is not None and not pixel_size > 0:
         raise InputError(f"PIXEL_SIZE must be > 0 m, got {pixel_size}")
-    if method not in methods:
-        raise InputError(f"METHOD must be one of {', '.join(methods)}, got {method!r}")
-    if resampling not in RESAMPLINGS:
-        raise InputError(f"RESAMPLING must be one of {', '.join(RESAMPLINGS)}, got {resampling!r}")
+    check_method(method, methods, resampling)
     _check_output(output, m)
     return m, strip, sdef
 
