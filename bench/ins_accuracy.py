@@ -10,7 +10,10 @@ residual RMS beside the total RMS. Also: a 30 s GPS outage (ekf, navigation), th
 heading with yaw manoeuvres before and after the line (observability), the straight-line
 heading against the turbulence's horizontal accelerations (issue 15: what a straight
 line gives without turns), and a 60 s trailing outage (GPS ends 60 s before the IMU
-record: the free-inertial bridge, its error against its reported 3 sigma).
+record: the free-inertial bridge, its error against its reported 3 sigma), and issue
+15's record: a calm run-in into a 150 s turbulent straight line without any turn
+(``--straight-heading`` runs only that part: :func:`straight_heading_rows`), the filter's
+heading beside the independent bound of :mod:`threeline.core.ins.observability`.
 
 Scenario: 48.9 N, line heading 60 deg, 1500 m, 70 m/s, default turbulence (3 deg crab),
 200 Hz IMU, GPS 2 Hz with 1 cm / 1 cm / 2 cm (N, E, U) white noise, lever arm
@@ -24,6 +27,7 @@ so on the turning flight it is run on the straight part run-in .. run-out, cut f
 record as the paper's per-line processing does.
 
 Usage: PYTHONPATH=/tmp/pp .venv/bin/python bench/ins_accuracy.py [--json out.json]
+[--straight-heading]
 """
 from __future__ import annotations
 
@@ -110,7 +114,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", default=None)
     ap.add_argument("--grades", default="navigation,sagem,sagem-faulty,sagem-noisy,sagem-faulty-undithered,tactical")
+    ap.add_argument("--straight-heading", action="store_true",
+                    help="only issue 15's quiet run-in + 150 s straight line (straight_heading_rows)")
     a = ap.parse_args(argv)
+    if a.straight_heading:
+        rows = straight_heading_rows()
+        if a.json:
+            with open(a.json, "w") as f:
+                json.dump(rows, f, indent=2)
+        print(straight_heading_markdown(rows))
+        return rows
     from threeline.core.ins.integration import integrate_strip
     from threeline.core.simulation.flight import Manoeuvre
     rows = {}
@@ -174,6 +187,61 @@ def main(argv=None):
     print()
     print(comparison(rows))
     return rows
+
+
+def straight_heading_case(run_in_s, wander_m, imu_seed=1, seed=3):
+    """One run of issue 15's record (:func:`threeline.core.simulation.ins_scenarios.quiet_run_in_line`,
+    navigation grade, the path of threeline:mechanize: integrate_strip, ekf, alignment
+    motion): heading RMS and median sigma over the line, the mean heading error, the
+    RMS of error / sigma, roll, pitch, position, and the bound
+    (:func:`threeline.core.ins.observability.record_heading_sigma`) over the record."""
+    from threeline.core.ins.imu_models import ImuErrorModel
+    from threeline.core.ins.integration import integrate_strip
+    from threeline.core.ins.observability import record_heading_sigma
+    from threeline.core.simulation.flight import Turbulence
+    from threeline.core.simulation.ins_scenarios import quiet_run_in_line
+    turb = Turbulence(wander_m=wander_m, along_m=wander_m / 3.0)
+    rec = quiet_run_in_line(run_in_s, turbulence=turb, seed=seed, imu_seed=imu_seed, gps_seed=imu_seed + 1)
+    res = integrate_strip(rec.imu, rec.gps, rec.lever_arm, "ekf", "navigation")
+    out = evaluate(res, rec.flight)
+    tr = res.trajectory
+    sel = (tr.time >= rec.t_line_start) & (tr.time <= rec.t_line_end)
+    e = ((tr.rph - rec.flight.trajectory(tr.time).rph + np.pi) % (2 * np.pi) - np.pi)[sel, 2]
+    s = tr.sigmas["sigma_heading"][sel]
+    bound, gyrocompass = record_heading_sigma(rec.gps, ImuErrorModel.preset("navigation"))
+    out.update(run_in_s=run_in_s, wander_m=wander_m, imu_seed=imu_seed, heading_mean_deg=float(np.degrees(e.mean())),
+               heading_err_over_sigma=float(np.sqrt(np.mean((e / s) ** 2))),
+               bound_heading_deg=float(np.degrees(bound)), gyrocompass_deg=float(np.degrees(gyrocompass)))
+    return out
+
+
+def straight_heading_rows(run_ins=(30.0, 60.0), wanders=(3.0, 10.0, 20.0, 30.0), mc_seeds=range(1, 7)):
+    """Issue 15's straight line: run-in length x lateral wander (IMU seed 1), then IMU
+    (and GPS) seeds ``mc_seeds`` for the 30 s run-in at 10 m wander (the figures'
+    spread)."""
+    rows = []
+    for run_in in run_ins:
+        for w in wanders:
+            rows.append(straight_heading_case(run_in, w))
+            print("straight heading", json.dumps(rows[-1]), flush=True)
+    for k in mc_seeds:
+        if k == 1:
+            continue
+        rows.append(straight_heading_case(run_ins[0], 10.0, imu_seed=k))
+        print("straight heading", json.dumps(rows[-1]), flush=True)
+    return rows
+
+
+def straight_heading_markdown(rows):
+    """The bench/RESULTS.md table of :func:`straight_heading_rows`."""
+    lines = ["| run-in (s) | wander (m) | IMU seed | heading RMS (deg) | sigma (deg, median) | bound (deg) "
+             "| error / sigma | roll / pitch RMS (deg) | pos RMS (m) |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['run_in_s']:.0f} | {r['wander_m']:.0f} | {r['imu_seed']} | {r['heading_rms_deg']:.4f} | "
+                     f"{r['heading_sigma_deg']:.4f} | {r['bound_heading_deg']:.4f} | "
+                     f"{r['heading_err_over_sigma']:.2f} | "
+                     f"{r['roll_rms_deg']:.5f} / {r['pitch_rms_deg']:.5f} | {r['pos_rms_m']:.4f} |")
+    return "\n".join(lines)
 
 
 def markdown(rows):

@@ -654,6 +654,36 @@ def straight_line_flight(frame: LocalFrame, start_en_m, heading_deg, length_m, h
     return fl
 
 
+def quiet_run_in(turbulent: TrueFlight, quiet: TrueFlight, onset_t, ramp_s=5.0) -> TrueFlight:
+    """The flight ``quiet`` until ``onset_t - ramp_s`` (GPS s), ``turbulent`` from
+    ``onset_t`` on, joined by the smooth step of :func:`_ramp` (w' and its first three
+    derivatives vanish at both ends, so the IMU sees no jerk): x = x_q + w (x_t - x_q)
+    for the m-frame position and the Euler angles, with x' and x'' by the product rule.
+    Both must be the same line (same ``t_ref``, e.g. :func:`straight_line_flight` with
+    the same arguments but the turbulence; keep the crab angle: it is the wind). The
+    record of an aircraft that flies a calm, aligned run-in into turbulence (issue 15)."""
+    if abs(turbulent.t_ref - quiet.t_ref) > 1e-9 or ramp_s <= 0:
+        raise ValueError("quiet_run_in: both flights need the same t_ref and ramp_s must be positive")
+    t_a = float(onset_t) - float(ramp_s) - turbulent.t_ref
+
+    def kinematics(tau):
+        kq, kt = quiet._kinematics(tau), turbulent._kinematics(tau)
+        u = np.clip((tau - t_a) / ramp_s, 0.0, 1.0)
+        w = _ramp(u, 0)[:, None]
+        w1 = (_ramp(u, 1) / ramp_s)[:, None]
+        w2 = (_ramp(u, 2) / ramp_s ** 2)[:, None]
+        out = []
+        for x, dx, ddx in ((0, 1, 2), (3, 4, 5)):
+            d0, d1, d2 = kt[x] - kq[x], kt[dx] - kq[dx], kt[ddx] - kq[ddx]
+            out += [kq[x] + w * d0, kq[dx] + w * d1 + w1 * d0, kq[ddx] + w * d2 + 2 * w1 * d1 + w2 * d0]
+        pos, vel, acc, ang, dang, ddang = out
+        return pos, vel, acc, ang, dang, ddang
+
+    meta = dict(turbulent.metadata, quiet_until=float(onset_t) - float(ramp_s), turbulence_from=float(onset_t))
+    return TrueFlight(turbulent.frame, turbulent.t_start, turbulent.t_end, turbulent.t_ref, kinematics, meta,
+                      turbulent.t_line_start, turbulent.t_line_end)
+
+
 def _height_surface(frame, xy_lo, xy_hi, height_m, deg=6, n=41):
     """2-D polynomial z(x, y) (m frame up) of the surface of constant ellipsoidal height
     over the box [xy_lo, xy_hi] (fitted on an n x n grid, tensor degree ``deg``, scaled
