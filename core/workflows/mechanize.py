@@ -28,6 +28,8 @@ from ..io.trajectory_io import write_sbet, write_trajectory_csv
 from ..progress import Progress
 from .inputs import describe, load_for_run
 
+HEADING_WEAK = 5.0     # heading sigma beyond this many times the roll/pitch sigma: reported as weakly observable
+
 
 def mechanize(mission_path, output_folder, method="ekf", calibration=None, grade="navigation",
               alignment="motion", progress=None) -> dict:
@@ -79,6 +81,15 @@ def _write_strip(folder, s, res, out, frame, cal, method, progress):
         a, b = res.summary["straight_part_s"]
         progress.info(f"{s.name}: METHOD=reset on the straight flight {a:.2f}..{b:.2f} s (the paper's "
                       "alignment assumes a straight line; the turns are left out)")
+    sig = [res.summary.get(f"median_sigma_{k}_deg") for k in ("roll", "pitch", "heading")]
+    if method == "ekf" and None not in sig:
+        progress.info(f"{s.name}: attitude sigma (median) roll {sig[0]:.4f}, pitch {sig[1]:.4f}, "
+                      f"heading {sig[2]:.4f} deg")
+        if sig[2] > HEADING_WEAK * max(sig[0], sig[1]):
+            # a straight record: the heading is seen through the lateral motion only (issue 15)
+            progress.info(f"{s.name}: the heading is weakly observable in this record (no turn in it): "
+                          "keep the turn onto the line in the record, or see docs/ins.md, 'Heading on a "
+                          "straight line: what to fly'")
     os.makedirs(folder, exist_ok=True)
     write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,
                          comments=(f"threeline:mechanize METHOD={method}, IMU centre; gps_aided = 0: "

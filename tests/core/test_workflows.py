@@ -141,3 +141,23 @@ def test_a_detected_plate_beside_a_manual_measurement_counts_a_relabelled_copy_d
     problems = duplicate_measurements(mission)
     assert len(problems) == len(manual) and all(p.severity == "warning" for p in problems)
     assert "same line and sample" in str(problems[0]) and len(mission.measurements) == len(manual)
+
+
+def test_mechanize_reports_the_attitude_sigmas_and_a_weak_heading(tmp_path, good_mission):
+    """The log names each strip's median attitude sigmas and, when the heading sigma is
+    above HEADING_WEAK times the roll/pitch sigma (a record without a turn, issue 15),
+    says what to fly."""
+    from feedback import Feedback
+
+    from threeline.core.workflows.mechanize import HEADING_WEAK, mechanize
+
+    fb = Feedback()
+    summary = mechanize(good_mission, tmp_path / "m", "ekf", alignment="level", progress=fb)
+    for name, st in summary["strips"].items():
+        r, p, h = (st[f"median_sigma_{k}_deg"] for k in ("roll", "pitch", "heading"))
+        line = [m for m in fb.infos if m.startswith(f"{name}: attitude sigma")]
+        assert line == [f"{name}: attitude sigma (median) roll {r:.4f}, pitch {p:.4f}, heading {h:.4f} deg"]
+        weak = [m for m in fb.infos if m.startswith(f"{name}: the heading is weakly observable")]
+        # the good mission's strip is a straight line without a turn: heading sigma 0.28 deg
+        assert h > HEADING_WEAK * max(r, p)
+        assert len(weak) == 1 and "docs/ins.md" in weak[0]
