@@ -180,12 +180,15 @@ def main(argv=None):
     res = integrate_strip(imu.to_record(), gr, LEVER, "ekf", "navigation")
     trailing = trailing_outage_figures(res, fl, float(gr.time[-1]))
     print("trailing outage 60 s", json.dumps(trailing), flush=True)
+    straight = straight_heading_rows()
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"rows": rows, "trailing_outage": trailing}, f, indent=2)
+            json.dump({"rows": rows, "trailing_outage": trailing, "straight_heading": straight}, f, indent=2)
     print(markdown(rows))
     print()
     print(comparison(rows))
+    print()
+    print(straight_heading_markdown(straight))
     return rows
 
 
