@@ -18,6 +18,7 @@ import time
 import traceback
 
 OUT_ENV = "THREELINE_SCREENSHOTS_OUT"
+WORK_ENV = "THREELINE_SCREENSHOTS_WORK"
 MISSION_ENV = "THREELINE_SCREENSHOTS_MISSION"
 
 
@@ -56,7 +57,8 @@ def _shoot(out):
     desktop = qgis.utils.plugins["threeline"].desktop
     base = QgsRasterLayer(os.path.join(folder, "truth", "ortho.tif"), "ortho (base layer)")
     QgsProject.instance().addMapLayer(base)
-    store = os.path.join(out, ".screenshots.threeline.gpkg")
+    # the store and its adjustments are scratch: under build/, never beside the PNGs
+    store = os.path.join(os.environ[WORK_ENV], "screenshots.threeline.gpkg")
     for f in (store, store + "-wal", store + "-shm"):
         if os.path.exists(f):
             os.remove(f)
@@ -172,8 +174,11 @@ def main():
         folder = os.path.join(tempfile.mkdtemp(prefix="threeline-shots-"), "mission")
         mission = simulate_mission("mini", 7, folder, n_lines=1100, n_points=60)["mission"]
     os.makedirs(args.out, exist_ok=True)
+    work = os.path.join(os.path.dirname(here), "build", "screenshots")
+    os.makedirs(work, exist_ok=True)
     result = launch(timeout=900, code=os.path.abspath(__file__), screen="1700x1100x24",
-                    env_extra={OUT_ENV: os.path.abspath(args.out), MISSION_ENV: os.path.abspath(mission)})
+                    env_extra={OUT_ENV: os.path.abspath(args.out), WORK_ENV: work,
+                               MISSION_ENV: os.path.abspath(mission)})
     print(json.dumps(result, indent=2))
     return 0 if result.get("ok") else 1
 
