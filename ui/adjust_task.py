@@ -1,24 +1,27 @@
 """"Adjust now": the bundle adjustment of the store's measurements as a QgsTask.
 
-The store is exported (main thread, a snapshot) as the only measurements.csv of a
-temporary mission.json that names the mission's own camera, strips and ground points
-(the mission folder is not touched); the core workflow
-(`core.adjustment.loop.aerotriangulate_mission`, the back-end of
-threeline:aerotriangulate) runs in the task's thread and writes into
-``<folder>.partial``, renamed to ``folder`` on success (a cancel or failure leaves
-nothing). The report (matplotlib figures, seconds) is written when the operator
-opens it."""
+The store's measurements (a snapshot taken in the main thread) are the measurements
+of a shallow copy of the session's loaded mission (camera, strips, ground points, and
+the trajectories it has read already: nothing is loaded again; the mission folder is
+not touched). The core back-end of threeline:aerotriangulate
+(`core.adjustment.loop.adjust_mission` + `core.adjustment.outputs.write_results`)
+runs in the task's thread on the stored trajectories cut to each strip's scan lines
+and a margin (`MissionSession.adjustment_trajectories`; the interpolation at every
+line is unchanged, so the adjustment is the same) and writes ``<folder>.partial``,
+renamed to ``folder`` on success (a cancel or failure leaves nothing). The adjusted
+sensor models and corrected trajectories are handed to the session in memory, so
+the views switch orientation without reading the folder back. The report
+(matplotlib figures, seconds) is written when the operator opens it."""
 
+import copy
 import datetime as _dt
 import os
 import shutil
-import tempfile
 
 from qgis.core import QgsTask
 from qgis.PyQt.QtCore import QCoreApplication, pyqtSignal
 
 from ..core.errors import ThreeLineError
-from ..core.io.mission_io import write_mission_json
 
 
 def tr(text):
@@ -42,25 +45,33 @@ class AdjustTask(QgsTask):
         self.message = ""
         self.result = None
         self.elapsed_s = float("nan")
-        m = session.mission
-        self.work = tempfile.mkdtemp(prefix="threeline-adjust-")
-        meas = os.path.join(self.work, "measurements.csv")
-        session.store.export_csv(meas)
-        self.mission_path = write_mission_json(
-            os.path.join(self.work, "mission.json"), m.crs, [s.path for s in m.strips], m.camera_path,
-            m.ground_points_path, [meas], m.origin_given)
+        self.models = {}
+        self.corrected = {}
+        self.mission = copy.copy(session.mission)      # shares the trajectories read already
+        self.mission.measurements = session.store.measurements()    # a snapshot
+        self.mission.measurement_paths = [session.store.path]
+        self.session = session
 
     def run(self):
         import time
-        from ..core.adjustment.loop import aerotriangulate_mission
+        from ..core.adjustment.loop import adjust_mission
+        from ..core.adjustment.outputs import adjusted_model, corrected_trajectory, write_results
+        from ..core.progress import Progress
         t0 = time.perf_counter()
         partial = self.folder + ".partial"
         shutil.rmtree(partial, ignore_errors=True)
         try:
-            self.result, _ = aerotriangulate_mission(self.mission_path, partial, self.settings,
-                                                     progress=self, report=False)
+            progress = Progress.wrap(self)
+            p_adjust, p_write = progress.split(85, 15)
+            trajectories = self.session.adjustment_trajectories()
+            self.result = adjust_mission(self.mission, self.settings, progress=p_adjust,
+                                         trajectories=trajectories)
+            write_results(partial, self.result, report=False, progress=p_write)
             if self.isCanceled():
                 raise ThreeLineError(tr("canceled"))
+            strips = self.result.problem.strips
+            self.models = {n: adjusted_model(self.result, n) for n in strips}
+            self.corrected = {n: corrected_trajectory(self.result, n) for n in strips}
             os.makedirs(os.path.dirname(self.folder), exist_ok=True)
             os.replace(partial, self.folder)
             self.elapsed_s = time.perf_counter() - t0
@@ -69,11 +80,11 @@ class AdjustTask(QgsTask):
             self.message = str(exc) or type(exc).__name__
             shutil.rmtree(partial, ignore_errors=True)
             return False
-        finally:
-            shutil.rmtree(self.work, ignore_errors=True)
 
     def finished(self, ok):
         self.active = False
+        if ok:
+            self.session.use_adjustment(self.folder, self.models, self.corrected)
         if not ok and not self.message:
             self.message = tr("canceled") if self.isCanceled() else tr("failed")
         self.done.emit(bool(ok), self.folder, self.message)

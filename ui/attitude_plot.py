@@ -12,8 +12,6 @@ try:  # matplotlib >= 3.5 picks PyQt5 or Qt6 itself
 except ImportError:  # pragma: no cover
     from matplotlib.backends.backend_qt5agg import FigureCanvasQTAgg
 
-from ..core.adjustment.attitude_series import attitude_correction_series
-
 
 def tr(text):
     return QCoreApplication.translate("ThreeLine", text)
@@ -37,7 +35,7 @@ class AttitudePlot(QWidget):
         ax = self.figure.add_subplot(1, 1, 1)
         self.series = {}
         for s in session.strip_names:
-            ser = attitude_correction_series(session.mission, folder, s)
+            ser = session.attitude_series(folder, s)
             if ser is None:
                 continue
             self.series[s] = ser

@@ -143,7 +143,6 @@ def trajectory_layer(session, folder, crs):
     the attitude correction (corrected minus stored angles, deg)."""
     from qgis.core import QgsFeature, QgsField, QgsGeometry, QgsPointXY
     from qgis.PyQt.QtCore import QVariant
-    from ..core.adjustment.attitude_series import attitude_correction_series
     layer = QgsVectorLayer("LineString", tr("Attitude correction"), "memory")
     layer.setCrs(crs)
     layer.dataProvider().addAttributes([QgsField("strip", QVariant.String), QgsField("time", QVariant.Double),
@@ -151,7 +150,7 @@ def trajectory_layer(session, folder, crs):
     layer.updateFields()
     feats = []
     for s in session.strip_names:
-        ser = attitude_correction_series(session.mission, folder, s)
+        ser = session.attitude_series(folder, s)
         if ser is None:
             continue
         t, d, xyz = ser["time"], ser["correction_deg"], ser["xyz"]

@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from ..core.adjustment.attitude_series import attitude_correction_series
 from ..core.geometry.footprint import mission_surface
 from ..core.geometry.pose_cache import CachedPoseModel
 from ..core.geometry.projection import OK, ground_to_image
@@ -38,6 +39,8 @@ class MissionSession:
         self._models = {}
         self._links = {}
         self._images = {}
+        self._adjusted = {}        # folder -> {"models", "corrected"} of an "Adjust now" run
+        self._series = {}          # (folder, strip) -> attitude correction series
         crs = self.mission.mission_crs()
         gp = self.mission.ground_points
         self.ground_m = dict(zip(gp.ids, crs.crs_to_m(gp.xyz))) if len(gp) else {}
@@ -71,12 +74,42 @@ class MissionSession:
         self.surface = mission_surface(self.mission, self.dem)
         self._links.clear()
 
+    def use_adjustment(self, folder, models, corrected):
+        """An "Adjust now" result in memory: ``models`` {strip: the adjusted
+        PushbroomModel}, ``corrected`` {strip: corrected Trajectory}, the same the
+        output ``folder`` holds, so switching to it reads nothing back."""
+        self._adjusted[folder] = {"models": dict(models), "corrected": dict(corrected)}
+
     def model(self, strip):
         """The strip's PushbroomModel with the current orientation and cached poses."""
         if strip not in self._models:
-            raw = strip_models(self.mission, self.calibration or None, names=[strip])[strip]
+            held = self._adjusted.get(self.calibration, {}).get("models", {})
+            raw = held.get(strip) or strip_models(self.mission, self.calibration or None, names=[strip])[strip]
             self._models[strip] = CachedPoseModel(raw)
         return self._models[strip]
+
+    def adjustment_trajectories(self, margin_s=5.0, margin_lines=200):
+        """{strip: stored Trajectory} cut to the strip's scan lines and a margin (more
+        than `CachedPoseModel`'s): what the adjustment and its outputs need."""
+        out = {}
+        for sd in self.mission.strips:
+            tr = self.mission.trajectory(sd.name) if sd.trajectory_path else None
+            if tr is None:
+                continue
+            lt = sd.line_times
+            t0, t1 = (float(v) for v in lt.time(np.array([0.0, lt.n_lines - 1.0])))
+            pad = max(margin_s, margin_lines * abs(t1 - t0) / max(lt.n_lines - 1, 1))
+            out[sd.name] = tr.between(t0 - pad, t1 + pad)
+        return out
+
+    def attitude_series(self, folder, strip):
+        """The adjustment's attitude correction of ``strip`` over time
+        (`core.adjustment.attitude_series`), or None; computed once per folder."""
+        key = (folder, strip)
+        if key not in self._series:
+            corr = self._adjusted.get(folder, {}).get("corrected", {}).get(strip)
+            self._series[key] = attitude_correction_series(self.mission, folder, strip, corrected=corr)
+        return self._series[key]
 
     def models(self):
         return {s: self.model(s) for s in self.strip_names}

@@ -9,16 +9,17 @@ import os
 import numpy as np
 
 
-def attitude_correction_series(mission, folder, strip, max_points=400):
+def attitude_correction_series(mission, folder, strip, max_points=400, corrected=None):
     """{"time" (K,) s, "correction_deg" (K,3) roll/pitch/heading deg, "xyz" (K,3)
     mission CRS} of ``strip``, or None when the folder or the mission has no
-    trajectory of it (a raw-only strip)."""
+    trajectory of it (a raw-only strip). ``corrected``: the folder's corrected
+    Trajectory of the strip when the caller holds it already (not read again)."""
     from ..io.trajectory_io import read_trajectory
     path = os.path.join(folder, "strips", strip, "trajectory.csv")
     stored = mission.trajectory(strip)
-    if stored is None or not os.path.isfile(path):
+    if stored is None or (corrected is None and not os.path.isfile(path)):
         return None
-    corr = read_trajectory(path)
+    corr = corrected if corrected is not None else read_trajectory(path)
     lt = mission.strip(strip).line_times
     t0, t1 = lt.time(np.array([0.0, max((lt.n_lines or 1) - 1, 0)]))
     sel = np.flatnonzero((corr.time >= t0) & (corr.time <= t1))

@@ -202,17 +202,21 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
 
 
 def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1, progress=None,
-                   ins_method="ekf", ins_grade="navigation"):
+                   ins_method="ekf", ins_grade="navigation", trajectories=None):
     """The adjustment of a loaded mission (its measurements as they are), with the loop
     where the strips have raw IMU/GPS and the mechanization driver is available.
     Returns the AdjustmentResult and writes nothing. ``progress``: a Progress or
     feedback (routine steps as info, the mechanization's and the adjustment's warnings
-    as warnings, each once; a cancel raises :class:`..errors.Canceled`)."""
+    as warnings, each once; a cancel raises :class:`..errors.Canceled`).
+    ``trajectories``: {strip: Trajectory} used instead of the stored ones (e.g. the
+    desktop's, already read and cut to the strips' spans); a mechanization of the
+    loop still replaces them."""
     from .observations import problem_from_mission
     progress = Progress.wrap(progress)
+    given = dict(trajectories or {})
     driver = find_mechanization_driver(ins_method, ins_grade)
     raw = all(s.imu_path and s.gps_path for s in mission.strips)
-    has_trajectory = all(s.trajectory_path for s in mission.strips)
+    has_trajectory = all(s.trajectory_path or s.name in given for s in mission.strips)
     use_driver = driver is not None and raw and (loops > 1 or not has_trajectory)
     grade_name = str(getattr(ins_grade, "name", ins_grade))
     mech_warnings = []          # the mechanizations' warnings, each once
@@ -235,7 +239,7 @@ def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1,
         progress.warning("LOOPS > 1 ignored: " + ("the mechanization driver (core/ins) is not available"
                                                   if driver is None else "the strips are given as trajectories only"))
     try:
-        result = adjust_with_loop(lambda tr: problem_from_mission(mission, tr), remech, settings, loops,
+        result = adjust_with_loop(lambda tr: problem_from_mission(mission, tr or given), remech, settings, loops,
                                   progress=progress)
     except AdjustmentError as e:
         if not mech_warnings:

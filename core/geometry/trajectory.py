@@ -53,6 +53,15 @@ class Trajectory:
                           self.v_ned[mask], self.rph[mask],
                           {k: np.asarray(v)[mask] for k, v in self.sigmas.items()})
 
+    def between(self, t0, t1) -> "Trajectory":
+        """The records that interpolate every time in [t0, t1] (GPS s): those inside
+        and the neighbour on each side, so interpolation there is unchanged."""
+        i0 = max(int(np.searchsorted(self.time, t0, side="right")) - 1, 0)
+        i1 = min(int(np.searchsorted(self.time, t1, side="left")) + 1, self.time.size)
+        if i0 == 0 and i1 == self.time.size:
+            return self
+        return self.subset(slice(i0, max(i1, i0 + 2)))
+
 
 @dataclass
 class TrajectorySample:
