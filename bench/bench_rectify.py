@@ -273,15 +273,10 @@ def _run_child(args):
     return res
 
 
-def write_section(text, path=os.path.join(HERE, "RESULTS.md")):
-    old = open(path, encoding="utf-8").read() if os.path.exists(path) else "# Benchmarks\n"
-    if SECTION in old:
-        head, rest = old.split(SECTION, 1)
-        nxt = rest.find("\n## ")
-        old = head.rstrip("\n") + ("\n" + rest[nxt:] if nxt >= 0 else "")
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(old.rstrip("\n") + "\n\n" + text)
-    return path
+def write_section(text):
+    sys.path.insert(0, HERE)
+    from results_md import write_section as write
+    return write(SECTION, text)
 
 
 def main(argv=None):

@@ -5,7 +5,8 @@ Launcher (e.g. ``.venv/bin/python scripts/desktop_screenshots.py``): simulates a
 ``mini`` mission (or takes ``--mission``), then runs ``qgis.bin --code <this file>``
 through `check_desktop_load.launch` with a throwaway profile holding the plugin.
 Inside QGIS: the plugin is loaded, the simulator's ortho image is the base layer, the
-mission is opened (layer group), a control point is measured by click + refine in
+mission is opened (layer group, with the nadir channel rectified by
+`core.products.rectify` beforehand into build/screenshots/results), a control point is measured by click + refine in
 all three views, "Adjust now" runs, and three PNGs are written into ``--out``
 (default docs/img): ``desktop_mission.png`` (the mission layer group over the base
 layer), ``desktop_dock.png`` (the measurement dock, three views on a target),
@@ -67,6 +68,9 @@ def _shoot(out):
         raise RuntimeError("the mission did not open: " + str(iface.messageBar().currentItem().text()
                                                               if iface.messageBar().currentItem() else ""))
     dock = desktop.dock
+    results = os.path.join(os.environ[WORK_ENV], "results")
+    if os.path.isdir(results):          # the rectified nadir image in the group
+        desktop.add_rasters(results)
     dock.hide()
     canvas = iface.mapCanvas()
     canvas.setDestinationCrs(desktop.layers.points.crs())
@@ -175,7 +179,10 @@ def main():
         mission = simulate_mission("mini", 7, folder, n_lines=1100, n_points=60)["mission"]
     os.makedirs(args.out, exist_ok=True)
     work = os.path.join(os.path.dirname(here), "build", "screenshots")
-    os.makedirs(work, exist_ok=True)
+    os.makedirs(os.path.join(work, "results"), exist_ok=True)
+    import_threeline()
+    from threeline.core.products.rectify import rectify
+    rectify(mission, os.path.join(work, "results", "nadir_rectified.tif"), channel="nadir")
     result = launch(timeout=900, code=os.path.abspath(__file__), screen="1700x1100x24",
                     env_extra={OUT_ENV: os.path.abspath(args.out), WORK_ENV: work,
                                MISSION_ENV: os.path.abspath(mission)})

@@ -30,15 +30,30 @@ class AttitudePlot(QWidget):
         self.series = {}
 
     def show_adjustment(self, session, folder):
-        """Plot every strip's correction (deg) against time from its first scan line."""
-        self.figure.clear()
-        ax = self.figure.add_subplot(1, 1, 1)
+        """Every strip's correction (deg) against time from its first scan line; the
+        figure is drawn when the plot is shown (matplotlib takes ~0.3 s a figure).
+        Returns {strip: max |correction| roll, pitch, heading deg}."""
         self.series = {}
         for s in session.strip_names:
             ser = session.attitude_series(folder, s)
-            if ser is None:
-                continue
-            self.series[s] = ser
+            if ser is not None:
+                self.series[s] = ser
+        self._folder = folder
+        self._dirty = True
+        if self.isVisible():
+            self.draw()
+        return {s: np.abs(v["correction_deg"]).max(axis=0) for s, v in self.series.items()}
+
+    def showEvent(self, event):  # noqa: N802 (Qt API)
+        super().showEvent(event)
+        if getattr(self, "_dirty", False):
+            self.draw()
+
+    def draw(self):
+        self._dirty = False
+        self.figure.clear()
+        ax = self.figure.add_subplot(1, 1, 1)
+        for s, ser in self.series.items():
             t = ser["time"] - ser["time"][0]
             for k, (name, style) in enumerate((("roll", "-"), ("pitch", "--"), ("heading", ":"))):
                 ax.plot(t, ser["correction_deg"][:, k], style, label=f"{s} {name}")
@@ -47,9 +62,8 @@ class AttitudePlot(QWidget):
         ax.grid(True, alpha=0.3)
         if self.series:
             ax.legend(fontsize=7, ncol=3)
-            self.note.setText(tr("Attitude correction of the adjustment {0}").format(folder))
+            self.note.setText(tr("Attitude correction of the adjustment {0}").format(self._folder))
         else:
             self.note.setText(tr("The adjustment holds no corrected trajectory of these strips"))
         self.figure.tight_layout()
         self.canvas.draw_idle()
-        return {s: np.abs(v["correction_deg"]).max(axis=0) for s, v in self.series.items()}

@@ -4,7 +4,7 @@ the dock's state in the project. Created by the plugin only when ``iface`` exist
 
 import os
 
-from qgis.core import Qgis, QgsApplication, QgsProject
+from qgis.core import Qgis, QgsApplication, QgsLayerTree, QgsProject
 from qgis.gui import QgsCustomDropHandler
 from qgis.PyQt.QtCore import QCoreApplication, Qt
 from qgis.PyQt.QtGui import QIcon
@@ -13,7 +13,7 @@ from qgis.PyQt.QtWidgets import QAction, QFileDialog
 from ..core.errors import ThreeLineError
 from ..core.io.errors import MissionFileError
 from .measurement_dock import PROJECT_SCOPE, MeasurementDock
-from .mission_layers import MissionLayers
+from .mission_layers import GROUP_PREFIX, MissionLayers
 from .session import MissionSession
 
 ICONS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "icons")
@@ -75,7 +75,11 @@ class Desktop:
                          lambda: self.dock.run_adjustment())
         self._add_action("ThreeLineLoadAdjustment", "residuals.svg", tr("Load adjustment results…"),
                          tr("Load an adjustment output folder as residual layers"), self.load_adjustment_dialog)
+        self._add_action("ThreeLineAddRasters", "rasters.svg", tr("Add mission rasters…"),
+                         tr("Add the rectified, ortho and DTM rasters of the open mission found in a "
+                            "results folder to its layer group"), self.add_rasters_dialog)
         QgsProject.instance().readProject.connect(self._project_read)
+        QgsProject.instance().layersAdded.connect(self._layers_added)
 
     def _add_action(self, name, icon_name, text, tip, slot):
         a = QAction(icon(icon_name), text, self.iface.mainWindow())
@@ -161,12 +165,85 @@ class Desktop:
                 self.result_layer_ids.append(layer.id())
         self.write_state()
 
+    # the mission's rasters -------------------------------------------------------------
+    def add_rasters_dialog(self):
+        if self.session is None:
+            self.iface.messageBar().pushMessage("ThreeLine", tr("Open a mission first"), Qgis.MessageLevel.Info)
+            return
+        folder = QFileDialog.getExistingDirectory(self.iface.mainWindow(), tr("Results folder of the mission"))
+        if folder:
+            self.add_rasters(folder)
+
+    def add_rasters(self, folder_or_paths):
+        """The mission's rasters (ui/mission_rasters.py) in a results folder, or the
+        given GeoTIFFs, into the group, styled; rectified images of a strip also
+        become the dock's L1 views of it. Returns the layers added."""
+        from .mission_rasters import belongs_to, find_products, product_metadata, raster_layer
+        if self.layers is None:
+            return []
+        if isinstance(folder_or_paths, (str, os.PathLike)) and os.path.isdir(folder_or_paths):
+            found = find_products(folder_or_paths, self.session)
+        else:
+            paths = [folder_or_paths] if isinstance(folder_or_paths, (str, os.PathLike)) else folder_or_paths
+            found = [(os.path.abspath(p), md) for p in paths
+                     for md in [product_metadata(p)] if md is not None and belongs_to(md, self.session)]
+        have = self.layers.raster_sources()
+        added = []
+        for path, md in found:
+            if os.path.normcase(path) in have:
+                continue
+            layer = raster_layer(path, md)
+            if not layer.isValid():
+                self.iface.messageBar().pushMessage("ThreeLine", tr("Cannot read the raster {0}").format(path),
+                                                    Qgis.MessageLevel.Warning)
+                continue
+            self._adopt_raster(layer, path, md)
+            added.append(layer)
+        if not found and isinstance(folder_or_paths, (str, os.PathLike)):
+            self.iface.messageBar().pushMessage(
+                "ThreeLine", tr("No rectified, ortho or DTM raster of this mission in {0}").format(folder_or_paths),
+                Qgis.MessageLevel.Info)
+        self.write_state()
+        return added
+
+    def _adopt_raster(self, layer, path, md):
+        self.layers.add_raster_layer(layer)
+        if md.get("THREELINE_PRODUCT") == "rectified" and md.get("THREELINE_CHANNEL"):
+            self.dock.add_rectified(md.get("THREELINE_STRIP", ""), md["THREELINE_CHANNEL"], path)
+
+    def _layers_added(self, layers):
+        """A raster of the open mission loaded by the plugin's algorithms (or by hand)
+        goes into the group with its style, once the layer tree holds it."""
+        from qgis.core import QgsRasterLayer
+        from qgis.PyQt.QtCore import QTimer
+        if self.layers is None:
+            return
+        ids = [lay.id() for lay in layers if isinstance(lay, QgsRasterLayer) and lay.id() not in self.layers.layer_ids]
+        if ids:
+            QTimer.singleShot(0, lambda: self._adopt_added(ids))
+
+    def _adopt_added(self, ids):
+        from .mission_rasters import belongs_to, product_metadata, style_raster
+        if self.layers is None:
+            return
+        for i in ids:
+            layer = QgsProject.instance().mapLayer(i)
+            if layer is None or i in self.layers.layer_ids:
+                continue
+            path = layer.source().split("|")[0]
+            md = product_metadata(path)
+            if md is not None and belongs_to(md, self.session):
+                style_raster(layer, md)
+                self._adopt_raster(layer, os.path.abspath(path), md)
+        self.write_state()
+
     # project state -------------------------------------------------------------------
     def write_state(self):
         p = QgsProject.instance()
         if self.session is not None and not self._restoring:
             p.writeEntry(PROJECT_SCOPE, "mission", self.session.mission_path)
             p.writeEntry(PROJECT_SCOPE, "store", self.session.store.path)
+            p.writeEntry(PROJECT_SCOPE, "rasters", sorted(self.layers.raster_sources()) if self.layers else [])
             self.dock.write_state(p)
 
     def _project_read(self, *_):
@@ -174,18 +251,27 @@ class Desktop:
         mission, ok = p.readEntry(PROJECT_SCOPE, "mission", "")
         store, _ = p.readEntry(PROJECT_SCOPE, "store", "")
         if ok and mission and os.path.exists(mission):
+            # the saved group (memory layers saved empty) is rebuilt from the mission
+            root = p.layerTreeRoot()
+            for g in [g for g in root.children() if QgsLayerTree.isGroup(g) and g.name().startswith(GROUP_PREFIX)]:
+                p.removeMapLayers([n.layerId() for n in g.findLayers()])
+                root.removeChildNode(g)
             self._restoring = True           # opening writes the state: keep the project's
             try:
                 if self.open_mission(mission, store or None) is not None:
+                    rasters, _ = p.readListEntry(PROJECT_SCOPE, "rasters", [])
+                    self.add_rasters([r for r in rasters if os.path.isfile(r)])
                     self.dock.read_state(p)
             finally:
                 self._restoring = False
 
     def unload(self):
-        try:
-            QgsProject.instance().readProject.disconnect(self._project_read)
-        except TypeError:
-            pass
+        for signal, slot in ((QgsProject.instance().readProject, self._project_read),
+                             (QgsProject.instance().layersAdded, self._layers_added)):
+            try:
+                signal.disconnect(slot)
+            except TypeError:
+                pass
         self.dock.release()
         self.close_mission()
         self.iface.unregisterCustomDropHandler(self.drop_handler)

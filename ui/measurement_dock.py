@@ -55,7 +55,8 @@ class MeasurementDock(QDockWidget):
         self.summary = None
         self.adjustment_folder = None
         self.plate_size_m = None
-        self.rectified = {}               # channel -> rectified GeoTIFF path
+        self.rectified = {}               # channel -> rectified GeoTIFF path (current strip)
+        self.rectified_by_strip = {}      # strip -> {channel: path}
         self.view_mode = "L0"
         self.last_link_ms = math.nan
         self.last_refine_ms = math.nan
@@ -187,6 +188,7 @@ class MeasurementDock(QDockWidget):
     # session ------------------------------------------------------------------------
     def set_session(self, session):
         self.session = session
+        self.rectified, self.rectified_by_strip = {}, {}
         self.undo_stack.clear()
         self.pending.clear()
         self._predictions.clear()
@@ -236,7 +238,6 @@ class MeasurementDock(QDockWidget):
     def set_orientation(self, calibration):
         """Orientation of the linked views (a CALIBRATION value, empty: direct)."""
         self.session.set_orientation(calibration)
-        self._predictions.clear()
         self._fill_orientations()
         self._load_views()
         self.refresh_points()
@@ -249,6 +250,7 @@ class MeasurementDock(QDockWidget):
 
     def set_strip(self, strip):
         self.strip = strip
+        self.rectified = self.rectified_by_strip.setdefault(strip, {})
         if self.strip_box.currentText() != strip:
             self.strip_box.setCurrentText(strip)
         self.pending.clear()
@@ -261,8 +263,15 @@ class MeasurementDock(QDockWidget):
     def set_rectified(self, paths):
         """Rectified GeoTIFFs of the current strip: {channel: path}."""
         self.rectified = dict(paths)
+        self.rectified_by_strip[self.strip] = self.rectified
         if self.view_mode == "L1":
             self._load_views()
+
+    def add_rectified(self, strip, channel, path):
+        """A rectified GeoTIFF of ``strip`` (its L1 view of ``channel``)."""
+        self.rectified_by_strip.setdefault(strip, {})[channel] = os.fspath(path)
+        if strip == self.strip:
+            self.set_rectified(self.rectified_by_strip[strip])
 
     def set_view_mode(self, mode):
         self.view_mode = mode
@@ -283,9 +292,20 @@ class MeasurementDock(QDockWidget):
             if self.view_mode == "L1" and c in self.rectified:
                 link = RectifiedLink(self.rectified[c], self.session.model(self.strip), crs)
                 v.set_layer(self.rectified[c], link)
+                if link.calibration and link.calibration != self._calibration_label():
+                    # the plane <-> strip link is exact only with the orientation of the rectification
+                    self.status.setText(tr("{0}: rectified with another orientation ({1}) than the views'")
+                                        .format(os.path.basename(link.path), link.calibration.split(" ")[0]))
             else:
                 v.set_layer(self.session.image_path(self.strip, c))
         self._stretch = None
+
+    def _calibration_label(self):
+        from ..core.products.rectify import calibration_label
+        try:
+            return calibration_label(self.session.calibration or None)
+        except OSError:
+            return ""
 
     # point list ------------------------------------------------------------------------
     def _point_ids(self):
@@ -297,12 +317,23 @@ class MeasurementDock(QDockWidget):
         if key not in self._predictions:
             out = {}
             ids = [p for p in self.session.ground_m]
+            # the same strip's predictions of another orientation start Newton (a new
+            # adjustment moves them by pixels); the strip-wide search where none is known
+            prior = next((v for k, v in self._predictions.items() if k[0] == self.strip), {})
             if ids:
-                X = np.array([self.session.ground_m[p] for p in ids])
                 from ..core.geometry.projection import OK, ground_to_image
+                X = np.array([self.session.ground_m[p] for p in ids])
                 model = self.session.model(self.strip)
                 for c in self.session.channels(self.strip):
-                    l, s, f = ground_to_image(model, c, X)
+                    guess = np.array([prior.get((p, c), (np.nan,))[0] for p in ids])
+                    known = np.isfinite(guess)
+                    l, s, f = (np.full(len(ids), np.nan), np.full(len(ids), np.nan),
+                               np.full(len(ids), -1, dtype=int))
+                    if known.any():
+                        l[known], s[known], f[known] = self.session.link(self.strip).predict(
+                            X[known], c, guess[known])
+                    if not known.all():
+                        l[~known], s[~known], f[~known] = ground_to_image(model, c, X[~known])
                     for i, p in enumerate(ids):
                         if f[i] == OK:
                             out[(p, c)] = (float(l[i]), float(s[i]))
@@ -766,8 +797,12 @@ class MeasurementDock(QDockWidget):
             self.set_orientation(get("orientation"))
         if get("strip") in self.session.strip_names:
             self.set_strip(get("strip"))
+        if get("view_mode") in ("L0", "L1") and get("view_mode") != self.view_mode:
+            self.set_view_mode(get("view_mode"))
         if get("point") in self._point_ids():
             self.select_point(get("point"))
+        if get("visible"):
+            self.setVisible(get("visible") == "1")
 
     def release(self):
         """Everything the dock holds that refers to QGIS objects (unload)."""

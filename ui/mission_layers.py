@@ -3,12 +3,13 @@ track, each channel's strip footprint and the ground points styled by role with 
 measurement counts per channel. Memory layers in the mission CRS: nothing is written
 into the mission's folder. The geometry comes from core (`core.geometry.footprint`)."""
 
+import os
 from collections import Counter
 
 from qgis.core import (QgsCategorizedSymbolRenderer, QgsCoordinateReferenceSystem, QgsFeature, QgsField,
                        QgsFillSymbol, QgsGeometry, QgsLineSymbol, QgsMarkerSymbol, QgsPalLayerSettings,
-                       QgsPointXY, QgsProject, QgsRendererCategory, QgsSingleSymbolRenderer, QgsVectorLayer,
-                       QgsVectorLayerSimpleLabeling)
+                       QgsPointXY, QgsProject, QgsRasterLayer, QgsRendererCategory, QgsSingleSymbolRenderer,
+                       QgsVectorLayer, QgsVectorLayerSimpleLabeling)
 from qgis.PyQt.QtCore import QCoreApplication, QVariant
 
 from ..core.geometry.footprint import flight_track_crs, footprint_m, perspective_centres_m
@@ -170,6 +171,24 @@ class MissionLayers:
         self.project.addMapLayer(layer, False)
         self.group.insertLayer(0, layer)
         self.layer_ids.append(layer.id())
+
+    def raster_sources(self):
+        return {os.path.normcase(os.path.abspath(lay.source())) for lay in self.layers()
+                if isinstance(lay, QgsRasterLayer)}
+
+    def add_raster_layer(self, layer):
+        """A raster of the mission at the bottom of the group (under the vectors);
+        a layer already in the project is moved into the group."""
+        root = self.project.layerTreeRoot()
+        node = root.findLayer(layer.id()) if self.project.mapLayer(layer.id()) is not None else None
+        if node is None:
+            self.project.addMapLayer(layer, False)
+            self.group.addLayer(layer)
+        elif node.parent() is not self.group:
+            self.group.addChildNode(node.clone())
+            node.parent().removeChildNode(node)
+        if layer.id() not in self.layer_ids:
+            self.layer_ids.append(layer.id())
 
     def remove(self):
         for i in self.layer_ids:

@@ -35,17 +35,23 @@ def read_summary(folder):
 
 def read_residuals(folder):
     """{(strip, point, channel): {"v_line", "v_sample", "v_px", "w", "status"}} of
-    residuals.gpkg (w: the larger |w| of line and sample, NaN when not tested)."""
-    from osgeo import ogr
-    ogr.UseExceptions()
-    ds = ogr.Open(os.path.join(folder, "residuals.gpkg"))
+    residuals.gpkg (w: the larger |w| of line and sample, NaN when not tested). One
+    SQL query (a GeoPackage is SQLite; feature by feature through OGR is slower)."""
+    import sqlite3
+    path = os.path.join(folder, "residuals.gpkg")
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"{path}: no residuals.gpkg in the adjustment folder")
+    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        rows = con.execute("SELECT strip, point, channel, v_line_px, v_sample_px, v_px, w_line, w_sample, status "
+                           "FROM residuals").fetchall()
+    finally:
+        con.close()
     out = {}
-    for f in ds.GetLayer(0):
-        w = [f.GetField(k) for k in ("w_line", "w_sample")]
-        w = [abs(x) for x in w if x is not None]
-        out[(f.GetField("strip"), f.GetField("point"), f.GetField("channel"))] = {
-            "v_line": f.GetField("v_line_px"), "v_sample": f.GetField("v_sample_px"),
-            "v_px": f.GetField("v_px"), "w": max(w) if w else float("nan"), "status": f.GetField("status")}
+    for strip, point, channel, vl, vs, v, wl, ws, status in rows:
+        w = [abs(x) for x in (wl, ws) if x is not None]
+        out[(strip, point, channel)] = {"v_line": vl, "v_sample": vs, "v_px": v,
+                                        "w": max(w) if w else float("nan"), "status": status}
     return out
 
 

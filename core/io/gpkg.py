@@ -54,10 +54,10 @@ def write_layer(path, layer, srs, geometry_type, coordinates, fields=()):
         ds.StartTransaction()
         for i in range(n):
             f = ogr.Feature(defn)
-            for name, kind, values in fields:
+            for k, (_, kind, values) in enumerate(fields):
                 v = _value(kind, values[i])
                 if v is not None:
-                    f.SetField(name, v)
+                    f.SetField(k, v)        # by index: the name lookup per value costs more than the write
             g = ogr.Geometry(geometry_type)
             for vertex in coordinates[i]:
                 if vertex.size == 2:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from ..geometry.projection import OK, ground_to_image, image_to_ground
+from ..geometry.projection import OK, along_track_offset, ground_to_image, image_to_ground
 
 
 class LinkedViews:
@@ -28,6 +28,7 @@ class LinkedViews:
         self.surface = surface
         self.channels = list(model.camera.channel_names)
         self._offsets = self.line_offsets()
+        self._rates = self.offset_rates()
 
     def line_offsets(self):
         """{(from, to): lines} between the channels' views of the ground point that the
@@ -48,6 +49,42 @@ class LinkedViews:
                     lb = float(lb[0])
                 out[(a, b)] = lb - mid if np.isfinite(lb) else 0.0
         return out
+
+    def offset_rates(self):
+        """{channel: d(along-track offset, mm)/d(line)} at the strip's centre: the
+        focal-plane motion of a ground point per scan line (about one pixel)."""
+        cam = self.model.camera
+        mid = 0.5 * (self.model.n_lines - 1)
+        out = {}
+        for c in self.channels:
+            X, ok = image_to_ground(self.model, c, [mid], [0.5 * (cam.channel(c).detectors - 1)], self.surface)
+            rate = np.nan
+            if ok[0]:
+                f, _ = along_track_offset(self.model, c, np.array([mid - 1.0, mid + 1.0]), np.repeat(X, 2, axis=0))
+                rate = 0.5 * float(f[1] - f[0])
+            out[c] = rate if np.isfinite(rate) and rate != 0 else np.nan
+        return out
+
+    def better_guess(self, X_m, channel, line_guess, steps=5):
+        """Line guesses improved by unclipped secant steps on the along-track offset,
+        the first with the channel's offset rate: the attitude swings the forward and
+        backward views by hundreds of lines on a dpa strip, more than the clipped
+        steps of `ground_to_image`'s Newton cover quickly. Newton then polishes."""
+        rate = self._rates.get(channel, np.nan)
+        g = np.asarray(line_guess, float).copy()
+        if not np.isfinite(rate):
+            return g
+        lo, hi = 0.0, self.model.n_lines - 1.0
+        f, _ = along_track_offset(self.model, channel, g, X_m)
+        for _ in range(steps - 1):
+            g1 = np.clip(np.where(np.isfinite(f), g - f / rate, g), lo, hi)
+            f1, _ = along_track_offset(self.model, channel, g1, X_m)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                r = (f1 - f) / (g1 - g)
+            ok = np.isfinite(r) & (np.sign(r) == np.sign(self._rates[channel])) & (np.abs(g1 - g) > 1e-3)
+            rate = np.where(ok, r, rate)
+            g, f = g1, f1
+        return g
 
     def ground(self, channel, lines, samples):
         """Ground points (N,3) m of pixels of ``channel`` on the surface, ok (N,)."""
@@ -76,7 +113,7 @@ class LinkedViews:
             return None, {}
         out = {}
         for c in targets:
-            guess = np.array([line + self._offsets[(channel, c)]])
+            guess = self.better_guess(X, c, np.array([line + self._offsets[(channel, c)]]))
             l, s, f = self.predict(X, c, guess)
             out[c] = (float(l[0]), float(s[0]), int(f[0]))
         return X[0], out
@@ -106,6 +143,7 @@ class RectifiedLink:
         self.path = str(path)
         self.strip = md["THREELINE_STRIP"]
         self.channel = md["THREELINE_CHANNEL"]
+        self.calibration = md.get("THREELINE_CALIBRATION", "")    # the orientation it was made with
         self.geotransform = ds.GetGeoTransform()
         self.size = (ds.RasterYSize, ds.RasterXSize)
         self.model = model

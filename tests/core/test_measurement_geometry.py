@@ -87,3 +87,28 @@ def test_lsm_refinement_against_a_measured_channel(desk):
             err.append(r.position - t)
     err = np.abs(np.array(err))
     assert len(err) >= 15 and np.sqrt(np.mean(err ** 2)) < 0.3 and np.median(err) < 0.2
+
+
+def test_linked_transfer_agrees_with_the_strip_wide_search(desk):
+    """The cursor link (secant guess + Newton) finds the same image points as the
+    strip-wide search of ground_to_image, and its guess is nearer the root than the
+    constant line offset between the channels it starts from."""
+    folder, mission, model, _ = desk
+    lv = LinkedViews(CachedPoseModel(model), mission_surface(mission, folder / "truth" / "dem.tif"))
+    rng = np.random.default_rng(5)
+    n = model.n_lines
+    det = model.camera.channel("nadir").detectors
+    start_err, guess_err = [], []
+    for line, sample in zip(rng.uniform(0.15 * n, 0.85 * n, 25), rng.uniform(0.1 * det, 0.9 * det, 25)):
+        X, out = lv.transfer("nadir", line, sample)
+        assert X is not None
+        for c, (l, s, f) in out.items():
+            l0, s0, f0 = ground_to_image(lv.model, c, X[None])
+            if f0[0] != 0:
+                continue
+            assert f == 0 and abs(l - l0[0]) < 1e-4 and abs(s - s0[0]) < 1e-4, (c, line, sample)
+            g0 = line + lv._offsets[("nadir", c)]
+            start_err.append(abs(g0 - l0[0]))
+            guess_err.append(abs(lv.better_guess(X[None], c, np.array([g0]))[0] - l0[0]))
+    assert len(guess_err) > 30
+    assert np.median(guess_err) < 0.1 * np.median(start_err) and np.median(guess_err) < 0.5

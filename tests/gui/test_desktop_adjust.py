@@ -1,6 +1,6 @@
 """A killed QGIS process that measured loses nothing it confirmed; "Adjust now" runs in
-the background and updates the residual layer in place; the rectified (L1) views
-measure in the original strip through ground_to_image."""
+the background and updates the residual layer in place (the L1 views:
+test_desktop_rasters.py)."""
 import os
 import signal
 import subprocess
@@ -9,9 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from osgeo import gdal, osr
-from qgis.PyQt.QtCore import QPoint, Qt
-from qgis.PyQt.QtTest import QTest
 
 from desk_helpers import truth_measurements, wait_for
 
@@ -99,7 +96,8 @@ def test_adjust_now_updates_the_residual_layer(plugin, desk_mission, tmp_path, m
     dock.select_point(dock._point_ids()[0])
     ot.cellDoubleClicked.emit(0, 0)
     assert dock.point == pid
-    # the attitude plot shows the correction of the strip
+    # the attitude plot shows the correction of the strip (drawn when its tab is shown)
+    dock.tabs.setCurrentWidget(dock.plot)
     ax = dock.plot.figure.axes[0]
     assert len(ax.lines) == 3 and "strip01" in dock.plot.series
     # the attitude correction layer
@@ -121,73 +119,3 @@ def test_adjust_now_updates_the_residual_layer(plugin, desk_mission, tmp_path, m
     monkeypatch.setattr(QDesktopServices, "openUrl", lambda url: opened.append(url.toLocalFile()) or True)
     path = dock.open_report()
     assert opened == [path] and os.path.getsize(path) > 1000
-
-
-def _rectified_image(session, channel, plane_h, path, gsd=3.0):
-    """A rectified image in the documented layout made in the test: a flight-aligned grid
-    (rotated geotransform) on the plane h = plane_h, each cell the strip pixel that
-    ground_to_image gives for (x, y, plane_h)."""
-    from threeline.core.geometry.projection import ground_to_image
-    from threeline.core.matching.patches import bicubic
-    model = session.model("strip01")
-    crs = session.mission.mission_crs()
-    X0, _ = model.pose(np.array([0.0, model.n_lines - 1.0]))
-    a, b = crs.m_to_crs(X0)[:, :2]
-    u = (b - a) / np.linalg.norm(b - a)              # columns along the flight
-    v = np.array([u[1], -u[0]])                      # rows to the right of it
-    rows, cols = 400, 1200
-    origin = a - v * rows * gsd / 2
-    gt = (origin[0], u[0] * gsd, v[0] * gsd, origin[1], u[1] * gsd, v[1] * gsd)
-    r, c = np.mgrid[0:rows, 0:cols] + 0.5
-    x = gt[0] + c * gt[1] + r * gt[2]
-    y = gt[3] + c * gt[4] + r * gt[5]
-    X = crs.crs_to_m(np.column_stack([x.ravel(), y.ravel(), np.full(x.size, plane_h)]))
-    l, s, f = ground_to_image(model, channel, X)
-    img = np.nan_to_num(bicubic(session.image("strip01", channel).astype(float), l, s)).reshape(rows, cols)
-    ds = gdal.GetDriverByName("GTiff").Create(str(path), cols, rows, 1, gdal.GDT_Byte)
-    ds.SetGeoTransform(gt)
-    srs = osr.SpatialReference()
-    srs.SetFromUserInput(session.mission.crs)
-    ds.SetProjection(srs.ExportToWkt())
-    ds.GetRasterBand(1).WriteArray(np.clip(img, 0, 255).astype(np.uint8))
-    ds.SetMetadata({"THREELINE_PRODUCT": "rectified", "THREELINE_STRIP": "strip01", "THREELINE_CHANNEL": channel,
-                    "THREELINE_PLANE_H": repr(float(plane_h)), "THREELINE_CALIBRATION": "direct"})
-    ds = None
-    return path
-
-
-def test_rectified_view_measures_in_the_original_strip(plugin, desk_mission, tmp_path):
-    """L1: the plane point under the cursor is brought into the strip with
-    ground_to_image; with the plane through the point's height a click on its plane
-    position stores (after refinement) the original-strip measurement, and the plane
-    point is kept for the rectified export."""
-    folder, _ = desk_mission
-    truth = truth_measurements(folder)
-    d = plugin.desktop
-    d.open_mission(str(folder / "mission.json"), str(tmp_path / "s.gpkg"), str(folder / "truth" / "calibration.json"))
-    dock = d.dock
-    session = dock.session
-    pid = "P010"
-    xyz = session.mission.ground_points.xyz[session.mission.ground_points.index(pid)]
-    path = _rectified_image(session, "nadir", xyz[2], tmp_path / "nadir_rect.tif")
-    dock.set_rectified({"nadir": str(path)})
-    dock.set_view_mode("L1")
-    QTest.qWait(700)
-    dock.select_point(pid)
-    view = dock.views["nadir"]
-    assert view.rectified is not None and view.canvas.mapSettings().destinationCrs().authid() == "EPSG:32611"
-    from qgis.core import QgsPointXY
-    sp = view.canvas.getCoordinateTransform().transform(QgsPointXY(xyz[0] + 2.0, xyz[1] - 1.5))
-    QTest.mouseClick(view.canvas.viewport(), Qt.MouseButton.LeftButton, Qt.KeyboardModifier.NoModifier,
-                     QPoint(int(round(sp.x())), int(round(sp.y()))))
-    QTest.keyClick(view.canvas, Qt.Key.Key_R)
-    QTest.keyClick(view.canvas, Qt.Key.Key_Return)
-    m = session.store.get("strip01", pid, "nadir")
-    tl, ts = truth[("strip01", pid, "nadir")]
-    assert np.hypot(m.line - tl, m.sample - ts) < 0.3
-    assert m.plane is not None and m.plane[2] == pytest.approx(xyz[2])
-    out = tmp_path / "rect.csv"
-    assert session.store.export_rectified_csv(out) == 1
-    # the marker shows the strip measurement at its plane point
-    mx = view.markers["measured"].center()
-    assert np.hypot(mx.x() - xyz[0], mx.y() - xyz[1]) < 0.3 * 3.0 + 0.1

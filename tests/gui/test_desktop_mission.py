@@ -69,8 +69,12 @@ def test_unload_and_reload_leave_nothing(desk_iface, desk_mission, tmp_path, qgi
     from qgis.core import QgsProject
     from qgis.PyQt.QtWidgets import QAction, QDockWidget, QToolBar
     from threeline.plugin.threeline_plugin import ThreeLinePlugin
+    from qgis.gui import QgsMapCanvas
     folder, _ = desk_mission
     window = desk_iface.mainWindow()
+    project = QgsProject.instance()
+    signals = (project.readProject, project.layersAdded)
+    receivers = [project.receivers(sig) for sig in signals]
     for round_ in range(2):
         p = ThreeLinePlugin(desk_iface)
         p.initGui()
@@ -89,6 +93,8 @@ def test_unload_and_reload_leave_nothing(desk_iface, desk_mission, tmp_path, qgi
         assert [a for a in window.findChildren(QAction) if a.objectName().startswith("ThreeLine")] == []
         assert window.findChildren(QToolBar, "ThreeLineToolbar") == []
         assert desk_iface.drop_handlers == []
+        assert [c for c in window.findChildren(QgsMapCanvas) if c.objectName().startswith("ThreeLine")] == []
+        assert [project.receivers(sig) for sig in signals] == receivers      # no slot left connected
 
 
 def test_dock_state_is_remembered_per_project(plugin, desk_mission, tmp_path):
@@ -113,3 +119,39 @@ def test_dock_state_is_remembered_per_project(plugin, desk_mission, tmp_path):
     assert d.session.calibration == str(folder / "truth" / "calibration.json")
     assert dock.point == pid
     assert (dock.zoom_spin.value(), dock.radius_spin.value()) == (8.0, 4.5)
+
+
+def test_actions_and_dock_strings_go_through_tr_with_icons_and_tooltips(desk_iface, qgis_new_project):
+    """A translator that marks every ThreeLine string: each action's text and tooltip,
+    the dock's title, buttons, tool tips and tabs come out marked; every action has an
+    icon that renders."""
+    from qgis.PyQt.QtCore import QCoreApplication, QTranslator
+    from qgis.PyQt.QtWidgets import QAction
+    from threeline.plugin.threeline_plugin import ThreeLinePlugin
+
+    class Marking(QTranslator):
+        def translate(self, context, text, disambiguation=None, n=-1):
+            return "\u00a7" + text if context == "ThreeLine" and text else ""
+
+    marker = Marking()
+    QCoreApplication.installTranslator(marker)
+    p = ThreeLinePlugin(desk_iface)
+    try:
+        p.initGui()
+        acts = [a for a in desk_iface.mainWindow().findChildren(QAction) if a.objectName().startswith("ThreeLine")]
+        assert len(acts) == 6
+        for a in acts:
+            assert a.text().startswith("\u00a7") and a.toolTip().startswith("\u00a7"), a.objectName()
+            assert not a.icon().pixmap(16, 16).isNull(), a.objectName()
+        dock = p.desktop.dock
+        assert dock.windowTitle().startswith("\u00a7")
+        for key, b in dock.buttons.items():
+            assert b.text().startswith("\u00a7") and b.toolTip().startswith("\u00a7"), key
+        assert all(dock.tabs.tabText(i).startswith("\u00a7") for i in range(dock.tabs.count()))
+        for w in (dock.strip_box, dock.orientation_box, dock.mode_box, dock.radius_spin, dock.zoom_spin,
+                  dock.magnifier, dock.table, dock.obs_table):
+            assert w.toolTip().startswith("\u00a7"), w
+    finally:
+        p.unload()
+        QCoreApplication.removeTranslator(marker)
+        flush()

@@ -1,0 +1,17 @@
+"""One writer of bench/RESULTS.md sections (each benchmark owns one ``## `` section)."""
+import os
+
+RESULTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "RESULTS.md")
+
+
+def write_section(section, text, path=RESULTS):
+    """Replace the section headed ``section`` (up to the next ``## ``) by ``text``, or
+    append it; returns the path."""
+    old = open(path, encoding="utf-8").read() if os.path.exists(path) else "# Benchmarks\n"
+    if section in old:
+        head, rest = old.split(section, 1)
+        nxt = rest.find("\n## ")
+        old = head.rstrip("\n") + ("\n" + rest[nxt:] if nxt >= 0 else "")
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(old.rstrip("\n") + "\n\n" + text)
+    return path
