@@ -208,14 +208,16 @@ def main(argv=None):
     from qgis.core import QgsApplication
     app = QgsApplication([], True)
     app.initQgis()
+    load0 = os.getloadavg()[0]
     mini = _mission(a.out, "mini95", "mini", 7, n_points=95)
     dpa = _mission(a.out, "dpa", "dpa", 1, render_images=False)
     link = bench_link(dpa, a.out, a.moves)
     dock = bench_dock(mini, a.out, a.runs, a.refine_points)
     r, adj = dock["refine"], np.array(dock["adjust"])
     lines = [SECTION, "",
-             f"`bench/bench_desktop.py` ({time.strftime('%Y-%m-%d')}, 2 shared cores, nice 10; "
-             "QGIS offscreen, the plugin's dock in a main window).", "",
+             f"`bench/bench_desktop.py` ({time.strftime('%Y-%m-%d')}, 2 shared cores, nice 10, load average "
+             f"{load0:.0f} at the start, {os.getloadavg()[0]:.0f} at the end; QGIS offscreen, the plugin's dock in "
+             "a main window).", "",
              "| what | median | p95 | max | target |", "|---|---|---|---|---|"]
     for name in ("random", "walk"):
         med, p95, mx, ok, n = link[name]

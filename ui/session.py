@@ -78,7 +78,8 @@ class MissionSession:
         """An "Adjust now" result in memory: ``models`` {strip: the adjusted
         PushbroomModel}, ``corrected`` {strip: corrected Trajectory}, the same the
         output ``folder`` holds, so switching to it reads nothing back."""
-        self._adjusted[folder] = {"models": dict(models), "corrected": dict(corrected)}
+        # only the latest run is held (each holds its strips' trajectories)
+        self._adjusted = {folder: {"models": dict(models), "corrected": dict(corrected)}}
 
     def model(self, strip):
         """The strip's PushbroomModel with the current orientation and cached poses."""
