@@ -71,6 +71,7 @@ def _shoot(out):
     results = os.path.join(os.environ[WORK_ENV], "results")
     if os.path.isdir(results):          # the rectified nadir image in the group
         desktop.add_rasters(results)
+    desktop.layers.group.setExpanded(True)
     dock.hide()
     canvas = iface.mapCanvas()
     canvas.setDestinationCrs(desktop.layers.points.crs())
@@ -183,9 +184,13 @@ def main():
     import_threeline()
     from threeline.core.products.rectify import rectify
     rectify(mission, os.path.join(work, "results", "nadir_rectified.tif"), channel="nadir")
+    # QGIS's Python must see this interpreter's packages (OpenCV from the venv): without
+    # them the plugin fails to load and QGIS waits on its error dialog
+    import site
+    pythonpath = os.pathsep.join([*site.getsitepackages(), *filter(None, [os.environ.get("PYTHONPATH")])])
     result = launch(timeout=900, code=os.path.abspath(__file__), screen="1700x1100x24",
                     env_extra={OUT_ENV: os.path.abspath(args.out), WORK_ENV: work,
-                               MISSION_ENV: os.path.abspath(mission)})
+                               MISSION_ENV: os.path.abspath(mission), "PYTHONPATH": pythonpath})
     print(json.dumps(result, indent=2))
     return 0 if result.get("ok") else 1
 

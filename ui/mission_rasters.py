@@ -88,9 +88,26 @@ def style_raster(layer, md):
         ce.setMinimumValue(lo)
         ce.setMaximumValue(hi)
         renderer.setContrastEnhancement(ce)
+    alpha = alpha_band(layer.source())
+    if alpha:
+        renderer.setAlphaBand(alpha)        # the products' alpha band: transparent outside the strip
     layer.setRenderer(renderer)
     layer.triggerRepaint()
     return layer
+
+
+def alpha_band(path):
+    """1-based number of the raster's alpha band, or 0."""
+    try:
+        ds = gdal.OpenEx(os.fspath(path).split("|")[0], gdal.OF_RASTER)
+    except RuntimeError:
+        return 0
+    if ds is None:
+        return 0
+    for i in range(1, ds.RasterCount + 1):
+        if ds.GetRasterBand(i).GetColorInterpretation() == gdal.GCI_AlphaBand:
+            return i
+    return 0
 
 
 def raster_layer(path, md):

@@ -62,6 +62,7 @@ def test_rectify_output_in_the_group_and_measured_in_l1(plugin, desk_mission, re
     assert group.findLayer(rect.id()) is not None
     assert group.children()[-1].layerId() == rect.id()                 # under the vector layers
     assert rect.renderer().type() == "singlebandgray"
+    assert rect.renderer().alphaBand() == 2                              # transparent outside the strip
     ce = rect.renderer().contrastEnhancement()
     assert 0 <= ce.minimumValue() < ce.maximumValue() <= 255
     assert d.add_rasters(str(results)) == []                              # not twice
