@@ -72,6 +72,7 @@ def _shoot(out):
     if os.path.isdir(results):          # the rectified nadir image in the group
         desktop.add_rasters(results)
     desktop.layers.group.setExpanded(True)
+    iface.layerTreeView().expandAll()
     dock.hide()
     canvas = iface.mapCanvas()
     canvas.setDestinationCrs(desktop.layers.points.crs())

@@ -239,7 +239,8 @@ class MeasurementDock(QDockWidget):
         """Orientation of the linked views (a CALIBRATION value, empty: direct)."""
         self.session.set_orientation(calibration)
         self._fill_orientations()
-        self._load_views()
+        if self.view_mode == "L1":      # the rectified links hold the strip's model; L0 views keep layer and stretch
+            self._load_views()
         self.refresh_points()
         if self.point:
             self.select_point(self.point)
