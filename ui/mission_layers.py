@@ -9,7 +9,9 @@ from qgis.core import (QgsCategorizedSymbolRenderer, QgsCoordinateReferenceSyste
                        QgsFillSymbol, QgsGeometry, QgsLineSymbol, QgsMarkerSymbol, QgsPalLayerSettings,
                        QgsPointXY, QgsProject, QgsRendererCategory, QgsSingleSymbolRenderer, QgsVectorLayer,
                        QgsVectorLayerSimpleLabeling)
-from qgis.PyQt.QtCore import QCoreApplication, QVariant
+from qgis.PyQt.QtCore import QCoreApplication
+
+from ..processing.compat import FIELD_INT, FIELD_STRING
 
 from ..core.geometry.footprint import flight_track_crs, footprint_m, perspective_centres_m
 
@@ -51,8 +53,8 @@ def _line(points):
 
 def flight_layers(session, crs):
     """(flight lines of the imaged parts, whole flight tracks)."""
-    lines = memory_layer("LineString", tr("Flight lines"), crs, [("strip", QVariant.String)])
-    track = memory_layer("LineString", tr("Flight track"), crs, [("strip", QVariant.String)])
+    lines = memory_layer("LineString", tr("Flight lines"), crs, [("strip", FIELD_STRING)])
+    track = memory_layer("LineString", tr("Flight track"), crs, [("strip", FIELD_STRING)])
     mcrs = session.mission.mission_crs()
     fl, ft = [], []
     for s in session.strip_names:
@@ -77,7 +79,7 @@ def flight_layers(session, crs):
 
 def footprint_layer(session, crs):
     layer = memory_layer("Polygon", tr("Strip footprints"), crs,
-                          [("strip", QVariant.String), ("channel", QVariant.String)])
+                          [("strip", FIELD_STRING), ("channel", FIELD_STRING)])
     mcrs = session.mission.mission_crs()
     feats, cats = [], []
     for s in session.strip_names:
@@ -106,7 +108,7 @@ def count_fields(session):
 def points_layer(session, crs):
     """Ground points (control, check) with ``n_<channel>`` measurement counts."""
     chans = count_fields(session)
-    fields = [("id", QVariant.String), ("role", QVariant.String)] + [("n_" + c, QVariant.Int) for c in chans]
+    fields = [("id", FIELD_STRING), ("role", FIELD_STRING)] + [("n_" + c, FIELD_INT) for c in chans]
     layer = memory_layer("PointZ", tr("Ground points"), crs, fields)
     gp = session.mission.ground_points
     feats = []

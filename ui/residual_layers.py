@@ -12,6 +12,8 @@ from qgis.core import (QgsGraduatedSymbolRenderer, QgsLineSymbol, QgsRendererRan
 from qgis.PyQt.QtCore import QCoreApplication
 from qgis.PyQt.QtGui import QColor
 
+from ..processing.compat import FIELD_DOUBLE, FIELD_INT, FIELD_STRING
+
 W_CLASSES = ((0.0, 1.0, "#1a9641"), (1.0, 2.0, "#a6d96a"), (2.0, 3.0, "#fdae61"), (3.0, 1e9, "#d7191c"))
 
 
@@ -83,14 +85,13 @@ def points_layer(session, folder, crs):
     points of the mission's ground_points.csv carry their error in object space,
     adjusted minus surveyed (dx, dy, dz, m): for check points the check-point error."""
     from qgis.core import QgsCategorizedSymbolRenderer, QgsMarkerSymbol, QgsRendererCategory
-    from qgis.PyQt.QtCore import QVariant
     from ..core.io.ground_points_io import read_ground_points
     pts = read_ground_points(os.path.join(folder, "points.csv"), roles=None, extra_columns=("rays",))
     from .mission_layers import memory_layer, point_feature
     names = ["id", "role", "rays", "sigma_x", "sigma_y", "sigma_z", "dx", "dy", "dz", "d_xy"]
     layer = memory_layer("PointZ", tr("Adjusted points"), crs,
-                         [(n, QVariant.String if n in ("id", "role") else
-                           (QVariant.Int if n == "rays" else QVariant.Double)) for n in names])
+                         [(n, FIELD_STRING if n in ("id", "role") else
+                           (FIELD_INT if n == "rays" else FIELD_DOUBLE)) for n in names])
     ref = session.mission.ground_points
     feats = []
     for i, pid in enumerate(pts.ids):
@@ -115,11 +116,10 @@ def check_error_layer(points, exaggeration=100.0):
     """The check points' object-space errors as arrows (surveyed -> adjusted, times
     ``exaggeration``, in the layer name)."""
     from qgis.core import QgsFeature, QgsField, QgsGeometry, QgsPointXY, QgsSingleSymbolRenderer
-    from qgis.PyQt.QtCore import QVariant
     layer = QgsVectorLayer("LineString", tr("Check point errors (x {0:g})").format(exaggeration), "memory")
     layer.setCrs(points.crs())
-    layer.dataProvider().addAttributes([QgsField("id", QVariant.String), QgsField("d_xy", QVariant.Double),
-                                        QgsField("dz", QVariant.Double)])
+    layer.dataProvider().addAttributes([QgsField("id", FIELD_STRING), QgsField("d_xy", FIELD_DOUBLE),
+                                        QgsField("dz", FIELD_DOUBLE)])
     layer.updateFields()
     feats = []
     for p in points.getFeatures():
@@ -142,12 +142,11 @@ def trajectory_layer(session, folder, crs):
     """Each strip's corrected trajectory as line segments coloured by the size of
     the attitude correction (corrected minus stored angles, deg)."""
     from qgis.core import QgsFeature, QgsField, QgsGeometry, QgsPointXY
-    from qgis.PyQt.QtCore import QVariant
     from ..core.adjustment.attitude_series import attitude_correction_series
     layer = QgsVectorLayer("LineString", tr("Attitude correction"), "memory")
     layer.setCrs(crs)
-    layer.dataProvider().addAttributes([QgsField("strip", QVariant.String), QgsField("time", QVariant.Double),
-                                        QgsField("correction_deg", QVariant.Double)])
+    layer.dataProvider().addAttributes([QgsField("strip", FIELD_STRING), QgsField("time", FIELD_DOUBLE),
+                                        QgsField("correction_deg", FIELD_DOUBLE)])
     layer.updateFields()
     feats = []
     for s in session.strip_names:
