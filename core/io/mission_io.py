@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InputError
 from ..geometry.line_times import LineTimes
 from .camera_io import read_camera, write_camera
 from .errors import MissionFileError
@@ -142,6 +143,26 @@ class Mission:
 
     def __repr__(self):
         return f"Mission({self.path!r}, strips={self.strip_names}, crs={self.crs!r})"
+
+
+def select_strip(mission: Mission, strip=None, channel=None):
+    """(name, StripDefinition) of ``strip`` (default the first strip) after checking that
+    the mission has it and, for a ``channel``, that its camera has that channel and the
+    strip an image of it; an InputError naming STRIP or CHANNEL otherwise (the products
+    of one channel and the Processing dialog's parameter check)."""
+    if not mission.strips:
+        raise InputError(f"{mission.path}: the mission has no strips")
+    strip = strip or mission.strips[0].name
+    if strip not in mission.strip_names:
+        raise InputError(f"STRIP: the mission has no strip {strip!r} (strips: {', '.join(mission.strip_names)})")
+    sdef = mission.strip(strip)
+    if channel is not None:
+        if channel not in sdef.camera.channels:
+            raise InputError(f"CHANNEL: camera {sdef.camera.name!r} of strip {strip} has no channel {channel!r} "
+                             f"(channels: {', '.join(sdef.camera.channels)})")
+        if channel not in sdef.images:
+            raise InputError(f"{sdef.path}: strip {strip} has no image of channel {channel!r}")
+    return strip, sdef
 
 
 def _check_crs(doc, crs):

@@ -661,19 +661,9 @@ def product_inputs(mission, output, strip, channel, pixel_size, method, methods,
     first) and its channel image exist, PIXEL_SIZE > 0, METHOD in ``methods``,
     RESAMPLING known, OUTPUT a GeoTIFF outside the mission; InputError/OutputError
     name the parameter otherwise."""
-    from ..io.mission_io import Mission, load_mission
+    from ..io.mission_io import Mission, load_mission, select_strip
     m = mission if isinstance(mission, Mission) else load_mission(mission)
-    if not m.strips:
-        raise InputError(f"{m.path}: the mission has no strips")
-    strip = strip or m.strips[0].name
-    if strip not in m.strip_names:
-        raise InputError(f"STRIP: the mission has no strip {strip!r} (strips: {', '.join(m.strip_names)})")
-    sdef = m.strip(strip)
-    if channel not in sdef.camera.channels:
-        raise InputError(f"CHANNEL: camera {sdef.camera.name!r} of strip {strip} has no channel {channel!r} "
-                         f"(channels: {', '.join(sdef.camera.channels)})")
-    if channel not in sdef.images:
-        raise InputError(f"{sdef.path}: strip {strip} has no image of channel {channel!r}")
+    strip, sdef = select_strip(m, strip, channel)
     if pixel_size is not None and not pixel_size > 0:
         raise InputError(f"PIXEL_SIZE must be > 0 m, got {pixel_size}")
     check_method(method, methods, resampling)

@@ -4,7 +4,6 @@ import math
 import os
 
 from qgis.core import (
-    QgsProcessing,
     QgsProcessingException,
     QgsProcessingOutputFile,
     QgsProcessingOutputNumber,
@@ -16,7 +15,8 @@ from qgis.core import (
     QgsProcessingParameterNumber,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..compat import advanced, DOUBLE, FILE, INTEGER, TYPE_FILE
+from .base import imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm
 
 from ...core.adjustment.bundle import ATTITUDE_MODELS, BLUNDER_HANDLING, SELF_CALIBRATIONS
 from ...core.adjustment.loop import INS_METHODS
@@ -46,70 +46,87 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
 
     NAME = "aerotriangulate"
     DISPLAY_NAME = "Aerotriangulation with system calibration"
-    GROUP = "Orientation"
-    GROUP_ID = "orientation"
+    GROUP = "Aerotriangulation"
+    GROUP_ID = "aerotriangulation"
     HELP = (
         "Bundle adjustment of the image measurements of tie, control and check points with "
         "system calibration (reference paper section 3): per strip INS attitude offset and "
-        "drift (or polynomials, or orientation fixes every FIX_INTERVAL_LINES lines), the "
-        "boresight shared by all strips, optional lever arm, GPS offsets and camera "
-        "self-calibration.\n\n"
-        "MISSION: mission.json or its folder. OUTPUT_FOLDER receives calibration.json, "
-        "strips/<name>/trajectory.csv, points.csv, residuals.gpkg, summary.json and report.html.\n"
-        "OFFSET_SIGMA_DEG: a priori sigma of the per-strip attitude offsets (0 = fixed, -1 = free); "
-        "only boresight + roll offset is observable per strip.\n"
-        "BLUNDER_HANDLING: none, data-snooping (Baarda w-test) or robust (reweighting, then "
-        "data snooping). LOOPS: passes of mechanization (INS_METHOD, core/ins) and adjustment, the "
-        "estimated INS terms fed back (needs raw IMU/GPS); LOOPS=1 adjusts the stored trajectories.\n"
-        "FIX_SIGMA_FROM_TRAJECTORY: the trajectory itself as weighted observations: each "
+        "drift (or polynomials, or orientation fixes every so many lines), the boresight "
+        "shared by all strips, optional lever arm, GPS offsets and camera self-calibration.\n\n"
+        "Mission (MISSION): the mission.json (on the command line also its folder).\n"
+        "Output folder (OUTPUT_FOLDER): receives calibration.json, "
+        "strips/<name>/trajectory.csv, points.csv, residuals.gpkg, summary.json and "
+        "report.html.\n"
+        "More measurements (MEASUREMENTS): measurements.csv files beyond the mission's own, "
+        "e.g. the output of Automatic tie points.\n"
+        "Attitude correction model (ATTITUDE_MODEL): offset-drift, polynomial or "
+        "orientation-fixes. Estimate the boresight (ESTIMATE_BORESIGHT). Camera "
+        "self-calibration (SELF_CALIBRATION): none, interior or full.\n"
+        "Blunder handling (BLUNDER_HANDLING): none, data-snooping (Baarda w-test) or robust "
+        "(reweighting, then data snooping).\n\n"
+        "Advanced parameters:\n"
+        "Polynomial degree (POLY_DEGREE) of the polynomial model; Orientation fix interval "
+        "(FIX_INTERVAL_LINES, lines) of the orientation-fixes model.\n"
+        "Weight the orientation fixes by the trajectory's own attitude sigmas "
+        "(FIX_SIGMA_FROM_TRAJECTORY): the trajectory itself as weighted observations: each "
         "orientation fix is held to the trajectory with its sigma_roll/pitch/heading at the "
         "fix (0.05 deg where the file has no sigmas).\n"
-        "IMU_GRADE: the IMU's stochastic model for the strips mechanized here (as in "
-        "threeline:mechanize); a unit noisier than its model gives a trajectory the "
-        "adjustment cannot absorb."
+        "A priori sigma of the attitude offsets (OFFSET_SIGMA_DEG, deg): of the per-strip "
+        "attitude offsets (0 = fixed, -1 = free); only boresight + roll offset is observable "
+        "per strip.\n"
+        "Estimate the lever arm (ESTIMATE_LEVER_ARMS); Estimate GPS offsets per strip "
+        "(ESTIMATE_GPS_OFFSET).\n"
+        "Mechanization/adjustment loops (LOOPS): passes of mechanization (with the "
+        "Mechanization method of the loops, INS_METHOD) and adjustment, the estimated INS "
+        "terms fed back (needs raw IMU/GPS); 1 adjusts the stored trajectories.\n"
+        "IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips "
+        "mechanized here (as in Mechanize GPS/INS); a unit noisier than its model gives a "
+        "trajectory the adjustment cannot absorb."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
-        self.addParameter(QgsProcessingParameterFile(self.MISSION, self.tr("Mission (mission.json or its folder)"),
-                                                     behavior=QgsProcessingParameterFile.File))
+        self.addParameter(QgsProcessingParameterFile(self.MISSION, self.tr("Mission (mission.json)"),
+                                                     behavior=FILE, fileFilter=MISSION_FILTER))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, self.tr("Output folder")))
         self.addParameter(QgsProcessingParameterMultipleLayers(
             self.MEASUREMENTS, self.tr("More measurements (measurements.csv, e.g. tie points)"),
-            QgsProcessing.TypeFile, optional=True))
+            TYPE_FILE, optional=True))
         p = QgsProcessingParameterEnum(self.ATTITUDE_MODEL, self.tr("Attitude correction model"),
                                        options=ATTITUDE_MODELS, defaultValue="offset-drift")
         p.setUsesStaticStrings(True)
         self.addParameter(p)
-        self.addParameter(QgsProcessingParameterNumber(self.POLY_DEGREE, self.tr("Polynomial degree"),
-                                                       QgsProcessingParameterNumber.Integer, 2, minValue=1, maxValue=6))
-        self.addParameter(QgsProcessingParameterNumber(self.FIX_INTERVAL_LINES,
+        self.addParameter(advanced(QgsProcessingParameterNumber(self.POLY_DEGREE, self.tr("Polynomial degree"),
+                                                       INTEGER, 2, minValue=1, maxValue=6)))
+        self.addParameter(advanced(QgsProcessingParameterNumber(self.FIX_INTERVAL_LINES,
                                                        self.tr("Orientation fix interval (lines)"),
-                                                       QgsProcessingParameterNumber.Integer, 500, minValue=1))
-        self.addParameter(QgsProcessingParameterBoolean(
+                                                       INTEGER, 500, minValue=1)))
+        self.addParameter(advanced(QgsProcessingParameterBoolean(
             self.FIX_SIGMA_FROM_TRAJECTORY,
-            self.tr("Weight the orientation fixes by the trajectory's own attitude sigmas"), False))
-        self.addParameter(QgsProcessingParameterNumber(self.OFFSET_SIGMA_DEG,
+            self.tr("Weight the orientation fixes by the trajectory's own attitude sigmas"), False)))
+        self.addParameter(advanced(QgsProcessingParameterNumber(self.OFFSET_SIGMA_DEG,
                                                        self.tr("A priori sigma of the attitude offsets (deg)"),
-                                                       QgsProcessingParameterNumber.Double, 0.05, minValue=-1))
+                                                       DOUBLE, 0.05, minValue=-1)))
         self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_BORESIGHT, self.tr("Estimate the boresight"),
                                                         True))
-        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_LEVER_ARMS, self.tr("Estimate the lever arm"),
-                                                        False))
-        self.addParameter(QgsProcessingParameterBoolean(self.ESTIMATE_GPS_OFFSET,
+        self.addParameter(advanced(QgsProcessingParameterBoolean(
+            self.ESTIMATE_LEVER_ARMS, self.tr("Estimate the lever arm"),
+            False)))
+        self.addParameter(advanced(QgsProcessingParameterBoolean(self.ESTIMATE_GPS_OFFSET,
                                                         self.tr("Estimate GPS offsets per strip"),
-                                                        False))
+                                                        False)))
         p = QgsProcessingParameterEnum(self.SELF_CALIBRATION, self.tr("Camera self-calibration"),
                                        options=SELF_CALIBRATIONS, defaultValue="none")
         p.setUsesStaticStrings(True)
         self.addParameter(p)
-        self.addParameter(QgsProcessingParameterNumber(self.LOOPS, self.tr("Mechanization/adjustment loops"),
-                                                       QgsProcessingParameterNumber.Integer, 1, minValue=1,
-                                                       maxValue=20))
+        self.addParameter(advanced(QgsProcessingParameterNumber(self.LOOPS, self.tr("Mechanization/adjustment loops"),
+                                                       INTEGER, 1, minValue=1,
+                                                       maxValue=20)))
         p = QgsProcessingParameterEnum(self.INS_METHOD, self.tr("Mechanization method of the loops"),
                                        options=INS_METHODS, defaultValue="ekf")
         p.setUsesStaticStrings(True)
-        self.addParameter(p)
-        self.addParameter(imu_grade_parameter(self.IMU_GRADE, self.tr("IMU grade of the loops (stochastic model)")))
+        self.addParameter(advanced(p))
+        self.addParameter(advanced(imu_grade_parameter(
+            self.IMU_GRADE, self.tr("IMU grade of the loops (stochastic model)"))))
         p = QgsProcessingParameterEnum(self.BLUNDER_HANDLING, self.tr("Blunder handling"), options=BLUNDERS,
                                        defaultValue="data-snooping")
         p.setUsesStaticStrings(True)

@@ -14,7 +14,8 @@ import os
 import traceback
 
 from qgis.core import QgsProcessingAlgorithm, QgsProcessingException, QgsProcessingParameterEnum
-from qgis.PyQt.QtCore import QCoreApplication
+from qgis.PyQt.QtCore import QCoreApplication, QUrl
+from qgis.PyQt.QtGui import QIcon
 
 from ...core.errors import Canceled, ThreeLineError
 from ...core.ins.imu_models import GRADE_OPTIONS
@@ -29,12 +30,25 @@ def imu_grade_parameter(name, label):
     return QgsProcessingParameterEnum(name, label, options=IMU_GRADES, defaultValue="navigation",
                                       usesStaticStrings=True)
 
-HELP_URL = "https://github.com/threeline-plugin/threeline#readme"
+PLUGIN_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+HELP_DIR = os.path.join(PLUGIN_DIR, "docs", "help")
+ICON_DIR = os.path.join(PLUGIN_DIR, "icons")
+# the filters of the file widgets (the command line also takes the folder holding the file)
+MISSION_FILTER = "Mission (mission.json);;JSON files (*.json);;All files (*)"
+CALIBRATION_FILTER = "Calibration (calibration.json);;JSON files (*.json);;All files (*)"
+CSV_FILTER = "CSV files (*.csv);;All files (*)"
+
+
+def _tr(text):
+    """Messages of the base class (lupdate context ThreeLineAlgorithm)."""
+    return QCoreApplication.translate("ThreeLineAlgorithm", text)
 
 
 class ThreeLineAlgorithm(QgsProcessingAlgorithm):
-    """Subclasses set NAME, DISPLAY_NAME, GROUP, GROUP_ID and HELP (plain text, shown
-    through :func:`help_html`)."""
+    """Subclasses set NAME, DISPLAY_NAME, GROUP, GROUP_ID and HELP (plain text written with
+    the dialog's labels, shown through :func:`help_html`; the same text is the page
+    docs/help/<NAME>.html of :meth:`helpUrl`, written by scripts/help_pages.py). The icon
+    is icons/alg_<NAME>.svg. GROUP is one of the workflow's groups (:data:`GROUPS`)."""
 
     NAME = ""
     DISPLAY_NAME = ""
@@ -43,7 +57,8 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
     HELP = ""
 
     def tr(self, text):
-        return QCoreApplication.translate("ThreeLine", text)
+        # the context is the class name, as lupdate (scripts/update_translations.py) extracts it
+        return QCoreApplication.translate(type(self).__name__, text)
 
     def process(self, parameters, context, progress):
         """The algorithm's work (subclasses): ``progress`` is a
@@ -59,7 +74,7 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
             raise
         except Canceled:
             raise QgsProcessingException(
-                self.tr("{}: canceled; no output was written").format(self.displayName())) from None
+                _tr("{}: canceled; no output was written").format(self.displayName())) from None
         except ThreeLineError as exc:
             raise QgsProcessingException(str(exc)) from None
         except Exception as exc:  # a bug: the message names it, the traceback goes to the debug log
@@ -86,26 +101,88 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
         return help_html(self.tr(self.HELP))
 
     def helpUrl(self):  # noqa: N802
-        return HELP_URL
+        """The installed help page (file:// URL inside the plugin folder)."""
+        return QUrl.fromLocalFile(os.path.join(HELP_DIR, "{}.html".format(self.NAME))).toString()
+
+    def icon(self):
+        return QIcon(self.svgIconPath())
+
+    def svgIconPath(self):  # noqa: N802
+        return os.path.join(ICON_DIR, "alg_{}.svg".format(self.NAME))
 
     def checkParameterValues(self, parameters, context):  # noqa: N802
-        """Every algorithm with a MISSION parameter accepts a mission folder too, and one
-        with a CALIBRATION parameter an adjustment output folder (docs/formats.md,
-        section 6): the stock File parameter rejects folders, so a folder is checked as
-        the file it must hold."""
+        """Quick checks before a run, so that the dialog shows the plugin's message instead
+        of QGIS's generic "Wrong or missing parameter value": the mission (MISSION, a
+        mission.json or, on the command line, the folder holding one; docs/formats.md,
+        section 5) exists and its mission.json, camera and strip files read; STRIP and
+        STRIPS name strips of it and CHANNEL a channel with an image; CALIBRATION (a
+        calibration.json or an adjustment output folder, section 6) exists. A folder is
+        checked as the file it must hold (the stock File parameter rejects folders)."""
         if self.parameterDefinition("MISSION") is not None:
             ok, message, parameters = self.check_mission(parameters)
+            if not ok:
+                return False, message
+            ok, message = self.check_selection(parameters)
             if not ok:
                 return False, message
         cal = parameters.get("CALIBRATION")
         if self.parameterDefinition("CALIBRATION") is not None and isinstance(cal, str) and cal:
             if not os.path.exists(cal):
-                return False, self.tr("CALIBRATION: {} does not exist").format(cal)
+                return False, _tr("{}: {} does not exist").format(self.label("CALIBRATION"), cal)
             if os.path.isdir(cal):
                 if not os.path.isfile(os.path.join(cal, "calibration.json")):
-                    return False, self.tr("CALIBRATION: folder {} holds no calibration.json").format(cal)
+                    return False, _tr("{}: folder {} holds no calibration.json").format(
+                        self.label("CALIBRATION"), cal)
                 parameters = dict(parameters, CALIBRATION=os.path.join(cal, "calibration.json"))
         return super().checkParameterValues(parameters, context)
+
+    def label(self, name):
+        """The dialog's label of parameter ``name`` without its parenthesis, with the
+        command-line name: "Mission (MISSION)"."""
+        definition = self.parameterDefinition(name)
+        text = definition.description().split(" (")[0] if definition is not None else name
+        return "{} ({})".format(text, name)
+
+    def check_selection(self, parameters):
+        """(ok, message): the mission of MISSION (already resolved to its mission.json)
+        loads (camera, strips, ground points, measurements; no image, IMU or GPS file is
+        read) and STRIP / STRIPS / CHANNEL name what it holds."""
+        from ...core.errors import ThreeLineError
+        from ...core.io.errors import MissionFileError
+        from ...core.io.mission_io import load_mission, select_strip
+
+        mission = parameters.get("MISSION")
+        if not isinstance(mission, str) or not mission:
+            return True, ""
+        try:
+            m = load_mission(mission, open_images=False)
+            channel = self._static_enum(parameters, "CHANNEL")
+            if self.parameterDefinition("STRIP") is not None or channel is not None:
+                select_strip(m, parameters.get("STRIP") or None, channel)
+            for strip in str(parameters.get("STRIPS") or "").split(","):
+                if strip.strip():
+                    select_strip(m, strip.strip())
+        except MissionFileError as exc:     # the file with its full path, as a run names it
+            full = MissionFileError(exc.file, exc.message, exc.line, exc.column, display=exc.file)
+            return False, "{}: {}".format(self.label("MISSION"), full if exc.file else exc)
+        except ThreeLineError as exc:
+            return False, "{}: {}".format(self.label("MISSION"), exc)
+        return True, ""
+
+    def _static_enum(self, parameters, name):
+        """The string of a static-string enum parameter as given (an index mapped to its
+        option), the default when not given, None without such a parameter."""
+        definition = self.parameterDefinition(name)
+        if definition is None or not hasattr(definition, "options"):
+            return None
+        value = parameters.get(name)
+        if value is None or value == "":
+            return definition.defaultValue()
+        options = definition.options()
+        if isinstance(value, int) or (isinstance(value, str) and value.isdigit() and value not in options):
+            index = int(value)
+            return options[index] if 0 <= index < len(options) else str(value)
+        return str(value)
 
     def calibration_value(self, parameters, context, name="CALIBRATION"):
         """The CALIBRATION value for core (``ins.orientation.strip_models``): an adjustment
@@ -122,11 +199,11 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
         qgis_process). The folder is replaced by its mission.json in the copy returned."""
         mission = parameters.get(name)
         if isinstance(mission, str) and mission and not os.path.exists(mission):
-            return False, self.tr("{}: {} does not exist").format(name, mission), parameters
+            return False, _tr("{}: {} does not exist").format(self.label(name), mission), parameters
         if isinstance(mission, str) and os.path.isdir(mission):
             resolved = resolve_mission_path(mission)
             if resolved == mission:
-                return False, self.tr("{}: folder {} holds no mission.json").format(name, mission), parameters
+                return False, _tr("{}: folder {} holds no mission.json").format(self.label(name), mission), parameters
             parameters = dict(parameters)
             parameters[name] = resolved
         return True, "", parameters

@@ -9,7 +9,10 @@ from qgis.core import (
     QgsProcessingParameterFileDestination,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..compat import advanced, FILE, FOLDER
+from .base import (
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+)
 
 
 class IntersectAlgorithm(ThreeLineAlgorithm):
@@ -29,44 +32,47 @@ class IntersectAlgorithm(ThreeLineAlgorithm):
     GROUP = "Products"
     GROUP_ID = "products"
     HELP = (
-        "3-D points from points measured in rectified images (reference paper, section "
-        "4.2): each measurement, a point (x, y, h) on its rectified image's plane in the "
-        "mission CRS, is brought back into its original strip by the scan-line search, and "
-        "the rays of each point id are intersected by weighted least squares in image "
-        "space. Points with 3 or more rays get a blunder test (normalized residuals, "
-        "critical value 3.29): the worst ray is rejected and the point re-intersected.\n\n"
-        "MISSION: mission.json or its folder. CALIBRATION: the adjustment output folder (or "
-        "its calibration.json, or a simulated mission's truth/calibration.json); empty = "
-        "direct georeferencing with the strips' a priori values. MEASUREMENTS: "
-        "rectified_measurements.csv (id,strip,channel,x,y,h[,sigma_m]) or measurements.csv "
-        "(id,strip,channel,line,sample[,sigma_px]), told apart by the header; without "
-        "sigma_m a plane point is weighted as 0.3 px of the original strip. TRAJECTORIES: "
-        "the OUTPUT_FOLDER of threeline:mechanize for strips given as raw IMU/GPS only "
-        "(without it they are mechanized here, EKF with the IMU_GRADE stochastic model).\n"
-        "OUTPUT: CSV id,x,y,z,sigma_x,sigma_y,sigma_z,rays,rmse_px in the mission CRS "
-        "(sigmas propagated from the measurement sigmas, not scaled by the residuals; "
-        "rmse_px: RMS of the ray residuals in original strip pixels). RESIDUALS (optional): "
-        "one row per ray: id,strip,channel,line,sample,residual_line_px,"
-        "residual_sample_px,rejected,w_line,w_sample. Ids with fewer than 2 usable rays, "
-        "double images (scan lines folding back) and rejected rays are named in the log."
+        "3-D points from points measured in rectified images (reference paper, section 4.2): "
+        "each measurement, a point (x, y, h) on its rectified image's plane in the mission "
+        "CRS, is brought back into its original strip by the scan-line search, and the rays "
+        "of each point id are intersected by weighted least squares in image space. Points "
+        "with 3 or more rays get a blunder test (normalized residuals, critical value 3.29): "
+        "the worst ray is rejected and the point re-intersected.\n\n"
+        "Mission (MISSION): the mission.json (on the command line also its folder).\n"
+        "Calibration (CALIBRATION): the adjustment's calibration.json (on the command line "
+        "also the adjustment output folder; or a simulated mission's truth/calibration.json);"
+        " empty = direct georeferencing with the strips' a priori values.\n"
+        "Measurements (MEASUREMENTS): rectified_measurements.csv "
+        "(id,strip,channel,x,y,h[,sigma_m]) or measurements.csv "
+        "(id,strip,channel,line,sample[,sigma_px]), told apart by the header; without sigma_m"
+        " a plane point is weighted as 0.3 px of the original strip.\n"
+        "Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given"
+        " as raw IMU/GPS only (without it they are mechanized here, EKF with the IMU grade's "
+        "stochastic model, an advanced parameter).\n"
+        "Intersected points (OUTPUT): CSV id,x,y,z,sigma_x,sigma_y,sigma_z,rays,rmse_px in "
+        "the mission CRS (sigmas propagated from the measurement sigmas, not scaled by the "
+        "residuals; rmse_px: RMS of the ray residuals in original strip pixels).\n"
+        "Ray residuals (RESIDUALS, optional): one row per ray: "
+        "id,strip,channel,line,sample,residual_line_px,residual_sample_px,rejected,w_line,w_sample.\n\n"
+        "Ids with fewer than 2 usable rays, double images (scan lines folding back) and "
+        "rejected rays are warnings in the log."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
         self.addParameter(QgsProcessingParameterFile(
-            self.MISSION, self.tr("Mission (mission.json or its folder)"),
-            behavior=QgsProcessingParameterFile.File))
+            self.MISSION, self.tr("Mission (mission.json)"),
+            behavior=FILE, fileFilter=MISSION_FILTER))
         self.addParameter(QgsProcessingParameterFile(
-            self.CALIBRATION, self.tr("Calibration (adjustment output folder or calibration.json; empty: direct "
-                                      "georeferencing)"),
-            behavior=QgsProcessingParameterFile.File, optional=True))
+            self.CALIBRATION, self.tr("Calibration (calibration.json; empty: direct georeferencing)"),
+            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True))
         self.addParameter(QgsProcessingParameterFile(
             self.MEASUREMENTS, self.tr("Measurements (rectified_measurements.csv or measurements.csv)"),
-            behavior=QgsProcessingParameterFile.File, fileFilter=self.tr("CSV files (*.csv)")))
+            behavior=FILE, fileFilter=self.tr("CSV files (*.csv)")))
         self.addParameter(QgsProcessingParameterFile(
             self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
-            behavior=QgsProcessingParameterFile.Folder, optional=True))
-        self.addParameter(imu_grade_parameter(self.IMU_GRADE,
-                                              self.tr("IMU grade for strips mechanized here (stochastic model)")))
+            behavior=FOLDER, optional=True))
+        self.addParameter(advanced(imu_grade_parameter(self.IMU_GRADE,
+                                              self.tr("IMU grade for strips mechanized here (stochastic model)"))))
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT, self.tr("Intersected points"), fileFilter=self.tr("CSV files (*.csv)")))
         self.addParameter(QgsProcessingParameterFileDestination(

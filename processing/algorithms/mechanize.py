@@ -11,7 +11,10 @@ from qgis.core import (
     QgsProcessingParameterFolderDestination,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..compat import advanced, FILE
+from .base import (
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+)
 
 from ...core.ins.alignment import ALIGNMENTS as _ALIGNMENTS
 from ...core.ins.integration import METHODS as _METHODS
@@ -32,42 +35,48 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
 
     NAME = "mechanize"
     DISPLAY_NAME = "Mechanize GPS/INS"
-    GROUP = "Orientation"
-    GROUP_ID = "orientation"
+    GROUP = "GPS/INS"
+    GROUP_ID = "gpsins"
     HELP = (
         "Strapdown mechanization in the Earth-fixed frame (Wei and Schwarz 1990) of every "
         "strip's imu.csv, integrated with its gps.csv.\n\n"
-        "METHOD: ekf (default) - loosely coupled error-state Kalman filter with "
+        "Mission (MISSION): the mission.json (on the command line also its folder).\n"
+        "Method (METHOD): ekf (default) - loosely coupled error-state Kalman filter with "
         "Rauch-Tung-Striebel smoother, sigma_* columns in the output; reset - the reference "
         "paper's scheme, INS positions (and velocities) reset by GPS at every GPS epoch.\n"
-        "CALIBRATION (optional): calibration.json of an aerotriangulation (or its folder); "
-        "its antenna lever arm and the strip's INS offsets and drifts are fed back.\n"
-        "IMU_GRADE: the stochastic model of the IMU; ALIGNMENT: motion (levelling + a second "
-        "smoothed pass), level, or paper (roll = pitch = 0, heading from the GPS track).\n\n"
-        "Writes OUTPUT_FOLDER/<strip>/trajectory.csv (IMU centre, IMU rate, the whole IMU "
-        "record; column gps_aided = 0 where no GPS is within reach: free inertial, forward after "
-        "the last fix, backward before the first, each such span named in a warning), "
-        "trajectory.out (SBET), sensor_errors.csv, exterior_orientation.csv, mechanization.png "
-        "and OUTPUT_FOLDER/summary.json. Rejected GPS epochs are reported; METHOD=reset logs "
-        "its alignment offsets and warns when they exceed the IMU grade."
+        "IMU grade (IMU_GRADE): the stochastic model of the IMU.\n"
+        "Output folder (OUTPUT_FOLDER): receives <strip>/trajectory.csv (IMU centre, IMU "
+        "rate, the whole IMU record; column gps_aided = 0 where no GPS is within reach: free "
+        "inertial, forward after the last fix, backward before the first, each such span "
+        "named in a warning), trajectory.out (SBET), sensor_errors.csv, "
+        "exterior_orientation.csv, mechanization.png and summary.json. Give this folder as "
+        "Trajectories to the tie points, the aerotriangulation and the products.\n\n"
+        "Advanced parameters:\n"
+        "Calibration (CALIBRATION, optional): calibration.json of an aerotriangulation (on "
+        "the command line also its folder); its antenna lever arm and the strip's INS offsets"
+        " and drifts are fed back.\n"
+        "Alignment (ALIGNMENT): motion (levelling + a second smoothed pass), level, or paper "
+        "(roll = pitch = 0, heading from the GPS track).\n\n"
+        "Rejected GPS epochs are warnings; the reset method logs its alignment offsets and "
+        "warns when they exceed the IMU grade."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
         self.addParameter(QgsProcessingParameterFile(
-            self.MISSION, self.tr("Mission (mission.json or its folder)"),
-            behavior=QgsProcessingParameterFile.File))
+            self.MISSION, self.tr("Mission (mission.json)"),
+            behavior=FILE, fileFilter=MISSION_FILTER))
         p = QgsProcessingParameterEnum(self.METHOD, self.tr("Method"), options=METHODS,
                                        defaultValue="ekf", usesStaticStrings=True)
         self.addParameter(p)
         self.addParameter(QgsProcessingParameterFolderDestination(
             self.OUTPUT_FOLDER, self.tr("Output folder")))
-        self.addParameter(QgsProcessingParameterFile(
-            self.CALIBRATION, self.tr("Calibration (calibration.json or its folder)"),
-            behavior=QgsProcessingParameterFile.File, optional=True))
+        self.addParameter(advanced(QgsProcessingParameterFile(
+            self.CALIBRATION, self.tr("Calibration (calibration.json, optional)"),
+            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True)))
         self.addParameter(imu_grade_parameter(self.IMU_GRADE, self.tr("IMU grade (stochastic model)")))
-        self.addParameter(QgsProcessingParameterEnum(
+        self.addParameter(advanced(QgsProcessingParameterEnum(
             self.ALIGNMENT, self.tr("Alignment"), options=ALIGNMENTS, defaultValue="motion",
-            usesStaticStrings=True))
+            usesStaticStrings=True)))
         self.addOutput(QgsProcessingOutputFile(self.SUMMARY, self.tr("Summary JSON")))
         self.addOutput(QgsProcessingOutputNumber(self.N_STRIPS, self.tr("Strips mechanized")))
 

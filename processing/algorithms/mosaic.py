@@ -3,7 +3,6 @@
 import traceback
 
 from qgis.core import (
-    QgsProcessing,
     QgsProcessingException,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterMultipleLayers,
@@ -11,6 +10,7 @@ from qgis.core import (
     QgsProcessingParameterRasterDestination,
 )
 
+from ..compat import DOUBLE, TYPE_RASTER
 from .base import ThreeLineAlgorithm
 
 
@@ -25,19 +25,23 @@ class MosaicAlgorithm(ThreeLineAlgorithm):
     GROUP = "Products"
     GROUP_ID = "products"
     HELP = (
-        "Ortho images of several strips (threeline:ortho, same CRS and PIXEL_SIZE) joined "
-        "into one. Seamlines keep each cell from the strip that sees it closest to nadir "
-        "(nearest nadir track, from each ortho's THREELINE_NADIR_TRACK); FEATHER: blending "
-        "width in pixels either side of the seams (0: hard seams). BALANCE: a gain and "
-        "offset per strip estimated from the overlaps by least squares.\n"
-        "OUTPUT: tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELINE_PRODUCT=ortho."
+        "Ortho images of several strips (from Ortho image on a DTM, same CRS and pixel size) "
+        "joined into one. Seamlines keep each cell from the strip that sees it closest to "
+        "nadir (nearest nadir track, from each ortho's THREELINE_NADIR_TRACK).\n\n"
+        "Ortho images (INPUTS): the orthos to join.\n"
+        "Feathering across the seams (FEATHER, px): blending width either side of the seams "
+        "(0: hard seams).\n"
+        "Radiometric balancing (BALANCE): a gain and offset per strip estimated from the "
+        "overlaps by least squares.\n"
+        "Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, "
+        "THREELINE_PRODUCT=ortho."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
         self.addParameter(QgsProcessingParameterMultipleLayers(
-            self.INPUTS, self.tr("Ortho images (threeline:ortho)"), layerType=QgsProcessing.TypeRaster))
+            self.INPUTS, self.tr("Ortho images (threeline:ortho)"), layerType=TYPE_RASTER))
         self.addParameter(QgsProcessingParameterNumber(
-            self.FEATHER, self.tr("Feathering across the seams (px)"), type=QgsProcessingParameterNumber.Double,
+            self.FEATHER, self.tr("Feathering across the seams (px)"), type=DOUBLE,
             defaultValue=8.0, minValue=0.0))
         self.addParameter(QgsProcessingParameterBoolean(
             self.BALANCE, self.tr("Radiometric balancing (gain/offset per strip from the overlaps)"),

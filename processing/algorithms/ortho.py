@@ -13,7 +13,10 @@ from qgis.core import (
     QgsProcessingParameterString,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..compat import advanced, DOUBLE, FILE, FOLDER
+from .base import (
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+)
 
 from ...core.products.ortho import METHODS as _METHODS
 from ...core.products.rectify import RESAMPLINGS as _RESAMPLINGS
@@ -43,48 +46,54 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
     HELP = (
         "One channel of one strip projected onto a DTM (reference paper, section 4), on a "
         "north-up grid in the mission CRS.\n\n"
-        "MISSION: mission.json or its folder. STRIP: strip name (empty: the first). "
-        "CHANNEL: forward, nadir, backward. CALIBRATION: adjustment output folder or a "
-        "calibration.json (empty: direct georeferencing). DTM: any GDAL raster of "
-        "ellipsoidal heights in any CRS (reprojected once onto the ortho grid). "
-        "PIXEL_SIZE: m (empty: the nadir GSD at the DTM's mean height). METHOD: indirect "
-        "(each cell's ground point brought back into the strip by scan-line search on a "
-        "coarse lattice in x, y and height layers, interpolated, resampled with RESAMPLING "
-        "bilinear or bicubic) or direct (the paper's: every strip pixel projected onto the "
-        "DTM and gridded). Cells hidden from the strip by the terrain are transparent. "
-        "TRAJECTORIES: threeline:mechanize's OUTPUT_FOLDER for strips given as raw IMU/GPS "
-        "only (else they are mechanized here with IMU_GRADE).\n"
-        "OUTPUT: tiled DEFLATE GeoTIFF with overviews, the channel's data type and an alpha "
-        "band; metadata THREELINE_PRODUCT=ortho, THREELINE_STRIP, THREELINE_CHANNEL, "
-        "THREELINE_CALIBRATION, THREELINE_METHOD, THREELINE_NADIR_TRACK (used by threeline:mosaic)."
+        "Mission (MISSION): the mission.json (on the command line also its folder). Strip "
+        "(STRIP): strip name (empty: the first). Channel (CHANNEL): forward, nadir, backward.\n"
+        "Calibration (CALIBRATION): an adjustment's calibration.json (on the command line "
+        "also its output folder); empty: direct georeferencing.\n"
+        "DTM (DTM): any GDAL raster of ellipsoidal heights in any CRS (reprojected once onto "
+        "the ortho grid).\n"
+        "Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given"
+        " as raw IMU/GPS only (else they are mechanized here with the IMU grade).\n"
+        "Ortho image (OUTPUT): tiled DEFLATE GeoTIFF with overviews, the channel's data type "
+        "and an alpha band; metadata THREELINE_PRODUCT=ortho, THREELINE_STRIP, "
+        "THREELINE_CHANNEL, THREELINE_CALIBRATION, THREELINE_METHOD, THREELINE_NADIR_TRACK "
+        "(used by Mosaic of ortho images). Cells hidden from the strip by the terrain are "
+        "transparent.\n\n"
+        "Advanced parameters:\n"
+        "Pixel size (PIXEL_SIZE, m; empty: the nadir GSD at the DTM's mean height).\n"
+        "Method (METHOD): indirect (each cell's ground point brought back into the strip by "
+        "scan-line search on a coarse lattice in x, y and height layers, interpolated, "
+        "resampled with Resampling, RESAMPLING, bilinear or bicubic) or direct (the paper's: "
+        "every strip pixel projected onto the DTM and gridded).\n"
+        "IMU grade for strips mechanized here (IMU_GRADE)."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
         self.addParameter(QgsProcessingParameterFile(
-            self.MISSION, self.tr("Mission (mission.json or its folder)"),
-            behavior=QgsProcessingParameterFile.File))
+            self.MISSION, self.tr("Mission (mission.json)"),
+            behavior=FILE, fileFilter=MISSION_FILTER))
         self.addParameter(QgsProcessingParameterString(
             self.STRIP, self.tr("Strip (empty: the first)"), defaultValue="", optional=True))
         self.addParameter(QgsProcessingParameterEnum(
             self.CHANNEL, self.tr("Channel"), options=CHANNELS, defaultValue="nadir", usesStaticStrings=True))
         self.addParameter(QgsProcessingParameterFile(
-            self.CALIBRATION, self.tr("Calibration (adjustment output folder or calibration.json; empty: direct)"),
-            behavior=QgsProcessingParameterFile.File, optional=True))
+            self.CALIBRATION, self.tr("Calibration (calibration.json; empty: direct georeferencing)"),
+            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True))
         self.addParameter(QgsProcessingParameterRasterLayer(
             self.DTM, self.tr("DTM (ellipsoidal heights, any CRS)")))
-        self.addParameter(QgsProcessingParameterNumber(
+        self.addParameter(advanced(QgsProcessingParameterNumber(
             self.PIXEL_SIZE, self.tr("Pixel size (m; empty: nadir GSD)"),
-            type=QgsProcessingParameterNumber.Double, optional=True))
-        self.addParameter(QgsProcessingParameterEnum(
-            self.METHOD, self.tr("Method"), options=METHODS, defaultValue="indirect", usesStaticStrings=True))
-        self.addParameter(QgsProcessingParameterEnum(
+            type=DOUBLE, optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterEnum(
+            self.METHOD, self.tr("Method"), options=METHODS, defaultValue="indirect", usesStaticStrings=True)))
+        self.addParameter(advanced(QgsProcessingParameterEnum(
             self.RESAMPLING, self.tr("Resampling (indirect)"), options=RESAMPLINGS, defaultValue="bilinear",
-            usesStaticStrings=True))
+            usesStaticStrings=True)))
         self.addParameter(QgsProcessingParameterFile(
             self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
-            behavior=QgsProcessingParameterFile.Folder, optional=True))
-        self.addParameter(imu_grade_parameter(self.IMU_GRADE,
-                                              self.tr("IMU grade for strips mechanized here (stochastic model)")))
+            behavior=FOLDER, optional=True))
+        self.addParameter(advanced(imu_grade_parameter(self.IMU_GRADE,
+                                              self.tr("IMU grade for strips mechanized here (stochastic model)"))))
         self.addParameter(QgsProcessingParameterRasterDestination(self.OUTPUT, self.tr("Ortho image (GeoTIFF)")))
         self.addOutput(QgsProcessingOutputNumber(self.HIDDEN_CELLS, self.tr("Cells hidden by the terrain")))
 

@@ -13,7 +13,10 @@ from qgis.core import (
     QgsProcessingParameterString,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..compat import advanced, DOUBLE, FILE, FOLDER
+from .base import (
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+)
 
 from ...core.products.rectify import METHODS, RESAMPLINGS
 from ...core.geometry.camera import CHANNELS as _CHANNELS
@@ -42,59 +45,62 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
     GROUP = "Products"
     GROUP_ID = "products"
     HELP = (
-        "One channel of one strip projected onto the horizontal plane h = HEIGHT (the "
-        "surface of constant ellipsoidal height in the mission CRS; reference paper, "
-        "section 4.1), on a grid aligned with the strip's mean track (rotated "
-        "geotransform: columns in the flight direction, rows to its right), so that the "
-        "forward, nadir and backward images of a strip on the same plane share one grid "
-        "and are quasi-epipolar (parallax along rows).\n\n"
-        "MISSION: mission.json or its folder. STRIP: strip name (empty: the first). "
-        "CHANNEL: forward, nadir, backward (or another channel name of the camera). "
-        "CALIBRATION: adjustment output folder or a calibration.json (empty: direct "
-        "georeferencing with the strips' a priori values). HEIGHT: plane height (m, "
-        "ellipsoidal; empty: the mean height of the ground points, or of DEM). "
-        "PIXEL_SIZE: m (empty: the nadir ground sampling distance on the plane). "
-        "METHOD: indirect (each output pixel brought back into the strip, checked "
-        "lattice + cv2.remap; RESAMPLING bilinear or bicubic) or direct (the paper's: "
-        "every strip pixel projected onto the plane, inverse-distance weighting). "
-        "TRAJECTORIES: threeline:mechanize's OUTPUT_FOLDER for strips given as raw "
-        "IMU/GPS only (else they are mechanized here with IMU_GRADE).\n"
-        "OUTPUT: tiled DEFLATE GeoTIFF with overviews and an alpha band, metadata "
-        "THREELINE_PRODUCT=rectified, THREELINE_STRIP, THREELINE_CHANNEL, "
-        "THREELINE_CALIBRATION, THREELINE_PLANE_H, THREELINE_TRACK_DEG."
+        "One channel of one strip projected onto a horizontal plane (the surface of constant "
+        "ellipsoidal height in the mission CRS; reference paper, section 4.1), on a grid "
+        "aligned with the strip's mean track (rotated geotransform: columns in the flight "
+        "direction, rows to its right), so that the forward, nadir and backward images of a "
+        "strip on the same plane share one grid and are quasi-epipolar (parallax along rows).\n\n"
+        "Mission (MISSION): the mission.json (on the command line also its folder). Strip "
+        "(STRIP): strip name (empty: the first). Channel (CHANNEL): forward, nadir, backward.\n"
+        "Calibration (CALIBRATION): an adjustment's calibration.json (on the command line "
+        "also its output folder); empty: direct georeferencing with the strips' a priori "
+        "values.\n"
+        "Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given"
+        " as raw IMU/GPS only (else they are mechanized here with the IMU grade).\n"
+        "Rectified image (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, "
+        "metadata THREELINE_PRODUCT=rectified, THREELINE_STRIP, THREELINE_CHANNEL, "
+        "THREELINE_CALIBRATION, THREELINE_PLANE_H, THREELINE_TRACK_DEG.\n\n"
+        "Advanced parameters:\n"
+        "Plane height (HEIGHT, m, ellipsoidal; empty: the mean height of the ground points, "
+        "or of the DEM, DEM).\n"
+        "Pixel size (PIXEL_SIZE, m; empty: the nadir ground sampling distance on the plane).\n"
+        "Method (METHOD): indirect (each output pixel brought back into the strip, checked "
+        "lattice + cv2.remap; Resampling, RESAMPLING, bilinear or bicubic) or direct (the "
+        "paper's: every strip pixel projected onto the plane, inverse-distance weighting).\n"
+        "IMU grade for strips mechanized here (IMU_GRADE)."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
         self.addParameter(QgsProcessingParameterFile(
-            self.MISSION, self.tr("Mission (mission.json or its folder)"),
-            behavior=QgsProcessingParameterFile.File))
+            self.MISSION, self.tr("Mission (mission.json)"),
+            behavior=FILE, fileFilter=MISSION_FILTER))
         self.addParameter(QgsProcessingParameterString(
             self.STRIP, self.tr("Strip (empty: the first)"), defaultValue="", optional=True))
         self.addParameter(QgsProcessingParameterEnum(
             self.CHANNEL, self.tr("Channel"), options=CHANNELS, defaultValue="nadir", usesStaticStrings=True))
         self.addParameter(QgsProcessingParameterFile(
-            self.CALIBRATION, self.tr("Calibration (adjustment output folder or calibration.json; empty: direct)"),
-            behavior=QgsProcessingParameterFile.File, optional=True))
-        self.addParameter(QgsProcessingParameterNumber(
+            self.CALIBRATION, self.tr("Calibration (calibration.json; empty: direct georeferencing)"),
+            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True))
+        self.addParameter(advanced(QgsProcessingParameterNumber(
             self.HEIGHT, self.tr("Plane height (m, ellipsoidal; empty: mean of the ground points)"),
-            type=QgsProcessingParameterNumber.Double, optional=True))
-        self.addParameter(QgsProcessingParameterNumber(
+            type=DOUBLE, optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterNumber(
             self.PIXEL_SIZE, self.tr("Pixel size (m; empty: nadir GSD on the plane)"),
-            type=QgsProcessingParameterNumber.Double, optional=True))
-        self.addParameter(QgsProcessingParameterEnum(
+            type=DOUBLE, optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterEnum(
             self.METHOD, self.tr("Method"), options=list(METHODS), defaultValue="indirect",
-            usesStaticStrings=True))
-        self.addParameter(QgsProcessingParameterEnum(
+            usesStaticStrings=True)))
+        self.addParameter(advanced(QgsProcessingParameterEnum(
             self.RESAMPLING, self.tr("Resampling (indirect)"), options=list(RESAMPLINGS),
-            defaultValue="bilinear", usesStaticStrings=True))
-        self.addParameter(QgsProcessingParameterRasterLayer(
+            defaultValue="bilinear", usesStaticStrings=True)))
+        self.addParameter(advanced(QgsProcessingParameterRasterLayer(
             self.DEM, self.tr("DEM (for the default height when the mission has no ground points)"),
-            optional=True))
+            optional=True)))
         self.addParameter(QgsProcessingParameterFile(
             self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
-            behavior=QgsProcessingParameterFile.Folder, optional=True))
-        self.addParameter(imu_grade_parameter(self.IMU_GRADE,
-                                              self.tr("IMU grade for strips mechanized here (stochastic model)")))
+            behavior=FOLDER, optional=True))
+        self.addParameter(advanced(imu_grade_parameter(self.IMU_GRADE,
+                                              self.tr("IMU grade for strips mechanized here (stochastic model)"))))
         self.addParameter(QgsProcessingParameterRasterDestination(
             self.OUTPUT, self.tr("Rectified image (GeoTIFF)")))
         self.addOutput(QgsProcessingOutputNumber(self.PLANE_H, self.tr("Plane height (m)")))

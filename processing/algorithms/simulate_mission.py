@@ -1,7 +1,6 @@
 """threeline:simulatemission -- write a simulated mission folder (docs/formats.md, section 5 + truth/)."""
 
 from qgis.core import (
-    QgsProcessing,
     QgsProcessingException,
     QgsProcessingOutputFile,
     QgsProcessingOutputNumber,
@@ -13,12 +12,18 @@ from qgis.core import (
     QgsProcessingParameterNumber,
     QgsProcessingParameterString,
 )
+from qgis.PyQt.QtCore import QCoreApplication
 
+from ..compat import advanced, DOUBLE, INTEGER, TYPE_FILE
 from .base import IMU_GRADES, imu_grade_parameter, ThreeLineAlgorithm
 
 from ...core.simulation.presets import PRESETS as _PRESETS
 
 PRESETS = list(_PRESETS)     # core owns the list (dict order: mini, dpa, block)
+
+
+def _tr(text):
+    return QCoreApplication.translate("SimulateMissionAlgorithm", text)
 
 
 def _vector3(text, name):
@@ -30,11 +35,11 @@ def _vector3(text, name):
     try:
         vals = [float(p) for p in parts]
     except ValueError:
-        raise QgsProcessingException("{}: expected three numbers 'e,n,u', got {!r}".format(name, text)) from None
+        raise QgsProcessingException(_tr("{}: expected three numbers 'e,n,u', got {!r}").format(name, text)) from None
     if len(vals) == 1:
         vals = vals * 3
     if len(vals) != 3:
-        raise QgsProcessingException("{}: expected three numbers 'e,n,u', got {!r}".format(name, text))
+        raise QgsProcessingException(_tr("{}: expected three numbers 'e,n,u', got {!r}").format(name, text))
     return vals
 
 
@@ -63,70 +68,80 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
     GROUP_ID = "mission"
     HELP = (
         "Writes a simulated three-line mission with known truth: pushbroom images rendered "
-        "from a real DEM and real aerial photos with signalized white plates, IMU "
-        "increments and GPS antenna positions from a true flight, ground points and image "
-        "measurements, and a truth/ folder (true trajectories, calibration, ground points, "
-        "noise-free measurements, DEM and ortho). simulation.json records every parameter.\n\n"
-        "PRESET: mini (binned DPA camera, 1000 detectors, 3 m GSD, made in seconds), dpa "
-        "(the reference paper's experiment: 12000 detectors, 10 km x 3 km strip, 25 cm "
-        "GSD, 6 control points) or block (3 overlapping strips in alternating directions "
-        "with a roll manoeuvre).\n"
-        "SEED: every random draw derives from it (same seed, same files).\n"
-        "IMU_GRADE: navigation, sagem (the paper's unit, nominal), sagem-faulty (its A/D "
-        "fault: coarse dithered rounding, 3x the nominal noise), sagem-noisy (white noise 3x "
-        "nominal), sagem-faulty-undithered (the fault without dither: rounding that follows "
-        "slow signals), tactical or perfect.\n"
-        "GPS_OFFSET (m, east,north,up), GPS_DRIFT (m/s), GPS_NOISE (m, 1 sigma): GPS "
-        "errors; empty = preset default.\n"
-        "STRIP_LENGTH (m; 0 = preset), N_STRIPS (0 = preset), N_CONTROL (-1 = preset).\n"
-        "RENDER_IMAGES: false writes blank sparse images of the right size (geometry only: "
-        "the measurements, IMU, GPS and truth are the same; the dpa preset in seconds instead "
-        "of 20 minutes). STORE_TRAJECTORY: false leaves strips/<s>/trajectory.csv out, so "
-        "the strips carry raw IMU/GPS only (the paper's set-up).\n"
-        "DEM: the terrain, any GDAL raster with a projected CRS in metres (heights taken as "
-        "ellipsoidal); empty = the shipped SRTM DEM of Big Tujunga (data/dem). A DEM of your own "
-        "makes its CRS the mission CRS and centres the strips on it; it must cover the "
-        "strips plus about 2 km around them. The relief is placed as with the shipped one "
-        "(h = base height + 0.5 (h_dem - mean height of the area)).\n"
-        "TEXTURE: one or more image files (any GDAL format; band 1 is the ground "
-        "reflectance, all cropped to the smallest height) tiled over the ground; empty = the "
-        "shipped CC0 near-infrared photos (data/texture).\n"
-        "simulation.json records the DEM and texture files used.\n"
-        "The mission is written into a temporary folder beside OUTPUT_FOLDER and renamed "
-        "at the end: a failure or a cancel leaves nothing half-written."
+        "from a real DEM and real aerial photos with signalized white plates, IMU increments "
+        "and GPS antenna positions from a true flight, ground points and image measurements, "
+        "and a truth/ folder (true trajectories, calibration, ground points, noise-free "
+        "measurements, DEM and ortho). simulation.json records every parameter.\n\n"
+        "Preset (PRESET): mini (binned DPA camera, 1000 detectors, 3 m GSD, made in seconds),"
+        " dpa (the reference paper's experiment: 12000 detectors, 10 km x 3 km strip, 25 cm "
+        "GSD, 6 control points) or block (3 overlapping strips in alternating directions with"
+        " a roll manoeuvre).\n"
+        "Seed (SEED): every random draw derives from it (same seed, same files).\n"
+        "IMU grade (IMU_GRADE): navigation, sagem (the paper's unit, nominal), sagem-faulty "
+        "(its A/D fault: coarse dithered rounding, 3x the nominal noise), sagem-noisy (white "
+        "noise 3x nominal), sagem-faulty-undithered (the fault without dither: rounding that "
+        "follows slow signals), tactical or perfect.\n"
+        "Render the images (RENDER_IMAGES): unchecked, blank sparse images of the right size "
+        "are written (geometry only: the measurements, IMU, GPS and truth are the same; the "
+        "dpa preset in seconds instead of 20 minutes).\n"
+        "Replace a non-empty output folder (OVERWRITE): else such a folder is refused.\n"
+        "Output folder (OUTPUT_FOLDER): the mission is written into a temporary folder beside"
+        " it and renamed at the end: a failure or a cancel leaves nothing half-written.\n\n"
+        "Advanced parameters:\n"
+        "GPS offset (GPS_OFFSET, m), GPS drift (GPS_DRIFT, m/s) and GPS noise (GPS_NOISE, m, "
+        "1 sigma): the GPS errors, each as east,north,up (one number: the same for all "
+        "three); empty = the preset's default.\n"
+        "Strip length (STRIP_LENGTH, m; 0 = preset), Number of strips (N_STRIPS, 0 = preset),"
+        " Control points (N_CONTROL, -1 = preset), Signalized points (N_POINTS, 0 = preset).\n"
+        "Store the external trajectory (STORE_TRAJECTORY): unchecked, "
+        "strips/<s>/trajectory.csv is left out, so the strips carry raw IMU/GPS only (the "
+        "paper's set-up).\n"
+        "DEM (DEM): the terrain, any GDAL raster with a projected CRS in metres (heights "
+        "taken as ellipsoidal); empty = the shipped SRTM DEM of Big Tujunga (data/dem). A DEM"
+        " of your own makes its CRS the mission CRS and centres the strips on it; it must "
+        "cover the strips plus about 2 km around them. The relief is placed as with the "
+        "shipped one (h = base height + 0.5 (h_dem - mean height of the area)).\n"
+        "Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is the "
+        "ground reflectance, all cropped to the smallest height) tiled over the ground; empty"
+        " = the shipped CC0 near-infrared photos (data/texture). simulation.json records the "
+        "DEM and texture files used."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
         self.addParameter(QgsProcessingParameterEnum(self.PRESET, self.tr("Preset"), options=PRESETS,
                                                      defaultValue="mini", usesStaticStrings=True))
         self.addParameter(QgsProcessingParameterNumber(self.SEED, self.tr("Seed"),
-                                                       QgsProcessingParameterNumber.Integer, 0, minValue=0))
+                                                       INTEGER, 0, minValue=0))
         self.addParameter(imu_grade_parameter(self.IMU_GRADE, self.tr("IMU grade")))
-        self.addParameter(QgsProcessingParameterString(self.GPS_OFFSET, self.tr("GPS offset (m, east,north,up)"),
-                                                       defaultValue="", optional=True))
-        self.addParameter(QgsProcessingParameterString(self.GPS_DRIFT, self.tr("GPS drift (m/s, east,north,up)"),
-                                                       defaultValue="", optional=True))
-        self.addParameter(QgsProcessingParameterString(self.GPS_NOISE, self.tr("GPS noise (m, north,east,up)"),
-                                                       defaultValue="", optional=True))
-        self.addParameter(QgsProcessingParameterNumber(self.STRIP_LENGTH, self.tr("Strip length (m, 0 = preset)"),
-                                                       QgsProcessingParameterNumber.Double, 0.0, minValue=0.0))
-        self.addParameter(QgsProcessingParameterNumber(self.N_STRIPS, self.tr("Number of strips (0 = preset)"),
-                                                       QgsProcessingParameterNumber.Integer, 0, minValue=0))
-        self.addParameter(QgsProcessingParameterNumber(self.N_CONTROL, self.tr("Control points (-1 = preset)"),
-                                                       QgsProcessingParameterNumber.Integer, -1, minValue=-1))
-        self.addParameter(QgsProcessingParameterNumber(self.N_POINTS, self.tr("Signalized points (0 = preset)"),
-                                                       QgsProcessingParameterNumber.Integer, 0, minValue=0))
+        self.addParameter(advanced(QgsProcessingParameterString(
+            self.GPS_OFFSET, self.tr("GPS offset (m, east,north,up)"),
+            defaultValue="", optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterString(
+            self.GPS_DRIFT, self.tr("GPS drift (m/s, east,north,up)"),
+            defaultValue="", optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterString(
+            self.GPS_NOISE, self.tr("GPS noise (m, 1 sigma, east,north,up)"), defaultValue="", optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterNumber(
+            self.STRIP_LENGTH, self.tr("Strip length (m, 0 = preset)"),
+            DOUBLE, 0.0, minValue=0.0)))
+        self.addParameter(advanced(QgsProcessingParameterNumber(self.N_STRIPS, self.tr("Number of strips (0 = preset)"),
+                                                       INTEGER, 0, minValue=0)))
+        self.addParameter(advanced(QgsProcessingParameterNumber(self.N_CONTROL, self.tr("Control points (-1 = preset)"),
+                                                       INTEGER, -1, minValue=-1)))
+        self.addParameter(advanced(QgsProcessingParameterNumber(
+            self.N_POINTS, self.tr("Signalized points (0 = preset)"),
+            INTEGER, 0, minValue=0)))
         self.addParameter(QgsProcessingParameterBoolean(self.RENDER_IMAGES, self.tr("Render the images"),
                                                         defaultValue=True))
-        self.addParameter(QgsProcessingParameterBoolean(
+        self.addParameter(advanced(QgsProcessingParameterBoolean(
             self.STORE_TRAJECTORY, self.tr("Store the external trajectory (false: raw IMU/GPS only)"),
-            defaultValue=True))
-        self.addParameter(QgsProcessingParameterFile(
+            defaultValue=True)))
+        self.addParameter(advanced(QgsProcessingParameterFile(
             self.DEM, self.tr("DEM (empty = the shipped SRTM DEM)"), optional=True,
-            fileFilter="Rasters (*.tif *.tiff *.vrt *.img *.asc *.hgt *.dem *.nc *.bil);;All files (*)"))
-        self.addParameter(QgsProcessingParameterMultipleLayers(
-            self.TEXTURE, self.tr("Texture images (empty = the shipped photos)"), QgsProcessing.TypeFile,
-            optional=True))
+            fileFilter="Rasters (*.tif *.tiff *.vrt *.img *.asc *.hgt *.dem *.nc *.bil);;All files (*)")))
+        self.addParameter(advanced(QgsProcessingParameterMultipleLayers(
+            self.TEXTURE, self.tr("Texture images (empty = the shipped photos)"), TYPE_FILE,
+            optional=True)))
         self.addParameter(QgsProcessingParameterBoolean(self.OVERWRITE, self.tr("Replace a non-empty output folder"),
                                                         defaultValue=False))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, self.tr("Output folder")))
@@ -141,13 +156,14 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
             try:
                 preset = PRESETS[int(preset)]
             except (ValueError, IndexError):
-                raise QgsProcessingException("PRESET must be one of {}".format(", ".join(PRESETS))) from None
+                raise QgsProcessingException(self.tr("PRESET must be one of {}").format(", ".join(PRESETS))) from None
         grade = self.parameterAsString(parameters, self.IMU_GRADE, context) or "navigation"
         if grade not in IMU_GRADES:
             try:
                 grade = IMU_GRADES[int(grade)]
             except (ValueError, IndexError):
-                raise QgsProcessingException("IMU_GRADE must be one of {}".format(", ".join(IMU_GRADES))) from None
+                raise QgsProcessingException(
+                    self.tr("IMU_GRADE must be one of {}").format(", ".join(IMU_GRADES))) from None
         seed = self.parameterAsInt(parameters, self.SEED, context)
         out = self.parameterAsString(parameters, self.OUTPUT_FOLDER, context)
         if not out:
@@ -174,11 +190,11 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
         options["store_trajectory"] = self.parameterAsBool(parameters, self.STORE_TRAJECTORY, context)
         options.update(self._terrain_options(parameters, context))
         overwrite = self.parameterAsBool(parameters, self.OVERWRITE, context)
-        progress.info("Simulating preset {} (seed {}) into {}".format(preset, seed, out))
+        progress.info(self.tr("Simulating preset {} (seed {}) into {}").format(preset, seed, out))
         summary = simulate(preset, seed, out, overwrite=overwrite, progress=progress, **options)
         t = summary["timings"]
-        progress.info("{} strip(s), {} ground points ({} control), {} image measurements; rendered at "
-                          "{:.2f} Mpixel/s, total {:.1f} s".format(len(summary["strips"]), summary["n_points"],
+        progress.info(self.tr("{} strip(s), {} ground points ({} control), {} image measurements; rendered at "
+                              "{:.2f} Mpixel/s, total {:.1f} s").format(len(summary["strips"]), summary["n_points"],
                                                                    summary["n_control"], summary["n_measurements"],
                                                                    t.get("render_mpix_s", 0.0), t["total_s"]))
         return {self.OUTPUT_FOLDER: summary["output_folder"], self.MISSION: summary["mission"],

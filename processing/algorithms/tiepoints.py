@@ -14,7 +14,10 @@ from qgis.core import (
     QgsProcessingParameterVectorDestination,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..compat import advanced, DOUBLE, FILE, FOLDER, INTEGER
+from .base import (
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+)
 
 
 def _names(text):
@@ -48,69 +51,79 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
     GROUP = "Aerotriangulation"
     GROUP_ID = "aerotriangulation"
     HELP = (
-        "Automatic tie points between the forward, nadir and backward channels and "
-        "between overlapping strips (reference paper, section 3.2): Förstner points on "
-        "a regular grid of cells of the reference channel, predicted in every other "
-        "channel and strip by direct georeferencing (trajectory, a priori calibration, "
-        "DEM or mean height), normalized cross-correlation in patches resampled by the "
-        "predicted geometry, least-squares matching, back-matching and "
-        "forward-nadir-backward closure. Low-contrast areas are reported in a coverage "
-        "map rather than filled with weak matches.\n\n"
-        "MISSION: mission.json or its folder. OUTPUT: measurements.csv (docs/formats.md) with "
-        "source=tie (ids T000001...) and, with SIGNALIZED, source=auto measurements of "
-        "the white plates of the mission's ground points, for the operator to confirm.\n"
-        "DENSITY: grid cell size in pixels (one tie point per cell). STRIPS / CHANNELS: "
-        "comma-separated selections (empty: all). DEM: optional terrain model for the "
-        "prediction; HEIGHT: mean terrain height (m, ellipsoidal) when there is no DEM "
-        "(default: the mean of the ground points). CALIBRATION: optional adjustment "
-        "output (calibration.json) to predict with instead of the a priori values. "
-        "TRAJECTORIES: the OUTPUT_FOLDER of threeline:mechanize, for strips given as raw "
-        "IMU/GPS only (without it such strips are mechanized here, EKF with the IMU_GRADE "
-        "stochastic model).\n"
-        "POINTS: GeoPackage point layer of the tie points (approximate ground positions, "
-        "mission CRS). COVERAGE: folder for the coverage maps (GeoTIFF + PNG per strip)."
+        "Automatic tie points between the forward, nadir and backward channels and between "
+        "overlapping strips (reference paper, section 3.2): Förstner points on a regular grid"
+        " of cells of the reference channel, predicted in every other channel and strip by "
+        "direct georeferencing (trajectory, a priori calibration, DEM or mean height), "
+        "normalized cross-correlation in patches resampled by the predicted geometry, "
+        "least-squares matching, back-matching and forward-nadir-backward closure. "
+        "Low-contrast areas are reported in a coverage map rather than filled with weak "
+        "matches.\n\n"
+        "Mission (MISSION): the mission.json (on the command line also its folder).\n"
+        "Measurements (OUTPUT): measurements.csv (docs/formats.md) with source=tie (ids "
+        "T000001...) and, with Detect signalized points (SIGNALIZED), source=auto "
+        "measurements of the white plates of the mission's ground points, for the operator to"
+        " confirm.\n"
+        "DEM for the prediction (DEM, optional): the terrain model the points are predicted "
+        "on.\n"
+        "Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS, for strips "
+        "given as raw IMU/GPS only (without it such strips are mechanized here, EKF with the "
+        "IMU grade's stochastic model).\n"
+        "Tie points (POINTS): GeoPackage point layer of the tie points (approximate ground "
+        "positions, mission CRS). Coverage maps (COVERAGE): folder for the coverage maps "
+        "(GeoTIFF + PNG per strip).\n\n"
+        "Advanced parameters:\n"
+        "Grid cell size (DENSITY, px): one tie point per cell. Strips (STRIPS) and Channels "
+        "(CHANNELS): comma-separated selections (empty: all); Reference channel "
+        "(REFERENCE_CHANNEL).\n"
+        "Mean terrain height without DEM (HEIGHT, m, ellipsoidal; default: the mean of the "
+        "ground points).\n"
+        "Calibration (CALIBRATION): an adjustment's calibration.json to predict with instead "
+        "of the a priori values.\n"
+        "IMU grade for strips mechanized here (IMU_GRADE). Plate size (PLATE_SIZE, m; empty: "
+        "estimated from the images). Summary (REPORT): a JSON summary of the run."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
         self.addParameter(QgsProcessingParameterFile(
-            self.MISSION, self.tr("Mission (mission.json or its folder)"),
-            behavior=QgsProcessingParameterFile.File))
+            self.MISSION, self.tr("Mission (mission.json)"),
+            behavior=FILE, fileFilter=MISSION_FILTER))
         self.addParameter(QgsProcessingParameterFileDestination(
             self.OUTPUT, self.tr("Measurements (measurements.csv)"), fileFilter=self.tr("CSV files (*.csv)")))
-        self.addParameter(QgsProcessingParameterNumber(
+        self.addParameter(advanced(QgsProcessingParameterNumber(
             self.DENSITY, self.tr("Grid cell size (px, one tie point per cell)"),
-            type=QgsProcessingParameterNumber.Integer, defaultValue=96, minValue=16, maxValue=4096))
-        self.addParameter(QgsProcessingParameterString(
-            self.STRIPS, self.tr("Strips (comma-separated, empty = all)"), defaultValue="", optional=True))
-        self.addParameter(QgsProcessingParameterString(
-            self.CHANNELS, self.tr("Channels (comma-separated, empty = all)"), defaultValue="", optional=True))
-        self.addParameter(QgsProcessingParameterString(
-            self.REFERENCE_CHANNEL, self.tr("Reference channel"), defaultValue="nadir"))
+            type=INTEGER, defaultValue=96, minValue=16, maxValue=4096)))
+        self.addParameter(advanced(QgsProcessingParameterString(
+            self.STRIPS, self.tr("Strips (comma-separated, empty = all)"), defaultValue="", optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterString(
+            self.CHANNELS, self.tr("Channels (comma-separated, empty = all)"), defaultValue="", optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterString(
+            self.REFERENCE_CHANNEL, self.tr("Reference channel"), defaultValue="nadir")))
         self.addParameter(QgsProcessingParameterRasterLayer(
             self.DEM, self.tr("DEM for the prediction"), optional=True))
-        self.addParameter(QgsProcessingParameterNumber(
+        self.addParameter(advanced(QgsProcessingParameterNumber(
             self.HEIGHT, self.tr("Mean terrain height without DEM (m, ellipsoidal)"),
-            type=QgsProcessingParameterNumber.Double, optional=True))
-        self.addParameter(QgsProcessingParameterFile(
-            self.CALIBRATION, self.tr("Calibration (adjustment output, optional)"),
-            behavior=QgsProcessingParameterFile.File, optional=True))
+            type=DOUBLE, optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterFile(
+            self.CALIBRATION, self.tr("Calibration (calibration.json, optional)"),
+            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True)))
         self.addParameter(QgsProcessingParameterFile(
             self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
-            behavior=QgsProcessingParameterFile.Folder, optional=True))
-        self.addParameter(imu_grade_parameter(self.IMU_GRADE,
-                                              self.tr("IMU grade for strips mechanized here (stochastic model)")))
+            behavior=FOLDER, optional=True))
+        self.addParameter(advanced(imu_grade_parameter(self.IMU_GRADE,
+                                              self.tr("IMU grade for strips mechanized here (stochastic model)"))))
         self.addParameter(QgsProcessingParameterBoolean(
             self.SIGNALIZED, self.tr("Detect signalized points (white plates)"), defaultValue=True))
-        self.addParameter(QgsProcessingParameterNumber(
+        self.addParameter(advanced(QgsProcessingParameterNumber(
             self.PLATE_SIZE, self.tr("Plate size (m; empty: estimated from the images)"),
-            type=QgsProcessingParameterNumber.Double, optional=True, minValue=0.01))
+            type=DOUBLE, optional=True, minValue=0.01)))
         self.addParameter(QgsProcessingParameterVectorDestination(
             self.POINTS, self.tr("Tie points (GeoPackage)"), optional=True, createByDefault=True))
         self.addParameter(QgsProcessingParameterFolderDestination(
             self.COVERAGE, self.tr("Coverage maps"), optional=True, createByDefault=True))
-        self.addParameter(QgsProcessingParameterFileDestination(
+        self.addParameter(advanced(QgsProcessingParameterFileDestination(
             self.REPORT, self.tr("Summary (JSON)"), fileFilter=self.tr("JSON files (*.json)"),
-            optional=True, createByDefault=False))
+            optional=True, createByDefault=False)))
         self.addOutput(QgsProcessingOutputNumber(self.N_TIE_POINTS, self.tr("Number of tie points")))
         self.addOutput(QgsProcessingOutputNumber(self.N_TARGETS, self.tr("Number of target measurements")))
 

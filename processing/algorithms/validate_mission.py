@@ -10,7 +10,8 @@ from qgis.core import (
     QgsProcessingParameterFileDestination,
 )
 
-from .base import resolve_mission_path, ThreeLineAlgorithm
+from ..compat import FILE
+from .base import MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm
 
 
 def _format_problem(problem):
@@ -33,21 +34,22 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
     GROUP_ID = "mission"
     HELP = (
         "Checks every file of a ThreeLine mission (mission.json, camera, strips, "
-        "IMU/GPS/trajectory tables, ground points, measurements) and their "
-        "cross-references.\n\n"
-        "MISSION: the mission.json, or a folder holding a mission.json "
-        "(on the command line: MISSION=/path/to/folder).\n"
-        "OUTPUT: JSON report {\"ok\": bool, \"problems\": [{\"severity\", \"file\", "
-        "\"line\", \"message\"}]}.\n\n"
-        "The report is always written; the algorithm fails when any problem is an error."
+        "IMU/GPS/trajectory tables, ground points, measurements) and their cross-references.\n\n"
+        "Mission (MISSION): the mission.json; on the command line the folder holding it works"
+        " too (MISSION=/path/to/folder).\n"
+        "Validation report (OUTPUT): a JSON file {\"ok\": bool, \"problems\": [{\"severity\", "
+        "\"file\", \"line\", \"message\"}]}.\n\n"
+        "The report is always written, a missing mission.json included; the algorithm fails "
+        "when any problem is an error, and the log lists errors and warnings with their file "
+        "and line."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
         self.addParameter(
             QgsProcessingParameterFile(
                 self.MISSION,
-                self.tr("Mission (mission.json or its folder)"),
-                behavior=QgsProcessingParameterFile.Behavior.File,
+                self.tr("Mission (mission.json)"),
+                behavior=FILE, fileFilter=MISSION_FILTER,
             )
         )
         self.addParameter(
