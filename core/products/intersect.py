@@ -659,8 +659,8 @@ def run_intersect(mission, calibration, measurements, output, residuals=None, tr
     for r in left_out:
         progress.warning(f"point {r['id']} left out: {r['reason']}")
     for r in res.rejections:
-        progress.info(f"point {r['id']}: ray {r['strip']}/{r['channel']} rejected by the blunder test "
-                      f"(w line {r['w_line']:.1f}, w sample {r['w_sample']:.1f})")
+        progress.warning(f"point {r['id']}: ray {r['strip']}/{r['channel']} rejected by the blunder test "
+                         f"(w line {r['w_line']:.1f}, w sample {r['w_sample']:.1f})")
     if not len(res.ids):
         reasons = "; ".join(f"{r['id']}: {r['reason']}" for r in left_out[:5])
         raise InputError(f"{measurements}: no point could be intersected ({len(left_out)} ids left out: "

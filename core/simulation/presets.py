@@ -82,8 +82,10 @@ _COMMON = {
     "imu_grade": "navigation",
     "imu_rate_hz": 200.0,
     "gps_rate_hz": 2.0,
+    # the GPS vectors all in east, north, up (docs/conventions.md): 1-sigma noise in the
+    # local level frame, offset (m) and drift (m/s) in the m frame
     "gps_noise_m": [0.02, 0.02, 0.04],
-    "gps_offset_m": [0.0, 0.0, 0.0],        # ENU in m
+    "gps_offset_m": [0.0, 0.0, 0.0],
     "gps_drift_m_s": [0.0, 0.0, 0.0],
     "gps_outages": [],
     "store_trajectory": True,               # write strips/<s>/trajectory.csv (external solution)

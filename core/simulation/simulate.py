@@ -187,7 +187,8 @@ def simulate_mission(preset="mini", seed=0, output_folder=None, progress=None, o
 
     ``preset``: "mini", "dpa" or "block" (:mod:`.presets`); ``seed``: every random
     draw derives from it; ``options``: any key of :func:`.presets.resolve_options`
-    (e.g. ``imu_grade``, ``gps_offset_m``, ``gps_drift_m_s``, ``gps_noise_m``,
+    (e.g. ``imu_grade``, ``gps_offset_m``, ``gps_drift_m_s``, ``gps_noise_m``: all three
+    east, north, up,
     ``n_lines`` / ``strip_length_m``, ``n_strips``, ``n_control``, ``binning``,
     ``render_images``); ``progress``: a :class:`..progress.Progress` or feedback
     (fraction and step messages; raises :class:`..errors.Canceled`). The mission is
@@ -365,7 +366,10 @@ def _simulate(cfg, tmp, progress, timings):
         name = s["plan"]["name"]
         fl = s["flight"]
         imu = synthesize_imu(fl, cfg["imu_rate_hz"], cfg["imu_grade"], seed=[seed, 6, k])
-        gps = synthesize_gps(fl, la_gps, cfg["gps_rate_hz"], cfg["gps_noise_m"], cfg["gps_offset_m"],
+        # gps_noise_m is east, north, up like the offset and drift; synthesize_gps takes the
+        # north, east, up order of gps.csv's sigmas
+        noise_neu = np.asarray(cfg["gps_noise_m"], float)[[1, 0, 2]]
+        gps = synthesize_gps(fl, la_gps, cfg["gps_rate_hz"], noise_neu, cfg["gps_offset_m"],
                              cfg["gps_drift_m_s"], cfg["gps_outages"], seed=[seed, 7, k], t_ref=s["t_ref"])
         stored = None
         if cfg["store_trajectory"]:

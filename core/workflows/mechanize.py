@@ -95,7 +95,7 @@ def _write_strip(folder, s, res, out, frame, cal, method, progress):
         summ["scan_lines"] = int(eo["line"].size)
     except ValueError as exc:
         summ["scan_lines"] = 0
-        progress.info(f"{s.name}: no scan-line orientation ({exc})")
+        progress.warning(f"{s.name}: no scan-line orientation ({exc})")
     summ["plot"] = plot_strip(os.path.join(folder, "mechanization.png"), res, frame)
     for r in res.rejected:
         progress.info(f"{s.name}: GPS epoch t={r['time']:.3f} rejected (NIS {r['nis']:.1f}, "
