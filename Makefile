@@ -29,7 +29,7 @@ QGIS_ENV := QT_QPA_PLATFORM=offscreen \
 	PYTHONPATH=$(PLUGINS_DIR):$(VENV_SITE)$${PYTHONPATH:+:$$PYTHONPATH} \
 	XDG_RUNTIME_DIR=$(BUILD)/xdg-runtime
 
-.PHONY: deps venv profile test demo package lint ins-tables clean
+.PHONY: deps venv profile test demo package lint ins-tables translations help-pages clean
 
 deps:
 	@missing=""; for p in $(DEB_PACKAGES); do \
@@ -79,6 +79,14 @@ demo: venv profile
 # the plugin zip for the QGIS plugin repository: build/threeline-<version>.zip
 package:
 	$(SYS_PY) scripts/package.py --out $(BUILD)
+
+# the translation template i18n/threeline.ts (and a .qm per i18n/threeline_<locale>.ts)
+translations:
+	$(SYS_PY) scripts/update_translations.py
+
+# the algorithms' help pages docs/help/<name>.html (from the algorithms themselves)
+help-pages: venv profile
+	$(QGIS_ENV) $(PY) scripts/help_pages.py
 
 # ruff (configured in ruff.toml) over the plugin, tests, scripts and bench
 lint: venv

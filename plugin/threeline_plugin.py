@@ -1,12 +1,15 @@
 """The plugin object QGIS creates through ``classFactory``.
 
-``iface`` is None under qgis_process, which only calls ``initProcessing()``.
+``iface`` is None under qgis_process, which only calls ``initProcessing()``. The
+translation of the user's QGIS locale, i18n/threeline_<locale>.qm (made by
+``make translations`` from a translated copy of i18n/threeline.ts), is installed when
+the plugin is created and removed on unload.
 """
 
 import os
 
 from qgis.core import QgsApplication
-from qgis.PyQt.QtCore import QCoreApplication
+from qgis.PyQt.QtCore import QCoreApplication, QSettings, QTranslator
 from qgis.PyQt.QtGui import QIcon
 from qgis.PyQt.QtWidgets import QAction
 
@@ -14,12 +17,28 @@ from ..processing.provider import PROVIDER_ID, ThreeLineProvider
 
 PLUGIN_DIR = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ICON_PATH = os.path.join(PLUGIN_DIR, "icons", "threeline.svg")
+I18N_DIR = os.path.join(PLUGIN_DIR, "i18n")
 MENU_NAME = "&ThreeLine"
 TOOLBAR_OBJECT_NAME = "ThreeLineToolbar"
 
 
 def tr(text):
-    return QCoreApplication.translate("ThreeLine", text)
+    return QCoreApplication.translate("ThreeLinePlugin", text)
+
+
+def user_locale():
+    """QGIS's user interface locale ("de", "pt_BR", ...; "en" when none is set)."""
+    value = QSettings().value("locale/userLocale", "") or "en"
+    return str(value)
+
+
+def translation_file(locale, folder=I18N_DIR):
+    """i18n/threeline_<locale>.qm, else the one of the language alone (pt_BR -> pt), or None."""
+    for name in (locale, locale.split("_")[0]):
+        path = os.path.join(folder, "threeline_{}.qm".format(name))
+        if name and os.path.isfile(path):
+            return path
+    return None
 
 
 class ThreeLinePlugin:
@@ -29,6 +48,28 @@ class ThreeLinePlugin:
         self.actions = []
         self.toolbar = None
         self.desktop = None
+        self.translator = None
+        self.load_translation()
+
+    # -- Translation ------------------------------------------------------------
+    def load_translation(self, locale=None, folder=I18N_DIR):
+        """Install the translator of ``locale`` (default QGIS's) when its .qm exists;
+        returns the file loaded or None."""
+        self.unload_translation()
+        path = translation_file(locale or user_locale(), folder)
+        if path is None:
+            return None
+        translator = QTranslator()
+        if not translator.load(path):
+            return None
+        QCoreApplication.installTranslator(translator)
+        self.translator = translator
+        return path
+
+    def unload_translation(self):
+        if self.translator is not None:
+            QCoreApplication.removeTranslator(self.translator)
+            self.translator = None
 
     # -- Processing -----------------------------------------------------------
     def initProcessing(self):  # noqa: N802 (QGIS API name)
@@ -108,3 +149,4 @@ class ThreeLinePlugin:
             if registry.providerById(PROVIDER_ID) is self.provider:
                 registry.removeProvider(self.provider)
             self.provider = None
+        self.unload_translation()

@@ -1,0 +1,1487 @@
+<?xml version="1.0" encoding="utf-8"?>
+<!DOCTYPE TS>
+<TS version="2.1">
+    <context>
+        <name>AerotriangulateAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="48" />
+            <source>Aerotriangulation with system calibration</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="49" />
+            <source>Aerotriangulation</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="51" />
+            <source>Bundle adjustment of the image measurements of tie, control and check points with system calibration (reference paper section 3): per strip INS attitude offset and drift (or polynomials, or orientation fixes every so many lines), the boresight shared by all strips, optional lever arm, GPS offsets and camera self-calibration.
+
+Mission (MISSION): the mission.json (on the command line also its folder).
+Output folder (OUTPUT_FOLDER): receives calibration.json, strips/&lt;name&gt;/trajectory.csv, points.csv, residuals.gpkg, summary.json and report.html.
+More measurements (MEASUREMENTS): measurements.csv files beyond the mission's own, e.g. the output of Automatic tie points.
+Attitude correction model (ATTITUDE_MODEL): offset-drift, polynomial or orientation-fixes. Estimate the boresight (ESTIMATE_BORESIGHT). Camera self-calibration (SELF_CALIBRATION): none, interior or full.
+Blunder handling (BLUNDER_HANDLING): none, data-snooping (Baarda w-test) or robust (reweighting, then data snooping).
+
+Advanced parameters:
+Polynomial degree (POLY_DEGREE) of the polynomial model; Orientation fix interval (FIX_INTERVAL_LINES, lines) of the orientation-fixes model.
+Weight the orientation fixes by the trajectory's own attitude sigmas (FIX_SIGMA_FROM_TRAJECTORY): the trajectory itself as weighted observations: each orientation fix is held to the trajectory with its sigma_roll/pitch/heading at the fix (0.05 deg where the file has no sigmas).
+A priori sigma of the attitude offsets (OFFSET_SIGMA_DEG, deg): of the per-strip attitude offsets (0 = fixed, -1 = free); only boresight + roll offset is observable per strip.
+Estimate the lever arm (ESTIMATE_LEVER_ARMS); Estimate GPS offsets per strip (ESTIMATE_GPS_OFFSET).
+Mechanization/adjustment loops (LOOPS): passes of mechanization (with the Mechanization method of the loops, INS_METHOD) and adjustment, the estimated INS terms fed back (needs raw IMU/GPS); 1 adjusts the stored trajectories.
+IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips mechanized here (as in Mechanize GPS/INS); a unit noisier than its model gives a trajectory the adjustment cannot absorb.</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="88" />
+            <source>Mission (mission.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="90" />
+            <source>Output folder</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="92" />
+            <source>More measurements (measurements.csv, e.g. tie points)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="94" />
+            <source>Attitude correction model</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="98" />
+            <source>Polynomial degree</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="101" />
+            <source>Orientation fix interval (lines)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="105" />
+            <source>Weight the orientation fixes by the trajectory's own attitude sigmas</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="107" />
+            <source>A priori sigma of the attitude offsets (deg)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="109" />
+            <source>Estimate the boresight</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="112" />
+            <source>Estimate the lever arm</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="115" />
+            <source>Estimate GPS offsets per strip</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="117" />
+            <source>Camera self-calibration</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="121" />
+            <source>Mechanization/adjustment loops</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="124" />
+            <source>Mechanization method of the loops</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="129" />
+            <source>IMU grade of the loops (stochastic model)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="130" />
+            <source>Blunder handling</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="134" />
+            <source>calibration.json</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="135" />
+            <source>summary.json</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="136" />
+            <source>report.html</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="137" />
+            <source>sigma0 a posteriori</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="144" />
+            <source>MEASUREMENTS: {} not found</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="167" />
+            <source>Adjusting {}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" line="175" />
+            <source>sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>IntersectAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="31" />
+            <source>Point determination (intersection)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="32" />
+            <source>Products</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="34" />
+            <source>3-D points from points measured in rectified images (reference paper, section 4.2): each measurement, a point (x, y, h) on its rectified image's plane in the mission CRS, is brought back into its original strip by the scan-line search, and the rays of each point id are intersected by weighted least squares in image space. Points with 3 or more rays get a blunder test (normalized residuals, critical value 3.29): the worst ray is rejected and the point re-intersected.
+
+Mission (MISSION): the mission.json (on the command line also its folder).
+Calibration (CALIBRATION): the adjustment's calibration.json (on the command line also the adjustment output folder; or a simulated mission's truth/calibration.json); empty = direct georeferencing with the strips' a priori values.
+Measurements (MEASUREMENTS): rectified_measurements.csv (id,strip,channel,x,y,h[,sigma_m]) or measurements.csv (id,strip,channel,line,sample[,sigma_px]), told apart by the header; without sigma_m a plane point is weighted as 0.3 px of the original strip.
+Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given as raw IMU/GPS only (without it they are mechanized here, EKF with the IMU grade's stochastic model, an advanced parameter).
+Intersected points (OUTPUT): CSV id,x,y,z,sigma_x,sigma_y,sigma_z,rays,rmse_px in the mission CRS (sigmas propagated from the measurement sigmas, not scaled by the residuals; rmse_px: RMS of the ray residuals in original strip pixels).
+Ray residuals (RESIDUALS, optional): one row per ray: id,strip,channel,line,sample,residual_line_px,residual_sample_px,rejected,w_line,w_sample.
+
+Ids with fewer than 2 usable rays, double images (scan lines folding back) and rejected rays are warnings in the log.</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="63" />
+            <source>Mission (mission.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="66" />
+            <source>Calibration (calibration.json; empty: direct georeferencing)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="69" />
+            <source>Measurements (rectified_measurements.csv or measurements.csv)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="70" />
+            <location filename="../processing/algorithms/intersect.py" line="77" />
+            <location filename="../processing/algorithms/intersect.py" line="79" />
+            <source>CSV files (*.csv)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="72" />
+            <source>Trajectories (threeline:mechanize output folder, optional)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="75" />
+            <source>IMU grade for strips mechanized here (stochastic model)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="77" />
+            <source>Intersected points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="79" />
+            <source>Ray residuals</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="81" />
+            <source>Number of points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="82" />
+            <source>Number of ids left out</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="83" />
+            <source>Number of rejected rays</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="95" />
+            <source>Intersecting {} ({})</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="96" />
+            <source>direct georeferencing</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="103" />
+            <source>Canceled</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" line="107" />
+            <source>{} points from {} rays ({} input); {} ids left out, {} rays rejected</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>MechanizeAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="37" />
+            <source>Mechanize GPS/INS</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="38" />
+            <source>GPS/INS</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="40" />
+            <source>Strapdown mechanization in the Earth-fixed frame (Wei and Schwarz 1990) of every strip's imu.csv, integrated with its gps.csv.
+
+Mission (MISSION): the mission.json (on the command line also its folder).
+Method (METHOD): ekf (default) - loosely coupled error-state Kalman filter with Rauch-Tung-Striebel smoother, sigma_* columns in the output; reset - the reference paper's scheme, INS positions (and velocities) reset by GPS at every GPS epoch.
+IMU grade (IMU_GRADE): the stochastic model of the IMU.
+Output folder (OUTPUT_FOLDER): receives &lt;strip&gt;/trajectory.csv (IMU centre, IMU rate, the whole IMU record; column gps_aided = 0 where no GPS is within reach: free inertial, forward after the last fix, backward before the first, each such span named in a warning), trajectory.out (SBET), sensor_errors.csv, exterior_orientation.csv, mechanization.png and summary.json. Give this folder as Trajectories to the tie points, the aerotriangulation and the products.
+
+Advanced parameters:
+Calibration (CALIBRATION, optional): calibration.json of an aerotriangulation (on the command line also its folder); its antenna lever arm and the strip's INS offsets and drifts are fed back.
+Alignment (ALIGNMENT): motion (levelling + a second smoothed pass), level, or paper (roll = pitch = 0, heading from the GPS track).
+
+Rejected GPS epochs are warnings; the reset method logs its alignment offsets and warns when they exceed the IMU grade.</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="66" />
+            <source>Mission (mission.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="68" />
+            <source>Method</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="72" />
+            <source>Output folder</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="74" />
+            <source>Calibration (calibration.json, optional)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="76" />
+            <source>IMU grade (stochastic model)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="78" />
+            <source>Alignment</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="80" />
+            <source>Summary JSON</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="81" />
+            <source>Strips mechanized</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="88" />
+            <source>No mission given</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="95" />
+            <source>Mechanizing {} (METHOD={}, IMU_GRADE={}, ALIGNMENT={})</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="99" />
+            <source>{}: skipped, {}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" line="102" />
+            <source>{}: {} GPS epoch(s) rejected by the innovation test</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>MosaicAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="24" />
+            <source>Mosaic of ortho images</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="25" />
+            <source>Products</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="27" />
+            <source>Ortho images of several strips (from Ortho image on a DTM, same CRS and pixel size) joined into one. Seamlines keep each cell from the strip that sees it closest to nadir (nearest nadir track, from each ortho's THREELINE_NADIR_TRACK).
+
+Ortho images (INPUTS): the orthos to join.
+Feathering across the seams (FEATHER, px): blending width either side of the seams (0: hard seams).
+Radiometric balancing (BALANCE): a gain and offset per strip estimated from the overlaps by least squares.
+Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELINE_PRODUCT=ortho.</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="42" />
+            <source>Ortho images (threeline:ortho)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="44" />
+            <source>Feathering across the seams (px)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="47" />
+            <source>Radiometric balancing (gain/offset per strip from the overlaps)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="49" />
+            <source>Mosaic (GeoTIFF)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="57" />
+            <source>INPUTS: at least one ortho image is needed</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="65" />
+            <source>Canceled</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mosaic.py" line="69" />
+            <source>mosaic of {inputs} orthos: {cols} x {rows} px, {seconds:.1f} s</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>OrthoAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="43" />
+            <source>Ortho image on a DTM</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="44" />
+            <source>Products</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="46" />
+            <source>One channel of one strip projected onto a DTM (reference paper, section 4), on a north-up grid in the mission CRS.
+
+Mission (MISSION): the mission.json (on the command line also its folder). Strip (STRIP): strip name (empty: the first). Channel (CHANNEL): forward, nadir, backward.
+Calibration (CALIBRATION): an adjustment's calibration.json (on the command line also its output folder); empty: direct georeferencing.
+DTM (DTM): any GDAL raster of ellipsoidal heights in any CRS (reprojected once onto the ortho grid).
+Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given as raw IMU/GPS only (else they are mechanized here with the IMU grade).
+Ortho image (OUTPUT): tiled DEFLATE GeoTIFF with overviews, the channel's data type and an alpha band; metadata THREELINE_PRODUCT=ortho, THREELINE_STRIP, THREELINE_CHANNEL, THREELINE_CALIBRATION, THREELINE_METHOD, THREELINE_NADIR_TRACK (used by Mosaic of ortho images). Cells hidden from the strip by the terrain are transparent.
+
+Advanced parameters:
+Pixel size (PIXEL_SIZE, m; empty: the nadir GSD at the DTM's mean height).
+Method (METHOD): indirect (each cell's ground point brought back into the strip by scan-line search on a coarse lattice in x, y and height layers, interpolated, resampled with Resampling, RESAMPLING, bilinear or bicubic) or direct (the paper's: every strip pixel projected onto the DTM and gridded).
+IMU grade for strips mechanized here (IMU_GRADE).</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="73" />
+            <source>Mission (mission.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="76" />
+            <source>Strip (empty: the first)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="78" />
+            <source>Channel</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="80" />
+            <source>Calibration (calibration.json; empty: direct georeferencing)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="83" />
+            <source>DTM (ellipsoidal heights, any CRS)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="85" />
+            <source>Pixel size (m; empty: nadir GSD)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="88" />
+            <source>Method</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="90" />
+            <source>Resampling (indirect)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="93" />
+            <source>Trajectories (threeline:mechanize output folder, optional)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="96" />
+            <source>IMU grade for strips mechanized here (stochastic model)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="97" />
+            <source>Ortho image (GeoTIFF)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="98" />
+            <source>Cells hidden by the terrain</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="107" />
+            <source>DTM: a raster layer or file is needed</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" line="125" />
+            <source>Canceled</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>RectifyAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="44" />
+            <source>Rectify to a horizontal plane</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="45" />
+            <source>Products</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="47" />
+            <source>One channel of one strip projected onto a horizontal plane (the surface of constant ellipsoidal height in the mission CRS; reference paper, section 4.1), on a grid aligned with the strip's mean track (rotated geotransform: columns in the flight direction, rows to its right), so that the forward, nadir and backward images of a strip on the same plane share one grid and are quasi-epipolar (parallax along rows).
+
+Mission (MISSION): the mission.json (on the command line also its folder). Strip (STRIP): strip name (empty: the first). Channel (CHANNEL): forward, nadir, backward.
+Calibration (CALIBRATION): an adjustment's calibration.json (on the command line also its output folder); empty: direct georeferencing with the strips' a priori values.
+Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given as raw IMU/GPS only (else they are mechanized here with the IMU grade).
+Rectified image (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, metadata THREELINE_PRODUCT=rectified, THREELINE_STRIP, THREELINE_CHANNEL, THREELINE_CALIBRATION, THREELINE_PLANE_H, THREELINE_TRACK_DEG.
+
+Advanced parameters:
+Plane height (HEIGHT, m, ellipsoidal; empty: the mean height of the ground points, or of the DEM, DEM).
+Pixel size (PIXEL_SIZE, m; empty: the nadir ground sampling distance on the plane).
+Method (METHOD): indirect (each output pixel brought back into the strip, checked lattice + cv2.remap; Resampling, RESAMPLING, bilinear or bicubic) or direct (the paper's: every strip pixel projected onto the plane, inverse-distance weighting).
+IMU grade for strips mechanized here (IMU_GRADE).</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="75" />
+            <source>Mission (mission.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="78" />
+            <source>Strip (empty: the first)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="80" />
+            <source>Channel</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="82" />
+            <source>Calibration (calibration.json; empty: direct georeferencing)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="85" />
+            <source>Plane height (m, ellipsoidal; empty: mean of the ground points)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="88" />
+            <source>Pixel size (m; empty: nadir GSD on the plane)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="91" />
+            <source>Method</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="94" />
+            <source>Resampling (indirect)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="97" />
+            <source>DEM (for the default height when the mission has no ground points)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="100" />
+            <source>Trajectories (threeline:mechanize output folder, optional)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="103" />
+            <source>IMU grade for strips mechanized here (stochastic model)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="105" />
+            <source>Rectified image (GeoTIFF)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="106" />
+            <source>Plane height (m)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="107" />
+            <source>Grid column azimuth (deg)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="138" />
+            <source>Canceled</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" line="142" />
+            <source>{strip} {channel}: {cols} x {rows} px of {pixel_size_m:.3f} m on h = {plane_h_m:.2f} m, track {track_deg:.3f} deg, {seconds:.1f} s</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>SimulateMissionAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="38" />
+            <location filename="../processing/algorithms/simulate_mission.py" line="42" />
+            <source>{}: expected three numbers 'e,n,u', got {!r}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="66" />
+            <source>Simulate mission</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="67" />
+            <source>Mission</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="69" />
+            <source>Writes a simulated three-line mission with known truth: pushbroom images rendered from a real DEM and real aerial photos with signalized white plates, IMU increments and GPS antenna positions from a true flight, ground points and image measurements, and a truth/ folder (true trajectories, calibration, ground points, noise-free measurements, DEM and ortho). simulation.json records every parameter.
+
+Preset (PRESET): mini (binned DPA camera, 1000 detectors, 3 m GSD, made in seconds), dpa (the reference paper's experiment: 12000 detectors, 10 km x 3 km strip, 25 cm GSD, 6 control points) or block (3 overlapping strips in alternating directions with a roll manoeuvre).
+Seed (SEED): every random draw derives from it (same seed, same files).
+IMU grade (IMU_GRADE): navigation, sagem (the paper's unit, nominal), sagem-faulty (its A/D fault: coarse dithered rounding, 3x the nominal noise), sagem-noisy (white noise 3x nominal), sagem-faulty-undithered (the fault without dither: rounding that follows slow signals), tactical or perfect.
+Render the images (RENDER_IMAGES): unchecked, blank sparse images of the right size are written (geometry only: the measurements, IMU, GPS and truth are the same; the dpa preset in seconds instead of 20 minutes).
+Replace a non-empty output folder (OVERWRITE): else such a folder is refused.
+Output folder (OUTPUT_FOLDER): the mission is written into a temporary folder beside it and renamed at the end: a failure or a cancel leaves nothing half-written.
+
+Advanced parameters:
+GPS offset (GPS_OFFSET, m), GPS drift (GPS_DRIFT, m/s) and GPS noise (GPS_NOISE, m, 1 sigma): the GPS errors, each as east,north,up (one number: the same for all three); empty = the preset's default.
+Strip length (STRIP_LENGTH, m; 0 = preset), Number of strips (N_STRIPS, 0 = preset), Control points (N_CONTROL, -1 = preset), Signalized points (N_POINTS, 0 = preset).
+Store the external trajectory (STORE_TRAJECTORY): unchecked, strips/&lt;s&gt;/trajectory.csv is left out, so the strips carry raw IMU/GPS only (the paper's set-up).
+DEM (DEM): the terrain, any GDAL raster with a projected CRS in metres (heights taken as ellipsoidal); empty = the shipped SRTM DEM of Big Tujunga (data/dem). A DEM of your own makes its CRS the mission CRS and centres the strips on it; it must cover the strips plus about 2 km around them. The relief is placed as with the shipped one (h = base height + 0.5 (h_dem - mean height of the area)).
+Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is the ground reflectance, all cropped to the smallest height) tiled over the ground; empty = the shipped CC0 near-infrared photos (data/texture). simulation.json records the DEM and texture files used.</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="111" />
+            <source>Preset</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="113" />
+            <source>Seed</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="115" />
+            <source>IMU grade</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="117" />
+            <source>GPS offset (m, east,north,up)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="120" />
+            <source>GPS drift (m/s, east,north,up)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="123" />
+            <source>GPS noise (m, 1 sigma, east,north,up)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="125" />
+            <source>Strip length (m, 0 = preset)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="127" />
+            <source>Number of strips (0 = preset)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="129" />
+            <source>Control points (-1 = preset)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="132" />
+            <source>Signalized points (0 = preset)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="134" />
+            <source>Render the images</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="137" />
+            <source>Store the external trajectory (false: raw IMU/GPS only)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="140" />
+            <source>DEM (empty = the shipped SRTM DEM)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="143" />
+            <source>Texture images (empty = the shipped photos)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="145" />
+            <source>Replace a non-empty output folder</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="147" />
+            <source>Output folder</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="148" />
+            <source>mission.json</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="149" />
+            <source>Ground points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="159" />
+            <source>PRESET must be one of {}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="166" />
+            <source>IMU_GRADE must be one of {}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="170" />
+            <source>No output folder given</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="193" />
+            <source>Simulating preset {} (seed {}) into {}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" line="196" />
+            <source>{} strip(s), {} ground points ({} control), {} image measurements; rendered at {:.2f} Mpixel/s, total {:.1f} s</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>ThreeLine</name>
+        <message>
+            <location filename="../ui/adjust_task.py" line="38" />
+            <source>ThreeLine: adjust {0}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/adjust_task.py" line="63" />
+            <location filename="../ui/adjust_task.py" line="78" />
+            <source>canceled</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/adjust_task.py" line="78" />
+            <source>failed</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/attitude_plot.py" line="27" />
+            <source>Run or load an adjustment to see the attitude correction</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/attitude_plot.py" line="47" />
+            <source>time from the strip's first line (s)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/attitude_plot.py" line="48" />
+            <source>correction (deg)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/attitude_plot.py" line="52" />
+            <source>Attitude correction of the adjustment {0}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/attitude_plot.py" line="54" />
+            <source>The adjustment holds no corrected trajectory of these strips</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="64" />
+            <source>Open mission…</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="65" />
+            <source>Open a ThreeLine mission.json: its layers and the measurement dock</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="68" />
+            <source>Measurement dock</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="69" />
+            <source>Show or hide the three-view measurement dock</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="73" />
+            <location filename="../ui/measurement_dock.py" line="142" />
+            <source>Adjust now</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="74" />
+            <source>Adjust the measurements of the open mission in the background</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="76" />
+            <source>Load adjustment results…</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="77" />
+            <source>Load an adjustment output folder as residual layers</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="94" />
+            <source>Open ThreeLine mission</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="110" />
+            <source>Cannot open the mission: {0}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" line="137" />
+            <source>Adjustment output folder</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="47" />
+            <source>ThreeLine measurement</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="75" />
+            <source>The strip shown in the three views</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="78" />
+            <source>Orientation of the linked views: direct georeferencing or a calibration / adjustment output folder</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="82" />
+            <source>Original strip (L0)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="83" />
+            <source>Rectified image (L1)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="84" />
+            <source>Show the original strips or their rectified images</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="90" />
+            <source>Pick radius: how far from the click the refinement searches</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="95" />
+            <source>Zoom: screen pixels per image pixel (above 1 is beyond 1:1)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="97" />
+            <location filename="../ui/measurement_dock.py" line="169" />
+            <source>Strip</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="97" />
+            <source>Orientation</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="98" />
+            <source>Pick</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="98" />
+            <source>Zoom</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="112" />
+            <location filename="../ui/measurement_dock.py" line="207" />
+            <source>No mission open</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="121" />
+            <source>Magnifier: the cursor's surroundings, 2 x the view's zoom</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="132" />
+            <source>Stretch</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="132" />
+            <source>Linked contrast stretch: 2-98 % of the active view, all views</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="134" />
+            <source>New point</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="134" />
+            <source>Create a new (tie) point to measure in the views (T)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="135" />
+            <source>Undo</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="135" />
+            <source>Undo the last change of the measurement store (Ctrl+Z)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="137" />
+            <source>Redo</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="137" />
+            <source>Redo (Ctrl+Shift+Z)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="138" />
+            <source>Import…</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="138" />
+            <source>Import measurements.csv or rectified_measurements.csv into the store</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="140" />
+            <source>Export…</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="140" />
+            <source>Export the store as measurements.csv (and rectified_measurements.csv)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="142" />
+            <source>Run the adjustment on the store's measurements in the background</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="144" />
+            <source>Cancel</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="144" />
+            <source>Cancel the running adjustment</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="145" />
+            <source>Report</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="145" />
+            <source>Open the last adjustment's report</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="157" />
+            <location filename="../ui/measurement_dock.py" line="169" />
+            <source>Point</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="157" />
+            <source>Role</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="158" />
+            <source>Residual px</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="164" />
+            <source>Points: per channel measured / predicted / missing, the last adjustment's residual</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="166" />
+            <source>Points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="169" />
+            <source>Channel</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="169" />
+            <source>v line px</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="170" />
+            <source>v sample px</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="170" />
+            <source>Status</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="174" />
+            <source>The last adjustment's observations by normalized residual (w-test); double-click goes to the point</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="177" />
+            <source>Observations</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="179" />
+            <location filename="../ui/residual_layers.py" line="146" />
+            <source>Attitude correction</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="212" />
+            <source>Direct georeferencing</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="217" />
+            <source>Simulator truth</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="219" />
+            <source>Latest adjustment</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="220" />
+            <source>Choose…</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="230" />
+            <source>Calibration or adjustment output folder</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="373" />
+            <source>Point {0} ({1})</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="442" />
+            <source>{0}: line {1:.2f}  sample {2:.2f}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="445" />
+            <source>   ground {0:.1f} {1:.1f} {2:.1f}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="471" />
+            <source>{0} {1}: line {2:.2f} sample {3:.2f} (Return accepts, R refines, Esc rejects)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="525" />
+            <source>Click the point first, then refine</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="546" />
+            <source>{0} {1}: refined ({2}) to line {3:.2f} sample {4:.2f} in {5:.0f} ms</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="550" />
+            <source>{0} {1}: refinement found no match ({2})</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="613" />
+            <source>Import measurements</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="637" />
+            <source>Export measurements to folder</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="654" />
+            <source>Adjusting {0} measurements in the background…</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="667" />
+            <source>Adjustment failed: {0}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="670" />
+            <source>Adjusted in {0:.1f} s: {1}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="713" />
+            <source>sigma0 {0:.3f}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="715" />
+            <source>check RMS x {0:.2f} y {1:.2f} z {2:.2f} m ({3} points)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" line="720" />
+            <source>boresight {0} deg</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/mission_layers.py" line="56" />
+            <source>Flight lines</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/mission_layers.py" line="57" />
+            <source>Flight track</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/mission_layers.py" line="81" />
+            <source>Strip footprints</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/mission_layers.py" line="112" />
+            <source>Ground points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/residual_layers.py" line="62" />
+            <source>Residuals</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/residual_layers.py" line="68" />
+            <source>Residuals (1 px = {0:.0f} m)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/residual_layers.py" line="78" />
+            <source>rejected</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/residual_layers.py" line="92" />
+            <source>Adjusted points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/residual_layers.py" line="119" />
+            <source>Check point errors (x {0:g})</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/undo.py" line="40" />
+            <source>measure {0} in {1}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/undo.py" line="44" />
+            <source>delete {0} in {1}</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>ThreeLineAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/base.py" line="77" />
+            <source>{}: canceled; no output was written</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" line="131" />
+            <location filename="../processing/algorithms/base.py" line="202" />
+            <source>{}: {} does not exist</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" line="134" />
+            <source>{}: folder {} holds no calibration.json</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" line="206" />
+            <source>{}: folder {} holds no mission.json</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>ThreeLinePlugin</name>
+        <message>
+            <location filename="../plugin/threeline_plugin.py" line="102" />
+            <source>ThreeLine tools…</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../plugin/threeline_plugin.py" line="104" />
+            <source>Open the Processing toolbox on the ThreeLine algorithms</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../plugin/threeline_plugin.py" line="109" />
+            <source>ThreeLine</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>TiePointsAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="50" />
+            <source>Automatic tie points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="51" />
+            <source>Aerotriangulation</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="53" />
+            <source>Automatic tie points between the forward, nadir and backward channels and between overlapping strips (reference paper, section 3.2): Förstner points on a regular grid of cells of the reference channel, predicted in every other channel and strip by direct georeferencing (trajectory, a priori calibration, DEM or mean height), normalized cross-correlation in patches resampled by the predicted geometry, least-squares matching, back-matching and forward-nadir-backward closure. Low-contrast areas are reported in a coverage map rather than filled with weak matches.
+
+Mission (MISSION): the mission.json (on the command line also its folder).
+Measurements (OUTPUT): measurements.csv (docs/formats.md) with source=tie (ids T000001...) and, with Detect signalized points (SIGNALIZED), source=auto measurements of the white plates of the mission's ground points, for the operator to confirm.
+DEM for the prediction (DEM, optional): the terrain model the points are predicted on.
+Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS, for strips given as raw IMU/GPS only (without it such strips are mechanized here, EKF with the IMU grade's stochastic model).
+Tie points (POINTS): GeoPackage point layer of the tie points (approximate ground positions, mission CRS). Coverage maps (COVERAGE): folder for the coverage maps (GeoTIFF + PNG per strip).
+
+Advanced parameters:
+Grid cell size (DENSITY, px): one tie point per cell. Strips (STRIPS) and Channels (CHANNELS): comma-separated selections (empty: all); Reference channel (REFERENCE_CHANNEL).
+Mean terrain height without DEM (HEIGHT, m, ellipsoidal; default: the mean of the ground points).
+Calibration (CALIBRATION): an adjustment's calibration.json to predict with instead of the a priori values.
+IMU grade for strips mechanized here (IMU_GRADE). Plate size (PLATE_SIZE, m; empty: estimated from the images). Summary (REPORT): a JSON summary of the run.</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="89" />
+            <source>Mission (mission.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="92" />
+            <source>Measurements (measurements.csv)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="92" />
+            <source>CSV files (*.csv)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="94" />
+            <source>Grid cell size (px, one tie point per cell)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="97" />
+            <source>Strips (comma-separated, empty = all)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="99" />
+            <source>Channels (comma-separated, empty = all)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="101" />
+            <source>Reference channel</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="103" />
+            <source>DEM for the prediction</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="105" />
+            <source>Mean terrain height without DEM (m, ellipsoidal)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="108" />
+            <source>Calibration (calibration.json, optional)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="111" />
+            <source>Trajectories (threeline:mechanize output folder, optional)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="114" />
+            <source>IMU grade for strips mechanized here (stochastic model)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="116" />
+            <source>Detect signalized points (white plates)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="118" />
+            <source>Plate size (m; empty: estimated from the images)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="121" />
+            <source>Tie points (GeoPackage)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="123" />
+            <source>Coverage maps</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="125" />
+            <source>Summary (JSON)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="125" />
+            <source>JSON files (*.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="127" />
+            <source>Number of tie points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="128" />
+            <source>Number of target measurements</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="155" />
+            <source>Tie points of {}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" line="164" />
+            <source>{}: coverage cells {}</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+    <context>
+        <name>ValidateMissionAlgorithm</name>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="32" />
+            <source>Validate mission</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="33" />
+            <source>Mission</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="35" />
+            <source>Checks every file of a ThreeLine mission (mission.json, camera, strips, IMU/GPS/trajectory tables, ground points, measurements) and their cross-references.
+
+Mission (MISSION): the mission.json; on the command line the folder holding it works too (MISSION=/path/to/folder).
+Validation report (OUTPUT): a JSON file {"ok": bool, "problems": [{"severity", "file", "line", "message"}]}.
+
+The report is always written, a missing mission.json included; the algorithm fails when any problem is an error, and the log lists errors and warnings with their file and line.</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="51" />
+            <source>Mission (mission.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="58" />
+            <source>Validation report</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="59" />
+            <source>JSON files (*.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="62" />
+            <source>Mission is valid</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="63" />
+            <source>Number of problems</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="82" />
+            <source>No mission given</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="84" />
+            <source>Validating {}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="105" />
+            <source>{} problem(s), {} error(s); report written to {}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/validate_mission.py" line="109" />
+            <source>Mission {} has {} error(s); see {}</source>
+            <translation type="unfinished" />
+        </message>
+    </context>
+</TS>
