@@ -28,7 +28,7 @@ Polynomial degree (POLY_DEGREE) of the polynomial model; Orientation fix interva
 Weight the orientation fixes by the trajectory's own attitude sigmas (FIX_SIGMA_FROM_TRAJECTORY): the trajectory itself as weighted observations: each orientation fix is held to the trajectory with its sigma_roll/pitch/heading at the fix (0.05 deg where the file has no sigmas).
 A priori sigma of the attitude offsets (OFFSET_SIGMA_DEG, deg): of the per-strip attitude offsets (0 = fixed, -1 = free); only boresight + roll offset is observable per strip.
 Estimate the lever arm (ESTIMATE_LEVER_ARMS); Estimate GPS offsets per strip (ESTIMATE_GPS_OFFSET).
-Mechanization/adjustment loops (LOOPS): passes of mechanization (with the Mechanization method of the loops, INS_METHOD) and adjustment, the estimated INS terms fed back (needs raw IMU/GPS); 1 adjusts the stored trajectories.
+Mechanization/adjustment loops (LOOPS): passes of mechanization (its method: Mechanization method of the loops, INS_METHOD) and adjustment, the estimated INS terms fed back (needs raw IMU/GPS); 1 adjusts the stored trajectories.
 IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips mechanized here (as in Mechanize GPS/INS); a unit noisier than its model gives a trajectory the adjustment cannot absorb.</source>
             <translation type="unfinished" />
         </message>
@@ -167,7 +167,7 @@ IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips me
 Mission (MISSION): the mission.json (on the command line also its folder).
 Calibration (CALIBRATION): the adjustment's calibration.json (on the command line also the adjustment output folder; or a simulated mission's truth/calibration.json); empty = direct georeferencing with the strips' a priori values.
 Measurements (MEASUREMENTS): rectified_measurements.csv (id,strip,channel,x,y,h[,sigma_m]) or measurements.csv (id,strip,channel,line,sample[,sigma_px]), told apart by the header; without sigma_m a plane point is weighted as 0.3 px of the original strip.
-Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given as raw IMU/GPS only (without it they are mechanized here, EKF with the IMU grade's stochastic model, an advanced parameter).
+Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given as raw IMU/GPS only (without it they are mechanized here, EKF with the stochastic model of IMU grade for strips mechanized here, IMU_GRADE, an advanced parameter).
 Intersected points (OUTPUT): CSV id,x,y,z,sigma_x,sigma_y,sigma_z,rays,rmse_px in the mission CRS (sigmas propagated from the measurement sigmas, not scaled by the residuals; rmse_px: RMS of the ray residuals in original strip pixels).
 Ray residuals (RESIDUALS, optional): one row per ray: id,strip,channel,line,sample,residual_line_px,residual_sample_px,rejected,w_line,w_sample.
 
@@ -423,7 +423,7 @@ Ortho image (OUTPUT): tiled DEFLATE GeoTIFF with overviews, the channel's data t
 
 Advanced parameters:
 Pixel size (PIXEL_SIZE, m; empty: the nadir GSD at the DTM's mean height).
-Method (METHOD): indirect (each cell's ground point brought back into the strip by scan-line search on a coarse lattice in x, y and height layers, interpolated, resampled with Resampling, RESAMPLING, bilinear or bicubic) or direct (the paper's: every strip pixel projected onto the DTM and gridded).
+Method (METHOD): indirect (each cell's ground point brought back into the strip by scan-line search on a coarse lattice in x, y and height layers, interpolated, resampled with Resampling (RESAMPLING): bilinear or bicubic) or direct (the paper's: every strip pixel projected onto the DTM and gridded).
 IMU grade for strips mechanized here (IMU_GRADE).</source>
             <translation type="unfinished" />
         </message>
@@ -520,89 +520,89 @@ Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips g
 Rectified image (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, metadata THREELINE_PRODUCT=rectified, THREELINE_STRIP, THREELINE_CHANNEL, THREELINE_CALIBRATION, THREELINE_PLANE_H, THREELINE_TRACK_DEG.
 
 Advanced parameters:
-Plane height (HEIGHT, m, ellipsoidal; empty: the mean height of the ground points, or of the DEM, DEM).
+Plane height (HEIGHT, m, ellipsoidal; empty: the mean height of the ground points, or of the DEM for the default height, DEM).
 Pixel size (PIXEL_SIZE, m; empty: the nadir ground sampling distance on the plane).
-Method (METHOD): indirect (each output pixel brought back into the strip, checked lattice + cv2.remap; Resampling, RESAMPLING, bilinear or bicubic) or direct (the paper's: every strip pixel projected onto the plane, inverse-distance weighting).
+Method (METHOD): indirect (each output pixel brought back into the strip, checked lattice + cv2.remap; resampled with Resampling (RESAMPLING): bilinear or bicubic) or direct (the paper's: every strip pixel projected onto the plane, inverse-distance weighting).
 IMU grade for strips mechanized here (IMU_GRADE).</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="75" />
+            <location filename="../processing/algorithms/rectify.py" line="76" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="78" />
+            <location filename="../processing/algorithms/rectify.py" line="79" />
             <source>Strip (empty: the first)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="80" />
+            <location filename="../processing/algorithms/rectify.py" line="81" />
             <source>Channel</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="82" />
+            <location filename="../processing/algorithms/rectify.py" line="83" />
             <source>Calibration (calibration.json; empty: direct georeferencing)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="85" />
+            <location filename="../processing/algorithms/rectify.py" line="86" />
             <source>Plane height (m, ellipsoidal; empty: mean of the ground points)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="88" />
+            <location filename="../processing/algorithms/rectify.py" line="89" />
             <source>Pixel size (m; empty: nadir GSD on the plane)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="91" />
+            <location filename="../processing/algorithms/rectify.py" line="92" />
             <source>Method</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="94" />
+            <location filename="../processing/algorithms/rectify.py" line="95" />
             <source>Resampling (indirect)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="97" />
+            <location filename="../processing/algorithms/rectify.py" line="98" />
             <source>DEM (for the default height when the mission has no ground points)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="100" />
+            <location filename="../processing/algorithms/rectify.py" line="101" />
             <source>Trajectories (threeline:mechanize output folder, optional)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="103" />
+            <location filename="../processing/algorithms/rectify.py" line="104" />
             <source>IMU grade for strips mechanized here (stochastic model)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="105" />
+            <location filename="../processing/algorithms/rectify.py" line="106" />
             <source>Rectified image (GeoTIFF)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="106" />
+            <location filename="../processing/algorithms/rectify.py" line="107" />
             <source>Plane height (m)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="107" />
+            <location filename="../processing/algorithms/rectify.py" line="108" />
             <source>Grid column azimuth (deg)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="138" />
+            <location filename="../processing/algorithms/rectify.py" line="139" />
             <source>Canceled</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="142" />
+            <location filename="../processing/algorithms/rectify.py" line="143" />
             <source>{strip} {channel}: {cols} x {rows} px of {pixel_size_m:.3f} m on h = {plane_h_m:.2f} m, track {track_deg:.3f} deg, {seconds:.1f} s</source>
             <translation type="unfinished" />
         </message>

@@ -76,7 +76,7 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         "per strip.\n"
         "Estimate the lever arm (ESTIMATE_LEVER_ARMS); Estimate GPS offsets per strip "
         "(ESTIMATE_GPS_OFFSET).\n"
-        "Mechanization/adjustment loops (LOOPS): passes of mechanization (with the "
+        "Mechanization/adjustment loops (LOOPS): passes of mechanization (its method: "
         "Mechanization method of the loops, INS_METHOD) and adjustment, the estimated INS "
         "terms fed back (needs raw IMU/GPS); 1 adjusts the stored trajectories.\n"
         "IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips "

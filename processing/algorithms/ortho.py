@@ -63,8 +63,8 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
         "Pixel size (PIXEL_SIZE, m; empty: the nadir GSD at the DTM's mean height).\n"
         "Method (METHOD): indirect (each cell's ground point brought back into the strip by "
         "scan-line search on a coarse lattice in x, y and height layers, interpolated, "
-        "resampled with Resampling, RESAMPLING, bilinear or bicubic) or direct (the paper's: "
-        "every strip pixel projected onto the DTM and gridded).\n"
+        "resampled with Resampling (RESAMPLING): bilinear or bicubic) or direct (the paper's:"
+        " every strip pixel projected onto the DTM and gridded).\n"
         "IMU grade for strips mechanized here (IMU_GRADE)."
     )
 

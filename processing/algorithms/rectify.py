@@ -62,11 +62,12 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
         "THREELINE_CALIBRATION, THREELINE_PLANE_H, THREELINE_TRACK_DEG.\n\n"
         "Advanced parameters:\n"
         "Plane height (HEIGHT, m, ellipsoidal; empty: the mean height of the ground points, "
-        "or of the DEM, DEM).\n"
+        "or of the DEM for the default height, DEM).\n"
         "Pixel size (PIXEL_SIZE, m; empty: the nadir ground sampling distance on the plane).\n"
         "Method (METHOD): indirect (each output pixel brought back into the strip, checked "
-        "lattice + cv2.remap; Resampling, RESAMPLING, bilinear or bicubic) or direct (the "
-        "paper's: every strip pixel projected onto the plane, inverse-distance weighting).\n"
+        "lattice + cv2.remap; resampled with Resampling (RESAMPLING): bilinear or bicubic) or"
+        " direct (the paper's: every strip pixel projected onto the plane, inverse-distance "
+        "weighting).\n"
         "IMU grade for strips mechanized here (IMU_GRADE)."
     )
 

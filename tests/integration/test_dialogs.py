@@ -178,3 +178,16 @@ def test_gps_noise_is_east_north_up_like_the_offset(threeline_provider, tmp_path
     assert rec.sigma_frame == "neu"
     assert rec.sigmas[:, 0] == pytest.approx(0.05) and rec.sigmas[:, 1] == pytest.approx(0.01)
     assert rec.sigmas[:, 2] == pytest.approx(0.03)
+
+
+def test_help_texts_use_the_dialog_labels_with_the_command_line_name(threeline_provider):
+    """Every parameter is named in its algorithm's help by its dialog label, with its
+    command-line name inside a parenthesis: "Mission (MISSION): ..."."""
+    import re
+
+    for alg in threeline_provider.algorithms():
+        text = type(alg).HELP
+        for d in alg.parameterDefinitions():
+            label = d.description().split(" (")[0]
+            assert label in text, (alg.name(), d.name(), label)
+            assert re.search(r"\([^()]*\b{}\b[^()]*\)".format(d.name()), text), (alg.name(), d.name())
