@@ -156,17 +156,26 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
             return True, ""
         try:
             m = load_mission(mission, open_images=False)
-            channel = self._static_enum(parameters, "CHANNEL")
-            if self.parameterDefinition("STRIP") is not None or channel is not None:
-                select_strip(m, parameters.get("STRIP") or None, channel)
-            for strip in str(parameters.get("STRIPS") or "").split(","):
-                if strip.strip():
-                    select_strip(m, strip.strip())
         except MissionFileError as exc:     # the file with its full path, as a run names it
             full = MissionFileError(exc.file, exc.message, exc.line, exc.column, display=exc.file)
             return False, "{}: {}".format(self.label("MISSION"), full if exc.file else exc)
         except ThreeLineError as exc:
             return False, "{}: {}".format(self.label("MISSION"), exc)
+        channel = self._static_enum(parameters, "CHANNEL")
+        selections = [(parameters.get("STRIP") or None, channel)] \
+            if self.parameterDefinition("STRIP") is not None or channel is not None else []
+        selections += [(s.strip(), None) for s in str(parameters.get("STRIPS") or "").split(",") if s.strip()]
+        for strip, chan in selections:
+            try:
+                select_strip(m, strip, chan)
+            except ThreeLineError as exc:   # "STRIP: ..." -> "Strip (STRIP): ..." (the dialog's label)
+                text = str(exc)
+                for name in ("STRIP", "CHANNEL"):
+                    if text.startswith(name + ":") and self.parameterDefinition(name) is not None:
+                        text = self.label(name) + text[len(name):]
+                if self.parameterDefinition("STRIPS") is not None and text.startswith("STRIP:"):
+                    text = self.label("STRIPS") + text[len("STRIP"):]
+                return False, text
         return True, ""
 
     def _static_enum(self, parameters, name):

@@ -59,7 +59,7 @@ def test_unknown_strip_and_channel_are_named(threeline_provider, good_mission, t
     base = {"MISSION": str(good_mission), "OUTPUT": str(tmp_path / "r.tif")}
     assert _check(alg, dict(base, STRIP="strip01", CHANNEL="nadir")) == (True, "")
     ok, message = _check(alg, dict(base, STRIP="strip07", CHANNEL="nadir"))
-    assert not ok and "STRIP: the mission has no strip 'strip07' (strips: strip01)" in message, message
+    assert not ok and message == "Strip (STRIP): the mission has no strip 'strip07' (strips: strip01)", message
     # a channel the camera has but the strip has no image of
     strip_json = good_mission.parent / "strip01" / "strip.json"
     doc = json.loads(strip_json.read_text(encoding="utf-8"))
@@ -71,7 +71,7 @@ def test_unknown_strip_and_channel_are_named(threeline_provider, good_mission, t
     # tie points: every strip of STRIPS must exist
     ok, message = _check(_alg(threeline_provider, "tiepoints"),
                          {"MISSION": str(good_mission), "OUTPUT": str(tmp_path / "m.csv"), "STRIPS": "strip01, x9"})
-    assert not ok and "no strip 'x9'" in message, message
+    assert not ok and message.startswith("Strips (STRIPS): the mission has no strip 'x9'"), message
 
 
 def test_mission_folder_and_calibration_folder_still_accepted(threeline_provider, good_mission, tmp_path):
