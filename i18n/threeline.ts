@@ -4,17 +4,17 @@
     <context>
         <name>AerotriangulateAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="48" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Aerotriangulation with system calibration</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="49" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Aerotriangulation</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="51" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Bundle adjustment of the image measurements of tie, control and check points with system calibration (reference paper section 3): per strip INS attitude offset and drift (or polynomials, or orientation fixes every so many lines), the boresight shared by all strips, optional lever arm, GPS offsets and camera self-calibration.
 
 Mission (MISSION): the mission.json (on the command line also its folder).
@@ -33,117 +33,117 @@ IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips me
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="88" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="90" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Output folder</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="92" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>More measurements (measurements.csv, e.g. tie points)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="94" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Attitude correction model</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="98" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Polynomial degree</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="101" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Orientation fix interval (lines)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="105" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Weight the orientation fixes by the trajectory's own attitude sigmas</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="107" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>A priori sigma of the attitude offsets (deg)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="109" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Estimate the boresight</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="112" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Estimate the lever arm</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="115" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Estimate GPS offsets per strip</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="117" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Camera self-calibration</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="121" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Mechanization/adjustment loops</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="124" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Mechanization method of the loops</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="129" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>IMU grade of the loops (stochastic model)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="130" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Blunder handling</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="134" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>calibration.json</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="135" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>summary.json</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="136" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>report.html</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="137" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>sigma0 a posteriori</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="144" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>MEASUREMENTS: {} not found</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="167" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Adjusting {}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/aerotriangulate.py" line="175" />
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)</source>
             <translation type="unfinished" />
         </message>
@@ -151,17 +151,17 @@ IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips me
     <context>
         <name>IntersectAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="31" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Point determination (intersection)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="32" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Products</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="34" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>3-D points from points measured in rectified images (reference paper, section 4.2): each measurement, a point (x, y, h) on its rectified image's plane in the mission CRS, is brought back into its original strip by the scan-line search, and the rays of each point id are intersected by weighted least squares in image space. Points with 3 or more rays get a blunder test (normalized residuals, critical value 3.29): the worst ray is rejected and the point re-intersected.
 
 Mission (MISSION): the mission.json (on the command line also its folder).
@@ -175,79 +175,77 @@ Ids with fewer than 2 usable rays, double images (scan lines folding back) and r
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="63" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="66" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Calibration (calibration.json; empty: direct georeferencing)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="69" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Measurements (rectified_measurements.csv or measurements.csv)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="70" />
-            <location filename="../processing/algorithms/intersect.py" line="77" />
-            <location filename="../processing/algorithms/intersect.py" line="79" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>CSV files (*.csv)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="72" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Trajectories (threeline:mechanize output folder, optional)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="75" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>IMU grade for strips mechanized here (stochastic model)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="77" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Intersected points</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="79" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Ray residuals</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="81" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Number of points</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="82" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Number of ids left out</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="83" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Number of rejected rays</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="95" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Intersecting {} ({})</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="96" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>direct georeferencing</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="103" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>Canceled</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/intersect.py" line="107" />
+            <location filename="../processing/algorithms/intersect.py" />
             <source>{} points from {} rays ({} input); {} ids left out, {} rays rejected</source>
             <translation type="unfinished" />
         </message>
@@ -255,17 +253,17 @@ Ids with fewer than 2 usable rays, double images (scan lines folding back) and r
     <context>
         <name>MechanizeAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="37" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Mechanize GPS/INS</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="38" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>GPS/INS</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="40" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Strapdown mechanization in the Earth-fixed frame (Wei and Schwarz 1990) of every strip's imu.csv, integrated with its gps.csv.
 
 Mission (MISSION): the mission.json (on the command line also its folder).
@@ -281,62 +279,62 @@ Rejected GPS epochs are warnings; the reset method logs its alignment offsets an
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="66" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="68" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Method</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="72" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Output folder</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="74" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Calibration (calibration.json, optional)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="76" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>IMU grade (stochastic model)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="78" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Alignment</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="80" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Summary JSON</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="81" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Strips mechanized</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="88" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>No mission given</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="95" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>Mechanizing {} (METHOD={}, IMU_GRADE={}, ALIGNMENT={})</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="99" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>{}: skipped, {}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mechanize.py" line="102" />
+            <location filename="../processing/algorithms/mechanize.py" />
             <source>{}: {} GPS epoch(s) rejected by the innovation test</source>
             <translation type="unfinished" />
         </message>
@@ -344,17 +342,17 @@ Rejected GPS epochs are warnings; the reset method logs its alignment offsets an
     <context>
         <name>MosaicAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="24" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>Mosaic of ortho images</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="25" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>Products</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="27" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>Ortho images of several strips (from Ortho image on a DTM, same CRS and pixel size) joined into one. Seamlines keep each cell from the strip that sees it closest to nadir (nearest nadir track, from each ortho's THREELINE_NADIR_TRACK).
 
 Ortho images (INPUTS): the orthos to join.
@@ -364,37 +362,37 @@ Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELI
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="42" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>Ortho images (threeline:ortho)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="44" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>Feathering across the seams (px)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="47" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>Radiometric balancing (gain/offset per strip from the overlaps)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="49" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>Mosaic (GeoTIFF)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="57" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>INPUTS: at least one ortho image is needed</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="65" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>Canceled</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/mosaic.py" line="69" />
+            <location filename="../processing/algorithms/mosaic.py" />
             <source>mosaic of {inputs} orthos: {cols} x {rows} px, {seconds:.1f} s</source>
             <translation type="unfinished" />
         </message>
@@ -402,17 +400,17 @@ Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELI
     <context>
         <name>OrthoAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="43" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Ortho image on a DTM</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="44" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Products</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="46" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>One channel of one strip projected onto a DTM (reference paper, section 4), on a north-up grid in the mission CRS.
 
 Mission (MISSION): the mission.json (on the command line also its folder). Strip (STRIP): strip name (empty: the first). Channel (CHANNEL): forward, nadir, backward.
@@ -428,72 +426,72 @@ IMU grade for strips mechanized here (IMU_GRADE).</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="73" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="76" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Strip (empty: the first)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="78" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Channel</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="80" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Calibration (calibration.json; empty: direct georeferencing)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="83" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>DTM (ellipsoidal heights, any CRS)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="85" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Pixel size (m; empty: nadir GSD)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="88" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Method</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="90" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Resampling (indirect)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="93" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Trajectories (threeline:mechanize output folder, optional)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="96" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>IMU grade for strips mechanized here (stochastic model)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="97" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Ortho image (GeoTIFF)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="98" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Cells hidden by the terrain</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="107" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>DTM: a raster layer or file is needed</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/ortho.py" line="125" />
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Canceled</source>
             <translation type="unfinished" />
         </message>
@@ -501,17 +499,17 @@ IMU grade for strips mechanized here (IMU_GRADE).</source>
     <context>
         <name>RectifyAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="44" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Rectify to a horizontal plane</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="45" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Products</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="47" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>One channel of one strip projected onto a horizontal plane (the surface of constant ellipsoidal height in the mission CRS; reference paper, section 4.1), on a grid aligned with the strip's mean track (rotated geotransform: columns in the flight direction, rows to its right), so that the forward, nadir and backward images of a strip on the same plane share one grid and are quasi-epipolar (parallax along rows).
 
 Mission (MISSION): the mission.json (on the command line also its folder). Strip (STRIP): strip name (empty: the first). Channel (CHANNEL): forward, nadir, backward.
@@ -527,82 +525,82 @@ IMU grade for strips mechanized here (IMU_GRADE).</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="76" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="79" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Strip (empty: the first)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="81" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Channel</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="83" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Calibration (calibration.json; empty: direct georeferencing)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="86" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Plane height (m, ellipsoidal; empty: mean of the ground points)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="89" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Pixel size (m; empty: nadir GSD on the plane)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="92" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Method</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="95" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Resampling (indirect)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="98" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>DEM (for the default height when the mission has no ground points)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="101" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Trajectories (threeline:mechanize output folder, optional)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="104" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>IMU grade for strips mechanized here (stochastic model)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="106" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Rectified image (GeoTIFF)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="107" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Plane height (m)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="108" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Grid column azimuth (deg)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="139" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>Canceled</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/rectify.py" line="143" />
+            <location filename="../processing/algorithms/rectify.py" />
             <source>{strip} {channel}: {cols} x {rows} px of {pixel_size_m:.3f} m on h = {plane_h_m:.2f} m, track {track_deg:.3f} deg, {seconds:.1f} s</source>
             <translation type="unfinished" />
         </message>
@@ -610,23 +608,22 @@ IMU grade for strips mechanized here (IMU_GRADE).</source>
     <context>
         <name>SimulateMissionAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="38" />
-            <location filename="../processing/algorithms/simulate_mission.py" line="42" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>{}: expected three numbers 'e,n,u', got {!r}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="66" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Simulate mission</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="67" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Mission</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="69" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Writes a simulated three-line mission with known truth: pushbroom images rendered from a real DEM and real aerial photos with signalized white plates, IMU increments and GPS antenna positions from a true flight, ground points and image measurements, and a truth/ folder (true trajectories, calibration, ground points, noise-free measurements, DEM and ortho). simulation.json records every parameter.
 
 Preset (PRESET): mini (binned DPA camera, 1000 detectors, 3 m GSD, made in seconds), dpa (the reference paper's experiment: 12000 detectors, 10 km x 3 km strip, 25 cm GSD, 6 control points) or block (3 overlapping strips in alternating directions with a roll manoeuvre).
@@ -645,117 +642,117 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="111" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Preset</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="113" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Seed</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="115" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>IMU grade</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="117" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>GPS offset (m, east,north,up)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="120" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>GPS drift (m/s, east,north,up)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="123" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>GPS noise (m, 1 sigma, east,north,up)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="125" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Strip length (m, 0 = preset)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="127" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Number of strips (0 = preset)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="129" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Control points (-1 = preset)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="132" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Signalized points (0 = preset)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="134" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Render the images</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="137" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Store the external trajectory (false: raw IMU/GPS only)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="140" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>DEM (empty = the shipped SRTM DEM)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="143" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Texture images (empty = the shipped photos)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="145" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Replace a non-empty output folder</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="147" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Output folder</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="148" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>mission.json</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="149" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Ground points</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="159" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>PRESET must be one of {}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="166" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>IMU_GRADE must be one of {}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="170" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>No output folder given</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="193" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Simulating preset {} (seed {}) into {}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/simulate_mission.py" line="196" />
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>{} strip(s), {} ground points ({} control), {} image measurements; rendered at {:.2f} Mpixel/s, total {:.1f} s</source>
             <translation type="unfinished" />
         </message>
@@ -763,473 +760,469 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
     <context>
         <name>ThreeLine</name>
         <message>
-            <location filename="../ui/adjust_task.py" line="38" />
+            <location filename="../ui/adjust_task.py" />
             <source>ThreeLine: adjust {0}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/adjust_task.py" line="63" />
-            <location filename="../ui/adjust_task.py" line="78" />
+            <location filename="../ui/adjust_task.py" />
             <source>canceled</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/adjust_task.py" line="78" />
+            <location filename="../ui/adjust_task.py" />
             <source>failed</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/attitude_plot.py" line="27" />
+            <location filename="../ui/attitude_plot.py" />
             <source>Run or load an adjustment to see the attitude correction</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/attitude_plot.py" line="47" />
+            <location filename="../ui/attitude_plot.py" />
             <source>time from the strip's first line (s)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/attitude_plot.py" line="48" />
+            <location filename="../ui/attitude_plot.py" />
             <source>correction (deg)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/attitude_plot.py" line="52" />
+            <location filename="../ui/attitude_plot.py" />
             <source>Attitude correction of the adjustment {0}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/attitude_plot.py" line="54" />
+            <location filename="../ui/attitude_plot.py" />
             <source>The adjustment holds no corrected trajectory of these strips</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="64" />
+            <location filename="../ui/desktop.py" />
             <source>Open mission…</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="65" />
+            <location filename="../ui/desktop.py" />
             <source>Open a ThreeLine mission.json: its layers and the measurement dock</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="68" />
+            <location filename="../ui/desktop.py" />
             <source>Measurement dock</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="69" />
+            <location filename="../ui/desktop.py" />
             <source>Show or hide the three-view measurement dock</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="73" />
-            <location filename="../ui/measurement_dock.py" line="142" />
+            <location filename="../ui/desktop.py" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Adjust now</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="74" />
+            <location filename="../ui/desktop.py" />
             <source>Adjust the measurements of the open mission in the background</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="76" />
+            <location filename="../ui/desktop.py" />
             <source>Load adjustment results…</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="77" />
+            <location filename="../ui/desktop.py" />
             <source>Load an adjustment output folder as residual layers</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="94" />
+            <location filename="../ui/desktop.py" />
             <source>Open ThreeLine mission</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="110" />
+            <location filename="../ui/desktop.py" />
             <source>Cannot open the mission: {0}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/desktop.py" line="137" />
+            <location filename="../ui/desktop.py" />
             <source>Adjustment output folder</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="47" />
+            <location filename="../ui/measurement_dock.py" />
             <source>ThreeLine measurement</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="75" />
+            <location filename="../ui/measurement_dock.py" />
             <source>The strip shown in the three views</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="78" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Orientation of the linked views: direct georeferencing or a calibration / adjustment output folder</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="82" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Original strip (L0)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="83" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Rectified image (L1)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="84" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Show the original strips or their rectified images</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="90" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Pick radius: how far from the click the refinement searches</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="95" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Zoom: screen pixels per image pixel (above 1 is beyond 1:1)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="97" />
-            <location filename="../ui/measurement_dock.py" line="169" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Strip</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="97" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Orientation</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="98" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Pick</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="98" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Zoom</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="112" />
-            <location filename="../ui/measurement_dock.py" line="207" />
+            <location filename="../ui/measurement_dock.py" />
             <source>No mission open</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="121" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Magnifier: the cursor's surroundings, 2 x the view's zoom</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="132" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Stretch</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="132" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Linked contrast stretch: 2-98 % of the active view, all views</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="134" />
+            <location filename="../ui/measurement_dock.py" />
             <source>New point</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="134" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Create a new (tie) point to measure in the views (T)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="135" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Undo</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="135" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Undo the last change of the measurement store (Ctrl+Z)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="137" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Redo</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="137" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Redo (Ctrl+Shift+Z)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="138" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Import…</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="138" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Import measurements.csv or rectified_measurements.csv into the store</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="140" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Export…</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="140" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Export the store as measurements.csv (and rectified_measurements.csv)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="142" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Run the adjustment on the store's measurements in the background</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="144" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Cancel</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="144" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Cancel the running adjustment</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="145" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Report</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="145" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Open the last adjustment's report</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="157" />
-            <location filename="../ui/measurement_dock.py" line="169" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Point</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="157" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Role</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="158" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Residual px</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="164" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Points: per channel measured / predicted / missing, the last adjustment's residual</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="166" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Points</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="169" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Channel</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="169" />
+            <location filename="../ui/measurement_dock.py" />
             <source>v line px</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="170" />
+            <location filename="../ui/measurement_dock.py" />
             <source>v sample px</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="170" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Status</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="174" />
+            <location filename="../ui/measurement_dock.py" />
             <source>The last adjustment's observations by normalized residual (w-test); double-click goes to the point</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="177" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Observations</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="179" />
-            <location filename="../ui/residual_layers.py" line="146" />
+            <location filename="../ui/measurement_dock.py" />
+            <location filename="../ui/residual_layers.py" />
             <source>Attitude correction</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="212" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Direct georeferencing</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="217" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Simulator truth</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="219" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Latest adjustment</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="220" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Choose…</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="230" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Calibration or adjustment output folder</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="373" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Point {0} ({1})</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="442" />
+            <location filename="../ui/measurement_dock.py" />
             <source>{0}: line {1:.2f}  sample {2:.2f}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="445" />
+            <location filename="../ui/measurement_dock.py" />
             <source>   ground {0:.1f} {1:.1f} {2:.1f}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="471" />
+            <location filename="../ui/measurement_dock.py" />
             <source>{0} {1}: line {2:.2f} sample {3:.2f} (Return accepts, R refines, Esc rejects)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="525" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Click the point first, then refine</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="546" />
+            <location filename="../ui/measurement_dock.py" />
             <source>{0} {1}: refined ({2}) to line {3:.2f} sample {4:.2f} in {5:.0f} ms</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="550" />
+            <location filename="../ui/measurement_dock.py" />
             <source>{0} {1}: refinement found no match ({2})</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="613" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Import measurements</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="637" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Export measurements to folder</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="654" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Adjusting {0} measurements in the background…</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="667" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Adjustment failed: {0}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="670" />
+            <location filename="../ui/measurement_dock.py" />
             <source>Adjusted in {0:.1f} s: {1}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="713" />
+            <location filename="../ui/measurement_dock.py" />
             <source>sigma0 {0:.3f}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="715" />
+            <location filename="../ui/measurement_dock.py" />
             <source>check RMS x {0:.2f} y {1:.2f} z {2:.2f} m ({3} points)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/measurement_dock.py" line="720" />
+            <location filename="../ui/measurement_dock.py" />
             <source>boresight {0} deg</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/mission_layers.py" line="56" />
+            <location filename="../ui/mission_layers.py" />
             <source>Flight lines</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/mission_layers.py" line="57" />
+            <location filename="../ui/mission_layers.py" />
             <source>Flight track</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/mission_layers.py" line="81" />
+            <location filename="../ui/mission_layers.py" />
             <source>Strip footprints</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/mission_layers.py" line="112" />
+            <location filename="../ui/mission_layers.py" />
             <source>Ground points</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/residual_layers.py" line="62" />
+            <location filename="../ui/residual_layers.py" />
             <source>Residuals</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/residual_layers.py" line="68" />
+            <location filename="../ui/residual_layers.py" />
             <source>Residuals (1 px = {0:.0f} m)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/residual_layers.py" line="78" />
+            <location filename="../ui/residual_layers.py" />
             <source>rejected</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/residual_layers.py" line="92" />
+            <location filename="../ui/residual_layers.py" />
             <source>Adjusted points</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/residual_layers.py" line="119" />
+            <location filename="../ui/residual_layers.py" />
             <source>Check point errors (x {0:g})</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/undo.py" line="40" />
+            <location filename="../ui/undo.py" />
             <source>measure {0} in {1}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../ui/undo.py" line="44" />
+            <location filename="../ui/undo.py" />
             <source>delete {0} in {1}</source>
             <translation type="unfinished" />
         </message>
@@ -1237,23 +1230,22 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
     <context>
         <name>ThreeLineAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/base.py" line="77" />
+            <location filename="../processing/algorithms/base.py" />
             <source>{}: canceled; no output was written</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/base.py" line="131" />
-            <location filename="../processing/algorithms/base.py" line="202" />
+            <location filename="../processing/algorithms/base.py" />
             <source>{}: {} does not exist</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/base.py" line="134" />
+            <location filename="../processing/algorithms/base.py" />
             <source>{}: folder {} holds no calibration.json</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/base.py" line="206" />
+            <location filename="../processing/algorithms/base.py" />
             <source>{}: folder {} holds no mission.json</source>
             <translation type="unfinished" />
         </message>
@@ -1261,17 +1253,17 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
     <context>
         <name>ThreeLinePlugin</name>
         <message>
-            <location filename="../plugin/threeline_plugin.py" line="102" />
+            <location filename="../plugin/threeline_plugin.py" />
             <source>ThreeLine tools…</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../plugin/threeline_plugin.py" line="104" />
+            <location filename="../plugin/threeline_plugin.py" />
             <source>Open the Processing toolbox on the ThreeLine algorithms</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../plugin/threeline_plugin.py" line="109" />
+            <location filename="../plugin/threeline_plugin.py" />
             <source>ThreeLine</source>
             <translation type="unfinished" />
         </message>
@@ -1279,17 +1271,17 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
     <context>
         <name>TiePointsAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="50" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Automatic tie points</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="51" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Aerotriangulation</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="53" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Automatic tie points between the forward, nadir and backward channels and between overlapping strips (reference paper, section 3.2): Förstner points on a regular grid of cells of the reference channel, predicted in every other channel and strip by direct georeferencing (trajectory, a priori calibration, DEM or mean height), normalized cross-correlation in patches resampled by the predicted geometry, least-squares matching, back-matching and forward-nadir-backward closure. Low-contrast areas are reported in a coverage map rather than filled with weak matches.
 
 Mission (MISSION): the mission.json (on the command line also its folder).
@@ -1306,112 +1298,112 @@ IMU grade for strips mechanized here (IMU_GRADE). Plate size (PLATE_SIZE, m; emp
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="89" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="92" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Measurements (measurements.csv)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="92" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>CSV files (*.csv)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="94" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Grid cell size (px, one tie point per cell)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="97" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Strips (comma-separated, empty = all)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="99" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Channels (comma-separated, empty = all)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="101" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Reference channel</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="103" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>DEM for the prediction</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="105" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Mean terrain height without DEM (m, ellipsoidal)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="108" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Calibration (calibration.json, optional)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="111" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Trajectories (threeline:mechanize output folder, optional)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="114" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>IMU grade for strips mechanized here (stochastic model)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="116" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Detect signalized points (white plates)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="118" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Plate size (m; empty: estimated from the images)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="121" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Tie points (GeoPackage)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="123" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Coverage maps</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="125" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Summary (JSON)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="125" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>JSON files (*.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="127" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Number of tie points</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="128" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Number of target measurements</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="155" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Tie points of {}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/tiepoints.py" line="164" />
+            <location filename="../processing/algorithms/tiepoints.py" />
             <source>{}: coverage cells {}</source>
             <translation type="unfinished" />
         </message>
@@ -1419,17 +1411,17 @@ IMU grade for strips mechanized here (IMU_GRADE). Plate size (PLATE_SIZE, m; emp
     <context>
         <name>ValidateMissionAlgorithm</name>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="32" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>Validate mission</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="33" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>Mission</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="35" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>Checks every file of a ThreeLine mission (mission.json, camera, strips, IMU/GPS/trajectory tables, ground points, measurements) and their cross-references.
 
 Mission (MISSION): the mission.json; on the command line the folder holding it works too (MISSION=/path/to/folder).
@@ -1439,47 +1431,47 @@ The report is always written, a missing mission.json included; the algorithm fai
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="51" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="58" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>Validation report</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="59" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>JSON files (*.json)</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="62" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>Mission is valid</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="63" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>Number of problems</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="82" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>No mission given</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="84" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>Validating {}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="105" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>{} problem(s), {} error(s); report written to {}</source>
             <translation type="unfinished" />
         </message>
         <message>
-            <location filename="../processing/algorithms/validate_mission.py" line="109" />
+            <location filename="../processing/algorithms/validate_mission.py" />
             <source>Mission {} has {} error(s); see {}</source>
             <translation type="unfinished" />
         </message>

@@ -102,8 +102,10 @@ def extract(repo=REPO):
 
 def _add_message(context, text, where):
     m = ET.SubElement(context, "message")
-    for rel, line in where:
-        ET.SubElement(m, "location", {"filename": "../" + rel, "line": str(line)})
+    # the file only, no line (as lupdate -locations none keeps them): the template does
+    # not change, nor conflict in a merge, when code moves
+    for rel in dict.fromkeys(rel for rel, _ in where):
+        ET.SubElement(m, "location", {"filename": "../" + rel})
     ET.SubElement(m, "source").text = text
     ET.SubElement(m, "translation", {"type": "unfinished"})
 
@@ -116,7 +118,7 @@ def _serialize(root):
 
 def ts_xml(messages, language=None):
     """The TS document (Qt Linguist 2.1) of ``messages`` as bytes; locations relative
-    to the i18n folder, as lupdate writes them."""
+    to the i18n folder, as lupdate writes them, without line numbers."""
     root = ET.Element("TS", {"version": "2.1"})
     if language:
         root.set("language", language)
