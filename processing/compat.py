@@ -26,6 +26,7 @@ FOLDER = _scoped("ProcessingFileParameterBehavior", "Folder", QgsProcessingParam
 TYPE_FILE = _scoped("ProcessingSourceType", "File", QgsProcessing.SourceType, "TypeFile")
 TYPE_RASTER = _scoped("ProcessingSourceType", "Raster", QgsProcessing.SourceType, "TypeRaster")
 FLAG_ADVANCED = _scoped("ProcessingParameterFlag", "Advanced", QgsProcessingParameterDefinition.Flag, "FlagAdvanced")
+FLAG_OPTIONAL = _scoped("ProcessingParameterFlag", "Optional", QgsProcessingParameterDefinition.Flag, "FlagOptional")
 
 
 def advanced(parameter):

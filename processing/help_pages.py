@@ -11,7 +11,7 @@ import html
 
 from qgis.core import QgsProcessingParameterEnum
 
-from .compat import FLAG_ADVANCED
+from .compat import FLAG_ADVANCED, FLAG_OPTIONAL
 
 STYLE = ("body{font-family:sans-serif;max-width:52em;margin:1em auto;line-height:1.4}"
          "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:2px 6px;text-align:left;"
@@ -31,7 +31,7 @@ def _default(definition):
 def _parameter_rows(alg):
     rows = []
     for d in alg.parameterDefinitions():
-        kind = "advanced" if d.flags() & FLAG_ADVANCED else ("optional" if d.flags() & d.FlagOptional else "")
+        kind = "advanced" if d.flags() & FLAG_ADVANCED else ("optional" if d.flags() & FLAG_OPTIONAL else "")
         options = ", ".join(d.options()) if isinstance(d, QgsProcessingParameterEnum) else ""
         rows.append("<tr><td>{}</td><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td></tr>".format(
             html.escape(d.description()), html.escape(d.name()), html.escape(_default(d)), html.escape(options),

@@ -10,6 +10,7 @@ against the running bindings, so the scan knows an enum member from a method or 
 import ast
 import enum
 import importlib
+import re
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,7 @@ pytestmark = pytest.mark.qgis
 
 REPO = Path(__file__).resolve().parents[2]
 FOLDERS = ("processing", "plugin", "ui")
+FLAG_MEMBER = re.compile(r"^Flag[A-Z]\w*$")
 
 
 def _is_enum_member(value):
@@ -54,6 +56,10 @@ def unscoped_enums(source, filename="<source>"):
             owner = names[node.value.id]
             if isinstance(owner, type) and _is_enum_member(getattr(owner, node.attr, None)):
                 found.append((node.lineno, "{}.{}".format(node.value.id, node.attr)))
+        elif isinstance(node, ast.Attribute) and FLAG_MEMBER.match(node.attr) \
+                and not (isinstance(node.value, ast.Attribute) and node.value.attr in ("Flag", "Flags")):
+            # a QGIS flag reached through an instance (definition.FlagOptional, self.FlagHidden)
+            found.append((node.lineno, "<instance>.{}".format(node.attr)))
     return sorted(found)
 
 
@@ -63,16 +69,18 @@ def test_the_scan_finds_unscoped_enums_and_pyqt5(qgis_app):
            "from PyQt5.QtCore import QTimer\n"
            "a = QgsProcessingParameterNumber.Integer\n"
            "b = Qt.AlignLeft | Qt.AlignTop\n"
-           "c = QgsProcessing.TypeFile\n")
+           "c = QgsProcessing.TypeFile\n"
+           "d = definition.flags() & definition.FlagOptional\n")
     assert [what for _, what in unscoped_enums(bad)] == [
         "import PyQt5.QtCore", "QgsProcessingParameterNumber.Integer", "Qt.AlignLeft", "Qt.AlignTop",
-        "QgsProcessing.TypeFile"]
+        "QgsProcessing.TypeFile", "<instance>.FlagOptional"]
     good = ("from qgis.core import QgsProcessingParameterNumber, QgsProcessing\n"
             "from qgis.PyQt.QtCore import Qt\n"
             "a = QgsProcessingParameterNumber.Type.Integer\n"
             "b = Qt.AlignmentFlag.AlignLeft\n"
             "c = QgsProcessing.SourceType.TypeFile\n"
-            "d = QgsProcessingParameterNumber.createFromScriptCode\n")
+            "d = QgsProcessingParameterNumber.createFromScriptCode\n"
+            "e = QgsProcessingParameterDefinition.Flag.FlagOptional\n")
     assert unscoped_enums(good) == []
 
 
