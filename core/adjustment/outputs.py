@@ -316,8 +316,8 @@ def write_results(folder, result, report=True, progress=None) -> dict:
             write_trajectory(p, corrected_trajectory(result, name))
         p_files.check()
         gp, rays = points_table(result)
+        # adjusted points: coordinates in the mission CRS, sigmas a posteriori
         write_ground_points(os.path.join(tmp, rel["points"]), gp,
-                            comments=("adjusted points: coordinates in the mission CRS, sigmas a posteriori",),
                             extra={"rays": [str(int(x)) for x in rays]})
         p_files.check()
         write_residuals_gpkg(os.path.join(tmp, rel["residuals"]), result)

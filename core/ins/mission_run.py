@@ -43,17 +43,16 @@ def write_sensor_errors(path, sens):
         for i, ax in enumerate("xyz"):
             header.append(f"sigma_{key}_{ax}_{suffix[key]}")
             cols.append(sens.sigmas[key][:, i] * units[key])
-    write_csv(path, header, cols, comments=("estimated sensor errors (core/ins/ekf.py), b frame",))
+    write_csv(path, header, cols)     # estimated sensor errors (core/ins/ekf.py), b frame
 
 
 def write_exterior_orientation(path, eo):
     o, p, k = matrix_to_opk(eo["R_c_m"])
     X = eo["X0_m"]
+    # perspective centre in the m frame (ENU at the mission origin, m), R_c^m = Rx(omega) Ry(phi) Rz(kappa), deg
     write_csv(path, ["line", "time", "x_m", "y_m", "z_m", "omega", "phi", "kappa"],
               [eo["line"], eo["time"], X[:, 0], X[:, 1], X[:, 2], np.degrees(o), np.degrees(p),
-               np.degrees(k)],
-              comments=("exterior orientation of every scan line: perspective centre in the m frame "
-                        "(ENU at the mission origin, m), R_c^m = Rx(omega) Ry(phi) Rz(kappa), deg",))
+               np.degrees(k)])
 
 
 def plot_strip(path, result, frame):

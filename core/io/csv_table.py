@@ -238,8 +238,10 @@ def format_float(v) -> str:
     return repr(float(v))
 
 
-def write_csv(path, header, columns, comments=(), formats=None):
-    """Write a CSV atomically: optional ``# comment`` lines, the header, the rows.
+def write_csv(path, header, columns, formats=None):
+    """Write a CSV atomically: the header in the first line, then the rows; no comment
+    lines (QGIS's delimited-text provider reads a ``#`` line as the header or a row,
+    docs/formats.md, section 5), so every file written opens as a layer with its defaults.
 
     ``columns``: sequence of 1-D sequences (one per header name). Floats are written
     with round-trip precision unless ``formats`` maps a column name to a format spec
@@ -269,8 +271,7 @@ def write_csv(path, header, columns, comments=(), formats=None):
                     s = str(v)
                     out.append('"' + s.replace('"', '""') + '"' if ("," in s or '"' in s) else s)
             cols_txt.append(out)
-    parts = [f"# {c}\n" for c in comments]
-    parts.append(",".join(header) + "\n")
+    parts = [",".join(header) + "\n"]
     for row in zip(*cols_txt):
         parts.append(",".join(row) + "\n")
     atomic_write_text(path, "".join(parts))

@@ -160,7 +160,7 @@ def read_gps(path, problems=None, origin=None) -> GpsRecord:
     return rec
 
 
-def write_gps(path, gps: GpsRecord, kind=None, comments=()):
+def write_gps(path, gps: GpsRecord, kind=None):
     """Write gps.csv atomically, in ``kind`` ("geodetic" | "ecef", default the record's
     form). Sigmas are written when present in a matching frame."""
     kind = kind or gps.kind
@@ -178,4 +178,4 @@ def write_gps(path, gps: GpsRecord, kind=None, comments=()):
             cols += [gps.sigmas[:, k] for k in range(3)]
     else:
         raise ValueError(f"GPS kind must be 'geodetic' or 'ecef', got {kind!r}")
-    write_csv(path, header, cols, comments=comments)
+    write_csv(path, header, cols)

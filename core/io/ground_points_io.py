@@ -84,10 +84,10 @@ def read_ground_points(path, roles=ROLES, extra_columns=()) -> GroundPoints:
                         extra={c: t[c] for c in extra_columns if t.has_column(c)})
 
 
-def write_ground_points(path, points: GroundPoints, comments=(), extra=None):
+def write_ground_points(path, points: GroundPoints, extra=None):
     """Write ground_points.csv (or points.csv with ``extra={"rays": [...]}``) atomically."""
     extra = dict(points.extra if extra is None else extra)
     header = ["id", "x", "y", "z", "sigma_x", "sigma_y", "sigma_z", "role", *extra]
     cols = [list(points.ids), *points.xyz.T, *points.sigma.T, list(points.role),
             *[list(v) for v in extra.values()]]
-    write_csv(path, header, cols, comments=comments)
+    write_csv(path, header, cols)

@@ -113,9 +113,8 @@ def read_imu(path, problems=None) -> ImuRecord:
     return ImuRecord(time, gyro, accel, kind, path, t.lines, local)
 
 
-def write_imu(path, imu: ImuRecord, comments=()):
+def write_imu(path, imu: ImuRecord):
     """Write imu.csv atomically in the record's form (SI units, b frame)."""
     cols = INCREMENT_COLUMNS if imu.kind == "increments" else RATE_COLUMNS
     write_csv(path, ["time", *cols],
-              [imu.time, *[imu.gyro[:, k] for k in range(3)], *[imu.accel[:, k] for k in range(3)]],
-              comments=comments)
+              [imu.time, *[imu.gyro[:, k] for k in range(3)], *[imu.accel[:, k] for k in range(3)]])

@@ -106,11 +106,11 @@ def read_measurements(path, allow_duplicates=False) -> Measurements:
                         np.full(len(t), path, dtype=object), t.lines)
 
 
-def write_measurements(path, m: Measurements, comments=(), with_source=True):
+def write_measurements(path, m: Measurements, with_source=True):
     """Write measurements.csv atomically (with the ``source`` column by default)."""
     header = ["id", "strip", "channel", "line", "sample", "sigma_px"]
     cols = [list(m.ids), list(m.strip), list(m.channel), m.line, m.sample, m.sigma_px]
     if with_source:
         header.append("source")
         cols.append(list(m.source))
-    write_csv(path, header, cols, comments=comments)
+    write_csv(path, header, cols)

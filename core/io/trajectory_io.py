@@ -130,7 +130,7 @@ def read_trajectory_csv(path, problems=None) -> Trajectory:
     return Trajectory(t["time"], np.radians(lat), np.radians(lon), t["h"], v, rph, sigmas)
 
 
-def write_trajectory_csv(path, traj: Trajectory, comments=(), extra=None):
+def write_trajectory_csv(path, traj: Trajectory, extra=None):
     """Write trajectory.csv atomically (radians -> degrees), sigma columns included;
     ``extra``: more columns {name: (N,) values} after them (extra columns are allowed, docs/formats.md section 5;
     the reader ignores them), e.g. mechanize's ``gps_aided`` flag (0/1)."""
@@ -145,7 +145,7 @@ def write_trajectory_csv(path, traj: Trajectory, comments=(), extra=None):
     for name, arr in (extra or {}).items():
         header.append(name)
         cols.append(np.asarray(arr))
-    write_csv(path, header, cols, comments=comments)
+    write_csv(path, header, cols)
 
 
 def wander_to_ned(x_vel, y_vel, z_vel, wander):
@@ -219,9 +219,9 @@ def write_sbet(path, traj: Trajectory):
         rec.tofile(tmp)
 
 
-def write_trajectory(path, traj: Trajectory, comments=()):
+def write_trajectory(path, traj: Trajectory):
     """Write SBET for ``*.out`` / ``*.sbet``, else trajectory.csv."""
     if is_sbet_path(path):
         write_sbet(path, traj)
     else:
-        write_trajectory_csv(path, traj, comments)
+        write_trajectory_csv(path, traj)

@@ -30,10 +30,10 @@ COVERAGE_COLOURS = {0: (90, 90, 90), 1: (40, 40, 220), 2: (40, 200, 240), 3: (60
 COVERAGE_NAMES = {0: "no texture", 1: "not matched", 2: "two rays", 3: "three or more rays"}
 
 
-def write_measurements_csv(path, *parts, comments=()):
+def write_measurements_csv(path, *parts):
     """Concatenate Measurements (tie and auto) and write documented measurements.csv."""
     m = Measurements.concatenate([p for p in parts if p is not None and len(p)])
-    write_measurements(path, m, comments=comments)
+    write_measurements(path, m)
     return path
 
 

@@ -452,8 +452,7 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
                       f"(plates of {tst.plate_size_m:.2f} m)")
     progress.check()
     progress.text("writing the tie points")
-    write_measurements_csv(output_csv, res.measurements, auto,
-                           comments=[f"threeline:tiepoints of {mission.path}"])
+    write_measurements_csv(output_csv, res.measurements, auto)
     summary["output"] = output_csv
     if gpkg:
         summary["gpkg"] = write_tie_point_layer(gpkg, res, mission)

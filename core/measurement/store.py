@@ -264,7 +264,7 @@ class MeasurementStore:
     def export_csv(self, path) -> int:
         """Write every measurement as measurements.csv (docs/formats.md); returns the row count."""
         m = self.measurements()
-        write_measurements(path, m, comments=[f"exported from {os.path.basename(self.path)}"])
+        write_measurements(path, m)
         return len(m)
 
     def export_rectified_csv(self, path) -> int:

@@ -398,14 +398,12 @@ def _simulate(cfg, tmp, progress, timings):
     write_calibration(os.path.join(tmp, "truth", "calibration.json"), cal_truth)
     gp_true = GroundPoints(ids, xyz_true, sig, role)
     gp_survey = GroundPoints(ids, xyz_survey, sig, role)
-    write_ground_points(os.path.join(tmp, "truth", "ground_points.csv"), gp_true,
-                        comments=["true coordinates (simulation truth), mission CRS " + cfg["crs"]])
+    write_ground_points(os.path.join(tmp, "truth", "ground_points.csv"), gp_true)   # truth, mission CRS
     gp_path = os.path.join(tmp, "ground_points.csv")
-    write_ground_points(gp_path, gp_survey, comments=["surveyed: truth + N(0, sigma)"])
-    write_measurements(os.path.join(tmp, "truth", "measurements.csv"), truth_meas,
-                       comments=["noise-free projections with the true geometry"])
+    write_ground_points(gp_path, gp_survey)                 # surveyed: truth + N(0, sigma)
+    write_measurements(os.path.join(tmp, "truth", "measurements.csv"), truth_meas)   # noise-free projections
     m_path = os.path.join(tmp, "measurements.csv")
-    write_measurements(m_path, noisy, comments=[f"truth + N(0, {cfg['measurement_sigma_px']} px)"])
+    write_measurements(m_path, noisy)                       # truth + N(0, measurement_sigma_px)
     write_mission_json(os.path.join(tmp, "mission.json"), cfg["crs"], sj, cam_path, gp_path, [m_path],
                        origin=(frame.lat0, frame.lon0, frame.h0), extra={"simulation": "simulation.json"})
     check_cancel()

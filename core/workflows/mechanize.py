@@ -80,9 +80,8 @@ def _write_strip(folder, s, res, out, frame, cal, method, progress):
         progress.info(f"{s.name}: METHOD=reset on the straight flight {a:.2f}..{b:.2f} s (the paper's "
                       "alignment assumes a straight line; the turns are left out)")
     os.makedirs(folder, exist_ok=True)
+    # IMU centre; gps_aided = 0: free inertial (no GPS within reach)
     write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,
-                         comments=(f"threeline:mechanize METHOD={method}, IMU centre; gps_aided = 0: "
-                                   "free inertial (no GPS within reach)",),
                          extra={"gps_aided": res.gps_aided.astype(np.int8)})
     write_sbet(os.path.join(folder, "trajectory.out"), res.trajectory)
     summ = dict(res.summary)

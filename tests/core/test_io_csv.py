@@ -103,11 +103,14 @@ def test_defaults_and_text(tmp_path):
 def test_write_read_round_trip(tmp_path):
     p = str(tmp_path / "sub" / "x.csv")
     vals = np.array([0.1, 1 / 3, 1e-300, -2.5e12])
-    write_csv(p, ["name", "v", "n"], [["a", "b,c", "d", "e"], vals, np.arange(4)], comments=["made by test"])
+    write_csv(p, ["name", "v", "n"], [["a", "b,c", "d", "e"], vals, np.arange(4)])
+    assert Path(p).read_text().splitlines()[0] == "name,v,n"   # header first: QGIS's delimited text opens it
     t = read_csv(p, required=("name", "v", "n"), text=("name",))
     np.testing.assert_array_equal(t["v"], vals)            # bit-exact
     assert list(t["name"]) == ["a", "b,c", "d", "e"]
-    assert list(t.lines) == [3, 4, 5, 6]
+    assert list(t.lines) == [2, 3, 4, 5]
+    Path(p).write_text("# made by hand\n" + Path(p).read_text())   # the reader keeps comment lines
+    assert list(read_csv(p, required=("name", "v", "n"), text=("name",)).lines) == [3, 4, 5, 6]
 
 
 def test_atomic_write_keeps_old_file_on_failure(tmp_path):

@@ -189,7 +189,8 @@ def test_imu_deg_per_s_and_gap_detected(tmp_path):
     rec.gyro[:, 2] = 15.0                       # 15 "rad/s": deg/s given as rad/s
     rec.time[60:] += 1.0                        # a 1 s gap at 100 Hz
     p = str(tmp_path / "imu.csv")
-    write_imu(p, rec, comments=["c1"])
+    write_imu(p, rec)
+    Path(p).write_text("# c1\n" + Path(p).read_text())    # the readers keep comment lines
     problems = []
     read_imu(p, problems)
     sev = {(q.severity, q.line) for q in problems}
@@ -299,8 +300,8 @@ def test_trajectory_csv_radians_detected(tmp_path):
 def test_trajectory_csv_errors(tmp_path):
     tr = make_trajectory(n=5, sigmas=False)
     p = str(tmp_path / "trajectory.csv")
-    write_trajectory_csv(p, tr, comments=["one", "two"])
-    lines = Path(p).read_text().splitlines()
+    write_trajectory_csv(p, tr)
+    lines = ["# one", "# two"] + Path(p).read_text().splitlines()
     lines[5] = lines[5].replace(lines[5].split(",")[8], "1.0.0")   # line 6: pitch
     Path(p).write_text("\n".join(lines) + "\n")
     with pytest.raises(MissionFileError) as e:
