@@ -202,22 +202,28 @@ def aerotriangulate_mission(mission_path, output_folder, settings: AdjustmentSet
 
 
 def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1, progress=None,
-                   ins_method="ekf", ins_grade="navigation"):
+                   ins_method="ekf", ins_grade="navigation", trajectories=None):
     """The adjustment of a loaded mission (its measurements as they are), with the loop
     where the strips have raw IMU/GPS and the mechanization driver is available.
     Returns the AdjustmentResult and writes nothing. ``progress``: a Progress or
     feedback (routine steps as info, the mechanization's and the adjustment's warnings
-    as warnings, each once; a cancel raises :class:`..errors.Canceled`)."""
+    as warnings, each once; a cancel raises :class:`..errors.Canceled`).
+    ``trajectories``: {strip: Trajectory} of an earlier mechanization (threeline:mechanize's
+    output, the ``TRAJECTORIES`` of threeline:aerotriangulate): the first pass adjusts them
+    instead of mechanizing again; only loops 2..LOOPS re-mechanize (with the INS terms fed back)."""
     from .observations import problem_from_mission
     progress = Progress.wrap(progress)
+    given = dict(trajectories or {})
     driver = find_mechanization_driver(ins_method, ins_grade)
     raw = all(s.imu_path and s.gps_path for s in mission.strips)
-    has_trajectory = all(s.trajectory_path for s in mission.strips)
+    has_trajectory = all(s.trajectory_path or s.name in given for s in mission.strips)
     use_driver = driver is not None and raw and (loops > 1 or not has_trajectory)
     grade_name = str(getattr(ins_grade, "name", ins_grade))
     mech_warnings = []          # the mechanizations' warnings, each once
 
     def mechanize(cal, p_mech):
+        if cal is None and has_trajectory and given:
+            return given            # the first pass: the mechanization given, not a repeated one
         w = []
         trajs = driver(mission, calibration=cal, warnings=w, progress=p_mech)
         for x in w:
@@ -226,7 +232,10 @@ def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1,
                 progress.warning("mechanization: " + x)
         return trajs
     remech = mechanize if use_driver else None
-    if use_driver:
+    if use_driver and given and has_trajectory:
+        progress.info(f"loop 1 adjusts the given trajectories; loops 2..{loops} re-mechanize every strip "
+                      f"(core/ins, METHOD={ins_method})")
+    elif use_driver:
         progress.info(f"mechanizing every strip (core/ins, METHOD={ins_method}) in each of up to {loops} loop(s)")
     if not use_driver and not has_trajectory:
         raise InputError("strips without a trajectory need the mechanization first (threeline:mechanize"
@@ -235,7 +244,8 @@ def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1,
         progress.warning("LOOPS > 1 ignored: " + ("the mechanization driver (core/ins) is not available"
                                                   if driver is None else "the strips are given as trajectories only"))
     try:
-        result = adjust_with_loop(lambda tr: problem_from_mission(mission, tr), remech, settings, loops,
+        result = adjust_with_loop(lambda tr: problem_from_mission(mission, given if tr is None else tr), remech,
+                                  settings, loops,
                                   progress=progress)
     except AdjustmentError as e:
         if not mech_warnings:

@@ -227,6 +227,7 @@ def write_residuals_gpkg(path, result, arrow_scale=None):
 
     from ..geodesy.crs import spatial_reference
     from ..io.gpkg import write_layer
+    from ..io.layer_styles import style_qml
     q = result.quality
     obs = result.problem.observations
     pts = result.points
@@ -285,7 +286,9 @@ def write_residuals_gpkg(path, result, arrow_scale=None):
               ("w_line", "real", w[rows, 0]), ("w_sample", "real", w[rows, 1]),
               ("r_line", "real", r[rows, 0]), ("r_sample", "real", r[rows, 1]),
               ("status", "str", status), ("arrow_scale_m_per_px", "real", np.full(rows.size, float(scale)))]
-    return write_layer(path, "residuals", srs, ogr.wkbLineString25D, np.stack([A, B], axis=1), fields)
+    style = ("residuals", style_qml("residuals", arrow_scale=f"{scale:.3g}"),
+             f"residual arrows, 1 px of residual drawn as {scale:.3g} m on the ground")
+    return write_layer(path, "residuals", srs, ogr.wkbLineString25D, np.stack([A, B], axis=1), fields, style=style)
 
 
 def write_results(folder, result, report=True, progress=None) -> dict:

@@ -13,6 +13,7 @@ import numpy as np
 from osgeo import ogr
 
 from .atomic import atomic_path
+from .layer_styles import add_layer_style
 
 ogr.UseExceptions()
 
@@ -29,14 +30,15 @@ def _value(kind, v):
     return int(v) if kind == "int" else float(v)
 
 
-def write_layer(path, layer, srs, geometry_type, coordinates, fields=()):
+def write_layer(path, layer, srs, geometry_type, coordinates, fields=(), style=None):
     """Write ``path`` (GeoPackage) with one layer ``layer``.
 
     ``srs``: an osr.SpatialReference or None; ``geometry_type``: an ogr wkb type
     (``ogr.wkbPoint``, ``ogr.wkbLineString25D``, ...); ``coordinates``: (N, vertices,
     2 or 3) array, one feature per row (2D vertices via AddPoint_2D); ``fields``: a
-    sequence of (name, kind, values) with kind "str" | "int" | "real" and N values.
-    Returns ``path``.
+    sequence of (name, kind, values) with kind "str" | "int" | "real" and N values;
+    ``style``: optional (name, QML text), stored as the layer's default style in the
+    ``layer_styles`` table (:mod:`.layer_styles`). Returns ``path``.
     """
     coordinates = np.asarray(coordinates, float)
     n = coordinates.shape[0]
@@ -67,5 +69,7 @@ def write_layer(path, layer, srs, geometry_type, coordinates, fields=()):
             f.SetGeometry(g)
             lyr.CreateFeature(f)
         ds.CommitTransaction()
+        if style is not None:
+            add_layer_style(ds, layer, *style)
         ds = None
     return path

@@ -21,6 +21,7 @@ from osgeo import gdal, ogr
 
 from ..geodesy.crs import spatial_reference
 from ..io.gpkg import write_layer
+from ..io.layer_styles import style_qml
 from ..io.measurements_io import Measurements, write_measurements
 
 gdal.UseExceptions()
@@ -46,7 +47,8 @@ def write_tie_point_layer(path, tie_points, mission, layer="tie_points"):
     return write_layer(path, layer, spatial_reference(mission.crs), ogr.wkbPoint, xyz[ok, None, :2],
                        [("id", "str", np.asarray(tie_points.ids, object)[ok]),
                         ("strip", "str", np.asarray(tie_points.strip, object)[ok]),
-                        ("rays", "int", np.asarray(tie_points.rays)[ok]), ("z", "real", xyz[ok, 2])])
+                        ("rays", "int", np.asarray(tie_points.rays)[ok]), ("z", "real", xyz[ok, 2])],
+                       style=("tie_points", style_qml("tie_points"), "tie points by their number of rays"))
 
 
 def write_coverage(folder, tie_points, prefix="coverage"):
@@ -57,7 +59,15 @@ def write_coverage(folder, tie_points, prefix="coverage"):
         tif = os.path.join(folder, f"{prefix}_{strip}.tif")
         png = os.path.join(folder, f"{prefix}_{strip}.png")
         ds = gdal.GetDriverByName("GTiff").Create(tif, cov.shape[1], cov.shape[0], 1, gdal.GDT_Byte)
-        ds.GetRasterBand(1).WriteArray(cov)
+        band = ds.GetRasterBand(1)
+        band.WriteArray(cov)
+        # a colour table and class names: QGIS shows the states as a paletted layer with a legend
+        table = gdal.ColorTable()
+        for k, (b_, g_, r_) in COVERAGE_COLOURS.items():
+            table.SetColorEntry(k, (r_, g_, b_, 255))
+        band.SetRasterColorTable(table)
+        band.SetRasterColorInterpretation(gdal.GCI_PaletteIndex)
+        band.SetCategoryNames([COVERAGE_NAMES.get(k, "") for k in range(max(COVERAGE_NAMES) + 1)])
         ds.SetMetadata({"cell_px": str(tie_points.cell), "strip": str(strip),
                         "states": "; ".join(f"{k}={v}" for k, v in COVERAGE_NAMES.items())})
         ds.FlushCache()

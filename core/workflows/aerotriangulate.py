@@ -65,6 +65,25 @@ def with_causes(message, mission) -> str:
     return message + ("\nFound: " + "; ".join(causes) if causes else "")
 
 
+def used_trajectories(mission, folder, progress):
+    """({strip: Trajectory}, {strip: file}) of the trajectories the adjustment starts from:
+    those of ``folder`` (threeline:mechanize's output) when given, else the mission's
+    stored trajectories (strips without one are mechanized by the loop). The log says which."""
+    from ..ins.orientation import read_trajectories_folder
+    from ..io.names import join_name
+    if folder:
+        folder = os.path.abspath(os.fspath(folder))
+        trajs = read_trajectories_folder(mission, folder)
+        files = {n: join_name(folder, n, "trajectory.csv") for n in trajs}
+        progress.info(f"trajectories from {folder} (threeline:mechanize output) for "
+                      f"{', '.join(files)}: not mechanized again")
+        return trajs, files
+    files = {s.name: s.trajectory_path for s in mission.strips if s.trajectory_path}
+    if files:
+        progress.info(f"stored trajectories of the mission for {', '.join(files)}")
+    return {}, files
+
+
 def check_result(result, mission):
     """Raise InputError when the adjustment lost its datum or most of its observations."""
     obs = result.problem.observations
@@ -89,16 +108,22 @@ def check_result(result, mission):
 
 
 def aerotriangulate(mission_path, output_folder, settings=None, loops=1, progress=None, ins_method="ekf",
-                    ins_grade="navigation", extra_measurements=()) -> tuple:
+                    ins_grade="navigation", extra_measurements=(), trajectories=None) -> tuple:
     """Adjust the mission and write the documented results into ``output_folder`` (module
-    docstring). Returns ``(result, paths)``; ``progress``: Progress or a feedback."""
+    docstring). Returns ``(result, paths)``; ``progress``: Progress or a feedback.
+    ``trajectories``: threeline:mechanize's OUTPUT_FOLDER (``<folder>/<strip>/trajectory.csv``
+    of every strip, read by :func:`..ins.orientation.read_trajectories_folder`, as
+    threeline:tiepoints reads it): adjusted instead of mechanizing again; the log and
+    summary.json ``trajectories`` name the files used."""
     from ..adjustment.bundle import AdjustmentError
     from ..adjustment.loop import adjust_mission
     from ..adjustment.outputs import write_results
     progress = Progress.wrap(progress)
     extra_measurements = [os.fspath(p) for p in extra_measurements or ()]
     mission = load_for_run(mission_path, extra_measurements=extra_measurements)
-    check_output(output_folder, mission, inputs=extra_measurements)
+    given = used_trajectories(mission, trajectories, progress)
+    check_output(output_folder, mission, inputs=list(extra_measurements) + (list(given[1].values()) if trajectories
+                                                                              else []))
     for p in mission.problems:
         progress.warning(str(p))
     if extra_measurements:
@@ -109,15 +134,16 @@ def aerotriangulate(mission_path, output_folder, settings=None, loops=1, progres
         p_adjust, p_write = progress.split(85, 15)
         try:
             result = adjust_mission(mission, settings, loops, progress=p_adjust, ins_method=ins_method,
-                                    ins_grade=ins_grade)
+                                    ins_grade=ins_grade, trajectories=given[0])
         except AdjustmentError as exc:
             raise InputError(with_causes(f"{mission.path}: {exc}\nIf the data should determine the adjustment, the "
                                          f"likely causes are {LIKELY_CAUSES}; threeline:validatemission checks "
                                          "for them.", mission)) from None
         progress.check()
         check_result(result, mission)
+        result.extra_summary = {"trajectories": given[1]}
         if left_out:
-            result.extra_summary = {"left_out_in_trajectory_gaps": left_out}
+            result.extra_summary["left_out_in_trajectory_gaps"] = left_out
             result.quality.setdefault("warnings", []).append(
                 f"{len(left_out)} observation(s) on lines inside trajectory gaps were left out")
         paths = write_results(tmp, result, progress=p_write)

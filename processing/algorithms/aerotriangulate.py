@@ -7,7 +7,9 @@ from qgis.core import (
     QgsProcessing,
     QgsProcessingException,
     QgsProcessingOutputFile,
+    QgsProcessingOutputHtml,
     QgsProcessingOutputNumber,
+    QgsProcessingOutputVectorLayer,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
@@ -17,6 +19,7 @@ from qgis.core import (
 )
 
 from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..layer_outputs import csv_points_uri, gpkg_layer_uri
 
 from ...core.adjustment.bundle import ATTITUDE_MODELS, BLUNDER_HANDLING, SELF_CALIBRATIONS
 from ...core.adjustment.loop import INS_METHODS
@@ -43,6 +46,11 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
     BLUNDER_HANDLING = "BLUNDER_HANDLING"
     INS_METHOD = "INS_METHOD"
     IMU_GRADE = "IMU_GRADE"
+    TRAJECTORIES = "TRAJECTORIES"
+    RESIDUALS = "RESIDUALS"
+    POINTS = "POINTS"
+    REPORT = "REPORT"
+    OUTPUT_STYLES = {"RESIDUALS": "residuals", "POINTS": "ground_points"}
 
     NAME = "aerotriangulate"
     DISPLAY_NAME = "Aerotriangulation with system calibration"
@@ -110,13 +118,20 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         p.setUsesStaticStrings(True)
         self.addParameter(p)
         self.addParameter(imu_grade_parameter(self.IMU_GRADE, self.tr("IMU grade of the loops (stochastic model)")))
+        self.addParameter(QgsProcessingParameterFile(
+            self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
+            behavior=QgsProcessingParameterFile.Folder, optional=True))
         p = QgsProcessingParameterEnum(self.BLUNDER_HANDLING, self.tr("Blunder handling"), options=BLUNDERS,
                                        defaultValue="data-snooping")
         p.setUsesStaticStrings(True)
         self.addParameter(p)
         self.addOutput(QgsProcessingOutputFile("CALIBRATION", self.tr("calibration.json")))
         self.addOutput(QgsProcessingOutputFile("SUMMARY", self.tr("summary.json")))
-        self.addOutput(QgsProcessingOutputFile("REPORT", self.tr("report.html")))
+        self.addOutput(QgsProcessingOutputHtml(self.REPORT, self.tr("Adjustment report")))
+        self.addOutput(QgsProcessingOutputVectorLayer(self.RESIDUALS, self.tr("Image residuals"),
+                                                      QgsProcessing.TypeVectorLine))
+        self.addOutput(QgsProcessingOutputVectorLayer(self.POINTS, self.tr("Adjusted points"),
+                                                      QgsProcessing.TypeVectorPoint))
         self.addOutput(QgsProcessingOutputNumber("SIGMA0", self.tr("sigma0 a posteriori")))
 
     def _measurement_files(self, parameters, context):
@@ -153,9 +168,12 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
             mission, folder, settings, loops, progress=progress,
             ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
             ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-            extra_measurements=self._measurement_files(parameters, context))
+            extra_measurements=self._measurement_files(parameters, context),
+            trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None)
         q = result.quality
         progress.info(self.tr("sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)").format(
             q["sigma0"], q["image_rmse_px"], len(result.rejected)))
         return {self.OUTPUT_FOLDER: folder, "CALIBRATION": paths["calibration"], "SUMMARY": paths["summary"],
-                "REPORT": paths["report"], "SIGMA0": q["sigma0"]}
+                self.REPORT: paths["report"], "SIGMA0": q["sigma0"],
+                self.RESIDUALS: gpkg_layer_uri(paths["residuals"], "residuals"),
+                self.POINTS: csv_points_uri(paths["points"], result.problem.crs.crs_text)}

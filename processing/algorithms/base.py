@@ -41,6 +41,8 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
     GROUP = ""
     GROUP_ID = ""
     HELP = ""
+    # output name -> style of the plugin's styles/ applied when the output is loaded (layer_outputs.py)
+    OUTPUT_STYLES = {}
 
     def tr(self, text):
         return QCoreApplication.translate("ThreeLine", text)
@@ -54,7 +56,7 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         progress = Progress.wrap(feedback)
         try:
-            return self.process(parameters, context, progress)
+            return self.layer_results(self.process(parameters, context, progress), context)
         except QgsProcessingException:
             raise
         except Canceled:
@@ -66,6 +68,12 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
             if feedback is not None:
                 feedback.pushDebugInfo(traceback.format_exc())
             raise QgsProcessingException("{}: {}: {}".format(self.displayName(), type(exc).__name__, exc)) from None
+
+    def layer_results(self, results, context):
+        """``results`` with its layer outputs registered to load on completion, styled
+        by ``OUTPUT_STYLES`` (:func:`..layer_outputs.register_layers`)."""
+        from ..layer_outputs import register_layers
+        return register_layers(self, results, context)
 
     def createInstance(self):  # noqa: N802
         return type(self)()

@@ -5,6 +5,7 @@ import os
 from qgis.core import (
     QgsProcessingException,
     QgsProcessingOutputFile,
+    QgsProcessingOutputMultipleLayers,
     QgsProcessingOutputNumber,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
@@ -12,6 +13,7 @@ from qgis.core import (
 )
 
 from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..layer_outputs import csv_points_uri
 
 from ...core.ins.alignment import ALIGNMENTS as _ALIGNMENTS
 from ...core.ins.integration import METHODS as _METHODS
@@ -29,6 +31,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
     ALIGNMENT = "ALIGNMENT"
     SUMMARY = "SUMMARY"
     N_STRIPS = "N_STRIPS"
+    TRAJECTORY_LAYERS = "TRAJECTORY_LAYERS"
 
     NAME = "mechanize"
     DISPLAY_NAME = "Mechanize GPS/INS"
@@ -70,6 +73,8 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
             usesStaticStrings=True))
         self.addOutput(QgsProcessingOutputFile(self.SUMMARY, self.tr("Summary JSON")))
         self.addOutput(QgsProcessingOutputNumber(self.N_STRIPS, self.tr("Strips mechanized")))
+        self.addOutput(QgsProcessingOutputMultipleLayers(self.TRAJECTORY_LAYERS,
+                                                         self.tr("Trajectories (IMU centre, WGS84)")))
 
     def process(self, parameters, context, progress):
         from ...core.workflows.mechanize import mechanize
@@ -94,5 +99,8 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
                     name, s["n_rejected"]))
             for w in s.get("warnings", ()):
                 progress.warning("{}: {}".format(name, w))
+        # trajectory.csv: lat/lon in degrees on WGS84 (docs/formats.md, section 5)
+        layers = [csv_points_uri(os.path.join(out, name, "trajectory.csv"), "EPSG:4326", "lon", "lat")
+                  for name in summary["strips"]]
         return {self.SUMMARY: os.path.join(out, "summary.json"), self.N_STRIPS: len(summary["strips"]),
-                self.OUTPUT_FOLDER: out}
+                self.OUTPUT_FOLDER: out, self.TRAJECTORY_LAYERS: layers}
