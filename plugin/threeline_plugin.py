@@ -43,6 +43,7 @@ class ThreeLinePlugin:
         provider = ThreeLineProvider()
         if registry.addProvider(provider):
             self.provider = provider
+            provider.refreshAlgorithms()     # now with the models (their children need the registered provider)
 
     # -- GUI ------------------------------------------------------------------
     def initGui(self):  # noqa: N802 (QGIS API name)

@@ -2,7 +2,7 @@
 
 Writes ``build/threeline-<version>.zip`` (version from metadata.txt) holding one top
 folder ``threeline/``: metadata.txt, __init__.py, LICENSE, README.md and the folders
-core/ plugin/ processing/ ui/ icons/ data/ docs/. Files are those git tracks (so no
+core/ plugin/ processing/ ui/ icons/ data/ docs/ styles/ models/. Files are those git tracks (so no
 caches, build outputs or local files), or, outside a git checkout, every file of those
 folders except caches. Tests, bench, scripts, the Makefile and CI files stay out.
 The zip is written to a temporary file and renamed; its size is printed.
@@ -25,7 +25,7 @@ from threeline.core.io.atomic import atomic_path  # noqa: E402
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PACKAGE = "threeline"
 TOP_FILES = ["metadata.txt", "__init__.py", "LICENSE", "README.md"]
-TOP_FOLDERS = ["core", "plugin", "processing", "ui", "icons", "data", "docs"]
+TOP_FOLDERS = ["core", "plugin", "processing", "ui", "icons", "data", "docs", "styles", "models"]
 EXCLUDED_PARTS = {"__pycache__", ".pytest_cache", ".git", "__MACOSX"}
 EXCLUDED_SUFFIXES = (".pyc", ".pyo", ".orig", ".rej", "~")
 # the plugin repository refuses larger uploads

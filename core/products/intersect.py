@@ -672,7 +672,7 @@ def run_intersect(mission, calibration, measurements, output, residuals=None, tr
                             res.residuals, res.w, res.rejected)
     write_intersected_points(output, pts)
     p_write.set(1.0)
-    return {"input": kind, "measurements": len(meas), "rays": len(rays), "points": int(len(res.ids)),
+    return {"input": kind, "crs": m.crs, "measurements": len(meas), "rays": len(rays), "points": int(len(res.ids)),
             "left_out": left_out, "rays_left_out": left_rays, "rejected_rays": res.rejections,
             "median_rmse_px": float(np.median(res.rmse_px)) if len(res.ids) else None,
             "calibration": "direct" if not calibration else os.fspath(calibration),

@@ -437,5 +437,6 @@ def _simulate(cfg, tmp, progress, timings):
     write_json(os.path.join(tmp, "simulation.json"), sim)
     timings["files_s"] = _time.perf_counter() - t
     return {"preset": cfg["preset"], "seed": seed, "strips": [s["plan"]["name"] for s in strips],
-            "n_points": int(len(ids)), "n_control": int(len(ctrl)), "n_measurements": int(len(truth_meas.ids)),
+            "crs": cfg["crs"], "n_points": int(len(ids)), "n_control": int(len(ctrl)),
+            "n_measurements": int(len(truth_meas.ids)),
             "lines": cfg["n_lines"], "detectors": cfg["detectors"], "gsd_m": gsd, "render": render_stats}

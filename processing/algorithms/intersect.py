@@ -3,13 +3,16 @@
 import traceback
 
 from qgis.core import (
+    QgsProcessing,
     QgsProcessingException,
     QgsProcessingOutputNumber,
+    QgsProcessingOutputVectorLayer,
     QgsProcessingParameterFile,
     QgsProcessingParameterFileDestination,
 )
 
 from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..layer_outputs import csv_points_uri
 
 
 class IntersectAlgorithm(ThreeLineAlgorithm):
@@ -19,6 +22,7 @@ class IntersectAlgorithm(ThreeLineAlgorithm):
     TRAJECTORIES = "TRAJECTORIES"
     IMU_GRADE = "IMU_GRADE"
     OUTPUT = "OUTPUT"
+    POINTS_LAYER = "POINTS_LAYER"
     RESIDUALS = "RESIDUALS"
     N_POINTS = "N_POINTS"
     N_LEFT_OUT = "N_LEFT_OUT"
@@ -73,6 +77,8 @@ class IntersectAlgorithm(ThreeLineAlgorithm):
             self.RESIDUALS, self.tr("Ray residuals"), fileFilter=self.tr("CSV files (*.csv)"),
             optional=True, createByDefault=False))
         self.addOutput(QgsProcessingOutputNumber(self.N_POINTS, self.tr("Number of points")))
+        self.addOutput(QgsProcessingOutputVectorLayer(self.POINTS_LAYER, self.tr("Intersected points (layer)"),
+                                                      QgsProcessing.TypeVectorPoint))
         self.addOutput(QgsProcessingOutputNumber(self.N_LEFT_OUT, self.tr("Number of ids left out")))
         self.addOutput(QgsProcessingOutputNumber(self.N_REJECTED, self.tr("Number of rejected rays")))
 
@@ -101,5 +107,7 @@ class IntersectAlgorithm(ThreeLineAlgorithm):
         feedback.pushInfo(self.tr("{} points from {} rays ({} input); {} ids left out, {} rays rejected").format(
             summary["points"], summary["rays"], summary["input"], len(summary["left_out"]),
             len(summary["rejected_rays"])))
-        return {self.OUTPUT: output, self.RESIDUALS: residuals, self.N_POINTS: summary["points"],
-                self.N_LEFT_OUT: len(summary["left_out"]), self.N_REJECTED: len(summary["rejected_rays"])}
+        return self.layer_results({
+            self.OUTPUT: output, self.RESIDUALS: residuals, self.N_POINTS: summary["points"],
+            self.N_LEFT_OUT: len(summary["left_out"]), self.N_REJECTED: len(summary["rejected_rays"]),
+            self.POINTS_LAYER: csv_points_uri(output, summary["crs"])}, context)

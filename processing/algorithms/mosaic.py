@@ -19,6 +19,7 @@ class MosaicAlgorithm(ThreeLineAlgorithm):
     FEATHER = "FEATHER"
     BALANCE = "BALANCE"
     OUTPUT = "OUTPUT"
+    OUTPUT_STYLES = {"OUTPUT": "ortho"}
 
     NAME = "mosaic"
     DISPLAY_NAME = "Mosaic of ortho images"
@@ -63,4 +64,4 @@ class MosaicAlgorithm(ThreeLineAlgorithm):
             feedback.pushDebugInfo(traceback.format_exc())
             raise QgsProcessingException(str(exc)) from None
         feedback.pushInfo(self.tr("mosaic of {inputs} orthos: {cols} x {rows} px, {seconds:.1f} s").format(**summary))
-        return {self.OUTPUT: output}
+        return self.layer_results({self.OUTPUT: output}, context)

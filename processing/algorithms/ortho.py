@@ -34,6 +34,7 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
     TRAJECTORIES = "TRAJECTORIES"
     IMU_GRADE = "IMU_GRADE"
     OUTPUT = "OUTPUT"
+    OUTPUT_STYLES = {"OUTPUT": "ortho"}
     HIDDEN_CELLS = "HIDDEN_CELLS"
 
     NAME = "ortho"
@@ -117,4 +118,4 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
         except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:
             feedback.pushDebugInfo(traceback.format_exc())
             raise QgsProcessingException(str(exc)) from None
-        return {self.OUTPUT: output, self.HIDDEN_CELLS: summary["hidden_cells"]}
+        return self.layer_results({self.OUTPUT: output, self.HIDDEN_CELLS: summary["hidden_cells"]}, context)

@@ -34,6 +34,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
     TRAJECTORIES = "TRAJECTORIES"
     IMU_GRADE = "IMU_GRADE"
     OUTPUT = "OUTPUT"
+    OUTPUT_STYLES = {"OUTPUT": "ortho"}
     PLANE_H = "PLANE_H"
     TRACK_DEG = "TRACK_DEG"
 
@@ -135,4 +136,5 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
             raise QgsProcessingException(str(exc)) from None
         feedback.pushInfo(self.tr("{strip} {channel}: {cols} x {rows} px of {pixel_size_m:.3f} m on h = "
                                   "{plane_h_m:.2f} m, track {track_deg:.3f} deg, {seconds:.1f} s").format(**summary))
-        return {self.OUTPUT: output, self.PLANE_H: summary["plane_h_m"], self.TRACK_DEG: summary["track_deg"]}
+        return self.layer_results({self.OUTPUT: output, self.PLANE_H: summary["plane_h_m"],
+                                   self.TRACK_DEG: summary["track_deg"]}, context)

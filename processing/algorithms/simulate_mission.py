@@ -1,10 +1,13 @@
 """threeline:simulatemission -- write a simulated mission folder (docs/formats.md, section 5 + truth/)."""
 
+import os
+
 from qgis.core import (
     QgsProcessing,
     QgsProcessingException,
     QgsProcessingOutputFile,
     QgsProcessingOutputNumber,
+    QgsProcessingOutputVectorLayer,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
@@ -15,6 +18,7 @@ from qgis.core import (
 )
 
 from .base import IMU_GRADES, imu_grade_parameter, ThreeLineAlgorithm
+from ..layer_outputs import csv_points_uri
 
 from ...core.simulation.presets import PRESETS as _PRESETS
 
@@ -56,6 +60,8 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
     STORE_TRAJECTORY = "STORE_TRAJECTORY"
     DEM = "DEM"
     TEXTURE = "TEXTURE"
+    GROUND_POINTS = "GROUND_POINTS"
+    OUTPUT_STYLES = {"GROUND_POINTS": "ground_points"}
 
     NAME = "simulatemission"
     DISPLAY_NAME = "Simulate mission"
@@ -131,6 +137,8 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
                                                         defaultValue=False))
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUTPUT_FOLDER, self.tr("Output folder")))
         self.addOutput(QgsProcessingOutputFile(self.MISSION, self.tr("mission.json")))
+        self.addOutput(QgsProcessingOutputVectorLayer(self.GROUND_POINTS, self.tr("Ground points (surveyed)"),
+                                                      QgsProcessing.TypeVectorPoint))
         self.addOutput(QgsProcessingOutputNumber("N_POINTS_OUT", self.tr("Ground points")))
 
     def process(self, parameters, context, progress):
@@ -182,7 +190,9 @@ class SimulateMissionAlgorithm(ThreeLineAlgorithm):
                                                                    summary["n_control"], summary["n_measurements"],
                                                                    t.get("render_mpix_s", 0.0), t["total_s"]))
         return {self.OUTPUT_FOLDER: summary["output_folder"], self.MISSION: summary["mission"],
-                "N_POINTS_OUT": summary["n_points"]}
+                "N_POINTS_OUT": summary["n_points"],
+                self.GROUND_POINTS: csv_points_uri(os.path.join(summary["output_folder"], "ground_points.csv"),
+                                                   summary["crs"])}
 
     def _terrain_options(self, parameters, context):
         """dem_path / texture_paths of the simulator from DEM and TEXTURE (files of the

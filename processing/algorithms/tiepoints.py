@@ -3,6 +3,7 @@
 import os
 
 from qgis.core import (
+    QgsProcessingOutputMultipleLayers,
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterFile,
@@ -42,6 +43,8 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
     REPORT = "REPORT"
     N_TIE_POINTS = "N_TIE_POINTS"
     N_TARGETS = "N_TARGETS"
+    COVERAGE_LAYERS = "COVERAGE_LAYERS"
+    OUTPUT_STYLES = {"POINTS": "tie_points"}
 
     NAME = "tiepoints"
     DISPLAY_NAME = "Automatic tie points"
@@ -113,6 +116,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
             optional=True, createByDefault=False))
         self.addOutput(QgsProcessingOutputNumber(self.N_TIE_POINTS, self.tr("Number of tie points")))
         self.addOutput(QgsProcessingOutputNumber(self.N_TARGETS, self.tr("Number of target measurements")))
+        self.addOutput(QgsProcessingOutputMultipleLayers(self.COVERAGE_LAYERS, self.tr("Coverage maps (per strip)")))
 
     def process(self, parameters, context, progress):
         from ...core.matching.targets import TargetSettings
@@ -149,5 +153,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
             progress=progress, report=report)
         for strip, cells in summary.get("coverage", {}).items():
             progress.info(self.tr("{}: coverage cells {}").format(strip, cells))
+        coverage_layers = [files[0] for files in summary.get("coverage_files", {}).values()]     # the GeoTIFFs
         return {self.OUTPUT: output, self.POINTS: points, self.COVERAGE: coverage, self.REPORT: report,
+                self.COVERAGE_LAYERS: coverage_layers,
                 self.N_TIE_POINTS: summary["tie_points"], self.N_TARGETS: summary.get("targets_found", 0)}

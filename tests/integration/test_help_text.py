@@ -30,7 +30,8 @@ def test_help_html_keeps_markup_like_text(qgis_app):
 
 
 def test_every_algorithm_help_renders_without_loss(threeline_provider):
-    algorithms = threeline_provider.algorithms()
+    from threeline.processing.algorithms.base import ThreeLineAlgorithm
+    algorithms = [a for a in threeline_provider.algorithms() if isinstance(a, ThreeLineAlgorithm)]   # not models
     assert len(algorithms) >= 5
     for alg in algorithms:
         plain = type(alg).HELP

@@ -117,9 +117,10 @@ def test_zip_contents_pass_the_repository_checks(plugin_zip):
     assert path.stat().st_size < package_script.MAX_BYTES
     tops = {n.split("/")[1] for n in names}
     assert tops == {"metadata.txt", "__init__.py", "LICENSE", "README.md", "core", "plugin", "processing", "ui",
-                    "icons", "data", "docs"}
+                    "icons", "data", "docs", "styles", "models"}
     for shipped in ("data/dem/bigtujunga.tif", "data/texture/LICENSE-seneca-CC0.txt", "data/README.md",
-                    "docs/formats.md", "processing/provider.py", "core/simulation/presets.py"):
+                    "docs/formats.md", "processing/provider.py", "core/simulation/presets.py",
+                    "styles/residuals.qml", "styles/dtm.qml", "models/threeline_chain.model3"):
         assert "threeline/" + shipped in names, shipped
     assert not [n for n in names if n.split("/")[1] in ("tests", "bench", "scripts", "build", ".venv", ".ci")]
 

@@ -81,7 +81,7 @@ def test_provider_registration_is_idempotent(no_threeline_provider):
 
 def test_provider_lists_algorithms(no_threeline_provider):
     from threeline.plugin.threeline_plugin import ThreeLinePlugin
-    from threeline.processing.provider import ALGORITHMS
+    from threeline.processing.provider import ALGORITHMS, load_models
 
     plugin = ThreeLinePlugin(None)
     plugin.initProcessing()
@@ -91,7 +91,8 @@ def test_provider_lists_algorithms(no_threeline_provider):
         assert not provider.icon().isNull()
         ids = sorted(a.id() for a in provider.algorithms())
         assert "threeline:validatemission" in ids
-        assert len(ids) == len(ALGORITHMS)
+        assert len(ids) == len(ALGORITHMS) + len(load_models())
+        assert "threeline:chain" in ids        # the shipped model (models/threeline_chain.model3)
         alg = QgsApplication.processingRegistry().algorithmById("threeline:validatemission")
         assert alg is not None
         assert [p.name() for p in alg.parameterDefinitions()] == ["MISSION", "OUTPUT"]
