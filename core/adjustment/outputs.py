@@ -11,7 +11,9 @@ ground position is chosen (not image coordinates) so that the layer overlays the
 ortho image and the other strips; the arrow is the residual (computed - observed) mapped
 to the ground by the pose of the observed line: +line along the camera x axis (the
 flight direction), +sample along the camera y axis (for detector steps y_step > 0),
-drawn horizontally. A second layer ``points`` has the adjusted points with role and sigmas.
+drawn horizontally. Its default style (``styles/residuals.qml``, the exaggeration in the
+legend) is stored in the GeoPackage's ``layer_styles``; the adjusted points with role and
+sigmas are points.csv (a delimited-text point layer in QGIS).
 """
 from __future__ import annotations
 

@@ -119,3 +119,91 @@ def QgsCsvUri(path):  # noqa: N802
     """A delimited-text URI without geometry, the provider's defaults otherwise."""
     from qgis.PyQt.QtCore import QUrl
     return QUrl.fromLocalFile(str(path)).toString() + "?type=csv&detectTypes=yes&geomType=none"
+
+
+def _loaded(project, fragment):
+    layers = [lyr for lyr in project.mapLayers().values() if fragment in lyr.source()]
+    assert len(layers) == 1, (fragment, [lyr.source() for lyr in project.mapLayers().values()])
+    return layers[0]
+
+
+def test_every_product_loads_styled_in_the_desktop(threeline_provider, empty_project, short_mission, tmp_path):
+    """runAndLoadResults of simulate, tiepoints, intersect, rectify, ortho and mosaic: each
+    product is a valid layer of the project, in the mission CRS, with the plugin's style."""
+    import processing
+    from qgis.core import QgsCoordinateReferenceSystem, QgsWkbTypes
+    folder, _ = short_mission
+    crs = QgsCoordinateReferenceSystem("EPSG:32611")
+    cal = str(folder / "truth" / "calibration.json")
+
+    sim = processing.runAndLoadResults("threeline:simulatemission", {
+        "PRESET": "mini", "SEED": 3, "OUTPUT_FOLDER": str(tmp_path / "sim"), "RENDER_IMAGES": False,
+        "STRIP_LENGTH": 2500.0, "N_POINTS": 12})
+    gp = _loaded(empty_project, str(tmp_path / "sim" / "ground_points.csv"))
+    assert sim["GROUND_POINTS"].startswith("delimitedtext://")
+    assert gp.isValid() and gp.crs() == crs and gp.featureCount() == sim["N_POINTS_OUT"]
+    assert gp.renderer().type() == "categorizedSymbol"
+    assert {c.value() for c in gp.renderer().categories()} == {"control", "check", "tie"}
+
+    ties = processing.runAndLoadResults("threeline:tiepoints", {
+        "MISSION": str(folder), "CALIBRATION": cal, "OUTPUT": str(tmp_path / "ties.csv"),
+        "POINTS": str(tmp_path / "ties.gpkg"), "COVERAGE": str(tmp_path / "coverage"), "SIGNALIZED": False})
+    tp = _loaded(empty_project, "ties.gpkg")
+    assert tp.isValid() and tp.crs() == crs and tp.geometryType() == QgsWkbTypes.PointGeometry
+    assert tp.featureCount() == ties["N_TIE_POINTS"] > 0
+    assert tp.renderer().type() == "RuleRenderer"
+    assert [r.label() for r in tp.renderer().rootRule().children()] == ["2 rays", "3 rays", "4 or more rays"]
+    cov = _loaded(empty_project, "coverage_strip01.tif")
+    assert cov.isValid() and cov.renderer().type() == "paletted"
+    assert [c.label for c in cov.renderer().classes()][:4] == ["no texture", "not matched", "two rays",
+                                                               "three or more rays"]
+
+    inter = processing.runAndLoadResults("threeline:intersect", {
+        "MISSION": str(folder), "CALIBRATION": cal, "MEASUREMENTS": str(folder / "measurements.csv"),
+        "OUTPUT": str(tmp_path / "intersected.csv")})
+    ip = _loaded(empty_project, "intersected.csv")
+    assert ip.providerType() == "delimitedtext" and ip.isValid() and ip.crs() == crs
+    assert ip.featureCount() == inter["N_POINTS"] == len(_rows(tmp_path / "intersected.csv")) > 0
+
+    images = []
+    for alg, extra in (("rectify", {}), ("ortho", {"DTM": str(folder / "truth" / "dem.tif")})):
+        out = tmp_path / f"{alg}.tif"
+        processing.runAndLoadResults(f"threeline:{alg}", dict(
+            {"MISSION": str(folder), "CALIBRATION": cal, "PIXEL_SIZE": 6.0, "OUTPUT": str(out)}, **extra))
+        images.append(out)
+    processing.runAndLoadResults("threeline:mosaic", {"INPUTS": [str(images[1])],
+                                                      "OUTPUT": str(tmp_path / "mosaic.tif")})
+    for name in ("rectify.tif", "ortho.tif", "mosaic.tif"):
+        layer = _loaded(empty_project, name)
+        assert layer.isValid() and layer.crs() == crs, name
+        r = layer.renderer()
+        assert r.type() == "singlebandgray" and r.grayBand() == 1 and r.alphaBand() == 2, name
+        # stretched over the image's own range, not the style file's 0..255
+        stats = layer.dataProvider().bandStatistics(1)
+        ce = r.contrastEnhancement()
+        assert (ce.minimumValue(), ce.maximumValue()) == (stats.minimumValue, stats.maximumValue), name
+
+
+def test_dtm_style_ramp_and_hillshade(qgis_processing, empty_project, short_mission):
+    """The ``dtm`` style of threeline:dtm's OUTPUT (OUTPUT_STYLES = {"OUTPUT": "dtm"}):
+    a colour ramp over the DTM's heights and a hillshade drawn above it (multiply)."""
+    from qgis.core import QgsRasterLayer
+    from qgis.PyQt.QtGui import QPainter
+
+    from threeline.processing.layer_outputs import apply_style
+    folder, _ = short_mission
+    dtm = QgsRasterLayer(str(folder / "truth" / "dem.tif"), "dtm")
+    empty_project.addMapLayer(dtm)
+    assert apply_style(dtm, "dtm", empty_project)
+    r = dtm.renderer()
+    stats = dtm.dataProvider().bandStatistics(1)
+    assert r.type() == "singlebandpseudocolor"
+    span = pytest.approx([stats.minimumValue, stats.maximumValue], abs=1e-6)
+    assert [r.classificationMin(), r.classificationMax()] == span
+    items = r.shader().rasterShaderFunction().colorRampItemList()
+    assert [items[0].value, items[-1].value] == span
+    shade = [lyr for lyr in empty_project.mapLayers().values() if lyr.name() == "dtm hillshade"]
+    assert len(shade) == 1 and shade[0].renderer().type() == "hillshade"
+    assert shade[0].blendMode() == QPainter.CompositionMode.CompositionMode_Multiply
+    order = [n.layer() for n in empty_project.layerTreeRoot().findLayers()]
+    assert order.index(shade[0]) < order.index(dtm)          # drawn above the ramp
