@@ -25,6 +25,8 @@ FILE = _scoped("ProcessingFileParameterBehavior", "File", QgsProcessingParameter
 FOLDER = _scoped("ProcessingFileParameterBehavior", "Folder", QgsProcessingParameterFile.Behavior, "Folder")
 TYPE_FILE = _scoped("ProcessingSourceType", "File", QgsProcessing.SourceType, "TypeFile")
 TYPE_RASTER = _scoped("ProcessingSourceType", "Raster", QgsProcessing.SourceType, "TypeRaster")
+TYPE_VECTOR_POINT = _scoped("ProcessingSourceType", "VectorPoint", QgsProcessing.SourceType, "TypeVectorPoint")
+TYPE_VECTOR_LINE = _scoped("ProcessingSourceType", "VectorLine", QgsProcessing.SourceType, "TypeVectorLine")
 FLAG_ADVANCED = _scoped("ProcessingParameterFlag", "Advanced", QgsProcessingParameterDefinition.Flag, "FlagAdvanced")
 FLAG_OPTIONAL = _scoped("ProcessingParameterFlag", "Optional", QgsProcessingParameterDefinition.Flag, "FlagOptional")
 

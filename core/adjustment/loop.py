@@ -208,9 +208,10 @@ def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1,
     Returns the AdjustmentResult and writes nothing. ``progress``: a Progress or
     feedback (routine steps as info, the mechanization's and the adjustment's warnings
     as warnings, each once; a cancel raises :class:`..errors.Canceled`).
-    ``trajectories``: {strip: Trajectory} used instead of the stored ones (e.g. the
-    desktop's, already read and cut to the strips' spans); a mechanization of the
-    loop still replaces them."""
+    ``trajectories``: {strip: Trajectory} of an earlier mechanization (threeline:mechanize's
+    output, the ``TRAJECTORIES`` of threeline:aerotriangulate) or the desktop's, already
+    read and cut to the strips' spans: the first pass adjusts them
+    instead of mechanizing again; only loops 2..LOOPS re-mechanize (with the INS terms fed back)."""
     from .observations import problem_from_mission
     progress = Progress.wrap(progress)
     given = dict(trajectories or {})
@@ -222,6 +223,8 @@ def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1,
     mech_warnings = []          # the mechanizations' warnings, each once
 
     def mechanize(cal, p_mech):
+        if cal is None and has_trajectory and given:
+            return given            # the first pass: the mechanization given, not a repeated one
         w = []
         trajs = driver(mission, calibration=cal, warnings=w, progress=p_mech)
         for x in w:
@@ -230,7 +233,10 @@ def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1,
                 progress.warning("mechanization: " + x)
         return trajs
     remech = mechanize if use_driver else None
-    if use_driver:
+    if use_driver and given and has_trajectory:
+        progress.info(f"loop 1 adjusts the given trajectories; loops 2..{loops} re-mechanize every strip "
+                      f"(core/ins, METHOD={ins_method})")
+    elif use_driver:
         progress.info(f"mechanizing every strip (core/ins, METHOD={ins_method}) in each of up to {loops} loop(s)")
     if not use_driver and not has_trajectory:
         raise InputError("strips without a trajectory need the mechanization first (threeline:mechanize"
@@ -239,7 +245,8 @@ def adjust_mission(mission, settings: AdjustmentSettings | None = None, loops=1,
         progress.warning("LOOPS > 1 ignored: " + ("the mechanization driver (core/ins) is not available"
                                                   if driver is None else "the strips are given as trajectories only"))
     try:
-        result = adjust_with_loop(lambda tr: problem_from_mission(mission, tr or given), remech, settings, loops,
+        result = adjust_with_loop(lambda tr: problem_from_mission(mission, given if tr is None else tr), remech,
+                                  settings, loops,
                                   progress=progress)
     except AdjustmentError as e:
         if not mech_warnings:

@@ -11,7 +11,9 @@ ground position is chosen (not image coordinates) so that the layer overlays the
 ortho image and the other strips; the arrow is the residual (computed - observed) mapped
 to the ground by the pose of the observed line: +line along the camera x axis (the
 flight direction), +sample along the camera y axis (for detector steps y_step > 0),
-drawn horizontally. A second layer ``points`` has the adjusted points with role and sigmas.
+drawn horizontally. Its default style (``styles/residuals.qml``, the exaggeration in the
+legend) is stored in the GeoPackage's ``layer_styles``; the adjusted points with role and
+sigmas are points.csv (a delimited-text point layer in QGIS).
 """
 from __future__ import annotations
 
@@ -227,6 +229,7 @@ def write_residuals_gpkg(path, result, arrow_scale=None):
 
     from ..geodesy.crs import spatial_reference
     from ..io.gpkg import write_layer
+    from ..io.layer_styles import style_qml
     q = result.quality
     obs = result.problem.observations
     pts = result.points
@@ -285,7 +288,9 @@ def write_residuals_gpkg(path, result, arrow_scale=None):
               ("w_line", "real", w[rows, 0]), ("w_sample", "real", w[rows, 1]),
               ("r_line", "real", r[rows, 0]), ("r_sample", "real", r[rows, 1]),
               ("status", "str", status), ("arrow_scale_m_per_px", "real", np.full(rows.size, float(scale)))]
-    return write_layer(path, "residuals", srs, ogr.wkbLineString25D, np.stack([A, B], axis=1), fields)
+    style = ("residuals", style_qml("residuals", arrow_scale=f"{scale:.3g}"),
+             f"residual arrows, 1 px of residual drawn as {scale:.3g} m on the ground")
+    return write_layer(path, "residuals", srs, ogr.wkbLineString25D, np.stack([A, B], axis=1), fields, style=style)
 
 
 def write_results(folder, result, report=True, progress=None) -> dict:
@@ -316,8 +321,8 @@ def write_results(folder, result, report=True, progress=None) -> dict:
             write_trajectory(p, corrected_trajectory(result, name))
         p_files.check()
         gp, rays = points_table(result)
+        # adjusted points: coordinates in the mission CRS, sigmas a posteriori
         write_ground_points(os.path.join(tmp, rel["points"]), gp,
-                            comments=("adjusted points: coordinates in the mission CRS, sigmas a posteriori",),
                             extra={"rays": [str(int(x)) for x in rays]})
         p_files.check()
         write_residuals_gpkg(os.path.join(tmp, rel["residuals"]), result)

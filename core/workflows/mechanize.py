@@ -91,9 +91,8 @@ def _write_strip(folder, s, res, out, frame, cal, method, progress):
                           "keep the turn onto the line in the record, or see docs/ins.md, 'Heading on a "
                           "straight line: what to fly'")
     os.makedirs(folder, exist_ok=True)
+    # IMU centre; gps_aided = 0: free inertial (no GPS within reach)
     write_trajectory_csv(os.path.join(folder, "trajectory.csv"), res.trajectory,
-                         comments=(f"threeline:mechanize METHOD={method}, IMU centre; gps_aided = 0: "
-                                   "free inertial (no GPS within reach)",),
                          extra={"gps_aided": res.gps_aided.astype(np.int8)})
     write_sbet(os.path.join(folder, "trajectory.out"), res.trajectory)
     summ = dict(res.summary)

@@ -6,7 +6,9 @@ import os
 from qgis.core import (
     QgsProcessingException,
     QgsProcessingOutputFile,
+    QgsProcessingOutputHtml,
     QgsProcessingOutputNumber,
+    QgsProcessingOutputVectorLayer,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
@@ -15,7 +17,8 @@ from qgis.core import (
     QgsProcessingParameterNumber,
 )
 
-from ..compat import advanced, DOUBLE, FILE, INTEGER, TYPE_FILE
+from ..compat import advanced, DOUBLE, FILE, FOLDER, INTEGER, TYPE_FILE, TYPE_VECTOR_LINE, TYPE_VECTOR_POINT
+from ..layer_outputs import csv_points_uri, gpkg_layer_uri
 from .base import imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm
 
 from ...core.adjustment.bundle import ATTITUDE_MODELS, BLUNDER_HANDLING, SELF_CALIBRATIONS
@@ -43,6 +46,11 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
     BLUNDER_HANDLING = "BLUNDER_HANDLING"
     INS_METHOD = "INS_METHOD"
     IMU_GRADE = "IMU_GRADE"
+    TRAJECTORIES = "TRAJECTORIES"
+    RESIDUALS = "RESIDUALS"
+    POINTS = "POINTS"
+    REPORT = "REPORT"
+    OUTPUT_STYLES = {"RESIDUALS": "residuals", "POINTS": "ground_points"}
 
     NAME = "aerotriangulate"
     DISPLAY_NAME = "Aerotriangulation with system calibration"
@@ -127,13 +135,20 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         self.addParameter(advanced(p))
         self.addParameter(advanced(imu_grade_parameter(
             self.IMU_GRADE, self.tr("IMU grade of the loops (stochastic model)"))))
+        self.addParameter(QgsProcessingParameterFile(
+            self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
+            behavior=FOLDER, optional=True))
         p = QgsProcessingParameterEnum(self.BLUNDER_HANDLING, self.tr("Blunder handling"), options=BLUNDERS,
                                        defaultValue="data-snooping")
         p.setUsesStaticStrings(True)
         self.addParameter(p)
         self.addOutput(QgsProcessingOutputFile("CALIBRATION", self.tr("calibration.json")))
         self.addOutput(QgsProcessingOutputFile("SUMMARY", self.tr("summary.json")))
-        self.addOutput(QgsProcessingOutputFile("REPORT", self.tr("report.html")))
+        self.addOutput(QgsProcessingOutputHtml(self.REPORT, self.tr("Adjustment report")))
+        self.addOutput(QgsProcessingOutputVectorLayer(self.RESIDUALS, self.tr("Image residuals"),
+                                                      TYPE_VECTOR_LINE))
+        self.addOutput(QgsProcessingOutputVectorLayer(self.POINTS, self.tr("Adjusted points"),
+                                                      TYPE_VECTOR_POINT))
         self.addOutput(QgsProcessingOutputNumber("SIGMA0", self.tr("sigma0 a posteriori")))
 
     def _measurement_files(self, parameters, context):
@@ -170,9 +185,12 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
             mission, folder, settings, loops, progress=progress,
             ins_method=self.enum_value(parameters, self.INS_METHOD, INS_METHODS, context),
             ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-            extra_measurements=self._measurement_files(parameters, context))
+            extra_measurements=self._measurement_files(parameters, context),
+            trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None)
         q = result.quality
         progress.info(self.tr("sigma0 {:.3f}, image RMS {:.3f} px, {} rejected observation(s)").format(
             q["sigma0"], q["image_rmse_px"], len(result.rejected)))
         return {self.OUTPUT_FOLDER: folder, "CALIBRATION": paths["calibration"], "SUMMARY": paths["summary"],
-                "REPORT": paths["report"], "SIGMA0": q["sigma0"]}
+                self.REPORT: paths["report"], "SIGMA0": q["sigma0"],
+                self.RESIDUALS: gpkg_layer_uri(paths["residuals"], "residuals"),
+                self.POINTS: csv_points_uri(paths["points"], result.problem.crs.crs_text)}
