@@ -29,7 +29,8 @@ Weight the orientation fixes by the trajectory's own attitude sigmas (FIX_SIGMA_
 A priori sigma of the attitude offsets (OFFSET_SIGMA_DEG, deg): of the per-strip attitude offsets (0 = fixed, -1 = free); only boresight + roll offset is observable per strip.
 Estimate the lever arm (ESTIMATE_LEVER_ARMS); Estimate GPS offsets per strip (ESTIMATE_GPS_OFFSET).
 Mechanization/adjustment loops (LOOPS): passes of mechanization (its method: Mechanization method of the loops, INS_METHOD) and adjustment, the estimated INS terms fed back (needs raw IMU/GPS); 1 adjusts the stored trajectories.
-IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips mechanized here (as in Mechanize GPS/INS); a unit noisier than its model gives a trajectory the adjustment cannot absorb.</source>
+IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips mechanized here (as in Mechanize GPS/INS); a unit noisier than its model gives a trajectory the adjustment cannot absorb.
+Trajectories (TRAJECTORIES, optional): the output folder of Mechanize GPS/INS (threeline:mechanize), one &lt;strip&gt;/trajectory.csv per strip; the first pass adjusts them instead of mechanizing again (later loops re-mechanize); the log names them.</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -109,6 +110,11 @@ IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips me
         </message>
         <message>
             <location filename="../processing/algorithms/aerotriangulate.py" />
+            <source>Trajectories (threeline:mechanize output folder, optional)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" />
             <source>Blunder handling</source>
             <translation type="unfinished" />
         </message>
@@ -124,7 +130,17 @@ IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips me
         </message>
         <message>
             <location filename="../processing/algorithms/aerotriangulate.py" />
-            <source>report.html</source>
+            <source>Adjustment report</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" />
+            <source>Image residuals</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/aerotriangulate.py" />
+            <source>Adjusted points</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -217,6 +233,11 @@ Ids with fewer than 2 usable rays, double images (scan lines folding back) and r
         <message>
             <location filename="../processing/algorithms/intersect.py" />
             <source>Number of points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/intersect.py" />
+            <source>Intersected points (layer)</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -316,6 +337,11 @@ Rejected GPS epochs are warnings; the reset method logs its alignment offsets an
         <message>
             <location filename="../processing/algorithms/mechanize.py" />
             <source>Strips mechanized</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" />
+            <source>Trajectories (IMU centre, WGS84)</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -728,6 +754,11 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
         </message>
         <message>
             <location filename="../processing/algorithms/simulate_mission.py" />
+            <source>Ground points (surveyed)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/simulate_mission.py" />
             <source>Ground points</source>
             <translation type="unfinished" />
         </message>
@@ -842,6 +873,16 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
         </message>
         <message>
             <location filename="../ui/desktop.py" />
+            <source>Add mission rasters…</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" />
+            <source>Add the rectified, ortho and DTM rasters of the open mission found in a results folder to its layer group</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" />
             <source>Open ThreeLine mission</source>
             <translation type="unfinished" />
         </message>
@@ -853,6 +894,26 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
         <message>
             <location filename="../ui/desktop.py" />
             <source>Adjustment output folder</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" />
+            <source>Open a mission first</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" />
+            <source>Results folder of the mission</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" />
+            <source>Cannot read the raster {0}</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/desktop.py" />
+            <source>No rectified, ortho or DTM raster of this mission in {0}</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -1098,6 +1159,11 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
         </message>
         <message>
             <location filename="../ui/measurement_dock.py" />
+            <source>{0}: rectified with another orientation ({1}) than the views'</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/measurement_dock.py" />
             <source>Point {0} ({1})</source>
             <translation type="unfinished" />
         </message>
@@ -1189,6 +1255,21 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
         <message>
             <location filename="../ui/mission_layers.py" />
             <source>Ground points</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/mission_rasters.py" />
+            <source>Rectified</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/mission_rasters.py" />
+            <source>Ortho</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../ui/mission_rasters.py" />
+            <source>DTM</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -1395,6 +1476,11 @@ IMU grade for strips mechanized here (IMU_GRADE). Plate size (PLATE_SIZE, m; emp
         <message>
             <location filename="../processing/algorithms/tiepoints.py" />
             <source>Number of target measurements</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" />
+            <source>Coverage maps (per strip)</source>
             <translation type="unfinished" />
         </message>
         <message>

@@ -8,7 +8,7 @@ the algorithms never spell an unscoped enum (tests/integration/test_qt6_enums.py
 """
 
 from qgis.core import Qgis, QgsProcessing, QgsProcessingParameterDefinition, QgsProcessingParameterFile
-from qgis.core import QgsProcessingParameterNumber
+from qgis.core import QgsMapLayerType, QgsProcessingParameterNumber
 
 
 def _scoped(new_enum, new_member, old_enum, old_member):
@@ -27,6 +27,8 @@ TYPE_FILE = _scoped("ProcessingSourceType", "File", QgsProcessing.SourceType, "T
 TYPE_RASTER = _scoped("ProcessingSourceType", "Raster", QgsProcessing.SourceType, "TypeRaster")
 TYPE_VECTOR_POINT = _scoped("ProcessingSourceType", "VectorPoint", QgsProcessing.SourceType, "TypeVectorPoint")
 TYPE_VECTOR_LINE = _scoped("ProcessingSourceType", "VectorLine", QgsProcessing.SourceType, "TypeVectorLine")
+LAYER_VECTOR = _scoped("LayerType", "Vector", QgsMapLayerType, "VectorLayer")
+LAYER_RASTER = _scoped("LayerType", "Raster", QgsMapLayerType, "RasterLayer")
 FLAG_ADVANCED = _scoped("ProcessingParameterFlag", "Advanced", QgsProcessingParameterDefinition.Flag, "FlagAdvanced")
 FLAG_OPTIONAL = _scoped("ProcessingParameterFlag", "Optional", QgsProcessingParameterDefinition.Flag, "FlagOptional")
 

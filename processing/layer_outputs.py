@@ -18,7 +18,6 @@ import os
 
 from qgis.core import (
     QgsCoordinateReferenceSystem,
-    QgsMapLayerType,
     QgsProcessingContext,
     QgsProcessingLayerPostProcessorInterface,
     QgsProcessingOutputMultipleLayers,
@@ -30,6 +29,7 @@ from qgis.core import (
 )
 from qgis.PyQt.QtCore import QUrl, QUrlQuery
 
+from .compat import LAYER_RASTER, LAYER_VECTOR
 from ..core.io.layer_styles import style_path
 
 LAYER_OUTPUTS = (QgsProcessingOutputVectorLayer, QgsProcessingOutputRasterLayer, QgsProcessingOutputMultipleLayers)
@@ -78,7 +78,7 @@ def apply_style(layer, name, project=None):
     if layer is None or not layer.isValid():
         return False
     ok = False
-    if layer.type() == QgsMapLayerType.VectorLayer and layer.providerType() == "ogr":
+    if layer.type() == LAYER_VECTOR and layer.providerType() == "ogr":
         _, ok = layer.loadDefaultStyle()          # the GeoPackage's layer_styles, values filled in
     if not ok:
         _, ok = layer.loadNamedStyle(style_path(name))
@@ -88,7 +88,7 @@ def apply_style(layer, name, project=None):
         scale = _first_value(layer, "arrow_scale_m_per_px")
         if scale:
             layer.setName("{} (arrows: 1 px = {:.3g} m)".format(layer.name(), scale))
-    elif name in ("dtm", "ortho") and layer.type() == QgsMapLayerType.RasterLayer:
+    elif name in ("dtm", "ortho") and layer.type() == LAYER_RASTER:
         _stretch(layer, name)
         if name == "dtm" and project is not None:
             _add_hillshade(layer, project)

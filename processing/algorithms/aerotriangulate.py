@@ -89,7 +89,10 @@ class AerotriangulateAlgorithm(ThreeLineAlgorithm):
         "terms fed back (needs raw IMU/GPS); 1 adjusts the stored trajectories.\n"
         "IMU grade of the loops (IMU_GRADE): the IMU's stochastic model for the strips "
         "mechanized here (as in Mechanize GPS/INS); a unit noisier than its model gives a "
-        "trajectory the adjustment cannot absorb."
+        "trajectory the adjustment cannot absorb.\n"
+        "Trajectories (TRAJECTORIES, optional): the output folder of Mechanize GPS/INS "
+        "(threeline:mechanize), one <strip>/trajectory.csv per strip; the first pass adjusts "
+        "them instead of mechanizing again (later loops re-mechanize); the log names them."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802

@@ -128,13 +128,19 @@ def test_file_inputs_have_filters(threeline_provider):
                 assert pattern in d.fileFilter(), (name, pname, d.fileFilter())
 
 
+def _algorithms(provider):
+    """The provider's algorithms without its shipped models (models/, docs/models.md)."""
+    from qgis.core import QgsProcessingModelAlgorithm
+    return [a for a in provider.algorithms() if not isinstance(a, QgsProcessingModelAlgorithm)]
+
+
 def test_groups_follow_the_workflow_and_every_algorithm_has_its_icon(threeline_provider):
-    names = {a.name() for a in threeline_provider.algorithms()}
+    names = {a.name() for a in _algorithms(threeline_provider)}
     assert names == set(GROUPS)
     labels = {"mission": "Mission", "gpsins": "GPS/INS", "aerotriangulation": "Aerotriangulation",
               "products": "Products"}
     icons = set()
-    for alg in threeline_provider.algorithms():
+    for alg in _algorithms(threeline_provider):
         assert alg.groupId() == GROUPS[alg.name()] and alg.group() == labels[alg.groupId()]
         svg = alg.svgIconPath()
         assert os.path.isfile(svg) and Path(svg).resolve().parent == REPO / "icons", svg
@@ -147,7 +153,7 @@ def test_groups_follow_the_workflow_and_every_algorithm_has_its_icon(threeline_p
 def test_help_url_is_the_shipped_page_and_the_page_is_current(threeline_provider):
     from threeline.processing.help_pages import help_page_html
 
-    for alg in threeline_provider.algorithms():
+    for alg in _algorithms(threeline_provider):
         url = QUrl(alg.helpUrl())
         assert url.isLocalFile(), alg.helpUrl()
         page = Path(url.toLocalFile())
@@ -185,7 +191,7 @@ def test_help_texts_use_the_dialog_labels_with_the_command_line_name(threeline_p
     command-line name inside a parenthesis: "Mission (MISSION): ..."."""
     import re
 
-    for alg in threeline_provider.algorithms():
+    for alg in _algorithms(threeline_provider):
         text = type(alg).HELP
         for d in alg.parameterDefinitions():
             label = d.description().split(" (")[0]

@@ -116,7 +116,7 @@ def test_init_gui_and_unload_leave_nothing(no_threeline_provider, iface):
     assert [m.title() for m in submenus] == ["&ThreeLine"]
     assert [a.objectName() for a in submenus[0].actions()] == [
         "ThreeLineOpenToolbox", "ThreeLineOpenMission", "ThreeLineMeasurementDockAction", "ThreeLineAdjustNow",
-        "ThreeLineLoadAdjustment"]
+        "ThreeLineLoadAdjustment", "ThreeLineAddRasters"]
     assert all(not a.icon().isNull() and a.toolTip() for a in submenus[0].actions())
     toolbars = window.findChildren(QToolBar, "ThreeLineToolbar")
     assert len(toolbars) == 1 and toolbars[0].actions() == plugin.actions + plugin.desktop.actions
