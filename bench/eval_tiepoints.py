@@ -1,7 +1,7 @@
 """Tie points and target detection of a simulated mission against its truth.
 
     PYTHONPATH=/tmp/pp .venv/bin/python bench/eval_tiepoints.py MISSION_FOLDER [--cell 64]
-        [--json out.json] [--output folder]
+        [--json out.json] [--output folder] [--results]
 
 Truth model of each strip: truth/<strip>/trajectory.csv with the boresight and lever
 arms of truth/calibration.json (the truth trajectory is the true one: no INS terms),
@@ -12,6 +12,11 @@ intersected with the truth models, its height above the truth surface (percentil
 of |dh|, share within GSD/3, by slope class, channel combination and number of rays;
 `evaluation.tie_point_heights`). Targets: detections against truth/measurements.csv
 (noise-free projections of the plate centres).
+
+``--results`` writes the run as one row of the section "Tie points against the
+truth (bench/eval_tiepoints.py)" of bench/RESULTS.md: the image-space figures beside
+the height-error distribution; a run of the same mission folder, cell and surface
+replaces its row.
 """
 from __future__ import annotations
 
@@ -23,6 +28,13 @@ import time
 import tracemalloc
 
 import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SECTION = "## Tie points against the truth (bench/eval_tiepoints.py)"
+HEADER = ("| mission | cell px | surface | tie points (2 / 3+ rays) | wrong > 1 px | image RMS line / sample "
+          "(radial) px | within GSD/3: all / 2 rays / 3 rays | abs dh p50 / p95 / p99 / max (m) | mean dh (m) "
+          "| within GSD/3 by slope 0-10 / 10-20 / 20-30 / 30+ deg | restart-rejected | s |")
+
 
 
 def truth_models(mission):
@@ -51,6 +63,55 @@ def truth_surface(mission, exact=True):
     return TerrainSurface(Dem.open(os.path.join(mission.folder, "truth", "dem.tif")), mission.frame())
 
 
+def results_row(out):
+    """One table row of ``out`` (main's result) for bench/RESULTS.md."""
+    h = out["heights"]
+
+    def pct(d):
+        return f"{100 * d['within_gsd_3']:.1f} % of {d['n']}" if d.get("n") else "-"
+    rays = {int(k): v for k, v in out["rays"].items()}
+    a, hr = out["all"], h["all"]
+    three = [v for k, v in h["by_rays"].items() if int(k) >= 3]
+    n3 = sum(v["n"] for v in three)
+    w3 = sum(v["n"] * v["within_gsd_3"] for v in three) / n3 if n3 else float("nan")
+    restart = sum(v.get("restart_failed", 0) for v in out["stats"].values())
+    tested = sum(v.get("restart_tested", 0) for v in out["stats"].values())
+    return (f"| {os.path.basename(os.path.normpath(out['mission_folder']))} | {out['cell']} | {out['dem']} | "
+            f"{out['tie_points']} ({rays.get(2, 0)} / {sum(v for k, v in rays.items() if k >= 3)}) | "
+            f"{a['wrong']} of {a['n']} | {a['rms_line_px']:.3f} / {a['rms_sample_px']:.3f} ({a['rms_px']:.3f}) | "
+            f"**{100 * hr['within_gsd_3']:.1f} %** / {pct(h['by_rays'].get('2', {}))} / "
+            f"{100 * w3:.1f} % of {n3} | {hr['abs_p50_m']:.2f} / {hr['abs_p95_m']:.2f} / {hr['abs_p99_m']:.2f} / "
+            f"{hr['abs_max_m']:.2f} | {hr['mean_m']:+.3f} | "
+            + " / ".join(pct(v) for v in h["by_slope_deg"].values())
+            + f" | {restart} of {tested} | {out['seconds']:.0f} |")
+
+
+def write_results(out, path=os.path.join(HERE, "RESULTS.md")):
+    """Put ``out``'s row into the section SECTION of ``path`` (created at the end if
+    missing), replacing the row of the same mission, cell and surface."""
+    text = open(path, encoding="utf-8").read() if os.path.exists(path) else "# Benchmarks\n"
+    row = results_row(out)
+    key = row.split(" | ")[:3]
+    intro = ("Written by `bench/eval_tiepoints.py MISSION --cell C --dem SURFACE --results` (`none`: "
+             "run_tiepoints' default, the spline surface of the ground points; cell 96 is its default "
+             "density). Heights: every tie point's rays intersected with the truth models, its height "
+             "above the truth terrain (`evaluation.tie_point_heights`); GSD/3 is 1 m on `mini`. "
+             "restart-rejected: two-ray matches rejected by `consistency.restart` of those tested.")
+    if SECTION in text:
+        head, rest = text.split(SECTION, 1)
+        nxt = rest.find("\n## ")
+        body, tail = (rest[:nxt], rest[nxt:]) if nxt >= 0 else (rest, "")
+        rows = [r for r in body.splitlines() if r.startswith("| ") and r != HEADER
+                and r.split(" | ")[:3] != key]
+    else:
+        head, tail, rows = text.rstrip("\n") + "\n\n", "", []
+    rows.append(row)
+    section = "\n".join([SECTION, "", intro, "", HEADER, "|" + "---|" * HEADER.count(" | ") + "---|"] + rows)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(head + section + "\n" + tail)
+    return path
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("mission")
@@ -61,6 +122,7 @@ def main(argv=None):
     ap.add_argument("--json")
     ap.add_argument("--output")
     ap.add_argument("--no-targets", action="store_true")
+    ap.add_argument("--results", action="store_true", help="write the run's row into bench/RESULTS.md")
     a = ap.parse_args(argv)
     from threeline.core.io.measurements_io import read_measurements
     from threeline.core.io.mission_io import load_mission
@@ -76,7 +138,7 @@ def main(argv=None):
         surface = prediction_surface(mission, dem=os.path.join(mission.folder, "truth", "dem.tif"))
     elif a.dem == "none":
         surface = prediction_surface(mission)
-    out = {"mission": mission.path, "cell": a.cell, "dem": a.dem}
+    out = {"mission": mission.path, "mission_folder": mission.folder, "cell": a.cell, "dem": a.dem}
     t = time.time()
     tracemalloc.start()
     res = find_tie_points(mission, TiePointSettings(cell=a.cell), surface=surface, progress=PrintFeedback())
@@ -138,6 +200,8 @@ def main(argv=None):
     if a.json:
         with open(a.json, "w") as f:
             json.dump(out, f, indent=1, default=float)
+    if a.results:
+        print("wrote", write_results(out))
     return out
 
 

@@ -11,6 +11,13 @@ by `matcher.match_batch`).
   backward of a strip), the a-window is matched directly into b, started at the
   position implied by the two matches; the direct match must agree within ``tol`` px
   (the forward-nadir-backward triangle closes).
+- Restart: a match is made again from its own solution (the prediction moved onto it:
+  a new NCC window and a new resampling phase of the LSM window) and must come back
+  within ``tol`` px. A well-determined LSM solution does not depend on its start; one
+  whose window holds a displacement the LSM geometry cannot model (relief that the
+  prediction surface misses, an along-track parallax error that two rays cannot
+  reveal) lands elsewhere or fails. Used for the tie points with two rays, which
+  neither closure nor the intersection can check.
 """
 from __future__ import annotations
 
@@ -71,3 +78,26 @@ def closure(image_a, pos_a, image_b, pos_b, map_ab, settings: MatchSettings, tol
     err[k] = np.where(r.ok, e, np.nan)
     passed[k] = r.ok & (e <= tol)
     return passed, err
+
+
+def restart(ref_image, ref_pixels, target_image, positions, cmap, settings: MatchSettings, tol=0.1, radius=2.0):
+    """Bool (N,) where matching the reference pixels (N,2) again in ``target_image``,
+    with the prediction ``cmap`` (reference -> target) corrected onto the accepted
+    ``positions`` (N,2) and a search radius of ``radius`` px, returns within ``tol``
+    px of them; and the distance (N,) px (NaN where the restart failed or the
+    position is not finite)."""
+    N = len(ref_pixels)
+    passed = np.zeros(N, bool)
+    dist = np.full(N, np.nan)
+    pos = np.asarray(positions, float)
+    k = np.flatnonzero(np.isfinite(pos).all(axis=1))
+    if not k.size:
+        return passed, dist
+    p = np.asarray(ref_pixels, float)[k]
+    ml, ms = cmap(p[:, 0], p[:, 1])
+    corr = pos[k] - np.column_stack([ml, ms])
+    r = match_batch(ref_image, p.astype(int), target_image, cmap, corr, np.full(k.size, radius), settings)
+    d = np.hypot(*(r.position - pos[k]).T)
+    dist[k] = np.where(r.ok, d, np.nan)
+    passed[k] = r.ok & (d <= tol)
+    return passed, dist

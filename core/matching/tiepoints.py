@@ -12,8 +12,11 @@ strips (`prediction`). Each (S, target) pair is matched in two passes:
    pass-1 matches (in the reference image) and a radius from their spread.
 
 Every match is NCC + LSM (`matcher`), then back-matched; forward/backward pairs of one
-strip are checked by closure (`consistency`). A tie point keeps the reference
-observation and its accepted matches when it has at least ``min_rays`` rays.
+strip are checked by closure (`consistency`). A point left with two rays has no
+redundancy (its along-track parallax error goes into its height unseen), so its match
+must also survive a restart from its own solution (`consistency.restart`). A tie point
+keeps the reference observation and its accepted matches when it has at least
+``min_rays`` rays.
 Measurement ids are ``<prefix><6 digits>``, unique in the mission; ``source=tie``.
 Cells where nothing could be matched are reported (`coverage`) instead of being
 filled with weak matches.
@@ -34,7 +37,7 @@ from ..io.image_io import read_image
 from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
 from ..progress import Progress
 from ..ins.orientation import strip_models
-from .consistency import back_match, closure
+from .consistency import back_match, closure, restart
 from .interest_points import grid_interest_points
 from .matcher import REASONS, MatchSettings, match_batch, templates_at
 from .prediction import (CachedPoseModel, ChannelMap, PointSurface, ground_of_pixels, refine_boresight,
@@ -50,7 +53,9 @@ class TiePointSettings:
     (``per_cell``); ``reference_channel``; ``strips`` / ``channels``: selections
     (None = all); ``boresight_sigma_deg`` and ``height_sigma_m``: a priori
     uncertainty for the pass-1 search radius; ``back_tol_px``, ``closure_tol_px``;
-    ``min_rays``; ``sigma_floor_px``: lowest sigma_px written; ``coarse_points``:
+    ``min_rays``; ``restart_tol_px``: a match of a point with only two rays is
+    kept only if the restart of its matching at its own solution returns within this
+    (px; `consistency.restart`; None: no restart test); ``sigma_floor_px``: lowest sigma_px written; ``coarse_points``:
     points in pass 1; ``min_radius_px`` / ``max_radius_px``: bounds of the search
     radius; ``map_line_step`` / ``map_sample_step``: node spacing of the prediction
     maps (`prediction.ChannelMap`; None: `map_steps` from the strip's line period and
@@ -69,6 +74,7 @@ class TiePointSettings:
     back_tol_px: float = 0.3
     closure_tol_px: float = 0.5
     min_rays: int = 2
+    restart_tol_px: float | None = 0.1
     sigma_floor_px: float = 0.05
     coarse_points: int = 200
     min_radius_px: float = 3.0
@@ -273,6 +279,7 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
         X, hit = ground_of_pixels(model_S, st.reference_channel, pix[:, 0].astype(float),
                                   pix[:, 1].astype(float), surface)
         accepted = {}   # (T, c) -> [ok (N,), position (N,2), sigma (N,)]
+        maps = {}       # (T, c) -> the reference -> target prediction map
         for (S_, T, c) in [j for j in jobs if j[0] == S]:
             p_match.check()
             p_match.text(f"matching {S} -> {T}/{c} ({done + 1}/{len(jobs)})")
@@ -327,6 +334,7 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
                 with np.errstate(invalid="ignore"):
                     res_sig[k] = np.nanmax(np.where(np.isfinite(r2.sigma), r2.sigma, -1.0), axis=1)
             accepted[(T, c)] = [res_ok, res_pos, res_sig]
+            maps[(T, c)] = fmap
             stats[f"{S}->{T}/{c}"] = {"predicted": int(k.size), "matched": int(res_ok.sum()),
                                       "rejected": {REASONS[i]: int(v) for i, v in enumerate(reasons) if v and i},
                                       "seconds": round(time.time() - t0, 2)}
@@ -356,6 +364,20 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
                     stats[f"{S}->{T}/{cs[i]}+{cs[j]}"] = {"closure_tested": int(both.sum()),
                                                           "closure_failed": int(fail.sum())}
         nray = 1 + sum(v[0].astype(int) for v in accepted.values()) if accepted else np.ones(N, int)
+        if st.restart_tol_px is not None:
+            # two rays: nothing else can check the match's along-track parallax
+            for (T, c), v in accepted.items():
+                two = np.flatnonzero(v[0] & (nray == 2))
+                if not two.size:
+                    continue
+                p_match.check()
+                t0 = time.time()
+                passed, _ = restart(ref_img, pix[two], _load(mission, T, c, images, st.smooth_px), v[1][two],
+                                    maps[(T, c)], st.match, st.restart_tol_px)
+                v[0][two[~passed]] = False
+                nray[two[~passed]] -= 1
+                stats[f"{S}->{T}/{c}"].update(restart_tested=int(two.size), restart_failed=int((~passed).sum()),
+                                              restart_seconds=round(time.time() - t0, 2))
         keep = np.flatnonzero(nray >= st.min_rays)
         for kk, i in enumerate(keep):
             pid = n_points + kk

@@ -254,3 +254,30 @@ def test_lsm_curvature_terms_remove_the_bias_of_a_curved_displacement(texture, d
     curved = np.sqrt(np.mean(np.sum(np.square(errs[True]), axis=1)))
     assert affine > 0.15, affine            # 0.19-0.21 px
     assert curved < 0.02, curved            # 0.002-0.007 px
+
+
+def test_restart_returns_a_true_match_and_leaves_a_displaced_one(texture):
+    """consistency.restart: the matching started again at the true position comes back
+    to it within a few hundredths of a pixel; started at a position 0.3 px off (a
+    biased LSM solution), it lands 0.3 px away and fails the 0.1 px test."""
+    from threeline.core.matching.consistency import restart
+    from threeline.core.matching.matcher import MatchSettings
+    bl = BandLimited(texture[:160, :160], 0.8)
+    ref = bl.grid().astype(np.float32)
+    shift = np.array([2.37, -1.61])
+    rr, cc = np.mgrid[0:160, 0:160].astype(float)
+    tgt = bl.sample(rr + shift[0], cc + shift[1]).astype(np.float32)     # tgt(x - shift) = ref(x)
+
+    def cmap(lines, samples):                                           # a prediction 0.8 px off
+        return np.asarray(lines, float) - shift[0] + 0.8, np.asarray(samples, float) - shift[1]
+
+    pix = np.array([[40, 40], [40, 110], [110, 60], [80, 80], [115, 115]])
+    truth = pix - shift
+    ok, d = restart(ref, pix, tgt, truth, cmap, MatchSettings(), tol=0.1)
+    assert ok.all() and np.nanmax(d) < 0.03, d
+    off = truth + np.array([0.3, 0.0])
+    ok, d = restart(ref, pix, tgt, off, cmap, MatchSettings(), tol=0.1)
+    assert not ok.any()
+    np.testing.assert_allclose(d, 0.3, atol=0.03)
+    ok, d = restart(ref, pix, tgt, np.full((5, 2), np.nan), cmap, MatchSettings())
+    assert not ok.any() and np.isnan(d).all()

@@ -174,12 +174,12 @@ def _truth_models_and_surface(folder):
 
 @pytest.fixture(scope="module")
 def simulated(mini_mission, tmp_path_factory):
-    """run_tiepoints with its defaults (no DEM, no plate size) but the bench's density
-    (cells of 64 px) on the simulator's standard mini mission (seed 7): (folder,
-    summary, measurements written)."""
+    """run_tiepoints with its defaults (no DEM, no plate size, cells of 96 px) on the
+    simulator's standard mini mission (seed 7): (folder, summary, measurements
+    written)."""
     folder, _ = mini_mission
     out = tmp_path_factory.mktemp("tp_sim") / "measurements.csv"
-    summary = run_tiepoints(str(folder / "mission.json"), str(out), settings=TiePointSettings(cell=64))
+    summary = run_tiepoints(str(folder / "mission.json"), str(out))
     return folder, summary, read_measurements(str(out))
 
 
@@ -221,22 +221,27 @@ def test_simulated_mission_tie_points_match_truth(simulated):
 
 
 def test_simulated_mission_tie_point_heights_within_a_third_of_the_gsd(simulated):
-    """Issue 15: the tie points' rays (truth orientation) intersect within GSD/3 of the
-    true surface for >= 95 % of them, without a DEM (the prediction surface from the
-    ground points). Two-ray points cannot show an along-track parallax error in their
-    residuals. Before the spline surface and the LSM curvature terms: 87.7 % within
-    (252 tie points, image RMS 0.154 px); now 97.7 % (257, 0.115 px). At
-    run_tiepoints' default density (cells of 96 px) 92.8 % before, 94.7 % now
-    (bench/RESULTS.md)."""
+    """Issue 15: at run_tiepoints' defaults (no DEM: the prediction surface from the
+    ground points; cells of 96 px) the tie points' rays (truth orientation) intersect
+    within GSD/3 of the true surface for >= 95 % of them. Two-ray points cannot show
+    an along-track parallax error in their residuals; they are the strip ends, beyond
+    the ground points' hull, where the surface misses the relief. Before the spline
+    surface and the LSM curvature terms 92.8 %, before the restart test of two-ray
+    points 94.7 % (133 tie points, 86.8 % of the 38 two-ray ones); now 97.5 % (122,
+    two-ray 96.3 %; bench/RESULTS.md)."""
     folder, summary, m = simulated
     models, surface = _truth_models_and_surface(folder)
     tie = m.subset(m.source == "tie")
     h = tie_point_heights(tie, models, surface)
     s = summarize_heights(h, simulation_json(folder)["parameters"]["gsd_m"])
-    assert len(h.ids) == summary["tie_points"] > 200
+    assert len(h.ids) == summary["tie_points"] > 100
     assert s["all"]["within_gsd_3"] >= 0.95, s["all"]
     assert abs(s["all"]["mean_m"]) < 0.1, s["all"]            # no height bias
-    assert s["by_rays"]["3"]["within_gsd_3"] >= 0.98, s["by_rays"]
+    assert s["by_rays"]["3"]["within_gsd_3"] >= 0.97, s["by_rays"]
+    assert s["by_rays"]["2"]["within_gsd_3"] >= 0.9, s["by_rays"]
+    # the two-ray points were restart-tested, and the test rejected some
+    tested = [v for v in summary["stats"].values() if "restart_tested" in v]
+    assert tested and sum(v["restart_failed"] for v in tested) > 0, summary["stats"]
     e = tie_point_errors(tie, models, surface)
     assert summarize(e[3], e[4])["rms_px"] < 0.15                # image space: was 0.154 px
 
