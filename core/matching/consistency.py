@@ -16,7 +16,8 @@ by `matcher.match_batch`).
   within ``tol`` px. A well-determined LSM solution does not depend on its start; one
   whose window holds a displacement the LSM geometry cannot model (relief that the
   prediction surface misses, an along-track parallax error that two rays cannot
-  reveal) lands elsewhere or fails. Used for the tie points with two rays, which
+  reveal) lands elsewhere or fails; a wrong match whose search window now also
+  holds the true place finds an ambiguous peak. Used for the tie points with two rays, which
   neither closure nor the intersection can check.
 """
 from __future__ import annotations
@@ -80,7 +81,7 @@ def closure(image_a, pos_a, image_b, pos_b, map_ab, settings: MatchSettings, tol
     return passed, err
 
 
-def restart(ref_image, ref_pixels, target_image, positions, cmap, settings: MatchSettings, tol=0.1, radius=2.0):
+def restart(ref_image, ref_pixels, target_image, positions, cmap, settings: MatchSettings, tol=0.1, radius=3.0):
     """Bool (N,) where matching the reference pixels (N,2) again in ``target_image``,
     with the prediction ``cmap`` (reference -> target) corrected onto the accepted
     ``positions`` (N,2) and a search radius of ``radius`` px, returns within ``tol``

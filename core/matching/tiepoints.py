@@ -55,7 +55,8 @@ class TiePointSettings:
     uncertainty for the pass-1 search radius; ``back_tol_px``, ``closure_tol_px``;
     ``min_rays``; ``restart_tol_px``: a match of a point with only two rays is
     kept only if the restart of its matching at its own solution returns within this
-    (px; `consistency.restart`; None: no restart test); ``sigma_floor_px``: lowest sigma_px written; ``coarse_points``:
+    (px; `consistency.restart` with the search radius ``min_radius_px``; None: no
+    restart test); ``sigma_floor_px``: lowest sigma_px written; ``coarse_points``:
     points in pass 1; ``min_radius_px`` / ``max_radius_px``: bounds of the search
     radius; ``map_line_step`` / ``map_sample_step``: node spacing of the prediction
     maps (`prediction.ChannelMap`; None: `map_steps` from the strip's line period and
@@ -373,7 +374,7 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
                 p_match.check()
                 t0 = time.time()
                 passed, _ = restart(ref_img, pix[two], _load(mission, T, c, images, st.smooth_px), v[1][two],
-                                    maps[(T, c)], st.match, st.restart_tol_px)
+                                    maps[(T, c)], st.match, st.restart_tol_px, radius=st.min_radius_px)
                 v[0][two[~passed]] = False
                 nray[two[~passed]] -= 1
                 stats[f"{S}->{T}/{c}"].update(restart_tested=int(two.size), restart_failed=int((~passed).sum()),
