@@ -106,10 +106,10 @@ def _errors(model, grid, crs, cols, rows, lines, samples):
 def child_indirect(folder, out):
     from threeline.core.products import rectify as R
     m, cal, model, crs, grid = _context(folder)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), cpu_seconds()
     s = R.rectify_model(model, "nadir", m.strip("strip01").images["nadir"], grid, crs,
                         os.path.join(out, "ours_indirect.tif"))
-    s["wall_s"] = time.perf_counter() - t
+    s["wall_s"], s["cpu_s"] = time.perf_counter() - t, cpu_seconds() - c
     # geolocation error of the maps at random pixels
     geom = R.ChannelGeometry(model, "nadir", grid, crs)
     cols, rows = _sample_pixels(grid)
@@ -126,6 +126,54 @@ def child_indirect(folder, out):
     return s
 
 
+def geoloc_pixels(n, det, step):
+    """(lines, samples) (pixel-index coordinates, centre of the first pixel = 0) of the
+    geolocation array elements. GDAL 3.6 with GEOREFERENCING_CONVENTION=PIXEL_CENTER
+    places element (i, j) at the centre of the step x step block it stands for, i.e.
+    at index (i, j) * step + (step - 1) / 2 (measured: arrays computed at i * step gave
+    a constant (step - 1) / 2 = 7.5 px error for step 16)."""
+    c = (step - 1) / 2.0
+    li = np.arange(0, n + step - 1, step, dtype=float) + c
+    si = np.arange(0, det + step - 1, step, dtype=float) + c
+    return np.meshgrid(li, si, indexing="ij")
+
+
+def geoloc_vrt(src, geo, vrt, step, srs_wkt):
+    """A VRT of ``src`` with GEOLOCATION metadata pointing at the 2-band (x, y) ``geo``."""
+    from osgeo import gdal
+    gdal.Translate(vrt, src, format="VRT")
+    ds = gdal.Open(vrt, gdal.GA_Update)
+    ds.SetMetadata({"X_DATASET": os.path.abspath(geo), "X_BAND": "1", "Y_DATASET": os.path.abspath(geo),
+                    "Y_BAND": "2", "PIXEL_OFFSET": "0", "LINE_OFFSET": "0", "PIXEL_STEP": str(step),
+                    "LINE_STEP": str(step), "SRS": srs_wkt, "GEOREFERENCING_CONVENTION": "PIXEL_CENTER"},
+                   "GEOLOCATION")
+    ds = None
+    return vrt
+
+
+def index_image(path, n, det):
+    """A float32 image of n x det whose bands are the line and the sample index (to
+    measure a warp's geolocation: warped, it holds the source position of every cell)."""
+    from osgeo import gdal
+    if os.path.exists(path):
+        return path
+    d = gdal.GetDriverByName("GTiff").Create(path + ".tmp.tif", det, n, 2, gdal.GDT_Float32,
+                                            ["TILED=YES", "BIGTIFF=YES"])
+    for a in range(0, n, 1024):
+        b = min(n, a + 1024)
+        d.GetRasterBand(1).WriteArray(np.repeat(np.arange(a, b, dtype=np.float32)[:, None], det, 1), 0, a)
+        d.GetRasterBand(2).WriteArray(np.repeat(np.arange(det, dtype=np.float32)[None], b - a, 0), 0, a)
+    d = None
+    os.replace(path + ".tmp.tif", path)
+    return path
+
+
+def cpu_seconds():
+    """User + system CPU seconds of this process (all its threads) so far."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def _geoloc_vrt(folder, out, step, value_image=None):
     """A VRT of the nadir image (or of ``value_image``) with GEOLOCATION metadata: the
     mission-CRS (x, y) on the plane of every ``step``-th pixel centre of every ``step``-th line."""
@@ -134,26 +182,18 @@ def _geoloc_vrt(folder, out, step, value_image=None):
     from threeline.core.geometry.terrain import EllipsoidalHeightSurface
     m, cal, model, crs, grid = _context(folder)
     n, det = model.n_lines, model.camera.channel("nadir").detectors
-    geo = os.path.join(out, f"geoloc_{step}.tif")
+    geo = os.path.join(out, f"geoloc_{step}_centre.tif")
     if not os.path.exists(geo):
-        li = np.arange(0, n + step - 1, step, dtype=float)
-        si = np.arange(0, det + step - 1, step, dtype=float)
-        LL, SS = np.meshgrid(li, si, indexing="ij")
+        LL, SS = geoloc_pixels(n, det, step)
         X, _ = image_to_ground(model, "nadir", LL.ravel(), SS.ravel(),
                                EllipsoidalHeightSurface(grid.plane_h, model.frame))
         xy = crs.m_to_crs(X)
-        ds = gdal.GetDriverByName("GTiff").Create(geo, si.size, li.size, 2, gdal.GDT_Float64)
+        ds = gdal.GetDriverByName("GTiff").Create(geo, LL.shape[1], LL.shape[0], 2, gdal.GDT_Float64)
         ds.GetRasterBand(1).WriteArray(xy[:, 0].reshape(LL.shape))
         ds.GetRasterBand(2).WriteArray(xy[:, 1].reshape(LL.shape))
         ds = None
     src = value_image or os.path.join(folder, "strips", "strip01", "nadir.tif")
-    vrt = os.path.join(out, f"geoloc_{step}_{os.path.basename(src)}.vrt")
-    gdal.Translate(vrt, src, format="VRT")
-    ds = gdal.Open(vrt, gdal.GA_Update)
-    ds.SetMetadata({"X_DATASET": geo, "X_BAND": "1", "Y_DATASET": geo, "Y_BAND": "2",
-                    "PIXEL_OFFSET": "0", "LINE_OFFSET": "0", "PIXEL_STEP": str(step), "LINE_STEP": str(step),
-                    "SRS": crs.wkt(), "GEOREFERENCING_CONVENTION": "PIXEL_CENTER"}, "GEOLOCATION")
-    ds = None
+    vrt = geoloc_vrt(src, geo, os.path.join(out, f"geoloc_{step}_{os.path.basename(src)}.vrt"), step, crs.wkt())
     return vrt, grid, crs
 
 
@@ -166,29 +206,22 @@ def _warp_into(vrt, path, grid, crs, dtype, cols=None, bands=1):
                                               ["TILED=YES", "COMPRESS=DEFLATE", "NUM_THREADS=2", "BIGTIFF=IF_SAFER"])
     ds.SetGeoTransform(gt)
     ds.SetProjection(crs.wkt())
-    t = time.perf_counter()
+    t, c = time.perf_counter(), cpu_seconds()
     gdal.Warp(ds, vrt, geoloc=True, resampleAlg="bilinear", multithread=True,
               warpOptions=["NUM_THREADS=2"], warpMemoryLimit=512, dstNodata=0 if bands == 1 else -1e9)
     ds.FlushCache()
-    return ds, time.perf_counter() - t
+    return ds, (time.perf_counter() - t, cpu_seconds() - c)
 
 
 def child_gdalwarp(folder, out, step):
     from osgeo import gdal
     vrt, grid, crs = _geoloc_vrt(folder, out, step)
-    ds, dt = _warp_into(vrt, os.path.join(out, "gdalwarp.tif"), grid, crs, gdal.GDT_Byte)
+    ds, (dt, dc) = _warp_into(vrt, os.path.join(out, "gdalwarp.tif"), grid, crs, gdal.GDT_Byte)
     del ds                      # closes the file
     # its geolocation: warp the source line and sample indices over a band of columns
     m, cal, model, crs, grid = _context(folder)
     n, det = model.n_lines, model.camera.channel("nadir").detectors
-    idx = os.path.join(out, "line_sample.tif")
-    if not os.path.exists(idx):
-        d = gdal.GetDriverByName("GTiff").Create(idx, det, n, 2, gdal.GDT_Float32, ["TILED=YES", "BIGTIFF=YES"])
-        for a in range(0, n, 1024):
-            b = min(n, a + 1024)
-            d.GetRasterBand(1).WriteArray(np.repeat(np.arange(a, b, dtype=np.float32)[:, None], det, 1), 0, a)
-            d.GetRasterBand(2).WriteArray(np.repeat(np.arange(det, dtype=np.float32)[None], b - a, 0), 0, a)
-        d = None
+    idx = index_image(os.path.join(out, "line_sample.tif"), n, det)
     vrt2, _, _ = _geoloc_vrt(folder, out, step, idx)
     c0 = max(0, grid.cols // 2 - 512)
     w, _ = _warp_into(vrt2, os.path.join(out, "gdalwarp_idx.tif"), grid, crs, gdal.GDT_Float32,
@@ -199,7 +232,7 @@ def child_gdalwarp(folder, out, step):
     ll, ss = L[rows, cols - c0], S[rows, cols - c0]
     bad = (ll < -1e8) | (ss < -1e8)
     ll[bad], ss[bad] = np.nan, np.nan
-    return {"wall_s": dt, "cols": grid.cols, "rows": grid.rows, "geoloc_step": step,
+    return {"wall_s": dt, "cpu_s": dc, "cols": grid.cols, "rows": grid.rows, "geoloc_step": step,
             "geolocation": _errors(model, grid, crs, cols, rows, ll, ss)}
 
 
@@ -214,12 +247,12 @@ def child_direct(folder, out, ncols):
     c0 = grid.cols // 2 - ncols // 2
     lines = geom.predict_lines(np.repeat([c0, c0 + ncols], 5), np.tile(np.linspace(0, grid.rows - 1, 5), 2))
     crop = src.lines(np.nanmin(lines) - 200, np.nanmax(lines) + 200)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), cpu_seconds()
     for a in range(c0, c0 + ncols, st.idw_tile):
         for r in range(0, grid.rows, st.idw_tile):
             _direct_window(geom, model, crop, a, min(a + st.idw_tile, c0 + ncols), r,
                            min(grid.rows, r + st.idw_tile), st, None)
-    dt = time.perf_counter() - t
+    dt, dc = time.perf_counter() - t, cpu_seconds() - c
     # geolocation of the IDW: grid the source line / sample indices themselves
     cols, rows = _sample_pixels(grid, 600)
     cols = c0 + cols % min(ncols, 512)
@@ -237,7 +270,7 @@ def child_direct(folder, out, ncols):
     L[ok], S[ok] = ol[rows - r0, cols - c0][ok], os_[rows - r0, cols - c0][ok]
     n_px = ncols * grid.rows
     return {"wall_s": dt, "pixels": n_px, "mpixel_per_s": n_px / dt / 1e6,
-            "full_channel_s_extrapolated": dt * grid.cols / ncols,
+            "full_channel_s_extrapolated": dt * grid.cols / ncols, "cpu_s": dc * grid.cols / ncols,
             "geolocation": _errors(model, grid, crs, cols, rows, L, S)}
 
 
@@ -260,9 +293,11 @@ def remap_throughput():
 
 
 # ------------------------------------------------------------------------ driver
-def _run_child(args):
-    t = time.perf_counter()
-    proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--child"] + args,
+def _run_child(args, extra=(), script=__file__):
+    """Result dict of ``script --child args extra`` run in its own process, with its peak
+    RSS, process seconds and the mean 1-minute load over the run."""
+    t, load0 = time.perf_counter(), os.getloadavg()[0]
+    proc = subprocess.run([sys.executable, os.path.abspath(script), "--child"] + list(args) + list(extra),
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     if proc.returncode != 0:
         sys.stderr.write(proc.stderr[-3000:])
@@ -270,13 +305,15 @@ def _run_child(args):
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     res["peak_rss_mb"] = res.pop("_rss_mb")
     res["process_s"] = time.perf_counter() - t
+    res["load"] = 0.5 * (load0 + res.pop("load_end"))
     return res
 
 
-def write_section(text, path=os.path.join(HERE, "RESULTS.md")):
+def write_section(text, path=os.path.join(HERE, "RESULTS.md"), section=SECTION):
+    """Replace (or append) the ``section`` of bench/RESULTS.md by ``text``."""
     old = open(path, encoding="utf-8").read() if os.path.exists(path) else "# Benchmarks\n"
-    if SECTION in old:
-        head, rest = old.split(SECTION, 1)
+    if section in old:
+        head, rest = old.split(section, 1)
         nxt = rest.find("\n## ")
         old = head.rstrip("\n") + ("\n" + rest[nxt:] if nxt >= 0 else "")
     with open(path, "w", encoding="utf-8") as f:
@@ -306,48 +343,63 @@ def main(argv=None):
                "gdalwarp": lambda: child_gdalwarp(folder, a.out, a.geoloc_step),
                "direct": lambda: child_direct(folder, a.out, a.direct_cols)}[kind]()
         res["_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        res["load_end"] = os.getloadavg()[0]
         print(json.dumps(res, default=float))
         return 0
     t = time.perf_counter()
     folder = _setup(a.out, a.lines)
     setup_s = time.perf_counter() - t
-    res = {"indirect": _run_child(["indirect", folder])}
+    rm0 = remap_throughput()
+    common = ["--out", a.out, "--direct-cols", str(a.direct_cols), "--geoloc-step", str(a.geoloc_step),
+              "--section-cols", str(a.section_cols)]
+    res = {"indirect": _run_child(["indirect", folder], common)}
     for k in ("gdalwarp", "direct"):
         if k not in a.skip:
-            res[k] = _run_child([k, folder])
-    rm = remap_throughput()
+            res[k] = _run_child([k, folder], common)
+    rm1 = remap_throughput()
     ours = res["indirect"]
     npx = ours["cols"] * ours["rows"]
-    rows = [("ours indirect (bilinear)", ours["wall_s"], npx / ours["wall_s"] / 1e6, ours["peak_rss_mb"],
-             ours["geolocation"])]
+    rows = [("ours indirect (bilinear)", ours, ours["wall_s"], ours["cpu_s"])]
     if "gdalwarp" in res:
         g = res["gdalwarp"]
-        rows.append((f"gdalwarp -geoloc (step {g['geoloc_step']}, bilinear)", g["wall_s"], npx / g["wall_s"] / 1e6,
-                     g["peak_rss_mb"], g["geolocation"]))
+        rows.append((f"gdalwarp -geoloc (step {g['geoloc_step']}, bilinear)", g, g["wall_s"], g["cpu_s"]))
     if "direct" in res:
         d = res["direct"]
-        rows.append((f"ours direct IDW ({a.direct_cols} columns, extrapolated)", d["full_channel_s_extrapolated"],
-                     d["mpixel_per_s"], d["peak_rss_mb"], d["geolocation"]))
-    load = os.getloadavg()
-    lines = [SECTION, "",
-             f"`bench/bench_rectify.py --lines {a.lines} --section-cols {a.section_cols}` on {os.cpu_count()} "
-             f"cores (load {load[0]:.1f}): "
+        rows.append((f"ours direct IDW ({a.direct_cols} columns, extrapolated)", d,
+                     d["full_channel_s_extrapolated"], d["cpu_s"]))
+    lines = [SECTION, "", f"`bench/bench_rectify.py --lines {a.lines} --section-cols {a.section_cols}` on "
+             f"{os.cpu_count()} cores shared with other jobs: "
              f"nadir channel 12000 x {a.lines} (synthetic texture, dpa geometry, truth calibration), output "
              f"{ours['cols']} x {ours['rows']} = {npx / 1e6:.0f} Mpixel of {ours['pixel_size_m']:.3f} m on "
              f"h = {ours['plane_h_m']:.1f} m, track {ours['track_deg']:.2f} deg. Geolocation error: (line, "
              "sample) used per output pixel against the exact per-pixel ground-to-image, "
-             "4000 random pixels (600 for IDW).", "",
-             "| method | wall s | Mpixel/s | peak RSS MB | geolocation RMS px | max px |",
-             "|---|---|---|---|---|---|"]
-    for name, wall, mps, rss, geo in rows:
-        lines.append(f"| {name} | {wall:.1f} | {mps:.1f} | {rss:.0f} | {geo['rms_px']:.4f} | {geo['max_px']:.4f} |")
-    lines += ["", f"cv2.remap bilinear alone (uint8, 8 Mpixel maps): {rm[1]:.0f} Mpixel/s on 1 thread, "
-              f"{rm[2]:.0f} on 2. Ours: nodes {ours.get('nodes', 0)}, cells solved per pixel "
-              f"{ours.get('cells_exact', 0)} of {ours.get('cells', 0)}; setup (simulation + texture) "
-              f"{setup_s:.0f} s, not counted.", ""]
+             "4000 random pixels (600 for IDW). Load: the 1-minute load average during each run; "
+             "CPU s: user + system of the process (all threads).", "",
+             "| method | wall s | CPU s | Mpixel/s wall | Mpixel per CPU-s | load | peak RSS MB "
+             "| geolocation RMS px | max px |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, r, wall, cpu in rows:
+        geo = r["geolocation"]
+        lines.append(f"| {name} | {wall:.1f} | {cpu:.1f} | {npx / wall / 1e6:.1f} | {npx / cpu / 1e6:.1f} "
+                     f"| {r['load']:.1f} | {r['peak_rss_mb']:.0f} | {geo['rms_px']:.4f} | {geo['max_px']:.4f} |")
+    lines += ["", f"cv2.remap bilinear alone in the same run (uint8, 8 Mpixel maps), before / after: "
+              f"{rm0[1]:.0f} / {rm1[1]:.0f} Mpixel/s on 1 thread, {rm0[2]:.0f} / {rm1[2]:.0f} on 2. "
+              f"Ours end to end: {npx / ours['wall_s'] / 1e6 / (0.5 * (rm0[2] + rm1[2])):.2f} of remap's "
+              f"2-thread rate (wall), {npx / ours['cpu_s'] / 1e6 / (0.5 * (rm0[1] + rm1[1])):.2f} of its "
+              f"1-thread rate per CPU-s. Ours: nodes {ours.get('nodes', 0)}, cells {ours.get('cells', 0)}, "
+              f"of which {ours.get('cells_rows', 0)} refined row-wise and "
+              f"{ours.get('pixels_exact', 0)} pixels solved one by one; "
+              f"setup (simulation + texture) {setup_s:.0f} s, not counted.", ""]
     if "gdalwarp" in res:
-        lines.insert(-1, f"ours / gdalwarp speed: {res['gdalwarp']['wall_s'] / ours['wall_s']:.1f}x.")
-    path = write_section("\n".join(lines) + "\n")
+        g = res["gdalwarp"]
+        lines.insert(-1, f"ours / gdalwarp speed: {g['wall_s'] / ours['wall_s']:.1f}x wall, "
+                     f"{g['cpu_s'] / ours['cpu_s']:.1f}x CPU.")
+    return publish(lines, res, SECTION)
+
+
+def publish(lines, res, section):
+    """Write the section's lines to bench/RESULTS.md and print them with the raw results."""
+    path = write_section("\n".join(lines) + "\n", section=section)
     print("\n".join(lines))
     print(json.dumps(res, indent=1, default=float))
     print("written", path)

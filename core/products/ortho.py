@@ -8,13 +8,18 @@ point is (x, y, h_DTM(x, y)) at the cell centre.
 
 ``indirect`` (default): the cells' ground points are brought back into the strip by
 scan-line search (:func:`..geometry.projection.ground_to_image`, paper section 4.2) at a
-coarse lattice of nodes in x, y (every ``node_step`` px) and at a few height layers
-(spacing <= ``layer_m``) spanning the tile's heights; (line, sample) are interpolated to
-every cell by bicubic splines in x, y (scipy ``RectBivariateSpline`` through the nodes)
-and linearly in height, then the image is resampled by ``cv2.remap`` from crops of the
-source lines (so strips longer than OpenCV's 32767 rows work). The interpolation error
-in height is ~ (dh/2)^2 / (H - h)^2 times the cell's image offset from the principal
-point, 0.02 px for dh = 25 m at H - h = 2000 m and 500 px.
+coarse lattice of nodes in x, y (every ``node_step`` px, by default from the motion as
+rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer_m``)
+spanning the tile's heights, each layer solved only near the cells whose heights use
+it; (line, sample) are interpolated to every cell by not-a-knot bicubic splines in x, y
+(evaluated separably as float32 matrix products) and linearly in height, checked at
+every lattice cell's centre (cells off by more than ``tolerance_px`` solved per pixel),
+then the image is resampled by ``cv2.remap`` from crops of the source lines (so strips
+longer than OpenCV's 32767 rows work). The interpolation error in height is
+~ (dh/2)^2 / (H - h)^2 times the cell's image offset from the principal point, 0.003 px
+for dh = 10 m at H - h = 2000 m and 500 px. Ground points of cells come from
+:class:`OrthoLattice` (OSR on a coarse lattice, bilinear in x, y, linear in h), not
+from a transformation per cell.
 
 ``direct`` (the paper's): every strip pixel the tile can see is projected with its scan
 line's pose onto the DTM (:func:`..geometry.projection.image_to_ground` with
@@ -23,7 +28,11 @@ inverse-distance weighting (power 2, ``idw_neighbours`` within ``idw_radius_px``
 
 Visibility: a cell whose ray from the perspective centre of its scan line meets the DTM
 before the cell's ground point (:func:`..geometry.projection.is_hidden`) is hidden:
-alpha 0 (both methods), not smeared with the occluding slope's pixels.
+alpha 0 (both methods), not smeared with the occluding slope's pixels. The rays are
+traced at every ``visibility_step``-th cell and cell by cell only around hidden ones.
+
+:func:`ortho_window` is the per-window entry point (the tile loop of
+:func:`ortho_model` calls it; other executors can run windows as tasks).
 
 For the mosaic each ortho carries ``THREELINE_NADIR_TRACK``: the strip's nadir track
 (the perspective centres' mission-CRS x, y, about 64 vertices) as a WKT LINESTRING, from
@@ -42,7 +51,6 @@ import cv2
 import numpy as np
 from osgeo import gdal
 from scipy import ndimage
-from scipy.interpolate import RectBivariateSpline
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
@@ -53,7 +61,7 @@ from ..geometry.terrain import Dem, TerrainSurface
 from ..io.raster_io import GeoTiffWriter
 from ..progress import Progress
 from .rectify import (SourceLines, check_method, product_inputs, _crop_range, _fill_rows, _remap,
-                      calibration_label, nadir_gsd)
+                      _mm, _spline_matrix, calibration_label, nadir_gsd)
 
 gdal.UseExceptions()
 
@@ -63,15 +71,17 @@ _CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
 
 @dataclasses.dataclass
 class OrthoSettings:
-    node_step: int = 8           # lattice spacing in x and y (px)
+    node_step: int | None = None  # lattice spacing in x and y (px); None: from the motion (4 .. 16)
     tolerance_px: float = 0.01   # max interpolation error accepted at a lattice cell's centre
-    layer_m: float = 25.0        # largest spacing of the height layers (m)
+    layer_m: float = 10.0        # largest spacing of the height layers (m; solved only near a node's heights)
     tile: int = 512              # output tile (px), a multiple of the writer's 512 block
     idw_radius_px: float = 1.5
     idw_neighbours: int = 8
     hidden_tolerance_m: float = 0.5     # along the ray, at least ...
     hidden_tolerance_px: float = 2.0    # ... this many ortho pixels
     track_vertices: int = 64
+    visibility_step: int = 4     # visibility traced every this many px, per pixel only near hidden cells
+    lattice_step: int = 32       # m-frame points exact (OSR) every this many px, bilinear in between
 
 
 @dataclasses.dataclass(frozen=True)
@@ -181,19 +191,40 @@ class OrthoGeometry:
         S = np.linspace(0, self.detectors - 1, 9)
         LL, SS = np.meshgrid(L, S)
         X, ok = image_to_ground(self.table, channel, LL.ravel(), SS.ravel(), surface)
-        xy = crs.m_to_crs(X[ok])[:, :2]
-        self._tree, self._tree_lines = cKDTree(xy), LL.ravel()[ok]
+        xyz = crs.m_to_crs(X[ok])
+        self._tree, self._tree_lines = cKDTree(xyz[:, :2]), LL.ravel()[ok]
+        self.terrain_h = float(np.mean(xyz[:, 2])) if ok.any() else 0.0
+        self.lattice = OrthoLattice(grid, crs, self.terrain_h, settings.lattice_step)
+        self.node_step = settings.node_step or self._motion_step()
+
+    def _motion_step(self):
+        """Node spacing (px) from the motion: the along-track step of rectify's analysis
+        (:meth:`.rectify.ChannelGeometry.node_step`) on a flight-aligned grid of the ortho's
+        pixel size, clamped to 4 .. 16 px (finer lattices cost more than the cells they
+        save); the ortho grid is north-up, so it serves both axes."""
+        from .rectified_grid import rectified_grid
+        from .rectify import ChannelGeometry
+        try:
+            rg = rectified_grid(self.model, self.terrain_h, self.grid.pixel_size, self.crs, [self.channel])
+            g = ChannelGeometry(self.model, self.channel, rg, self.crs, lattice=_NO_LATTICE, table=self.table)
+            return int(np.clip(g.node_step(self.st.tolerance_px), 4, 16))
+        except InputError:
+            return 8
 
     def points_m(self, cols, rows, h):
-        x, y = self.grid.xy(cols, rows)
-        return self.crs.crs_to_m(np.column_stack([np.ravel(x), np.ravel(y), np.ravel(h)]))
+        """m-frame points (N,3) of cells (cols, rows) at heights h (:class:`OrthoLattice`)."""
+        return self.lattice.points(cols, rows, h)
 
-    def solve(self, X, guess=None):
+    def solve(self, X, guess=None, cols=None, rows=None):
         """Exact (lines, samples) of m-frame points X (N,3): Newton from ``guess`` (default
-        the predictor), a scan-line search over the strip where that fails; NaN without
-        a solution."""
+        the predictor, looked up at the grid cells ``cols``, ``rows`` when given), a
+        scan-line search over the strip where that fails; NaN without a solution."""
         if guess is None or not np.all(np.isfinite(guess)):
-            _, i = self._tree.query(self.crs.m_to_crs(X)[:, :2])
+            if cols is not None:
+                x, y = self.grid.xy(np.ravel(cols), np.ravel(rows))
+                _, i = self._tree.query(np.column_stack([x, y]))
+            else:
+                _, i = self._tree.query(self.crs.m_to_crs(X)[:, :2])
             guess = self._tree_lines[i] if guess is None else np.where(np.isfinite(guess), guess, self._tree_lines[i])
         lines, samples, flags = ground_to_image(self.table, self.channel, X, line_guess=guess, search=False,
                                                 max_iter=20)
@@ -211,9 +242,10 @@ class OrthoGeometry:
 
     def indirect_map(self, c0, c1, r0, r1, H, stats=None):
         """(lines, samples) (r1-r0, c1-c0) of the cells of the window with DTM heights H:
-        nodes every node_step px at height layers, bicubic in x, y, linear in h."""
+        nodes every node_step px at height layers, bicubic in x, y (the not-a-knot
+        spline evaluated separably as a float32 matmul), linear in h."""
         st = self.st
-        s = st.node_step
+        s = self.node_step
         ncol = np.arange(c0 - s, c1 + 2 * s, s, dtype=float)
         nrow = np.arange(r0 - s, r1 + 2 * s, s, dtype=float)
         ok = np.isfinite(H)
@@ -221,27 +253,44 @@ class OrthoGeometry:
         n_layers = max(2, int(np.ceil((hi - lo) / st.layer_m)) + 1)
         layers = np.linspace(lo - 0.5, hi + 0.5, n_layers)
         C, R = np.meshgrid(ncol, nrow)
-        Cn, Rn, Hn = (np.broadcast_to(a, (n_layers,) + C.shape) for a in (C, R, layers[:, None, None]))
-        nl, ns = self.solve(self.points_m(Cn, Rn, Hn))
-        nl, ns = nl.reshape(Cn.shape), ns.reshape(Cn.shape)
-        if stats is not None:
-            stats["nodes"] = stats.get("nodes", 0) + nl.size
         cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
         Hc = np.where(ok, H, lo)
         k = np.clip(np.searchsorted(layers, Hc) - 1, 0, n_layers - 2)
-        w = (Hc - layers[k]) / (layers[k + 1] - layers[k])
+        # a layer's nodes are solved only within the spline's reach (2 nodes) of the cells
+        # that use it (their height between it and a neighbour layer): in rough terrain
+        # each part of the tile needs only the few layers around its own heights
+        bi = np.clip(((rows - nrow[0]) // s).astype(int), 0, nrow.size - 1)
+        bj = np.clip(((cols - ncol[0]) // s).astype(int), 0, ncol.size - 1)
+        need = np.zeros((n_layers,) + C.shape, bool)
+        for j in range(n_layers):
+            use = ok & ((k == j) | (k + 1 == j))
+            if use.any():
+                m = np.zeros(C.shape, bool)
+                m[bi[np.nonzero(use)[0]], bj[np.nonzero(use)[1]]] = True
+                need[j] = ndimage.binary_dilation(m, np.ones((5, 5), bool))
+        nl, ns = np.full(need.shape, np.nan), np.full(need.shape, np.nan)
+        Cn, Rn, Hn = (np.broadcast_to(a, need.shape)[need] for a in (C, R, layers[:, None, None]))
+        nl[need], ns[need] = self.solve(self.points_m(Cn, Rn, Hn), cols=Cn, rows=Rn)
+        if stats is not None:
+            stats["nodes"] = stats.get("nodes", 0) + int(need.sum())
+        w = ((Hc - layers[k]) / (layers[k + 1] - layers[k])).astype(np.float32)
+        Wr, Wc = _spline_matrix(nrow, rows), _spline_matrix(ncol, cols)
         out = []
         for nodes in (nl, ns):
-            vals = np.stack([RectBivariateSpline(nrow, ncol, _fill_rows(nodes[j]), kx=3, ky=3)(rows, cols)
-                             for j in range(n_layers)])
-            a = np.take_along_axis(vals, k[None], 0)[0]
-            b = np.take_along_axis(vals, (k + 1)[None], 0)[0]
-            out.append(np.where(ok, a + w * (b - a), np.nan))
+            fin = np.isfinite(nodes)
+            off = float(np.round(np.median(nodes[fin]))) if fin.any() else 0.0
+            # layer by layer, keeping only the two layers around each cell's height
+            res = np.zeros(H.shape, np.float32)
+            for j in range(n_layers):
+                if not need[j].any():
+                    continue
+                v = _mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T)
+                res += np.where(k == j, 1 - w, 0).astype(np.float32) * v
+                res += np.where(k + 1 == j, w, 0).astype(np.float32) * v
+            out.append(np.where(ok, res.astype(np.float64) + off, np.nan))
         # a node without a solution spoils the cells around it: those cells are dropped
-        bad = ndimage.binary_dilation(~np.isfinite(nl).all(axis=0), np.ones((5, 5), bool))
+        bad = ndimage.binary_dilation((need & ~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
         if bad.any():
-            bi = np.clip(((rows - nrow[0]) // s).astype(int), 0, nrow.size - 1)
-            bj = np.clip(((cols - ncol[0]) // s).astype(int), 0, ncol.size - 1)
             m = bad[np.ix_(bi, bj)]
             out[0][m], out[1][m] = np.nan, np.nan
         lines, samples = out
@@ -272,17 +321,81 @@ class OrthoGeometry:
         return out[0], out[1]
 
     def hidden(self, lines, samples, c0, c1, r0, r1, H):
-        """True where the terrain hides the cell from its scan line's perspective centre."""
+        """True where the terrain hides the cell from its scan line's perspective centre.
+
+        Traced (:func:`..geometry.projection.is_hidden`) at every ``visibility_step``-th
+        cell; blocks between traced cells that are all visible, and not next to a hidden
+        one, are visible; the others are traced cell by cell (occlusions narrower than
+        the step can be missed)."""
         sel = self.valid(lines, samples)
         hid = np.zeros(lines.shape, bool)
-        if sel.any():
-            cc, rr = np.meshgrid(np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float))
-            X = self.points_m(cc[sel], rr[sel], H[sel])
-            # the tolerance absorbs the difference between the two resamplings of the DTM
-            # (TerrainSurface on the m grid, gdal.Warp on the ortho grid)
-            tol = max(self.st.hidden_tolerance_m, self.st.hidden_tolerance_px * self.grid.pixel_size)
-            hid[sel] = is_hidden(self.table, self.channel, lines[sel], samples[sel], X, self.surface, tol)
+        if not sel.any():
+            return hid
+        k = max(1, int(self.st.visibility_step))
+        h, w = lines.shape
+        ri, ci = np.arange(0, h + k - 1, k).clip(max=h - 1), np.arange(0, w + k - 1, k).clip(max=w - 1)
+        ri, ci = np.unique(ri), np.unique(ci)
+        coarse = np.zeros((ri.size, ci.size), bool)
+        cs = sel[np.ix_(ri, ci)]
+        CI, RI = np.meshgrid(ci, ri)
+        if cs.any():
+            coarse[cs] = self._trace(lines[RI[cs], CI[cs]], samples[RI[cs], CI[cs]], CI[cs] + c0, RI[cs] + r0,
+                                     H[RI[cs], CI[cs]])
+        hid[RI, CI] = coarse
+        if k == 1 or not coarse.any():
+            return hid
+        # blocks touching a hidden traced cell (or an untraced valid one): traced cell by cell
+        near = ndimage.binary_dilation(coarse, np.ones((3, 3), bool))
+        bi = np.clip(np.searchsorted(ri, np.arange(h), side="right") - 1, 0, ri.size - 1)
+        bj = np.clip(np.searchsorted(ci, np.arange(w), side="right") - 1, 0, ci.size - 1)
+        full = near[np.ix_(bi, bj)] & sel
+        if full.any():
+            pr, pc = np.nonzero(full)
+            hid[pr, pc] = self._trace(lines[pr, pc], samples[pr, pc], pc + c0, pr + r0, H[pr, pc])
         return hid
+
+    def _trace(self, lines, samples, cols, rows, h):
+        X = self.points_m(cols, rows, h)
+        # the tolerance absorbs the difference between the two resamplings of the DTM
+        # (TerrainSurface on the m grid, gdal.Warp on the ortho grid)
+        tol = max(self.st.hidden_tolerance_m, self.st.hidden_tolerance_px * self.grid.pixel_size)
+        return is_hidden(self.table, self.channel, lines, samples, X, self.surface, tol)
+
+
+class OrthoLattice:
+    """m-frame points of ortho cells (x, y, h): exact (OSR) at two heights on a lattice of
+    every ``step`` cells, bilinear in x, y and linear in h in between. Ellipsoidal
+    height runs along the ellipsoid normal, so the map is exactly linear in h; in x, y
+    its curvature is the Earth's and the projection's, so the bilinear error over a
+    lattice cell of s metres is ~ s^2 / (8 R) (0.2 mm for s = 100 m)."""
+
+    def __init__(self, grid: OrthoGrid, crs, h_mid=0.0, step=32, dh=1000.0):
+        self.step = int(step)
+        self.h = (float(h_mid) - 0.5 * dh, float(h_mid) + 0.5 * dh)
+        cn = np.arange(0, grid.cols + 2 * self.step, self.step, dtype=float)
+        rn = np.arange(0, grid.rows + 2 * self.step, self.step, dtype=float)
+        C, R = np.meshgrid(cn, rn)
+        x, y = grid.xy(C.ravel(), R.ravel())
+        P = [crs.crs_to_m(np.column_stack([x, y, np.full(x.size, hh)])).reshape(rn.size, cn.size, 3)
+             for hh in self.h]
+        self.base, self.up = P[0], (P[1] - P[0]) / dh
+        self.shape = (rn.size, cn.size)
+
+    def points(self, cols, rows, h):
+        cols, rows = np.ravel(np.asarray(cols, float)), np.ravel(np.asarray(rows, float))
+        h = np.broadcast_to(np.ravel(np.asarray(h, float)), cols.shape)
+        fc, fr = cols / self.step, rows / self.step
+        i = np.clip(np.floor(fr).astype(np.int64), 0, self.shape[0] - 2)
+        j = np.clip(np.floor(fc).astype(np.int64), 0, self.shape[1] - 2)
+        wr, wc = (fr - i)[:, None], (fc - j)[:, None]
+        out = []
+        for n in (self.base, self.up):
+            out.append((n[i, j] * (1 - wc) + n[i, j + 1] * wc) * (1 - wr)
+                       + (n[i + 1, j] * (1 - wc) + n[i + 1, j + 1] * wc) * wr)
+        return out[0] + (h - self.h[0])[:, None] * out[1]
+
+
+_NO_LATTICE = object()   # ChannelGeometry for the step analysis only: no plane lattice needed
 
 
 # --------------------------------------------------------------------------- methods
@@ -292,8 +405,8 @@ def _indirect_tile(geom, source, lines, samples, valid, interp):
     sa, sb = _crop_range(samples, valid, geom.detectors, pad)
     if b - a > 32000:
         raise InputError("an ortho tile needs more than 32000 source lines; reduce the tile size")
-    crop, l0 = source.lines(a, b)
-    return _remap(crop[:, sa:sb], sa, l0, lines, samples, valid, interp)
+    crop = source.read(sa, a, sb - sa, b - a)
+    return _remap(crop, sa, a, lines, samples, valid, interp)
 
 
 def _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, dtype):
@@ -305,8 +418,7 @@ def _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, dtype):
     sa, sb = _crop_range(samples, valid, geom.detectors, 3)
     LL, SS = np.meshgrid(np.arange(la, lb, dtype=float), np.arange(sa, sb, dtype=float), indexing="ij")
     X, hit = image_to_ground(geom.table, geom.channel, LL.ravel(), SS.ravel(), geom.surface)
-    crop, l0 = source.lines(la, lb)
-    values = crop[:, sa:sb].reshape(-1).astype(np.float64)[hit]
+    values = source.read(sa, la, sb - sa, lb - la).reshape(-1).astype(np.float64)[hit]
     xy = geom.crs.m_to_crs(X[hit])[:, :2]
     p = geom.grid.pixel_size
     pc = (xy[:, 0] - geom.grid.x0) / p - 0.5
@@ -334,11 +446,48 @@ def _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, dtype):
     return out, got
 
 
+def ortho_window(geom, source, H, c0, c1, r0, r1, method="indirect", resampling="bilinear", stats=None):
+    """The ortho pixels of the window [c0, c1) x [r0, r1) (grid columns, rows) and
+    their alpha: ``(data (r1-r0, c1-c0) of the source dtype, alpha bool)``; alpha is
+    False outside the strip, where the DTM has no height and where the terrain hides
+    the cell (:meth:`OrthoGeometry.hidden`).
+
+    ``geom``: the :class:`OrthoGeometry`; ``source``: the channel's
+    :class:`.rectify.SourceLines` (read thread-safely); ``H``: the DTM heights of the
+    window's cells (r1-r0, c1-c0) on the ortho grid (m, ellipsoidal, NaN = none);
+    ``method`` in ``METHODS``, ``resampling`` bilinear/bicubic (indirect only);
+    ``stats``: optional dict of counters (nodes, lattice_cells, cells_exact,
+    hidden_cells, cells). Windows are independent: :func:`ortho_model` loops over them
+    and any executor may run them as tasks."""
+    data = np.zeros((r1 - r0, c1 - c0), source.dtype)
+    valid = np.zeros(data.shape, bool)
+    stats = {} if stats is None else stats
+    if not np.isfinite(H).any():
+        return data, valid
+    lines, samples = geom.indirect_map(c0, c1, r0, r1, H, stats)
+    valid = geom.valid(lines, samples)
+    if not valid.any():
+        return data, valid
+    hid = geom.hidden(lines, samples, c0, c1, r0, r1, H)
+    if method == "indirect":
+        data = _indirect_tile(geom, source, lines, samples, valid, _CV_INTERP[resampling])
+    else:
+        data, got = _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, source.dtype)
+        valid &= got
+    stats["hidden_cells"] = stats.get("hidden_cells", 0) + int((hid & valid).sum())
+    valid &= ~hid
+    stats["cells"] = stats.get("cells", 0) + int(valid.sum())
+    data[~valid] = 0
+    return data, valid
+
+
 # --------------------------------------------------------------------------- product
 def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=None, method="indirect",
-                resampling="bilinear", metadata=None, settings=None, progress=None):
+                resampling="bilinear", metadata=None, settings=None, progress=None, grid=None):
     """Write the ortho image of ``channel`` of the strip ``model`` on the DTM ``dtm_path``
-    to ``output`` (GeoTIFF, the channel's data type + alpha). Returns a summary dict."""
+    to ``output`` (GeoTIFF, the channel's data type + alpha). ``grid``: an
+    :class:`OrthoGrid` to use instead of the channel's whole footprint (a section, the
+    benchmark). Returns a summary dict."""
     progress = Progress.wrap(progress)
     st = settings or OrthoSettings()
     check_method(method, METHODS, resampling)
@@ -356,9 +505,8 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
     surface = terrain_surface(dem, model, channel, crs)
     if pixel_size is None:
         pixel_size = nadir_gsd(model, crs, float(np.nanmean(dem.array)))
-    grid = ortho_grid(model, channel, crs, surface, pixel_size)
+    grid = grid or ortho_grid(model, channel, crs, surface, pixel_size)
     geom = OrthoGeometry(model, channel, grid, crs, surface, st)
-    interp = _CV_INTERP[resampling]
     md = {"THREELINE_PRODUCT": "ortho", "THREELINE_METHOD": method, "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}",
           "THREELINE_DTM": os.path.basename(os.fspath(dtm_path)),
           "THREELINE_NADIR_TRACK": nadir_track_wkt(model, crs, st.track_vertices)}
@@ -379,23 +527,9 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
             for (c0, c1, r0, r1), p in work.steps(tiles, "ortho tile"):
                 p.check()
                 H = dtm_band.ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
-                if not np.isfinite(H).any():
-                    continue
-                lines, samples = geom.indirect_map(c0, c1, r0, r1, H, stats)
-                valid = geom.valid(lines, samples)
-                if not valid.any():
-                    continue
-                hid = geom.hidden(lines, samples, c0, c1, r0, r1, H)
-                if method == "indirect":
-                    data = _indirect_tile(geom, source, lines, samples, valid, interp)
-                else:
-                    data, got = _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, source.dtype)
-                    valid &= got
-                stats["hidden_cells"] += int((hid & valid).sum())
-                valid &= ~hid
-                stats["cells"] += int(valid.sum())
-                data[~valid] = 0
-                writer.write(data, c0, r0, alpha=valid)
+                data, valid = ortho_window(geom, source, H, c0, c1, r0, r1, method, resampling, stats)
+                if valid.any():
+                    writer.write(data, c0, r0, alpha=valid)
             progress.text("ortho: overviews")
         dtm_ds = None
     finally:
@@ -432,4 +566,4 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
     return summary
 
 
-__all__ = ["OrthoGrid", "OrthoSettings", "ortho", "ortho_grid", "ortho_model"]
+__all__ = ["OrthoGrid", "OrthoSettings", "ortho", "ortho_grid", "ortho_model", "ortho_window"]

@@ -36,11 +36,13 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import threading
 import time
 
 import cv2
 import numpy as np
 from osgeo import gdal
+from scipy import ndimage
 from scipy.interpolate import BSpline, make_interp_spline
 from scipy.spatial import cKDTree
 
@@ -65,7 +67,7 @@ class RectifySettings:
     """Tuning of the rectification (defaults meet 0.02 px RMS / 0.05 px max)."""
 
     step_cols: int | None = None  # node spacing along track (px); None: from the motion (smoothness of the footprint)
-    step_rows: int = 16           # node spacing across track (px)
+    step_rows: int | None = None  # node spacing across track (px); None: from the camera/plane geometry
     tolerance_px: float = 0.02    # max interpolation error accepted at a cell centre
     band_cols: int = 1024         # output columns per band (multiple of 512)
     window_rows: int = 2048       # output rows per piece of work inside a band
@@ -87,6 +89,18 @@ class _Window:
         return self.table.pose(np.asarray(lines, float) + self.l0)
 
 
+def detector_joints(channel, jump=0.01):
+    """Fractional detector positions (k + 0.5) where the channel's detector table jumps
+    (the butt joint of two arrays): the focal-plane step between neighbours differs
+    from the median step by more than ``jump`` pixels, so the map is discontinuous."""
+    if channel.table is None:
+        return np.zeros(0)
+    d = np.diff(channel.table, axis=0)
+    med = np.median(d, axis=0)
+    pix = max(abs(float(med[1])), 1e-9)
+    return np.flatnonzero(np.abs(d - med).max(axis=1) > jump * pix) + 0.5
+
+
 class ChannelGeometry:
     """Back-projection of plane points of ``grid`` into ``channel`` of a strip.
 
@@ -94,14 +108,15 @@ class ChannelGeometry:
     on the plane, line by line, at a few detectors) and the fold intervals.
     """
 
-    def __init__(self, model, channel, grid: RectifiedGrid, crs, lattice=None, n_tracks=5):
+    def __init__(self, model, channel, grid: RectifiedGrid, crs, lattice=None, n_tracks=5, table=None):
         self.model, self.channel, self.grid = model, channel, grid
         self.n_lines = model.n_lines
         self.margin_lines = 48.0
         self.detectors = model.camera.channel(channel).detectors
-        self.table = PoseTable(model)
+        self.table = table or PoseTable(model)
         self.lattice = lattice or PlaneLattice(grid, crs)
         self.surface = EllipsoidalHeightSurface(grid.plane_h, model.frame)
+        self.joints = detector_joints(model.camera.channel(channel))
         self._footprint_tracks(crs, n_tracks)
         self._step = {}
 
@@ -109,6 +124,43 @@ class ChannelGeometry:
         if tolerance_px not in self._step:
             self._step[tolerance_px] = self.node_step(tolerance_px)
         return self._step[tolerance_px]
+
+    def step_rows(self, tolerance_px):
+        key = ("rows", tolerance_px)
+        if key not in self._step:
+            self._step[key] = self.row_step(tolerance_px)
+        return self._step[key]
+
+    def row_step(self, tolerance_px, steps=(128, 64, 32, 16, 8)):
+        """The largest across-track node spacing (px) at which a cubic spline through the
+        exact solutions of every row of a few grid columns (away from folds) reproduces
+        them to ``tolerance_px`` / 2 (99th percentile, as :meth:`node_step`): across
+        track the map follows only the camera's distortion and the perspective of the
+        plane, far smoother than the motion. Discontinuities (the butt joint of two
+        arrays in a detector table) are left to the cell check."""
+        cand = [c for c in np.linspace(0.2, 0.8, 7) * (self.grid.cols - 1) if not self.in_fold([c])[0]][::2]
+        rows = np.arange(self.grid.rows, dtype=float)
+        runs = []
+        for c in cand[:3]:
+            lines, samples, double = self.solve(np.full(rows.size, c), rows)
+            ok = self.valid(lines, samples) & ~double
+            if ok.sum() > 64:
+                k = np.flatnonzero(ok)
+                runs.append((k[0], k[-1], lines, samples))
+        for s in steps:
+            worst = 0.0
+            for ia, ib, lines, samples in runs:
+                if ib - ia < 8 * s:
+                    worst = np.inf
+                    break
+                idx = np.arange(ia, ib + 1, s)
+                seg = np.arange(idx[0], idx[-1] + 1)
+                for v in (lines, samples):
+                    fit = make_interp_spline(rows[idx], v[idx], k=3)(rows[seg])
+                    worst = max(worst, float(np.nanpercentile(np.abs(fit - v[seg]), 99)))
+            if runs and worst <= 0.5 * tolerance_px:
+                return s
+        return 16 if not runs else steps[-1]
 
     def _footprint_tracks(self, crs, n_tracks, fold_min_px=0.05, fold_pad_px=20.0):
         """(col, row) on the grid of every line at ``n_tracks`` detectors: the line
@@ -285,42 +337,68 @@ def _fill_rows(a):
 def indirect_map(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | None = None, stats=None):
     """(lines, samples) (r1-r0, c1-c0) float64 of the pixel centres of the window
     [c0, c1) x [r0, r1): node solutions interpolated by cubic B-splines, cells whose
-    centre fails the check (or touching an unsolved/double node) solved per pixel."""
+    centre fails the check (or touching an unsolved/double node) solved per pixel
+    (:func:`indirect_map32` in absolute line/sample units)."""
+    lines, samples, l_off, s_off = indirect_map32(geom, c0, c1, r0, r1, st, stats)
+    return lines.astype(np.float64) + l_off, samples.astype(np.float64) + s_off
+
+
+def _mm(a, b_t):
+    """a @ b_t.T for float32 matrices by cv2.gemm: the windows run in a thread pool and
+    OpenCV's gemm is safe there (concurrent OpenBLAS calls from several Python threads
+    are not, in some builds)."""
+    return cv2.gemm(np.ascontiguousarray(a, np.float32), np.ascontiguousarray(b_t, np.float32), 1.0, None, 0.0,
+                    flags=cv2.GEMM_2_T)
+
+
+def _spline_matrix(nodes, at):
+    """Dense float32 matrix (at.size, nodes.size) that maps values at ``nodes`` to the
+    not-a-knot cubic interpolating spline's values at ``at``: B-spline design matrix
+    times the inverse collocation matrix (both tiny), so evaluation is one matmul."""
+    b = make_interp_spline(nodes, np.eye(nodes.size), k=3, axis=0)
+    return (BSpline.design_matrix(at, b.t, 3) @ b.c).astype(np.float32)
+
+
+def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | None = None, stats=None):
+    """``(lines, samples, line_offset, sample_offset)`` of the pixel centres of the
+    window [c0, c1) x [r0, r1): float32 maps relative to the two offsets (so float32
+    keeps ~1e-4 px whatever the strip length), the form ``cv2.remap`` takes.
+
+    The tensor-product cubic spline through the node solutions is evaluated separably
+    as ``W_rows @ V @ W_cols^T`` (float32 BLAS, ~10x faster than evaluating B-splines
+    per pixel in float64); the cell check and per-pixel fallback as in the module doc."""
     st = st or RectifySettings()
-    sc, sr = st.step_cols or geom.step_cols(st.tolerance_px), st.step_rows
+    sc = st.step_cols or geom.step_cols(st.tolerance_px)
+    sr = st.step_rows or geom.step_rows(st.tolerance_px)
     ncol = np.arange(c0 - 2 * sc, c1 - 1 + 3 * sc, sc, dtype=float)
     nrow = np.arange(r0 - 2 * sr, r1 - 1 + 3 * sr, sr, dtype=float)
     C, R = np.meshgrid(ncol, nrow)
     nl, ns, nd = geom.solve(C, R)
     nl, ns, nd = nl.reshape(C.shape), ns.reshape(C.shape), nd.reshape(C.shape)
     bad_node = ~np.isfinite(nl) | nd
-    cols = np.arange(c0, c1, dtype=float)
-    rows = np.arange(r0, r1, dtype=float)
+    fin = np.isfinite(nl)
+    l_off = float(np.round(np.median(nl[fin]))) if fin.any() else 0.0
+    s_off = float(np.round(np.median(ns[fin]))) if fin.any() else 0.0
+    Wr = _spline_matrix(nrow, np.arange(r0, r1, dtype=float))
+    Wc = _spline_matrix(ncol, np.arange(c0, c1, dtype=float))
 
-    def interp(values, at_rows, at_cols):
-        # along track first on the node rows, then across to every row: the full-size
-        # evaluation runs over contiguous rows (2x faster than the other order)
-        v = make_interp_spline(ncol, _fill_rows(values), k=3, axis=1)(at_cols)
-        b = make_interp_spline(nrow, v, k=3, axis=0)
-        # the 4 B-spline weights of every row (design matrix) applied to contiguous
-        # coefficient rows: ~10x faster than BSpline.__call__ on a full window
-        D = BSpline.design_matrix(at_rows, b.t, 3)
-        idx, w = D.indices.reshape(-1, 4), D.data.reshape(-1, 4)
-        out = w[:, 0, None] * b.c[idx[:, 0]]
-        for k in range(1, 4):
-            out += w[:, k, None] * b.c[idx[:, k]]
-        return out
+    def interp(values, off):
+        V = _fill_rows(values - off).astype(np.float32)
+        # the cheaper association: (nr x nc) is tiny, the output (rows x cols) large
+        if nrow.size <= ncol.size:
+            return _mm(Wr, _mm(V, Wc).T)
+        return _mm(_mm(Wr, V.T), Wc)
 
-    lines = interp(nl, rows, cols)
-    samples = interp(ns, rows, cols)
+    lines = interp(nl, l_off)
+    samples = interp(ns, s_off)
     # check at the cell centres
     cc = ncol[:-1] + sc // 2
     rc = nrow[:-1] + sr // 2
     ci = np.flatnonzero((cc >= c0) & (cc < c1))
     ri = np.flatnonzero((rc >= r0) & (rc < r1))
     CC, RR = np.meshgrid(cc[ci], rc[ri])
-    il = lines[(RR - r0).astype(int), (CC - c0).astype(int)]
-    is_ = samples[(RR - r0).astype(int), (CC - c0).astype(int)]
+    il = lines[(RR - r0).astype(int), (CC - c0).astype(int)] + l_off
+    is_ = samples[(RR - r0).astype(int), (CC - c0).astype(int)] + s_off
     el, es, ed = geom.solve(CC, RR, guess=il.ravel())
     el, es, ed = el.reshape(CC.shape), es.reshape(CC.shape), ed.reshape(CC.shape)
     # cells wholly outside the image need no check (the map scale is ~1 px/px)
@@ -331,12 +409,21 @@ def indirect_map(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | No
     # around folds the map is irregular between the checks: a 4x stricter check there
     tol = np.where(geom.in_fold(CC).reshape(CC.shape), 0.25 * st.tolerance_px, st.tolerance_px)
     redo = near & (corners | ed | ~(err <= tol))
+    # the spline rings across a joint of the detector arrays: the cells near one go
+    # to the row-wise level, whose segments crossing it are solved per pixel
+    for j in geom.joints:
+        redo |= near & (np.abs(is_ - j) <= 3 * sr + 4)
     if stats is not None:
         stats["nodes"] = stats.get("nodes", 0) + C.size + CC.size
         stats["cells"] = stats.get("cells", 0) + CC.size
         stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
+    seg_r = seg_c = np.zeros(0, int)
     if redo.any():
-        pix_c, pix_r = [], []
+        still, seg_r, seg_c = _refine_rows(geom, lines, samples, l_off, s_off, redo & ~corners & ~ed, ncol, Wc,
+                                           cc[ci], rc[ri], c0, r0, sc, sr, st.tolerance_px, stats)
+        redo = still | (redo & (corners | ed))
+    if redo.any() or seg_r.size:
+        pix_c, pix_r = [seg_c + c0], [seg_r + r0]
         for i, j in zip(*np.nonzero(redo)):
             ca = int(max(c0, cc[ci[j]] - sc // 2))
             cb = int(min(c1, cc[ci[j]] - sc // 2 + sc))
@@ -346,10 +433,82 @@ def indirect_map(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | No
             pix_c.append(pc.ravel()), pix_r.append(pr.ravel())
         pc, pr = np.concatenate(pix_c), np.concatenate(pix_r)
         ir, ic = pr - r0, pc - c0
-        g = lines[ir, ic]
+        g = lines[ir, ic] + l_off
         xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan))
-        lines[ir, ic], samples[ir, ic] = xl, xs
-    return lines, samples
+        lines[ir, ic], samples[ir, ic] = xl - l_off, xs - s_off
+        if stats is not None:
+            stats["pixels_exact"] = stats.get("pixels_exact", 0) + pc.size
+    return lines, samples, l_off, s_off
+
+
+def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, cell_r, c0, r0, sc, sr, tol, stats):
+    """Second level for the cells (bool, cell rows x cell columns) that failed the
+    check but whose nodes are clean: the map is discontinuous or sharply curved across
+    track there (the butt joint of two detector arrays, fast roll), rarely along track.
+    Every pixel row of those cells is solved at the node columns only and interpolated
+    along track by the same spline (``Wc``), 1/``sc`` of the per-pixel cost, and
+    checked at the cell's centre column in every row. Returns ``(cells, rows, cols)``:
+    the cells left to the caller (a node of theirs unsolved in some row) and the
+    window pixels (row, col index arrays) of the row segments (one row of one cell)
+    that still fail, to be solved per pixel."""
+    h, w = lines.shape
+    none = np.zeros(0, int)
+
+    def span(i, j):
+        ra, rb = max(0, int(cell_r[i]) - sr // 2 - r0), min(h, int(cell_r[i]) - sr // 2 - r0 + sr)
+        ca, cb = max(0, int(cell_c[j]) - sc // 2 - c0), min(w, int(cell_c[j]) - sc // 2 - c0 + sc)
+        return ra, rb, ca, cb
+
+    rows_of = np.zeros(h, bool)
+    for i in np.flatnonzero(cells.any(axis=1)):
+        ra, rb, _, _ = span(i, 0)
+        rows_of[ra:rb] = True
+    rr = np.flatnonzero(rows_of)
+    if not rr.size:
+        return cells, none, none
+    C, R = np.meshgrid(ncol, rr + r0)
+    nl, ns, nd = geom.solve(C, R)
+    nl, ns = nl.reshape(C.shape), ns.reshape(C.shape)
+    bad = ~np.isfinite(nl) | nd.reshape(C.shape)
+    L = _mm(_fill_rows(nl - l_off), Wc)
+    S = _mm(_fill_rows(ns - s_off), Wc)
+    # row segments whose node samples (within 2 intervals) cross a joint
+    cross = np.zeros((rr.size, ncol.size - 1), bool)
+    for jt in geom.joints:
+        side = np.where(np.isfinite(ns), ns > jt, False)
+        cross |= side[:, 1:] != side[:, :-1]
+    cross = ndimage.binary_dilation(cross, np.ones((1, 5), bool)) if cross.any() else cross
+    pos = np.full(h, -1)
+    pos[rr] = np.arange(rr.size)
+    still = cells.copy()
+    pr, pc, px = [], [], []
+    for i, j in zip(*np.nonzero(cells)):
+        ra, rb, ca, cb = span(i, j)
+        k = pos[ra:rb]
+        jn = int(np.searchsorted(ncol, cell_c[j]))
+        if bad[k][:, max(0, jn - 2):jn + 2].any():
+            continue
+        lines[ra:rb, ca:cb], samples[ra:rb, ca:cb] = L[k, ca:cb], S[k, ca:cb]
+        still[i, j] = False
+        x = cross[k, jn - 1]
+        pr.append(np.arange(ra, rb)), pc.append(np.full(rb - ra, int(cell_c[j]) - c0)), px.append(x)
+    if stats is not None:
+        stats["cells_rows"] = stats.get("cells_rows", 0) + len(pr)
+    if not pr:
+        return still, none, none
+    pr, pc, px = np.concatenate(pr), np.concatenate(pc), np.concatenate(px)
+    chk = ~px
+    il, is_ = lines[pr[chk], pc[chk]] + l_off, samples[pr[chk], pc[chk]] + s_off
+    el, es, ed = geom.solve((pc[chk] + c0).astype(float), (pr[chk] + r0).astype(float), guess=il)
+    off = px.copy()
+    off[chk] = ~(np.maximum(np.abs(el - il), np.abs(es - is_)) <= tol) | ed
+    off[chk] &= geom.valid(il, is_, margin=2.0) | geom.valid(el, es, margin=2.0)
+    # the failing row segments: sc pixels of one row around each failed centre
+    a = np.clip(pc[off] - sc // 2, 0, w)
+    seg_r = np.repeat(pr[off], sc)
+    seg_c = (a[:, None] + np.arange(sc)[None]).ravel()
+    keep = seg_c < w
+    return still, seg_r[keep], seg_c[keep]
 
 
 # --------------------------------------------------------------------------- source
@@ -367,6 +526,13 @@ class SourceLines:
         self.n_lines, self.detectors = self.ds.RasterYSize, self.ds.RasterXSize
         self.dtype = np.dtype(gdal.GetDataTypeName(self.band.DataType).lower().replace("byte", "uint8"))
         self.l0, self.data = 0, np.zeros((0, self.detectors), self.dtype)
+        self._lock = threading.Lock()        # one GDAL dataset handle: one reader at a time
+
+    def read(self, s0, l0, width, height):
+        """Samples s0 .. s0+width-1 of lines l0 .. l0+height-1 (inside the raster),
+        straight from the file; thread-safe."""
+        with self._lock:
+            return self.band.ReadAsArray(int(s0), int(l0), int(width), int(height))
 
     def lines(self, l0, l1):
         """Rows l0 .. l1-1 (clipped to the raster) and the first row's index."""
@@ -389,8 +555,8 @@ def _remap(src, s0, l0, lines, samples, valid, interp):
     out = np.zeros(lines.shape, src.dtype)
     if not valid.any() or src.size == 0:
         return out
-    mx = np.where(valid, samples - s0, -10.0).astype(np.float32)
-    my = np.where(valid, lines - l0, -10.0).astype(np.float32)
+    mx = np.where(valid, samples - np.float32(s0), np.float32(-10.0)).astype(np.float32, copy=False)
+    my = np.where(valid, lines - np.float32(l0), np.float32(-10.0)).astype(np.float32, copy=False)
     # remap's maps are limited to 32767 columns: split wide windows
     for a in range(0, lines.shape[1], 32000):
         b = min(lines.shape[1], a + 32000)
@@ -399,29 +565,81 @@ def _remap(src, s0, l0, lines, samples, valid, interp):
     return out
 
 
-def _crop_range(values, valid, size, pad):
+def _crop_range(values, valid, size, pad, offset=0.0):
     v = values[valid]
-    return max(0, int(np.floor(v.min())) - pad), min(size, int(np.ceil(v.max())) + pad + 1)
+    return (max(0, int(np.floor(v.min() + offset)) - pad),
+            min(size, int(np.ceil(v.max() + offset)) + pad + 1))
 
 
 # --------------------------------------------------------------------------- methods
+def rectify_window(geom, source, c0, c1, r0, r1, settings=None, method="indirect", resampling="bilinear",
+                   crop=None, stats=None):
+    """The rectified pixels of the output window [c0, c1) x [r0, r1) (grid columns,
+    rows) and their alpha: ``(data (r1-r0, c1-c0) of the source dtype, alpha bool)``.
+
+    ``geom``: the :class:`ChannelGeometry` of the channel on the grid; ``source``: its
+    :class:`SourceLines`; ``settings``: :class:`RectifySettings`; ``method`` in
+    ``METHODS``, ``resampling`` in ``RESAMPLINGS`` (indirect only); ``crop``: optional
+    ``(lines array, first line)`` of cached source lines covering the window (the band
+    loop's line cache), else the window reads what it needs (thread-safe); ``stats``:
+    optional dict of counters (nodes, cells, cells_exact, source_pixels). Windows are
+    independent: the tile loop of :func:`rectify_model` runs them in a thread pool and
+    any executor may run them as tasks."""
+    st = settings or RectifySettings()
+    if method == "indirect":
+        return _indirect_window(geom, source, crop, c0, c1, r0, r1, st, _CV_INTERP[resampling], stats)
+    if crop is None:
+        crop = _direct_crop(geom, source, c0, c1, r0, r1)
+    out = np.zeros((r1 - r0, c1 - c0), source.dtype)
+    val = np.zeros(out.shape, bool)
+    for a in range(c0, c1, st.idw_tile):
+        b = min(c1, a + st.idw_tile)
+        for ra in range(r0, r1, st.idw_tile):
+            rb = min(r1, ra + st.idw_tile)
+            o, v = _direct_window(geom, geom.model, crop, a, b, ra, rb, st, stats)
+            out[ra - r0:rb - r0, a - c0:b - c0], val[ra - r0:rb - r0, a - c0:b - c0] = o, v
+    return out, val
+
+
+def _band_lines(geom, c0, c1, rows):
+    """[first, last] source line the output columns c0 .. c1 can see: the predictor
+    +- a turbulence margin, widened to the fold windows they touch."""
+    lines_of_band = geom.predict_lines(np.repeat([c0, c1 - 1], 5), np.tile(np.linspace(0, rows - 1, 5), 2))
+    la = np.nanmin(lines_of_band) - 64 - 0.3 * (c1 - c0)
+    lb = np.nanmax(lines_of_band) + 64 + 0.3 * (c1 - c0)
+    for lo, hi, w0, w1 in geom.fold_windows:
+        if hi >= c0 and lo <= c1:
+            la, lb = min(la, w0), max(lb, w1)
+    return int(np.floor(la)), int(np.ceil(lb))
+
+
+def _direct_crop(geom, source, c0, c1, r0, r1):
+    """(lines, first line) of all the source lines the window can see."""
+    la, lb = _band_lines(geom, c0, c1, geom.grid.rows)
+    la, lb = max(0, la), min(source.n_lines, lb + 1)
+    if lb <= la:
+        return np.zeros((0, source.detectors), source.dtype), 0
+    return source.read(0, la, source.detectors, lb - la), la
+
+
 def _indirect_window(geom, source, source_crop, c0, c1, r0, r1, st, interp, stats):
-    src, l0 = source_crop
-    lines, samples = indirect_map(geom, c0, c1, r0, r1, st, stats)
-    valid = geom.valid(lines, samples)
+    src, l0 = source_crop if source_crop is not None else (None, 0)
+    lines, samples, l_off, s_off = indirect_map32(geom, c0, c1, r0, r1, st, stats)
+    valid = (np.isfinite(lines) & (lines >= -0.5 - l_off) & (lines <= geom.n_lines - 0.5 - l_off)
+             & (samples >= -0.5 - s_off) & (samples <= geom.detectors - 0.5 - s_off))
     if not valid.any():
-        return np.zeros(lines.shape, src.dtype), valid
+        return np.zeros(lines.shape, source.dtype), valid
     pad = 3
-    a, b = _crop_range(lines, valid, geom.n_lines, pad)
-    s_a, s_b = _crop_range(samples, valid, geom.detectors, pad)
-    if a >= l0 and b <= l0 + src.shape[0]:
+    a, b = _crop_range(lines, valid, geom.n_lines, pad, l_off)
+    s_a, s_b = _crop_range(samples, valid, geom.detectors, pad, s_off)
+    if src is not None and a >= l0 and b <= l0 + src.shape[0]:
         crop = src[a - l0:b - l0, s_a:s_b]
-    else:   # beyond the band's cached lines (extreme motion): read the crop itself
-        crop = source.band.ReadAsArray(s_a, a, s_b - s_a, b - a)
+    else:   # no cache, or beyond the band's cached lines (extreme motion): read the crop itself
+        crop = source.read(s_a, a, s_b - s_a, b - a)
     if crop.shape[0] > 32000:
         raise InputError("a window of the rectification needs more than 32000 source lines; "
                          "reduce the band width")
-    return _remap(crop, s_a, a, lines, samples, valid, interp), valid
+    return _remap(crop, s_a - s_off, a - l_off, lines, samples, valid, interp), valid
 
 
 def _direct_window(geom, model, source_crop, c0, c1, r0, r1, st, stats):
@@ -563,7 +781,6 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     geom = ChannelGeometry(model, channel, grid, crs)
     prep.set(1.0)
     stats = {}
-    interp = _CV_INTERP[resampling]
     band = max(512, (st.band_cols // 512) * 512)
     bands = [(c, min(grid.cols, c + band)) for c in range(0, grid.cols, band)]
     md = {"THREELINE_PRODUCT": "rectified", "THREELINE_PLANE_H": f"{grid.plane_h:.3f}",
@@ -576,28 +793,14 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), source.dtype,
                        alpha=True, metadata=md, cog=cog) as writer:
         for (c0, c1), p in work.steps(bands, "rectifying band"):
-            # the source lines this band can see: predictor +- turbulence margin
-            lines_of_band = geom.predict_lines(np.repeat([c0, c1 - 1], 5),
-                                               np.tile(np.linspace(0, grid.rows - 1, 5), 2))
-            la = np.nanmin(lines_of_band) - 64 - 0.3 * band
-            lb = np.nanmax(lines_of_band) + 64 + 0.3 * band
-            for lo, hi, w0, w1 in geom.fold_windows:
-                if hi >= c0 and lo <= c1:
-                    la, lb = min(la, w0), max(lb, w1)
-            crop = source.lines(np.floor(la), np.ceil(lb) + 1)
+            # the source lines this band can see, read once through the sliding cache
+            la, lb = _band_lines(geom, c0, c1, grid.rows)
+            crop = source.lines(la, lb + 1)
             windows = [(r, min(grid.rows, r + wrows)) for r in range(0, grid.rows, wrows)]
 
             def run(rw, c0=c0, c1=c1, crop=crop):
                 p.check()
-                if method == "indirect":
-                    return _indirect_window(geom, source, crop, c0, c1, rw[0], rw[1], st, interp, stats)
-                out = np.zeros((rw[1] - rw[0], c1 - c0), source.dtype)
-                val = np.zeros(out.shape, bool)
-                for a in range(c0, c1, st.idw_tile):
-                    b = min(c1, a + st.idw_tile)
-                    o, v = _direct_window(geom, model, crop, a, b, rw[0], rw[1], st, stats)
-                    out[:, a - c0:b - c0], val[:, a - c0:b - c0] = o, v
-                return out, val
+                return rectify_window(geom, source, c0, c1, rw[0], rw[1], st, method, resampling, crop, stats)
 
             results = thread_map(run, windows)
             p.check()
