@@ -89,7 +89,7 @@ def _errors(geom, model, grid, H, cols, rows, lines, samples):
     d = np.hypot(lines - el, samples - es)[ok]
     if not d.size:
         return {"rms_px": float("nan"), "max_px": float("nan"), "n": 0}
-    return {"rms_px": float(np.sqrt(np.mean(d ** 2))), "max_px": float(d.max()), "n": int(ok.sum())}
+    return BR.error_stats(d)
 
 
 def _geometry(model, crs, surface, grid):
@@ -256,14 +256,16 @@ def main(argv=None):
              "ground-to-image of the cell's DTM point, 3000 random cells of the middle 512 x 512 window "
              "(600 for the IDW). Load: 1-minute load average during the run; CPU s: user + system, all threads.",
              "", "| method | wall s | CPU s | Mpixel/s wall | Mpixel per CPU-s | load | peak RSS MB "
-             "| geolocation RMS px | max px |", "|---|---|---|---|---|---|---|---|---|"]
+             "| geolocation RMS px | median px | 99 % px | max px |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     names = {"indirect": "ours indirect (bilinear)", "gdalwarp": f"gdalwarp -geoloc on the DTM (step {a.geoloc_step})",
              "direct": f"ours direct IDW ({a.direct_size} x {a.direct_size} window, extrapolated)"}
     for k, r in res.items():
         geo = r["geolocation"]
         lines.append(f"| {names[k]} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {npx / r['wall_s'] / 1e6:.1f} "
                      f"| {npx / r['cpu_s'] / 1e6:.1f} | {r['load']:.1f} | {r['peak_rss_mb']:.0f} "
-                     f"| {geo['rms_px']:.4f} | {geo['max_px']:.4f} |")
+                     f"| {geo['rms_px']:.4f} "
+                     f"| {geo.get('p50_px', float('nan')):.4f} | {geo.get('p99_px', float('nan')):.4f} "
+                     f"| {geo['max_px']:.4f} |")
     lines += ["", f"cv2.remap bilinear alone in the same run, before / after: {rm0[1]:.0f} / {rm1[1]:.0f} "
               f"Mpixel/s on 1 thread, {rm0[2]:.0f} / {rm1[2]:.0f} on 2."]
     if "gdalwarp" in res:

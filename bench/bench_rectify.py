@@ -99,7 +99,14 @@ def _errors(model, grid, crs, cols, rows, lines, samples):
     d = np.hypot(lines - el, samples - es)[ok]
     if not d.size:
         return {"rms_px": float("nan"), "max_px": float("nan"), "n": 0}
-    return {"rms_px": float(np.sqrt(np.mean(d ** 2))), "max_px": float(d.max()), "n": int(ok.sum())}
+    return error_stats(d)
+
+
+def error_stats(d):
+    """RMS, median, 99th percentile and max (px) of distances ``d``: a few outliers (a warp's
+    holes) dominate the RMS, the percentiles show the bulk."""
+    return {"rms_px": float(np.sqrt(np.mean(d ** 2))), "p50_px": float(np.median(d)),
+            "p99_px": float(np.percentile(d, 99)), "max_px": float(d.max()), "n": int(d.size)}
 
 
 # ------------------------------------------------------------------------ children
@@ -376,12 +383,14 @@ def main(argv=None):
              "4000 random pixels (600 for IDW). Load: the 1-minute load average during each run; "
              "CPU s: user + system of the process (all threads).", "",
              "| method | wall s | CPU s | Mpixel/s wall | Mpixel per CPU-s | load | peak RSS MB "
-             "| geolocation RMS px | max px |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| geolocation RMS px | median px | 99 % px | max px |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r, wall, cpu in rows:
         geo = r["geolocation"]
         lines.append(f"| {name} | {wall:.1f} | {cpu:.1f} | {npx / wall / 1e6:.1f} | {npx / cpu / 1e6:.1f} "
-                     f"| {r['load']:.1f} | {r['peak_rss_mb']:.0f} | {geo['rms_px']:.4f} | {geo['max_px']:.4f} |")
+                     f"| {r['load']:.1f} | {r['peak_rss_mb']:.0f} | {geo['rms_px']:.4f} "
+                     f"| {geo.get('p50_px', float('nan')):.4f} | {geo.get('p99_px', float('nan')):.4f} "
+                     f"| {geo['max_px']:.4f} |")
     lines += ["", f"cv2.remap bilinear alone in the same run (uint8, 8 Mpixel maps), before / after: "
               f"{rm0[1]:.0f} / {rm1[1]:.0f} Mpixel/s on 1 thread, {rm0[2]:.0f} / {rm1[2]:.0f} on 2. "
               f"Ours end to end: {npx / ours['wall_s'] / 1e6 / (0.5 * (rm0[2] + rm1[2])):.2f} of remap's "

@@ -131,7 +131,7 @@ class ChannelGeometry:
             self._step[key] = self.row_step(tolerance_px)
         return self._step[key]
 
-    def row_step(self, tolerance_px, steps=(128, 64, 32, 16, 8)):
+    def row_step(self, tolerance_px, steps=(128, 64, 32, 16)):
         """The largest across-track node spacing (px) at which a cubic spline through the
         exact solutions of every row of a few grid columns (away from folds) reproduces
         them to ``tolerance_px`` / 2 (99th percentile, as :meth:`node_step`): across
@@ -160,7 +160,7 @@ class ChannelGeometry:
                     worst = max(worst, float(np.nanpercentile(np.abs(fit - v[seg]), 99)))
             if runs and worst <= 0.5 * tolerance_px:
                 return s
-        return 16 if not runs else steps[-1]
+        return 16            # rough across track too (turbulent flights): the cell check decides
 
     def _footprint_tracks(self, crs, n_tracks, fold_min_px=0.05, fold_pad_px=20.0):
         """(col, row) on the grid of every line at ``n_tracks`` detectors: the line
@@ -407,21 +407,27 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     err = np.maximum(np.abs(el - il), np.abs(es - is_))
     corners = (bad_node[:-1, :-1] | bad_node[1:, :-1] | bad_node[:-1, 1:] | bad_node[1:, 1:])[np.ix_(ri, ci)]
     # around folds the map is irregular between the checks: a 4x stricter check there
-    tol = np.where(geom.in_fold(CC).reshape(CC.shape), 0.25 * st.tolerance_px, st.tolerance_px)
+    in_fold = geom.in_fold(CC).reshape(CC.shape)
+    tol = np.where(in_fold, 0.25 * st.tolerance_px, st.tolerance_px)
     redo = near & (corners | ed | ~(err <= tol))
     # the spline rings across a joint of the detector arrays: the cells near one go
-    # to the row-wise level, whose segments crossing it are solved per pixel
+    # to the row-wise level, whose segments crossing it are solved per pixel (other
+    # failing cells are solved per pixel: where the motion is rough the rows are too)
+    joint = np.zeros(redo.shape, bool)
     for j in geom.joints:
-        redo |= near & (np.abs(is_ - j) <= 3 * sr + 4)
+        joint |= near & (np.abs(is_ - j) <= 3 * sr + 4)
+    redo |= joint
     if stats is not None:
         stats["nodes"] = stats.get("nodes", 0) + C.size + CC.size
         stats["cells"] = stats.get("cells", 0) + CC.size
         stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
     seg_r = seg_c = np.zeros(0, int)
     if redo.any():
-        still, seg_r, seg_c = _refine_rows(geom, lines, samples, l_off, s_off, redo & ~corners & ~ed, ncol, Wc,
+        # fold cells go straight to the per-pixel window search (rows cross the fold too)
+        direct = corners | ed | in_fold | ~joint
+        still, seg_r, seg_c = _refine_rows(geom, lines, samples, l_off, s_off, redo & ~direct, ncol, Wc,
                                            cc[ci], rc[ri], c0, r0, sc, sr, st.tolerance_px, stats)
-        redo = still | (redo & (corners | ed))
+        redo = still | (redo & direct)
     if redo.any() or seg_r.size:
         pix_c, pix_r = [seg_c + c0], [seg_r + r0]
         for i, j in zip(*np.nonzero(redo)):
@@ -442,9 +448,9 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
 
 
 def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, cell_r, c0, r0, sc, sr, tol, stats):
-    """Second level for the cells (bool, cell rows x cell columns) that failed the
-    check but whose nodes are clean: the map is discontinuous or sharply curved across
-    track there (the butt joint of two detector arrays, fast roll), rarely along track.
+    """Second level for the cells (bool, cell rows x cell columns) near a butt joint of
+    the detector arrays whose nodes are clean: the map is discontinuous across track
+    there, smooth along track.
     Every pixel row of those cells is solved at the node columns only and interpolated
     along track by the same spline (``Wc``), 1/``sc`` of the per-pixel cost, and
     checked at the cell's centre column in every row. Returns ``(cells, rows, cols)``:
