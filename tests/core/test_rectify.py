@@ -226,6 +226,23 @@ def test_product_file(mini_mission, out_root):
     assert not list(out_root.glob(".*tmp*"))
 
 
+def test_window_entry_point_reproduces_the_product(mini_mission, out_root):
+    """rectify_window alone (reading its own source lines, as a task of another executor
+    would) gives exactly the pixels and alpha that the product's band loop wrote."""
+    folder, _ = mini_mission
+    m, cal, model, crs, grid = _setup(folder)
+    path, _ = _rectified(folder, out_root, "nadir")
+    _, img, alpha = _read(path)
+    geom = R.ChannelGeometry(model, "nadir", grid, crs)
+    source = R.SourceLines(m.strip("strip01").images["nadir"])
+    st = R.RectifySettings()
+    c1, r1 = min(grid.cols, st.band_cols), min(grid.rows, st.window_rows)   # the loop's first window
+    data, valid = R.rectify_window(geom, source, 0, c1, 0, r1, st)
+    assert 0.3 < valid.mean() < 1.0
+    assert np.array_equal(valid, alpha[:r1, :c1] == 255)
+    assert np.array_equal(data[valid], img[:r1, :c1][valid])
+
+
 def test_bad_parameters_are_named(mini_mission, tmp_path):
     folder, _ = mini_mission
     out = tmp_path / "r.tif"
