@@ -19,6 +19,7 @@ from threeline.core.io.mission_io import load_mission
 from threeline.core.products import mosaic as MO
 from threeline.core.products import ortho as O
 from threeline.core.products.ortho_check import ortho_against_reference
+from threeline.core.products.rectify import SourceLines
 
 _CACHE = {}
 
@@ -143,6 +144,31 @@ def test_cells_hidden_by_a_tower_are_masked(mini_mission, out_dir):
     # the tower's top itself is visible
     top = (np.abs(along) < 20) & (np.abs(across) < 20)
     assert np.all(alpha[top] == 255)
+
+
+def test_window_entry_point_reproduces_the_product(mini_mission, out_dir):
+    """ortho_window alone (its DTM heights, its own source reads) gives exactly the pixels
+    and alpha of that tile in the product."""
+    folder, _ = mini_mission
+    out, s = _ortho(folder, out_dir, "indirect")
+    ds = gdal.Open(str(out))
+    img, alpha = ds.GetRasterBand(1).ReadAsArray(), ds.GetRasterBand(2).ReadAsArray()
+    m = load_mission(folder)
+    crs = m.mission_crs()
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    dem = O.open_dtm(folder / "truth" / "dem.tif")
+    surface = O.terrain_surface(dem, model, "nadir", crs)
+    grid = O.ortho_grid(model, "nadir", crs, surface, s["pixel_size_m"])
+    geom = O.OrthoGeometry(model, "nadir", grid, crs, surface, O.OrthoSettings())
+    c0, c1, r0, r1 = 512, min(grid.cols, 1024), 0, min(grid.rows, 512)      # a tile of the loop
+    with tempfile.TemporaryDirectory() as d:
+        H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
+            c0, r0, c1 - c0, r1 - r0).astype(float)
+    source = SourceLines(m.strip("strip01").images["nadir"])
+    data, valid = O.ortho_window(geom, source, H, c0, c1, r0, r1)
+    assert valid.mean() > 0.3
+    assert np.array_equal(valid, alpha[r0:r1, c0:c1] == 255)
+    assert np.array_equal(data[valid], img[r0:r1, c0:c1][valid])
 
 
 def test_ortho_errors(mini_mission, out_dir):
