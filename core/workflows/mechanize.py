@@ -8,6 +8,11 @@ temporary sibling of ``output_folder`` moved into place at the end
 (:func:`..io.atomic.atomic_folder`), the files of :mod:`..ins.mission_run`:
 ``<strip>/trajectory.csv``, ``trajectory.out``, ``sensor_errors.csv``,
 ``exterior_orientation.csv``, ``mechanization.png`` and ``summary.json``.
+
+With a ``scheduler`` (SCHEDULER or ``THREELINE_SCHEDULER``, :mod:`..executor`) each
+strip is one task, :func:`mechanize_strip` (mission path, strip name and the plain
+parameters; it writes the strip's folder into the temporary sibling, which the workers
+must see), on a Dask cluster; without one the strips run one after the other here.
 """
 from __future__ import annotations
 
@@ -16,6 +21,7 @@ import os
 import numpy as np
 
 from ..errors import InputError
+from ..executor import open_executor, scheduler_address
 from ..ins.alignment import ALIGNMENTS
 from ..ins.integration import METHODS, integrate_strips, scan_line_orientation
 from ..ins.mission_run import plot_strip, write_exterior_orientation, write_sensor_errors
@@ -30,7 +36,7 @@ from .inputs import describe, load_for_run
 
 
 def mechanize(mission_path, output_folder, method="ekf", calibration=None, grade="navigation",
-              alignment="motion", progress=None) -> dict:
+              alignment="motion", progress=None, scheduler=None) -> dict:
     """Integrate all strips and write the outputs (module docstring). Returns the summary
     (also written as summary.json); ``progress``: Progress or a feedback."""
     from ..io.calibration_io import read_calibration
@@ -56,14 +62,56 @@ def mechanize(mission_path, output_folder, method="ekf", calibration=None, grade
             out["skipped"][s.name] = "no imu/gps (an external trajectory is used as it is)"
             progress.info(f"{s.name}: skipped (no imu and gps)")
     with atomic_folder(output_folder) as tmp:
-        for s, res in integrate_strips(mission, method, grade, cal, alignment=alignment, progress=progress):
-            progress.check()
-            _write_strip(join_name(tmp, s.name), s, res, out, frame, cal, method, progress)
+        if scheduler_address(scheduler) is None:
+            for s, res in integrate_strips(mission, method, grade, cal, alignment=alignment, progress=progress):
+                progress.check()
+                _write_strip(join_name(tmp, s.name), s, res, out, frame, cal, method, progress)
+        else:
+            names = [s.name for s in mission.strips if s.imu_path is not None and s.gps_path is not None]
+            cal_path = None if cal is None else os.path.abspath(os.fspath(calibration))
+            with open_executor(scheduler) as ex:
+                progress.info(f"mechanization: {len(names)} strips on {ex.name}")
+                results = ex.map(mechanize_strip, [(mission.path, n, method, grade, cal_path, alignment,
+                                                    join_name(tmp, n)) for n in names],
+                                 [f"strip {n}" for n in names], progress, what="mechanization")
+            for n, (summ, messages) in zip(names, results):
+                for kind, text in messages:
+                    (progress.warning if kind == "warning" else progress.info)(text)
+                out["strips"][n] = summ
         progress.check()
         write_json(os.path.join(tmp, "summary.json"), out)
     out["output_folder"] = os.path.abspath(os.fspath(output_folder))
     out["summary"] = os.path.join(out["output_folder"], "summary.json")
     return out
+
+
+def mechanize_strip(mission_path, name, method, grade, calibration, alignment, folder):
+    """Task: mechanize strip ``name`` of the mission at ``mission_path`` (plain
+    parameters of :func:`mechanize`; ``calibration`` a path or None) and write its files
+    into ``folder``. Returns (the strip's summary, its messages)."""
+    from ..io.calibration_io import read_calibration
+    from ..io.mission_io import load_mission
+    mission = load_mission(mission_path)
+    cal = read_calibration(calibration) if calibration else None
+    messages = _Messages()
+    out = {"strips": {}}
+    for s, res in integrate_strips(mission, method, grade, cal, names=[name], alignment=alignment):
+        _write_strip(folder, s, res, out, mission.frame(), cal, method, Progress.wrap(messages))
+    return out["strips"][name], messages.lines
+
+
+class _Messages:
+    """A feedback that keeps the messages of a task, ("info" | "warning", text), sent
+    back with its result."""
+
+    def __init__(self):
+        self.lines = []
+
+    def pushInfo(self, text):  # noqa: N802
+        self.lines.append(("info", text))
+
+    def pushWarning(self, text):  # noqa: N802
+        self.lines.append(("warning", text))
 
 
 def _write_strip(folder, s, res, out, frame, cal, method, progress):

@@ -13,7 +13,8 @@ import html
 import os
 import traceback
 
-from qgis.core import QgsProcessingAlgorithm, QgsProcessingException, QgsProcessingParameterEnum
+from qgis.core import (Qgis, QgsProcessingAlgorithm, QgsProcessingException, QgsProcessingParameterDefinition,
+                       QgsProcessingParameterEnum, QgsProcessingParameterString)
 from qgis.PyQt.QtCore import QCoreApplication
 
 from ...core.errors import Canceled, ThreeLineError
@@ -28,6 +29,24 @@ def imu_grade_parameter(name, label):
     """The static-string IMU_GRADE enum (default navigation) of the algorithms."""
     return QgsProcessingParameterEnum(name, label, options=IMU_GRADES, defaultValue="navigation",
                                       usesStaticStrings=True)
+
+SCHEDULER = "SCHEDULER"
+SCHEDULER_HELP = ("\nSCHEDULER (advanced): the address of a Dask scheduler (tcp://host:8786) whose workers run "
+                  "the independent per-strip or per-tile tasks (they must see the same files and have "
+                  "ThreeLine and dask[distributed] installed); empty: the THREELINE_SCHEDULER environment "
+                  "variable, else this machine.")
+
+
+def scheduler_parameter(label):
+    """The optional, advanced SCHEDULER string (core/executor.py)."""
+    param = QgsProcessingParameterString(SCHEDULER, label, defaultValue="", optional=True)
+    try:
+        advanced = Qgis.ProcessingParameterFlag.Advanced       # QGIS >= 3.36
+    except AttributeError:
+        advanced = QgsProcessingParameterDefinition.FlagAdvanced
+    param.setFlags(param.flags() | advanced)
+    return param
+
 
 HELP_URL = "https://github.com/threeline-plugin/threeline#readme"
 

@@ -11,7 +11,8 @@ from qgis.core import (
     QgsProcessingParameterFolderDestination,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from .base import (IMU_GRADES, SCHEDULER, SCHEDULER_HELP, imu_grade_parameter, resolve_mission_path,
+                   scheduler_parameter, ThreeLineAlgorithm)
 
 from ...core.ins.alignment import ALIGNMENTS as _ALIGNMENTS
 from ...core.ins.integration import METHODS as _METHODS
@@ -50,6 +51,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         "trajectory.out (SBET), sensor_errors.csv, exterior_orientation.csv, mechanization.png "
         "and OUTPUT_FOLDER/summary.json. Rejected GPS epochs are reported; METHOD=reset logs "
         "its alignment offsets and warns when they exceed the IMU grade."
+        + SCHEDULER_HELP
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
@@ -68,6 +70,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         self.addParameter(QgsProcessingParameterEnum(
             self.ALIGNMENT, self.tr("Alignment"), options=ALIGNMENTS, defaultValue="motion",
             usesStaticStrings=True))
+        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
         self.addOutput(QgsProcessingOutputFile(self.SUMMARY, self.tr("Summary JSON")))
         self.addOutput(QgsProcessingOutputNumber(self.N_STRIPS, self.tr("Strips mechanized")))
 
@@ -85,7 +88,8 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         cal = self.calibration_value(parameters, context)
         progress.info(self.tr("Mechanizing {} (METHOD={}, IMU_GRADE={}, ALIGNMENT={})").format(
             mission, method, grade, alignment))
-        summary = mechanize(mission, out, method, cal, grade, alignment, progress=progress)
+        summary = mechanize(mission, out, method, cal, grade, alignment, progress=progress,
+                            scheduler=self.parameterAsString(parameters, SCHEDULER, context))
         for name, why in summary["skipped"].items():
             progress.warning(self.tr("{}: skipped, {}").format(name, why))
         for name, s in summary["strips"].items():

@@ -13,7 +13,8 @@ from qgis.core import (
     QgsProcessingParameterString,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from .base import (IMU_GRADES, SCHEDULER, SCHEDULER_HELP, imu_grade_parameter, resolve_mission_path,
+                   scheduler_parameter, ThreeLineAlgorithm)
 
 from ...core.products.ortho import METHODS as _METHODS
 from ...core.products.rectify import RESAMPLINGS as _RESAMPLINGS
@@ -57,6 +58,7 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
         "OUTPUT: tiled DEFLATE GeoTIFF with overviews, the channel's data type and an alpha "
         "band; metadata THREELINE_PRODUCT=ortho, THREELINE_STRIP, THREELINE_CHANNEL, "
         "THREELINE_CALIBRATION, THREELINE_METHOD, THREELINE_NADIR_TRACK (used by threeline:mosaic)."
+        + SCHEDULER_HELP
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
@@ -85,13 +87,14 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
             behavior=QgsProcessingParameterFile.Folder, optional=True))
         self.addParameter(imu_grade_parameter(self.IMU_GRADE,
                                               self.tr("IMU grade for strips mechanized here (stochastic model)")))
+        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
         self.addParameter(QgsProcessingParameterRasterDestination(self.OUTPUT, self.tr("Ortho image (GeoTIFF)")))
         self.addOutput(QgsProcessingOutputNumber(self.HIDDEN_CELLS, self.tr("Cells hidden by the terrain")))
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.errors import Canceled, ThreeLineError
         from ...core.io.errors import MissionFileError
-        from ...core.products.ortho import ortho
+        from ...core.products.tiled import ortho
 
         dtm_layer = self.parameterAsRasterLayer(parameters, self.DTM, context)
         if dtm_layer is None:
@@ -111,7 +114,8 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
                 resampling=self.enum_value(parameters, self.RESAMPLING, RESAMPLINGS, context),
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=feedback)
+                progress=feedback,
+                scheduler=self.parameterAsString(parameters, SCHEDULER, context))
         except Canceled:
             raise QgsProcessingException(self.tr("Canceled")) from None
         except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:

@@ -13,7 +13,8 @@ from qgis.core import (
     QgsProcessingParameterString,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from .base import (IMU_GRADES, SCHEDULER, SCHEDULER_HELP, imu_grade_parameter, resolve_mission_path,
+                   scheduler_parameter, ThreeLineAlgorithm)
 
 from ...core.products.rectify import METHODS, RESAMPLINGS
 from ...core.geometry.camera import CHANNELS as _CHANNELS
@@ -62,6 +63,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
         "OUTPUT: tiled DEFLATE GeoTIFF with overviews and an alpha band, metadata "
         "THREELINE_PRODUCT=rectified, THREELINE_STRIP, THREELINE_CHANNEL, "
         "THREELINE_CALIBRATION, THREELINE_PLANE_H, THREELINE_TRACK_DEG."
+        + SCHEDULER_HELP
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
@@ -95,6 +97,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
             behavior=QgsProcessingParameterFile.Folder, optional=True))
         self.addParameter(imu_grade_parameter(self.IMU_GRADE,
                                               self.tr("IMU grade for strips mechanized here (stochastic model)")))
+        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
         self.addParameter(QgsProcessingParameterRasterDestination(
             self.OUTPUT, self.tr("Rectified image (GeoTIFF)")))
         self.addOutput(QgsProcessingOutputNumber(self.PLANE_H, self.tr("Plane height (m)")))
@@ -107,7 +110,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.errors import Canceled, ThreeLineError
         from ...core.io.errors import MissionFileError
-        from ...core.products.rectify import rectify
+        from ...core.products.tiled import rectify
 
         channel = parameters.get(self.CHANNEL)
         if not isinstance(channel, str) or not channel:
@@ -127,7 +130,8 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
                 dem=dem_layer.source() if dem_layer is not None else None,
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=feedback)
+                progress=feedback,
+                scheduler=self.parameterAsString(parameters, SCHEDULER, context))
         except Canceled:
             raise QgsProcessingException(self.tr("Canceled")) from None
         except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:

@@ -138,3 +138,88 @@ def effective_attitude_error_deg(result, truth, strip, n=50):
     _, Re = est.pose(lines)
     ang = rotation_angle(Rt, Re)
     return float(np.degrees(ang).max())
+
+
+def block_layout(n_strips, spacing_m=1600.0, cross_every=5, speed=70.0, margin_m=2500.0):
+    """Flight lines of a rectangular block of ``n_strips``: about one cross strip per
+    ``cross_every`` strips, the rest parallel east-west lines ``spacing_m`` apart in
+    alternating directions; cross strips north-south, evenly spread over the block and
+    long enough to cross every line. Returns [(name, heading_deg, (east, north) centre m,
+    duration s)] and the block's (width, height) in m."""
+    n_cross = max(1, round(n_strips / cross_every)) if n_strips > 2 else 0
+    n_par = n_strips - n_cross
+    height = (n_par - 1) * spacing_m
+    width = max(2.0 * spacing_m * max(n_cross, 1), 6000.0)
+    out = []
+    for k in range(n_par):
+        out.append((f"L{k + 1:03d}", 90.0 if k % 2 == 0 else 270.0, (0.0, k * spacing_m - 0.5 * height),
+                    (width + 2 * margin_m) / speed))
+    for k in range(n_cross):
+        e = (k + 0.5) / n_cross * width - 0.5 * width
+        out.append((f"X{k + 1:03d}", 0.0 if k % 2 == 0 else 180.0, (e, 0.0), (height + 2 * margin_m) / speed))
+    return out, (width, height)
+
+
+def make_grid_block(n_strips, seed=0, points_per_km2=6.0, n_control=None, noise_px=0.3, height=3200.0,
+                    spacing_m=1600.0, detectors=1000, progress=None):
+    """A geometry-only block (issue 16): the strips of :func:`block_layout` (smooth
+    flights, one shared true boresight, true offset/drift per strip), ground points at
+    random over the block (``points_per_km2``) observed in every channel of every strip
+    that sees them (tie points between neighbouring strips, and where the cross strips
+    cross the lines), ``n_control`` (default one per 3 strips, at least 4) of them
+    control points. Returns (Problem, truth) as :func:`make_block`."""
+    rng = np.random.default_rng(seed)
+    frame = LocalFrame(*ORIGIN)
+    cam = binned_dpa_camera(detectors=detectors)
+    gsd = (height - ORIGIN[2]) * cam.pixel_size_mm / cam.focal_length_mm
+    swath = gsd * cam.channel("nadir").detectors
+    layout, (width, block_h) = block_layout(n_strips, spacing_m)
+    sdata, models, truth_corr, tracks = {}, {}, {}, {}
+    for name, hd, (e, n), duration in layout:
+        tr = shifted(flight(frame, duration=duration, heading_deg=hd, height=height, rate=20.0), frame,
+                     np.array([e, n, 0.0]))
+        dt = gsd / 70.0
+        t_mid = tr.time[tr.time.size // 2]
+        nl = int((duration - 6.0) / dt)
+        lt = LineTimes(t0=t_mid - 0.5 * nl * dt, dt=dt, n_lines=nl)
+        corr = true_correction(rng, t_mid, 1.0, offset_sigma=np.radians(0.01))
+        models[name] = PushbroomModel(cam, lt, TrajectoryInterpolator(tr, frame), LEVER_CAM, (0, 0, 0),
+                                      TRUE_BORESIGHT, corr, n_lines=nl)
+        sdata[name] = StripData(name, cam, lt, tr, nl, LEVER_CAM, (0, 0, 0), (0, 0, 0))
+        truth_corr[name] = corr
+        h = np.radians(hd)
+        tracks[name] = (np.array([e, n]), np.array([np.sin(h), np.cos(h)]), 0.5 * 70.0 * (duration - 6.0))
+    n_points = max(50, int(points_per_km2 * (width + 2000) * (block_h + 2000) / 1e6))
+    P = np.column_stack([rng.uniform(-0.5 * width - 1000, 0.5 * width + 1000, n_points),
+                         rng.uniform(-0.5 * block_h - 1000, 0.5 * block_h + 1000, n_points),
+                         np.zeros(n_points)])
+    P[:, 2] = 40.0 * np.sin(P[:, 0] / 700.0) + 30.0 * np.cos(P[:, 1] / 900.0) + rng.uniform(-20, 20, n_points)
+    ids = np.array([f"P{i:05d}" for i in range(n_points)], dtype=object)
+    parts = []
+    for name, model in models.items():
+        c, d, half = tracks[name]
+        rel = P[:, :2] - c
+        along, across = rel @ d, rel @ np.array([d[1], -d[0]])
+        near = np.flatnonzero((np.abs(across) < 0.45 * swath) & (np.abs(along) < half - 700.0))
+        for ch in ("forward", "nadir", "backward"):
+            lines, samples, flags = pj.ground_to_image(model, ch, P[near])
+            ok = flags == 0
+            parts.append((near[ok], np.full(ok.sum(), name, dtype=object), np.full(ok.sum(), ch, dtype=object),
+                          lines[ok], samples[ok]))
+    pi = np.concatenate([p[0] for p in parts])
+    seen = np.bincount(pi, minlength=n_points)
+    keep = seen[pi] >= 2
+    pi = pi[keep]
+    line = np.concatenate([p[3] for p in parts])[keep] + rng.normal(0, noise_px, pi.size)
+    samp = np.concatenate([p[4] for p in parts])[keep] + rng.normal(0, noise_px, pi.size)
+    obs = ImageObservations(ids[pi], np.concatenate([p[1] for p in parts])[keep],
+                            np.concatenate([p[2] for p in parts])[keep], line, samp, 0.3)
+    used = np.unique(pi)
+    n_control = n_control or max(4, n_strips // 3)
+    ctrl = rng.choice(used, size=min(n_control, used.size), replace=False)
+    ground = GroundPointsM(ids[ctrl], P[ctrl] + rng.normal(0, 0.02, (ctrl.size, 3)), np.full((ctrl.size, 3), 0.02),
+                           np.full(ctrl.size, "control", dtype=object))
+    problem = Problem(frame, sdata, obs, ground)
+    truth = {"boresight": TRUE_BORESIGHT, "corrections": truth_corr, "models": models, "P": P, "ids": ids,
+             "layout": layout}
+    return problem, truth

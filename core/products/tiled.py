@@ -1,0 +1,352 @@
+"""Rectification and ortho as independent per-tile tasks on an executor (issue 16).
+
+:func:`rectify` and :func:`ortho` take the parameters of
+:func:`.rectify.rectify` / :func:`.ortho.ortho` plus ``scheduler``. Without a scheduler
+(empty SCHEDULER and ``THREELINE_SCHEDULER``) they are those functions (threads in
+this process, as before). With one, the product's output grid is cut into tiles (the
+bands x row windows of rectify, the 512-px tiles of ortho: the same windows the
+in-process run computes, so the products are the same), and one task per tile
+(:func:`rectify_tile`, :func:`ortho_tile`: module-level, paths and plain parameters
+only) runs on the :mod:`..executor`. A task rebuilds the strip's geometry from the
+mission files once per worker process (:func:`_context`, cached), reads the source
+lines of its window with GDAL and writes its tile atomically as a small GeoTIFF (data
++ validity) into a run folder ``.<output>.tiles-*`` beside the output, which the
+workers must see (a shared file system on a cluster). Only when every task has
+finished is the product assembled by :class:`..io.raster_io.GeoTiffWriter` (atomic);
+the run folder is removed in every case, so a failed or canceled run leaves neither a
+product nor tiles. A failed task is submitted once more and then named by its tile
+(``strip channel tile c0..c1 x r0..r1``).
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import functools
+import os
+import shutil
+import tempfile
+import threading
+import time
+
+import numpy as np
+from osgeo import gdal
+
+from ..errors import InputError, OutputError
+from ..executor import open_executor, scheduler_address
+from ..io.raster_io import GDAL_TYPES, GeoTiffWriter
+from ..progress import Progress
+from . import ortho as O
+from . import rectify as R
+from .rectified_grid import rectified_grid
+
+gdal.UseExceptions()
+
+
+@dataclasses.dataclass(frozen=True)
+class ProductJob:
+    """Everything a tile task needs to rebuild the geometry of one product: plain
+    values only (it is pickled to the workers). ``height`` and ``pixel_size`` are the
+    resolved values of the run; ``settings`` the (name, value) items of
+    RectifySettings / OrthoSettings."""
+
+    product: str                 # "rectify" or "ortho"
+    mission: str
+    strip: str
+    channel: str
+    calibration: str | None
+    trajectories: str | None
+    ins_grade: str
+    method: str
+    resampling: str
+    pixel_size: float | None
+    height: float | None = None   # rectify: the plane
+    dtm: str | None = None        # ortho: the DTM as given
+    settings: tuple = ()
+
+
+_LOCK = threading.Lock()
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_context(job: ProductJob):
+    from ..ins.orientation import strip_models
+    from ..io.mission_io import load_mission
+    m = load_mission(job.mission)
+    model = strip_models(m, job.calibration, job.trajectories, ins_grade=job.ins_grade, names=[job.strip])[job.strip]
+    crs = m.mission_crs()
+    image = m.strip(job.strip).images[job.channel]
+    if job.product == "rectify":
+        st = R.RectifySettings(**dict(job.settings))
+        grid = rectified_grid(model, float(job.height), float(job.pixel_size), crs)
+        return {"model": model, "crs": crs, "image": image, "settings": st, "grid": grid,
+                "geom": R.ChannelGeometry(model, job.channel, grid, crs)}
+    st = O.OrthoSettings(**dict(job.settings))
+    dem = O.open_dtm(job.dtm)
+    if not np.isfinite(dem.array).any():
+        raise InputError(f"DTM {job.dtm}: holds no valid height")
+    surface = O.terrain_surface(dem, model, job.channel, crs)
+    pixel = job.pixel_size if job.pixel_size is not None else R.nadir_gsd(model, crs, float(np.nanmean(dem.array)))
+    grid = O.ortho_grid(model, job.channel, crs, surface, pixel)
+    return {"model": model, "crs": crs, "image": image, "settings": st, "grid": grid,
+            "geom": O.OrthoGeometry(model, job.channel, grid, crs, surface, st)}
+
+
+def _context(job):
+    """The geometry of ``job``, built once per process (the lock keeps two threads of a
+    local run from building it twice)."""
+    with _LOCK:
+        return _cached_context(job)
+
+
+# --------------------------------------------------------------------------- tasks
+def _write_tile(path, data, valid):
+    """Data and validity (uint8) of one window as a 2-band GeoTIFF, atomically."""
+    tmp = f"{path}.tmp-{os.getpid()}-{threading.get_ident()}.tif"
+    try:
+        ds = gdal.GetDriverByName("GTiff").Create(tmp, data.shape[1], data.shape[0], 1, GDAL_TYPES[data.dtype],
+                                                  ["COMPRESS=LZW"])
+        ds.AddBand(gdal.GDT_Byte)
+        ds.GetRasterBand(1).WriteArray(data)
+        ds.GetRasterBand(2).WriteArray(valid.astype(np.uint8))
+        ds.FlushCache()
+        ds = None
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+    return path
+
+
+def _tile_path(folder, c0, r0):
+    return os.path.join(folder, f"tile_c{c0}_r{r0}.tif")
+
+
+def rectify_tile(job: ProductJob, window, folder):
+    """Task: the rectified window ``(c0, c1, r0, r1)`` of ``job`` into ``folder``.
+    Returns (tile path or None when nothing of the strip falls in it, stats dict)."""
+    t0 = time.perf_counter()
+    c0, c1, r0, r1 = window
+    ctx = _context(job)
+    geom, st, model = ctx["geom"], ctx["settings"], ctx["model"]
+    source = R.SourceLines(ctx["image"])
+    stats = {"context_s": time.perf_counter() - t0}
+    if job.method == "indirect":
+        empty = (np.zeros((0, source.detectors), source.dtype), 0)   # the window reads its own crop
+        data, valid = R._indirect_window(geom, source, empty, c0, c1, r0, r1, st, R._CV_INTERP[job.resampling],
+                                         stats)
+    else:
+        crop = source.lines(*_band_lines(geom, c0, c1, st))
+        data = np.zeros((r1 - r0, c1 - c0), source.dtype)
+        valid = np.zeros(data.shape, bool)
+        for a in range(c0, c1, st.idw_tile):
+            b = min(c1, a + st.idw_tile)
+            o, v = R._direct_window(geom, model, crop, a, b, r0, r1, st, stats)
+            data[:, a - c0:b - c0], valid[:, a - c0:b - c0] = o, v
+    path = _write_tile(_tile_path(folder, c0, r0), data, valid) if valid.any() else None
+    stats["task_s"] = time.perf_counter() - t0
+    return path, stats
+
+
+def _band_lines(geom, c0, c1, st):
+    """The source lines a band of output columns can see (as rectify_model reads them)."""
+    band = max(512, (st.band_cols // 512) * 512)
+    lines_of_band = geom.predict_lines(np.repeat([c0, c1 - 1], 5), np.tile(np.linspace(0, geom.grid.rows - 1, 5), 2))
+    la = np.nanmin(lines_of_band) - 64 - 0.3 * band
+    lb = np.nanmax(lines_of_band) + 64 + 0.3 * band
+    for lo, hi, w0, w1 in geom.fold_windows:
+        if hi >= c0 and lo <= c1:
+            la, lb = min(la, w0), max(lb, w1)
+    return np.floor(la), np.ceil(lb) + 1
+
+
+def ortho_tile(job: ProductJob, window, dtm_on_grid, folder):
+    """Task: the ortho tile ``(c0, c1, r0, r1)`` of ``job`` (cell heights read from
+    ``dtm_on_grid``, the DTM warped onto the ortho grid) into ``folder``. Returns (tile
+    path or None, stats)."""
+    t0 = time.perf_counter()
+    c0, c1, r0, r1 = window
+    ctx = _context(job)
+    geom = ctx["geom"]
+    stats = {"hidden_cells": 0, "cells": 0, "context_s": time.perf_counter() - t0}
+    ds = gdal.Open(dtm_on_grid)
+    H = ds.GetRasterBand(1).ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
+    ds = None
+    lines = samples = valid = None
+    if np.isfinite(H).any():
+        lines, samples = geom.indirect_map(c0, c1, r0, r1, H, stats)
+        valid = geom.valid(lines, samples)
+    if valid is None or not valid.any():
+        stats["task_s"] = time.perf_counter() - t0
+        return None, stats
+    source = R.SourceLines(ctx["image"])
+    hid = geom.hidden(lines, samples, c0, c1, r0, r1, H)
+    if job.method == "indirect":
+        data = O._indirect_tile(geom, source, lines, samples, valid, R._CV_INTERP[job.resampling])
+    else:
+        data, got = O._direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, source.dtype)
+        valid &= got
+    stats["hidden_cells"] += int((hid & valid).sum())
+    valid &= ~hid
+    stats["cells"] += int(valid.sum())
+    data[~valid] = 0
+    path = _write_tile(_tile_path(folder, c0, r0), data, valid)
+    stats["task_s"] = time.perf_counter() - t0
+    return path, stats
+
+
+# --------------------------------------------------------------------------- drivers
+@contextlib.contextmanager
+def _run_folder(output):
+    """A temporary folder beside ``output`` for the tiles, removed in every case."""
+    out = os.path.abspath(os.fspath(output))
+    try:
+        folder = tempfile.mkdtemp(prefix=f".{os.path.basename(out)}.tiles-", dir=os.path.dirname(out))
+    except OSError as exc:
+        raise OutputError(f"{output}: cannot write here: {exc}") from None
+    try:
+        yield folder
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _assemble(output, grid, crs, dtype, metadata, windows, results, progress, cog=False):
+    """The product from the tiles of ``results`` (GeoTiffWriter, atomic); stats summed."""
+    stats = {}
+    with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), dtype, alpha=True,
+                       metadata=metadata, cog=cog) as writer:
+        for ((c0, c1, r0, r1), (path, st)), p in progress.steps(list(zip(windows, results)), "assembling tile"):
+            for k, v in st.items():
+                stats[k] = stats.get(k, 0) + v
+            if path is None:
+                continue
+            ds = gdal.Open(path)
+            data, valid = ds.GetRasterBand(1).ReadAsArray(), ds.GetRasterBand(2).ReadAsArray()
+            ds = None
+            writer.write(data, c0, r0, alpha=valid.astype(bool))
+        progress.text("overviews")
+    return stats
+
+
+def _labels(job, windows):
+    return [f"{job.strip} {job.channel} tile {c0}..{c1} x {r0}..{r1}" for c0, c1, r0, r1 in windows]
+
+
+def rectify(mission, output, strip=None, channel="nadir", calibration=None, height=None, pixel_size=None,
+            method="indirect", resampling="bilinear", dem=None, trajectories=None, ins_grade="navigation",
+            settings=None, progress=None, scheduler=None):
+    """threeline:rectify (:func:`.rectify.rectify`) with its tiles on the executor of
+    ``scheduler`` (module docstring); without a scheduler that function itself."""
+    if scheduler_address(scheduler) is None:
+        return R.rectify(mission, output, strip, channel, calibration, height, pixel_size, method, resampling, dem,
+                         trajectories, ins_grade, settings, progress)
+    t_start = time.perf_counter()
+    progress = Progress.wrap(progress)
+    m, strip, sdef = R.product_inputs(mission, output, strip, channel, pixel_size, method, R.METHODS, resampling)
+    st = settings or R.RectifySettings()
+    orient, work, final = progress.split(1, 20, 2)
+    orient.set(0.0, "orientation of the strip")
+    job = ProductJob("rectify", m.path, strip, channel, _plain(calibration), _plain(trajectories), ins_grade,
+                     method, resampling, None, settings=tuple(dataclasses.asdict(st).items()))
+    from ..ins.orientation import strip_models
+    model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]
+    crs = m.mission_crs()
+    reference = None
+    try:
+        reference = R.default_height(m, dem)
+    except InputError:
+        if height is None:
+            raise
+    height = reference if height is None else height
+    R.check_height(float(height), model, crs, reference)
+    if pixel_size is None:
+        pixel_size = R.nadir_gsd(model, crs, float(height))
+    job = dataclasses.replace(job, height=float(height), pixel_size=float(pixel_size))
+    grid = rectified_grid(model, float(height), float(pixel_size), crs)
+    source = R.SourceLines(sdef.images[channel])
+    if (source.n_lines, source.detectors) != (model.n_lines, model.camera.channel(channel).detectors):
+        raise InputError(f"{sdef.images[channel]}: {source.n_lines} x {source.detectors} pixels, the strip has "
+                         f"{model.n_lines} lines of {model.camera.channel(channel).detectors} detectors")
+    orient.set(1.0)
+    band = max(512, (st.band_cols // 512) * 512)
+    wrows = st.idw_tile if method == "direct" else st.window_rows
+    windows = [(c, min(grid.cols, c + band), r, min(grid.rows, r + wrows))
+               for c in range(0, grid.cols, band) for r in range(0, grid.rows, wrows)]
+    md = {"THREELINE_PRODUCT": "rectified", "THREELINE_PLANE_H": f"{grid.plane_h:.3f}",
+          "THREELINE_TRACK_DEG": f"{grid.track_deg:.6f}", "THREELINE_METHOD": method,
+          "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}", "THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
+          "THREELINE_CALIBRATION": R.calibration_label(calibration)}
+    if method == "indirect":
+        md["THREELINE_RESAMPLING"] = resampling
+    with _run_folder(output) as folder, open_executor(scheduler) as ex:
+        progress.info(f"rectification: {len(windows)} tiles on {ex.name}")
+        results = ex.map(rectify_tile, [(job, w, folder) for w in windows], _labels(job, windows), work,
+                         what="rectification")
+        stats = _assemble(output, grid, crs, source.dtype, md, windows, results, final)
+    seconds = time.perf_counter() - t_start
+    return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "plane_h_m": grid.plane_h,
+            "track_deg": grid.track_deg, "seconds": seconds, "mpixel_per_s": grid.cols * grid.rows / seconds / 1e6,
+            "method": method, "tiles": len(windows), "executor": ex.name, **stats,
+            "strip": strip, "channel": channel, "output": os.fspath(output)}
+
+
+def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, pixel_size=None, method="indirect",
+          resampling="bilinear", trajectories=None, ins_grade="navigation", settings=None, progress=None,
+          scheduler=None):
+    """threeline:ortho (:func:`.ortho.ortho`) with its tiles on the executor of
+    ``scheduler`` (module docstring); without a scheduler that function itself."""
+    if scheduler_address(scheduler) is None:
+        return O.ortho(mission, output, dtm, strip, channel, calibration, pixel_size, method, resampling,
+                       trajectories, ins_grade, settings, progress)
+    t_start = time.perf_counter()
+    progress = Progress.wrap(progress)
+    if not dtm:
+        raise InputError("DTM: a raster of ellipsoidal heights is needed")
+    m, strip, sdef = R.product_inputs(mission, output, strip, channel, pixel_size, method, O.METHODS, resampling)
+    O.open_dtm(dtm)
+    st = settings or O.OrthoSettings()
+    orient, work, final = progress.split(1, 20, 2)
+    orient.set(0.0, "orientation and geometry of the strip")
+    job = ProductJob("ortho", m.path, strip, channel, _plain(calibration), _plain(trajectories), ins_grade, method,
+                     resampling, None if pixel_size is None else float(pixel_size), dtm=os.path.abspath(os.fspath(dtm)),
+                     settings=tuple(dataclasses.asdict(st).items()))
+    ctx = _context(job)      # this process builds the grid the workers build (same files, same code)
+    model, crs, grid = ctx["model"], ctx["crs"], ctx["grid"]
+    source = R.SourceLines(ctx["image"])
+    if (source.n_lines, source.detectors) != (model.n_lines, model.camera.channel(channel).detectors):
+        raise InputError(f"{ctx['image']}: {source.n_lines} x {source.detectors} pixels, the strip has "
+                         f"{model.n_lines} lines of {model.camera.channel(channel).detectors} detectors")
+    orient.set(1.0)
+    T = max(512, st.tile // 512 * 512)
+    windows = [(c, min(grid.cols, c + T), r, min(grid.rows, r + T))
+               for r in range(0, grid.rows, T) for c in range(0, grid.cols, T)]
+    md = {"THREELINE_PRODUCT": "ortho", "THREELINE_METHOD": method, "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}",
+          "THREELINE_DTM": os.path.basename(os.fspath(dtm)),
+          "THREELINE_NADIR_TRACK": O.nadir_track_wkt(model, crs, st.track_vertices),
+          "THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
+          "THREELINE_CALIBRATION": R.calibration_label(calibration)}
+    if method == "indirect":
+        md["THREELINE_RESAMPLING"] = resampling
+    with _run_folder(output) as folder, open_executor(scheduler) as ex:
+        dtm_on_grid = O.warp_dtm(dtm, grid, crs.wkt(), folder)
+        progress.info(f"ortho: {len(windows)} tiles on {ex.name}")
+        results = ex.map(ortho_tile, [(job, w, dtm_on_grid, folder) for w in windows], _labels(job, windows),
+                         work, what="ortho")
+        stats = _assemble(output, grid, crs, source.dtype, md, windows, results, final)
+    seconds = time.perf_counter() - t_start
+    return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "seconds": seconds,
+            "mpixel_per_s": grid.cols * grid.rows / seconds / 1e6, "method": method, "tiles": len(windows),
+            "executor": ex.name, "hidden_cells": 0, "cells": 0, **stats,
+            "strip": strip, "channel": channel, "output": os.fspath(output)}
+
+
+def _plain(path):
+    """A path argument as an absolute string (workers may have another working folder)."""
+    if path is None or (isinstance(path, (str, os.PathLike)) and not os.fspath(path)):
+        return None
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError("with a SCHEDULER, CALIBRATION and TRAJECTORIES must be files or folders "
+                         "(the tasks read them on the workers)")
+    return os.path.abspath(os.fspath(path))
+
+
+__all__ = ["ProductJob", "ortho", "ortho_tile", "rectify", "rectify_tile"]

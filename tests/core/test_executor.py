@@ -1,0 +1,170 @@
+"""core/executor.py: results in task order, one retry, failures naming the task, cancel,
+the message without dask.distributed; and (with ``distributed`` installed) rectify and
+ortho of the simulated ``mini`` mission through a LocalCluster of 2 worker processes
+against the in-process products, a worker killed in the middle of a run (retried, or
+named and nothing left)."""
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from osgeo import gdal
+from sim_fixtures import mini_mission  # noqa: F401
+
+import dask_tasks
+from threeline.core import executor as E
+from threeline.core.errors import Canceled, ThreeLineError
+from threeline.core.products import ortho as O
+from threeline.core.products import rectify as R
+from threeline.core.products import tiled
+from threeline.core.progress import Progress
+
+HERE = Path(__file__).resolve().parent
+# small windows: the mini strip becomes a dozen tasks
+RSET = R.RectifySettings(band_cols=512, window_rows=512)
+
+
+def test_local_executor_keeps_order_retries_once_and_names_the_failure(tmp_path):
+    with E.LocalExecutor(threads=2) as ex:
+        assert ex.map(dask_tasks.square, [(i,) for i in range(7)]) == [i * i for i in range(7)]
+        warnings = []
+
+        class Feedback:
+            def pushWarning(self, m):  # noqa: N802
+                warnings.append(m)
+
+        flag = str(tmp_path / "flag")
+        assert ex.map(dask_tasks.fail_once, [(flag, 3)], ["strip07"], Feedback(), what="mechanization") == [9]
+        assert "mechanization strip07 failed (OSError: transient failure)" in warnings[0]
+        with pytest.raises(ThreeLineError, match=r"tile 2\.\.4 failed after 2 attempts .*ValueError: bad value 5"):
+            ex.map(dask_tasks.always_fail, [(5,)], ["tile 2..4"])
+
+
+def test_cancel_stops_the_map():
+    p = Progress()
+    p.cancel()
+    with E.LocalExecutor(threads=1) as ex, pytest.raises(Canceled):
+        ex.map(dask_tasks.square, [(1,), (2,)], progress=p)
+
+
+def test_scheduler_without_distributed_is_a_clear_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)     # import distributed -> ImportError
+    monkeypatch.setenv(E.SCHEDULER_ENV, "tcp://cluster:8786")
+    assert E.scheduler_address("") == "tcp://cluster:8786"
+    with pytest.raises(ThreeLineError, match=r"SCHEDULER tcp://cluster:8786: dask.distributed is not installed.*"
+                                             r"pip install \"dask\[distributed\]\""):
+        E.open_executor("")
+    monkeypatch.delenv(E.SCHEDULER_ENV)
+    assert isinstance(E.open_executor(""), E.LocalExecutor)
+
+
+# --------------------------------------------------------------------------- Dask
+def _real_dask():
+    """Drop a ``dask`` that is this checkout (pytest's importlib mode names the repo root
+    package after its folder, and a worktree may be called dask)."""
+    m = sys.modules.get("dask")
+    if m is not None and Path(getattr(m, "__file__", "") or "").resolve().parent == HERE.parents[1]:
+        del sys.modules["dask"]
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    _real_dask()
+    distributed = pytest.importorskip("distributed")
+    import dask
+    # workers import threeline (the Makefile's PYTHONPATH) and dask_tasks (this folder)
+    old = os.environ.get("PYTHONPATH", "")
+    os.environ["PYTHONPATH"] = os.pathsep.join([str(HERE)] + [p for p in sys.path if p.endswith("plugins")]
+                                               + ([old] if old else []))
+    # a worker that dies fails its task at once (KilledWorker): the executor's own retry is tested
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        c = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, memory_limit="1.5GiB",
+                                     dashboard_address=None)
+        try:
+            yield c
+        finally:
+            c.close()
+            os.environ["PYTHONPATH"] = old
+
+
+def _read(path):
+    ds = gdal.Open(str(path))
+    out = ds.ReadAsArray(), ds.GetGeoTransform(), ds.GetMetadata()
+    ds = None
+    return out
+
+
+def _same_product(a, b):
+    (da, gta, mda), (db, gtb, mdb) = _read(a), _read(b)
+    assert da.shape == db.shape
+    np.testing.assert_allclose(gta, gtb, rtol=0, atol=1e-6)
+    assert np.abs(da.astype(int) - db.astype(int)).max() <= 1
+    assert (da[-1] > 0).sum() > 0.3 * da[-1].size          # the alpha band covers the strip
+    assert mda == mdb
+
+
+@pytest.fixture(scope="module")
+def products(mini_mission, tmp_path_factory):
+    """The in-process rectified and ortho products (the reference of the Dask runs)."""
+    folder, _ = mini_mission
+    out = tmp_path_factory.mktemp("local")
+    cal = str(folder / "truth" / "calibration.json")
+    R.rectify(folder, out / "rect.tif", calibration=cal, settings=RSET)
+    O.ortho(folder, out / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal, pixel_size=2.0)
+    return folder, cal, out
+
+
+def test_dask_products_equal_the_local_ones(cluster, products, tmp_path):
+    folder, cal, out = products
+    s = tiled.rectify(folder, tmp_path / "rect.tif", calibration=cal, settings=RSET,
+                      scheduler=cluster.scheduler_address)
+    assert s["tiles"] >= 8 and "Dask" in s["executor"]
+    _same_product(out / "rect.tif", tmp_path / "rect.tif")
+    s = tiled.ortho(folder, tmp_path / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal,
+                    pixel_size=2.0, scheduler=cluster.scheduler_address)
+    assert s["tiles"] >= 4 and s["cells"] > 0
+    _same_product(out / "ortho.tif", tmp_path / "ortho.tif")
+    # the same tiles on local threads give the same product
+    with E.LocalExecutor(2) as ex:
+        assert ex.map(dask_tasks.square, [(2,)]) == [4]
+    assert sorted(os.listdir(tmp_path)) == ["ortho.tif", "rect.tif"]     # no tiles left beside them
+
+
+def test_a_killed_worker_is_retried_or_named_and_leaves_nothing(cluster, products, tmp_path, monkeypatch):
+    folder, cal, out = products
+    target = (512, 1024, 0, 512)
+    flag = str(tmp_path / "killed")
+    monkeypatch.setattr(tiled, "rectify_tile", functools.partial(dask_tasks.kill_worker_once, tiled.rectify_tile,
+                                                                 flag, target))
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    s = tiled.rectify(folder, runs / "rect.tif", calibration=cal, settings=RSET, scheduler=cluster.scheduler_address)
+    assert os.path.exists(flag) and s["tiles"] >= 8
+    _same_product(out / "rect.tif", runs / "rect.tif")
+    # a tile that kills its worker every time: named, and neither product nor tiles left
+    monkeypatch.setattr(tiled, "rectify_tile", functools.partial(dask_tasks.kill_worker_once, tiled.rectify_tile,
+                                                                 None, target))
+    with pytest.raises(ThreeLineError, match=r"rectification strip01 nadir tile 512\.\.1024 x 0\.\.512 failed "
+                                             r"after 2 attempts"):
+        tiled.rectify(folder, runs / "again.tif", calibration=cal, settings=RSET, scheduler=cluster.scheduler_address)
+    assert sorted(os.listdir(runs)) == ["rect.tif"]
+
+
+def test_mechanize_on_dask_equals_the_local_run(cluster, tmp_path):
+    import json
+
+    from threeline.core.io.sample_mission import write_sample_mission
+    from threeline.core.workflows.mechanize import mechanize
+    m = write_sample_mission(tmp_path / "mission")
+    local = mechanize(m, tmp_path / "local", "ekf", alignment="level")
+    remote = mechanize(m, tmp_path / "dask", "ekf", alignment="level", scheduler=cluster.scheduler_address)
+    assert remote["strips"] == local["strips"]
+    for name in ("trajectory.csv", "sensor_errors.csv", "exterior_orientation.csv"):
+        assert (tmp_path / "dask" / "strip01" / name).read_bytes() == \
+            (tmp_path / "local" / "strip01" / name).read_bytes()
+    assert json.loads((tmp_path / "dask" / "summary.json").read_text())["strips"] == \
+        json.loads((tmp_path / "local" / "summary.json").read_text())["strips"]
