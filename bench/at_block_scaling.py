@@ -89,17 +89,31 @@ def main():
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--json")
     ap.add_argument("--results", action="store_true", help="write the section of bench/RESULTS.md")
+    ap.add_argument("--from-json", help="the rows of an earlier run (--json) instead of running")
     a = ap.parse_args()
     if a.one:
         print(json.dumps(one(a.one)))
         return
     rows = []
-    for n in a.strips:
+    if a.from_json:
+        with open(a.from_json) as f:
+            rows = json.load(f)
+    for n in [] if a.from_json else a.strips:
         p = subprocess.run([sys.executable, os.path.abspath(__file__), "--one", str(n)], capture_output=True,
                            text=True, check=True)
         rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
         print(json.dumps(rows[-1]), flush=True)
-    text = table(rows)
+    text = ("Command: `PYTHONPATH=build/qgis-config/profiles/default/python/plugins OPENBLAS_NUM_THREADS=1 "
+            ".venv/bin/python bench/at_block_scaling.py --strips 10 25 50 --results` (2 cores shared with 7 "
+            "other jobs, load average 10-16: absolute times are pessimistic, their growth is the figure).\n\n"
+            "Geometry-only blocks (tests/core/adjustment_synthetic.make_grid_block): parallel east-west lines "
+            "1.6 km apart (3 km swath, 47 % side overlap), one north-south cross strip per 5 strips, one "
+            "shared true boresight, true offset/drift per strip, 6 points per km2 seen in every channel of every "
+            "strip over them, 0.3 px noise, one control point per 3 strips; offset-drift model, boresight free "
+            "(6 unknowns per strip + 3). The block grows in both directions (the lines get longer with the "
+            "cross strips), so the observations grow faster than the strips. Adjustment = `Bundle(...).run()` "
+            "(approximations, iterations, quality figures); peak RSS = the process's high-water mark after "
+            "building the problem / after the adjustment (its own process per size).\n\n" + table(rows))
     if len(rows) > 1:
         a0, a1 = rows[0], rows[-1]
         import math

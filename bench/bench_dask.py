@@ -39,6 +39,7 @@ def _ortho_all(folder, out, scheduler=None):
                            calibration=os.path.join(folder, "truth", "calibration.json"), scheduler=scheduler)
         rows.append({"strip": s, "seconds": time.perf_counter() - t, "tiles": summ.get("tiles"),
                      "task_s": summ.get("task_s"), "context_s": summ.get("context_s"),
+                     "assemble_s": summ.get("assemble_s"),
                      "cells": summ["cols"] * summ["rows"]})
     return rows
 
@@ -87,6 +88,7 @@ def main():
     tiles = sum(r["tiles"] for r in d1)
     per_tile = sum(r["task_s"] for r in d1) / tiles
     ctx = sum(r["context_s"] for r in d1) / tiles
+    assemble = sum(r["assemble_s"] for r in d1) / tiles
     lines = ["| run | " + " | ".join(r["strip"] for r in runs["local"]) + " | total s |",
              "|---|" + "---|" * (len(runs["local"]) + 1)]
     for k, v in runs.items():
@@ -101,12 +103,14 @@ def main():
         f"- Dask overhead on one machine (1 worker / local threads): x{total['dask 1 worker'] / total['local']:.2f}",
         f"- speed-up 1 -> 2 workers: x{total['dask 1 worker'] / total['dask 2 workers']:.2f}",
         f"- {tiles} tiles of 512 x 512 cells; per-tile task cost {per_tile:.2f} s (of which {ctx:.2f} s "
-        "for the geometry, built once per worker and strip, amortized over the tiles)",
+        "for the geometry, built once per worker and strip, amortized over the tiles); assembly of the "
+        f"product in the driver {assemble:.3f} s per tile",
         f"- largest difference of the Dask orthos from the local ones: "
         f"{max(r['max_diff_dn'] for r in d1 + d2)} DN"])
     print(text)
     with open(os.path.join(a.out, "bench_dask.json"), "w") as f:
-        json.dump({"runs": runs, "per_tile_s": per_tile, "tiles": tiles}, f, indent=1)
+        json.dump({"runs": runs, "per_tile_s": per_tile, "context_per_tile_s": ctx, "assemble_per_tile_s": assemble,
+                   "tiles": tiles}, f, indent=1)
     if a.results:
         from bench_results import write_section
         write_section("Ortho on Dask (issue 16, bench/bench_dask.py)", text)

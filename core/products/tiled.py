@@ -281,7 +281,9 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
         progress.info(f"rectification: {len(windows)} tiles on {ex.name}")
         results = ex.map(rectify_tile, [(job, w, folder) for w in windows], _labels(job, windows), work,
                          what="rectification")
+        t_assemble = time.perf_counter()
         stats = _assemble(output, grid, crs, source.dtype, md, windows, results, final)
+        stats["assemble_s"] = time.perf_counter() - t_assemble
     seconds = time.perf_counter() - t_start
     return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "plane_h_m": grid.plane_h,
             "track_deg": grid.track_deg, "seconds": seconds, "mpixel_per_s": grid.cols * grid.rows / seconds / 1e6,
@@ -331,7 +333,9 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
         progress.info(f"ortho: {len(windows)} tiles on {ex.name}")
         results = ex.map(ortho_tile, [(job, w, dtm_on_grid, folder) for w in windows], _labels(job, windows),
                          work, what="ortho")
+        t_assemble = time.perf_counter()
         stats = _assemble(output, grid, crs, source.dtype, md, windows, results, final)
+        stats["assemble_s"] = time.perf_counter() - t_assemble
     seconds = time.perf_counter() - t_start
     return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "seconds": seconds,
             "mpixel_per_s": grid.cols * grid.rows / seconds / 1e6, "method": method, "tiles": len(windows),

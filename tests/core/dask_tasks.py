@@ -29,3 +29,24 @@ def kill_worker_once(task, flag, target, *args):
             open(flag, "w").close()
         os._exit(3)
     return task(*args)
+
+
+def main():
+    """``python dask_tasks.py N MEMORY``: a LocalCluster of N worker processes (one thread
+    each) in this process; prints its scheduler address and runs until stdin closes.
+    The tests start it apart so that no scheduler or nanny lives in the pytest process."""
+    import sys
+
+    import dask
+    import distributed
+    n, memory = int(sys.argv[1]), sys.argv[2]
+    # a worker that dies fails its task at once (KilledWorker): the executor's own retry is tested
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, memory_limit=memory,
+                                     dashboard_address=None) as cluster:
+        print(cluster.scheduler_address, flush=True)
+        sys.stdin.read()
+
+
+if __name__ == "__main__":
+    main()

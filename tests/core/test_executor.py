@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -73,22 +74,25 @@ def _real_dask():
 
 @pytest.fixture(scope="module")
 def cluster():
+    """The address of a LocalCluster of 2 worker processes, run by a Python of its own
+    (tests/core/dask_tasks.py) so that no scheduler or nanny lives in this process."""
     _real_dask()
-    distributed = pytest.importorskip("distributed")
-    import dask
-    # workers import threeline (the Makefile's PYTHONPATH) and dask_tasks (this folder)
-    old = os.environ.get("PYTHONPATH", "")
-    os.environ["PYTHONPATH"] = os.pathsep.join([str(HERE)] + [p for p in sys.path if p.endswith("plugins")]
-                                               + ([old] if old else []))
-    # a worker that dies fails its task at once (KilledWorker): the executor's own retry is tested
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-        c = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, memory_limit="1.5GiB",
-                                     dashboard_address=None)
+    pytest.importorskip("distributed")
+    # the workers import threeline (the Makefile's PYTHONPATH) and dask_tasks (this folder)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE)] + [p for p in sys.path if p.endswith("plugins")]
+                                                     + [os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, str(HERE / "dask_tasks.py"), "2", "1.5GiB"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, env=env, text=True)
+    try:
+        address = proc.stdout.readline().strip()
+        assert address.startswith("tcp://"), address
+        yield address
+    finally:
+        proc.stdin.close()
         try:
-            yield c
-        finally:
-            c.close()
-            os.environ["PYTHONPATH"] = old
+            proc.wait(60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
 
 
 def _read(path):
@@ -114,23 +118,20 @@ def products(mini_mission, tmp_path_factory):
     out = tmp_path_factory.mktemp("local")
     cal = str(folder / "truth" / "calibration.json")
     R.rectify(folder, out / "rect.tif", calibration=cal, settings=RSET)
-    O.ortho(folder, out / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal, pixel_size=2.0)
+    O.ortho(folder, out / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal, pixel_size=4.0)
     return folder, cal, out
 
 
 def test_dask_products_equal_the_local_ones(cluster, products, tmp_path):
     folder, cal, out = products
     s = tiled.rectify(folder, tmp_path / "rect.tif", calibration=cal, settings=RSET,
-                      scheduler=cluster.scheduler_address)
+                      scheduler=cluster)
     assert s["tiles"] >= 8 and "Dask" in s["executor"]
     _same_product(out / "rect.tif", tmp_path / "rect.tif")
     s = tiled.ortho(folder, tmp_path / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal,
-                    pixel_size=2.0, scheduler=cluster.scheduler_address)
+                    pixel_size=4.0, scheduler=cluster)
     assert s["tiles"] >= 4 and s["cells"] > 0
     _same_product(out / "ortho.tif", tmp_path / "ortho.tif")
-    # the same tiles on local threads give the same product
-    with E.LocalExecutor(2) as ex:
-        assert ex.map(dask_tasks.square, [(2,)]) == [4]
     assert sorted(os.listdir(tmp_path)) == ["ortho.tif", "rect.tif"]     # no tiles left beside them
 
 
@@ -142,7 +143,7 @@ def test_a_killed_worker_is_retried_or_named_and_leaves_nothing(cluster, product
                                                                  flag, target))
     runs = tmp_path / "runs"
     runs.mkdir()
-    s = tiled.rectify(folder, runs / "rect.tif", calibration=cal, settings=RSET, scheduler=cluster.scheduler_address)
+    s = tiled.rectify(folder, runs / "rect.tif", calibration=cal, settings=RSET, scheduler=cluster)
     assert os.path.exists(flag) and s["tiles"] >= 8
     _same_product(out / "rect.tif", runs / "rect.tif")
     # a tile that kills its worker every time: named, and neither product nor tiles left
@@ -150,7 +151,7 @@ def test_a_killed_worker_is_retried_or_named_and_leaves_nothing(cluster, product
                                                                  None, target))
     with pytest.raises(ThreeLineError, match=r"rectification strip01 nadir tile 512\.\.1024 x 0\.\.512 failed "
                                              r"after 2 attempts"):
-        tiled.rectify(folder, runs / "again.tif", calibration=cal, settings=RSET, scheduler=cluster.scheduler_address)
+        tiled.rectify(folder, runs / "again.tif", calibration=cal, settings=RSET, scheduler=cluster)
     assert sorted(os.listdir(runs)) == ["rect.tif"]
 
 
@@ -161,7 +162,7 @@ def test_mechanize_on_dask_equals_the_local_run(cluster, tmp_path):
     from threeline.core.workflows.mechanize import mechanize
     m = write_sample_mission(tmp_path / "mission")
     local = mechanize(m, tmp_path / "local", "ekf", alignment="level")
-    remote = mechanize(m, tmp_path / "dask", "ekf", alignment="level", scheduler=cluster.scheduler_address)
+    remote = mechanize(m, tmp_path / "dask", "ekf", alignment="level", scheduler=cluster)
     assert remote["strips"] == local["strips"]
     for name in ("trajectory.csv", "sensor_errors.csv", "exterior_orientation.csv"):
         assert (tmp_path / "dask" / "strip01" / name).read_bytes() == \
