@@ -100,14 +100,13 @@ def _context(job):
 
 # --------------------------------------------------------------------------- tasks
 def _write_tile(path, data, valid):
-    """Data and validity (uint8) of one window as a 2-band GeoTIFF, atomically."""
+    """Data and validity (1/0, same data type) of one window as a 2-band GeoTIFF, atomically."""
     tmp = f"{path}.tmp-{os.getpid()}-{threading.get_ident()}.tif"
     try:
-        ds = gdal.GetDriverByName("GTiff").Create(tmp, data.shape[1], data.shape[0], 1, GDAL_TYPES[data.dtype],
-                                                  ["COMPRESS=LZW"])
-        ds.AddBand(gdal.GDT_Byte)
+        ds = gdal.GetDriverByName("GTiff").Create(tmp, data.shape[1], data.shape[0], 2, GDAL_TYPES[data.dtype],
+                                                  ["COMPRESS=LZW", "INTERLEAVE=BAND"])
         ds.GetRasterBand(1).WriteArray(data)
-        ds.GetRasterBand(2).WriteArray(valid.astype(np.uint8))
+        ds.GetRasterBand(2).WriteArray(valid.astype(data.dtype))
         ds.FlushCache()
         ds = None
         os.replace(tmp, path)
@@ -237,8 +236,9 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
     """threeline:rectify (:func:`.rectify.rectify`) with its tiles on the executor of
     ``scheduler`` (module docstring); without a scheduler that function itself."""
     if scheduler_address(scheduler) is None:
-        return R.rectify(mission, output, strip, channel, calibration, height, pixel_size, method, resampling, dem,
-                         trajectories, ins_grade, settings, progress)
+        return R.rectify(mission, output, strip=strip, channel=channel, calibration=calibration, height=height,
+                         pixel_size=pixel_size, method=method, resampling=resampling, dem=dem,
+                         trajectories=trajectories, ins_grade=ins_grade, settings=settings, progress=progress)
     t_start = time.perf_counter()
     progress = Progress.wrap(progress)
     m, strip, sdef = R.product_inputs(mission, output, strip, channel, pixel_size, method, R.METHODS, resampling)
@@ -297,8 +297,9 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
     """threeline:ortho (:func:`.ortho.ortho`) with its tiles on the executor of
     ``scheduler`` (module docstring); without a scheduler that function itself."""
     if scheduler_address(scheduler) is None:
-        return O.ortho(mission, output, dtm, strip, channel, calibration, pixel_size, method, resampling,
-                       trajectories, ins_grade, settings, progress)
+        return O.ortho(mission, output, dtm, strip=strip, channel=channel, calibration=calibration,
+                       pixel_size=pixel_size, method=method, resampling=resampling, trajectories=trajectories,
+                       ins_grade=ins_grade, settings=settings, progress=progress)
     t_start = time.perf_counter()
     progress = Progress.wrap(progress)
     if not dtm:

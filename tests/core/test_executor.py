@@ -1,6 +1,6 @@
 """core/executor.py: results in task order, one retry, failures naming the task, cancel,
 the message without dask.distributed; and (with ``distributed`` installed) rectify and
-ortho of the simulated ``mini`` mission through a LocalCluster of 2 worker processes
+ortho of a short simulated ``mini`` mission (800 lines) through a LocalCluster of 2 worker processes
 against the in-process products, a worker killed in the middle of a run (retried, or
 named and nothing left)."""
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from osgeo import gdal
-from sim_fixtures import mini_mission  # noqa: F401
+from sim_fixtures import make_mission
 
 import dask_tasks
 from threeline.core import executor as E
@@ -25,8 +25,8 @@ from threeline.core.products import tiled
 from threeline.core.progress import Progress
 
 HERE = Path(__file__).resolve().parent
-# small windows: the mini strip becomes a dozen tasks
-RSET = R.RectifySettings(band_cols=512, window_rows=512)
+# small windows: the short strip becomes 8 tasks
+RSET = R.RectifySettings(band_cols=512, window_rows=256)
 
 
 def test_local_executor_keeps_order_retries_once_and_names_the_failure(tmp_path):
@@ -112,13 +112,14 @@ def _same_product(a, b):
 
 
 @pytest.fixture(scope="module")
-def products(mini_mission, tmp_path_factory):
-    """The in-process rectified and ortho products (the reference of the Dask runs)."""
-    folder, _ = mini_mission
+def products(tmp_path_factory):
+    """A short mission and its in-process rectified and ortho products (the reference
+    of the Dask runs)."""
+    folder, _ = make_mission(tmp_path_factory, "dask", n_lines=800)
     out = tmp_path_factory.mktemp("local")
     cal = str(folder / "truth" / "calibration.json")
     R.rectify(folder, out / "rect.tif", calibration=cal, settings=RSET)
-    O.ortho(folder, out / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal, pixel_size=4.0)
+    O.ortho(folder, out / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal, pixel_size=3.0)
     return folder, cal, out
 
 
@@ -129,7 +130,7 @@ def test_dask_products_equal_the_local_ones(cluster, products, tmp_path):
     assert s["tiles"] >= 8 and "Dask" in s["executor"]
     _same_product(out / "rect.tif", tmp_path / "rect.tif")
     s = tiled.ortho(folder, tmp_path / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal,
-                    pixel_size=4.0, scheduler=cluster)
+                    pixel_size=3.0, scheduler=cluster)
     assert s["tiles"] >= 4 and s["cells"] > 0
     _same_product(out / "ortho.tif", tmp_path / "ortho.tif")
     assert sorted(os.listdir(tmp_path)) == ["ortho.tif", "rect.tif"]     # no tiles left beside them
@@ -137,7 +138,8 @@ def test_dask_products_equal_the_local_ones(cluster, products, tmp_path):
 
 def test_a_killed_worker_is_retried_or_named_and_leaves_nothing(cluster, products, tmp_path, monkeypatch):
     folder, cal, out = products
-    target = (512, 1024, 0, 512)
+    cols = gdal.Open(str(out / "rect.tif")).RasterXSize
+    target = (0, min(cols, 512), 256, 512)          # the second window of the first band
     flag = str(tmp_path / "killed")
     monkeypatch.setattr(tiled, "rectify_tile", functools.partial(dask_tasks.kill_worker_once, tiled.rectify_tile,
                                                                  flag, target))
@@ -149,8 +151,8 @@ def test_a_killed_worker_is_retried_or_named_and_leaves_nothing(cluster, product
     # a tile that kills its worker every time: named, and neither product nor tiles left
     monkeypatch.setattr(tiled, "rectify_tile", functools.partial(dask_tasks.kill_worker_once, tiled.rectify_tile,
                                                                  None, target))
-    with pytest.raises(ThreeLineError, match=r"rectification strip01 nadir tile 512\.\.1024 x 0\.\.512 failed "
-                                             r"after 2 attempts"):
+    with pytest.raises(ThreeLineError, match=rf"rectification strip01 nadir tile 0\.\.{target[1]} x 256\.\.512 "
+                                             r"failed after 2 attempts"):
         tiled.rectify(folder, runs / "again.tif", calibration=cal, settings=RSET, scheduler=cluster)
     assert sorted(os.listdir(runs)) == ["rect.tif"]
 
