@@ -14,7 +14,9 @@ against the local run), the speed-up from 1 to 2 workers (on a machine shared wi
 other jobs it is bounded by the free cores), the tiles and the per-tile cost (task
 seconds summed over the tiles / tiles: the measured cost behind docs/scaling.md), and
 the largest difference of the Dask products from the local ones (DN). ``--results``
-writes the section of bench/RESULTS.md.
+writes the section of bench/RESULTS.md. ``--per-tile`` only measures, in this process
+and one thread, the CPU seconds of the strip geometry and of 4 ortho tiles inside
+strip01 (``core/products/tiled.ortho_tile``): the costs docs/scaling.md starts from.
 """
 from __future__ import annotations
 
@@ -44,6 +46,34 @@ def _ortho_all(folder, out, scheduler=None):
     return rows
 
 
+def tile_costs(folder):
+    """CPU seconds of the geometry of strip01 (nadir) and of 4 of its ortho tiles."""
+    import dataclasses
+    import tempfile
+
+    from threeline.core.products import ortho as O
+    from threeline.core.products import tiled
+    cal, dem = os.path.join(folder, "truth", "calibration.json"), os.path.join(folder, "truth", "dem.tif")
+    job = tiled.ProductJob("ortho", os.path.join(folder, "mission.json"), "strip01", "nadir", cal, None, "navigation",
+                           "indirect", "bilinear", None, dtm=dem,
+                           settings=tuple(dataclasses.asdict(O.OrthoSettings()).items()))
+    t = time.process_time()
+    ctx = tiled._context(job)
+    geometry = time.process_time() - t
+    g = ctx["grid"]
+    with tempfile.TemporaryDirectory() as d:
+        warp = O.warp_dtm(dem, g, ctx["crs"].wkt(), d)
+        wins = [(c, min(g.cols, c + 512), r, min(g.rows, r + 512)) for r in range(0, g.rows, 512)
+                for c in range(0, g.cols, 512)]
+        cpu = []
+        for w in wins[len(wins) // 2 - 2:len(wins) // 2 + 2]:
+            t = time.process_time()
+            tiled.ortho_tile(job, w, warp, d)
+            cpu.append(time.process_time() - t)
+    return {"geometry_cpu_s": geometry, "tile_cpu_s": cpu, "tiles": len(wins), "grid": [g.cols, g.rows],
+            "load": os.getloadavg()[0]}
+
+
 def _max_diff(a, b):
     import numpy as np
     from osgeo import gdal
@@ -56,8 +86,8 @@ def main():
     ap.add_argument("--out", default=os.path.join(os.path.dirname(HERE), "build", "bench_dask"))
     ap.add_argument("--n-lines", type=int, default=6000)
     ap.add_argument("--results", action="store_true")
+    ap.add_argument("--per-tile", action="store_true", help="only the per-tile CPU costs (one thread)")
     a = ap.parse_args()
-    import distributed
 
     from threeline.core.simulation.simulate import simulate_mission
     folder = os.path.join(a.out, f"block_{a.n_lines}")
@@ -65,6 +95,11 @@ def main():
         t = time.perf_counter()
         simulate_mission("block", seed=1, output_folder=folder, n_lines=a.n_lines)
         print(f"simulated in {time.perf_counter() - t:.0f} s", flush=True)
+    if a.per_tile:
+        os.environ["THREELINE_THREADS"] = "1"
+        print(json.dumps(tile_costs(folder)))
+        return
+    import distributed
     runs = {}
     out = os.path.join(a.out, "local")
     os.makedirs(out, exist_ok=True)

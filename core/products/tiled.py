@@ -7,7 +7,8 @@ this process, as before). With one, the product's output grid is cut into tiles 
 bands x row windows of rectify, the 512-px tiles of ortho: the same windows the
 in-process run computes, so the products are the same), and one task per tile
 (:func:`rectify_tile`, :func:`ortho_tile`: module-level, paths and plain parameters
-only) runs on the :mod:`..executor`. A task rebuilds the strip's geometry from the
+only; they call the products' own per-window functions :func:`.rectify.rectify_window`
+and :func:`.ortho.ortho_window`) runs on the :mod:`..executor`. A task rebuilds the strip's geometry from the
 mission files once per worker process (:func:`_context`, cached), reads the source
 lines of its window with GDAL and writes its tile atomically as a small GeoTIFF (data
 + validity) into a run folder ``.<output>.tiles-*`` beside the output, which the
@@ -121,74 +122,35 @@ def _tile_path(folder, c0, r0):
 
 
 def rectify_tile(job: ProductJob, window, folder):
-    """Task: the rectified window ``(c0, c1, r0, r1)`` of ``job`` into ``folder``.
-    Returns (tile path or None when nothing of the strip falls in it, stats dict)."""
+    """Task: the rectified window ``(c0, c1, r0, r1)`` of ``job`` (:func:`.rectify.rectify_window`,
+    which reads the source lines it needs) into ``folder``. Returns (tile path or None
+    when nothing of the strip falls in it, stats dict)."""
     t0 = time.perf_counter()
     c0, c1, r0, r1 = window
     ctx = _context(job)
-    geom, st, model = ctx["geom"], ctx["settings"], ctx["model"]
     source = R.SourceLines(ctx["image"])
     stats = {"context_s": time.perf_counter() - t0}
-    if job.method == "indirect":
-        empty = (np.zeros((0, source.detectors), source.dtype), 0)   # the window reads its own crop
-        data, valid = R._indirect_window(geom, source, empty, c0, c1, r0, r1, st, R._CV_INTERP[job.resampling],
-                                         stats)
-    else:
-        crop = source.lines(*_band_lines(geom, c0, c1, st))
-        data = np.zeros((r1 - r0, c1 - c0), source.dtype)
-        valid = np.zeros(data.shape, bool)
-        for a in range(c0, c1, st.idw_tile):
-            b = min(c1, a + st.idw_tile)
-            o, v = R._direct_window(geom, model, crop, a, b, r0, r1, st, stats)
-            data[:, a - c0:b - c0], valid[:, a - c0:b - c0] = o, v
+    data, valid = R.rectify_window(ctx["geom"], source, c0, c1, r0, r1, ctx["settings"], job.method, job.resampling,
+                                   stats=stats)
     path = _write_tile(_tile_path(folder, c0, r0), data, valid) if valid.any() else None
     stats["task_s"] = time.perf_counter() - t0
     return path, stats
 
 
-def _band_lines(geom, c0, c1, st):
-    """The source lines a band of output columns can see (as rectify_model reads them)."""
-    band = max(512, (st.band_cols // 512) * 512)
-    lines_of_band = geom.predict_lines(np.repeat([c0, c1 - 1], 5), np.tile(np.linspace(0, geom.grid.rows - 1, 5), 2))
-    la = np.nanmin(lines_of_band) - 64 - 0.3 * band
-    lb = np.nanmax(lines_of_band) + 64 + 0.3 * band
-    for lo, hi, w0, w1 in geom.fold_windows:
-        if hi >= c0 and lo <= c1:
-            la, lb = min(la, w0), max(lb, w1)
-    return np.floor(la), np.ceil(lb) + 1
-
-
 def ortho_tile(job: ProductJob, window, dtm_on_grid, folder):
-    """Task: the ortho tile ``(c0, c1, r0, r1)`` of ``job`` (cell heights read from
-    ``dtm_on_grid``, the DTM warped onto the ortho grid) into ``folder``. Returns (tile
-    path or None, stats)."""
+    """Task: the ortho tile ``(c0, c1, r0, r1)`` of ``job`` (:func:`.ortho.ortho_window`,
+    cell heights read from ``dtm_on_grid``, the DTM warped onto the ortho grid) into
+    ``folder``. Returns (tile path or None, stats)."""
     t0 = time.perf_counter()
     c0, c1, r0, r1 = window
     ctx = _context(job)
-    geom = ctx["geom"]
     stats = {"hidden_cells": 0, "cells": 0, "context_s": time.perf_counter() - t0}
     ds = gdal.Open(dtm_on_grid)
     H = ds.GetRasterBand(1).ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
     ds = None
-    lines = samples = valid = None
-    if np.isfinite(H).any():
-        lines, samples = geom.indirect_map(c0, c1, r0, r1, H, stats)
-        valid = geom.valid(lines, samples)
-    if valid is None or not valid.any():
-        stats["task_s"] = time.perf_counter() - t0
-        return None, stats
-    source = R.SourceLines(ctx["image"])
-    hid = geom.hidden(lines, samples, c0, c1, r0, r1, H)
-    if job.method == "indirect":
-        data = O._indirect_tile(geom, source, lines, samples, valid, R._CV_INTERP[job.resampling])
-    else:
-        data, got = O._direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, source.dtype)
-        valid &= got
-    stats["hidden_cells"] += int((hid & valid).sum())
-    valid &= ~hid
-    stats["cells"] += int(valid.sum())
-    data[~valid] = 0
-    path = _write_tile(_tile_path(folder, c0, r0), data, valid)
+    data, valid = O.ortho_window(ctx["geom"], R.SourceLines(ctx["image"]), H, c0, c1, r0, r1, job.method,
+                                 job.resampling, stats)
+    path = _write_tile(_tile_path(folder, c0, r0), data, valid) if valid.any() else None
     stats["task_s"] = time.perf_counter() - t0
     return path, stats
 

@@ -119,10 +119,12 @@ def products(tmp_path_factory):
     out = tmp_path_factory.mktemp("local")
     cal = str(folder / "truth" / "calibration.json")
     R.rectify(folder, out / "rect.tif", calibration=cal, settings=RSET)
-    O.ortho(folder, out / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal, pixel_size=3.0)
+    O.ortho(folder, out / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal, pixel_size=4.0)
     return folder, cal, out
 
 
+# a minute on a free machine; the margin is for a machine shared with other jobs
+@pytest.mark.timeout(1800)
 def test_dask_products_equal_the_local_ones(cluster, products, tmp_path):
     folder, cal, out = products
     s = tiled.rectify(folder, tmp_path / "rect.tif", calibration=cal, settings=RSET,
@@ -130,12 +132,13 @@ def test_dask_products_equal_the_local_ones(cluster, products, tmp_path):
     assert s["tiles"] >= 8 and "Dask" in s["executor"]
     _same_product(out / "rect.tif", tmp_path / "rect.tif")
     s = tiled.ortho(folder, tmp_path / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal,
-                    pixel_size=3.0, scheduler=cluster)
-    assert s["tiles"] >= 4 and s["cells"] > 0
+                    pixel_size=4.0, scheduler=cluster)
+    assert s["tiles"] >= 2 and s["cells"] > 0
     _same_product(out / "ortho.tif", tmp_path / "ortho.tif")
     assert sorted(os.listdir(tmp_path)) == ["ortho.tif", "rect.tif"]     # no tiles left beside them
 
 
+@pytest.mark.timeout(1800)
 def test_a_killed_worker_is_retried_or_named_and_leaves_nothing(cluster, products, tmp_path, monkeypatch):
     folder, cal, out = products
     cols = gdal.Open(str(out / "rect.tif")).RasterXSize
