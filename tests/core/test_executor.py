@@ -168,9 +168,13 @@ def test_mechanize_on_dask_equals_the_local_run(cluster, tmp_path):
     m = write_sample_mission(tmp_path / "mission")
     local = mechanize(m, tmp_path / "local", "ekf", alignment="level")
     remote = mechanize(m, tmp_path / "dask", "ekf", alignment="level", scheduler=cluster)
-    assert remote["strips"] == local["strips"]
     for name in ("trajectory.csv", "sensor_errors.csv", "exterior_orientation.csv"):
         assert (tmp_path / "dask" / "strip01" / name).read_bytes() == \
             (tmp_path / "local" / "strip01" / name).read_bytes()
-    assert json.loads((tmp_path / "dask" / "summary.json").read_text())["strips"] == \
-        json.loads((tmp_path / "local" / "summary.json").read_text())["strips"]
+
+    def same(summary):             # all but the run time
+        return {k: v for k, v in summary["strips"]["strip01"].items() if k != "runtime_s"}
+
+    assert same(remote) == same(local)
+    assert same(json.loads((tmp_path / "dask" / "summary.json").read_text())) == \
+        same(json.loads((tmp_path / "local" / "summary.json").read_text()))
