@@ -93,6 +93,7 @@ def cluster():
             proc.wait(60)
         except subprocess.TimeoutExpired:
             proc.kill()
+        proc.stdout.close()
 
 
 def _read(path):
