@@ -285,22 +285,6 @@ Ids with fewer than 2 usable rays, double images (scan lines folding back) and r
         </message>
         <message>
             <location filename="../processing/algorithms/mechanize.py" />
-            <source>Strapdown mechanization in the Earth-fixed frame (Wei and Schwarz 1990) of every strip's imu.csv, integrated with its gps.csv.
-
-Mission (MISSION): the mission.json (on the command line also its folder).
-Method (METHOD): ekf (default) - loosely coupled error-state Kalman filter with Rauch-Tung-Striebel smoother, sigma_* columns in the output; reset - the reference paper's scheme, INS positions (and velocities) reset by GPS at every GPS epoch.
-IMU grade (IMU_GRADE): the stochastic model of the IMU.
-Output folder (OUTPUT_FOLDER): receives &lt;strip&gt;/trajectory.csv (IMU centre, IMU rate, the whole IMU record; column gps_aided = 0 where no GPS is within reach: free inertial, forward after the last fix, backward before the first, each such span named in a warning), trajectory.out (SBET), sensor_errors.csv, exterior_orientation.csv, mechanization.png and summary.json. Give this folder as Trajectories to the tie points, the aerotriangulation and the products.
-
-Advanced parameters:
-Calibration (CALIBRATION, optional): calibration.json of an aerotriangulation (on the command line also its folder); its antenna lever arm and the strip's INS offsets and drifts are fed back.
-Alignment (ALIGNMENT): motion (levelling + a second smoothed pass), level, or paper (roll = pitch = 0, heading from the GPS track).
-
-Rejected GPS epochs are warnings; the reset method logs its alignment offsets and warns when they exceed the IMU grade.</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/mechanize.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
@@ -327,6 +311,11 @@ Rejected GPS epochs are warnings; the reset method logs its alignment offsets an
         <message>
             <location filename="../processing/algorithms/mechanize.py" />
             <source>Alignment</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/mechanize.py" />
+            <source>Dask scheduler (tcp://host:8786; empty: this machine)</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -437,22 +426,6 @@ Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELI
         </message>
         <message>
             <location filename="../processing/algorithms/ortho.py" />
-            <source>One channel of one strip projected onto a DTM (reference paper, section 4), on a north-up grid in the mission CRS.
-
-Mission (MISSION): the mission.json (on the command line also its folder). Strip (STRIP): strip name (empty: the first). Channel (CHANNEL): forward, nadir, backward.
-Calibration (CALIBRATION): an adjustment's calibration.json (on the command line also its output folder); empty: direct georeferencing.
-DTM (DTM): any GDAL raster of ellipsoidal heights in any CRS (reprojected once onto the ortho grid).
-Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given as raw IMU/GPS only (else they are mechanized here with the IMU grade).
-Ortho image (OUTPUT): tiled DEFLATE GeoTIFF with overviews, the channel's data type and an alpha band; metadata THREELINE_PRODUCT=ortho, THREELINE_STRIP, THREELINE_CHANNEL, THREELINE_CALIBRATION, THREELINE_METHOD, THREELINE_NADIR_TRACK (used by Mosaic of ortho images). Cells hidden from the strip by the terrain are transparent.
-
-Advanced parameters:
-Pixel size (PIXEL_SIZE, m; empty: the nadir GSD at the DTM's mean height).
-Method (METHOD): indirect (each cell's ground point brought back into the strip by scan-line search on a coarse lattice in x, y and height layers, interpolated, resampled with Resampling (RESAMPLING): bilinear or bicubic) or direct (the paper's: every strip pixel projected onto the DTM and gridded).
-IMU grade for strips mechanized here (IMU_GRADE).</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
@@ -503,6 +476,11 @@ IMU grade for strips mechanized here (IMU_GRADE).</source>
         </message>
         <message>
             <location filename="../processing/algorithms/ortho.py" />
+            <source>Dask scheduler (tcp://host:8786; empty: this machine)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/ortho.py" />
             <source>Ortho image (GeoTIFF)</source>
             <translation type="unfinished" />
         </message>
@@ -532,22 +510,6 @@ IMU grade for strips mechanized here (IMU_GRADE).</source>
         <message>
             <location filename="../processing/algorithms/rectify.py" />
             <source>Products</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
-            <source>One channel of one strip projected onto a horizontal plane (the surface of constant ellipsoidal height in the mission CRS; reference paper, section 4.1), on a grid aligned with the strip's mean track (rotated geotransform: columns in the flight direction, rows to its right), so that the forward, nadir and backward images of a strip on the same plane share one grid and are quasi-epipolar (parallax along rows).
-
-Mission (MISSION): the mission.json (on the command line also its folder). Strip (STRIP): strip name (empty: the first). Channel (CHANNEL): forward, nadir, backward.
-Calibration (CALIBRATION): an adjustment's calibration.json (on the command line also its output folder); empty: direct georeferencing with the strips' a priori values.
-Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given as raw IMU/GPS only (else they are mechanized here with the IMU grade).
-Rectified image (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, metadata THREELINE_PRODUCT=rectified, THREELINE_STRIP, THREELINE_CHANNEL, THREELINE_CALIBRATION, THREELINE_PLANE_H, THREELINE_TRACK_DEG.
-
-Advanced parameters:
-Plane height (HEIGHT, m, ellipsoidal; empty: the mean height of the ground points, or of the DEM for the default height, DEM).
-Pixel size (PIXEL_SIZE, m; empty: the nadir ground sampling distance on the plane).
-Method (METHOD): indirect (each output pixel brought back into the strip, checked lattice + cv2.remap; resampled with Resampling (RESAMPLING): bilinear or bicubic) or direct (the paper's: every strip pixel projected onto the plane, inverse-distance weighting).
-IMU grade for strips mechanized here (IMU_GRADE).</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -603,6 +565,11 @@ IMU grade for strips mechanized here (IMU_GRADE).</source>
         <message>
             <location filename="../processing/algorithms/rectify.py" />
             <source>IMU grade for strips mechanized here (stochastic model)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/rectify.py" />
+            <source>Dask scheduler (tcp://host:8786; empty: this machine)</source>
             <translation type="unfinished" />
         </message>
         <message>

@@ -13,7 +13,8 @@ import html
 import os
 import traceback
 
-from qgis.core import QgsProcessingAlgorithm, QgsProcessingException, QgsProcessingParameterEnum
+from qgis.core import (QgsProcessingAlgorithm, QgsProcessingException, QgsProcessingParameterEnum,
+                       QgsProcessingParameterString)
 from qgis.PyQt.QtCore import QCoreApplication, QUrl
 from qgis.PyQt.QtGui import QIcon
 
@@ -29,6 +30,19 @@ def imu_grade_parameter(name, label):
     """The static-string IMU_GRADE enum (default navigation) of the algorithms."""
     return QgsProcessingParameterEnum(name, label, options=IMU_GRADES, defaultValue="navigation",
                                       usesStaticStrings=True)
+
+SCHEDULER = "SCHEDULER"
+SCHEDULER_HELP = ("\nDask scheduler (SCHEDULER, advanced): the address of a Dask scheduler (tcp://host:8786) "
+                  "whose workers run the independent per-strip or per-tile tasks (they must see the same "
+                  "files and have ThreeLine and dask[distributed] installed); empty: the THREELINE_SCHEDULER "
+                  "environment variable, else this machine.")
+
+
+def scheduler_parameter(label):
+    """The optional, advanced SCHEDULER string (core/executor.py)."""
+    from ..compat import advanced
+    return advanced(QgsProcessingParameterString(SCHEDULER, label, defaultValue="", optional=True))
+
 
 PLUGIN_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 HELP_DIR = os.path.join(PLUGIN_DIR, "docs", "help")

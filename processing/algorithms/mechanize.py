@@ -15,7 +15,8 @@ from qgis.core import (
 from ..compat import advanced, FILE
 from ..layer_outputs import csv_points_uri
 from .base import (
-    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, SCHEDULER,
+    SCHEDULER_HELP, scheduler_parameter, ThreeLineAlgorithm,
 )
 
 from ...core.ins.alignment import ALIGNMENTS as _ALIGNMENTS
@@ -62,6 +63,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         "(roll = pitch = 0, heading from the GPS track).\n\n"
         "Rejected GPS epochs are warnings; the reset method logs its alignment offsets and "
         "warns when they exceed the IMU grade."
+        + SCHEDULER_HELP
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
@@ -80,6 +82,7 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         self.addParameter(advanced(QgsProcessingParameterEnum(
             self.ALIGNMENT, self.tr("Alignment"), options=ALIGNMENTS, defaultValue="motion",
             usesStaticStrings=True)))
+        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
         self.addOutput(QgsProcessingOutputFile(self.SUMMARY, self.tr("Summary JSON")))
         self.addOutput(QgsProcessingOutputNumber(self.N_STRIPS, self.tr("Strips mechanized")))
         self.addOutput(QgsProcessingOutputMultipleLayers(self.TRAJECTORY_LAYERS,
@@ -99,7 +102,8 @@ class MechanizeAlgorithm(ThreeLineAlgorithm):
         cal = self.calibration_value(parameters, context)
         progress.info(self.tr("Mechanizing {} (METHOD={}, IMU_GRADE={}, ALIGNMENT={})").format(
             mission, method, grade, alignment))
-        summary = mechanize(mission, out, method, cal, grade, alignment, progress=progress)
+        summary = mechanize(mission, out, method, cal, grade, alignment, progress=progress,
+                            scheduler=self.parameterAsString(parameters, SCHEDULER, context))
         for name, why in summary["skipped"].items():
             progress.warning(self.tr("{}: skipped, {}").format(name, why))
         for name, s in summary["strips"].items():

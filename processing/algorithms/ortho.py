@@ -15,7 +15,8 @@ from qgis.core import (
 
 from ..compat import advanced, DOUBLE, FILE, FOLDER
 from .base import (
-    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, SCHEDULER,
+    SCHEDULER_HELP, scheduler_parameter, ThreeLineAlgorithm,
 )
 
 from ...core.products.ortho import METHODS as _METHODS
@@ -67,6 +68,7 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
         "resampled with Resampling (RESAMPLING): bilinear or bicubic) or direct (the paper's:"
         " every strip pixel projected onto the DTM and gridded).\n"
         "IMU grade for strips mechanized here (IMU_GRADE)."
+        + SCHEDULER_HELP
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
@@ -95,13 +97,14 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
             behavior=FOLDER, optional=True))
         self.addParameter(advanced(imu_grade_parameter(self.IMU_GRADE,
                                               self.tr("IMU grade for strips mechanized here (stochastic model)"))))
+        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
         self.addParameter(QgsProcessingParameterRasterDestination(self.OUTPUT, self.tr("Ortho image (GeoTIFF)")))
         self.addOutput(QgsProcessingOutputNumber(self.HIDDEN_CELLS, self.tr("Cells hidden by the terrain")))
 
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.errors import Canceled, ThreeLineError
         from ...core.io.errors import MissionFileError
-        from ...core.products.ortho import ortho
+        from ...core.products.tiled import ortho
 
         dtm_layer = self.parameterAsRasterLayer(parameters, self.DTM, context)
         if dtm_layer is None:
@@ -121,7 +124,8 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
                 resampling=self.enum_value(parameters, self.RESAMPLING, RESAMPLINGS, context),
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=feedback)
+                progress=feedback,
+                scheduler=self.parameterAsString(parameters, SCHEDULER, context))
         except Canceled:
             raise QgsProcessingException(self.tr("Canceled")) from None
         except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:

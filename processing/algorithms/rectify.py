@@ -15,7 +15,8 @@ from qgis.core import (
 
 from ..compat import advanced, DOUBLE, FILE, FOLDER
 from .base import (
-    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, SCHEDULER,
+    SCHEDULER_HELP, scheduler_parameter, ThreeLineAlgorithm,
 )
 
 from ...core.products.rectify import METHODS, RESAMPLINGS
@@ -70,6 +71,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
         " direct (the paper's: every strip pixel projected onto the plane, inverse-distance "
         "weighting).\n"
         "IMU grade for strips mechanized here (IMU_GRADE)."
+        + SCHEDULER_HELP
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
@@ -103,6 +105,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
             behavior=FOLDER, optional=True))
         self.addParameter(advanced(imu_grade_parameter(self.IMU_GRADE,
                                               self.tr("IMU grade for strips mechanized here (stochastic model)"))))
+        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
         self.addParameter(QgsProcessingParameterRasterDestination(
             self.OUTPUT, self.tr("Rectified image (GeoTIFF)")))
         self.addOutput(QgsProcessingOutputNumber(self.PLANE_H, self.tr("Plane height (m)")))
@@ -115,7 +118,7 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
     def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
         from ...core.errors import Canceled, ThreeLineError
         from ...core.io.errors import MissionFileError
-        from ...core.products.rectify import rectify
+        from ...core.products.tiled import rectify
 
         channel = parameters.get(self.CHANNEL)
         if not isinstance(channel, str) or not channel:
@@ -135,7 +138,8 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
                 dem=dem_layer.source() if dem_layer is not None else None,
                 trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
                 ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=feedback)
+                progress=feedback,
+                scheduler=self.parameterAsString(parameters, SCHEDULER, context))
         except Canceled:
             raise QgsProcessingException(self.tr("Canceled")) from None
         except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:
