@@ -10,6 +10,7 @@ from qgis.core import QgsProcessingProvider
 from qgis.PyQt.QtGui import QIcon
 
 from .algorithms.aerotriangulate import AerotriangulateAlgorithm
+from .algorithms.dtm import DtmAlgorithm
 from .algorithms.intersect import IntersectAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
 from .algorithms.mosaic import MosaicAlgorithm
@@ -30,6 +31,7 @@ ALGORITHMS = [
     AerotriangulateAlgorithm,
     IntersectAlgorithm,
     RectifyAlgorithm,
+    DtmAlgorithm,
     OrthoAlgorithm,
     MosaicAlgorithm,
 ]

@@ -16,7 +16,9 @@ Steps (each one a `qgis_process.bin --json run threeline:<id>` call):
                       adjusted calibration, 3-D RMS against truth
   8. ortho            the nadir channel on the truth DEM (indirect and direct), NCC with the
                       truth ortho and the signalized targets' offsets against it
-  9. the paper        the reference paper's experiment (dpa preset: 10 km strip, 25 cm GSD,
+  9. dtm              threeline:dtm of the strip with the adjusted calibration: RMSE against
+                      the truth DEM (open terrain, steep slopes, low contrast) and coverage
+ 10. the paper        the reference paper's experiment (dpa preset: 10 km strip, 25 cm GSD,
                       6 control points, raw IMU/GPS, offset/drift model, 3 loops) with its
                       faulty Sagem IMU (sagem-faulty) and the nominal unit (sagem), geometry
                       only (--no-paper skips it)
@@ -24,7 +26,7 @@ Steps (each one a `qgis_process.bin --json run threeline:<id>` call):
 Outputs (under --out, default build/demo/): mission/ (with truth/), validation.json,
 mechanization/, tiepoints.csv, adjustment/ (calibration.json, summary.json, report.html,
 residuals.gpkg, points.csv), rectified/<strip>_<channel>.tif, rectified_measurements.csv,
-intersected_points.csv, intersection_residuals.csv, ortho/<strip>_nadir_<method>.tif,
+intersected_points.csv, intersection_residuals.csv, ortho/<strip>_nadir_<method>.tif, dtm/<strip>_dtm.tif,
 paper_<grade>/ (mission and adjustment),
 qgis_process_<step>.json, and demo_summary.json with the key figures printed at the end.
 """
@@ -230,6 +232,31 @@ def _ortho(run, mission_dir, adj, out):
     return figures
 
 
+def _dtm(run, mission_dir, adj, out):
+    """Step 9: threeline:dtm of the strip with the adjusted calibration; its RMSE against
+    the truth DEM over open terrain and steep slopes (> 30 deg), low-contrast cells apart,
+    and its coverage of the triple overlap (docs/dtm.md)."""
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.products.dtm_check import dtm_against_reference
+
+    strip = load_mission(mission_dir, open_images=False).strips[0].name
+    truth = os.path.join(mission_dir, "truth")
+    os.makedirs(os.path.join(out, "dtm"), exist_ok=True)
+    tif = os.path.join(out, "dtm", "{}_dtm.tif".format(strip))
+    res, dt = run.run("dtm", "threeline:dtm", MISSION=mission_dir, STRIP=strip, CALIBRATION=adj, OUTPUT=tif)
+    r = dtm_against_reference(tif, os.path.join(truth, "dem.tif"), os.path.join(truth, "ortho.tif"))
+    figures = {"file": tif, "seconds": round(dt, 1), "points": res.get("N_POINTS"), **r}
+
+    def f(v):
+        return "n/a" if v is None else "{:.2f}".format(v)
+    print("demo:   dtm {}: RMSE vs truth DEM open {} m (n={}), steep > 30 deg {} m (n={}), low contrast {} m "
+          "(n={}), mean {} m; coverage of the triple overlap {:.1f} %; RMS(error/sigma) {}; {:.1f} s".format(
+              strip, f(r["open"]["rmse_m"]), r["open"]["n"], f(r["steep"]["rmse_m"]), r["steep"]["n"],
+              f(r["low_contrast"]["rmse_m"]), r["low_contrast"]["n"], f(r["all"]["mean_m"]), 100 * r["coverage"],
+              f(r["normalized_rms"]), dt))
+    return figures
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=os.path.join(REPO, "build", "demo"))
@@ -308,6 +335,8 @@ def main(argv=None):
 
     if run.available("threeline:ortho"):
         figures["ortho"] = _ortho(run, mission_dir, adj, out)
+    if run.available("threeline:dtm"):
+        figures["dtm"] = _dtm(run, mission_dir, adj, out)
 
     if not args.no_paper:
         figures["paper"] = _paper(run, out)

@@ -1,0 +1,547 @@
+"""DTM of a strip by dense matching of its rectified channels (threeline:dtm; reference
+paper, section 4; docs/formats.md, section 5 "DTM"; method and figures: docs/dtm.md).
+
+1. The forward, nadir and backward channels are rectified onto one plane (the surface
+   of constant ellipsoidal height at the mean height of the ground points) and one
+   flight-aligned grid at the nadir GSD (:func:`.rectify.rectify_model`,
+   :mod:`.rectified_grid`): quasi-epipolar, parallax along the columns.
+2. Tiles of ``tile`` x ``tile`` pixels, with collars wider than the largest parallax,
+   are matched by SGBM (:mod:`..matching.dense`) forward-backward (the base of the
+   strip), forward-nadir and nadir-backward, each with its left-right check; the
+   disparity ranges come from the geometry: the ground points' height range (plus a
+   margin) projected into the channels at the tile (:func:`disparity_bounds`).
+3. A forward-backward match is validated by the chain forward -> nadir -> backward:
+   where the chain exists it must land within ``validation_px`` of the backward pixel,
+   and the match gets the nadir ray as a third ray; where the nadir pair has no match
+   (occlusion, low contrast) the forward-backward match stands alone (2 rays).
+4. Every surviving match is brought back into the original strips (plane point ->
+   ground-to-image per channel, :meth:`.rectify.ChannelGeometry.solve`, paper section
+   4.2) and intersected rigorously by least squares with the calibrated orientation
+   (:func:`.intersect.intersect_points`: image-space Gauss-Newton, covariance
+   ``(A^T W A)^-1`` from ``sigma_px`` per image coordinate), giving each 3-D point its
+   height and ``sigma_z``; points whose ray residuals exceed ``max_rmse_px`` are
+   rejected (mismatches the chain did not catch).
+5. The points are gridded into the north-up DTM grid (mission CRS, origin at whole
+   multiples of PIXEL_SIZE): band 1 the **median** height of the points in a cell,
+   band 2 the median ``sigma_z`` of those points (the precision of one intersected
+   point; docs/conventions.md). Cells are finished in blocks as soon as no later tile can
+   reach them, so memory stays bounded along the strip.
+6. ``FILL_HOLES``: empty cells inside the triple overlap are filled by GDAL's inverse-
+   distance ``FillNodata`` (up to ``fill_max_px`` cells away) and carry band 2 = -1.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import shutil
+import tempfile
+import time
+
+import numpy as np
+from osgeo import gdal, ogr
+
+from ..errors import InputError, OutputError
+from ..geometry.projection import ground_to_image, image_to_ground
+from ..geometry.terrain import EllipsoidalHeightSurface
+from ..io.raster_io import GeoTiffWriter
+from ..matching.dense import SgbmSettings, chain_disparity, match_pair, to_uint8
+from ..progress import Progress
+from .intersect import Rays, intersect_points
+from .ortho import OrthoGrid
+from .rectified_grid import PlaneLattice, rectified_grid
+from .rectify import (METHODS, ChannelGeometry, calibration_label, nadir_gsd, product_inputs, rectify_model)
+
+gdal.UseExceptions()
+ogr.UseExceptions()
+
+NODATA = -9999.0
+FILLED = -1.0
+CHANNELS = ("forward", "nadir", "backward")
+BLOCK = 512
+
+
+@dataclasses.dataclass
+class DtmSettings:
+    """Tuning of threeline:dtm (docs/dtm.md)."""
+
+    tile: int = 1024                 # rectified pixels per tile side (core, without collars)
+    collar_rows: int = 32            # context across track (px)
+    collar_cols_min: int = 48        # along track: at least, else the largest parallax + block
+    height_margin_m: float = 50.0    # the ground points' height range widened by this ...
+    height_margin_rel: float = 0.25  # ... and this share of the range, each side
+    disparity_margin_px: float = 4.0
+    validation_px: float = 1.0       # forward -> nadir -> backward chain vs forward-backward
+    sigma_px: float = 0.3            # a match's standard deviation per image coordinate (px)
+    max_rmse_px: float = 1.0         # ray residual RMS above which a point is a mismatch
+    fill_max_px: int = 100           # FILL_HOLES: search distance (DTM cells)
+    intersect_stride: int | None = None   # intersect the matches of every k-th row and column
+    #                                       (None: k = PIXEL_SIZE / rectified pixel, ~1 per cell; 1: all)
+    sgbm: SgbmSettings = dataclasses.field(default_factory=SgbmSettings)
+
+
+# --------------------------------------------------------------------------- geometry
+def height_range(mission, margin_m=50.0, margin_rel=0.25):
+    """(h_lo, h_hi) m: the heights of the mission's ground points widened by ``margin_m``
+    and ``margin_rel`` of their range on each side (the search range of the matching)."""
+    gp = mission.ground_points
+    if gp is None or not len(gp.ids):
+        raise InputError(f"{mission.path}: threeline:dtm needs the mission's ground points (ground_points.csv) "
+                         "for the height range of the matching; the mission has none")
+    z = gp.xyz[:, 2]
+    lo, hi = float(np.min(z)), float(np.max(z))
+    pad = margin_m + margin_rel * (hi - lo)
+    return lo - pad, hi + pad
+
+
+def plane_columns(tables, grid, crs, x, y, h, surface):
+    """{channel: grid column (pixel index coordinates) where the ground point (x, y, h)
+    (mission CRS) appears in the channel's rectified image}: ground-to-image into the
+    strip (section 4.2), then the pixel's ray onto the plane. NaN outside the channel."""
+    X = crs.crs_to_m(np.column_stack([np.ravel(x), np.ravel(y), np.broadcast_to(h, np.size(x))]))
+    out = {}
+    for ch, table in tables.items():
+        lines, samples, flags = ground_to_image(table, ch, X)
+        det = table.camera.channel(ch).detectors
+        good = ((flags & ~1) == 0) & (lines >= -0.5) & (lines <= table.n_lines - 0.5) & \
+            (samples >= -0.5) & (samples <= det - 0.5)
+        cols = np.full(X.shape[0], np.nan)
+        if good.any():
+            P, hit = image_to_ground(table, ch, lines[good], samples[good], surface)
+            a, _ = grid.pixel(*crs.m_to_crs(P)[:, :2].T)
+            cols[np.flatnonzero(good)[hit]] = a[hit] - 0.5
+        out[ch] = cols
+    return out
+
+
+def disparity_bounds(tables, grid, crs, surface, c0, c1, r0, r1, h_lo, h_hi, n=5):
+    """{(left, right): (d_min, d_max)} px of the pairs over the window [c0, c1) x [r0, r1):
+    the columns of ground points of the heights h_lo and h_hi below an n x n lattice of
+    the window, projected into the channels (:func:`plane_columns`); None when no
+    point of the window is seen by both channels."""
+    C, R = np.meshgrid(np.linspace(c0, c1, n), np.linspace(r0, r1, n))
+    x, y = grid.xy(C.ravel() + 0.5, R.ravel() + 0.5)
+    cols = [plane_columns(tables, grid, crs, x, y, h, surface) for h in (h_lo, h_hi)]
+    out = {}
+    for a, b in (("forward", "backward"), ("forward", "nadir"), ("nadir", "backward")):
+        d = np.concatenate([c[a] - c[b] for c in cols])
+        d = d[np.isfinite(d)]
+        out[(a, b)] = (float(d.min()), float(d.max())) if d.size else None
+    return out
+
+
+def channel_outline(model, channel, crs, h, n_edge=100):
+    """ogr Polygon (mission CRS x, y) of the channel's footprint on the surface h = const."""
+    n, det = model.n_lines, model.camera.channel(channel).detectors
+    el, es = np.linspace(-0.5, n - 0.5, n_edge), np.linspace(-0.5, det - 0.5, n_edge)
+    lines = np.concatenate([el, np.full(n_edge, n - 0.5), el[::-1], np.full(n_edge, -0.5)])
+    samples = np.concatenate([np.full(n_edge, -0.5), es, np.full(n_edge, det - 0.5), es[::-1]])
+    X, ok = image_to_ground(model, channel, lines, samples, EllipsoidalHeightSurface(h, model.frame))
+    xy = crs.m_to_crs(X[ok])[:, :2]
+    ring = ogr.Geometry(ogr.wkbLinearRing)
+    for px, py in np.vstack([xy, xy[:1]]):
+        ring.AddPoint_2D(float(px), float(py))
+    poly = ogr.Geometry(ogr.wkbPolygon)
+    poly.AddGeometry(ring)
+    return poly.Buffer(0)
+
+
+def triple_overlap(model, crs, heights):
+    """ogr Polygon seen by all three channels on every surface h = const of ``heights``
+    (the conservative triple overlap for terrain inside that height range)."""
+    area = None
+    for h in heights:
+        for ch in CHANNELS:
+            p = channel_outline(model, ch, crs, h)
+            area = p if area is None else area.Intersection(p)
+    return area
+
+
+def dtm_grid(polygon, pixel_size) -> OrthoGrid:
+    """North-up grid (origin at whole multiples of ``pixel_size``) covering ``polygon``."""
+    x0, x1, y0, y1 = polygon.GetEnvelope()
+    p = float(pixel_size)
+    c0, c1 = np.floor(x0 / p), np.ceil(x1 / p)
+    r0, r1 = np.floor(-y1 / p), np.ceil(-y0 / p)
+    cols, rows = int(c1 - c0), int(r1 - r0)
+    if cols < 1 or rows < 1 or cols * rows > 4e9:
+        raise InputError(f"PIXEL_SIZE {p} m gives a {cols} x {rows} DTM grid")
+    return OrthoGrid(float(c0 * p), float(-r0 * p), p, cols, rows)
+
+
+def polygon_mask(polygon, grid: OrthoGrid, c0, r0, cols, rows):
+    """bool (rows, cols) of the cells of the window whose centres lie inside ``polygon``."""
+    ds = gdal.GetDriverByName("MEM").Create("", cols, rows, 1, gdal.GDT_Byte)
+    p = grid.pixel_size
+    ds.SetGeoTransform((grid.x0 + c0 * p, p, 0.0, grid.y0 - r0 * p, 0.0, -p))
+    src = ogr.GetDriverByName("Memory").CreateDataSource("")
+    lyr = src.CreateLayer("p", None, ogr.wkbPolygon)
+    f = ogr.Feature(lyr.GetLayerDefn())
+    f.SetGeometry(polygon)
+    lyr.CreateFeature(f)
+    gdal.RasterizeLayer(ds, [1], lyr, burn_values=[1])
+    return ds.ReadAsArray().astype(bool)
+
+
+# --------------------------------------------------------------------------- matching
+class _Rectified:
+    """Windows (image, valid) of a rectified channel written by rectify_model."""
+
+    def __init__(self, path):
+        self.ds = gdal.Open(path)
+        self.img, self.alpha = self.ds.GetRasterBand(1), self.ds.GetRasterBand(2)
+
+    def window(self, c0, r0, cols, rows):
+        return self.img.ReadAsArray(c0, r0, cols, rows), self.alpha.ReadAsArray(c0, r0, cols, rows) > 0
+
+
+def match_tile(images, bounds, st: DtmSettings):
+    """Disparities of one tile window: {"fb", "fn", "nb"} (float32, NaN: none), and the
+    validated forward -> nadir disparity ("fn_valid": NaN where the fb match is not
+    confirmed by a chain through the nadir image)."""
+    (F, vf), (N, vn), (B, vb) = images
+    f8, n8, b8 = to_uint8([F, N, B], [vf, vn, vb])
+    out = {}
+    for key, (L, VL, R, VR), pair in (("fb", (f8, vf, b8, vb), ("forward", "backward")),
+                                      ("fn", (f8, vf, n8, vn), ("forward", "nadir")),
+                                      ("nb", (n8, vn, b8, vb), ("nadir", "backward"))):
+        b = bounds[pair]
+        if b is None:
+            out[key] = np.full(F.shape, np.nan, np.float32)
+            continue
+        m = st.disparity_margin_px
+        out[key] = match_pair(L, R, VL, VR, b[0] - m, b[1] + m, st.sgbm)
+    chain = chain_disparity(out["fn"], out["nb"])
+    agree = np.abs(chain - out["fb"]) <= st.validation_px
+    refuted = np.isfinite(chain) & ~agree
+    out["fb"] = np.where(refuted, np.float32(np.nan), out["fb"])
+    out["fn_valid"] = np.where(agree, out["fn"], np.float32(np.nan))
+    return out
+
+
+def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSettings, crs):
+    """Mission-CRS points (P,3), sigma_z (P,) and ray residual RMS (P,) of the matches
+    (forward pixel (fcols, rows), backward (bcols, rows), nadir (ncols, rows) or NaN):
+    each pixel brought back into its original strip, the rays of a match intersected
+    by least squares (:func:`.intersect.intersect_points`)."""
+    n = fcols.size
+    ids, chans, lines, samples = [], [], [], []
+    for ch, cols in (("forward", fcols), ("backward", bcols), ("nadir", ncols)):
+        k = np.flatnonzero(np.isfinite(cols))
+        if not k.size:
+            continue
+        geom = geoms[ch]
+        ln, sm, dbl = geom.solve(cols[k], rows[k])
+        good = geom.valid(ln, sm) & ~dbl
+        ids.append(k[good])
+        chans.append(np.full(int(good.sum()), ch, dtype=object))
+        lines.append(ln[good])
+        samples.append(sm[good])
+    ids = np.concatenate(ids)
+    # only matches with 2+ rays reach the intersection (it names every one it leaves out)
+    two = (np.bincount(ids, minlength=n) >= 2)[ids]
+    ids = ids[two]
+    cov = np.broadcast_to(st.sigma_px ** 2 * np.eye(2), (ids.size, 2, 2))
+    rays = Rays(ids, np.full(ids.size, strip, dtype=object), np.concatenate(chans)[two],
+                np.concatenate(lines)[two], np.concatenate(samples)[two], cov)
+    res = intersect_points(models, rays, crs, blunder_test=False)
+    xyz = np.full((n, 3), np.nan)
+    sz = np.full(n, np.nan)
+    rmse = np.full(n, np.nan)
+    if len(res.ids):
+        k = res.ids.astype(np.int64)
+        xyz[k], sz[k], rmse[k] = res.xyz, res.sigma[:, 2], res.rmse_px
+    return xyz, sz, rmse
+
+
+# --------------------------------------------------------------------------- gridding
+class _Gridder:
+    """Points binned into blocks of the DTM grid; a block is reduced (median height and
+    median sigma per cell) and written when no later tile can reach it."""
+
+    def __init__(self, grid: OrthoGrid, path, crs_wkt):
+        self.grid = grid
+        self.nbc, self.nbr = -(-grid.cols // BLOCK), -(-grid.rows // BLOCK)
+        self.parts = {}
+        self.last = np.full((self.nbr, self.nbc), -1, np.int64)
+        self.done = np.zeros((self.nbr, self.nbc), bool)
+        self.ds = gdal.GetDriverByName("GTiff").Create(path, grid.cols, grid.rows, 2, gdal.GDT_Float32,
+                                                       ["TILED=YES", "BIGTIFF=IF_SAFER"])
+        self.ds.SetGeoTransform(grid.geotransform)
+        self.ds.SetProjection(crs_wkt)
+        for b in (1, 2):
+            self.ds.GetRasterBand(b).SetNoDataValue(NODATA)
+        self.cells = 0
+
+    def blocks_of(self, x, y):
+        """(block row, block col) ranges covering the mission-CRS points x, y (arrays)."""
+        g = self.grid
+        c = (np.asarray(x) - g.x0) / g.pixel_size
+        r = (g.y0 - np.asarray(y)) / g.pixel_size
+        bc = np.clip(np.floor(np.array([c.min(), c.max()]) / BLOCK).astype(int), 0, self.nbc - 1)
+        br = np.clip(np.floor(np.array([r.min(), r.max()]) / BLOCK).astype(int), 0, self.nbr - 1)
+        return br, bc
+
+    def reserve(self, tile_index, x, y):
+        br, bc = self.blocks_of(x, y)
+        self.last[br[0]:br[1] + 1, bc[0]:bc[1] + 1] = tile_index
+
+    def add(self, xyz, sz):
+        g = self.grid
+        c = np.floor((xyz[:, 0] - g.x0) / g.pixel_size).astype(np.int64)
+        r = np.floor((g.y0 - xyz[:, 1]) / g.pixel_size).astype(np.int64)
+        inside = (c >= 0) & (c < g.cols) & (r >= 0) & (r < g.rows)
+        if not inside.any():
+            return
+        c, r, z, s = c[inside], r[inside], xyz[inside, 2], sz[inside]
+        block = (r // BLOCK) * self.nbc + (c // BLOCK)
+        order = np.argsort(block, kind="stable")
+        block, c, r, z, s = block[order], c[order], r[order], z[order], s[order]
+        starts = np.flatnonzero(np.r_[True, np.diff(block) != 0])
+        for a, b in zip(starts, np.r_[starts[1:], block.size]):
+            self.parts.setdefault(int(block[a]), []).append((r[a:b], c[a:b], z[a:b], s[a:b]))
+
+    def flush(self, tile_index=None):
+        """Reduce and write every block no tile after ``tile_index`` reaches (all: None)."""
+        ready = ~self.done & ((self.last <= tile_index) if tile_index is not None else True)
+        for br, bc in zip(*np.nonzero(ready)):
+            self._write_block(int(br), int(bc))
+            self.done[br, bc] = True
+
+    def _write_block(self, br, bc):
+        g = self.grid
+        r0, c0 = br * BLOCK, bc * BLOCK
+        rows, cols = min(BLOCK, g.rows - r0), min(BLOCK, g.cols - c0)
+        H = np.full(rows * cols, NODATA, np.float32)
+        S = np.full(rows * cols, NODATA, np.float32)
+        parts = self.parts.pop(br * self.nbc + bc, [])
+        if parts:
+            r, c, z, s = (np.concatenate(v) for v in zip(*parts))
+            cell = (r - r0) * cols + (c - c0)
+            H[:], S[:] = cell_medians(cell, z, s, rows * cols)
+            self.cells += int((H != NODATA).sum())
+        self.ds.GetRasterBand(1).WriteArray(H.reshape(rows, cols), c0, r0)
+        self.ds.GetRasterBand(2).WriteArray(S.reshape(rows, cols), c0, r0)
+
+    def close(self):
+        self.ds.FlushCache()
+        self.ds = None
+
+
+def cell_medians(cell, z, s, n_cells):
+    """(median z, median s) per cell index 0 .. n_cells-1 (NODATA where a cell has none);
+    the median of an even count is the mean of the two middle values."""
+    H = np.full(n_cells, NODATA, np.float32)
+    S = np.full(n_cells, NODATA, np.float32)
+    if not cell.size:
+        return H, S
+    for values, out in ((z, H), (s, S)):
+        order = np.lexsort((values, cell))
+        cs, vs = cell[order], values[order]
+        starts = np.flatnonzero(np.r_[True, np.diff(cs) != 0])
+        counts = np.diff(np.r_[starts, cs.size])
+        lo = starts + (counts - 1) // 2
+        hi = starts + counts // 2
+        out[cs[starts]] = 0.5 * (vs[lo] + vs[hi])
+    return H, S
+
+
+# --------------------------------------------------------------------------- product
+def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=False, points=None,
+              metadata=None, settings=None, progress=None):
+    """Write the DTM of the strip ``model`` (its channel images {channel: path}) to
+    ``output``; ``h_range`` (lo, hi) m the search range of the heights. Returns a
+    summary dict (grid, matches, points, coverage of the triple overlap, seconds)."""
+    progress = Progress.wrap(progress)
+    st = settings or DtmSettings()
+    t_start = time.perf_counter()
+    h_lo, h_hi = map(float, h_range)
+    plane_h = 0.5 * (h_lo + h_hi)
+    rect_px = nadir_gsd(model, crs, plane_h)
+    pixel_size = float(pixel_size) if pixel_size else 2.0 * rect_px
+    p_rect, p_match, p_write = progress.split(3, 12, 1)
+    grid = rectified_grid(model, plane_h, rect_px, crs)
+    overlap = triple_overlap(model, crs, (h_lo, h_hi))
+    if overlap is None or overlap.IsEmpty() or overlap.GetArea() <= 0:
+        raise InputError(f"strip {model.name}: the forward, nadir and backward channels share no ground "
+                         f"between heights {h_lo:.0f} and {h_hi:.0f} m (no triple overlap to match)")
+    dgrid = dtm_grid(overlap, pixel_size)
+    # the matches intersected: every one, or a lattice of about one per DTM cell
+    stride = st.intersect_stride or max(1, int(round(pixel_size / rect_px)))
+    tmp = tempfile.mkdtemp(prefix="threeline_dtm_")
+    summary = {"matches": 0, "intersected": 0, "validated": 0, "rejected_rmse": 0, "points": 0,
+               "seconds_matching": 0.0, "seconds_intersection": 0.0}
+    pts_out = []
+    try:
+        paths = {}
+        for ch, p in zip(CHANNELS, p_rect.split(1, 1, 1)):
+            p.text(f"DTM: rectifying {ch}")
+            paths[ch] = os.path.join(tmp, f"{ch}.tif")
+            rectify_model(model, ch, images[ch], grid, crs, paths[ch], progress=p)
+        rect = {ch: _Rectified(paths[ch]) for ch in CHANNELS}
+        lattice = PlaneLattice(grid, crs)
+        geoms = {ch: ChannelGeometry(model, ch, grid, crs, lattice) for ch in CHANNELS}
+        tables = {ch: geoms[ch].table for ch in CHANNELS}
+        surface = EllipsoidalHeightSurface(plane_h, model.frame)
+        models = {model.name: geoms["nadir"].table}
+        gridder = _Gridder(dgrid, os.path.join(tmp, "raw.tif"), crs.wkt())
+        T = int(st.tile)
+        tiles = [(c, min(grid.cols, c + T), r, min(grid.rows, r + T))
+                 for c in range(0, grid.cols, T) for r in range(0, grid.rows, T)]
+        bounds = [disparity_bounds(tables, grid, crs, surface, *t, h_lo, h_hi) for t in tiles]
+        # the blocks each tile can reach: its corners widened by the largest parallax
+        for i, ((c0, c1, r0, r1), b) in enumerate(zip(tiles, bounds)):
+            dmax = max([max(abs(v[0]), abs(v[1])) for v in b.values() if v is not None] or [0.0])
+            pad = dmax + st.disparity_margin_px + 2
+            x, y = grid.xy(np.array([c0 - pad, c1 + pad, c0 - pad, c1 + pad]), np.array([r0, r0, r1, r1]))
+            gridder.reserve(i, x, y)
+        gridder.flush(-1)           # blocks no tile reaches
+        for i, ((c0, c1, r0, r1), p) in enumerate(p_match.steps(tiles, "DTM: matching tile")):
+            p.check()
+            b = bounds[i]
+            if b[("forward", "backward")] is None:
+                gridder.flush(i)
+                continue
+            dmax = max(max(abs(v[0]), abs(v[1])) for v in b.values() if v is not None)
+            cc = max(st.collar_cols_min, int(np.ceil(dmax + st.disparity_margin_px)) + st.sgbm.block_size + 8)
+            wc0, wc1 = max(0, c0 - cc), min(grid.cols, c1 + cc)
+            wr0, wr1 = max(0, r0 - st.collar_rows), min(grid.rows, r1 + st.collar_rows)
+            images_w = [rect[ch].window(wc0, wr0, wc1 - wc0, wr1 - wr0) for ch in CHANNELS]
+            if not all(v.any() for _, v in images_w):
+                gridder.flush(i)
+                continue
+            t_m = time.perf_counter()
+            d = match_tile(images_w, b, st)
+            summary["seconds_matching"] += time.perf_counter() - t_m
+            p.check()
+            core = (slice(r0 - wr0, r1 - wr0), slice(c0 - wc0, c1 - wc0))
+            dfb, dfn = d["fb"][core], d["fn_valid"][core]
+            rr, cc_ = np.nonzero(np.isfinite(dfb))
+            summary["matches"] += int(rr.size)
+            on = ((rr + r0) % stride == 0) & ((cc_ + c0) % stride == 0)
+            rr, cc_ = rr[on], cc_[on]
+            if rr.size:
+                fcols = (cc_ + c0).astype(float)
+                rows = (rr + r0).astype(float)
+                bcols = fcols - dfb[rr, cc_]
+                ncols = fcols - dfn[rr, cc_]
+                t_i = time.perf_counter()
+                xyz, sz, rmse = intersect_matches(models, model.name, geoms, fcols, rows, bcols, ncols, st, crs)
+                summary["seconds_intersection"] += time.perf_counter() - t_i
+                good = np.isfinite(sz) & (rmse <= st.max_rmse_px)
+                summary["intersected"] += int(rr.size)
+                summary["validated"] += int(np.isfinite(ncols).sum())
+                summary["rejected_rmse"] += int((np.isfinite(sz) & ~good).sum())
+                summary["points"] += int(good.sum())
+                gridder.add(xyz[good], sz[good])
+                if points:
+                    pts_out.append(np.column_stack([xyz[good], sz[good]]))
+            gridder.flush(i)
+            p.check()
+        gridder.flush(None)
+        gridder.close()
+        p_write.text("DTM: writing")
+        md = {"THREELINE_PRODUCT": "dtm", "THREELINE_PIXEL_SIZE": f"{dgrid.pixel_size:.6f}",
+              "THREELINE_GRIDDING": "median", "THREELINE_TRIPLE_OVERLAP": overlap.ExportToWkt(),
+              "THREELINE_FILL_HOLES": "true" if fill_holes else "false"}
+        md.update(metadata or {})
+        filled, covered, inside = _publish(os.path.join(tmp, "raw.tif"), dgrid, crs.wkt(), output, overlap,
+                                           fill_holes, md, st, p_write)
+        if points:
+            _write_points(points, pts_out, crs)
+    finally:
+        with contextlib.suppress(OSError):
+            shutil.rmtree(tmp)
+    seconds = time.perf_counter() - t_start
+    summary.update(cols=dgrid.cols, rows=dgrid.rows, pixel_size_m=dgrid.pixel_size, rectified_pixel_m=rect_px,
+                   plane_h_m=plane_h, height_range_m=[h_lo, h_hi], cells=covered, filled_cells=filled,
+                   overlap_cells=inside, coverage=covered / max(inside, 1), seconds=seconds,
+                   mpixel_per_s=grid.cols * grid.rows / seconds / 1e6)
+    return summary
+
+
+def _publish(raw, grid, wkt, output, overlap, fill_holes, md, st, progress):
+    """Copy the gridded raw DTM through GeoTiffWriter (FILL_HOLES applied inside the
+    triple overlap); returns (filled cells, matched cells inside the overlap, overlap cells)."""
+    progress = Progress.wrap(progress)
+    ds = gdal.Open(raw, gdal.GA_Update)
+    b1, b2 = ds.GetRasterBand(1), ds.GetRasterBand(2)
+    if fill_holes:
+        gdal.FillNodata(b1, None, maxSearchDist=st.fill_max_px, smoothingIterations=0)
+        ds.FlushCache()
+    filled = covered = inside = 0
+    with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, wkt, np.float32, bands=2,
+                       nodata=NODATA, metadata=md, band_descriptions=["height", "sigma"]) as w:
+        for r0 in range(0, grid.rows, BLOCK):
+            for c0 in range(0, grid.cols, BLOCK):
+                progress.check()
+                cols, rows = min(BLOCK, grid.cols - c0), min(BLOCK, grid.rows - r0)
+                H = b1.ReadAsArray(c0, r0, cols, rows)
+                S = b2.ReadAsArray(c0, r0, cols, rows)
+                mask = polygon_mask(overlap, grid, c0, r0, cols, rows)
+                matched = S != NODATA
+                if fill_holes:
+                    new = ~matched & (H != NODATA) & mask
+                    H = np.where(matched | new, H, np.float32(NODATA))
+                    S = np.where(new, np.float32(FILLED), S)
+                    filled += int(new.sum())
+                covered += int((matched & mask).sum())
+                inside += int(mask.sum())
+                w.write(np.stack([H, S]), c0, r0)
+    ds = None
+    return filled, covered, inside
+
+
+def _write_points(path, parts, crs):
+    from osgeo import osr
+    from ..io.gpkg import write_layer
+    a = np.concatenate(parts) if parts else np.zeros((0, 4))
+    srs = osr.SpatialReference()
+    srs.ImportFromWkt(crs.wkt())
+    srs.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
+    write_layer(os.fspath(path), "points", srs, ogr.wkbPoint25D, a[:, None, :3],
+                [("z", "real", a[:, 2]), ("sigma_z", "real", a[:, 3])])
+
+
+def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_holes=False, points=None,
+        trajectories=None, ins_grade="navigation", h_range=None, settings=None, progress=None):
+    """threeline:dtm: the DTM of ``strip`` (default the first) of a mission (path or
+    loaded Mission) with the orientation of ``calibration`` (None: direct
+    georeferencing), cells of ``pixel_size`` m (default 2x the nadir GSD), written to
+    ``output``; ``points``: optional GeoPackage of the matched 3-D points (z, sigma_z).
+    ``h_range``: (lo, hi) m search range of the heights (default from the ground points)."""
+    from ..ins.orientation import strip_models
+    from ..io.output_guard import check_output
+    progress = Progress.wrap(progress)
+    st = settings or DtmSettings()
+    m, strip, sdef = product_inputs(mission, output, strip, "nadir", pixel_size, "indirect", METHODS, "bilinear")
+    for ch in CHANNELS:
+        if ch not in sdef.images:
+            raise InputError(f"{sdef.path}: strip {strip} has no image of channel {ch!r} "
+                             "(the DTM matches forward, nadir and backward)")
+    if points:
+        if not os.fspath(points).lower().endswith(".gpkg"):
+            raise OutputError(f"POINTS {points}: a GeoPackage (.gpkg) is written")
+        check_output(points, m, name="POINTS", folder=False)
+        if os.path.abspath(os.fspath(points)) == os.path.abspath(os.fspath(output)):
+            raise OutputError(f"POINTS {points}: the same file as OUTPUT")
+    if h_range is None:
+        h_range = height_range(m, st.height_margin_m, st.height_margin_rel)
+    elif not (np.all(np.isfinite(h_range)) and h_range[1] > h_range[0]):
+        raise InputError(f"height range {h_range}: two heights, the lower first")
+    orient, rest = progress.split(1, 20)
+    orient.set(0.0, "orientation of the strip")
+    model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]
+    orient.set(1.0)
+    md = {"THREELINE_STRIP": strip, "THREELINE_CALIBRATION": calibration_label(calibration)}
+    summary = dtm_model(model, {ch: sdef.images[ch] for ch in CHANNELS}, m.mission_crs(), output, h_range,
+                        pixel_size, fill_holes, points, md, st, rest)
+    summary.update(strip=strip, output=os.fspath(output))
+    progress.info(f"DTM {summary['cols']} x {summary['rows']} cells of {summary['pixel_size_m']:.3f} m: "
+                  f"{summary['points']} points from {summary['matches']} matches "
+                  f"({summary['validated']} confirmed by the nadir image), coverage of the triple overlap "
+                  f"{100 * summary['coverage']:.1f} %, {summary['seconds']:.1f} s")
+    return summary
+
+
+__all__ = ["DtmSettings", "dtm", "dtm_model", "NODATA", "FILLED"]

@@ -1,0 +1,208 @@
+"""threeline:dtm in core: dense matching primitives on synthetic pairs, the per-cell
+median, hole filling, and the DTM of the ``mini`` mission with its truth calibration
+against the truth DEM (open terrain, steep slopes and low-contrast cells apart),
+coverage of the triple overlap derived on the truth terrain, band 2 against the
+errors, the POINTS layer, errors and cancel."""
+from __future__ import annotations
+
+import tempfile
+
+import cv2
+import numpy as np
+import pytest
+from osgeo import gdal, ogr
+from feedback import Feedback
+from sim_fixtures import mini_mission, simulation_json  # noqa: F401
+
+from threeline.core.errors import Canceled, InputError, OutputError
+from threeline.core.ins.orientation import strip_models
+from threeline.core.io.mission_io import load_mission
+from threeline.core.matching.dense import chain_disparity, match_pair
+from threeline.core.products import dtm as D
+from threeline.core.products.dtm_check import dtm_against_reference, triple_overlap_on_terrain
+from threeline.core.products.ortho import OrthoGrid
+
+_CACHE = {}
+
+
+def _mini_dtm(folder, out_dir):
+    if "mini" not in _CACHE:
+        out, pts = out_dir / "mini_dtm.tif", out_dir / "mini_points.gpkg"
+        s = D.dtm(folder, out, calibration=str(folder / "truth" / "calibration.json"), points=pts)
+        _CACHE["mini"] = (out, pts, s)
+    return _CACHE["mini"]
+
+
+@pytest.fixture(scope="module")
+def out_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("dtm")
+
+
+# --------------------------------------------------------------------------- primitives
+def _texture(rows, cols, seed=3):
+    rng = np.random.default_rng(seed)
+    t = cv2.GaussianBlur(rng.uniform(0, 255, (rows, cols)).astype(np.float32), (0, 0), 1.2)
+    return t
+
+
+def test_match_pair_recovers_a_known_subpixel_disparity():
+    rows, cols, d_true = 200, 300, 7.4
+    base = _texture(rows, cols + 40)
+    x = np.arange(cols, dtype=np.float32)
+    # left(x) = base(x + 20), right(x) = base(x + 20 + d): right(x - d) = left(x)
+    mx_l = np.broadcast_to(x + 20, (rows, cols)).astype(np.float32)
+    my = np.broadcast_to(np.arange(rows, dtype=np.float32)[:, None], (rows, cols)).astype(np.float32)
+    left = cv2.remap(base, mx_l, my, cv2.INTER_CUBIC)
+    right = cv2.remap(base, mx_l + d_true, my, cv2.INTER_CUBIC)
+    l8, r8 = np.clip(left, 0, 255).astype(np.uint8), np.clip(right, 0, 255).astype(np.uint8)
+    valid = np.ones((rows, cols), bool)
+    d = match_pair(l8, r8, valid, valid, 0.0, 20.0)
+    inner = d[20:-20, 40:-20]
+    assert np.isfinite(inner).mean() > 0.95
+    assert abs(np.nanmedian(inner) - d_true) < 0.15
+    # a range that excludes the true disparity gives (almost) nothing that passes
+    d_bad = match_pair(l8, r8, valid, valid, 12.0, 30.0)
+    assert np.isfinite(d_bad[20:-20, 40:-20]).mean() < 0.2
+
+
+def test_chain_disparity_adds_along_the_row():
+    d_ab = np.full((2, 10), 2.0, np.float32)
+    d_bc = np.tile(np.arange(10, dtype=np.float32), (2, 1))
+    c = chain_disparity(d_ab, d_bc)
+    # at x, b's column x - 2, d_bc there = x - 2
+    assert np.allclose(c[:, 2:], 2.0 + np.arange(8))
+    assert np.isnan(c[:, :2]).all()
+
+
+def test_cell_medians_match_numpy():
+    rng = np.random.default_rng(0)
+    cell = rng.integers(0, 50, 2000)
+    z, s = rng.normal(100, 5, 2000), rng.uniform(0.1, 1, 2000)
+    H, S = D.cell_medians(cell, z, s, 60)
+    for k in range(60):
+        sel = cell == k
+        if sel.any():
+            assert H[k] == pytest.approx(np.median(z[sel]), abs=1e-4)
+            assert S[k] == pytest.approx(np.median(s[sel]), abs=1e-5)
+        else:
+            assert H[k] == D.NODATA and S[k] == D.NODATA
+
+
+def test_fill_holes_marks_filled_cells(tmp_path):
+    grid = OrthoGrid(1000.0, 2000.0, 2.0, 40, 30)
+    wkt = _utm_wkt()
+    raw = tmp_path / "raw.tif"
+    ds = gdal.GetDriverByName("GTiff").Create(str(raw), grid.cols, grid.rows, 2, gdal.GDT_Float32)
+    ds.SetGeoTransform(grid.geotransform)
+    ds.SetProjection(wkt)
+    yy, xx = np.mgrid[0:grid.rows, 0:grid.cols]
+    H = (100 + 0.5 * xx + 0.2 * yy).astype(np.float32)
+    S = np.full(H.shape, 0.3, np.float32)
+    hole = (abs(xx - 20) < 4) & (abs(yy - 15) < 3)
+    H[hole] = S[hole] = D.NODATA
+    for b, a in ((1, H), (2, S)):
+        ds.GetRasterBand(b).SetNoDataValue(D.NODATA)
+        ds.GetRasterBand(b).WriteArray(a)
+    ds = None
+    # the area: the left three quarters of the grid (the hole lies inside)
+    area = ogr.CreateGeometryFromWkt("POLYGON ((1000 2000, 1060 2000, 1060 1940, 1000 1940, 1000 2000))")
+    out = tmp_path / "dtm.tif"
+    filled, covered, inside = D._publish(str(raw), grid, wkt, str(out), area, True, {"THREELINE_PRODUCT": "dtm"},
+                                         D.DtmSettings(), None)
+    o = gdal.Open(str(out))
+    H2, S2 = o.GetRasterBand(1).ReadAsArray(), o.GetRasterBand(2).ReadAsArray()
+    assert filled == hole.sum() and (S2 == D.FILLED).sum() == hole.sum()
+    assert np.all(S2[hole] == D.FILLED) and np.all(S2[~hole] == 0.3)
+    # inverse-distance fill of a plane: close to it
+    assert np.max(np.abs(H2[hole] - (100 + 0.5 * xx + 0.2 * yy)[hole])) < 2.0
+    assert inside == 30 * 30 and covered == inside - hole.sum()
+
+
+def _utm_wkt():
+    from osgeo import osr
+    s = osr.SpatialReference()
+    s.ImportFromEPSG(32611)
+    return s.ExportToWkt()
+
+
+# --------------------------------------------------------------------------- the mini DTM
+def test_dtm_against_truth(mini_mission, out_dir):
+    folder, _ = mini_mission
+    out, pts, s = _mini_dtm(folder, out_dir)
+    gsd = simulation_json(folder)["parameters"]["gsd_m"]
+    ds = gdal.Open(str(out))
+    md = ds.GetMetadata()
+    assert md["THREELINE_PRODUCT"] == "dtm" and md["THREELINE_STRIP"] == "strip01"
+    assert md["THREELINE_CALIBRATION"].startswith("calibration.json sha256=")
+    gt = ds.GetGeoTransform()
+    assert gt[2] == 0 and gt[4] == 0 and gt[1] == pytest.approx(2 * s["rectified_pixel_m"]) and gt[5] == -gt[1]
+    assert ds.RasterCount == 2 and ds.GetRasterBand(1).DataType == gdal.GDT_Float32
+    assert ds.GetRasterBand(1).GetNoDataValue() == D.NODATA and ds.GetRasterBand(2).GetNoDataValue() == D.NODATA
+    assert "32611" in ds.GetSpatialRef().GetAuthorityCode(None)
+    ds = None
+    r = dtm_against_reference(out, folder / "truth" / "dem.tif", folder / "truth" / "ortho.tif")
+    m = load_mission(folder)
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    area = triple_overlap_on_terrain(model, m.mission_crs(), out, folder / "truth" / "dem.tif")
+    cov = dtm_against_reference(out, folder / "truth" / "dem.tif", area=area)["coverage"]
+    print("mini DTM:", {k: r[k] for k in ("open", "steep", "low_contrast", "coverage", "normalized_rms")},
+          "coverage on the truth terrain", cov, "gsd", gsd)
+    assert r["open"]["n"] > 10000
+    assert r["open"]["rmse_m"] <= 0.3 * gsd
+    assert abs(r["open"]["mean_m"]) < 0.1 * gsd
+    assert r["steep"]["n"] > 100 and r["steep"]["rmse_m"] is not None
+    assert cov >= 0.90
+    assert 0.5 <= r["normalized_rms"] <= 2.0
+    assert r["filled"] == 0 and s["filled_cells"] == 0
+
+
+def test_dtm_points_layer_reopens_with_z(mini_mission, out_dir):
+    folder, _ = mini_mission
+    out, pts, s = _mini_dtm(folder, out_dir)
+    ds = ogr.Open(str(pts))
+    lyr = ds.GetLayer(0)
+    n = lyr.GetFeatureCount()
+    assert 0.1 * s["cells"] < n <= s["points"]
+    H = gdal.Open(str(out)).ReadAsArray()[0]
+    gt = gdal.Open(str(out)).GetGeoTransform()
+    dz = []
+    for i, f in enumerate(lyr):
+        if i > 500:
+            break
+        g = f.GetGeometryRef()
+        assert g.GetZ() == pytest.approx(f.GetField("z")) and f.GetField("sigma_z") > 0
+        c, r = int((g.GetX() - gt[0]) / gt[1]), int((g.GetY() - gt[3]) / gt[5])
+        if H[r, c] != D.NODATA:
+            dz.append(g.GetZ() - H[r, c])
+    assert np.median(np.abs(dz)) < 1.0          # a point near its cell's median
+
+
+# --------------------------------------------------------------------------- errors, cancel
+def test_dtm_bad_inputs_name_the_problem(mini_mission, tmp_path):
+    folder, _ = mini_mission
+    with pytest.raises(InputError, match="no strip 'nope'"):
+        D.dtm(folder, tmp_path / "a.tif", strip="nope")
+    with pytest.raises(Exception, match="mission.json|does not exist|No such"):
+        D.dtm(tmp_path / "missing", tmp_path / "a.tif")
+    with pytest.raises(OutputError, match="inside the mission"):
+        D.dtm(folder, folder / "dtm.tif")
+    with pytest.raises(OutputError, match="POINTS"):
+        D.dtm(folder, tmp_path / "a.tif", points=tmp_path / "p.csv")
+    with pytest.raises(InputError, match="PIXEL_SIZE"):
+        D.dtm(folder, tmp_path / "a.tif", pixel_size=-1.0)
+    assert not (tmp_path / "a.tif").exists()
+
+
+def test_cancel_leaves_no_file(mini_mission, tmp_path, monkeypatch):
+    folder, _ = mini_mission
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
+    out = tmp_path / "out"
+    out.mkdir()
+    fb = Feedback(cancel_on_text="DTM: matching tile 2/")
+    with pytest.raises(Canceled):
+        D.dtm(folder, out / "c.tif", points=out / "p.gpkg", pixel_size=12.0, progress=fb)
+    assert any("matching tile 1/" in t for t in fb.texts)
+    assert list(out.iterdir()) == []
+    assert list(scratch.iterdir()) == []
