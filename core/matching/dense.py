@@ -37,8 +37,10 @@ class SgbmSettings:
     speckle_window: int = 100     # px; regions of fewer pixels are removed
     speckle_range: int = 2        # disparity variation inside a region (px)
     lr_tolerance_px: float = 1.0
-    refine_window: int = 7        # least-squares sub-pixel refinement (0: SGBM's own)
+    refine_window: int = 15       # least-squares sub-pixel refinement (0: SGBM's own)
     refine_iterations: int = 3
+    outlier_window: int = 5       # local-median mismatch filter (cv2.medianBlur: 3 or 5)
+    outlier_px: float = 0.5       # 0: off
     mode: int = cv2.STEREO_SGBM_MODE_SGBM_3WAY
 
 
@@ -102,7 +104,24 @@ def match_pair(left, right, left_valid, right_valid, d_min, d_max, settings=None
     d = np.where(ok, dl, np.float32(np.nan))
     if st.refine_window:
         d = refine_subpixel(left, right, d, st.refine_window, st.refine_iterations)
+    if st.outlier_px:
+        d = drop_outliers(d, st.outlier_window, st.outlier_px)
     return d
+
+
+def drop_outliers(d, window=5, tolerance_px=0.5):
+    """``d`` with NaN where a disparity differs by more than ``tolerance_px`` from the
+    median of its ``window`` x ``window`` neighbourhood (isolated mismatches; the gaps
+    filled by the local mean of the valid disparities for the median)."""
+    ok = np.isfinite(d)
+    if not ok.any():
+        return d
+    k = (int(window), int(window))
+    v = np.where(ok, d, 0).astype(np.float32)
+    w = cv2.blur(ok.astype(np.float32), k)
+    filled = np.where(ok, v, cv2.blur(v, k) / np.maximum(w, 1e-6)).astype(np.float32)
+    med = cv2.medianBlur(filled, int(window))
+    return np.where(ok & (np.abs(d - med) <= tolerance_px), d, np.float32(np.nan))
 
 
 def refine_subpixel(left, right, d, window=7, iterations=3, max_shift=1.0):

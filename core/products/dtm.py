@@ -74,8 +74,12 @@ class DtmSettings:
     validation_px: float = 1.0       # forward -> nadir -> backward chain vs forward-backward
     sigma_px: float = 0.3            # a match's standard deviation per image coordinate (px)
     max_rmse_px: float = 1.0         # ray residual RMS above which a point is a mismatch
+    require_validation: bool = True  # forward-backward matches without a nadir chain are dropped
+    max_iter: int = 5                # Gauss-Newton of the intersection: iterations, tolerance (m)
+    tol_m: float = 1e-3
+    chunk: int = 50000               # matches intersected at once (memory)
     fill_max_px: int = 100           # FILL_HOLES: search distance (DTM cells)
-    intersect_stride: int | None = None   # intersect the matches of every k-th row and column
+    intersect_stride: int | None = None   # intersect the median match of every k x k block
     #                                       (None: k = PIXEL_SIZE / rectified pixel, ~1 per cell; 1: all)
     sgbm: SgbmSettings = dataclasses.field(default_factory=SgbmSettings)
 
@@ -179,7 +183,11 @@ def polygon_mask(polygon, grid: OrthoGrid, c0, r0, cols, rows):
     f = ogr.Feature(lyr.GetLayerDefn())
     f.SetGeometry(polygon)
     lyr.CreateFeature(f)
-    gdal.RasterizeLayer(ds, [1], lyr, burn_values=[1])
+    gdal.PushErrorHandler("CPLQuietErrorHandler")     # neither side has a CRS: same coordinates
+    try:
+        gdal.RasterizeLayer(ds, [1], lyr, burn_values=[1])
+    finally:
+        gdal.PopErrorHandler()
     return ds.ReadAsArray().astype(bool)
 
 
@@ -244,7 +252,8 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
     cov = np.broadcast_to(st.sigma_px ** 2 * np.eye(2), (ids.size, 2, 2))
     rays = Rays(ids, np.full(ids.size, strip, dtype=object), np.concatenate(chans)[two],
                 np.concatenate(lines)[two], np.concatenate(samples)[two], cov)
-    res = intersect_points(models, rays, crs, blunder_test=False)
+    # 1 mm is ample for a DTM point (the default 1e-5 m costs twice the iterations)
+    res = intersect_points(models, rays, crs, blunder_test=False, max_iter=st.max_iter, tol_m=st.tol_m)
     xyz = np.full((n, 3), np.nan)
     sz = np.full(n, np.nan)
     rmse = np.full(n, np.nan)
@@ -252,6 +261,24 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
         k = res.ids.astype(np.int64)
         xyz[k], sz[k], rmse[k] = res.xyz, res.sigma[:, 2], res.rmse_px
     return xyz, sz, rmse
+
+
+def block_medians(d, k):
+    """(rows, cols) of one match per k x k block of the disparity map ``d`` (NaN: no
+    match): the one whose disparity is the block's median (the lower of the two middle
+    ones for an even count). Height is monotonic in the disparity at a place, so this
+    match's intersected height is the block's median height (k = 1: every match)."""
+    if k <= 1:
+        return np.nonzero(np.isfinite(d))
+    R, C = d.shape
+    pr, pc = -R % k, -C % k
+    a = np.pad(d, ((0, pr), (0, pc)), constant_values=np.nan)
+    b = a.reshape((R + pr) // k, k, (C + pc) // k, k).transpose(0, 2, 1, 3).reshape((R + pr) // k, (C + pc) // k, k * k)
+    n = np.isfinite(b).sum(axis=2)
+    order = np.argsort(np.where(np.isfinite(b), b, np.inf), axis=2)
+    bi, bj = np.nonzero(n > 0)
+    pick = order[bi, bj, (n[bi, bj] - 1) // 2]
+    return bi * k + pick // k, bj * k + pick % k
 
 
 # --------------------------------------------------------------------------- gridding
@@ -366,7 +393,7 @@ def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=F
         raise InputError(f"strip {model.name}: the forward, nadir and backward channels share no ground "
                          f"between heights {h_lo:.0f} and {h_hi:.0f} m (no triple overlap to match)")
     dgrid = dtm_grid(overlap, pixel_size)
-    # the matches intersected: every one, or a lattice of about one per DTM cell
+    # the matches intersected: every one, or the median one of each k x k block (~1 per cell)
     stride = st.intersect_stride or max(1, int(round(pixel_size / rect_px)))
     tmp = tempfile.mkdtemp(prefix="threeline_dtm_")
     summary = {"matches": 0, "intersected": 0, "validated": 0, "rejected_rmse": 0, "points": 0,
@@ -416,17 +443,20 @@ def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=F
             p.check()
             core = (slice(r0 - wr0, r1 - wr0), slice(c0 - wc0, c1 - wc0))
             dfb, dfn = d["fb"][core], d["fn_valid"][core]
-            rr, cc_ = np.nonzero(np.isfinite(dfb))
-            summary["matches"] += int(rr.size)
-            on = ((rr + r0) % stride == 0) & ((cc_ + c0) % stride == 0)
-            rr, cc_ = rr[on], cc_[on]
+            if st.require_validation:
+                dfb = np.where(np.isfinite(dfn), dfb, np.float32(np.nan))
+            summary["matches"] += int(np.isfinite(dfb).sum())
+            rr, cc_ = block_medians(dfb, stride)
             if rr.size:
                 fcols = (cc_ + c0).astype(float)
                 rows = (rr + r0).astype(float)
                 bcols = fcols - dfb[rr, cc_]
                 ncols = fcols - dfn[rr, cc_]
                 t_i = time.perf_counter()
-                xyz, sz, rmse = intersect_matches(models, model.name, geoms, fcols, rows, bcols, ncols, st, crs)
+                parts = [intersect_matches(models, model.name, geoms, fcols[a:a + st.chunk], rows[a:a + st.chunk],
+                                           bcols[a:a + st.chunk], ncols[a:a + st.chunk], st, crs)
+                         for a in range(0, fcols.size, st.chunk)]
+                xyz, sz, rmse = (np.concatenate(v) for v in zip(*parts))
                 summary["seconds_intersection"] += time.perf_counter() - t_i
                 good = np.isfinite(sz) & (rmse <= st.max_rmse_px)
                 summary["intersected"] += int(rr.size)

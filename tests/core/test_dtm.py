@@ -182,7 +182,7 @@ def test_dtm_bad_inputs_name_the_problem(mini_mission, tmp_path):
     folder, _ = mini_mission
     with pytest.raises(InputError, match="no strip 'nope'"):
         D.dtm(folder, tmp_path / "a.tif", strip="nope")
-    with pytest.raises(Exception, match="mission.json|does not exist|No such"):
+    with pytest.raises(Exception, match="missing: mission file not found"):
         D.dtm(tmp_path / "missing", tmp_path / "a.tif")
     with pytest.raises(OutputError, match="inside the mission"):
         D.dtm(folder, folder / "dtm.tif")
@@ -206,3 +206,12 @@ def test_cancel_leaves_no_file(mini_mission, tmp_path, monkeypatch):
     assert any("matching tile 1/" in t for t in fb.texts)
     assert list(out.iterdir()) == []
     assert list(scratch.iterdir()) == []
+
+
+def test_block_medians_pick_the_median_match():
+    d = np.array([[1.0, 5.0, np.nan, 2.0], [3.0, np.nan, np.nan, np.nan], [7.0, 8.0, 9.0, 6.0]], np.float32)
+    r, c = D.block_medians(d, 2)
+    got = {(int(a) // 2, int(b) // 2): float(d[a, b]) for a, b in zip(r, c)}
+    assert got == {(0, 0): 3.0, (0, 1): 2.0, (1, 0): 7.0, (1, 1): 6.0}
+    r1, c1 = D.block_medians(d, 1)
+    assert r1.size == np.isfinite(d).sum()
