@@ -3,9 +3,12 @@
 ortho, reduced to at most ``--max-size`` pixels (area averaging) with a 0.5-99.5 %
 contrast stretch, so a person can check that the images look like airborne imagery.
 
-Usage: quicklooks.py MISSION_FOLDER [--out FOLDER] [--max-size 1600]
+Usage: quicklooks.py MISSION_FOLDER [--out FOLDER] [--max-size 1600] [--dtm DTM.tif]
 Writes <out>/<strip>_<channel>.png and <out>/truth_ortho.png (default out:
 MISSION_FOLDER/quicklooks). Rows of a strip image are scan lines (time runs down).
+With ``--dtm`` (a threeline:dtm output) also <out>/dtm_hillshade.png: the DTM's hillshade
+(GDAL, sun azimuth 315 deg, altitude 45 deg) times a colour ramp of its heights, cells
+without a match black.
 """
 from __future__ import annotations
 
@@ -70,14 +73,42 @@ def write_quicklooks(mission_folder, out_folder=None, max_size=1600):
     return written
 
 
+def write_dtm_hillshade(dtm, out_path, max_size=1600):
+    """The hillshade PNG of a threeline:dtm output (band 1, nodata -9999); returns its path."""
+    mem = "/vsimem/threeline_hillshade.tif"
+    gdal.DEMProcessing(mem, os.fspath(dtm), "hillshade", band=1, azimuth=315, altitude=45, computeEdges=True)
+    sds = gdal.Open(mem)          # kept alive while its band is read
+    shade = sds.GetRasterBand(1).ReadAsArray().astype(np.float32)
+    sds = None
+    gdal.Unlink(mem)
+    ds = gdal.Open(os.fspath(dtm))
+    h = ds.GetRasterBand(1).ReadAsArray().astype(np.float32)
+    empty = h == ds.GetRasterBand(1).GetNoDataValue()
+    h[empty] = np.nan
+    ramp = cv2.applyColorMap(np.where(empty, 0, _stretch(np.where(empty, np.nanmedian(h), h))),
+                             cv2.COLORMAP_TERRAIN if hasattr(cv2, "COLORMAP_TERRAIN")
+                             else cv2.COLORMAP_VIRIDIS).astype(np.float32)
+    img = ramp * (0.25 + 0.75 * shade[..., None] / 255.0)
+    img[empty] = 0
+    f = max(1.0, max(img.shape[:2]) / float(max_size))
+    if f > 1:
+        img = cv2.resize(img, (int(img.shape[1] / f), int(img.shape[0] / f)), interpolation=cv2.INTER_AREA)
+    cv2.imwrite(os.fspath(out_path), np.clip(img, 0, 255).astype(np.uint8))
+    return out_path
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("mission")
     ap.add_argument("--out", default=None)
     ap.add_argument("--max-size", type=int, default=1600)
+    ap.add_argument("--dtm", default=None, help="a threeline:dtm output: also write dtm_hillshade.png")
     a = ap.parse_args(argv)
     for p in write_quicklooks(a.mission, a.out, a.max_size):
         print(p)
+    if a.dtm:
+        out = a.out or os.path.join(a.mission, "quicklooks")
+        print(write_dtm_hillshade(a.dtm, os.path.join(out, "dtm_hillshade.png"), a.max_size))
     return 0
 
 

@@ -45,7 +45,7 @@ from ..errors import InputError, OutputError
 from ..geometry.projection import ground_to_image, image_to_ground
 from ..geometry.terrain import EllipsoidalHeightSurface
 from ..io.raster_io import GeoTiffWriter
-from ..matching.dense import SgbmSettings, chain_disparity, match_pair, to_uint8
+from ..matching.dense import SgbmSettings, chain_disparity, disparity_window, match_pair, to_uint8
 from ..progress import Progress
 from .intersect import Rays, intersect_points
 from .ortho import OrthoGrid
@@ -263,22 +263,24 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
     return xyz, sz, rmse
 
 
-def block_medians(d, k):
-    """(rows, cols) of one match per k x k block of the disparity map ``d`` (NaN: no
+def block_medians(d, kr, kc=None):
+    """(rows, cols) of one match per kr x kc block of the disparity map ``d`` (NaN: no
     match): the one whose disparity is the block's median (the lower of the two middle
     ones for an even count). Height is monotonic in the disparity at a place, so this
-    match's intersected height is the block's median height (k = 1: every match)."""
-    if k <= 1:
+    match's intersected height is the block's median height (1 x 1: every match)."""
+    kc = kr if kc is None else kc
+    if kr <= 1 and kc <= 1:
         return np.nonzero(np.isfinite(d))
     R, C = d.shape
-    pr, pc = -R % k, -C % k
+    pr, pc = -R % kr, -C % kc
     a = np.pad(d, ((0, pr), (0, pc)), constant_values=np.nan)
-    b = a.reshape((R + pr) // k, k, (C + pc) // k, k).transpose(0, 2, 1, 3).reshape((R + pr) // k, (C + pc) // k, k * k)
+    nr, nc = (R + pr) // kr, (C + pc) // kc
+    b = a.reshape(nr, kr, nc, kc).transpose(0, 2, 1, 3).reshape(nr, nc, kr * kc)
     n = np.isfinite(b).sum(axis=2)
     order = np.argsort(np.where(np.isfinite(b), b, np.inf), axis=2)
     bi, bj = np.nonzero(n > 0)
     pick = order[bi, bj, (n[bi, bj] - 1) // 2]
-    return bi * k + pick // k, bj * k + pick % k
+    return bi * kr + pick // kc, bj * kc + pick % kc
 
 
 # --------------------------------------------------------------------------- gridding
@@ -429,8 +431,11 @@ def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=F
             if b[("forward", "backward")] is None:
                 gridder.flush(i)
                 continue
-            dmax = max(max(abs(v[0]), abs(v[1])) for v in b.values() if v is not None)
-            cc = max(st.collar_cols_min, int(np.ceil(dmax + st.disparity_margin_px)) + st.sgbm.block_size + 8)
+            # OpenCV leaves the first minDisparity + numDisparities columns of the left image
+            # (and of the mirrored pass) unmatched: the collar covers them and the parallax
+            windows = [disparity_window(v[0] - st.disparity_margin_px, v[1] + st.disparity_margin_px)
+                       for v in b.values() if v is not None]
+            cc = max(st.collar_cols_min, max(n + abs(lo) for lo, n in windows) + st.sgbm.block_size + 8)
             wc0, wc1 = max(0, c0 - cc), min(grid.cols, c1 + cc)
             wr0, wr1 = max(0, r0 - st.collar_rows), min(grid.rows, r1 + st.collar_rows)
             images_w = [rect[ch].window(wc0, wr0, wc1 - wc0, wr1 - wr0) for ch in CHANNELS]
@@ -446,7 +451,9 @@ def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=F
             if st.require_validation:
                 dfb = np.where(np.isfinite(dfn), dfb, np.float32(np.nan))
             summary["matches"] += int(np.isfinite(dfb).sum())
-            rr, cc_ = block_medians(dfb, stride)
+            # blocks half as long along track: about 2 points per cell, so that a slope
+            # stretching the ground spacing of the matches leaves no empty cells
+            rr, cc_ = block_medians(dfb, stride, max(1, stride // 2))
             if rr.size:
                 fcols = (cc_ + c0).astype(float)
                 rows = (rr + r0).astype(float)

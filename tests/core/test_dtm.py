@@ -215,3 +215,5 @@ def test_block_medians_pick_the_median_match():
     assert got == {(0, 0): 3.0, (0, 1): 2.0, (1, 0): 7.0, (1, 1): 6.0}
     r1, c1 = D.block_medians(d, 1)
     assert r1.size == np.isfinite(d).sum()
+    r2, c2 = D.block_medians(d, 2, 1)
+    assert sorted(zip(r2.tolist(), c2.tolist())) == [(0, 0), (0, 1), (0, 3), (2, 0), (2, 1), (2, 2), (2, 3)]
