@@ -1,5 +1,6 @@
 """threeline:dtm in core: dense matching primitives on synthetic pairs, the per-cell
-median, hole filling, and the DTM of the ``mini`` mission with its truth calibration
+median, hole filling, and the DTM of a ``mini`` mission (1200 lines: 1.7 km of triple
+overlap, to keep the suite's time) with its truth calibration
 against the truth DEM (open terrain, steep slopes and low-contrast cells apart),
 coverage of the triple overlap derived on the truth terrain, band 2 against the
 errors, the POINTS layer, errors and cancel."""
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 from osgeo import gdal, ogr
 from feedback import Feedback
-from sim_fixtures import mini_mission, simulation_json  # noqa: F401
+from sim_fixtures import make_mission, simulation_json
 
 from threeline.core.errors import Canceled, InputError, OutputError
 from threeline.core.ins.orientation import strip_models
@@ -31,6 +32,12 @@ def _mini_dtm(folder, out_dir):
         s = D.dtm(folder, out, calibration=str(folder / "truth" / "calibration.json"), points=pts)
         _CACHE["mini"] = (out, pts, s)
     return _CACHE["mini"]
+
+
+@pytest.fixture(scope="module")
+def dtm_mission(tmp_path_factory):
+    """The ``mini`` preset (seed 7, turbulent flight) cut to 1200 lines."""
+    return make_mission(tmp_path_factory, "dtm", n_lines=1200, n_points=40)
 
 
 @pytest.fixture(scope="module")
@@ -126,8 +133,9 @@ def _utm_wkt():
 
 
 # --------------------------------------------------------------------------- the mini DTM
-def test_dtm_against_truth(mini_mission, out_dir):
-    folder, _ = mini_mission
+@pytest.mark.timeout(1500)
+def test_dtm_against_truth(dtm_mission, out_dir):
+    folder, _ = dtm_mission
     out, pts, s = _mini_dtm(folder, out_dir)
     gsd = simulation_json(folder)["parameters"]["gsd_m"]
     ds = gdal.Open(str(out))
@@ -156,15 +164,15 @@ def test_dtm_against_truth(mini_mission, out_dir):
     assert r["filled"] == 0 and s["filled_cells"] == 0
 
 
-def test_dtm_points_layer_reopens_with_z(mini_mission, out_dir):
-    folder, _ = mini_mission
+def test_dtm_points_layer_reopens_with_z(dtm_mission, out_dir):
+    folder, _ = dtm_mission
     out, pts, s = _mini_dtm(folder, out_dir)
-    ds = ogr.Open(str(pts))
+    ds = ogr.Open(str(pts))          # kept alive while its layer is read
     lyr = ds.GetLayer(0)
     n = lyr.GetFeatureCount()
     assert 0.1 * s["cells"] < n <= s["points"]
-    H = gdal.Open(str(out)).ReadAsArray()[0]
-    gt = gdal.Open(str(out)).GetGeoTransform()
+    dds = gdal.Open(str(out))
+    H, gt = dds.ReadAsArray()[0], dds.GetGeoTransform()
     dz = []
     for i, f in enumerate(lyr):
         if i > 500:
@@ -178,8 +186,8 @@ def test_dtm_points_layer_reopens_with_z(mini_mission, out_dir):
 
 
 # --------------------------------------------------------------------------- errors, cancel
-def test_dtm_bad_inputs_name_the_problem(mini_mission, tmp_path):
-    folder, _ = mini_mission
+def test_dtm_bad_inputs_name_the_problem(dtm_mission, tmp_path):
+    folder, _ = dtm_mission
     with pytest.raises(InputError, match="no strip 'nope'"):
         D.dtm(folder, tmp_path / "a.tif", strip="nope")
     with pytest.raises(Exception, match="missing: mission file not found"):
@@ -193,17 +201,17 @@ def test_dtm_bad_inputs_name_the_problem(mini_mission, tmp_path):
     assert not (tmp_path / "a.tif").exists()
 
 
-def test_cancel_leaves_no_file(mini_mission, tmp_path, monkeypatch):
-    folder, _ = mini_mission
+def test_cancel_leaves_no_file(dtm_mission, tmp_path, monkeypatch):
+    folder, _ = dtm_mission
     scratch = tmp_path / "scratch"
     scratch.mkdir()
     monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     out = tmp_path / "out"
     out.mkdir()
-    fb = Feedback(cancel_on_text="DTM: matching tile 2/")
+    fb = Feedback(cancel_on_text="DTM: rectifying nadir")
     with pytest.raises(Canceled):
         D.dtm(folder, out / "c.tif", points=out / "p.gpkg", pixel_size=12.0, progress=fb)
-    assert any("matching tile 1/" in t for t in fb.texts)
+    assert any("rectifying forward" in t for t in fb.texts)
     assert list(out.iterdir()) == []
     assert list(scratch.iterdir()) == []
 

@@ -46,7 +46,8 @@ def test_dtm_through_processing_run(threeline_provider, short_mission, tmp_path)
     assert r["all"]["n"] > 500 and r["all"]["rmse_m"] < 3.0
     # filled cells: band 2 = -1, a height, and only where no match survived
     assert np.all(H[S == -1] != -9999) and r["filled"] == int((S == -1).sum())
-    lyr = ogr.Open(str(pts)).GetLayer(0)
+    pds = ogr.Open(str(pts))         # kept alive while its layer is read
+    lyr = pds.GetLayer(0)
     assert lyr.GetFeatureCount() > 100
     f = lyr.GetNextFeature()
     assert f.GetGeometryRef().GetZ() == pytest.approx(f.GetField("z")) and f.GetField("sigma_z") > 0
