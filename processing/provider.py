@@ -12,6 +12,7 @@ from qgis.core import QgsApplication, QgsMessageLog, QgsProcessingModelAlgorithm
 from qgis.PyQt.QtGui import QIcon
 
 from .algorithms.aerotriangulate import AerotriangulateAlgorithm
+from .algorithms.dtm import DtmAlgorithm
 from .algorithms.intersect import IntersectAlgorithm
 from .algorithms.mechanize import MechanizeAlgorithm
 from .algorithms.mosaic import MosaicAlgorithm
@@ -34,6 +35,7 @@ ALGORITHMS = [
     AerotriangulateAlgorithm,
     IntersectAlgorithm,
     RectifyAlgorithm,
+    DtmAlgorithm,
     OrthoAlgorithm,
     MosaicAlgorithm,
 ]
