@@ -29,7 +29,7 @@ QGIS_ENV := QT_QPA_PLATFORM=offscreen \
 	PYTHONPATH=$(PLUGINS_DIR):$(VENV_SITE)$${PYTHONPATH:+:$$PYTHONPATH} \
 	XDG_RUNTIME_DIR=$(BUILD)/xdg-runtime
 
-.PHONY: deps venv profile test demo package lint ins-tables clean
+.PHONY: deps venv profile test demo package lint ins-tables screenshots clean
 
 deps:
 	@missing=""; for p in $(DEB_PACKAGES); do \
@@ -89,6 +89,11 @@ lint: venv
 ins-tables: venv profile
 	$(QGIS_ENV) OPENBLAS_NUM_THREADS=1 $(PY) bench/ins_accuracy.py --json $(BUILD)/ins_tables.json
 	$(QGIS_ENV) THREELINE_SLOW=1 $(VENV)/bin/pytest tests/core/test_ins_grades.py -q
+
+# docs/img/rectify_over_base.png, rectify_rotated_grid.png, ortho_dtm.png drawn by QGIS's
+# renderer offscreen from a simulated mini mission (products under build/screens)
+screenshots: venv profile
+	$(QGIS_ENV) OPENBLAS_NUM_THREADS=1 $(PY) scripts/product_screenshots.py --work $(BUILD)/screens --img docs/img
 
 clean:
 	rm -rf $(BUILD) .pytest_cache
