@@ -452,6 +452,10 @@ def make_screenshots(mission, work, img_dir, products=None, dtm="match", width=1
     report["ortho"] = {"ncc": ncc, "targets": int(len(offs)),
                        "rms_x_px": float(np.sqrt(np.mean(offs[:, 0] ** 2))) if len(offs) else None,
                        "rms_y_px": float(np.sqrt(np.mean(offs[:, 1] ** 2))) if len(offs) else None}
+    if dtm == "match":
+        from threeline.core.products.dtm_check import dtm_against_reference
+        r = dtm_against_reference(products["dtm"], os.path.join(truth, "dem.tif"), os.path.join(truth, "ortho.tif"))
+        report["dtm"] = {"coverage": r["coverage"], "all": r["all"], "open": r["open"], "steep": r["steep"]}
     report["pngs"] = {k: {"path": v, "colours_non_white": nonblank(v)} for k, v in pngs.items()}
     return report
 
@@ -466,6 +470,10 @@ def print_report(report):
     if o["targets"]:
         print(f"screens: ortho NCC with truth {o['ncc']:.3f}, {o['targets']} targets RMS x/y "
               f"{o['rms_x_px']:.2f}/{o['rms_y_px']:.2f} px")
+    if "dtm" in report:
+        d = report["dtm"]
+        print(f"screens: DTM coverage of the triple overlap {100 * d['coverage']:.1f} %, error against the "
+              f"truth DEM: all {d['all']}, open {d['open']}, steep {d['steep']}")
     for name, v in report["pngs"].items():
         n, share = v["colours_non_white"]
         print(f"screens: {v['path']}: {n} colours, {100 * share:.0f} % non-white")
