@@ -15,8 +15,8 @@ calibration, default plane and pixel), the nadir ortho is made on the truth DEM
   60 % opacity, the ground control (triangles) and check points (circles);
 * ``rectify_rotated_grid.png``: over the base, the outline of the rotated grid (the four
   corners of the GeoTIFF's geotransform) and the data outline of each channel (alpha band);
-* ``ortho_dtm.png``: swipe, left of the line the ortho, right of it the DTM (colour
-  ramp over its hillshade, ``gdal.DEMProcessing``).
+* ``ortho_dtm.png``: swipe, left of the line (through the middle of the DTM) the ortho,
+  right of it the DTM (colour ramp over its hillshade, ``gdal.DEMProcessing``).
 
 The numeric check printed (and asserted by tests/integration/test_product_screenshots.py):
 for each rectified channel the bounding box of its geotransform corners against
@@ -431,7 +431,9 @@ def make_screenshots(mission, work, img_dir, products=None, dtm="match", width=1
     size = _size_for(ext, width)
     under, _ = render([colour, shade], crs, ext, size)
     over, _ = render([orth], crs, ext, size)
-    half = size[0] // 2
+    # the swipe line through the middle of the DTM (it covers the triple overlap only)
+    dx = colour.extent().center().x() - ext.xMinimum()
+    half = int(round(size[0] * dx / ext.width()))
     p = QPainter(under)
     p.drawImage(QRect(0, 0, half, size[1]), over, QRect(0, 0, half, size[1]))
     p.setPen(QPen(QColor("white"), 3))
@@ -473,7 +475,8 @@ def print_report(report):
     if "dtm" in report:
         d = report["dtm"]
         print(f"screens: DTM coverage of the triple overlap {100 * d['coverage']:.1f} %, error against the "
-              f"truth DEM: all {d['all']}, open {d['open']}, steep {d['steep']}")
+              "truth DEM: " + ", ".join(f"{k} RMSE {d[k]['rmse_m']:.2f} m (n={d[k]['n']})"
+                                        for k in ("all", "open", "steep") if d[k]["n"]))
     for name, v in report["pngs"].items():
         n, share = v["colours_non_white"]
         print(f"screens: {v['path']}: {n} colours, {100 * share:.0f} % non-white")
