@@ -10,7 +10,10 @@ from qgis.core import (
     QgsProcessingParameterVectorDestination,
 )
 
-from .base import IMU_GRADES, imu_grade_parameter, resolve_mission_path, ThreeLineAlgorithm
+from ..compat import advanced, DOUBLE, FILE, FOLDER
+from .base import (
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+)
 
 
 class DtmAlgorithm(ThreeLineAlgorithm):
@@ -39,38 +42,41 @@ class DtmAlgorithm(ThreeLineAlgorithm):
         "with a disparity range from the ground points' heights; every match is brought back "
         "into the original strip and intersected by least squares with the orientation, and "
         "the 3-D points are gridded (median per cell).\n\n"
-        "MISSION: mission.json or its folder (its ground points give the height range). "
-        "STRIP: strip name (empty: the first). CALIBRATION: adjustment output folder or a "
-        "calibration.json (empty: direct georeferencing). PIXEL_SIZE: m (empty: twice the nadir "
-        "GSD). FILL_HOLES: fill cells without a match inside the triple overlap by "
-        "interpolation (band 2 = -1 there). POINTS: optional GeoPackage of the matched 3-D "
-        "points (z, sigma_z; about one per cell). TRAJECTORIES: threeline:mechanize's "
-        "OUTPUT_FOLDER for strips given as raw IMU/GPS only (else they are mechanized here "
-        "with IMU_GRADE).\n"
-        "OUTPUT: north-up float32 GeoTIFF in the mission CRS, band 1 ellipsoidal height (m), "
-        "band 2 its standard deviation (m), nodata -9999; metadata THREELINE_PRODUCT=dtm, "
-        "THREELINE_STRIP, THREELINE_CALIBRATION, THREELINE_TRIPLE_OVERLAP."
+        "Mission (MISSION): the mission.json (on the command line also its folder); its ground "
+        "points give the height range. Strip (STRIP): strip name (empty: the first).\n"
+        "Calibration (CALIBRATION): an adjustment's calibration.json (on the command line also "
+        "its output folder); empty: direct georeferencing.\n"
+        "Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given "
+        "as raw IMU/GPS only (else they are mechanized here with the IMU grade).\n"
+        "DTM (OUTPUT): north-up float32 GeoTIFF in the mission CRS, band 1 ellipsoidal height "
+        "(m), band 2 its standard deviation (m), nodata -9999; metadata THREELINE_PRODUCT=dtm, "
+        "THREELINE_STRIP, THREELINE_CALIBRATION, THREELINE_TRIPLE_OVERLAP.\n"
+        "Matched 3-D points (POINTS, optional): a GeoPackage of the intersected points (z, "
+        "sigma_z; about one per cell).\n\n"
+        "Advanced parameters:\n"
+        "Cell size (PIXEL_SIZE, m; empty: twice the nadir GSD).\n"
+        "Fill holes (FILL_HOLES): fill cells without a match inside the triple overlap by "
+        "interpolation (band 2 = -1 there).\n"
+        "IMU grade for strips mechanized here (IMU_GRADE)."
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
         self.addParameter(QgsProcessingParameterFile(
-            self.MISSION, self.tr("Mission (mission.json or its folder)"),
-            behavior=QgsProcessingParameterFile.File))
+            self.MISSION, self.tr("Mission (mission.json)"), behavior=FILE, fileFilter=MISSION_FILTER))
         self.addParameter(QgsProcessingParameterString(
             self.STRIP, self.tr("Strip (empty: the first)"), defaultValue="", optional=True))
         self.addParameter(QgsProcessingParameterFile(
-            self.CALIBRATION, self.tr("Calibration (adjustment output folder or calibration.json; empty: direct)"),
-            behavior=QgsProcessingParameterFile.File, optional=True))
-        self.addParameter(QgsProcessingParameterNumber(
-            self.PIXEL_SIZE, self.tr("Cell size (m; empty: twice the nadir GSD)"),
-            type=QgsProcessingParameterNumber.Double, optional=True))
-        self.addParameter(QgsProcessingParameterBoolean(
-            self.FILL_HOLES, self.tr("Fill holes (filled cells: band 2 = -1)"), defaultValue=False))
+            self.CALIBRATION, self.tr("Calibration (calibration.json; empty: direct georeferencing)"),
+            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True))
+        self.addParameter(advanced(QgsProcessingParameterNumber(
+            self.PIXEL_SIZE, self.tr("Cell size (m; empty: twice the nadir GSD)"), type=DOUBLE, optional=True)))
+        self.addParameter(advanced(QgsProcessingParameterBoolean(
+            self.FILL_HOLES, self.tr("Fill holes (filled cells: band 2 = -1)"), defaultValue=False)))
         self.addParameter(QgsProcessingParameterFile(
             self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
-            behavior=QgsProcessingParameterFile.Folder, optional=True))
-        self.addParameter(imu_grade_parameter(self.IMU_GRADE,
-                                              self.tr("IMU grade for strips mechanized here (stochastic model)")))
+            behavior=FOLDER, optional=True))
+        self.addParameter(advanced(imu_grade_parameter(
+            self.IMU_GRADE, self.tr("IMU grade for strips mechanized here (stochastic model)"))))
         self.addParameter(QgsProcessingParameterRasterDestination(self.OUTPUT, self.tr("DTM (GeoTIFF)")))
         self.addParameter(QgsProcessingParameterVectorDestination(
             self.POINTS, self.tr("Matched 3-D points (GeoPackage)"), optional=True, createByDefault=False))

@@ -99,10 +99,11 @@ ADVANCED = {
                   "PLATE_SIZE", "REPORT"},
     "rectify": {"HEIGHT", "PIXEL_SIZE", "METHOD", "RESAMPLING", "DEM", "IMU_GRADE"},
     "ortho": {"PIXEL_SIZE", "METHOD", "RESAMPLING", "IMU_GRADE"},
+    "dtm": {"PIXEL_SIZE", "FILL_HOLES", "IMU_GRADE"},
 }
 GROUPS = {"validatemission": "mission", "simulatemission": "mission", "mechanize": "gpsins",
           "tiepoints": "aerotriangulation", "aerotriangulate": "aerotriangulation", "intersect": "products",
-          "rectify": "products", "ortho": "products", "mosaic": "products"}
+          "rectify": "products", "ortho": "products", "mosaic": "products", "dtm": "products"}
 
 
 def test_expert_parameters_are_advanced_and_the_essentials_are_not(threeline_provider):
