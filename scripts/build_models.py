@@ -7,9 +7,9 @@ QGIS model API, so that a change of an algorithm's parameters is one edit here:
 ``models/threeline_chain.model3`` (``threeline:chain``, toolbox ThreeLine > Models): the
 mission -> threeline:mechanize -> threeline:tiepoints (TRAJECTORIES = the mechanization)
 -> threeline:aerotriangulate (TRAJECTORIES = the same mechanization, MEASUREMENTS = the
-tie points) -> threeline:rectify and threeline:ortho (CALIBRATION = the adjustment
-folder; the DTM a model input for now). Each step consumes the previous one's outputs;
-the mechanization runs once.
+tie points) -> threeline:rectify, threeline:dtm and threeline:ortho (CALIBRATION = the
+adjustment folder, TRAJECTORIES = the mechanization; the ortho on the DTM step's output).
+Each step consumes the previous one's outputs; the mechanization runs once.
 """
 import os
 import sys
@@ -24,7 +24,6 @@ from qgis.core import (
     QgsProcessingModelParameter,
     QgsProcessingParameterEnum,
     QgsProcessingParameterFile,
-    QgsProcessingParameterRasterLayer,
 )
 from qgis.PyQt.QtCore import QPointF
 
@@ -72,12 +71,12 @@ def step(model, child_id, alg_id, description, sources, outputs=(), x=0):
 def chain_model():
     model = QgsProcessingModelAlgorithm("chain", "Models", "models")
     model.setHelpContent({"ALG_DESC": "The ThreeLine chain: GPS/INS mechanization, automatic tie points, "
-                                      "aerotriangulation with system calibration, a rectified image and an ortho "
-                                      "image of one channel of the first strip on a DTM (docs/models.md)."})
+                                      "aerotriangulation with system calibration, a rectified image, the DTM by "
+                                      "dense matching and an ortho image of one channel of the first strip on "
+                                      "that DTM (docs/models.md)."})
     inputs = [
         QgsProcessingParameterFile("MISSION", "Mission (mission.json)", behavior=QgsProcessingParameterFile.File,
                                    extension="json"),
-        QgsProcessingParameterRasterLayer("DTM", "DTM (ellipsoidal heights)"),
         QgsProcessingParameterEnum("CHANNEL", "Channel of the rectified and ortho images", options=CHANNELS,
                                    defaultValue="nadir", usesStaticStrings=True),
     ]
@@ -94,11 +93,14 @@ def chain_model():
                {"MISSION": param("MISSION"), "TRAJECTORIES": child_output(mech, "OUTPUT_FOLDER"),
                 "MEASUREMENTS": child_output(ties, "OUTPUT")},
                [("OUTPUT_FOLDER", "ADJUSTMENT", "Adjustment results")])
-    calibrated = {"MISSION": param("MISSION"), "CALIBRATION": child_output(adj, "OUTPUT_FOLDER"),
-                  "CHANNEL": param("CHANNEL")}
+    oriented = {"MISSION": param("MISSION"), "CALIBRATION": child_output(adj, "OUTPUT_FOLDER"),
+                "TRAJECTORIES": child_output(mech, "OUTPUT_FOLDER")}
+    calibrated = dict(oriented, CHANNEL=param("CHANNEL"))
     step(model, "rectify", "threeline:rectify", "Rectified image", calibrated,
          [("OUTPUT", "RECTIFIED", "Rectified image")], x=-150)
-    step(model, "ortho", "threeline:ortho", "Ortho image", dict(calibrated, DTM=param("DTM")),
+    dtm = step(model, "dtm", "threeline:dtm", "DTM by dense matching", oriented,
+               [("OUTPUT", "DTM", "DTM")], x=150)
+    step(model, "ortho", "threeline:ortho", "Ortho image", dict(calibrated, DTM=child_output(dtm, "OUTPUT")),
          [("OUTPUT", "ORTHO", "Ortho image")], x=150)
     return model
 

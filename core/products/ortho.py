@@ -115,17 +115,47 @@ def ortho_grid(model, channel, crs, surface, pixel_size, n_edge=200) -> OrthoGri
     lines = np.concatenate([el, el, np.full(n_edge, -0.5), np.full(n_edge, n - 0.5)])
     samples = np.concatenate([np.full(n_edge, -0.5), np.full(n_edge, det - 0.5), es, es])
     X, ok = image_to_ground(model, channel, lines, samples, surface)
-    if ok.sum() < 0.5 * ok.size:
-        raise InputError(f"DTM: it does not cover the footprint of strip {model.name}, channel {channel} "
-                         f"({int(ok.sum())} of {ok.size} outline rays meet it)")
-    xy = crs.m_to_crs(X[ok])[:, :2]
+    if ok.sum() >= 0.5 * ok.size:
+        xy = crs.m_to_crs(X[ok])[:, :2]
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+    else:
+        # a DTM inside the footprint (threeline:dtm covers the triple overlap): the
+        # outline on the DTM's median height, cut to the DTM's valid cells
+        lo, hi = _footprint_within_dtm(model, channel, crs, surface, lines, samples)
+        if lo is None:
+            raise InputError(f"DTM: it does not cover the footprint of strip {model.name}, channel {channel} "
+                             f"({int(ok.sum())} of {ok.size} outline rays meet it)")
     p = float(pixel_size)
-    c0, c1 = np.floor(xy[:, 0].min() / p), np.ceil(xy[:, 0].max() / p)
-    r0, r1 = np.floor(-xy[:, 1].max() / p), np.ceil(-xy[:, 1].min() / p)
+    c0, c1 = np.floor(lo[0] / p), np.ceil(hi[0] / p)
+    r0, r1 = np.floor(-hi[1] / p), np.ceil(-lo[1] / p)
     cols, rows = int(c1 - c0), int(r1 - r0)
     if cols * rows > 4e9:
         raise InputError(f"PIXEL_SIZE {p} m gives a {cols} x {rows} grid; choose a larger pixel")
     return OrthoGrid(float(c0 * p), float(-r0 * p), p, cols, rows)
+
+
+def _footprint_within_dtm(model, channel, crs, surface, lines, samples, max_nodes=200_000):
+    """Mission-CRS (x, y) bounds of the channel's outline on a horizontal surface at the
+    DTM's median height, intersected with the bounds of the DTM's valid cells; (None,
+    None) when they do not overlap."""
+    from ..geometry.terrain import EllipsoidalHeightSurface
+    dem = surface.dem
+    valid = np.isfinite(dem.array)
+    if not valid.any():
+        return None, None
+    h = float(np.median(dem.array[valid]))
+    X, ok = image_to_ground(model, channel, lines, samples, EllipsoidalHeightSurface(h, model.frame))
+    if not ok.any():
+        return None, None
+    xy = crs.m_to_crs(X[ok])[:, :2]
+    rows, cols = np.nonzero(valid)
+    step = max(1, len(rows) // max_nodes)
+    xs, ys = dem.node_coordinates()
+    nodes = np.column_stack([xs[cols[::step]], ys[rows[::step]], dem.array[rows[::step], cols[::step]]])
+    dxy = crs.m_to_crs(MissionCrs(dem.crs_wkt, model.frame).crs_to_m(nodes))[:, :2]
+    lo = np.maximum(xy.min(axis=0), dxy.min(axis=0))
+    hi = np.minimum(xy.max(axis=0), dxy.max(axis=0))
+    return (lo, hi) if np.all(hi > lo) else (None, None)
 
 
 def open_dtm(path):

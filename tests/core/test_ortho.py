@@ -187,6 +187,31 @@ def test_ortho_errors(mini_mission, out_dir):
     assert not (out_dir / "x.tif").exists()
 
 
+def test_dtm_inside_the_footprint_gives_the_ortho_of_its_extent(mini_mission, out_dir):
+    """A DTM that covers only the inside of the footprint (threeline:dtm covers the
+    triple overlap): the ortho grid is the footprint cut to the DTM's valid cells."""
+    folder, _ = mini_mission
+    full, _ = _ortho(folder, out_dir, pixel_size=6.0)
+    ds = gdal.Open(str(full))
+    gt, w, h = ds.GetGeoTransform(), ds.RasterXSize, ds.RasterYSize
+    x0, x1 = gt[0] + 0.3 * w * gt[1], gt[0] + 0.7 * w * gt[1]
+    y0, y1 = gt[3] + 0.7 * h * gt[5], gt[3] + 0.3 * h * gt[5]
+    inner = out_dir / "dtm_inner.tif"
+    gdal.Warp(str(inner), str(folder / "truth" / "dem.tif"), dstSRS=ds.GetProjection(),
+              outputBounds=(x0, y0, x1, y1), xRes=3.0, yRes=3.0, dstNodata=-9999.0)
+    out = out_dir / "ortho_inner.tif"
+    O.ortho(folder, out, str(inner), calibration=str(folder / "truth" / "calibration.json"), pixel_size=6.0)
+    o = gdal.Open(str(out))
+    ogt = o.GetGeoTransform()
+    ox1, oy0 = ogt[0] + o.RasterXSize * ogt[1], ogt[3] + o.RasterYSize * ogt[5]
+    assert x0 - 6.5 <= ogt[0] and ox1 <= x1 + 6.5 and y0 - 6.5 <= oy0 and ogt[3] <= y1 + 6.5
+    assert o.RasterXSize < 0.5 * w and o.RasterYSize < 0.5 * h
+    alpha = o.GetRasterBand(o.RasterCount).ReadAsArray()
+    assert (alpha > 0).mean() > 0.8
+    ncc, _ = _against_truth(out, folder)
+    assert ncc > 0.9
+
+
 @pytest.fixture(scope="module")
 def block_orthos(tmp_path_factory, out_dir):
     folder, _ = make_mission(tmp_path_factory, "block_small", preset="block", binning=12, n_lines=900,

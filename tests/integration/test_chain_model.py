@@ -29,14 +29,15 @@ def test_chain_model_runs_headless_with_one_mechanization(qgis_process_env, raw_
     folder, _ = raw_mission
     assert not any((folder / "strips").glob("*/trajectory.csv"))
     adj, ortho, rect = tmp_path / "adjustment", tmp_path / "ortho.tif", tmp_path / "rectified.tif"
+    dtm = tmp_path / "dtm.tif"
     proc = subprocess.run(
         [QGIS_PROCESS, "run", "threeline:chain", "--", f"MISSION={folder / 'mission.json'}",
-         f"DTM={folder / 'truth' / 'dem.tif'}", "CHANNEL=nadir", f"aerotriangulate:ADJUSTMENT={adj}",
+         "CHANNEL=nadir", f"aerotriangulate:ADJUSTMENT={adj}", f"dtm:DTM={dtm}",
          f"ortho:ORTHO={ortho}", f"rectify:RECTIFIED={rect}"],
         env=qgis_process_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=1800)
     log = proc.stdout
     assert proc.returncode == 0, log[-3000:]
-    assert "Executed 5 algorithms" in log
+    assert "Executed 6 algorithms" in log
     # one mechanization: threeline:mechanize's; tie points and adjustment take its trajectories
     assert log.count("Mechanizing ") == 1 and log.count("mechanizing strip 1/1") == 1
     assert "no trajectory; mechanizing the raw IMU/GPS" not in log
@@ -52,7 +53,7 @@ def test_chain_model_runs_headless_with_one_mechanization(qgis_process_env, raw_
     assert "mechanization" not in summary.get("loop", {})
     for name in ("calibration.json", "points.csv", "residuals.gpkg", "report.html"):
         assert (adj / name).is_file(), name
-    for path, product in ((ortho, "ortho"), (rect, "rectified")):
+    for path, product in ((ortho, "ortho"), (rect, "rectified"), (dtm, "dtm")):
         ds = gdal.Open(str(path))
         assert ds is not None and ds.RasterCount == 2, path
         assert ds.GetMetadataItem("THREELINE_PRODUCT") == product
