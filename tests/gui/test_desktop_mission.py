@@ -122,7 +122,7 @@ def test_dock_state_is_remembered_per_project(plugin, desk_mission, tmp_path):
 
 
 def test_actions_and_dock_strings_go_through_tr_with_icons_and_tooltips(desk_iface, qgis_new_project):
-    """A translator that marks every ThreeLine string: each action's text and tooltip,
+    """A translator that marks every ThreeLine string (contexts ThreeLine*): each action's text and tooltip,
     the dock's title, buttons, tool tips and tabs come out marked; every action has an
     icon that renders."""
     from qgis.PyQt.QtCore import QCoreApplication, QTranslator
@@ -131,7 +131,7 @@ def test_actions_and_dock_strings_go_through_tr_with_icons_and_tooltips(desk_ifa
 
     class Marking(QTranslator):
         def translate(self, context, text, disambiguation=None, n=-1):
-            return "\u00a7" + text if context == "ThreeLine" and text else ""
+            return "\u00a7" + text if context.startswith("ThreeLine") and text else ""
 
     marker = Marking()
     QCoreApplication.installTranslator(marker)
