@@ -522,11 +522,7 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
     st = settings or OrthoSettings()
     check_method(method, METHODS, resampling)
     t_start = time.perf_counter()
-    source = SourceLines(image_path)
-    det = model.camera.channel(channel).detectors
-    if (source.n_lines, source.detectors) != (model.n_lines, det):
-        raise InputError(f"{image_path}: {source.n_lines} x {source.detectors} pixels, the strip has "
-                         f"{model.n_lines} lines of {det} detectors")
+    source = SourceLines.of_channel(image_path, model, channel)
     prep, work = progress.split(1, 20)
     prep.set(0.0, "ortho: DTM and geometry")
     dem = open_dtm(dtm_path)

@@ -534,6 +534,16 @@ class SourceLines:
         self.l0, self.data = 0, np.zeros((0, self.detectors), self.dtype)
         self._lock = threading.Lock()        # one GDAL dataset handle: one reader at a time
 
+    @classmethod
+    def of_channel(cls, path, model, channel):
+        """The strip image of ``channel``, checked against the model's lines and detectors."""
+        det = model.camera.channel(channel).detectors       # an unknown channel before the file
+        source = cls(path)
+        if (source.n_lines, source.detectors) != (model.n_lines, det):
+            raise InputError(f"{path}: {source.n_lines} x {source.detectors} pixels, the strip has "
+                             f"{model.n_lines} lines of {det} detectors")
+        return source
+
     def read(self, s0, l0, width, height):
         """Samples s0 .. s0+width-1 of lines l0 .. l0+height-1 (inside the raster),
         straight from the file; thread-safe."""
@@ -776,12 +786,7 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     st = settings or RectifySettings()
     check_method(method, METHODS, resampling)
     t_start = time.perf_counter()
-    model.camera.channel(channel)
-    source = SourceLines(image_path)
-    det = model.camera.channel(channel).detectors
-    if (source.n_lines, source.detectors) != (model.n_lines, det):
-        raise InputError(f"{image_path}: {source.n_lines} x {source.detectors} pixels, the strip has "
-                         f"{model.n_lines} lines of {det} detectors")
+    source = SourceLines.of_channel(image_path, model, channel)
     prep, work = progress.split(1, 20)
     prep.set(0.0, "rectification: geometry")
     geom = ChannelGeometry(model, channel, grid, crs)

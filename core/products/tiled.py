@@ -224,10 +224,7 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
         pixel_size = R.nadir_gsd(model, crs, float(height))
     job = dataclasses.replace(job, height=float(height), pixel_size=float(pixel_size))
     grid = rectified_grid(model, float(height), float(pixel_size), crs)
-    source = R.SourceLines(sdef.images[channel])
-    if (source.n_lines, source.detectors) != (model.n_lines, model.camera.channel(channel).detectors):
-        raise InputError(f"{sdef.images[channel]}: {source.n_lines} x {source.detectors} pixels, the strip has "
-                         f"{model.n_lines} lines of {model.camera.channel(channel).detectors} detectors")
+    source = R.SourceLines.of_channel(sdef.images[channel], model, channel)
     orient.set(1.0)
     band = max(512, (st.band_cols // 512) * 512)
     wrows = st.idw_tile if method == "direct" else st.window_rows
@@ -276,10 +273,7 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
                      settings=tuple(dataclasses.asdict(st).items()))
     ctx = _context(job)      # this process builds the grid the workers build (same files, same code)
     model, crs, grid = ctx["model"], ctx["crs"], ctx["grid"]
-    source = R.SourceLines(ctx["image"])
-    if (source.n_lines, source.detectors) != (model.n_lines, model.camera.channel(channel).detectors):
-        raise InputError(f"{ctx['image']}: {source.n_lines} x {source.detectors} pixels, the strip has "
-                         f"{model.n_lines} lines of {model.camera.channel(channel).detectors} detectors")
+    source = R.SourceLines.of_channel(ctx["image"], model, channel)
     orient.set(1.0)
     T = max(512, st.tile // 512 * 512)
     windows = [(c, min(grid.cols, c + T), r, min(grid.rows, r + T))
