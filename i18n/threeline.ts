@@ -1330,16 +1330,6 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
         </message>
         <message>
             <location filename="../ui/residual_layers.py" />
-            <source>Residuals (1 px = {0:.0f} m)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../ui/residual_layers.py" />
-            <source>rejected</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../ui/residual_layers.py" />
             <source>Adjusted points</source>
             <translation type="unfinished" />
         </message>

@@ -7,15 +7,11 @@ import json
 import os
 
 import numpy as np
-from qgis.core import (QgsGraduatedSymbolRenderer, QgsLineSymbol, QgsRendererRange, QgsRuleBasedRenderer,
-                       QgsVectorLayer)
+from qgis.core import QgsGraduatedSymbolRenderer, QgsLineSymbol, QgsRendererRange, QgsVectorLayer
 from qgis.PyQt.QtCore import QCoreApplication
-from qgis.PyQt.QtGui import QColor
 
 from ..processing.compat import FIELD_DOUBLE, FIELD_INT, FIELD_STRING
-
-W_CLASSES = ((0.0, 1.0, "#1a9641"), (1.0, 2.0, "#a6d96a"), (2.0, 3.0, "#fdae61"), (3.0, 1e9, "#d7191c"))
-
+from ..processing.layer_outputs import apply_style
 
 def tr(text):
     return QCoreApplication.translate("ThreeLine", text)
@@ -63,26 +59,12 @@ def observations_sorted(residuals):
 
 
 def residual_layer(folder):
-    """residuals.gpkg styled: arrows coloured by |w|, rejected ones dashed black."""
+    """residuals.gpkg with the plugin's residual style (styles/residuals.qml, the one the
+    Processing outputs use): arrows coloured by |w|, rejected ones red, the exaggeration
+    in the legend and in the layer name."""
     path = os.path.join(folder, "residuals.gpkg")
     layer = QgsVectorLayer(path + "|layername=residuals", tr("Residuals"), "ogr")
-    scale = None
-    for f in layer.getFeatures():
-        scale = f["arrow_scale_m_per_px"]
-        break
-    if scale is not None:
-        layer.setName(tr("Residuals (1 px = {0:.0f} m)").format(scale))
-    root = QgsRuleBasedRenderer.Rule(None)
-    expr_w = 'max(abs(coalesce("w_line", 0)), abs(coalesce("w_sample", 0)))'
-    for lo, hi, colour in W_CLASSES:
-        sym = QgsLineSymbol.createSimple({"color": colour, "width": "0.7"})
-        sym.symbolLayer(0).setColor(QColor(colour))
-        label = "|w| {0:g} – {1:g}".format(lo, hi) if hi < 1e8 else "|w| > {0:g}".format(lo)
-        root.appendChild(QgsRuleBasedRenderer.Rule(
-            sym, 0, 0, '"status" <> \'rejected\' AND {0} >= {1} AND {0} < {2}'.format(expr_w, lo, hi), label))
-    rej = QgsLineSymbol.createSimple({"color": "#000000", "width": "0.9", "line_style": "dash"})
-    root.appendChild(QgsRuleBasedRenderer.Rule(rej, 0, 0, '"status" = \'rejected\'', tr("rejected")))
-    layer.setRenderer(QgsRuleBasedRenderer(root))
+    apply_style(layer, "residuals")
     return layer
 
 

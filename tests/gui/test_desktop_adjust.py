@@ -67,6 +67,9 @@ def test_adjust_now_updates_the_residual_layer(plugin, desk_mission, tmp_path, m
     res = [l for l in d.layers.layers() if l.name().startswith("Residuals")]
     assert len(res) == 1 and res[0].featureCount() == n_obs
     assert "1 px = " in res[0].name()
+    # the shipped style (styles/residuals.qml), the one the Processing outputs load
+    assert res[0].renderer().type() == "RuleRenderer"
+    assert any("rejected" in r.label() for r in res[0].renderer().rootRule().descendants())
     assert "sigma0" in dock.summary_label.text() and "boresight" in dock.summary_label.text()
     pid = dock._point_ids()[10]
     row = dock._point_ids().index(pid)
