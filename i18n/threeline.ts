@@ -346,11 +346,6 @@ Ids with fewer than 2 usable rays, double images (scan lines folding back) and r
         </message>
         <message>
             <location filename="../processing/algorithms/intersect.py" />
-            <source>Canceled</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/intersect.py" />
             <source>{} points from {} rays ({} input); {} ids left out, {} rays rejected</source>
             <translation type="unfinished" />
         </message>
@@ -487,11 +482,6 @@ Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELI
         </message>
         <message>
             <location filename="../processing/algorithms/mosaic.py" />
-            <source>Canceled</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/mosaic.py" />
             <source>mosaic of {inputs} orthos: {cols} x {rows} px, {seconds:.1f} s</source>
             <translation type="unfinished" />
         </message>
@@ -510,57 +500,12 @@ Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELI
         </message>
         <message>
             <location filename="../processing/algorithms/ortho.py" />
-            <source>Mission (mission.json)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
-            <source>Strip (empty: the first)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
-            <source>Channel</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
-            <source>Calibration (calibration.json; empty: direct georeferencing)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
             <source>DTM (ellipsoidal heights, any CRS)</source>
             <translation type="unfinished" />
         </message>
         <message>
             <location filename="../processing/algorithms/ortho.py" />
             <source>Pixel size (m; empty: nadir GSD)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
-            <source>Method</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
-            <source>Resampling (indirect)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
-            <source>Trajectories (threeline:mechanize output folder, optional)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
-            <source>IMU grade for strips mechanized here (stochastic model)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
-            <source>Dask scheduler (tcp://host:8786; empty: this machine)</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -578,11 +523,6 @@ Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELI
             <source>DTM: a raster layer or file is needed</source>
             <translation type="unfinished" />
         </message>
-        <message>
-            <location filename="../processing/algorithms/ortho.py" />
-            <source>Canceled</source>
-            <translation type="unfinished" />
-        </message>
     </context>
     <context>
         <name>RectifyAlgorithm</name>
@@ -598,26 +538,6 @@ Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELI
         </message>
         <message>
             <location filename="../processing/algorithms/rectify.py" />
-            <source>Mission (mission.json)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
-            <source>Strip (empty: the first)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
-            <source>Channel</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
-            <source>Calibration (calibration.json; empty: direct georeferencing)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
             <source>Plane height (m, ellipsoidal; empty: mean of the ground points)</source>
             <translation type="unfinished" />
         </message>
@@ -628,32 +548,7 @@ Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELI
         </message>
         <message>
             <location filename="../processing/algorithms/rectify.py" />
-            <source>Method</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
-            <source>Resampling (indirect)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
             <source>DEM (for the default height when the mission has no ground points)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
-            <source>Trajectories (threeline:mechanize output folder, optional)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
-            <source>IMU grade for strips mechanized here (stochastic model)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
-            <source>Dask scheduler (tcp://host:8786; empty: this machine)</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -669,11 +564,6 @@ Mosaic (OUTPUT): tiled DEFLATE GeoTIFF with overviews and an alpha band, THREELI
         <message>
             <location filename="../processing/algorithms/rectify.py" />
             <source>Grid column azimuth (deg)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/rectify.py" />
-            <source>Canceled</source>
             <translation type="unfinished" />
         </message>
         <message>
@@ -1364,6 +1254,51 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
         <message>
             <location filename="../processing/algorithms/base.py" />
             <source>{}: folder {} holds no calibration.json</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
+            <source>Mission (mission.json)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
+            <source>Strip (empty: the first)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
+            <source>Channel</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
+            <source>Calibration (calibration.json; empty: direct georeferencing)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
+            <source>Method</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
+            <source>Resampling (indirect)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
+            <source>Trajectories (threeline:mechanize output folder, optional)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
+            <source>IMU grade for strips mechanized here (stochastic model)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
+            <source>Dask scheduler (tcp://host:8786; empty: this machine)</source>
             <translation type="unfinished" />
         </message>
         <message>

@@ -14,7 +14,7 @@ import os
 import traceback
 
 from qgis.core import (QgsProcessingAlgorithm, QgsProcessingException, QgsProcessingParameterEnum,
-                       QgsProcessingParameterString)
+                       QgsProcessingParameterFile, QgsProcessingParameterString)
 from qgis.PyQt.QtCore import QCoreApplication, QUrl
 from qgis.PyQt.QtGui import QIcon
 
@@ -42,6 +42,13 @@ def scheduler_parameter(label):
     """The optional, advanced SCHEDULER string (core/executor.py)."""
     from ..compat import advanced
     return advanced(QgsProcessingParameterString(SCHEDULER, label, defaultValue="", optional=True))
+
+
+def scheduler_value(alg, parameters, context):
+    """The SCHEDULER string ('' when the algorithm has none or it is empty)."""
+    if alg.parameterDefinition(SCHEDULER) is None:
+        return ""
+    return alg.parameterAsString(parameters, SCHEDULER, context)
 
 
 PLUGIN_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -157,6 +164,67 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
                         self.label("CALIBRATION"), cal)
                 parameters = dict(parameters, CALIBRATION=os.path.join(cal, "calibration.json"))
         return super().checkParameterValues(parameters, context)
+
+    # -- parameters shared by the per-strip products (rectify, ortho, dtm); their labels are
+    # translated in this class's context (_tr), where lupdate finds them
+    def add_strip_parameters(self, channels=None):
+        """MISSION, STRIP, CHANNEL (when ``channels`` lists the options) and CALIBRATION,
+        with the same labels in every product algorithm."""
+        from ..compat import FILE
+        self.addParameter(QgsProcessingParameterFile(
+            "MISSION", _tr("Mission (mission.json)"), behavior=FILE, fileFilter=MISSION_FILTER))
+        self.addParameter(QgsProcessingParameterString(
+            "STRIP", _tr("Strip (empty: the first)"), defaultValue="", optional=True))
+        if channels:
+            self.addParameter(QgsProcessingParameterEnum(
+                "CHANNEL", _tr("Channel"), options=list(channels), defaultValue="nadir",
+                usesStaticStrings=True))
+        self.addParameter(QgsProcessingParameterFile(
+            "CALIBRATION", _tr("Calibration (calibration.json; empty: direct georeferencing)"),
+            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True))
+
+    def add_resampling_parameters(self, methods, resamplings):
+        """The advanced METHOD (default indirect) and RESAMPLING (default bilinear) enums."""
+        from ..compat import advanced
+        self.addParameter(advanced(QgsProcessingParameterEnum(
+            "METHOD", _tr("Method"), options=list(methods), defaultValue="indirect", usesStaticStrings=True)))
+        self.addParameter(advanced(QgsProcessingParameterEnum(
+            "RESAMPLING", _tr("Resampling (indirect)"), options=list(resamplings), defaultValue="bilinear",
+            usesStaticStrings=True)))
+
+    def add_orientation_source_parameters(self, scheduler=True):
+        """TRAJECTORIES and the advanced IMU_GRADE for strips given as raw IMU/GPS, and the
+        advanced SCHEDULER of the per-tile work."""
+        from ..compat import advanced, FOLDER
+        self.addParameter(QgsProcessingParameterFile(
+            "TRAJECTORIES", _tr("Trajectories (threeline:mechanize output folder, optional)"),
+            behavior=FOLDER, optional=True))
+        self.addParameter(advanced(imu_grade_parameter(
+            "IMU_GRADE", _tr("IMU grade for strips mechanized here (stochastic model)"))))
+        if scheduler:
+            self.addParameter(scheduler_parameter(_tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
+
+    def strip_product_arguments(self, parameters, context):
+        """The keyword arguments of the per-strip product workflows common to all of them:
+        mission (resolved to its mission.json), strip, channel (when declared),
+        calibration, trajectories, ins_grade and scheduler (when declared)."""
+        args = {
+            "strip": self.parameterAsString(parameters, "STRIP", context) or None,
+            "calibration": self.calibration_value(parameters, context),
+            "trajectories": self.parameterAsFile(parameters, "TRAJECTORIES", context) or None,
+            "ins_grade": self.enum_value(parameters, "IMU_GRADE", IMU_GRADES, context),
+        }
+        channel = self.parameterDefinition("CHANNEL")
+        if channel is not None:
+            args["channel"] = self.enum_value(parameters, "CHANNEL", list(channel.options()), context)
+        if self.parameterDefinition(SCHEDULER) is not None:
+            args["scheduler"] = scheduler_value(self, parameters, context)
+        return resolve_mission_path(self.parameterAsFile(parameters, "MISSION", context)), args
+
+    def optional_double(self, parameters, name, context):
+        """A number parameter left empty is None (the core default), else its value."""
+        value = parameters.get(name)
+        return None if value in (None, "") else self.parameterAsDouble(parameters, name, context)
 
     def label(self, name):
         """The dialog's label of parameter ``name`` without its parenthesis, with the

@@ -1,9 +1,6 @@
 """threeline:intersect -- 3-D points from measurements in rectified (or original) images."""
 
-import traceback
-
 from qgis.core import (
-    QgsProcessingException,
     QgsProcessingOutputNumber,
     QgsProcessingOutputVectorLayer,
     QgsProcessingParameterFile,
@@ -87,9 +84,7 @@ class IntersectAlgorithm(ThreeLineAlgorithm):
         self.addOutput(QgsProcessingOutputNumber(self.N_LEFT_OUT, self.tr("Number of ids left out")))
         self.addOutput(QgsProcessingOutputNumber(self.N_REJECTED, self.tr("Number of rejected rays")))
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.errors import Canceled, ThreeLineError
-        from ...core.io.errors import MissionFileError
+    def process(self, parameters, context, progress):
         from ...core.products.intersect import run_intersect
 
         mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
@@ -97,22 +92,15 @@ class IntersectAlgorithm(ThreeLineAlgorithm):
         measurements = self.parameterAsFile(parameters, self.MEASUREMENTS, context)
         output = self.parameterAsFileOutput(parameters, self.OUTPUT, context)
         residuals = self.parameterAsFileOutput(parameters, self.RESIDUALS, context) or None
-        feedback.pushInfo(self.tr("Intersecting {} ({})").format(
+        progress.info(self.tr("Intersecting {} ({})").format(
             measurements, self.tr("direct georeferencing") if not calibration else calibration))
-        try:
-            summary = run_intersect(
-                mission, calibration, measurements, output, residuals=residuals,
-                trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
-                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context), progress=feedback)
-        except Canceled:
-            raise QgsProcessingException(self.tr("Canceled"))
-        except (ThreeLineError, MissionFileError, ValueError, OSError, KeyError) as exc:
-            feedback.pushDebugInfo(traceback.format_exc())
-            raise QgsProcessingException(str(exc))
-        feedback.pushInfo(self.tr("{} points from {} rays ({} input); {} ids left out, {} rays rejected").format(
+        summary = run_intersect(
+            mission, calibration, measurements, output, residuals=residuals,
+            trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
+            ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context), progress=progress)
+        progress.info(self.tr("{} points from {} rays ({} input); {} ids left out, {} rays rejected").format(
             summary["points"], summary["rays"], summary["input"], len(summary["left_out"]),
             len(summary["rejected_rays"])))
-        return self.layer_results({
-            self.OUTPUT: output, self.RESIDUALS: residuals, self.N_POINTS: summary["points"],
-            self.N_LEFT_OUT: len(summary["left_out"]), self.N_REJECTED: len(summary["rejected_rays"]),
-            self.POINTS_LAYER: csv_points_uri(output, summary["crs"])}, context)
+        return {self.OUTPUT: output, self.RESIDUALS: residuals, self.N_POINTS: summary["points"],
+                self.N_LEFT_OUT: len(summary["left_out"]), self.N_REJECTED: len(summary["rejected_rays"]),
+                self.POINTS_LAYER: csv_points_uri(output, summary["crs"])}

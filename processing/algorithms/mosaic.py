@@ -1,9 +1,6 @@
 """threeline:mosaic -- one ortho image from the orthos of several strips (docs/formats.md, section 6)."""
 
-import traceback
-
 from qgis.core import (
-    QgsProcessingException,
     QgsProcessingParameterBoolean,
     QgsProcessingParameterMultipleLayers,
     QgsProcessingParameterNumber,
@@ -49,23 +46,17 @@ class MosaicAlgorithm(ThreeLineAlgorithm):
             defaultValue=False))
         self.addParameter(QgsProcessingParameterRasterDestination(self.OUTPUT, self.tr("Mosaic (GeoTIFF)")))
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.errors import Canceled, ThreeLineError
+    def process(self, parameters, context, progress):
+        from ...core.errors import InputError
         from ...core.products.mosaic import mosaic
 
         layers = self.parameterAsLayerList(parameters, self.INPUTS, context)
         if not layers:
-            raise QgsProcessingException(self.tr("INPUTS: at least one ortho image is needed"))
+            raise InputError(self.tr("INPUTS: at least one ortho image is needed"))
         output = self.parameterAsOutputLayer(parameters, self.OUTPUT, context)
-        try:
-            summary = mosaic([lyr.source() for lyr in layers], output,
-                             feather_px=self.parameterAsDouble(parameters, self.FEATHER, context),
-                             radiometric_balance=self.parameterAsBoolean(parameters, self.BALANCE, context),
-                             progress=feedback)
-        except Canceled:
-            raise QgsProcessingException(self.tr("Canceled")) from None
-        except (ThreeLineError, ValueError, OSError) as exc:
-            feedback.pushDebugInfo(traceback.format_exc())
-            raise QgsProcessingException(str(exc)) from None
-        feedback.pushInfo(self.tr("mosaic of {inputs} orthos: {cols} x {rows} px, {seconds:.1f} s").format(**summary))
-        return self.layer_results({self.OUTPUT: output}, context)
+        summary = mosaic([lyr.source() for lyr in layers], output,
+                         feather_px=self.parameterAsDouble(parameters, self.FEATHER, context),
+                         radiometric_balance=self.parameterAsBoolean(parameters, self.BALANCE, context),
+                         progress=progress)
+        progress.info(self.tr("mosaic of {inputs} orthos: {cols} x {rows} px, {seconds:.1f} s").format(**summary))
+        return {self.OUTPUT: output}

@@ -1,23 +1,14 @@
 """threeline:ortho -- ortho image of one channel of a strip on a DTM (docs/formats.md, sections 5 and 6)."""
 
-import traceback
-
 from qgis.core import (
-    QgsProcessingException,
     QgsProcessingOutputNumber,
-    QgsProcessingParameterEnum,
-    QgsProcessingParameterFile,
     QgsProcessingParameterNumber,
     QgsProcessingParameterRasterDestination,
     QgsProcessingParameterRasterLayer,
-    QgsProcessingParameterString,
 )
 
-from ..compat import advanced, DOUBLE, FILE, FOLDER
-from .base import (
-    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, SCHEDULER,
-    SCHEDULER_HELP, scheduler_parameter, ThreeLineAlgorithm,
-)
+from ..compat import advanced, DOUBLE
+from .base import SCHEDULER_HELP, ThreeLineAlgorithm
 
 from ...core.products.ortho import METHODS as _METHODS
 from ...core.products.rectify import RESAMPLINGS as _RESAMPLINGS
@@ -72,63 +63,30 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
-        self.addParameter(QgsProcessingParameterFile(
-            self.MISSION, self.tr("Mission (mission.json)"),
-            behavior=FILE, fileFilter=MISSION_FILTER))
-        self.addParameter(QgsProcessingParameterString(
-            self.STRIP, self.tr("Strip (empty: the first)"), defaultValue="", optional=True))
-        self.addParameter(QgsProcessingParameterEnum(
-            self.CHANNEL, self.tr("Channel"), options=CHANNELS, defaultValue="nadir", usesStaticStrings=True))
-        self.addParameter(QgsProcessingParameterFile(
-            self.CALIBRATION, self.tr("Calibration (calibration.json; empty: direct georeferencing)"),
-            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True))
+        self.add_strip_parameters(CHANNELS)
         self.addParameter(QgsProcessingParameterRasterLayer(
             self.DTM, self.tr("DTM (ellipsoidal heights, any CRS)")))
         self.addParameter(advanced(QgsProcessingParameterNumber(
             self.PIXEL_SIZE, self.tr("Pixel size (m; empty: nadir GSD)"),
             type=DOUBLE, optional=True)))
-        self.addParameter(advanced(QgsProcessingParameterEnum(
-            self.METHOD, self.tr("Method"), options=METHODS, defaultValue="indirect", usesStaticStrings=True)))
-        self.addParameter(advanced(QgsProcessingParameterEnum(
-            self.RESAMPLING, self.tr("Resampling (indirect)"), options=RESAMPLINGS, defaultValue="bilinear",
-            usesStaticStrings=True)))
-        self.addParameter(QgsProcessingParameterFile(
-            self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
-            behavior=FOLDER, optional=True))
-        self.addParameter(advanced(imu_grade_parameter(self.IMU_GRADE,
-                                              self.tr("IMU grade for strips mechanized here (stochastic model)"))))
-        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
+        self.add_resampling_parameters(METHODS, RESAMPLINGS)
+        self.add_orientation_source_parameters()
         self.addParameter(QgsProcessingParameterRasterDestination(self.OUTPUT, self.tr("Ortho image (GeoTIFF)")))
         self.addOutput(QgsProcessingOutputNumber(self.HIDDEN_CELLS, self.tr("Cells hidden by the terrain")))
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.errors import Canceled, ThreeLineError
-        from ...core.io.errors import MissionFileError
+    def process(self, parameters, context, progress):
+        from ...core.errors import InputError
         from ...core.products.tiled import ortho
 
         dtm_layer = self.parameterAsRasterLayer(parameters, self.DTM, context)
         if dtm_layer is None:
-            raise QgsProcessingException(self.tr("DTM: a raster layer or file is needed"))
+            raise InputError(self.tr("DTM: a raster layer or file is needed"))
         output = self.parameterAsOutputLayer(parameters, self.OUTPUT, context)
-        mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
-        pixel = parameters.get(self.PIXEL_SIZE)
-        try:
-            summary = ortho(
-                mission, output, dtm_layer.source(),
-                strip=self.parameterAsString(parameters, self.STRIP, context) or None,
-                channel=self.enum_value(parameters, self.CHANNEL, CHANNELS, context),
-                calibration=self.calibration_value(parameters, context),
-                pixel_size=None if pixel in (None, "") else self.parameterAsDouble(parameters, self.PIXEL_SIZE,
-                                                                                   context),
-                method=self.enum_value(parameters, self.METHOD, METHODS, context),
-                resampling=self.enum_value(parameters, self.RESAMPLING, RESAMPLINGS, context),
-                trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
-                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=feedback,
-                scheduler=self.parameterAsString(parameters, SCHEDULER, context))
-        except Canceled:
-            raise QgsProcessingException(self.tr("Canceled")) from None
-        except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:
-            feedback.pushDebugInfo(traceback.format_exc())
-            raise QgsProcessingException(str(exc)) from None
-        return self.layer_results({self.OUTPUT: output, self.HIDDEN_CELLS: summary["hidden_cells"]}, context)
+        mission, args = self.strip_product_arguments(parameters, context)
+        summary = ortho(
+            mission, output, dtm_layer.source(),
+            pixel_size=self.optional_double(parameters, self.PIXEL_SIZE, context),
+            method=self.enum_value(parameters, self.METHOD, METHODS, context),
+            resampling=self.enum_value(parameters, self.RESAMPLING, RESAMPLINGS, context),
+            progress=progress, **args)
+        return {self.OUTPUT: output, self.HIDDEN_CELLS: summary["hidden_cells"]}

@@ -1,23 +1,14 @@
 """threeline:rectify -- one channel of a strip onto a horizontal plane (docs/formats.md, sections 5 and 6)."""
 
-import traceback
-
 from qgis.core import (
-    QgsProcessingException,
     QgsProcessingOutputNumber,
-    QgsProcessingParameterEnum,
-    QgsProcessingParameterFile,
     QgsProcessingParameterNumber,
     QgsProcessingParameterRasterDestination,
     QgsProcessingParameterRasterLayer,
-    QgsProcessingParameterString,
 )
 
-from ..compat import advanced, DOUBLE, FILE, FOLDER
-from .base import (
-    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, SCHEDULER,
-    SCHEDULER_HELP, scheduler_parameter, ThreeLineAlgorithm,
-)
+from ..compat import advanced, DOUBLE
+from .base import SCHEDULER_HELP, ThreeLineAlgorithm
 
 from ...core.products.rectify import METHODS, RESAMPLINGS
 from ...core.geometry.camera import CHANNELS as _CHANNELS
@@ -75,77 +66,37 @@ class RectifyAlgorithm(ThreeLineAlgorithm):
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
-        self.addParameter(QgsProcessingParameterFile(
-            self.MISSION, self.tr("Mission (mission.json)"),
-            behavior=FILE, fileFilter=MISSION_FILTER))
-        self.addParameter(QgsProcessingParameterString(
-            self.STRIP, self.tr("Strip (empty: the first)"), defaultValue="", optional=True))
-        self.addParameter(QgsProcessingParameterEnum(
-            self.CHANNEL, self.tr("Channel"), options=CHANNELS, defaultValue="nadir", usesStaticStrings=True))
-        self.addParameter(QgsProcessingParameterFile(
-            self.CALIBRATION, self.tr("Calibration (calibration.json; empty: direct georeferencing)"),
-            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True))
+        self.add_strip_parameters(CHANNELS)
         self.addParameter(advanced(QgsProcessingParameterNumber(
             self.HEIGHT, self.tr("Plane height (m, ellipsoidal; empty: mean of the ground points)"),
             type=DOUBLE, optional=True)))
         self.addParameter(advanced(QgsProcessingParameterNumber(
             self.PIXEL_SIZE, self.tr("Pixel size (m; empty: nadir GSD on the plane)"),
             type=DOUBLE, optional=True)))
-        self.addParameter(advanced(QgsProcessingParameterEnum(
-            self.METHOD, self.tr("Method"), options=list(METHODS), defaultValue="indirect",
-            usesStaticStrings=True)))
-        self.addParameter(advanced(QgsProcessingParameterEnum(
-            self.RESAMPLING, self.tr("Resampling (indirect)"), options=list(RESAMPLINGS),
-            defaultValue="bilinear", usesStaticStrings=True)))
+        self.add_resampling_parameters(METHODS, RESAMPLINGS)
         self.addParameter(advanced(QgsProcessingParameterRasterLayer(
             self.DEM, self.tr("DEM (for the default height when the mission has no ground points)"),
             optional=True)))
-        self.addParameter(QgsProcessingParameterFile(
-            self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
-            behavior=FOLDER, optional=True))
-        self.addParameter(advanced(imu_grade_parameter(self.IMU_GRADE,
-                                              self.tr("IMU grade for strips mechanized here (stochastic model)"))))
-        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
+        self.add_orientation_source_parameters()
         self.addParameter(QgsProcessingParameterRasterDestination(
             self.OUTPUT, self.tr("Rectified image (GeoTIFF)")))
         self.addOutput(QgsProcessingOutputNumber(self.PLANE_H, self.tr("Plane height (m)")))
         self.addOutput(QgsProcessingOutputNumber(self.TRACK_DEG, self.tr("Grid column azimuth (deg)")))
 
-    def _optional_double(self, parameters, name, context):
-        value = parameters.get(name)
-        return None if value in (None, "") else self.parameterAsDouble(parameters, name, context)
-
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.errors import Canceled, ThreeLineError
-        from ...core.io.errors import MissionFileError
+    def process(self, parameters, context, progress):
         from ...core.products.tiled import rectify
 
-        channel = parameters.get(self.CHANNEL)
-        if not isinstance(channel, str) or not channel:
-            channel = self.enum_value(parameters, self.CHANNEL, CHANNELS, context)
         dem_layer = self.parameterAsRasterLayer(parameters, self.DEM, context)
         output = self.parameterAsOutputLayer(parameters, self.OUTPUT, context)
-        mission = resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context))
-        try:
-            summary = rectify(
-                mission, output, strip=self.parameterAsString(parameters, self.STRIP, context) or None,
-                channel=channel,
-                calibration=self.calibration_value(parameters, context),
-                height=self._optional_double(parameters, self.HEIGHT, context),
-                pixel_size=self._optional_double(parameters, self.PIXEL_SIZE, context),
-                method=self.enum_value(parameters, self.METHOD, list(METHODS), context),
-                resampling=self.enum_value(parameters, self.RESAMPLING, list(RESAMPLINGS), context),
-                dem=dem_layer.source() if dem_layer is not None else None,
-                trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
-                ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-                progress=feedback,
-                scheduler=self.parameterAsString(parameters, SCHEDULER, context))
-        except Canceled:
-            raise QgsProcessingException(self.tr("Canceled")) from None
-        except (ThreeLineError, MissionFileError, ValueError, KeyError, OSError) as exc:
-            feedback.pushDebugInfo(traceback.format_exc())
-            raise QgsProcessingException(str(exc)) from None
-        feedback.pushInfo(self.tr("{strip} {channel}: {cols} x {rows} px of {pixel_size_m:.3f} m on h = "
-                                  "{plane_h_m:.2f} m, track {track_deg:.3f} deg, {seconds:.1f} s").format(**summary))
-        return self.layer_results({self.OUTPUT: output, self.PLANE_H: summary["plane_h_m"],
-                                   self.TRACK_DEG: summary["track_deg"]}, context)
+        mission, args = self.strip_product_arguments(parameters, context)
+        summary = rectify(
+            mission, output,
+            height=self.optional_double(parameters, self.HEIGHT, context),
+            pixel_size=self.optional_double(parameters, self.PIXEL_SIZE, context),
+            method=self.enum_value(parameters, self.METHOD, list(METHODS), context),
+            resampling=self.enum_value(parameters, self.RESAMPLING, list(RESAMPLINGS), context),
+            dem=dem_layer.source() if dem_layer is not None else None,
+            progress=progress, **args)
+        progress.info(self.tr("{strip} {channel}: {cols} x {rows} px of {pixel_size_m:.3f} m on h = "
+                              "{plane_h_m:.2f} m, track {track_deg:.3f} deg, {seconds:.1f} s").format(**summary))
+        return {self.OUTPUT: output, self.PLANE_H: summary["plane_h_m"], self.TRACK_DEG: summary["track_deg"]}
