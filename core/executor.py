@@ -187,6 +187,26 @@ class DaskExecutor(Executor):
         return len(self.client.scheduler_info().get("workers", {}))
 
 
+class TaskMessages:
+    """A feedback for a task: keeps its messages, ("info" | "warning", text), to be sent
+    back with its result and replayed by the driver (:meth:`replay`)."""
+
+    def __init__(self):
+        self.lines = []
+
+    def pushInfo(self, text):  # noqa: N802
+        self.lines.append(("info", text))
+
+    def pushWarning(self, text):  # noqa: N802
+        self.lines.append(("warning", text))
+
+    @staticmethod
+    def replay(lines, progress):
+        """The kept ``lines`` into ``progress`` (a Progress)."""
+        for kind, text in lines:
+            (progress.warning if kind == "warning" else progress.info)(text)
+
+
 def open_executor(scheduler=None, threads=None):
     """The executor of a run: :class:`DaskExecutor` when a scheduler is asked for
     (:func:`scheduler_address`), else :class:`LocalExecutor`."""
@@ -196,5 +216,5 @@ def open_executor(scheduler=None, threads=None):
     return DaskExecutor(address)
 
 
-__all__ = ["DaskExecutor", "Executor", "LocalExecutor", "SCHEDULER_ENV", "distributed_module", "open_executor",
-           "scheduler_address"]
+__all__ = ["DaskExecutor", "Executor", "LocalExecutor", "SCHEDULER_ENV", "TaskMessages", "distributed_module",
+           "open_executor", "scheduler_address"]

@@ -1414,23 +1414,6 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
         </message>
         <message>
             <location filename="../processing/algorithms/tiepoints.py" />
-            <source>Automatic tie points between the forward, nadir and backward channels and between overlapping strips (reference paper, section 3.2): Förstner points on a regular grid of cells of the reference channel, predicted in every other channel and strip by direct georeferencing (trajectory, a priori calibration, DEM or mean height), normalized cross-correlation in patches resampled by the predicted geometry, least-squares matching, back-matching and forward-nadir-backward closure. Low-contrast areas are reported in a coverage map rather than filled with weak matches.
-
-Mission (MISSION): the mission.json (on the command line also its folder).
-Measurements (OUTPUT): measurements.csv (docs/formats.md) with source=tie (ids T000001...) and, with Detect signalized points (SIGNALIZED), source=auto measurements of the white plates of the mission's ground points, for the operator to confirm.
-DEM for the prediction (DEM, optional): the terrain model the points are predicted on.
-Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS, for strips given as raw IMU/GPS only (without it such strips are mechanized here, EKF with the IMU grade's stochastic model).
-Tie points (POINTS): GeoPackage point layer of the tie points (approximate ground positions, mission CRS). Coverage maps (COVERAGE): folder for the coverage maps (GeoTIFF + PNG per strip).
-
-Advanced parameters:
-Grid cell size (DENSITY, px): one tie point per cell. Strips (STRIPS) and Channels (CHANNELS): comma-separated selections (empty: all); Reference channel (REFERENCE_CHANNEL).
-Mean terrain height without DEM (HEIGHT, m, ellipsoidal; default: the mean of the ground points).
-Calibration (CALIBRATION): an adjustment's calibration.json to predict with instead of the a priori values.
-IMU grade for strips mechanized here (IMU_GRADE). Plate size (PLATE_SIZE, m; empty: estimated from the images). Summary (REPORT): a JSON summary of the run.</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/tiepoints.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
@@ -1497,6 +1480,11 @@ IMU grade for strips mechanized here (IMU_GRADE). Plate size (PLATE_SIZE, m; emp
         <message>
             <location filename="../processing/algorithms/tiepoints.py" />
             <source>Plate size (m; empty: estimated from the images)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/tiepoints.py" />
+            <source>Dask scheduler (tcp://host:8786; empty: this machine)</source>
             <translation type="unfinished" />
         </message>
         <message>

@@ -32,6 +32,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
+from ..executor import open_executor, scheduler_address
 from ..io.measurements_io import Measurements
 from ..io.image_io import read_image
 from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
@@ -227,24 +228,15 @@ def _load(mission, strip, channel, cache, smooth_px=0.0):
     return cache[key]
 
 
-def find_tie_points(mission, settings: TiePointSettings | None = None, surface=None, models=None,
-                    progress=None, images=None) -> TiePoints:
-    """Tie points of ``mission`` (a loaded Mission). ``surface`` from
-    `prediction_surface` (default: the spline surface of the ground points);
-    ``models`` from `ins.orientation.strip_models` (default: direct georeferencing);
-    ``progress``: a :class:`..progress.Progress` or feedback (messages; canceled
-    between channel pairs, raises :class:`..errors.Canceled`); ``images``: a dict
-    cache (strip, channel) -> array."""
-    st = settings or TiePointSettings()
-    progress = Progress.wrap(progress)
-    models = models or strip_models(mission)
-    models = {k: (v if isinstance(v, CachedPoseModel) else CachedPoseModel(v)) for k, v in models.items()}
-    surface = surface or prediction_surface(mission)
+def plan_tie_points(mission, settings, surface):
+    """The work of a tie-point run: (settings with ``match.curvature`` resolved for
+    ``surface``, selected strips, their selected channels, the (S, T, channel) pairs to
+    match). Errors name an empty selection."""
+    st = settings
     if st.match.curvature is None:
         # without a DEM the windows carry the relief the surface misses (MatchSettings)
         st = dataclasses.replace(st, match=dataclasses.replace(
             st.match, curvature=not isinstance(surface, TerrainSurface)))
-    images = {} if images is None else images
     strips = [s for s in mission.strip_names if st.strips is None or s in st.strips]
     if not strips:
         raise InputError(f"no strip selected (mission strips: {', '.join(mission.strip_names)})")
@@ -255,157 +247,214 @@ def find_tie_points(mission, settings: TiePointSettings | None = None, surface=N
     if not jobs:
         raise InputError(f"no channel pairs to match: the reference channel "
                          f"{st.reference_channel!r} must be selected with at least one other")
+    return st, strips, chans, jobs
+
+
+def cached_models(models):
+    """The strip models wrapped once in `prediction.CachedPoseModel` (a new dict)."""
+    return {k: (v if isinstance(v, CachedPoseModel) else CachedPoseModel(v)) for k, v in models.items()}
+
+
+def find_tie_points(mission, settings: TiePointSettings | None = None, surface=None, models=None,
+                    progress=None, images=None) -> TiePoints:
+    """Tie points of ``mission`` (a loaded Mission). ``surface`` from
+    `prediction_surface` (default: the spline surface of the ground points);
+    ``models`` from `ins.orientation.strip_models` (default: direct georeferencing);
+    ``progress``: a :class:`..progress.Progress` or feedback (messages; canceled
+    between channel pairs, raises :class:`..errors.Canceled`); ``images``: a dict
+    cache (strip, channel) -> array. The same per-strip steps run as tasks on an
+    executor in `tie_tasks.find_tie_points_on`."""
+    progress = Progress.wrap(progress)
+    models = cached_models(models or strip_models(mission))
+    surface = surface or prediction_surface(mission)
+    st, strips, chans, jobs = plan_tie_points(mission, settings or TiePointSettings(), surface)
+    images = {} if images is None else images
     bs = np.radians(st.boresight_sigma_deg)
     p_refine, p_match = progress.split(1 if st.refine_boresight else 0, 4)
+    reference = [S for S in strips if st.reference_channel in chans[S]]
     if st.refine_boresight:
-        refined = [S for S in strips if st.reference_channel in chans[S]]
-        for S, p_strip in p_refine.steps(refined, "refining the prediction boresight of strip"):
+        for S, p_strip in p_refine.steps(reference, "refining the prediction boresight of strip"):
             models[S] = _refined_model(mission, S, chans[S], models[S], surface, st, images, p_strip)
         bs = np.radians(st.refined_sigma_deg)
-    done = 0
-    rows = []          # (point index, strip, channel, line, sample, sigma)
-    ground, ref_strip, coverage, stats = [], [], {}, {}
-    n_points = 0
-    for S in strips:
-        if st.reference_channel not in chans[S]:
-            continue
-        ref_img = _load(mission, S, st.reference_channel, images, st.smooth_px)
-        m = st.match.half + 3
-        ip = _interest_points(S, ref_img, st, images)
-        pix = ip.pixel
-        N = len(pix)
-        progress.info(f"{S}: {N} interest points in {ip.cell_w.size} cells of {st.cell} px")
-        T_ref = templates_at(ref_img, pix, st.match.half)
-        model_S = models[S]
-        X, hit = ground_of_pixels(model_S, st.reference_channel, pix[:, 0].astype(float),
-                                  pix[:, 1].astype(float), surface)
-        accepted = {}   # (T, c) -> [ok (N,), position (N,2), sigma (N,)]
-        maps = {}       # (T, c) -> the reference -> target prediction map
-        for (S_, T, c) in [j for j in jobs if j[0] == S]:
-            p_match.check()
-            p_match.text(f"matching {S} -> {T}/{c} ({done + 1}/{len(jobs)})")
-            t0 = time.time()
-            tgt_img = _load(mission, T, c, images, st.smooth_px)
-            model_T = models[T]
-            steps = map_steps(mission, S, st)
-            fmap = ChannelMap(model_S, st.reference_channel, model_T, c, surface, ref_img.shape, *steps)
-            pl, ps = fmap(pix[:, 0].astype(float), pix[:, 1].astype(float))
-            pos_pred = np.column_stack([pl, ps])
-            Ht, Wt = tgt_img.shape
-            inside = (np.isfinite(pos_pred).all(axis=1) & (pl >= m) & (pl <= Ht - 1 - m)
-                      & (ps >= m) & (ps <= Wt - 1 - m) & hit)
-            k = np.flatnonzero(inside)
-            res_ok = np.zeros(N, bool)
-            res_pos = np.full((N, 2), np.nan)
-            res_sig = np.full(N, np.nan)
-            reasons = np.zeros(10, int)
-            if k.size:
-                imap = ChannelMap(model_T, c, model_S, st.reference_channel, surface, tgt_img.shape,
-                                  *map_steps(mission, T, st))
-                rad = search_radius(model_S, st.reference_channel, pix[k, 0].astype(float),
-                                    pix[k, 1].astype(float), model_T, c, surface, pos_pred[k],
-                                    boresight_sigma=bs, height_sigma=st.height_sigma_m,
-                                    minimum=st.min_radius_px)
-                rad = np.minimum(rad, st.max_radius_px)
-                # pass 1: strongest points, full radius
-                order = np.argsort(-ip.w[k])[:st.coarse_points]
-                r1 = match_batch(ref_img, pix[k[order]], tgt_img, fmap, 0.0, rad[order], st.match,
-                                 templates=T_ref[k[order]])
-                b1, _ = back_match(ref_img, pix[k[order]], tgt_img, r1, imap, rad[order], st.match,
-                                   st.back_tol_px)
-                good1 = order[b1]
-                radius2 = rad.copy()
-                corr = np.zeros((k.size, 2))
-                if good1.size >= 5:
-                    d1 = r1.position[b1] - pos_pred[k[good1]]
-                    tree = cKDTree(pix[k[good1]].astype(float))
-                    nn = min(7, good1.size)
-                    _, idx = tree.query(pix[k].astype(float), k=nn)
-                    dn = d1[idx.reshape(k.size, nn)]                    # (M, nn, 2)
-                    corr = np.median(dn, axis=1)
-                    spread = 1.4826 * np.median(np.abs(dn - corr[:, None, :]), axis=1).max(axis=1)
-                    radius2 = np.minimum(rad, np.maximum(st.min_radius_px, 4.0 * spread + 2.0))
-                r2 = match_batch(ref_img, pix[k], tgt_img, fmap, corr, radius2, st.match, templates=T_ref[k])
-                b2, _ = back_match(ref_img, pix[k], tgt_img, r2, imap, radius2, st.match, st.back_tol_px)
-                reasons += np.bincount(r2.reason, minlength=10)[:10]
-                reasons[8] += int(np.sum(r2.ok & ~b2))
-                okk = r2.ok & b2
-                res_ok[k] = okk
-                res_pos[k] = r2.position
-                with np.errstate(invalid="ignore"):
-                    res_sig[k] = np.nanmax(np.where(np.isfinite(r2.sigma), r2.sigma, -1.0), axis=1)
-            accepted[(T, c)] = [res_ok, res_pos, res_sig]
-            maps[(T, c)] = fmap
-            stats[f"{S}->{T}/{c}"] = {"predicted": int(k.size), "matched": int(res_ok.sum()),
-                                      "rejected": {REASONS[i]: int(v) for i, v in enumerate(reasons) if v and i},
-                                      "seconds": round(time.time() - t0, 2)}
-            progress.info(f"{S} -> {T}/{c}: {int(res_ok.sum())} of {k.size} predicted points matched")
-            done += 1
-            p_match.set(done / len(jobs))
-        # closure between every pair of non-reference channels of one strip
-        for T in strips:
-            cs = [c for c in chans[T] if (T, c) in accepted]
-            for i in range(len(cs)):
-                for j in range(i + 1, len(cs)):
-                    a, b = accepted[(T, cs[i])], accepted[(T, cs[j])]
-                    both = a[0] & b[0]
-                    if not both.any():
-                        continue
-                    p_match.check()
-                    img_a = _load(mission, T, cs[i], images, st.smooth_px)
-                    img_b = _load(mission, T, cs[j], images, st.smooth_px)
-                    mab = ChannelMap(models[T], cs[i], models[T], cs[j], surface, img_a.shape,
-                                     *map_steps(mission, T, st))
-                    passed, _ = closure(img_a, np.where(both[:, None], a[1], np.nan), img_b,
-                                        np.where(both[:, None], b[1], np.nan), mab, st.match,
-                                        st.closure_tol_px)
-                    fail = both & ~passed
-                    a[0] &= ~fail
-                    b[0] &= ~fail
-                    stats[f"{S}->{T}/{cs[i]}+{cs[j]}"] = {"closure_tested": int(both.sum()),
-                                                          "closure_failed": int(fail.sum())}
-        nray = 1 + sum(v[0].astype(int) for v in accepted.values()) if accepted else np.ones(N, int)
-        if st.restart_tol_px is not None:
-            # two rays: nothing else can check the match's along-track parallax
-            for (T, c), v in accepted.items():
-                two = np.flatnonzero(v[0] & (nray == 2))
-                if not two.size:
+    ties = TieCollector(st)
+    for S in reference:
+        part = match_strip(mission, S, strips, chans, jobs, models, surface, st, bs, images, p_match,
+                           first_job=ties.jobs_done)
+        ties.add(S, part)
+    return ties.result(models)
+
+
+def match_strip(mission, S, strips, chans, jobs, models, surface, st, bs, images, progress, first_job=0):
+    """The matching of reference strip ``S`` against every target of ``jobs`` (both
+    passes, back-matching, closure, restart; module docstring): a dict of plain
+    values (``pix`` (N,2), ``ground`` (N,3), ``accepted`` (T, c) -> [ok, position,
+    sigma], ``nray``, the interest cells ``cell`` / ``cell_w``, ``stats``, ``jobs``)
+    that `TieCollector.add` turns into tie points. ``bs``: the boresight sigma (rad) of
+    the search radius; ``first_job``: pairs done before (progress)."""
+    ref_img = _load(mission, S, st.reference_channel, images, st.smooth_px)
+    m = st.match.half + 3
+    ip = _interest_points(S, ref_img, st, images)
+    pix = ip.pixel
+    N = len(pix)
+    progress.info(f"{S}: {N} interest points in {ip.cell_w.size} cells of {st.cell} px")
+    T_ref = templates_at(ref_img, pix, st.match.half)
+    model_S = models[S]
+    X, hit = ground_of_pixels(model_S, st.reference_channel, pix[:, 0].astype(float),
+                              pix[:, 1].astype(float), surface)
+    accepted = {}   # (T, c) -> [ok (N,), position (N,2), sigma (N,)]
+    maps = {}       # (T, c) -> the reference -> target prediction map
+    stats = {}
+    done = first_job
+    mine = [j for j in jobs if j[0] == S]
+    for (S_, T, c) in mine:
+        progress.check()
+        progress.text(f"matching {S} -> {T}/{c} ({done + 1}/{len(jobs)})")
+        t0 = time.time()
+        tgt_img = _load(mission, T, c, images, st.smooth_px)
+        model_T = models[T]
+        steps = map_steps(mission, S, st)
+        fmap = ChannelMap(model_S, st.reference_channel, model_T, c, surface, ref_img.shape, *steps)
+        pl, ps = fmap(pix[:, 0].astype(float), pix[:, 1].astype(float))
+        pos_pred = np.column_stack([pl, ps])
+        Ht, Wt = tgt_img.shape
+        inside = (np.isfinite(pos_pred).all(axis=1) & (pl >= m) & (pl <= Ht - 1 - m)
+                  & (ps >= m) & (ps <= Wt - 1 - m) & hit)
+        k = np.flatnonzero(inside)
+        res_ok = np.zeros(N, bool)
+        res_pos = np.full((N, 2), np.nan)
+        res_sig = np.full(N, np.nan)
+        reasons = np.zeros(10, int)
+        if k.size:
+            imap = ChannelMap(model_T, c, model_S, st.reference_channel, surface, tgt_img.shape,
+                              *map_steps(mission, T, st))
+            rad = search_radius(model_S, st.reference_channel, pix[k, 0].astype(float),
+                                pix[k, 1].astype(float), model_T, c, surface, pos_pred[k],
+                                boresight_sigma=bs, height_sigma=st.height_sigma_m,
+                                minimum=st.min_radius_px)
+            rad = np.minimum(rad, st.max_radius_px)
+            # pass 1: strongest points, full radius
+            order = np.argsort(-ip.w[k])[:st.coarse_points]
+            r1 = match_batch(ref_img, pix[k[order]], tgt_img, fmap, 0.0, rad[order], st.match,
+                             templates=T_ref[k[order]])
+            b1, _ = back_match(ref_img, pix[k[order]], tgt_img, r1, imap, rad[order], st.match,
+                               st.back_tol_px)
+            good1 = order[b1]
+            radius2 = rad.copy()
+            corr = np.zeros((k.size, 2))
+            if good1.size >= 5:
+                d1 = r1.position[b1] - pos_pred[k[good1]]
+                tree = cKDTree(pix[k[good1]].astype(float))
+                nn = min(7, good1.size)
+                _, idx = tree.query(pix[k].astype(float), k=nn)
+                dn = d1[idx.reshape(k.size, nn)]                    # (M, nn, 2)
+                corr = np.median(dn, axis=1)
+                spread = 1.4826 * np.median(np.abs(dn - corr[:, None, :]), axis=1).max(axis=1)
+                radius2 = np.minimum(rad, np.maximum(st.min_radius_px, 4.0 * spread + 2.0))
+            r2 = match_batch(ref_img, pix[k], tgt_img, fmap, corr, radius2, st.match, templates=T_ref[k])
+            b2, _ = back_match(ref_img, pix[k], tgt_img, r2, imap, radius2, st.match, st.back_tol_px)
+            reasons += np.bincount(r2.reason, minlength=10)[:10]
+            reasons[8] += int(np.sum(r2.ok & ~b2))
+            okk = r2.ok & b2
+            res_ok[k] = okk
+            res_pos[k] = r2.position
+            with np.errstate(invalid="ignore"):
+                res_sig[k] = np.nanmax(np.where(np.isfinite(r2.sigma), r2.sigma, -1.0), axis=1)
+        accepted[(T, c)] = [res_ok, res_pos, res_sig]
+        maps[(T, c)] = fmap
+        stats[f"{S}->{T}/{c}"] = {"predicted": int(k.size), "matched": int(res_ok.sum()),
+                                  "rejected": {REASONS[i]: int(v) for i, v in enumerate(reasons) if v and i},
+                                  "seconds": round(time.time() - t0, 2)}
+        progress.info(f"{S} -> {T}/{c}: {int(res_ok.sum())} of {k.size} predicted points matched")
+        done += 1
+        progress.set(done / len(jobs))
+    # closure between every pair of non-reference channels of one strip
+    for T in strips:
+        cs = [c for c in chans[T] if (T, c) in accepted]
+        for i in range(len(cs)):
+            for j in range(i + 1, len(cs)):
+                a, b = accepted[(T, cs[i])], accepted[(T, cs[j])]
+                both = a[0] & b[0]
+                if not both.any():
                     continue
-                p_match.check()
-                t0 = time.time()
-                passed, _ = restart(ref_img, pix[two], _load(mission, T, c, images, st.smooth_px), v[1][two],
-                                    maps[(T, c)], st.match, st.restart_tol_px, radius=st.min_radius_px)
-                v[0][two[~passed]] = False
-                nray[two[~passed]] -= 1
-                stats[f"{S}->{T}/{c}"].update(restart_tested=int(two.size), restart_failed=int((~passed).sum()),
-                                              restart_seconds=round(time.time() - t0, 2))
+                progress.check()
+                img_a = _load(mission, T, cs[i], images, st.smooth_px)
+                img_b = _load(mission, T, cs[j], images, st.smooth_px)
+                mab = ChannelMap(models[T], cs[i], models[T], cs[j], surface, img_a.shape,
+                                 *map_steps(mission, T, st))
+                passed, _ = closure(img_a, np.where(both[:, None], a[1], np.nan), img_b,
+                                    np.where(both[:, None], b[1], np.nan), mab, st.match,
+                                    st.closure_tol_px)
+                fail = both & ~passed
+                a[0] &= ~fail
+                b[0] &= ~fail
+                stats[f"{S}->{T}/{cs[i]}+{cs[j]}"] = {"closure_tested": int(both.sum()),
+                                                      "closure_failed": int(fail.sum())}
+    nray = 1 + sum(v[0].astype(int) for v in accepted.values()) if accepted else np.ones(N, int)
+    if st.restart_tol_px is not None:
+        # two rays: nothing else can check the match's along-track parallax
+        for (T, c), v in accepted.items():
+            two = np.flatnonzero(v[0] & (nray == 2))
+            if not two.size:
+                continue
+            progress.check()
+            t0 = time.time()
+            passed, _ = restart(ref_img, pix[two], _load(mission, T, c, images, st.smooth_px), v[1][two],
+                                maps[(T, c)], st.match, st.restart_tol_px, radius=st.min_radius_px)
+            v[0][two[~passed]] = False
+            nray[two[~passed]] -= 1
+            stats[f"{S}->{T}/{c}"].update(restart_tested=int(two.size), restart_failed=int((~passed).sum()),
+                                          restart_seconds=round(time.time() - t0, 2))
+    return {"pix": pix, "ground": X, "accepted": accepted, "nray": nray, "cell": ip.cell, "cell_w": ip.cell_w,
+            "stats": stats, "jobs": len(mine)}
+
+
+class TieCollector:
+    """The tie points of the reference strips, added one strip after the other in the
+    order of the run (`match_strip`'s results): points numbered in that order, ids
+    ``<id_prefix><first_id + n:06d>``, coverage per strip."""
+
+    def __init__(self, st):
+        self.st = st
+        self.rows = []          # (point index, strip, channel, line, sample, sigma)
+        self.ground, self.ref_strip, self.coverage, self.stats = [], [], {}, {}
+        self.n_points = 0
+        self.jobs_done = 0
+
+    def add(self, S, part):
+        st, pix, nray, accepted = self.st, part["pix"], part["nray"], part["accepted"]
+        self.stats.update(part["stats"])
+        self.jobs_done += part["jobs"]
         keep = np.flatnonzero(nray >= st.min_rays)
         for kk, i in enumerate(keep):
-            pid = n_points + kk
-            rows.append((pid, S, st.reference_channel, float(pix[i, 0]), float(pix[i, 1]), st.sigma_floor_px))
+            pid = self.n_points + kk
+            self.rows.append((pid, S, st.reference_channel, float(pix[i, 0]), float(pix[i, 1]), st.sigma_floor_px))
             for (T, c), v in accepted.items():
                 if v[0][i]:
-                    rows.append((pid, T, c, v[1][i, 0], v[1][i, 1], max(st.sigma_floor_px, float(v[2][i]))))
-        ground.append(X[keep])
-        ref_strip += [S] * keep.size
-        n_points += keep.size
-        cov = np.where(ip.cell_w > 0, NOT_MATCHED, NO_TEXTURE).astype(np.uint8)
+                    self.rows.append((pid, T, c, v[1][i, 0], v[1][i, 1], max(st.sigma_floor_px, float(v[2][i]))))
+        self.ground.append(part["ground"][keep])
+        self.ref_strip += [S] * keep.size
+        self.n_points += keep.size
+        cov = np.where(part["cell_w"] > 0, NOT_MATCHED, NO_TEXTURE).astype(np.uint8)
         if keep.size:
-            cr, cc = ip.cell[keep, 0], ip.cell[keep, 1]
+            cr, cc = part["cell"][keep, 0], part["cell"][keep, 1]
             cov[cr, cc] = np.maximum(cov[cr, cc], np.where(nray[keep] >= 3, MULTI_RAY, TWO_RAYS))
-        coverage[S] = cov
-    ids = np.array([f"{st.id_prefix}{st.first_id + i:06d}" for i in range(n_points)], object)
-    if rows:
-        r = list(zip(*rows))
-        pidx = np.asarray(r[0], int)
-        meas = Measurements(ids[pidx], np.array(r[1], object), np.array(r[2], object),
-                            np.asarray(r[3], float), np.asarray(r[4], float), np.asarray(r[5], float),
-                            np.full(len(pidx), "tie", object))
-        rays = np.bincount(pidx, minlength=n_points)
-    else:
-        meas, rays = Measurements.empty(), np.zeros(0, int)
-    g = np.concatenate(ground) if ground else np.zeros((0, 3))
-    return TiePoints(meas, ids, g, rays, np.array(ref_strip, object), coverage, st.cell, stats, models)
+        self.coverage[S] = cov
+
+    def result(self, models) -> TiePoints:
+        st, n_points = self.st, self.n_points
+        ids = np.array([f"{st.id_prefix}{st.first_id + i:06d}" for i in range(n_points)], object)
+        if self.rows:
+            r = list(zip(*self.rows))
+            pidx = np.asarray(r[0], int)
+            meas = Measurements(ids[pidx], np.array(r[1], object), np.array(r[2], object),
+                                np.asarray(r[3], float), np.asarray(r[4], float), np.asarray(r[5], float),
+                                np.full(len(pidx), "tie", object))
+            rays = np.bincount(pidx, minlength=n_points)
+        else:
+            meas, rays = Measurements.empty(), np.zeros(0, int)
+        g = np.concatenate(self.ground) if self.ground else np.zeros((0, 3))
+        return TiePoints(meas, ids, g, rays, np.array(self.ref_strip, object), self.coverage, st.cell, self.stats,
+                         models)
 
 
 def free_id_start(mission, prefix="T"):
@@ -419,7 +468,7 @@ def free_id_start(mission, prefix="T"):
 def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=None, height=None,
                   settings: TiePointSettings | None = None, signalized=True, target_settings=None,
                   calibration=None, progress=None, trajectories=None, ins_grade="navigation",
-                  report=None):
+                  report=None, scheduler=None):
     """The whole step behind ``threeline:tiepoints``: load the mission, find the tie
     points, detect the signalized points (``signalized``: the mission's ground points
     as approximate target coordinates), write measurements.csv (``source=tie`` and
@@ -437,7 +486,10 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
     ``progress``: a :class:`..progress.Progress` or feedback: the mechanization, the
     matching and the target detection report into it and are canceled through it
     (:class:`..errors.Canceled`); the outputs are written only after the last check,
-    each atomically, so a cancel leaves none of them."""
+    each atomically, so a cancel leaves none of them.
+    ``scheduler`` (SCHEDULER, else ``THREELINE_SCHEDULER``; :mod:`..executor`): the
+    per-strip work on a Dask cluster (`tie_tasks.find_tie_points_on`: same tie points);
+    none: in this process."""
     from ..io.atomic import atomic_folder
     from ..io.jsonfile import write_json
     from ..io.mission_io import load_mission
@@ -455,7 +507,14 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
                           progress=p_mech)
     surface = prediction_surface(mission, dem=dem, height=height)
     images = {}
-    res = find_tie_points(mission, st, surface=surface, models=models, images=images, progress=p_ties)
+    if scheduler_address(scheduler) is None:
+        res = find_tie_points(mission, st, surface=surface, models=models, images=images, progress=p_ties)
+    else:
+        from .tie_tasks import TieSource, find_tie_points_on
+        source = TieSource.of(mission.path, calibration, trajectories, ins_grade, dem, height)
+        with open_executor(scheduler) as ex:
+            p_ties.info(f"tie points: {len(mission.strip_names)} strips on {ex.name}")
+            res = find_tie_points_on(ex, source, mission, st, models, surface, progress=p_ties)
     auto = None
     summary = {"tie_points": int(len(res.ids)), "observations": int(len(res.measurements)),
                "rays": {str(k): int(v) for k, v in enumerate(np.bincount(res.rays)) if v},

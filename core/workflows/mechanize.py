@@ -21,7 +21,7 @@ import os
 import numpy as np
 
 from ..errors import InputError
-from ..executor import open_executor, scheduler_address
+from ..executor import TaskMessages, open_executor, scheduler_address
 from ..ins.alignment import ALIGNMENTS
 from ..ins.integration import METHODS, integrate_strips, scan_line_orientation
 from ..ins.mission_run import plot_strip, write_exterior_orientation, write_sensor_errors
@@ -77,8 +77,7 @@ def mechanize(mission_path, output_folder, method="ekf", calibration=None, grade
                                                     join_name(tmp, n)) for n in names],
                                  [f"strip {n}" for n in names], progress, what="mechanization")
             for n, (summ, messages) in zip(names, results):
-                for kind, text in messages:
-                    (progress.warning if kind == "warning" else progress.info)(text)
+                TaskMessages.replay(messages, progress)
                 out["strips"][n] = summ
         progress.check()
         write_json(os.path.join(tmp, "summary.json"), out)
@@ -95,25 +94,11 @@ def mechanize_strip(mission_path, name, method, grade, calibration, alignment, f
     from ..io.mission_io import load_mission
     mission = load_mission(mission_path)
     cal = read_calibration(calibration) if calibration else None
-    messages = _Messages()
+    messages = TaskMessages()
     out = {"strips": {}}
     for s, res in integrate_strips(mission, method, grade, cal, names=[name], alignment=alignment):
         _write_strip(folder, s, res, out, mission.frame(), cal, method, Progress.wrap(messages))
     return out["strips"][name], messages.lines
-
-
-class _Messages:
-    """A feedback that keeps the messages of a task, ("info" | "warning", text), sent
-    back with its result."""
-
-    def __init__(self):
-        self.lines = []
-
-    def pushInfo(self, text):  # noqa: N802
-        self.lines.append(("info", text))
-
-    def pushWarning(self, text):  # noqa: N802
-        self.lines.append(("warning", text))
 
 
 def _write_strip(folder, s, res, out, frame, cal, method, progress):

@@ -22,9 +22,10 @@ from .inputs import describe, load_for_run
 
 def tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=None, height=None, settings=None,
               signalized=True, target_settings=None, calibration=None, trajectories=None,
-              ins_grade="navigation", progress=None, report=None) -> dict:
+              ins_grade="navigation", progress=None, report=None, scheduler=None) -> dict:
     """Tie points of the mission written to ``output_csv`` (and the optional GeoPackage
-    layer and coverage maps); returns the summary of run_tiepoints."""
+    layer and coverage maps); returns the summary of run_tiepoints. ``scheduler``: the
+    per-strip matching on a Dask cluster (SCHEDULER, :mod:`..executor`; empty: here)."""
     from ..matching.tiepoints import run_tiepoints
     progress = Progress.wrap(progress)
     names = settings.strips if settings is not None else None
@@ -46,7 +47,7 @@ def tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem=Non
                                     height=height, settings=settings, signalized=signalized,
                                     target_settings=target_settings, calibration=calibration,
                                     trajectories=trajectories, ins_grade=ins_grade, progress=progress,
-                                    report=report)
+                                    report=report, scheduler=scheduler)
     except MissionFileError as exc:
         raise InputError(describe(exc)) from None
     if coverage_folder and "coverage_files" in summary:

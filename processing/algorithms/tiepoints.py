@@ -17,7 +17,8 @@ from qgis.core import (
 
 from ..compat import advanced, DOUBLE, FILE, FOLDER, INTEGER
 from .base import (
-    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, SCHEDULER,
+    SCHEDULER_HELP, scheduler_parameter, ThreeLineAlgorithm,
 )
 
 
@@ -85,6 +86,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         "of the a priori values.\n"
         "IMU grade for strips mechanized here (IMU_GRADE). Plate size (PLATE_SIZE, m; empty: "
         "estimated from the images). Summary (REPORT): a JSON summary of the run."
+        + SCHEDULER_HELP
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
@@ -120,6 +122,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
         self.addParameter(advanced(QgsProcessingParameterNumber(
             self.PLATE_SIZE, self.tr("Plate size (m; empty: estimated from the images)"),
             type=DOUBLE, optional=True, minValue=0.01)))
+        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
         self.addParameter(QgsProcessingParameterVectorDestination(
             self.POINTS, self.tr("Tie points (GeoPackage)"), optional=True, createByDefault=True))
         self.addParameter(QgsProcessingParameterFolderDestination(
@@ -163,7 +166,7 @@ class TiePointsAlgorithm(ThreeLineAlgorithm):
             target_settings=targets, calibration=calibration,
             trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
             ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-            progress=progress, report=report)
+            progress=progress, report=report, scheduler=self.parameterAsString(parameters, SCHEDULER, context))
         for strip, cells in summary.get("coverage", {}).items():
             progress.info(self.tr("{}: coverage cells {}").format(strip, cells))
         coverage_layers = [files[0] for files in summary.get("coverage_files", {}).values()]     # the GeoTIFFs

@@ -2,7 +2,8 @@
 the message without dask.distributed; and (with ``distributed`` installed) rectify and
 ortho of a short simulated ``mini`` mission (800 lines) through a LocalCluster of 2 worker processes
 against the in-process products, a worker killed in the middle of a run (retried, or
-named and nothing left)."""
+named and nothing left), mechanization per strip, and the tie points of a small 2-strip
+block per strip (core/matching/tie_tasks.py) against the in-process run."""
 from __future__ import annotations
 
 import functools
@@ -179,3 +180,62 @@ def test_mechanize_on_dask_equals_the_local_run(cluster, tmp_path):
     assert same(remote) == same(local)
     assert same(json.loads((tmp_path / "dask" / "summary.json").read_text())) == \
         same(json.loads((tmp_path / "local" / "summary.json").read_text()))
+
+
+@pytest.fixture(scope="module")
+def two_strips(tmp_path_factory):
+    """A small 2-strip block (side overlap 30 %, 400 lines, binning 24) and its tie points
+    found in this process: the reference of the Dask run."""
+    from threeline.core.workflows.tiepoints import tiepoints
+    folder, _ = make_mission(tmp_path_factory, "ties2", preset="block", n_strips=2, binning=24, n_lines=400,
+                             n_points=20)
+    out = tmp_path_factory.mktemp("ties_local")
+    summary = tiepoints(folder, str(out / "measurements.csv"), settings=_tie_settings(), signalized=False)
+    return folder, out, summary
+
+
+def _tie_settings():
+    """Small cells, two channels and coarse prediction maps: a short run."""
+    from threeline.core.matching.tiepoints import TiePointSettings
+    return TiePointSettings(cell=48, channels=["nadir", "forward"], map_line_step=6.0, map_sample_step=32.0)
+
+
+def _without_times(stats):
+    return {k: {n: v for n, v in s.items() if not n.endswith("seconds")} for k, s in stats.items()}
+
+
+@pytest.mark.timeout(1800)
+def test_tiepoints_on_dask_equal_the_local_ones(cluster, two_strips, tmp_path):
+    """The per-strip tasks (boresight refinement, matching) on 2 worker processes give
+    the tie points of the in-process run: the same points and rays, positions and sigmas
+    equal to 1e-6 px (Dask's workers run BLAS on one thread, so the last bits of the
+    least-squares matching may differ: about 1e-12 px)."""
+    from threeline.core.io.measurements_io import read_measurements
+    from threeline.core.workflows.tiepoints import tiepoints
+    folder, out, local = two_strips
+    messages = []
+
+    class Feedback:
+        def pushInfo(self, m):  # noqa: N802
+            messages.append(m)
+
+    remote = tiepoints(folder, str(tmp_path / "measurements.csv"), settings=_tie_settings(), signalized=False,
+                       scheduler=cluster, progress=Feedback())
+    assert any("2 strips on Dask scheduler" in m for m in messages)
+    # the tasks' messages come back: one boresight refinement and one matching per strip
+    assert sum("prediction boresight correction" in m or "to refine the boresight" in m for m in messages) == 2
+    assert sum(m.startswith(("strip01: ", "strip02: ")) and "interest points" in m for m in messages) == 2
+    a, b = read_measurements(str(out / "measurements.csv")), read_measurements(str(tmp_path / "measurements.csv"))
+    for f in ("ids", "strip", "channel", "source"):
+        assert list(getattr(a, f)) == list(getattr(b, f)), f
+    for f in ("line", "sample", "sigma_px"):
+        np.testing.assert_allclose(getattr(b, f), getattr(a, f), rtol=0, atol=1e-6, err_msg=f)
+    assert remote["tie_points"] == local["tie_points"] >= 10
+    np.testing.assert_allclose([remote["prediction_boresight_deg"][s] for s in ("strip01", "strip02")],
+                               [local["prediction_boresight_deg"][s] for s in ("strip01", "strip02")], atol=1e-12)
+    assert _without_times(remote["stats"]) == _without_times(local["stats"])
+    # points of one strip measured in the other: the strips' tasks match across strips
+    strips_of = {}
+    for i, s in zip(a.ids, a.strip):
+        strips_of.setdefault(i, set()).add(s)
+    assert sum(len(v) == 2 for v in strips_of.values()) >= 3
