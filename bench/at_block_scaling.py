@@ -90,6 +90,8 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--results", action="store_true", help="write the section of bench/RESULTS.md")
     ap.add_argument("--from-json", help="the rows of an earlier run (--json) instead of running")
+    ap.add_argument("--note", default="2 cores shared with other jobs: absolute times are pessimistic, their growth "
+                    "is the figure", help="the machine's state, for the RESULTS.md text")
     a = ap.parse_args()
     if a.one:
         print(json.dumps(one(a.one)))
@@ -103,9 +105,9 @@ def main():
                            text=True, check=True)
         rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
         print(json.dumps(rows[-1]), flush=True)
-    text = ("Command: `PYTHONPATH=build/qgis-config/profiles/default/python/plugins OPENBLAS_NUM_THREADS=1 "
-            ".venv/bin/python bench/at_block_scaling.py --strips 10 25 50 --results` (2 cores shared with 7 "
-            "other jobs, load average 10-16: absolute times are pessimistic, their growth is the figure).\n\n"
+    sizes = " ".join(str(r["strips"]) for r in rows)
+    text = ("Command: `PYTHONPATH=build/qgis-config/profiles/default/python/plugins OPENBLAS_NUM_THREADS=1 nice -n 10 "
+            f".venv/bin/python bench/at_block_scaling.py --strips {sizes} --results` ({a.note}).\n\n"
             "Geometry-only blocks (tests/core/adjustment_synthetic.make_grid_block): parallel east-west lines "
             "1.6 km apart (3 km swath, 47 % side overlap), one north-south cross strip per 5 strips, one "
             "shared true boresight, true offset/drift per strip, 6 points per km2 seen in every channel of every "
@@ -115,12 +117,15 @@ def main():
             "(approximations, iterations, quality figures); peak RSS = the process's high-water mark after "
             "building the problem / after the adjustment (its own process per size).\n\n" + table(rows))
     if len(rows) > 1:
-        a0, a1 = rows[0], rows[-1]
         import math
-        k = math.log(a1["solve_s"] / a0["solve_s"]) / math.log(a1["observations"] / a0["observations"])
-        text += (f"\n\nGrowth from {a0['strips']} to {a1['strips']} strips: adjustment time x"
-                 f"{a1['solve_s'] / a0['solve_s']:.1f} for x{a1['observations'] / a0['observations']:.1f} "
-                 f"observations (exponent {k:.2f}), peak memory x{a1['rss_peak_mb'] / a0['rss_peak_mb']:.1f}.")
+        steps = []
+        for a0, a1 in zip(rows[:-1], rows[1:]):
+            k = math.log(a1["solve_s"] / a0["solve_s"]) / math.log(a1["observations"] / a0["observations"])
+            km = math.log(a1["rss_peak_mb"] / a0["rss_peak_mb"]) / math.log(a1["observations"] / a0["observations"])
+            steps.append(f"{a0['strips']} -> {a1['strips']}: x{a1['observations'] / a0['observations']:.1f} "
+                         f"observations, time x{a1['solve_s'] / a0['solve_s']:.1f} (exponent {k:.2f}), peak memory "
+                         f"x{a1['rss_peak_mb'] / a0['rss_peak_mb']:.1f} (exponent {km:.2f})")
+        text += "\n\nGrowth between sizes: " + "; ".join(steps) + "."
     print(text)
     if a.json:
         with open(a.json, "w") as f:
