@@ -340,20 +340,28 @@ def linear_intersection(lin: "LinearizedImage", samples, pidx, n_points):
         d = np.einsum("nij,nj->ni", R, lin.models[s].camera.ray_c(c, samples[k]))
         u = d / np.linalg.norm(d, axis=1, keepdims=True)
         P = np.eye(3) - u[:, :, None] * u[:, None, :]
-        np.add.at(M, pidx[k], P)
-        np.add.at(b, pidx[k], np.einsum("nij,nj->ni", P, X0))
+        M += _sum_by(pidx[k], P, n_points)
+        b += _sum_by(pidx[k], np.einsum("nij,nj->ni", P, X0), n_points)
     X = np.full((n_points, 3), np.nan)
     good = np.linalg.cond(M) < 1e10
     X[good] = np.linalg.solve(M[good], b[good][..., None])[..., 0]
     return X
 
 
+def _sum_by(index, values, n):
+    """(n, ...) sums of ``values`` (k, ...) by ``index`` (k,): np.add.at's result, by
+    np.bincount per component (several times faster)."""
+    flat = values.reshape(values.shape[0], -1)
+    out = np.empty((n, flat.shape[1]))
+    for j in range(flat.shape[1]):
+        out[:, j] = np.bincount(index, weights=flat[:, j], minlength=n)
+    return out.reshape((n,) + values.shape[1:])
+
+
 def _normal_equations(A, W, v, pidx, use, P):
     AtW = np.einsum("nki,nkj->nij", A, W)                   # A^T W (n,3,2)
-    N = np.zeros((P, 3, 3))
-    g = np.zeros((P, 3))
-    np.add.at(N, pidx[use], np.einsum("nik,nkj->nij", AtW[use], A[use]))
-    np.add.at(g, pidx[use], -np.einsum("nik,nk->ni", AtW[use], v[use]))
+    N = _sum_by(pidx[use], np.einsum("nik,nkj->nij", AtW[use], A[use]), P)
+    g = _sum_by(pidx[use], -np.einsum("nik,nk->ni", AtW[use], v[use]), P)
     return N, g
 
 
