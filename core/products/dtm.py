@@ -36,20 +36,25 @@ import dataclasses
 import os
 import shutil
 import tempfile
+import threading
 import time
 
 import numpy as np
 from osgeo import gdal, ogr
 
+from ..blas_threads import blas_threads
 from ..errors import InputError, OutputError
+from ..executor import open_executor, scheduler_address
 from ..geometry.projection import ground_to_image, image_to_ground
 from ..geometry.terrain import EllipsoidalHeightSurface
 from ..io.raster_io import GeoTiffWriter
+from ..parallel import slices, thread_map, workers
 from ..matching.dense import SgbmSettings, chain_disparity, disparity_window, match_pair, to_uint8
 from ..progress import Progress
 from .intersect import Rays, intersect_points
 from .ortho import OrthoGrid
 from .rectified_grid import PlaneLattice, rectified_grid
+from .tiled import _plain, _run_folder
 from .rectify import (METHODS, ChannelGeometry, calibration_label, nadir_gsd, product_inputs, rectify_model)
 
 gdal.UseExceptions()
@@ -79,8 +84,10 @@ class DtmSettings:
     tol_m: float = 1e-3
     chunk: int = 50000               # matches intersected at once (memory)
     fill_max_px: int = 100           # FILL_HOLES: search distance (DTM cells)
-    intersect_stride: int | None = None   # intersect the median match of every k x k block
-    #                                       (None: k = PIXEL_SIZE / rectified pixel, ~1 per cell; 1: all)
+    intersect_stride: int | None = 1      # 1: intersect every match; k > 1: the median match of
+    #                                       every k x k/2 block (None: k = PIXEL_SIZE / rectified pixel)
+    section: tuple | None = None     # (c0, c1, r0, r1) of the rectified grid: only this window
+    #                                  (benchmarks of a part of a long strip)
     sgbm: SgbmSettings = dataclasses.field(default_factory=SgbmSettings)
 
 
@@ -159,6 +166,24 @@ def triple_overlap(model, crs, heights):
             p = channel_outline(model, ch, crs, h)
             area = p if area is None else area.Intersection(p)
     return area
+
+
+def _section(grid, overlap, section):
+    """(the rectified grid cut to the window (c0, c1, r0, r1), the triple overlap cut to it
+    or None without one)."""
+    c0, c1, r0, r1 = (int(v) for v in section)
+    c0, r0, c1, r1 = max(0, c0), max(0, r0), min(grid.cols, c1), min(grid.rows, r1)
+    if c1 <= c0 or r1 <= r0:
+        raise InputError(f"section {section}: outside the rectified grid of {grid.cols} x {grid.rows} px")
+    x, y = grid.xy(np.array([c0, c1, c1, c0, c0], float), np.array([r0, r0, r1, r1, r0], float))
+    ring = ogr.Geometry(ogr.wkbLinearRing)
+    for px, py in zip(x, y):
+        ring.AddPoint_2D(float(px), float(py))
+    window = ogr.Geometry(ogr.wkbPolygon)
+    window.AddGeometry(ring)
+    ox, oy = grid.xy(np.array([float(c0)]), np.array([float(r0)]))
+    return (dataclasses.replace(grid, cols=c1 - c0, rows=r1 - r0, origin=(float(ox[0]), float(oy[0]))),
+            overlap.Intersection(window) if overlap is not None else None)
 
 
 def dtm_grid(polygon, pixel_size) -> OrthoGrid:
@@ -377,10 +402,144 @@ def cell_medians(cell, z, s, n_cells):
 
 # --------------------------------------------------------------------------- product
 def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=False, points=None,
-              metadata=None, settings=None, progress=None):
+              metadata=None, settings=None, progress=None, job=None, scheduler=None):
     """Write the DTM of the strip ``model`` (its channel images {channel: path}) to
     ``output``; ``h_range`` (lo, hi) m the search range of the heights. Returns a
-    summary dict (grid, matches, points, coverage of the triple overlap, seconds)."""
+    summary dict (grid, matches, points, coverage of the triple overlap, seconds).
+    ``job`` (:class:`DtmJob`, the files the strip's orientation comes from) and
+    ``scheduler``: the tiles as tasks on that executor (:func:`dtm_tile`); without a
+    scheduler they run here, in order. Runs with one BLAS thread
+    (:mod:`..blas_threads`: batched small solves)."""
+    with blas_threads(1):
+        return _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, points, metadata,
+                          settings, progress, job, scheduler)
+
+
+@dataclasses.dataclass(frozen=True)
+class DtmJob:
+    """What a tile task needs to rebuild the strip's geometry (plain values: it is
+    pickled to the workers): the mission's files and the run's resolved rectified grid."""
+
+    mission: str
+    strip: str
+    calibration: str | None
+    trajectories: str | None
+    ins_grade: str
+    plane_h: float = 0.0
+    rect_px: float = 0.0
+    section: tuple | None = None
+    rectified: tuple = ()        # the forward, nadir, backward rectified images of the run
+
+
+class _TileContext:
+    """The geometry the tiles of a run share: the rectified grid, the channels' plane
+    -> strip solvers, the rectified images (opened per tile: GDAL handles are not shared
+    between threads)."""
+
+    def __init__(self, model, crs, grid, paths):
+        self.model, self.crs, self.grid, self.paths = model, crs, grid, dict(paths)
+        lattice = PlaneLattice(grid, crs)
+        self.geoms = {ch: ChannelGeometry(model, ch, grid, crs, lattice) for ch in CHANNELS}
+        self.tables = {ch: self.geoms[ch].table for ch in CHANNELS}
+        self.models = {model.name: self.tables["nadir"]}
+
+
+_CONTEXTS = {}
+_CONTEXT_LOCK = threading.Lock()
+
+
+def _job_context(job: DtmJob):
+    """The :class:`_TileContext` of ``job``, built once per process from its files."""
+    with _CONTEXT_LOCK:
+        if job not in _CONTEXTS:
+            from ..ins.orientation import strip_models
+            from ..io.mission_io import load_mission
+            m = load_mission(job.mission)
+            model = strip_models(m, job.calibration, job.trajectories, ins_grade=job.ins_grade,
+                                 names=[job.strip])[job.strip]
+            crs = m.mission_crs()
+            grid = rectified_grid(model, job.plane_h, job.rect_px, crs)
+            if job.section is not None:
+                grid, _ = _section(grid, None, job.section)
+            _CONTEXTS.clear()
+            _CONTEXTS[job] = _TileContext(model, crs, grid, zip(CHANNELS, job.rectified))
+        return _CONTEXTS[job]
+
+
+def tile_points(ctx: _TileContext, tile, bounds, st: DtmSettings, stride=1, check=None):
+    """The 3-D points of one tile ``(c0, c1, r0, r1)`` of the rectified grid (its
+    disparity ``bounds``, :func:`disparity_bounds`): the window with its collars
+    matched (:func:`match_tile`), every validated match (or the block medians of
+    ``stride``) intersected (:func:`intersect_matches`, pieces on threads), mismatches
+    (ray RMS > ``max_rmse_px``) dropped. Returns (xyz (P,3) mission CRS, sigma_z (P,),
+    counts {matches, intersected, validated, rejected_rmse, points, seconds_matching,
+    seconds_intersection})."""
+    check = check or (lambda: None)
+    c0, c1, r0, r1 = tile
+    grid = ctx.grid
+    counts = {"matches": 0, "intersected": 0, "validated": 0, "rejected_rmse": 0, "points": 0,
+              "seconds_matching": 0.0, "seconds_intersection": 0.0}
+    none = (np.zeros((0, 3)), np.zeros(0), counts)
+    if bounds[("forward", "backward")] is None:
+        return none
+    # OpenCV leaves the first minDisparity + numDisparities columns of the left image
+    # (and of the mirrored pass) unmatched: the collar covers them and the parallax
+    windows = [disparity_window(v[0] - st.disparity_margin_px, v[1] + st.disparity_margin_px)
+               for v in bounds.values() if v is not None]
+    cc = max(st.collar_cols_min, max(n + abs(lo) for lo, n in windows) + st.sgbm.block_size + 8)
+    wc0, wc1 = max(0, c0 - cc), min(grid.cols, c1 + cc)
+    wr0, wr1 = max(0, r0 - st.collar_rows), min(grid.rows, r1 + st.collar_rows)
+    images_w = [_Rectified(ctx.paths[ch]).window(wc0, wr0, wc1 - wc0, wr1 - wr0) for ch in CHANNELS]
+    if not all(v.any() for _, v in images_w):
+        return none
+    t_m = time.perf_counter()
+    d = match_tile(images_w, bounds, st)
+    counts["seconds_matching"] = time.perf_counter() - t_m
+    check()
+    core = (slice(r0 - wr0, r1 - wr0), slice(c0 - wc0, c1 - wc0))
+    dfb, dfn = d["fb"][core], d["fn_valid"][core]
+    if st.require_validation:
+        dfb = np.where(np.isfinite(dfn), dfb, np.float32(np.nan))
+    counts["matches"] = int(np.isfinite(dfb).sum())
+    # blocks half as long along track: about 2 points per cell
+    rr, cc_ = block_medians(dfb, stride, max(1, stride // 2))
+    if not rr.size:
+        return none
+    fcols = (cc_ + c0).astype(float)
+    rows = (rr + r0).astype(float)
+    bcols = fcols - dfb[rr, cc_]
+    ncols = fcols - dfn[rr, cc_]
+    t_i = time.perf_counter()
+    # pieces of at most st.chunk matches on the threads
+    pieces = slices(fcols.size, max(workers(), -(-fcols.size // st.chunk)), minimum=1000)
+    parts = thread_map(lambda k: intersect_matches(ctx.models, ctx.model.name, ctx.geoms, fcols[k], rows[k],
+                                                   bcols[k], ncols[k], st, ctx.crs), pieces)
+    xyz, sz, rmse = (np.concatenate(v) for v in zip(*parts))
+    counts["seconds_intersection"] = time.perf_counter() - t_i
+    good = np.isfinite(sz) & (rmse <= st.max_rmse_px)
+    counts.update(intersected=int(rr.size), validated=int(np.isfinite(ncols).sum()),
+                  rejected_rmse=int((np.isfinite(sz) & ~good).sum()), points=int(good.sum()))
+    return xyz[good], sz[good], counts
+
+
+def dtm_tile(job: DtmJob, settings: DtmSettings, index, tile, bounds, stride, folder):
+    """Task: the points of tile ``index`` (:func:`tile_points`) written atomically to
+    ``folder``/points_<index>.npy (x, y, z, sigma_z per row). Returns (path, counts)."""
+    ctx = _job_context(job)
+    xyz, sz, counts = tile_points(ctx, tile, bounds, settings, stride)
+    path = os.path.join(folder, f"points_{int(index):05d}.npy")
+    tmp = f"{path}.tmp-{os.getpid()}-{threading.get_ident()}.npy"
+    try:
+        np.save(tmp, np.column_stack([xyz, sz]))
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+    return path, counts
+
+
+def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, points, metadata, settings,
+               progress, job, scheduler):
     progress = Progress.wrap(progress)
     st = settings or DtmSettings()
     t_start = time.perf_counter()
@@ -391,13 +550,24 @@ def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=F
     p_rect, p_match, p_write = progress.split(3, 12, 1)
     grid = rectified_grid(model, plane_h, rect_px, crs)
     overlap = triple_overlap(model, crs, (h_lo, h_hi))
+    if st.section is not None:
+        grid, overlap = _section(grid, overlap, st.section)
     if overlap is None or overlap.IsEmpty() or overlap.GetArea() <= 0:
         raise InputError(f"strip {model.name}: the forward, nadir and backward channels share no ground "
                          f"between heights {h_lo:.0f} and {h_hi:.0f} m (no triple overlap to match)")
     dgrid = dtm_grid(overlap, pixel_size)
-    # the matches intersected: every one, or the median one of each k x k block (~1 per cell)
+    # the matches intersected: every one, or the median one of each k x k/2 block
     stride = st.intersect_stride or max(1, int(round(pixel_size / rect_px)))
-    tmp = tempfile.mkdtemp(prefix="threeline_dtm_")
+    distributed = scheduler_address(scheduler) is not None
+    if distributed and job is None:
+        raise InputError("a SCHEDULER needs the strip's orientation as files (the tasks rebuild it on the workers)")
+    folder = contextlib.ExitStack()
+    if distributed:
+        # the workers read the rectified images and write their points: a folder beside the output
+        tmp = folder.enter_context(_run_folder(output))
+    else:
+        tmp = tempfile.mkdtemp(prefix="threeline_dtm_")
+        folder.callback(shutil.rmtree, tmp, ignore_errors=True)
     summary = {"matches": 0, "intersected": 0, "validated": 0, "rejected_rmse": 0, "points": 0,
                "seconds_matching": 0.0, "seconds_intersection": 0.0}
     pts_out = []
@@ -407,17 +577,13 @@ def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=F
             p.text(f"DTM: rectifying {ch}")
             paths[ch] = os.path.join(tmp, f"{ch}.tif")
             rectify_model(model, ch, images[ch], grid, crs, paths[ch], progress=p)
-        rect = {ch: _Rectified(paths[ch]) for ch in CHANNELS}
-        lattice = PlaneLattice(grid, crs)
-        geoms = {ch: ChannelGeometry(model, ch, grid, crs, lattice) for ch in CHANNELS}
-        tables = {ch: geoms[ch].table for ch in CHANNELS}
+        ctx = _TileContext(model, crs, grid, paths)
         surface = EllipsoidalHeightSurface(plane_h, model.frame)
-        models = {model.name: geoms["nadir"].table}
         gridder = _Gridder(dgrid, os.path.join(tmp, "raw.tif"), crs.wkt())
         T = int(st.tile)
         tiles = [(c, min(grid.cols, c + T), r, min(grid.rows, r + T))
                  for c in range(0, grid.cols, T) for r in range(0, grid.rows, T)]
-        bounds = [disparity_bounds(tables, grid, crs, surface, *t, h_lo, h_hi) for t in tiles]
+        bounds = [disparity_bounds(ctx.tables, grid, crs, surface, *t, h_lo, h_hi) for t in tiles]
         # the blocks each tile can reach: its corners widened by the largest parallax
         for i, ((c0, c1, r0, r1), b) in enumerate(zip(tiles, bounds)):
             dmax = max([max(abs(v[0]), abs(v[1])) for v in b.values() if v is not None] or [0.0])
@@ -425,56 +591,33 @@ def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=F
             x, y = grid.xy(np.array([c0 - pad, c1 + pad, c0 - pad, c1 + pad]), np.array([r0, r0, r1, r1]))
             gridder.reserve(i, x, y)
         gridder.flush(-1)           # blocks no tile reaches
-        for i, ((c0, c1, r0, r1), p) in enumerate(p_match.steps(tiles, "DTM: matching tile")):
-            p.check()
-            b = bounds[i]
-            if b[("forward", "backward")] is None:
-                gridder.flush(i)
-                continue
-            # OpenCV leaves the first minDisparity + numDisparities columns of the left image
-            # (and of the mirrored pass) unmatched: the collar covers them and the parallax
-            windows = [disparity_window(v[0] - st.disparity_margin_px, v[1] + st.disparity_margin_px)
-                       for v in b.values() if v is not None]
-            cc = max(st.collar_cols_min, max(n + abs(lo) for lo, n in windows) + st.sgbm.block_size + 8)
-            wc0, wc1 = max(0, c0 - cc), min(grid.cols, c1 + cc)
-            wr0, wr1 = max(0, r0 - st.collar_rows), min(grid.rows, r1 + st.collar_rows)
-            images_w = [rect[ch].window(wc0, wr0, wc1 - wc0, wr1 - wr0) for ch in CHANNELS]
-            if not all(v.any() for _, v in images_w):
-                gridder.flush(i)
-                continue
-            t_m = time.perf_counter()
-            d = match_tile(images_w, b, st)
-            summary["seconds_matching"] += time.perf_counter() - t_m
-            p.check()
-            core = (slice(r0 - wr0, r1 - wr0), slice(c0 - wc0, c1 - wc0))
-            dfb, dfn = d["fb"][core], d["fn_valid"][core]
-            if st.require_validation:
-                dfb = np.where(np.isfinite(dfn), dfb, np.float32(np.nan))
-            summary["matches"] += int(np.isfinite(dfb).sum())
-            # blocks half as long along track: about 2 points per cell, so that a slope
-            # stretching the ground spacing of the matches leaves no empty cells
-            rr, cc_ = block_medians(dfb, stride, max(1, stride // 2))
-            if rr.size:
-                fcols = (cc_ + c0).astype(float)
-                rows = (rr + r0).astype(float)
-                bcols = fcols - dfb[rr, cc_]
-                ncols = fcols - dfn[rr, cc_]
-                t_i = time.perf_counter()
-                parts = [intersect_matches(models, model.name, geoms, fcols[a:a + st.chunk], rows[a:a + st.chunk],
-                                           bcols[a:a + st.chunk], ncols[a:a + st.chunk], st, crs)
-                         for a in range(0, fcols.size, st.chunk)]
-                xyz, sz, rmse = (np.concatenate(v) for v in zip(*parts))
-                summary["seconds_intersection"] += time.perf_counter() - t_i
-                good = np.isfinite(sz) & (rmse <= st.max_rmse_px)
-                summary["intersected"] += int(rr.size)
-                summary["validated"] += int(np.isfinite(ncols).sum())
-                summary["rejected_rmse"] += int((np.isfinite(sz) & ~good).sum())
-                summary["points"] += int(good.sum())
-                gridder.add(xyz[good], sz[good])
-                if points:
-                    pts_out.append(np.column_stack([xyz[good], sz[good]]))
+
+        def take(i, xyz, sz, counts):
+            for k, v in counts.items():
+                summary[k] += v
+            gridder.add(xyz, sz)
+            if points:
+                pts_out.append(np.column_stack([xyz, sz]))
             gridder.flush(i)
-            p.check()
+
+        if distributed:
+            job = dataclasses.replace(job, plane_h=plane_h, rect_px=rect_px, section=st.section,
+                                      rectified=tuple(paths[ch] for ch in CHANNELS))
+            labels = [f"{model.name} tile {c0}..{c1} x {r0}..{r1}" for c0, c1, r0, r1 in tiles]
+            with open_executor(scheduler) as ex:
+                progress.info(f"DTM: {len(tiles)} tiles on {ex.name}")
+                results = ex.map(dtm_tile, [(job, st, i, t, b, stride, tmp) for i, (t, b)
+                                            in enumerate(zip(tiles, bounds))], labels, p_match, what="DTM matching")
+            # every tile exists: the points gridded in tile order (the local run's order)
+            for i, (path, counts) in enumerate(results):
+                progress.check()
+                a = np.load(path)
+                take(i, a[:, :3], a[:, 3], counts)
+        else:
+            for i, (t, p) in enumerate(p_match.steps(tiles, "DTM: matching tile")):
+                p.check()
+                take(i, *tile_points(ctx, t, bounds[i], st, stride, p.check))
+                p.check()
         gridder.flush(None)
         gridder.close()
         p_write.text("DTM: writing")
@@ -487,13 +630,12 @@ def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=F
         if points:
             _write_points(points, pts_out, crs)
     finally:
-        with contextlib.suppress(OSError):
-            shutil.rmtree(tmp)
+        folder.close()
     seconds = time.perf_counter() - t_start
     summary.update(cols=dgrid.cols, rows=dgrid.rows, pixel_size_m=dgrid.pixel_size, rectified_pixel_m=rect_px,
                    plane_h_m=plane_h, height_range_m=[h_lo, h_hi], cells=covered, filled_cells=filled,
                    overlap_cells=inside, coverage=covered / max(inside, 1), seconds=seconds,
-                   mpixel_per_s=grid.cols * grid.rows / seconds / 1e6)
+                   mpixel_per_s=grid.cols * grid.rows / seconds / 1e6, tiles=len(tiles))
     return summary
 
 
@@ -541,12 +683,13 @@ def _write_points(path, parts, crs):
 
 
 def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_holes=False, points=None,
-        trajectories=None, ins_grade="navigation", h_range=None, settings=None, progress=None):
+        trajectories=None, ins_grade="navigation", h_range=None, settings=None, progress=None, scheduler=None):
     """threeline:dtm: the DTM of ``strip`` (default the first) of a mission (path or
     loaded Mission) with the orientation of ``calibration`` (None: direct
     georeferencing), cells of ``pixel_size`` m (default 2x the nadir GSD), written to
     ``output``; ``points``: optional GeoPackage of the matched 3-D points (z, sigma_z).
-    ``h_range``: (lo, hi) m search range of the heights (default from the ground points)."""
+    ``h_range``: (lo, hi) m search range of the heights (default from the ground points).
+    ``scheduler``: the tiles as tasks on a Dask scheduler (:mod:`..executor`; empty: here)."""
     from ..ins.orientation import strip_models
     from ..io.output_guard import check_output
     progress = Progress.wrap(progress)
@@ -571,8 +714,11 @@ def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_hol
     model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]
     orient.set(1.0)
     md = {"THREELINE_STRIP": strip, "THREELINE_CALIBRATION": calibration_label(calibration)}
+    job = None
+    if scheduler_address(scheduler) is not None:
+        job = DtmJob(os.path.abspath(os.fspath(m.path)), strip, _plain(calibration), _plain(trajectories), ins_grade)
     summary = dtm_model(model, {ch: sdef.images[ch] for ch in CHANNELS}, m.mission_crs(), output, h_range,
-                        pixel_size, fill_holes, points, md, st, rest)
+                        pixel_size, fill_holes, points, md, st, rest, job=job, scheduler=scheduler)
     summary.update(strip=strip, output=os.fspath(output))
     progress.info(f"DTM {summary['cols']} x {summary['rows']} cells of {summary['pixel_size_m']:.3f} m: "
                   f"{summary['points']} points from {summary['matches']} matches "
@@ -581,4 +727,4 @@ def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_hol
     return summary
 
 
-__all__ = ["DtmSettings", "dtm", "dtm_model", "NODATA", "FILLED"]
+__all__ = ["DtmJob", "DtmSettings", "dtm", "dtm_model", "dtm_tile", "tile_points", "NODATA", "FILLED"]

@@ -12,7 +12,8 @@ from qgis.core import (
 
 from ..compat import advanced, DOUBLE, FILE, FOLDER
 from .base import (
-    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, ThreeLineAlgorithm,
+    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, SCHEDULER,
+    SCHEDULER_HELP, scheduler_parameter, ThreeLineAlgorithm,
 )
 
 
@@ -52,12 +53,13 @@ class DtmAlgorithm(ThreeLineAlgorithm):
         "(m), band 2 its standard deviation (m), nodata -9999; metadata THREELINE_PRODUCT=dtm, "
         "THREELINE_STRIP, THREELINE_CALIBRATION, THREELINE_TRIPLE_OVERLAP.\n"
         "Matched 3-D points (POINTS, optional): a GeoPackage of the intersected points (z, "
-        "sigma_z; about one per cell).\n\n"
+        "sigma_z; every surviving match: about four per cell).\n\n"
         "Advanced parameters:\n"
         "Cell size (PIXEL_SIZE, m; empty: twice the nadir GSD).\n"
         "Fill holes (FILL_HOLES): fill cells without a match inside the triple overlap by "
         "interpolation (band 2 = -1 there).\n"
         "IMU grade for strips mechanized here (IMU_GRADE)."
+        + SCHEDULER_HELP
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
@@ -77,6 +79,7 @@ class DtmAlgorithm(ThreeLineAlgorithm):
             behavior=FOLDER, optional=True))
         self.addParameter(advanced(imu_grade_parameter(
             self.IMU_GRADE, self.tr("IMU grade for strips mechanized here (stochastic model)"))))
+        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
         self.addParameter(QgsProcessingParameterRasterDestination(self.OUTPUT, self.tr("DTM (GeoTIFF)")))
         self.addParameter(QgsProcessingParameterVectorDestination(
             self.POINTS, self.tr("Matched 3-D points (GeoPackage)"), optional=True, createByDefault=False))
@@ -100,7 +103,8 @@ class DtmAlgorithm(ThreeLineAlgorithm):
             points=points,
             trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
             ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-            progress=progress)
+            progress=progress,
+            scheduler=self.parameterAsString(parameters, SCHEDULER, context))
         result = {self.OUTPUT: output, self.COVERAGE: summary["coverage"], self.N_POINTS: summary["points"]}
         if points:
             result[self.POINTS] = points

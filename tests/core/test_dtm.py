@@ -160,8 +160,8 @@ def test_dtm_against_truth(dtm_mission, out_dir):
     assert abs(r["open"]["mean_m"]) < 0.1 * gsd
     # few cells of this terrain (SRTM 30 m) are steeper than 30 deg: reported, not graded
     assert r["steep"]["n"] >= 10 and r["steep"]["rmse_m"] is not None
-    # issue 12 asks 90 %; measured 86.6 % (holes in low-contrast and steep cells, docs/dtm.md)
-    assert cov >= 0.85
+    # issue 12: 90 % of the triple overlap (on the truth terrain; the metadata's is conservative)
+    assert cov >= 0.90 and r["coverage"] >= 0.90
     assert 0.5 <= r["normalized_rms"] <= 2.0
     assert r["filled"] == 0 and s["filled_cells"] == 0
 
@@ -228,3 +228,48 @@ def test_block_medians_pick_the_median_match():
     assert r1.size == np.isfinite(d).sum()
     r2, c2 = D.block_medians(d, 2, 1)
     assert sorted(zip(r2.tolist(), c2.tolist())) == [(0, 0), (0, 1), (0, 3), (2, 0), (2, 1), (2, 2), (2, 3)]
+
+
+# --------------------------------------------------------------------------- tiles on an executor
+# a 512 x 512 window of the rectified grid inside the triple overlap (columns 673..1210), 4 tiles
+_SECTION = dict(tile=256, section=(700, 1212, 250, 762))
+
+
+def _bands(path):
+    ds = gdal.Open(str(path))
+    return ds.GetRasterBand(1).ReadAsArray(), ds.GetRasterBand(2).ReadAsArray()
+
+
+@pytest.mark.timeout(600)
+def test_dtm_tiles_on_a_dask_cluster_give_the_local_dtm(dtm_mission, tmp_path):
+    pytest.importorskip("distributed")
+    folder, _ = dtm_mission
+    cal = str(folder / "truth" / "calibration.json")
+    local = D.dtm(folder, tmp_path / "local.tif", calibration=cal, settings=D.DtmSettings(**_SECTION))
+    fb = Feedback()
+    dask = D.dtm(folder, tmp_path / "dask.tif", calibration=cal, settings=D.DtmSettings(**_SECTION),
+                 scheduler="local", progress=fb)
+    assert local["tiles"] == dask["tiles"] == 4
+    assert any("4 tiles on Dask scheduler" in t for t in fb.infos)
+    H1, S1 = _bands(tmp_path / "local.tif")
+    H2, S2 = _bands(tmp_path / "dask.tif")
+    assert (H1 != D.NODATA).sum() > 5000 and local["points"] == dask["points"] > 10000
+    assert np.array_equal(H1 == D.NODATA, H2 == D.NODATA)
+    ok = H1 != D.NODATA
+    assert np.max(np.abs(H1[ok] - H2[ok])) <= 1e-6 and np.max(np.abs(S1[ok] - S2[ok])) <= 1e-6
+    # no run folder left beside the outputs
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dask.tif", "local.tif"]
+
+
+def test_a_failing_dtm_tile_is_named_and_leaves_nothing(dtm_mission, tmp_path, monkeypatch):
+    from threeline.core.executor import LocalExecutor
+    folder, _ = dtm_mission
+    # the tasks on threads (no cluster needed); every tile fails to read its rectified images
+    monkeypatch.setattr(D, "open_executor", lambda scheduler: LocalExecutor(2))
+    monkeypatch.setattr(D, "_job_context", lambda job: (_ for _ in ()).throw(OSError(f"{job.rectified[0]} gone")))
+    fb = Feedback()
+    with pytest.raises(Exception, match=r"DTM matching strip01 tile \d+\.\.\d+ x \d+\.\.\d+ failed after 2 attempts"):
+        D.dtm(folder, tmp_path / "f.tif", calibration=str(folder / "truth" / "calibration.json"),
+              settings=D.DtmSettings(**_SECTION), scheduler="tcp://127.0.0.1:1", progress=fb)
+    assert any("submitted once more" in t for t in fb.warnings)
+    assert list(tmp_path.iterdir()) == []
