@@ -178,22 +178,6 @@ Trajectories (TRAJECTORIES, optional): the output folder of Mechanize GPS/INS (t
         </message>
         <message>
             <location filename="../processing/algorithms/dtm.py" />
-            <source>Digital terrain model of one strip (reference paper, section 4): the forward, nadir and backward channels rectified onto one plane (quasi-epipolar), matched densely by semi-global matching (forward-backward, validated through the nadir image) in tiles with a disparity range from the ground points' heights; every match is brought back into the original strip and intersected by least squares with the orientation, and the 3-D points are gridded (median per cell).
-
-Mission (MISSION): the mission.json (on the command line also its folder); its ground points give the height range. Strip (STRIP): strip name (empty: the first).
-Calibration (CALIBRATION): an adjustment's calibration.json (on the command line also its output folder); empty: direct georeferencing.
-Trajectories (TRAJECTORIES): the output folder of Mechanize GPS/INS for strips given as raw IMU/GPS only (else they are mechanized here with the IMU grade).
-DTM (OUTPUT): north-up float32 GeoTIFF in the mission CRS, band 1 ellipsoidal height (m), band 2 its standard deviation (m), nodata -9999; metadata THREELINE_PRODUCT=dtm, THREELINE_STRIP, THREELINE_CALIBRATION, THREELINE_TRIPLE_OVERLAP.
-Matched 3-D points (POINTS, optional): a GeoPackage of the intersected points (z, sigma_z; about one per cell).
-
-Advanced parameters:
-Cell size (PIXEL_SIZE, m; empty: twice the nadir GSD).
-Fill holes (FILL_HOLES): fill cells without a match inside the triple overlap by interpolation (band 2 = -1 there).
-IMU grade for strips mechanized here (IMU_GRADE).</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/dtm.py" />
             <source>Mission (mission.json)</source>
             <translation type="unfinished" />
         </message>
@@ -225,6 +209,11 @@ IMU grade for strips mechanized here (IMU_GRADE).</source>
         <message>
             <location filename="../processing/algorithms/dtm.py" />
             <source>IMU grade for strips mechanized here (stochastic model)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/dtm.py" />
+            <source>Dask scheduler (tcp://host:8786; empty: this machine)</source>
             <translation type="unfinished" />
         </message>
         <message>
