@@ -1,0 +1,179 @@
+"""DTM of a section of one DPA strip: our whole threeline:dtm pipeline against raw cv2.StereoSGBM.
+
+    PYTHONPATH=$P .venv/bin/python bench/bench_dtm.py [--lines 8800] [--cols 1024] [--rows 2048]
+        [--out build/bench_dtm]
+
+Simulates the ``dpa`` preset (12000 detectors, 25 cm GSD, rendered from the shipped DEM
+and texture) with ``--lines`` lines: the triple overlap of a DPA strip starts about
+7500 lines (the forward-backward base, 0.93 x 2000 m) after its first line, so a few
+thousand lines more give a section of it. Each run is a child process (peak RSS from
+its getrusage; CPU = user + system of all its threads; the 1-minute load average):
+
+* ours: :func:`threeline.core.products.dtm.dtm` with the truth calibration on the
+  ``--cols`` x ``--rows`` window of the rectified grid in the middle of the triple
+  overlap (``DtmSettings.section``): rectification of the three channels, SGBM of
+  forward-backward, forward-nadir and nadir-backward both ways, sub-pixel refinement,
+  chain validation, rigorous intersection of every match, gridding, GeoTIFF;
+* raw SGBM: the same rectified forward / backward windows (written by the same
+  ``rectify_model``, not timed), one ``StereoSGBM.compute`` (same block, P1/P2 and
+  disparity range) on the whole window, left image only.
+
+Mpixel/s are window pixels (one forward-backward pair) per second; the full strip is
+extrapolated from the rate. Writes the section "DTM" of bench/RESULTS.md.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from bench_rectify import _run_child, cpu_seconds, publish  # noqa: E402
+
+SECTION = "## DTM"
+FULL_LINES = 40000
+
+
+def _setup(out, lines):
+    from threeline.core.simulation.simulate import simulate_mission
+    folder = os.path.join(out, f"dpa_{lines}")
+    if not os.path.exists(os.path.join(folder, "mission.json")):
+        simulate_mission("dpa", 1, folder, n_lines=lines, n_points=40)
+    return folder
+
+
+def _context(folder, cols, rows):
+    """(mission, calibration, model, crs, settings with the section, h_range, disparity range of fb)."""
+    from threeline.core.geometry.terrain import EllipsoidalHeightSurface
+    from threeline.core.ins.orientation import strip_models
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.products import dtm as D
+    from threeline.core.products.rectified_grid import rectified_grid
+    from threeline.core.products.rectify import nadir_gsd
+    m = load_mission(folder)
+    cal = os.path.join(folder, "truth", "calibration.json")
+    model = strip_models(m, cal)["strip01"]
+    crs = m.mission_crs()
+    h_lo, h_hi = D.height_range(m)
+    plane_h = 0.5 * (h_lo + h_hi)
+    grid = rectified_grid(model, plane_h, nadir_gsd(model, crs, plane_h), crs)
+    ring = D.triple_overlap(model, crs, (h_lo, h_hi)).GetGeometryRef(0)
+    pts = np.array(ring.GetPoints())
+    a, b = grid.pixel(pts[:, 0], pts[:, 1])
+    # the middle of the overlap's columns, the middle of the grid's rows
+    c_mid, r_mid = int(0.5 * (a.min() + a.max())), grid.rows // 2
+    section = (c_mid - cols // 2, c_mid + cols - cols // 2, r_mid - rows // 2, r_mid + rows - rows // 2)
+    st = D.DtmSettings(section=section)
+    grid_s, _ = D._section(grid, D.triple_overlap(model, crs, (h_lo, h_hi)), section)
+    from threeline.core.products.rectify import ChannelGeometry
+    tables = {ch: ChannelGeometry(model, ch, grid_s, crs).table for ch in D.CHANNELS}
+    bounds = D.disparity_bounds(tables, grid_s, crs, EllipsoidalHeightSurface(plane_h, model.frame),
+                                0, grid_s.cols, 0, grid_s.rows, h_lo, h_hi)
+    overlap_cols = float(a.max() - a.min())
+    return m, cal, model, crs, st, (h_lo, h_hi), bounds[("forward", "backward")], grid_s, overlap_cols
+
+
+def child_ours(folder, out, cols, rows):
+    from threeline.core.products import dtm as D
+    m, cal, model, crs, st, h_range, fb, grid, overlap_cols = _context(folder, cols, rows)
+    t, c = time.perf_counter(), cpu_seconds()
+    s = D.dtm(m, os.path.join(out, "ours_dtm.tif"), calibration=cal, h_range=h_range, settings=st)
+    s["wall_s"], s["cpu_s"] = time.perf_counter() - t, cpu_seconds() - c
+    s["window_px"] = grid.cols * grid.rows
+    s["overlap_cols"] = overlap_cols
+    s["rows_full"] = D.rectified_grid(model, s["plane_h_m"], s["rectified_pixel_m"], crs).rows
+    return {k: v for k, v in s.items() if isinstance(v, (int, float, str))}
+
+
+def child_sgbm(folder, out, cols, rows):
+    import cv2
+    from threeline.core.matching.dense import SgbmSettings, disparity_window, to_uint8
+    from threeline.core.products import dtm as D
+    from threeline.core.products.rectify import rectify_model
+    m, cal, model, crs, st, h_range, fb, grid, _ = _context(folder, cols, rows)
+    images = {}
+    with tempfile.TemporaryDirectory(dir=out) as tmp:
+        for ch in ("forward", "backward"):
+            path = os.path.join(tmp, f"{ch}.tif")
+            rectify_model(model, ch, m.strip("strip01").images[ch], grid, crs, path)
+            images[ch] = D._Rectified(path).window(0, 0, grid.cols, grid.rows)
+    (F, vf), (B, vb) = images["forward"], images["backward"]
+    f8, b8 = to_uint8([F, B], [vf, vb])
+    sg = SgbmSettings()
+    lo, n = disparity_window(fb[0] - st.disparity_margin_px, fb[1] + st.disparity_margin_px)
+    b = sg.block_size
+    matcher = cv2.StereoSGBM_create(minDisparity=lo, numDisparities=n, blockSize=b, P1=sg.p1_factor * b * b,
+                                    P2=sg.p2_factor * b * b, disp12MaxDiff=-1, uniquenessRatio=sg.uniqueness,
+                                    speckleWindowSize=sg.speckle_window, speckleRange=sg.speckle_range,
+                                    mode=sg.mode)
+    t, c = time.perf_counter(), cpu_seconds()
+    d = matcher.compute(f8, b8)
+    wall, cpu = time.perf_counter() - t, cpu_seconds() - c
+    return {"wall_s": wall, "cpu_s": cpu, "window_px": grid.cols * grid.rows, "num_disparities": n,
+            "min_disparity": lo, "valid": float(np.mean(d >= 16 * lo)), "threads": cv2.getNumThreads()}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lines", type=int, default=8800)
+    ap.add_argument("--cols", type=int, default=1024, help="window along track (rectified px)")
+    ap.add_argument("--rows", type=int, default=2048, help="window across track (rectified px)")
+    ap.add_argument("--out", default=os.path.join(os.path.dirname(HERE), "build", "bench_dtm"))
+    ap.add_argument("--child", nargs="+")
+    a = ap.parse_args(argv)
+    os.makedirs(a.out, exist_ok=True)
+    if a.child:
+        kind, folder = a.child
+        fn = {"ours": child_ours, "sgbm": child_sgbm}[kind]
+        res = fn(folder, a.out, a.cols, a.rows)
+        res["_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        res["load_end"] = os.getloadavg()[0]
+        print(json.dumps(res, default=float))
+        return 0
+    t = time.perf_counter()
+    folder = _setup(a.out, a.lines)
+    setup_s = time.perf_counter() - t
+    common = ["--out", a.out, "--cols", str(a.cols), "--rows", str(a.rows)]
+    script = os.path.abspath(__file__)
+    res = {"sgbm": _run_child(["sgbm", folder], common, script=script),
+           "ours": _run_child(["ours", folder], common, script=script)}
+    o, g = res["ours"], res["sgbm"]
+    npx = o["window_px"] / 1e6
+    full_px = (o["overlap_cols"] + FULL_LINES - a.lines) * o["rows_full"] / 1e6
+    rate = npx / o["wall_s"]
+    lines = [SECTION, "",
+             f"`bench/bench_dtm.py --lines {a.lines} --cols {a.cols} --rows {a.rows}` on {os.cpu_count()} cores "
+             "shared with other jobs (load: the 1-minute load average during each run; CPU s: user + system of "
+             "the process, all threads): the `dpa` preset (12000 detectors, 25 cm GSD, rendered from the "
+             f"shipped DEM and texture, seed 1) of {a.lines} lines, the window of {a.cols} x {a.rows} rectified "
+             f"pixels ({npx:.1f} Mpixel, {o['rectified_pixel_m']:.3f} m) in the middle of its triple overlap, "
+             "truth calibration. Raw SGBM: one StereoSGBM.compute (3-way, block 5, "
+             f"{g['num_disparities']} disparities from {g['min_disparity']}) of the same rectified forward / "
+             "backward window; ours: threeline:dtm on that window (rectification of the three channels, SGBM of "
+             "three pairs both ways, sub-pixel refinement, chain validation, intersection of every match, "
+             "gridding, GeoTIFF).", "",
+             "| run | wall s | CPU s | Mpixel/s per pair (wall) | Mpixel per CPU-s | load | peak RSS MB |",
+             "|---|---|---|---|---|---|---|"]
+    for name, r in (("raw cv2.StereoSGBM (fb, one direction)", g), ("ours, whole pipeline", o)):
+        lines.append(f"| {name} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {npx / r['wall_s']:.2f} "
+                     f"| {npx / r['cpu_s']:.2f} | {r['load']:.1f} | {r['peak_rss_mb']:.0f} |")
+    parts = ", ".join(f"{k.replace('seconds_', '')} {o[k]:.1f} s" for k in ("seconds_matching",
+                                                                          "seconds_intersection") if k in o)
+    lines += ["", f"Ours / raw SGBM: {o['wall_s'] / g['wall_s']:.1f}x wall, {o['cpu_s'] / g['cpu_s']:.1f}x CPU "
+              f"(inside ours: {parts}; {o['points']} points from {o['matches']} validated matches, "
+              f"{o['cols']} x {o['rows']} cells of {o['pixel_size_m']:.2f} m). "
+              f"Full strip ({FULL_LINES} lines: triple overlap about {full_px:.0f} Mpixel per pair) at this rate: "
+              f"{full_px / rate / 60:.0f} min wall (extrapolated). Setup (simulation) {setup_s:.0f} s, not counted.",
+              ""]
+    return publish(lines, res, SECTION)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
