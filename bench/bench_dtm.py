@@ -39,6 +39,7 @@ from bench_rectify import _run_child, cpu_seconds, publish  # noqa: E402
 
 SECTION = "## DTM"
 FULL_LINES = 40000
+LOCAL_RANGE_M = float(os.environ["BENCH_DTM_LOCAL_RANGE_M"]) if os.environ.get("BENCH_DTM_LOCAL_RANGE_M") else None
 
 
 def _setup(out, lines):
@@ -64,14 +65,24 @@ def _context(folder, cols, rows):
     h_lo, h_hi = D.height_range(m)
     plane_h = 0.5 * (h_lo + h_hi)
     grid = rectified_grid(model, plane_h, nadir_gsd(model, crs, plane_h), crs)
-    ring = D.triple_overlap(model, crs, (h_lo, h_hi)).GetGeometryRef(0)
-    pts = np.array(ring.GetPoints())
+    overlap = D.triple_overlap(model, crs, (h_lo, h_hi))
+    pts = np.array(overlap.GetGeometryRef(0).GetPoints())      # the ring lives only with its polygon
     a, b = grid.pixel(pts[:, 0], pts[:, 1])
     # the middle of the overlap's columns, the middle of the grid's rows
     c_mid, r_mid = int(0.5 * (a.min() + a.max())), grid.rows // 2
     section = (c_mid - cols // 2, c_mid + cols - cols // 2, r_mid - rows // 2, r_mid + rows - rows // 2)
     st = D.DtmSettings(section=section)
-    grid_s, _ = D._section(grid, D.triple_overlap(model, crs, (h_lo, h_hi)), section)
+    grid_s, _ = D._section(grid, overlap, section)
+    if LOCAL_RANGE_M is not None:
+        # the heights of the truth terrain under the window +- LOCAL_RANGE_M (what a coarse
+        # DTM would give): the ground points' range of the whole strip is far wider
+        from threeline.core.products.dtm_check import _on_grid
+        from threeline.core.products.ortho import OrthoGrid
+        x, y = grid_s.xy(np.array([0, grid_s.cols, 0, grid_s.cols]), np.array([0, 0, grid_s.rows, grid_s.rows]))
+        z = _on_grid(os.path.join(folder, "truth", "dem.tif"),
+                     OrthoGrid(float(x.min()), float(y.max()), 5.0, int(np.ptp(x) / 5) + 1, int(np.ptp(y) / 5) + 1),
+                     crs.wkt())
+        h_lo, h_hi = float(np.nanmin(z)) - LOCAL_RANGE_M, float(np.nanmax(z)) + LOCAL_RANGE_M
     from threeline.core.products.rectify import ChannelGeometry
     tables = {ch: ChannelGeometry(model, ch, grid_s, crs).table for ch in D.CHANNELS}
     bounds = D.disparity_bounds(tables, grid_s, crs, EllipsoidalHeightSurface(plane_h, model.frame),
@@ -87,6 +98,7 @@ def child_ours(folder, out, cols, rows):
     s = D.dtm(m, os.path.join(out, "ours_dtm.tif"), calibration=cal, h_range=h_range, settings=st)
     s["wall_s"], s["cpu_s"] = time.perf_counter() - t, cpu_seconds() - c
     s["window_px"] = grid.cols * grid.rows
+    s["h_lo"], s["h_hi"] = h_range
     s["overlap_cols"] = overlap_cols
     s["rows_full"] = D.rectified_grid(model, s["plane_h_m"], s["rectified_pixel_m"], crs).rows
     return {k: v for k, v in s.items() if isinstance(v, (int, float, str))}
@@ -126,8 +138,15 @@ def main(argv=None):
     ap.add_argument("--cols", type=int, default=1024, help="window along track (rectified px)")
     ap.add_argument("--rows", type=int, default=2048, help="window across track (rectified px)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(HERE), "build", "bench_dtm"))
+    ap.add_argument("--local-range", type=float, default=None,
+                    help="height range: the truth terrain under the window +- this (m) instead of the ground "
+                         "points' range of the strip")
     ap.add_argument("--child", nargs="+")
     a = ap.parse_args(argv)
+    global LOCAL_RANGE_M
+    if a.local_range is not None:
+        os.environ["BENCH_DTM_LOCAL_RANGE_M"] = str(a.local_range)
+        LOCAL_RANGE_M = a.local_range
     os.makedirs(a.out, exist_ok=True)
     if a.child:
         kind, folder = a.child
@@ -141,6 +160,8 @@ def main(argv=None):
     folder = _setup(a.out, a.lines)
     setup_s = time.perf_counter() - t
     common = ["--out", a.out, "--cols", str(a.cols), "--rows", str(a.rows)]
+    if a.local_range is not None:
+        common += ["--local-range", str(a.local_range)]
     script = os.path.abspath(__file__)
     res = {"sgbm": _run_child(["sgbm", folder], common, script=script),
            "ours": _run_child(["ours", folder], common, script=script)}
@@ -149,12 +170,16 @@ def main(argv=None):
     full_px = (o["overlap_cols"] + FULL_LINES - a.lines) * o["rows_full"] / 1e6
     rate = npx / o["wall_s"]
     lines = [SECTION, "",
-             f"`bench/bench_dtm.py --lines {a.lines} --cols {a.cols} --rows {a.rows}` on {os.cpu_count()} cores "
+             f"`bench/bench_dtm.py --lines {a.lines} --cols {a.cols} --rows {a.rows}"
+             + (f" --local-range {a.local_range:g}" if a.local_range is not None else "")
+             + f"` on {os.cpu_count()} cores "
              "shared with other jobs (load: the 1-minute load average during each run; CPU s: user + system of "
              "the process, all threads): the `dpa` preset (12000 detectors, 25 cm GSD, rendered from the "
              f"shipped DEM and texture, seed 1) of {a.lines} lines, the window of {a.cols} x {a.rows} rectified "
              f"pixels ({npx:.1f} Mpixel, {o['rectified_pixel_m']:.3f} m) in the middle of its triple overlap, "
-             "truth calibration. Raw SGBM: one StereoSGBM.compute (3-way, block 5, "
+             f"truth calibration, heights {o['h_lo']:.0f}..{o['h_hi']:.0f} m"
+             + (f" (the truth terrain under the window +- {a.local_range:g} m)" if a.local_range is not None else "")
+             + ". Raw SGBM: one StereoSGBM.compute (3-way, block 5, "
              f"{g['num_disparities']} disparities from {g['min_disparity']}) of the same rectified forward / "
              "backward window; ours: threeline:dtm on that window (rectification of the three channels, SGBM of "
              "three pairs both ways, sub-pixel refinement, chain validation, intersection of every match, "
