@@ -1,10 +1,10 @@
 """The GeoTIFF writer of every raster product (docs/formats.md, section 5, "Rasters written by the plugin").
 
 :class:`GeoTiffWriter` writes a product window by window with bounded memory into a
-temporary file next to the output: tiled 512 x 512, DEFLATE (compressed by
-``NUM_THREADS`` GDAL threads), an alpha band or a nodata value, the CRS as WKT, a
-(possibly rotated) geotransform in GDAL's pixel-is-area convention and the
-``THREELINE_*`` metadata items. On success it builds internal overviews (tiled,
+temporary file next to the output: tiled 512 x 512, DEFLATE level 1 (compressed by
+``NUM_THREADS`` GDAL threads; level 1 costs a third of the default level's time), an
+alpha band or a nodata value, the CRS as WKT, a (possibly rotated) geotransform in
+GDAL's pixel-is-area convention and the ``THREELINE_*`` metadata items. On success it builds internal overviews (tiled,
 DEFLATE, after the full-resolution data; ``cog=True`` instead copies the file through
 GDAL's COG driver, whose layout puts the overviews first) and renames the file onto
 the output with ``os.replace``; a failure or a cancel removes the temporary file, so
@@ -36,6 +36,9 @@ GDAL_TYPES = {np.dtype(np.uint8): gdal.GDT_Byte, np.dtype(np.uint16): gdal.GDT_U
               np.dtype(np.float64): gdal.GDT_Float64}
 
 BLOCK = 512
+# DEFLATE level 1: a third of level 6's CPU time (GDAL 3.6, a 28 Mpixel rectified image:
+# 0.5 instead of 1.6 CPU-s), files within a few percent of its size (bench/RESULTS.md)
+ZLEVEL = 1
 
 
 def overview_factors(cols, rows, block=BLOCK):
@@ -85,7 +88,8 @@ class GeoTiffWriter:
         gdal.SetCacheMax(max(self._old_cache, self.cache_mb * 1024 * 1024))
         n = self.bands + (1 if self.alpha else 0)
         opts = ["TILED=YES", f"BLOCKXSIZE={BLOCK}", f"BLOCKYSIZE={BLOCK}", "COMPRESS=DEFLATE",
-                f"NUM_THREADS={self.threads}", "BIGTIFF=IF_SAFER", "INTERLEAVE=PIXEL" if n > 1 else "INTERLEAVE=BAND"]
+                f"ZLEVEL={ZLEVEL}", f"NUM_THREADS={self.threads}", "BIGTIFF=IF_SAFER",
+                "INTERLEAVE=PIXEL" if n > 1 else "INTERLEAVE=BAND"]
         if self.alpha:
             opts.append("ALPHA=YES")
         try:
@@ -151,7 +155,7 @@ class GeoTiffWriter:
             cog_tmp = self.tmp + ".cog.tif"
             try:
                 gdal.Translate(cog_tmp, self.tmp, format="COG", creationOptions=[
-                    "COMPRESS=DEFLATE", f"BLOCKSIZE={BLOCK}", f"NUM_THREADS={self.threads}",
+                    "COMPRESS=DEFLATE", f"LEVEL={ZLEVEL}", f"BLOCKSIZE={BLOCK}", f"NUM_THREADS={self.threads}",
                     f"RESAMPLING={self.resampling}", "OVERVIEWS=AUTO" if factors else "OVERVIEWS=NONE",
                     "BIGTIFF=IF_SAFER"])
                 os.replace(cog_tmp, self.tmp)
@@ -160,7 +164,8 @@ class GeoTiffWriter:
                     os.remove(cog_tmp)
         else:
             if factors:
-                with _gdal_config(COMPRESS_OVERVIEW="DEFLATE", GDAL_TIFF_OVR_BLOCKSIZE=str(BLOCK),
+                with _gdal_config(COMPRESS_OVERVIEW="DEFLATE", ZLEVEL_OVERVIEW=str(ZLEVEL),
+                                  GDAL_TIFF_OVR_BLOCKSIZE=str(BLOCK),
                                   GDAL_NUM_THREADS=str(self.threads)):
                     self.ds.BuildOverviews(self.resampling, factors)
             self.ds.FlushCache()

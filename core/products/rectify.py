@@ -226,8 +226,17 @@ class ChannelGeometry:
         K = self.track_a.shape[0]
         G = np.empty((cols.size, K))
         B = np.empty((cols.size, K))
+        L = self.track_lines
         for k in range(K):
-            G[:, k] = np.interp(cols, self.track_a_mono[k], self.track_lines)
+            a = self.track_a_mono[k]
+            G[:, k] = np.interp(cols, a, L)
+            # beyond the strip's ends: linear extrapolation (the mean rate of the first /
+            # last 16 lines), so that points far outside are recognised as such
+            lo, hi = cols < a[0], cols > a[-1]
+            if lo.any():
+                G[lo, k] = L[0] + (cols[lo] - a[0]) * (L[16] - L[0]) / max(a[16] - a[0], 1e-6)
+            if hi.any():
+                G[hi, k] = L[-1] + (cols[hi] - a[-1]) * (L[-1] - L[-17]) / max(a[-1] - a[-17], 1e-6)
             B[:, k] = np.interp(G[:, k], self.track_lines, self.track_b[k])
         if B[0, -1] < B[0, 0]:
             G, B = G[:, ::-1], B[:, ::-1]
@@ -237,11 +246,12 @@ class ChannelGeometry:
         w = np.where(b1 != b0, (rows - b0) / np.where(b1 != b0, b1 - b0, 1.0), 0.0)
         return G[n, j] + w * (G[n, j + 1] - G[n, j])
 
-    def in_fold(self, cols):
+    def in_fold(self, cols, pad=0.0):
+        """True at the grid columns inside a fold interval widened by ``pad`` px."""
         cols = np.ravel(cols).astype(float)
         m = np.zeros(cols.size, bool)
         for lo, hi in self.folds:
-            m |= (cols >= lo) & (cols <= hi)
+            m |= (cols >= lo - pad) & (cols <= hi + pad)
         return m
 
     def solve(self, cols, rows, guess=None):
@@ -260,7 +270,7 @@ class ChannelGeometry:
         fold = self.in_fold(cols)
         # points predicted far outside the strip's lines need no solution (their pixels
         # are empty; the lattice extrapolates there) and would only stall the iteration
-        hopeless = (guess < -self.margin_lines) | (guess > self.n_lines - 1 + self.margin_lines)
+        hopeless = self.hopeless(guess)
         plain = np.flatnonzero(~fold & np.isfinite(guess) & ~hopeless)
         if plain.size:
             l, s, f = ground_to_image(self.table, self.channel, X[plain], line_guess=guess[plain], search=False,
@@ -277,6 +287,11 @@ class ChannelGeometry:
             lines[k[good]], samples[k[good]] = l[good] + win.l0, s[good]
             double[k] = (f & DOUBLE) != 0
         return lines, samples, double
+
+    def hopeless(self, lines):
+        """True where a (predicted) line lies more than ``margin_lines`` before the first
+        or after the last line of the strip: no pixel there, nothing to solve."""
+        return (lines < -self.margin_lines) | (lines > self.n_lines - 1 + self.margin_lines)
 
     def valid(self, lines, samples, margin=0.0):
         return (np.isfinite(lines) & (lines >= -0.5 - margin) & (lines <= self.n_lines - 0.5 + margin)
@@ -373,8 +388,15 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     ncol = np.arange(c0 - 2 * sc, c1 - 1 + 3 * sc, sc, dtype=float)
     nrow = np.arange(r0 - 2 * sr, r1 - 1 + 3 * sr, sr, dtype=float)
     C, R = np.meshgrid(ncol, nrow)
-    nl, ns, nd = geom.solve(C, R)
+    pl = geom.predict_lines(C, R).reshape(C.shape)
+    nl, ns, nd = geom.solve(C, R, guess=pl)
     nl, ns, nd = nl.reshape(C.shape), ns.reshape(C.shape), nd.reshape(C.shape)
+    # nodes predicted far before the strip's first or after its last line (the grid
+    # covers the footprint of all channels): a cell with four of them holds no pixel
+    outside = geom.hopeless(pl)
+    if outside.all():
+        empty = np.full((r1 - r0, c1 - c0), np.nan, np.float32)
+        return empty, empty.copy(), 0.0, 0.0
     bad_node = ~np.isfinite(nl) | nd
     fin = np.isfinite(nl)
     l_off = float(np.round(np.median(nl[fin]))) if fin.any() else 0.0
@@ -404,10 +426,12 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     # cells wholly outside the image need no check (the map scale is ~1 px/px)
     reach = 0.6 * max(sc, sr) + 2.0
     near = geom.valid(il, is_, margin=reach) | geom.valid(el, es, margin=reach)
+    near &= ~(outside[:-1, :-1] & outside[1:, :-1] & outside[:-1, 1:] & outside[1:, 1:])[np.ix_(ri, ci)]
     err = np.maximum(np.abs(el - il), np.abs(es - is_))
     corners = (bad_node[:-1, :-1] | bad_node[1:, :-1] | bad_node[:-1, 1:] | bad_node[1:, 1:])[np.ix_(ri, ci)]
-    # around folds the map is irregular between the checks: a 4x stricter check there
-    in_fold = geom.in_fold(CC).reshape(CC.shape)
+    # around folds the map is irregular between the checks: a 4x stricter check in the
+    # cells that reach into one
+    in_fold = geom.in_fold(CC, pad=0.5 * sc).reshape(CC.shape)
     tol = np.where(in_fold, 0.25 * st.tolerance_px, st.tolerance_px)
     redo = near & (corners | ed | ~(err <= tol))
     # the spline rings across a joint of the detector arrays: the cells near one go
@@ -422,6 +446,13 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         stats["cells"] = stats.get("cells", 0) + CC.size
         stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
     seg_r = seg_c = np.zeros(0, int)
+    # cells where the motion is rougher than the step (clean nodes, no fold, no joint):
+    # the same interpolation on a 4x finer along-track lattice over each group of them
+    # (not beside a fold: a finer lattice ending there rings, those go per pixel)
+    finer = redo & ~(corners | ed | joint) & ~geom.in_fold(CC, pad=2.5 * sc).reshape(CC.shape)
+    if finer.any() and sc >= 8:
+        redo &= ~finer
+        _refine_finer(geom, lines, samples, l_off, s_off, finer, cc[ci], rc[ri], c0, c1, r0, r1, sc, sr, st, stats)
     if redo.any():
         # fold cells go straight to the per-pixel window search (rows cross the fold too)
         direct = corners | ed | in_fold | ~joint
@@ -445,6 +476,29 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         if stats is not None:
             stats["pixels_exact"] = stats.get("pixels_exact", 0) + pc.size
     return lines, samples, l_off, s_off
+
+
+def _refine_finer(geom, lines, samples, l_off, s_off, cells, cell_c, cell_r, c0, c1, r0, r1, sc, sr, st, stats):
+    """Finer level for the ``cells`` (bool, cell rows x cell columns) whose centre failed
+    the check with clean nodes away from folds and joints: the attitude motion is
+    rougher there than the window's along-track step ``sc`` allows. Each connected group
+    of them (bounding box) is interpolated again by :func:`indirect_map32` with the
+    step ``sc // 4`` (its own checks and fallbacks), which costs a quarter node column
+    per ``sc // 4`` pixels instead of a solution per pixel; the result is written into
+    ``lines``/``samples`` (relative to ``l_off``/``s_off``) in place."""
+    fine = dataclasses.replace(st, step_cols=max(2, sc // 4), step_rows=sr)
+    labels, n = ndimage.label(cells, np.ones((3, 3), bool))
+    for sl in ndimage.find_objects(labels):
+        i, j = sl
+        ca = int(max(c0, cell_c[j.start] - sc // 2))
+        cb = int(min(c1, cell_c[j.stop - 1] - sc // 2 + sc))
+        ra = int(max(r0, cell_r[i.start] - sr // 2))
+        rb = int(min(r1, cell_r[i.stop - 1] - sr // 2 + sr))
+        fl, fs, fl_off, fs_off = indirect_map32(geom, ca, cb, ra, rb, fine, stats)
+        lines[ra - r0:rb - r0, ca - c0:cb - c0] = fl + np.float32(fl_off - l_off)
+        samples[ra - r0:rb - r0, ca - c0:cb - c0] = fs + np.float32(fs_off - s_off)
+    if stats is not None:
+        stats["cells_finer"] = stats.get("cells_finer", 0) + int(cells.sum())
 
 
 def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, cell_r, c0, r0, sc, sr, tol, stats):
@@ -794,12 +848,7 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     stats = {}
     band = max(512, (st.band_cols // 512) * 512)
     bands = [(c, min(grid.cols, c + band)) for c in range(0, grid.cols, band)]
-    md = {"THREELINE_PRODUCT": "rectified", "THREELINE_PLANE_H": f"{grid.plane_h:.3f}",
-          "THREELINE_TRACK_DEG": f"{grid.track_deg:.6f}", "THREELINE_METHOD": method,
-          "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}"}
-    if method == "indirect":
-        md["THREELINE_RESAMPLING"] = resampling
-    md.update(metadata or {})
+    md = rectify_metadata(grid, method, resampling, metadata)
     wrows = st.idw_tile if method == "direct" else st.window_rows
     with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), source.dtype,
                        alpha=True, metadata=md, cog=cog) as writer:
@@ -839,26 +888,50 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
     model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]
     orient.set(1.0)
     crs = m.mission_crs()
+    grid = rectify_prechecks(m, model, crs, height, pixel_size, dem)
+    progress.info(f"grid {grid.cols} x {grid.rows} px of {grid.pixel_size:.4f} m on h = {grid.plane_h:.3f} m, "
+                  f"track {grid.track_deg:.3f} deg")
+    summary = rectify_model(model, channel, sdef.images[channel], grid, crs, output, method, resampling,
+                            strip_metadata(strip, channel, calibration), settings, rest)
+    summary.update(strip=strip, channel=channel, output=os.fspath(output))
+    return summary
+
+
+def rectify_prechecks(mission, model, crs, height=None, pixel_size=None, dem=None) -> RectifiedGrid:
+    """The grid of a rectification of ``model`` (a strip of ``mission``) after the checks
+    that need its orientation: HEIGHT (default per docs/formats.md: the ground points',
+    else the ``dem``'s mean height) below the aircraft and near the terrain
+    (:func:`check_height`), PIXEL_SIZE (default the nadir GSD on the plane); InputError
+    names the parameter otherwise."""
     reference = None
     try:
-        reference = default_height(m, dem)
+        reference = default_height(mission, dem)
     except InputError:
         if height is None:
             raise
-    if height is None:
-        height = reference
-    check_height(float(height), model, crs, reference)
+    height = float(reference if height is None else height)
+    check_height(height, model, crs, reference)
     if pixel_size is None:
-        pixel_size = nadir_gsd(model, crs, float(height))
-    grid = rectified_grid(model, float(height), float(pixel_size), crs)
-    progress.info(f"grid {grid.cols} x {grid.rows} px of {grid.pixel_size:.4f} m on h = {grid.plane_h:.3f} m, "
-                  f"track {grid.track_deg:.3f} deg")
-    md = {"THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
-          "THREELINE_CALIBRATION": calibration_label(calibration)}
-    summary = rectify_model(model, channel, sdef.images[channel], grid, crs, output, method, resampling,
-                            md, settings, rest)
-    summary.update(strip=strip, channel=channel, output=os.fspath(output))
-    return summary
+        pixel_size = nadir_gsd(model, crs, height)
+    return rectified_grid(model, height, float(pixel_size), crs)
+
+
+def rectify_metadata(grid: RectifiedGrid, method, resampling, extra=None):
+    """The THREELINE_* metadata items of a rectified image on ``grid`` (docs/formats.md,
+    section 5 "Rectified image"), ``extra`` items added (:func:`strip_metadata`)."""
+    md = {"THREELINE_PRODUCT": "rectified", "THREELINE_PLANE_H": f"{grid.plane_h:.3f}",
+          "THREELINE_TRACK_DEG": f"{grid.track_deg:.6f}", "THREELINE_METHOD": method,
+          "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}"}
+    if method == "indirect":
+        md["THREELINE_RESAMPLING"] = resampling
+    md.update(extra or {})
+    return md
+
+
+def strip_metadata(strip, channel, calibration):
+    """THREELINE_STRIP, THREELINE_CHANNEL and THREELINE_CALIBRATION (:func:`calibration_label`)."""
+    return {"THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
+            "THREELINE_CALIBRATION": calibration_label(calibration)}
 
 
 def check_method(method, methods, resampling):

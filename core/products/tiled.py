@@ -212,30 +212,15 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
     from ..ins.orientation import strip_models
     model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]
     crs = m.mission_crs()
-    reference = None
-    try:
-        reference = R.default_height(m, dem)
-    except InputError:
-        if height is None:
-            raise
-    height = reference if height is None else height
-    R.check_height(float(height), model, crs, reference)
-    if pixel_size is None:
-        pixel_size = R.nadir_gsd(model, crs, float(height))
-    job = dataclasses.replace(job, height=float(height), pixel_size=float(pixel_size))
-    grid = rectified_grid(model, float(height), float(pixel_size), crs)
+    grid = R.rectify_prechecks(m, model, crs, height, pixel_size, dem)
+    job = dataclasses.replace(job, height=grid.plane_h, pixel_size=grid.pixel_size)
     source = R.SourceLines.of_channel(sdef.images[channel], model, channel)
     orient.set(1.0)
     band = max(512, (st.band_cols // 512) * 512)
     wrows = st.idw_tile if method == "direct" else st.window_rows
     windows = [(c, min(grid.cols, c + band), r, min(grid.rows, r + wrows))
                for c in range(0, grid.cols, band) for r in range(0, grid.rows, wrows)]
-    md = {"THREELINE_PRODUCT": "rectified", "THREELINE_PLANE_H": f"{grid.plane_h:.3f}",
-          "THREELINE_TRACK_DEG": f"{grid.track_deg:.6f}", "THREELINE_METHOD": method,
-          "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}", "THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
-          "THREELINE_CALIBRATION": R.calibration_label(calibration)}
-    if method == "indirect":
-        md["THREELINE_RESAMPLING"] = resampling
+    md = R.rectify_metadata(grid, method, resampling, R.strip_metadata(strip, channel, calibration))
     with _run_folder(output) as folder, open_executor(scheduler) as ex:
         progress.info(f"rectification: {len(windows)} tiles on {ex.name}")
         results = ex.map(rectify_tile, [(job, w, folder) for w in windows], _labels(job, windows), work,

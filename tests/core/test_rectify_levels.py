@@ -1,0 +1,81 @@
+"""The refinement levels of rectify's indirect map against the exact per-pixel
+back-projection (simulated ``mini`` mission, truth calibration): the finer
+along-track level where the motion is rougher than the node step, and the strip's
+ends (grid columns no scan line reaches)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sim_fixtures import mini_mission  # noqa: F401
+
+from threeline.core.geometry.projection import DOUBLE
+from threeline.core.ins.orientation import strip_models
+from threeline.core.io.mission_io import load_mission
+from threeline.core.products import rectify as R
+from threeline.core.products.rectified_grid import rectified_grid
+
+_CACHE = {}
+
+
+def _geometry(folder, channel):
+    key = (str(folder), channel)
+    if key not in _CACHE:
+        m = load_mission(folder)
+        model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+        crs = m.mission_crs()
+        H = R.default_height(m)
+        grid = rectified_grid(model, H, R.nadir_gsd(model, crs, H), crs)
+        _CACHE[key] = (model, crs, grid, R.ChannelGeometry(model, channel, grid, crs))
+    return _CACHE[key]
+
+
+def _errors(model, channel, grid, crs, geom, lines, samples, c0, cols, rows, double):
+    """Distances (px) of the map at (cols, rows) from the exact solution, at the pixels
+    inside the image whose exact solution is clean (``double``: only those imaged more
+    than once, else only those imaged once)."""
+    el, es, flags = R.exact_map(model, channel, grid, crs, cols, rows)
+    keep = geom.valid(el, es) & ((flags & ~(1 | DOUBLE)) == 0)
+    keep &= ((flags & DOUBLE) != 0) if double else ((flags & DOUBLE) == 0)
+    il, is_ = lines[rows, cols - c0], samples[rows, cols - c0]
+    return np.hypot(il - el, is_ - es)[keep], np.mean(geom.valid(il, is_)[keep])
+
+
+@pytest.mark.parametrize("channel", ["forward", "nadir"])
+def test_finer_level_keeps_the_accuracy_where_the_step_is_too_coarse(mini_mission, channel):
+    """A node step twice the motion's (8 instead of 4 on the turbulent mini strip): many
+    cells fail the check and go to the finer level (step 2), whose map still meets
+    0.02 px RMS and 0.05 px max against the exact solution."""
+    folder, _ = mini_mission
+    model, crs, grid, geom = _geometry(folder, channel)
+    assert geom.step_cols(0.02) <= 4
+    c0, c1 = 0, min(grid.cols, 1536)
+    stats = {}
+    lines, samples = R.indirect_map(geom, c0, c1, 0, grid.rows, R.RectifySettings(step_cols=8), stats)
+    assert stats["cells_finer"] > 0.05 * stats["cells"], stats
+    rng = np.random.default_rng(7)
+    cols, rows = rng.integers(c0, c1, 5000), rng.integers(0, grid.rows, 5000)
+    d, _ = _errors(model, channel, grid, crs, geom, lines, samples, c0, cols, rows, double=False)
+    assert d.size > 2000
+    assert np.sqrt(np.mean(d ** 2)) <= 0.02, np.sqrt(np.mean(d ** 2))
+    assert d.max() <= 0.05, d.max()
+
+
+def test_columns_no_scan_line_reaches_are_empty_without_solving(mini_mission):
+    """The grid covers the footprint of all channels, so the nadir channel reaches
+    none of its first columns: the map is empty there (the exact search finds no pixel
+    of the strip either) and no pixel is solved one by one."""
+    folder, _ = mini_mission
+    model, crs, grid, geom = _geometry(folder, "nadir")
+    c1 = 96
+    assert geom.hopeless(geom.predict_lines(np.full(50, c1), np.linspace(0, grid.rows, 50))).all()
+    rng = np.random.default_rng(5)
+    cols, rows = rng.integers(0, c1, 300), rng.integers(0, grid.rows, 300)
+    el, es, flags = R.exact_map(model, "nadir", grid, crs, cols, rows)
+    assert not geom.valid(el, es).any()
+    stats = {}
+    lines, samples = R.indirect_map(geom, 0, c1, 0, grid.rows, None, stats)
+    assert not np.isfinite(lines).any() and not np.isfinite(samples).any()
+    assert stats.get("pixels_exact", 0) == 0
+    m = load_mission(folder)
+    data, valid = R.rectify_window(geom, R.SourceLines(m.strip("strip01").images["nadir"]), 0, c1, 0, grid.rows)
+    assert data.shape == (grid.rows, c1) and not valid.any()
