@@ -11,7 +11,9 @@ node solutions are interpolated to every pixel by tensor-product cubic B-splines
 the image is resampled by ``cv2.remap`` (bilinear or bicubic). The interpolation is
 checked against the exact solution at the centre of every lattice cell; a cell whose
 centre is off by more than ``tolerance_px``, or that touches a node without a clean
-solution (a strip end, a fold), is solved exactly pixel by pixel. Where the scan lines
+solution (a strip end, a fold), is solved exactly pixel by pixel; a group of failing
+cells with clean nodes away from folds (motion rougher than the step) is interpolated
+again on a 4x finer along-track lattice instead (docs/rectify.md). Where the scan lines
 fold back (pitch rate > V/H, docs/formats.md, section 4), detected from the channel's footprint
 moving backwards, the points are searched for in the window of lines around the fold
 and the first image in time is taken (flag DOUBLE), like ground_to_image without a
