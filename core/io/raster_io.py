@@ -2,7 +2,8 @@
 
 :class:`GeoTiffWriter` writes a product window by window with bounded memory into a
 temporary file next to the output: tiled 512 x 512, DEFLATE (compressed by
-``NUM_THREADS`` GDAL threads), an alpha band or a nodata value, the CRS as WKT, a
+``NUM_THREADS`` GDAL threads; ``zlevel`` 1 is ~5x faster than GDAL's default 6 for a few
+per cent of size), an alpha band or a nodata value, the CRS as WKT, a
 (possibly rotated) geotransform in GDAL's pixel-is-area convention and the
 ``THREELINE_*`` metadata items. On success it builds internal overviews (tiled,
 DEFLATE, after the full-resolution data; ``cog=True`` instead copies the file through
@@ -58,7 +59,7 @@ class GeoTiffWriter:
 
     def __init__(self, path, cols, rows, geotransform, crs_wkt, dtype=np.uint8, bands=1, alpha=False,
                  nodata=None, metadata=None, band_descriptions=None, overviews=True, resampling="AVERAGE",
-                 cog=False, threads=None, cache_mb=256):
+                 cog=False, threads=None, cache_mb=256, zlevel=None):
         if cols < 1 or rows < 1:
             raise OutputError(f"{path}: empty raster ({cols} x {rows})")
         self.dtype = np.dtype(dtype)
@@ -72,6 +73,7 @@ class GeoTiffWriter:
         self.overviews, self.resampling, self.cog = overviews, resampling, cog
         self.threads = int(threads or workers())
         self.cache_mb = cache_mb
+        self.zlevel = None if zlevel is None else int(zlevel)   # DEFLATE level 1..12 (None: GDAL's 6)
         self.ds = None
         self.tmp = None
 
@@ -88,6 +90,8 @@ class GeoTiffWriter:
                 f"NUM_THREADS={self.threads}", "BIGTIFF=IF_SAFER", "INTERLEAVE=PIXEL" if n > 1 else "INTERLEAVE=BAND"]
         if self.alpha:
             opts.append("ALPHA=YES")
+        if self.zlevel is not None:
+            opts.append(f"ZLEVEL={self.zlevel}")
         try:
             self.ds = gdal.GetDriverByName("GTiff").Create(self.tmp, self.cols, self.rows, n,
                                                            GDAL_TYPES[self.dtype], opts)
@@ -152,6 +156,7 @@ class GeoTiffWriter:
             try:
                 gdal.Translate(cog_tmp, self.tmp, format="COG", creationOptions=[
                     "COMPRESS=DEFLATE", f"BLOCKSIZE={BLOCK}", f"NUM_THREADS={self.threads}",
+                    *([f"LEVEL={self.zlevel}"] if self.zlevel is not None else []),
                     f"RESAMPLING={self.resampling}", "OVERVIEWS=AUTO" if factors else "OVERVIEWS=NONE",
                     "BIGTIFF=IF_SAFER"])
                 os.replace(cog_tmp, self.tmp)
@@ -161,7 +166,8 @@ class GeoTiffWriter:
         else:
             if factors:
                 with _gdal_config(COMPRESS_OVERVIEW="DEFLATE", GDAL_TIFF_OVR_BLOCKSIZE=str(BLOCK),
-                                  GDAL_NUM_THREADS=str(self.threads)):
+                                  GDAL_NUM_THREADS=str(self.threads),
+                                  ZLEVEL_OVERVIEW=None if self.zlevel is None else str(self.zlevel)):
                     self.ds.BuildOverviews(self.resampling, factors)
             self.ds.FlushCache()
             self.ds = None
