@@ -56,9 +56,10 @@ from scipy.spatial import cKDTree
 from ..errors import InputError
 from ..geodesy.crs import MissionCrs
 from ..geometry.pose_table import PoseTable
-from ..geometry.projection import ground_to_image, image_to_ground, is_hidden
+from ..geometry.projection import along_track_offset, ground_to_image, image_to_ground, is_hidden
 from ..geometry.terrain import Dem, TerrainSurface
 from ..io.raster_io import GeoTiffWriter
+from ..parallel import thread_map, workers
 from ..progress import Progress
 from .rectify import (SourceLines, check_method, product_inputs, _crop_range, _fill_rows, _remap,
                       _mm, _spline_matrix, calibration_label, nadir_gsd)
@@ -82,6 +83,7 @@ class OrthoSettings:
     track_vertices: int = 64
     visibility_step: int = 4     # visibility traced every this many px, per pixel only near hidden cells
     lattice_step: int = 32       # m-frame points exact (OSR) every this many px, bilinear in between
+    zlevel: int = 1              # DEFLATE level of the product (1: ~5x faster than GDAL's 6, about the same size)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -226,6 +228,7 @@ class OrthoGeometry:
         self.terrain_h = float(np.mean(xyz[:, 2])) if ok.any() else 0.0
         self.lattice = OrthoLattice(grid, crs, self.terrain_h, settings.lattice_step)
         self.node_step = settings.node_step or self._motion_step()
+        self.slopes = SlopeBound(surface)
 
     def _motion_step(self):
         """Node spacing (px) from the motion: the along-track step of rectify's analysis
@@ -249,13 +252,15 @@ class OrthoGeometry:
         """Exact (lines, samples) of m-frame points X (N,3): Newton from ``guess`` (default
         the predictor, looked up at the grid cells ``cols``, ``rows`` when given), a
         scan-line search over the strip where that fails; NaN without a solution."""
-        if guess is None or not np.all(np.isfinite(guess)):
+        guess = np.full(X.shape[0], np.nan) if guess is None else np.array(guess, float).ravel()
+        miss = ~np.isfinite(guess)
+        if miss.any():
             if cols is not None:
-                x, y = self.grid.xy(np.ravel(cols), np.ravel(rows))
+                x, y = self.grid.xy(np.ravel(cols)[miss], np.ravel(rows)[miss])
                 _, i = self._tree.query(np.column_stack([x, y]))
             else:
-                _, i = self._tree.query(self.crs.m_to_crs(X)[:, :2])
-            guess = self._tree_lines[i] if guess is None else np.where(np.isfinite(guess), guess, self._tree_lines[i])
+                _, i = self._tree.query(self.crs.m_to_crs(X[miss])[:, :2])
+            guess[miss] = self._tree_lines[i]
         lines, samples, flags = ground_to_image(self.table, self.channel, X, line_guess=guess, search=False,
                                                 max_iter=20)
         bad = ~np.isfinite(lines) | ((flags & ~1) != 0)
@@ -265,6 +270,34 @@ class OrthoGeometry:
             bad[bad] = ~np.isfinite(l2) | ((f2 & ~(1 | 8)) != 0)
         lines[bad], samples[bad] = np.nan, np.nan
         return lines, samples
+
+    def solve_near(self, X, guess, slope):
+        """Exact (lines, samples) of m-frame points X (N,3) whose line is known to a
+        fraction of a line (``guess``, the interpolated map) with the along-track offset's
+        slope (mm per line, N; that of a nearby point): two Newton steps with that slope,
+        accepted where the offset is then within ground_to_image's convergence bound
+        (1e-6 mm, ~1e-4 px); :meth:`solve` for the others. Three evaluations per point
+        instead of the seven of the damped secant search."""
+        lines = np.array(guess, float)
+        for _ in range(2):
+            dx, _ = along_track_offset(self.table, self.channel, lines, X)
+            lines = lines - dx / slope
+        dx, samples = along_track_offset(self.table, self.channel, lines, X)
+        bad = ~(np.abs(dx) <= 1e-6)
+        if bad.any():
+            lines[bad], samples[bad] = self.solve(X[bad], guess[bad])
+        return lines, samples
+
+    def _slope(self, X, lines, n=16):
+        """The along-track offset's slope (mm per line): the median of central differences
+        at up to ``n`` of the points X with finite ``lines`` (NaN without any)."""
+        k = np.flatnonzero(np.isfinite(lines))
+        if not k.size:
+            return np.nan
+        k = k[np.linspace(0, k.size - 1, min(n, k.size)).astype(int)]
+        fp, _ = along_track_offset(self.table, self.channel, lines[k] + 0.5, X[k])
+        fm, _ = along_track_offset(self.table, self.channel, lines[k] - 0.5, X[k])
+        return float(np.median(fp - fm))
 
     def valid(self, lines, samples):
         return (np.isfinite(lines) & (lines >= -0.5) & (lines <= self.n_lines - 0.5)
@@ -296,27 +329,39 @@ class OrthoGeometry:
             use = ok & ((k == j) | (k + 1 == j))
             if use.any():
                 m = np.zeros(C.shape, bool)
-                m[bi[np.nonzero(use)[0]], bj[np.nonzero(use)[1]]] = True
+                ui, uj = np.nonzero(use)
+                m[bi[ui], bj[uj]] = True
                 need[j] = ndimage.binary_dilation(m, np.ones((5, 5), bool))
         nl, ns = np.full(need.shape, np.nan), np.full(need.shape, np.nan)
-        Cn, Rn, Hn = (np.broadcast_to(a, need.shape)[need] for a in (C, R, layers[:, None, None]))
-        nl[need], ns[need] = self.solve(self.points_m(Cn, Rn, Hn), cols=Cn, rows=Rn)
+        # layer by layer: a node's solution on the previous layer is the Newton start of
+        # the next one (a fraction of a line away), the footprint predictor only where none
+        slope = None
+        for j in range(n_layers):
+            if not need[j].any():
+                continue
+            m = need[j]
+            X = self.points_m(C[m], R[m], layers[j])
+            if slope is None:
+                nl[j][m], ns[j][m] = self.solve(X, None, cols=C[m], rows=R[m])
+                slope = self._slope(X, nl[j][m])
+            else:
+                nl[j][m], ns[j][m] = self.solve_near(X, nl[j - 1][m], slope)
         if stats is not None:
             stats["nodes"] = stats.get("nodes", 0) + int(need.sum())
         w = ((Hc - layers[k]) / (layers[k + 1] - layers[k])).astype(np.float32)
         Wr, Wc = _spline_matrix(nrow, rows), _spline_matrix(ncol, cols)
+        used = [j for j in range(n_layers) if need[j].any()]
+        slot = np.full(n_layers, 0, np.intp)
+        slot[used] = np.arange(len(used))
+        k0, k1 = slot[k][None], slot[k + 1][None]
         out = []
         for nodes in (nl, ns):
             fin = np.isfinite(nodes)
             off = float(np.round(np.median(nodes[fin]))) if fin.any() else 0.0
-            # layer by layer, keeping only the two layers around each cell's height
-            res = np.zeros(H.shape, np.float32)
-            for j in range(n_layers):
-                if not need[j].any():
-                    continue
-                v = _mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T)
-                res += np.where(k == j, 1 - w, 0).astype(np.float32) * v
-                res += np.where(k + 1 == j, w, 0).astype(np.float32) * v
+            # every layer a cell uses, then the two around its height picked per cell
+            V = np.stack([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T) for j in used])
+            a, b = np.take_along_axis(V, k0, 0)[0], np.take_along_axis(V, k1, 0)[0]
+            res = a + w * (b - a)
             out.append(np.where(ok, res.astype(np.float64) + off, np.nan))
         # a node without a solution spoils the cells around it: those cells are dropped
         bad = ndimage.binary_dilation((need & ~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
@@ -334,20 +379,27 @@ class OrthoGeometry:
         chk = np.isfinite(il) & np.isfinite(hc)
         el, es = np.full(il.shape, np.nan), np.full(il.shape, np.nan)
         if chk.any():
-            el[chk], es[chk] = self.solve(self.points_m(CC[chk], RR[chk], hc[chk]), il[chk])
+            el[chk], es[chk] = self.solve_near(self.points_m(CC[chk], RR[chk], hc[chk]), il[chk], slope)
         err = np.maximum(np.abs(el - il), np.abs(es - is_))
         redo = chk & ~(err <= st.tolerance_px) & (self.valid(il, is_) | self.valid(el, es))
         if stats is not None:
             stats["lattice_cells"] = stats.get("lattice_cells", 0) + int(chk.sum())
             stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
         if redo.any():
-            m = np.zeros(lines.shape, bool)
-            for i, j in zip(*np.nonzero(redo)):
+            # the along-track offset's slope (mm per line) at each failing cell's centre
+            ri, rj = np.nonzero(redo)
+            Xc = self.points_m(CC[ri, rj], RR[ri, rj], hc[ri, rj])
+            fp, _ = along_track_offset(self.table, self.channel, el[ri, rj] + 0.5, Xc)
+            fm, _ = along_track_offset(self.table, self.channel, el[ri, rj] - 0.5, Xc)
+            slope = np.full(lines.shape, np.nan)
+            for i, j, d in zip(ri, rj, fp - fm):
                 a, b = RR[i, j] - r0 - s // 2, CC[i, j] - c0 - s // 2
-                m[max(0, a):a + s, max(0, b):b + s] = True
-            m &= ok
-            pr, pc = np.nonzero(m)
-            lines[pr, pc], samples[pr, pc] = self.solve(self.points_m(pc + c0, pr + r0, H[pr, pc]), lines[pr, pc])
+                slope[max(0, a):a + s, max(0, b):b + s] = d
+            pr, pc = np.nonzero(np.isfinite(slope) & ok)
+            if stats is not None:
+                stats["pixels_exact"] = stats.get("pixels_exact", 0) + int(pr.size)
+            lines[pr, pc], samples[pr, pc] = self.solve_near(self.points_m(pc + c0, pr + r0, H[pr, pc]),
+                                                             lines[pr, pc], slope[pr, pc])
         return out[0], out[1]
 
     def hidden(self, lines, samples, c0, c1, r0, r1, H):
@@ -389,7 +441,64 @@ class OrthoGeometry:
         # the tolerance absorbs the difference between the two resamplings of the DTM
         # (TerrainSurface on the m grid, gdal.Warp on the ortho grid)
         tol = max(self.st.hidden_tolerance_m, self.st.hidden_tolerance_px * self.grid.pixel_size)
-        return is_hidden(self.table, self.channel, lines, samples, X, self.surface, tol)
+        hid = np.zeros(lines.shape, bool)
+        todo = ~self._surely_visible(lines, X, tol)
+        if todo.any():
+            hid[todo] = is_hidden(self.table, self.channel, lines[todo], samples[todo], X[todo], self.surface, tol)
+        return hid
+
+    def _surely_visible(self, lines, X, tol):
+        """True where no ray tracing can find the cell hidden: the terrain near it is
+        flatter than the ray (:class:`SlopeBound`). Going from X (m frame) towards the
+        perspective centre X0 of its line, at distance t the ray is t sin(e) above X and
+        the surface (bilinear in its nodes) at most z_s + S t cos(e) with S the slope
+        bound within reach; so the ray stays above the surface for every t >= tol when
+        sin(e) > S cos(e) and tol (sin(e) - S cos(e)) > z_s - X_u (+ 1 cm for the map's
+        error): is_hidden would find no hit more than tol before X."""
+        X0, _ = self.table.pose(lines)
+        v = X0 - X
+        dist = np.linalg.norm(v, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sin_e, cos_e = v[:, 2] / dist, np.hypot(v[:, 0], v[:, 1]) / dist
+            # beyond this horizontal distance the ray is above the highest terrain
+            reach = np.maximum(self.surface.u_max - X[:, 2], 0.0) * cos_e / sin_e
+        above = self.surface.height_m(X[:, 0], X[:, 1]) - X[:, 2]
+        margin = sin_e - self.slopes.at(X[:, 0], X[:, 1], np.where(np.isfinite(reach), reach, np.inf)) * cos_e
+        return (sin_e > 0) & (margin > 1e-6) & (tol * margin > above + 0.01)
+
+
+class SlopeBound:
+    """Upper bounds of the slope |grad U| of a :class:`..geometry.terrain.TerrainSurface`
+    (bilinear between its nodes: inside a cell each gradient component is at most the
+    larger of the cell's two node differences along it, divided by the spacing) over
+    discs around m-frame points: the cells' bounds, their maxima over blocks of
+    ``block`` cells, and max filters of those over 1, 2, 4, ... blocks (the global
+    maximum beyond). Cells with a NaN node have no surface (rays are lost there)."""
+
+    def __init__(self, surface, block=8):
+        g = surface.grid
+        dx, dy = np.abs(np.diff(g, axis=1)), np.abs(np.diff(g, axis=0))
+        with np.errstate(invalid="ignore"):
+            cell = np.hypot(np.fmax(dx[1:], dx[:-1]), np.fmax(dy[:, 1:], dy[:, :-1])) / surface.spacing
+        cell = np.where(np.isfinite(cell), cell, 0.0)
+        nb = -(-np.array(cell.shape) // block)
+        pad = np.zeros(nb * block)
+        pad[:cell.shape[0], :cell.shape[1]] = cell
+        blocks = pad.reshape(nb[0], block, nb[1], block).max(axis=(1, 3))
+        self.levels = [ndimage.maximum_filter(blocks, size=2 * r + 1, mode="nearest")
+                       for r in 2 ** np.arange(int(np.ceil(np.log2(max(nb.max(), 2)))) + 1)]
+        self.levels.append(np.full(blocks.shape, blocks.max()))
+        self.levels = np.stack(self.levels)
+        self.e0, self.n0, self.size = surface.e0, surface.n0, block * surface.spacing
+
+    def at(self, e, n, reach):
+        """Slope bound (N,) within horizontal distance ``reach`` (m, N) of m-frame (e, n)."""
+        bi = np.clip(np.floor((n - self.n0) / self.size), 0, self.levels.shape[1] - 1).astype(np.intp)
+        bj = np.clip(np.floor((e - self.e0) / self.size), 0, self.levels.shape[2] - 1).astype(np.intp)
+        r = np.ceil(np.minimum(reach, 1e12) / self.size) + 1.0       # blocks, + the point's own block
+        level = np.clip(np.ceil(np.log2(np.maximum(r, 1.0))), 0, self.levels.shape[0] - 1).astype(np.intp)
+        # (points outside the grid: no surface height, so never "surely visible")
+        return self.levels[level, bi, bj]
 
 
 class OrthoLattice:
@@ -512,19 +621,21 @@ def ortho_window(geom, source, H, c0, c1, r0, r1, method="indirect", resampling=
 
 
 # --------------------------------------------------------------------------- product
-def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=None, method="indirect",
-                resampling="bilinear", metadata=None, settings=None, progress=None, grid=None):
-    """Write the ortho image of ``channel`` of the strip ``model`` on the DTM ``dtm_path``
-    to ``output`` (GeoTIFF, the channel's data type + alpha). ``grid``: an
-    :class:`OrthoGrid` to use instead of the channel's whole footprint (a section, the
-    benchmark). Returns a summary dict."""
-    progress = Progress.wrap(progress)
-    st = settings or OrthoSettings()
-    check_method(method, METHODS, resampling)
-    t_start = time.perf_counter()
-    source = SourceLines.of_channel(image_path, model, channel)
-    prep, work = progress.split(1, 20)
-    prep.set(0.0, "ortho: DTM and geometry")
+def ortho_prechecks(mission, output, dtm, strip, channel, pixel_size, method, resampling):
+    """The checks of threeline:ortho before any work (in-process and tiled runs): a DTM
+    given and readable, the mission, strip, channel, output, PIXEL_SIZE, METHOD and
+    RESAMPLING (:func:`.rectify.product_inputs`). Returns (mission, strip, strip definition)."""
+    if not dtm:
+        raise InputError("DTM: a raster of ellipsoidal heights is needed")
+    m, strip, sdef = product_inputs(mission, output, strip, channel, pixel_size, method, METHODS, resampling)
+    open_dtm(dtm)
+    return m, strip, sdef
+
+
+def ortho_setup(model, channel, dtm_path, crs, pixel_size=None, settings=None, grid=None):
+    """The per-strip set-up of an ortho: ``(grid, geometry)``. The DTM must hold a valid
+    height; ``pixel_size`` None: the nadir GSD at the DTM's mean height; ``grid`` None:
+    the channel's footprint on the DTM (:func:`ortho_grid`)."""
     dem = open_dtm(dtm_path)
     if not np.isfinite(dem.array).any():
         raise InputError(f"DTM {dtm_path}: holds no valid height")
@@ -532,12 +643,45 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
     if pixel_size is None:
         pixel_size = nadir_gsd(model, crs, float(np.nanmean(dem.array)))
     grid = grid or ortho_grid(model, channel, crs, surface, pixel_size)
-    geom = OrthoGeometry(model, channel, grid, crs, surface, st)
+    return grid, OrthoGeometry(model, channel, grid, crs, surface, settings or OrthoSettings())
+
+
+def ortho_metadata(model, crs, grid, method, resampling, dtm_path, settings=None, strip=None, channel=None,
+                   calibration=None):
+    """The THREELINE_* metadata of an ortho (docs/formats.md, section 5, "Ortho image");
+    the strip's items when ``strip`` is given."""
+    st = settings or OrthoSettings()
     md = {"THREELINE_PRODUCT": "ortho", "THREELINE_METHOD": method, "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}",
           "THREELINE_DTM": os.path.basename(os.fspath(dtm_path)),
           "THREELINE_NADIR_TRACK": nadir_track_wkt(model, crs, st.track_vertices)}
     if method == "indirect":
         md["THREELINE_RESAMPLING"] = resampling
+    if strip is not None:
+        md.update(_strip_metadata(strip, channel, calibration))
+    return md
+
+
+def _strip_metadata(strip, channel, calibration):
+    return {"THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
+            "THREELINE_CALIBRATION": calibration_label(calibration)}
+
+
+def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=None, method="indirect",
+                resampling="bilinear", metadata=None, settings=None, progress=None, grid=None):
+    """Write the ortho image of ``channel`` of the strip ``model`` on the DTM ``dtm_path``
+    to ``output`` (GeoTIFF, the channel's data type + alpha). ``grid``: an
+    :class:`OrthoGrid` to use instead of the channel's whole footprint (a section, the
+    benchmark). The tiles run in groups on :func:`..parallel.thread_map` (numpy,
+    OpenCV and GDAL release the GIL) and are written in order. Returns a summary dict."""
+    progress = Progress.wrap(progress)
+    st = settings or OrthoSettings()
+    check_method(method, METHODS, resampling)
+    t_start, c_start = time.perf_counter(), time.process_time()
+    source = SourceLines.of_channel(image_path, model, channel)
+    prep, work = progress.split(1, 20)
+    prep.set(0.0, "ortho: DTM and geometry")
+    grid, geom = ortho_setup(model, channel, dtm_path, crs, pixel_size, st, grid)
+    md = ortho_metadata(model, crs, grid, method, resampling, dtm_path, st)
     md.update(metadata or {})
     stats = {"hidden_cells": 0, "cells": 0}
     tmp = tempfile.mkdtemp(prefix="threeline_ortho_")
@@ -545,17 +689,29 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
         dtm_ds = gdal.Open(warp_dtm(dtm_path, grid, crs.wkt(), tmp))
         dtm_band = dtm_ds.GetRasterBand(1)
         prep.set(1.0)
+        stats["setup_s"], stats["setup_cpu_s"] = time.perf_counter() - t_start, time.process_time() - c_start
         T = max(512, st.tile // 512 * 512)
         tiles = [(c, min(grid.cols, c + T), r, min(grid.rows, r + T))
                  for r in range(0, grid.rows, T) for c in range(0, grid.cols, T)]
+        n = 2 * workers()
+
+        def window(task):
+            (c0, c1, r0, r1), H = task
+            tile_stats = {}
+            return ortho_window(geom, source, H, c0, c1, r0, r1, method, resampling, tile_stats) + (tile_stats,)
+
         with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), source.dtype,
-                           alpha=True, metadata=md) as writer:
-            for (c0, c1, r0, r1), p in work.steps(tiles, "ortho tile"):
-                p.check()
-                H = dtm_band.ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
-                data, valid = ortho_window(geom, source, H, c0, c1, r0, r1, method, resampling, stats)
-                if valid.any():
-                    writer.write(data, c0, r0, alpha=valid)
+                           alpha=True, metadata=md, zlevel=st.zlevel) as writer:
+            for i, p in work.steps(range(0, len(tiles), n), "ortho tiles"):
+                group = tiles[i:i + n]
+                heights = [dtm_band.ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
+                           for c0, c1, r0, r1 in group]
+                for (c0, _, r0, _), (data, valid, tile_stats) in zip(group, thread_map(window, zip(group, heights))):
+                    p.check()
+                    for k, v in tile_stats.items():
+                        stats[k] = stats.get(k, 0) + v
+                    if valid.any():
+                        writer.write(data, c0, r0, alpha=valid)
             progress.text("ortho: overviews")
         dtm_ds = None
     finally:
@@ -574,22 +730,18 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
     nadir GSD at the DTM's mean height), written to ``output``."""
     from ..ins.orientation import strip_models
     progress = Progress.wrap(progress)
-    if not dtm:
-        raise InputError("DTM: a raster of ellipsoidal heights is needed")
-    m, strip, sdef = product_inputs(mission, output, strip, channel, pixel_size, method, METHODS, resampling)
-    open_dtm(dtm)
+    m, strip, sdef = ortho_prechecks(mission, output, dtm, strip, channel, pixel_size, method, resampling)
     orient, rest = progress.split(1, 10)
     orient.set(0.0, "orientation of the strip")
     model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]
     orient.set(1.0)
-    md = {"THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
-          "THREELINE_CALIBRATION": calibration_label(calibration)}
     summary = ortho_model(model, channel, sdef.images[channel], dtm, m.mission_crs(), output, pixel_size, method,
-                          resampling, md, settings, rest)
+                          resampling, _strip_metadata(strip, channel, calibration), settings, rest)
     summary.update(strip=strip, channel=channel, output=os.fspath(output))
     progress.info(f"ortho {summary['cols']} x {summary['rows']} px of {summary['pixel_size_m']:.3f} m, "
                   f"{summary['hidden_cells']} hidden cells masked, {summary['seconds']:.1f} s")
     return summary
 
 
-__all__ = ["OrthoGrid", "OrthoSettings", "ortho", "ortho_grid", "ortho_model", "ortho_window"]
+__all__ = ["OrthoGrid", "OrthoSettings", "ortho", "ortho_grid", "ortho_metadata", "ortho_model",
+           "ortho_prechecks", "ortho_setup", "ortho_window"]

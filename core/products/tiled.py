@@ -82,14 +82,8 @@ def _cached_context(job: ProductJob):
         return {"model": model, "crs": crs, "image": image, "settings": st, "grid": grid,
                 "geom": R.ChannelGeometry(model, job.channel, grid, crs)}
     st = O.OrthoSettings(**dict(job.settings))
-    dem = O.open_dtm(job.dtm)
-    if not np.isfinite(dem.array).any():
-        raise InputError(f"DTM {job.dtm}: holds no valid height")
-    surface = O.terrain_surface(dem, model, job.channel, crs)
-    pixel = job.pixel_size if job.pixel_size is not None else R.nadir_gsd(model, crs, float(np.nanmean(dem.array)))
-    grid = O.ortho_grid(model, job.channel, crs, surface, pixel)
-    return {"model": model, "crs": crs, "image": image, "settings": st, "grid": grid,
-            "geom": O.OrthoGeometry(model, job.channel, grid, crs, surface, st)}
+    grid, geom = O.ortho_setup(model, job.channel, job.dtm, crs, job.pixel_size, st)
+    return {"model": model, "crs": crs, "image": image, "settings": st, "grid": grid, "geom": geom}
 
 
 def _context(job):
@@ -261,10 +255,7 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
                        ins_grade=ins_grade, settings=settings, progress=progress)
     t_start = time.perf_counter()
     progress = Progress.wrap(progress)
-    if not dtm:
-        raise InputError("DTM: a raster of ellipsoidal heights is needed")
-    m, strip, sdef = R.product_inputs(mission, output, strip, channel, pixel_size, method, O.METHODS, resampling)
-    O.open_dtm(dtm)
+    m, strip, sdef = O.ortho_prechecks(mission, output, dtm, strip, channel, pixel_size, method, resampling)
     st = settings or O.OrthoSettings()
     orient, work, final = progress.split(1, 20, 2)
     orient.set(0.0, "orientation and geometry of the strip")
@@ -278,13 +269,7 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
     T = max(512, st.tile // 512 * 512)
     windows = [(c, min(grid.cols, c + T), r, min(grid.rows, r + T))
                for r in range(0, grid.rows, T) for c in range(0, grid.cols, T)]
-    md = {"THREELINE_PRODUCT": "ortho", "THREELINE_METHOD": method, "THREELINE_PIXEL_SIZE": f"{grid.pixel_size:.6f}",
-          "THREELINE_DTM": os.path.basename(os.fspath(dtm)),
-          "THREELINE_NADIR_TRACK": O.nadir_track_wkt(model, crs, st.track_vertices),
-          "THREELINE_STRIP": strip, "THREELINE_CHANNEL": channel,
-          "THREELINE_CALIBRATION": R.calibration_label(calibration)}
-    if method == "indirect":
-        md["THREELINE_RESAMPLING"] = resampling
+    md = O.ortho_metadata(model, crs, grid, method, resampling, dtm, st, strip, channel, calibration)
     with _run_folder(output) as folder, open_executor(scheduler) as ex:
         dtm_on_grid = O.warp_dtm(dtm, grid, crs.wkt(), folder)
         progress.info(f"ortho: {len(windows)} tiles on {ex.name}")
