@@ -146,6 +146,43 @@ def test_cells_hidden_by_a_tower_are_masked(mini_mission, out_dir):
     assert np.all(alpha[top] == 255)
 
 
+def test_visibility_certificate_never_skips_a_hidden_cell(mini_mission, out_dir):
+    """The slope bound that spares the ray tracing (OrthoGeometry._surely_visible) on a
+    DEM with a 250 m wall across the strip: no cell it certifies is hidden for
+    is_hidden, the wall hides cells, and away from the wall most cells are certified."""
+    from threeline.core.geometry.projection import is_hidden
+    folder, _ = mini_mission
+    src = gdal.Open(str(folder / "truth" / "dem.tif"))
+    dem = src.ReadAsArray().astype(np.float32)
+    band = slice(dem.shape[0] // 2 - 2, dem.shape[0] // 2 + 2)
+    dem[band] += 250.0                                   # a wall of 4 DEM rows, east-west
+    path = out_dir / "dem_wall.tif"
+    gdal.Translate(str(path), src)
+    w = gdal.Open(str(path), gdal.GA_Update)
+    w.GetRasterBand(1).WriteArray(dem)
+    w = None
+    m = load_mission(folder)
+    crs = m.mission_crs()
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    surface = O.terrain_surface(O.open_dtm(path), model, "forward", crs)
+    grid = O.ortho_grid(model, "forward", crs, surface, 6.0)
+    geom = O.OrthoGeometry(model, "forward", grid, crs, surface, O.OrthoSettings())
+    with tempfile.TemporaryDirectory() as d:
+        H = gdal.Open(O.warp_dtm(path, grid, crs.wkt(), d)).ReadAsArray().astype(float)
+    lines, samples = geom.indirect_map(0, grid.cols, 0, grid.rows, H)
+    r, c = np.nonzero(geom.valid(lines, samples) & np.isfinite(H))
+    X = geom.points_m(c, r, H[r, c])
+    tol = max(geom.st.hidden_tolerance_m, geom.st.hidden_tolerance_px * grid.pixel_size)     # as _trace
+    sure = geom._surely_visible(lines[r, c], X, tol)
+    hidden = is_hidden(geom.table, "forward", lines[r, c], samples[r, c], X, surface, tol)
+    assert hidden.sum() > 50
+    assert not (sure & hidden).any()
+    ys = grid.xy(c, r)[1]
+    wall_y = src.GetGeoTransform()[3] + (dem.shape[0] // 2) * src.GetGeoTransform()[5]
+    far = np.abs(ys - wall_y) > 1500
+    assert far.sum() > 1000 and sure[far].mean() > 0.5
+
+
 def test_window_entry_point_reproduces_the_product(mini_mission, out_dir):
     """ortho_window alone (its DTM heights, its own source reads) gives exactly the pixels
     and alpha of that tile in the product."""
