@@ -12,12 +12,15 @@ coarse lattice of nodes in x, y (every ``node_step`` px, by default from the mot
 rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer_m``)
 spanning the tile's heights, each layer solved only near the cells whose heights use
 it; (line, sample) are interpolated to every cell by not-a-knot bicubic splines in x, y
-(evaluated separably as float32 matrix products) and linearly in height, checked at
+(evaluated separably as float32 matrix products) and quadratically in height (three
+layers around the cell's height), checked at
 every lattice cell's centre (cells off by more than ``tolerance_px`` solved per pixel),
 then the image is resampled by ``cv2.remap`` from crops of the source lines (so strips
-longer than OpenCV's 32767 rows work). The interpolation error in height is
-~ (dh/2)^2 / (H - h)^2 times the cell's image offset from the principal point, 0.003 px
-for dh = 10 m at H - h = 2000 m and 500 px. Ground points of cells come from
+longer than OpenCV's 32767 rows work). Linear interpolation in height would be off by
+~ (dh/2)^2 / (H - h)^2 times the cell's image offset from the principal point (0.003 px
+for dh = 10 m at H - h = 2000 m and 500 px, but 0.013 px at the 6000 px edges of a dpa
+swath, where a third of the cells then failed the check); the quadratic's error is of
+the order (dh / (H - h))^3 times the offset. Ground points of cells come from
 :class:`OrthoLattice` (OSR on a coarse lattice, bilinear in x, y, linear in h), not
 from a transformation per cell.
 
@@ -29,7 +32,14 @@ inverse-distance weighting (power 2, ``idw_neighbours`` within ``idw_radius_px``
 Visibility: a cell whose ray from the perspective centre of its scan line meets the DTM
 before the cell's ground point (:func:`..geometry.projection.is_hidden`) is hidden:
 alpha 0 (both methods), not smeared with the occluding slope's pixels. The rays are
-traced at every ``visibility_step``-th cell and cell by cell only around hidden ones.
+traced at every ``visibility_step``-th cell and cell by cell only around hidden ones,
+and not at all where the terrain provably cannot hide the cell (:class:`SlopeBound`:
+the DTM is flatter than the ray within its reach).
+
+Speed: the first height layer's nodes are solved from the footprint predictor, the
+other layers and the cell checks by Newton steps with a fixed slope from the solution
+next to them (:meth:`OrthoGeometry.solve_near`, three evaluations per point); the tiles
+run in groups on :func:`..parallel.thread_map`; the product is DEFLATE level 1.
 
 :func:`ortho_window` is the per-window entry point (the tile loop of
 :func:`ortho_model` calls it; other executors can run windows as tasks).
@@ -306,27 +316,31 @@ class OrthoGeometry:
     def indirect_map(self, c0, c1, r0, r1, H, stats=None):
         """(lines, samples) (r1-r0, c1-c0) of the cells of the window with DTM heights H:
         nodes every node_step px at height layers, bicubic in x, y (the not-a-knot
-        spline evaluated separably as a float32 matmul), linear in h."""
+        spline evaluated separably as a float32 matmul), quadratic in h."""
         st = self.st
         s = self.node_step
         ncol = np.arange(c0 - s, c1 + 2 * s, s, dtype=float)
         nrow = np.arange(r0 - s, r1 + 2 * s, s, dtype=float)
         ok = np.isfinite(H)
         lo, hi = float(H[ok].min()), float(H[ok].max())
-        n_layers = max(2, int(np.ceil((hi - lo) / st.layer_m)) + 1)
+        n_layers = max(3, int(np.ceil((hi - lo) / st.layer_m)) + 1)
         layers = np.linspace(lo - 0.5, hi + 0.5, n_layers)
         C, R = np.meshgrid(ncol, nrow)
         cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
         Hc = np.where(ok, H, lo)
-        k = np.clip(np.searchsorted(layers, Hc) - 1, 0, n_layers - 2)
+        # quadratic in h through the three equally spaced layers k .. k+2 around the
+        # cell's nearest layer (linear interpolation between 10 m layers is off by
+        # x (dh/2)^2 / (H - h)^2: 0.013 px at the dpa swath's edges, 6000 px out)
+        u = (Hc - layers[0]) / (layers[1] - layers[0])
+        k = np.clip(np.rint(u).astype(int) - 1, 0, n_layers - 3)
         # a layer's nodes are solved only within the spline's reach (2 nodes) of the cells
-        # that use it (their height between it and a neighbour layer): in rough terrain
+        # that use it (one of their three layers): in rough terrain
         # each part of the tile needs only the few layers around its own heights
         bi = np.clip(((rows - nrow[0]) // s).astype(int), 0, nrow.size - 1)
         bj = np.clip(((cols - ncol[0]) // s).astype(int), 0, ncol.size - 1)
         need = np.zeros((n_layers,) + C.shape, bool)
         for j in range(n_layers):
-            use = ok & ((k == j) | (k + 1 == j))
+            use = ok & (k <= j) & (j <= k + 2)
             if use.any():
                 m = np.zeros(C.shape, bool)
                 ui, uj = np.nonzero(use)
@@ -348,20 +362,20 @@ class OrthoGeometry:
                 nl[j][m], ns[j][m] = self.solve_near(X, nl[j - 1][m], slope)
         if stats is not None:
             stats["nodes"] = stats.get("nodes", 0) + int(need.sum())
-        w = ((Hc - layers[k]) / (layers[k + 1] - layers[k])).astype(np.float32)
+        u = (u - k).astype(np.float32)              # in [0, 2] (beyond at the layers' ends)
+        lag = ((u - 1) * (u - 2) / 2, -u * (u - 2), u * (u - 1) / 2)
         Wr, Wc = _spline_matrix(nrow, rows), _spline_matrix(ncol, cols)
         used = [j for j in range(n_layers) if need[j].any()]
         slot = np.full(n_layers, 0, np.intp)
         slot[used] = np.arange(len(used))
-        k0, k1 = slot[k][None], slot[k + 1][None]
+        picks = [slot[k + i][None] for i in range(3)]
         out = []
         for nodes in (nl, ns):
             fin = np.isfinite(nodes)
             off = float(np.round(np.median(nodes[fin]))) if fin.any() else 0.0
-            # every layer a cell uses, then the two around its height picked per cell
+            # every layer a cell uses, then its three picked per cell (Lagrange weights)
             V = np.stack([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T) for j in used])
-            a, b = np.take_along_axis(V, k0, 0)[0], np.take_along_axis(V, k1, 0)[0]
-            res = a + w * (b - a)
+            res = sum(wt * np.take_along_axis(V, pk, 0)[0] for wt, pk in zip(lag, picks))
             out.append(np.where(ok, res.astype(np.float64) + off, np.nan))
         # a node without a solution spoils the cells around it: those cells are dropped
         bad = ndimage.binary_dilation((need & ~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
@@ -442,28 +456,30 @@ class OrthoGeometry:
         # (TerrainSurface on the m grid, gdal.Warp on the ortho grid)
         tol = max(self.st.hidden_tolerance_m, self.st.hidden_tolerance_px * self.grid.pixel_size)
         hid = np.zeros(lines.shape, bool)
-        todo = ~self._surely_visible(lines, X, tol)
+        todo = ~self._surely_visible(lines, samples, X, tol)
         if todo.any():
             hid[todo] = is_hidden(self.table, self.channel, lines[todo], samples[todo], X[todo], self.surface, tol)
         return hid
 
-    def _surely_visible(self, lines, X, tol):
-        """True where no ray tracing can find the cell hidden: the terrain near it is
-        flatter than the ray (:class:`SlopeBound`). Going from X (m frame) towards the
-        perspective centre X0 of its line, at distance t the ray is t sin(e) above X and
-        the surface (bilinear in its nodes) at most z_s + S t cos(e) with S the slope
-        bound within reach; so the ray stays above the surface for every t >= tol when
-        sin(e) > S cos(e) and tol (sin(e) - S cos(e)) > z_s - X_u (+ 1 cm for the map's
-        error): is_hidden would find no hit more than tol before X."""
-        X0, _ = self.table.pose(lines)
-        v = X0 - X
-        dist = np.linalg.norm(v, axis=1)
+    def _surely_visible(self, lines, samples, X, tol):
+        """True where ray tracing cannot find the cell hidden: the terrain near it is
+        flatter than its ray (:class:`SlopeBound`). is_hidden follows the ray of (line,
+        sample) from the perspective centre X0 and calls the cell hidden when it meets the
+        surface more than tol before the distance |X - X0|; let Y be the ray's point at
+        that distance (X itself for an exact map). Going back from Y towards X0, at
+        distance t the ray is t sin(e) above Y and the surface (bilinear in its nodes) at
+        most z_s(Y) + S t cos(e), S the slope bound within reach; so the ray stays above
+        the surface for every t >= tol when sin(e) > S cos(e) and tol (sin(e) - S cos(e))
+        > z_s(Y) - Y_u (+ 1 cm): no hit before the distance |X - X0| - tol."""
+        X0, d = self.table.rays_m(self.channel, lines, samples)
+        d = d / np.linalg.norm(d, axis=1)[:, None]
+        Y = X0 + np.linalg.norm(X - X0, axis=1)[:, None] * d
+        sin_e, cos_e = -d[:, 2], np.hypot(d[:, 0], d[:, 1])
         with np.errstate(invalid="ignore", divide="ignore"):
-            sin_e, cos_e = v[:, 2] / dist, np.hypot(v[:, 0], v[:, 1]) / dist
             # beyond this horizontal distance the ray is above the highest terrain
-            reach = np.maximum(self.surface.u_max - X[:, 2], 0.0) * cos_e / sin_e
-        above = self.surface.height_m(X[:, 0], X[:, 1]) - X[:, 2]
-        margin = sin_e - self.slopes.at(X[:, 0], X[:, 1], np.where(np.isfinite(reach), reach, np.inf)) * cos_e
+            reach = np.maximum(self.surface.u_max - Y[:, 2], 0.0) * cos_e / sin_e
+        above = self.surface.height_m(Y[:, 0], Y[:, 1]) - Y[:, 2]
+        margin = sin_e - self.slopes.at(Y[:, 0], Y[:, 1], np.where(np.isfinite(reach), reach, np.inf)) * cos_e
         return (sin_e > 0) & (margin > 1e-6) & (tol * margin > above + 0.01)
 
 

@@ -164,11 +164,11 @@ def _run_folder(output):
         shutil.rmtree(folder, ignore_errors=True)
 
 
-def _assemble(output, grid, crs, dtype, metadata, windows, results, progress, cog=False):
+def _assemble(output, grid, crs, dtype, metadata, windows, results, progress, cog=False, zlevel=None):
     """The product from the tiles of ``results`` (GeoTiffWriter, atomic); stats summed."""
     stats = {}
     with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), dtype, alpha=True,
-                       metadata=metadata, cog=cog) as writer:
+                       metadata=metadata, cog=cog, zlevel=zlevel) as writer:
         for ((c0, c1, r0, r1), (path, st)), p in progress.steps(list(zip(windows, results)), "assembling tile"):
             for k, v in st.items():
                 stats[k] = stats.get(k, 0) + v
@@ -276,7 +276,7 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
         results = ex.map(ortho_tile, [(job, w, dtm_on_grid, folder) for w in windows], _labels(job, windows),
                          work, what="ortho")
         t_assemble = time.perf_counter()
-        stats = _assemble(output, grid, crs, source.dtype, md, windows, results, final)
+        stats = _assemble(output, grid, crs, source.dtype, md, windows, results, final, zlevel=st.zlevel)
         stats["assemble_s"] = time.perf_counter() - t_assemble
     seconds = time.perf_counter() - t_start
     return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "seconds": seconds,

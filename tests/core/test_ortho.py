@@ -173,7 +173,7 @@ def test_visibility_certificate_never_skips_a_hidden_cell(mini_mission, out_dir)
     r, c = np.nonzero(geom.valid(lines, samples) & np.isfinite(H))
     X = geom.points_m(c, r, H[r, c])
     tol = max(geom.st.hidden_tolerance_m, geom.st.hidden_tolerance_px * grid.pixel_size)     # as _trace
-    sure = geom._surely_visible(lines[r, c], X, tol)
+    sure = geom._surely_visible(lines[r, c], samples[r, c], X, tol)
     hidden = is_hidden(geom.table, "forward", lines[r, c], samples[r, c], X, surface, tol)
     assert hidden.sum() > 50
     assert not (sure & hidden).any()
