@@ -1,6 +1,6 @@
 """Ortho of a dpa strip on its DTM: ours indirect, gdalwarp -geoloc, ours direct.
 
-    PYTHONPATH=$P .venv/bin/python bench/bench_ortho.py [--lines 10000] [--section 2048]
+    PYTHONPATH=$P .venv/bin/python bench/bench_ortho.py [--lines 10000] [--section 8192]
         [--data build/bench_rectify] [--out build/bench_ortho] [--geoloc-step 16] [--direct-size 512]
 
 The strip is bench_rectify's (``dpa`` geometry, synthetic 12000-detector nadir texture,
@@ -218,7 +218,7 @@ def child_direct(data, out, section, size):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lines", type=int, default=10000)
-    ap.add_argument("--section", type=int, default=2048, help="the middle N x N cells of the grid (0: all)")
+    ap.add_argument("--section", type=int, default=8192, help="the middle N x N cells of the grid (0: all)")
     ap.add_argument("--data", default=os.path.join(os.path.dirname(HERE), "build", "bench_rectify"))
     ap.add_argument("--out", default=os.path.join(os.path.dirname(HERE), "build", "bench_ortho"))
     ap.add_argument("--geoloc-step", type=int, default=16)
@@ -251,8 +251,11 @@ def main(argv=None):
              f"cores shared with other jobs: nadir channel 12000 x {a.lines} of bench_rectify's strip on its "
              f"truth DEM, ortho {ours['cols']} x {ours['rows']} = {npx / 1e6:.1f} Mpixel of "
              f"{ours['pixel_size_m']:.3f} m, bilinear; ours: node step {ours.get('node_step')} px, "
-             f"{ours.get('cells_exact', 0)} of {ours.get('lattice_cells', 0)} lattice cells solved per pixel, "
-             f"{ours.get('hidden_cells', 0)} hidden cells. Geolocation error against the exact "
+             f"{ours.get('cells_exact', 0)} of {ours.get('lattice_cells', 0)} lattice cells solved per pixel "
+             f"({ours.get('pixels_exact', 0) / max(npx, 1):.1%} of the cells), {ours.get('hidden_cells', 0)} hidden "
+             f"cells; its per-strip set-up (DTM surface and warp, footprint predictor, motion step) "
+             f"{ours.get('setup_s', 0):.1f} s wall, {ours.get('setup_cpu_s', 0):.1f} CPU-s. "
+             "Geolocation error against the exact "
              "ground-to-image of the cell's DTM point, 3000 random cells of the middle 512 x 512 window "
              "(600 for the IDW). Load: 1-minute load average during the run; CPU s: user + system, all threads.",
              "", "| method | wall s | CPU s | Mpixel/s wall | Mpixel per CPU-s | load | peak RSS MB "

@@ -12,15 +12,12 @@ coarse lattice of nodes in x, y (every ``node_step`` px, by default from the mot
 rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer_m``)
 spanning the tile's heights, each layer solved only near the cells whose heights use
 it; (line, sample) are interpolated to every cell by not-a-knot bicubic splines in x, y
-(evaluated separably as float32 matrix products) and quadratically in height (three
-layers around the cell's height), checked at
+(evaluated separably as float32 matrix products) and linearly in height, checked at
 every lattice cell's centre (cells off by more than ``tolerance_px`` solved per pixel),
 then the image is resampled by ``cv2.remap`` from crops of the source lines (so strips
-longer than OpenCV's 32767 rows work). Linear interpolation in height would be off by
-~ (dh/2)^2 / (H - h)^2 times the cell's image offset from the principal point (0.003 px
-for dh = 10 m at H - h = 2000 m and 500 px, but 0.013 px at the 6000 px edges of a dpa
-swath, where a third of the cells then failed the check); the quadratic's error is of
-the order (dh / (H - h))^3 times the offset. Ground points of cells come from
+longer than OpenCV's 32767 rows work). The interpolation error in height is
+~ (dh/2)^2 / (H - h)^2 times the cell's image offset from the principal point, 0.003 px
+for dh = 10 m at H - h = 2000 m and 500 px. Ground points of cells come from
 :class:`OrthoLattice` (OSR on a coarse lattice, bilinear in x, y, linear in h), not
 from a transformation per cell.
 
@@ -316,31 +313,27 @@ class OrthoGeometry:
     def indirect_map(self, c0, c1, r0, r1, H, stats=None):
         """(lines, samples) (r1-r0, c1-c0) of the cells of the window with DTM heights H:
         nodes every node_step px at height layers, bicubic in x, y (the not-a-knot
-        spline evaluated separably as a float32 matmul), quadratic in h."""
+        spline evaluated separably as a float32 matmul), linear in h."""
         st = self.st
         s = self.node_step
         ncol = np.arange(c0 - s, c1 + 2 * s, s, dtype=float)
         nrow = np.arange(r0 - s, r1 + 2 * s, s, dtype=float)
         ok = np.isfinite(H)
         lo, hi = float(H[ok].min()), float(H[ok].max())
-        n_layers = max(3, int(np.ceil((hi - lo) / st.layer_m)) + 1)
+        n_layers = max(2, int(np.ceil((hi - lo) / st.layer_m)) + 1)
         layers = np.linspace(lo - 0.5, hi + 0.5, n_layers)
         C, R = np.meshgrid(ncol, nrow)
         cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
         Hc = np.where(ok, H, lo)
-        # quadratic in h through the three equally spaced layers k .. k+2 around the
-        # cell's nearest layer (linear interpolation between 10 m layers is off by
-        # x (dh/2)^2 / (H - h)^2: 0.013 px at the dpa swath's edges, 6000 px out)
-        u = (Hc - layers[0]) / (layers[1] - layers[0])
-        k = np.clip(np.rint(u).astype(int) - 1, 0, n_layers - 3)
+        k = np.clip(np.searchsorted(layers, Hc) - 1, 0, n_layers - 2)
         # a layer's nodes are solved only within the spline's reach (2 nodes) of the cells
-        # that use it (one of their three layers): in rough terrain
+        # that use it (their height between it and a neighbour layer): in rough terrain
         # each part of the tile needs only the few layers around its own heights
         bi = np.clip(((rows - nrow[0]) // s).astype(int), 0, nrow.size - 1)
         bj = np.clip(((cols - ncol[0]) // s).astype(int), 0, ncol.size - 1)
         need = np.zeros((n_layers,) + C.shape, bool)
         for j in range(n_layers):
-            use = ok & (k <= j) & (j <= k + 2)
+            use = ok & ((k == j) | (k + 1 == j))
             if use.any():
                 m = np.zeros(C.shape, bool)
                 ui, uj = np.nonzero(use)
@@ -362,20 +355,20 @@ class OrthoGeometry:
                 nl[j][m], ns[j][m] = self.solve_near(X, nl[j - 1][m], slope)
         if stats is not None:
             stats["nodes"] = stats.get("nodes", 0) + int(need.sum())
-        u = (u - k).astype(np.float32)              # in [0, 2] (beyond at the layers' ends)
-        lag = ((u - 1) * (u - 2) / 2, -u * (u - 2), u * (u - 1) / 2)
+        w = ((Hc - layers[k]) / (layers[k + 1] - layers[k])).astype(np.float32)
         Wr, Wc = _spline_matrix(nrow, rows), _spline_matrix(ncol, cols)
         used = [j for j in range(n_layers) if need[j].any()]
         slot = np.full(n_layers, 0, np.intp)
         slot[used] = np.arange(len(used))
-        picks = [slot[k + i][None] for i in range(3)]
+        k0, k1 = slot[k][None], slot[k + 1][None]
         out = []
         for nodes in (nl, ns):
             fin = np.isfinite(nodes)
             off = float(np.round(np.median(nodes[fin]))) if fin.any() else 0.0
-            # every layer a cell uses, then its three picked per cell (Lagrange weights)
+            # every layer a cell uses, then the two around its height picked per cell
             V = np.stack([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T) for j in used])
-            res = sum(wt * np.take_along_axis(V, pk, 0)[0] for wt, pk in zip(lag, picks))
+            a, b = np.take_along_axis(V, k0, 0)[0], np.take_along_axis(V, k1, 0)[0]
+            res = a + w * (b - a)
             out.append(np.where(ok, res.astype(np.float64) + off, np.nan))
         # a node without a solution spoils the cells around it: those cells are dropped
         bad = ndimage.binary_dilation((need & ~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
