@@ -61,7 +61,7 @@ class GeoTiffWriter:
 
     def __init__(self, path, cols, rows, geotransform, crs_wkt, dtype=np.uint8, bands=1, alpha=False,
                  nodata=None, metadata=None, band_descriptions=None, overviews=True, resampling="AVERAGE",
-                 cog=False, threads=None, cache_mb=256):
+                 cog=False, threads=None, cache_mb=256, zlevel=None):
         if cols < 1 or rows < 1:
             raise OutputError(f"{path}: empty raster ({cols} x {rows})")
         self.dtype = np.dtype(dtype)
@@ -75,6 +75,7 @@ class GeoTiffWriter:
         self.overviews, self.resampling, self.cog = overviews, resampling, cog
         self.threads = int(threads or workers())
         self.cache_mb = cache_mb
+        self.zlevel = ZLEVEL if zlevel is None else int(zlevel)   # DEFLATE level 1..12 (None: ZLEVEL)
         self.ds = None
         self.tmp = None
 
@@ -88,7 +89,7 @@ class GeoTiffWriter:
         gdal.SetCacheMax(max(self._old_cache, self.cache_mb * 1024 * 1024))
         n = self.bands + (1 if self.alpha else 0)
         opts = ["TILED=YES", f"BLOCKXSIZE={BLOCK}", f"BLOCKYSIZE={BLOCK}", "COMPRESS=DEFLATE",
-                f"ZLEVEL={ZLEVEL}", f"NUM_THREADS={self.threads}", "BIGTIFF=IF_SAFER",
+                f"ZLEVEL={self.zlevel}", f"NUM_THREADS={self.threads}", "BIGTIFF=IF_SAFER",
                 "INTERLEAVE=PIXEL" if n > 1 else "INTERLEAVE=BAND"]
         if self.alpha:
             opts.append("ALPHA=YES")
@@ -155,7 +156,7 @@ class GeoTiffWriter:
             cog_tmp = self.tmp + ".cog.tif"
             try:
                 gdal.Translate(cog_tmp, self.tmp, format="COG", creationOptions=[
-                    "COMPRESS=DEFLATE", f"LEVEL={ZLEVEL}", f"BLOCKSIZE={BLOCK}", f"NUM_THREADS={self.threads}",
+                    "COMPRESS=DEFLATE", f"LEVEL={self.zlevel}", f"BLOCKSIZE={BLOCK}", f"NUM_THREADS={self.threads}",
                     f"RESAMPLING={self.resampling}", "OVERVIEWS=AUTO" if factors else "OVERVIEWS=NONE",
                     "BIGTIFF=IF_SAFER"])
                 os.replace(cog_tmp, self.tmp)
@@ -164,7 +165,7 @@ class GeoTiffWriter:
                     os.remove(cog_tmp)
         else:
             if factors:
-                with _gdal_config(COMPRESS_OVERVIEW="DEFLATE", ZLEVEL_OVERVIEW=str(ZLEVEL),
+                with _gdal_config(COMPRESS_OVERVIEW="DEFLATE", ZLEVEL_OVERVIEW=str(self.zlevel),
                                   GDAL_TIFF_OVR_BLOCKSIZE=str(BLOCK),
                                   GDAL_NUM_THREADS=str(self.threads)):
                     self.ds.BuildOverviews(self.resampling, factors)
