@@ -178,42 +178,12 @@ Trajectories (TRAJECTORIES, optional): the output folder of Mechanize GPS/INS (t
         </message>
         <message>
             <location filename="../processing/algorithms/dtm.py" />
-            <source>Mission (mission.json)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/dtm.py" />
-            <source>Strip (empty: the first)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/dtm.py" />
-            <source>Calibration (calibration.json; empty: direct georeferencing)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/dtm.py" />
             <source>Cell size (m; empty: twice the nadir GSD)</source>
             <translation type="unfinished" />
         </message>
         <message>
             <location filename="../processing/algorithms/dtm.py" />
             <source>Fill holes (filled cells: band 2 = -1)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/dtm.py" />
-            <source>Trajectories (threeline:mechanize output folder, optional)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/dtm.py" />
-            <source>IMU grade for strips mechanized here (stochastic model)</source>
-            <translation type="unfinished" />
-        </message>
-        <message>
-            <location filename="../processing/algorithms/dtm.py" />
-            <source>Dask scheduler (tcp://host:8786; empty: this machine)</source>
             <translation type="unfinished" />
         </message>
         <message>

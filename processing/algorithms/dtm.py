@@ -3,18 +3,13 @@
 from qgis.core import (
     QgsProcessingOutputNumber,
     QgsProcessingParameterBoolean,
-    QgsProcessingParameterFile,
     QgsProcessingParameterNumber,
     QgsProcessingParameterRasterDestination,
-    QgsProcessingParameterString,
     QgsProcessingParameterVectorDestination,
 )
 
-from ..compat import advanced, DOUBLE, FILE, FOLDER
-from .base import (
-    CALIBRATION_FILTER, imu_grade_parameter, IMU_GRADES, MISSION_FILTER, resolve_mission_path, SCHEDULER,
-    SCHEDULER_HELP, scheduler_parameter, ThreeLineAlgorithm,
-)
+from ..compat import advanced, DOUBLE
+from .base import SCHEDULER_HELP, ThreeLineAlgorithm
 
 
 class DtmAlgorithm(ThreeLineAlgorithm):
@@ -63,23 +58,12 @@ class DtmAlgorithm(ThreeLineAlgorithm):
     )
 
     def initAlgorithm(self, config=None):  # noqa: N802
-        self.addParameter(QgsProcessingParameterFile(
-            self.MISSION, self.tr("Mission (mission.json)"), behavior=FILE, fileFilter=MISSION_FILTER))
-        self.addParameter(QgsProcessingParameterString(
-            self.STRIP, self.tr("Strip (empty: the first)"), defaultValue="", optional=True))
-        self.addParameter(QgsProcessingParameterFile(
-            self.CALIBRATION, self.tr("Calibration (calibration.json; empty: direct georeferencing)"),
-            behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True))
+        self.add_strip_parameters()
         self.addParameter(advanced(QgsProcessingParameterNumber(
             self.PIXEL_SIZE, self.tr("Cell size (m; empty: twice the nadir GSD)"), type=DOUBLE, optional=True)))
         self.addParameter(advanced(QgsProcessingParameterBoolean(
             self.FILL_HOLES, self.tr("Fill holes (filled cells: band 2 = -1)"), defaultValue=False)))
-        self.addParameter(QgsProcessingParameterFile(
-            self.TRAJECTORIES, self.tr("Trajectories (threeline:mechanize output folder, optional)"),
-            behavior=FOLDER, optional=True))
-        self.addParameter(advanced(imu_grade_parameter(
-            self.IMU_GRADE, self.tr("IMU grade for strips mechanized here (stochastic model)"))))
-        self.addParameter(scheduler_parameter(self.tr("Dask scheduler (tcp://host:8786; empty: this machine)")))
+        self.add_orientation_source_parameters()
         self.addParameter(QgsProcessingParameterRasterDestination(self.OUTPUT, self.tr("DTM (GeoTIFF)")))
         self.addParameter(QgsProcessingParameterVectorDestination(
             self.POINTS, self.tr("Matched 3-D points (GeoPackage)"), optional=True, createByDefault=False))
@@ -93,18 +77,12 @@ class DtmAlgorithm(ThreeLineAlgorithm):
         points = None
         if parameters.get(self.POINTS) not in (None, ""):
             points = self.parameterAsOutputLayer(parameters, self.POINTS, context) or None
-        pixel = parameters.get(self.PIXEL_SIZE)
+        mission, args = self.strip_product_arguments(parameters, context)
         summary = dtm(
-            resolve_mission_path(self.parameterAsFile(parameters, self.MISSION, context)), output,
-            strip=self.parameterAsString(parameters, self.STRIP, context) or None,
-            calibration=self.calibration_value(parameters, context),
-            pixel_size=None if pixel in (None, "") else self.parameterAsDouble(parameters, self.PIXEL_SIZE, context),
+            mission, output,
+            pixel_size=self.optional_double(parameters, self.PIXEL_SIZE, context),
             fill_holes=self.parameterAsBoolean(parameters, self.FILL_HOLES, context),
-            points=points,
-            trajectories=self.parameterAsFile(parameters, self.TRAJECTORIES, context) or None,
-            ins_grade=self.enum_value(parameters, self.IMU_GRADE, IMU_GRADES, context),
-            progress=progress,
-            scheduler=self.parameterAsString(parameters, SCHEDULER, context))
+            points=points, progress=progress, **args)
         result = {self.OUTPUT: output, self.COVERAGE: summary["coverage"], self.N_POINTS: summary["points"]}
         if points:
             result[self.POINTS] = points
