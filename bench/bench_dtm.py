@@ -95,7 +95,9 @@ def child_ours(folder, out, cols, rows):
     from threeline.core.products import dtm as D
     m, cal, model, crs, st, h_range, fb, grid, overlap_cols = _context(folder, cols, rows)
     t, c = time.perf_counter(), cpu_seconds()
-    s = D.dtm(m, os.path.join(out, "ours_dtm.tif"), calibration=cal, h_range=h_range, settings=st)
+    # without --local-range: each tile's range from the ground points near it (the default)
+    s = D.dtm(m, os.path.join(out, "ours_dtm.tif"), calibration=cal,
+              h_range=h_range if LOCAL_RANGE_M is not None else None, settings=st)
     s["wall_s"], s["cpu_s"] = time.perf_counter() - t, cpu_seconds() - c
     s["window_px"] = grid.cols * grid.rows
     s["h_lo"], s["h_hi"] = h_range

@@ -8,8 +8,10 @@ paper, section 4; docs/formats.md, section 5 "DTM"; method and figures: docs/dtm
 2. Tiles of ``tile`` x ``tile`` pixels, with collars wider than the largest parallax,
    are matched by SGBM (:mod:`..matching.dense`) forward-backward (the base of the
    strip), forward-nadir and nadir-backward, each with its left-right check; the
-   disparity ranges come from the geometry: the ground points' height range (plus a
-   margin) projected into the channels at the tile (:func:`disparity_bounds`).
+   disparity ranges come from the geometry: per tile, the height range of the ground
+   points (and an adjustment's points.csv) near it plus a margin, else the strip's range
+   (:func:`tile_height_range`), projected into the channels at the tile
+   (:func:`disparity_bounds`).
 3. A forward-backward match is validated by the chain forward -> nadir -> backward:
    where the chain exists it must land within ``validation_px`` of the backward pixel,
    and the match gets the nadir ray as a third ray; where the nadir pair has no match
@@ -75,6 +77,9 @@ class DtmSettings:
     collar_cols_min: int = 48        # along track: at least, else the largest parallax + block
     height_margin_m: float = 50.0    # the ground points' height range widened by this ...
     height_margin_rel: float = 0.25  # ... and this share of the range, each side
+    tile_margin_m: float = 30.0      # per tile: the heights of the points near it widened by this
+    tile_min_points: int = 3         # ... when at least this many points are near it
+    tile_near: float = 0.5           # "near": within this share of the tile's extent of its footprint
     disparity_margin_px: float = 4.0
     validation_px: float = 1.0       # forward -> nadir -> backward chain vs forward-backward
     sigma_px: float = 0.3            # a match's standard deviation per image coordinate (px)
@@ -103,6 +108,46 @@ def height_range(mission, margin_m=50.0, margin_rel=0.25):
     lo, hi = float(np.min(z)), float(np.max(z))
     pad = margin_m + margin_rel * (hi - lo)
     return lo - pad, hi + pad
+
+
+def reference_points(mission, calibration=None):
+    """(N,3) mission-CRS points whose heights sample the terrain: the mission's ground
+    points and, with a CALIBRATION that is an adjustment output folder, its points.csv
+    (the adjusted tie and ground points; docs/formats.md, section 6)."""
+    from ..io.ground_points_io import read_ground_points
+    parts = []
+    gp = mission.ground_points
+    if gp is not None and len(gp.ids):
+        parts.append(gp.xyz)
+    if calibration and os.path.isdir(os.fspath(calibration)):
+        path = os.path.join(os.fspath(calibration), "points.csv")
+        if os.path.isfile(path):
+            parts.append(read_ground_points(path, roles=None, extra_columns=("rays",)).xyz)
+    xyz = np.concatenate(parts) if parts else np.zeros((0, 3))
+    return xyz[np.all(np.isfinite(xyz), axis=1)]
+
+
+def tile_height_range(grid, tile, points, h_range, st: DtmSettings):
+    """(h_lo, h_hi, source) m: the search range of the heights of the tile ``(c0, c1, r0,
+    r1)`` of the rectified grid: the heights of the reference ``points`` (N,3, mission
+    CRS, :func:`reference_points`) within ``st.tile_near`` of the tile's extent of its
+    footprint, widened by ``st.tile_margin_m`` and ``st.height_margin_rel`` of their
+    range each side and cut to the strip's range ``h_range``; the strip's range itself
+    when fewer than ``st.tile_min_points`` points are near (``source`` says which)."""
+    c0, c1, r0, r1 = tile
+    x, y = grid.xy(np.array([c0, c1, c1, c0], float), np.array([r0, r0, r1, r1], float))
+    near = st.tile_near * max(np.ptp(x), np.ptp(y))
+    p = np.asarray(points, float).reshape(-1, 3)
+    k = (p[:, 0] >= x.min() - near) & (p[:, 0] <= x.max() + near) & \
+        (p[:, 1] >= y.min() - near) & (p[:, 1] <= y.max() + near)
+    if int(k.sum()) < st.tile_min_points:
+        return float(h_range[0]), float(h_range[1]), f"the strip's range ({int(k.sum())} points near the tile)"
+    z = p[k, 2]
+    pad = st.tile_margin_m + st.height_margin_rel * float(np.ptp(z))
+    lo, hi = max(float(h_range[0]), float(z.min()) - pad), min(float(h_range[1]), float(z.max()) + pad)
+    if hi <= lo:
+        return float(h_range[0]), float(h_range[1]), "the strip's range (the points near the tile are outside it)"
+    return lo, hi, f"{int(k.sum())} ground/tie points near the tile"
 
 
 def plane_columns(tables, grid, crs, x, y, h, surface):
@@ -402,17 +447,18 @@ def cell_medians(cell, z, s, n_cells):
 
 # --------------------------------------------------------------------------- product
 def dtm_model(model, images, crs, output, h_range, pixel_size=None, fill_holes=False, points=None,
-              metadata=None, settings=None, progress=None, job=None, scheduler=None):
+              metadata=None, settings=None, progress=None, job=None, scheduler=None, ref_points=None):
     """Write the DTM of the strip ``model`` (its channel images {channel: path}) to
     ``output``; ``h_range`` (lo, hi) m the search range of the heights. Returns a
     summary dict (grid, matches, points, coverage of the triple overlap, seconds).
     ``job`` (:class:`DtmJob`, the files the strip's orientation comes from) and
     ``scheduler``: the tiles as tasks on that executor (:func:`dtm_tile`); without a
-    scheduler they run here, in order. Runs with one BLAS thread
+    scheduler they run here, in order. ``ref_points`` (N,3) mission CRS: each tile's
+    height range from those near it (:func:`tile_height_range`; None: ``h_range``). Runs with one BLAS thread
     (:mod:`..blas_threads`: batched small solves)."""
     with blas_threads(1):
         return _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, points, metadata,
-                          settings, progress, job, scheduler)
+                          settings, progress, job, scheduler, ref_points)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -539,7 +585,7 @@ def dtm_tile(job: DtmJob, settings: DtmSettings, index, tile, bounds, stride, fo
 
 
 def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, points, metadata, settings,
-               progress, job, scheduler):
+               progress, job, scheduler, ref_points=None):
     progress = Progress.wrap(progress)
     st = settings or DtmSettings()
     t_start = time.perf_counter()
@@ -583,7 +629,13 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
         T = int(st.tile)
         tiles = [(c, min(grid.cols, c + T), r, min(grid.rows, r + T))
                  for c in range(0, grid.cols, T) for r in range(0, grid.rows, T)]
-        bounds = [disparity_bounds(ctx.tables, grid, crs, surface, *t, h_lo, h_hi) for t in tiles]
+        ranges = [tile_height_range(grid, t, ref_points, (h_lo, h_hi), st) if ref_points is not None
+                  else (h_lo, h_hi, "the given range") for t in tiles]
+        bounds = [disparity_bounds(ctx.tables, grid, crs, surface, *t, lo, hi) for t, (lo, hi, _) in zip(tiles, ranges)]
+        for (c0, c1, r0, r1), (lo, hi, src), b in zip(tiles, ranges, bounds):
+            fb = b[("forward", "backward")]
+            progress.info(f"DTM tile {c0}..{c1} x {r0}..{r1}: heights {lo:.0f}..{hi:.0f} m from {src}"
+                          + (f", forward-backward disparities {fb[0]:.0f}..{fb[1]:.0f} px" if fb else ""))
         # the blocks each tile can reach: its corners widened by the largest parallax
         for i, ((c0, c1, r0, r1), b) in enumerate(zip(tiles, bounds)):
             dmax = max([max(abs(v[0]), abs(v[1])) for v in b.values() if v is not None] or [0.0])
@@ -633,7 +685,9 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
         folder.close()
     seconds = time.perf_counter() - t_start
     summary.update(cols=dgrid.cols, rows=dgrid.rows, pixel_size_m=dgrid.pixel_size, rectified_pixel_m=rect_px,
-                   plane_h_m=plane_h, height_range_m=[h_lo, h_hi], cells=covered, filled_cells=filled,
+                   plane_h_m=plane_h, height_range_m=[h_lo, h_hi],
+                   tile_height_ranges_m=[[lo, hi] for lo, hi, _ in ranges],
+                   tile_disparities_fb=[b[("forward", "backward")] for b in bounds], cells=covered, filled_cells=filled,
                    overlap_cells=inside, coverage=covered / max(inside, 1), seconds=seconds,
                    mpixel_per_s=grid.cols * grid.rows / seconds / 1e6, tiles=len(tiles))
     return summary
@@ -688,7 +742,9 @@ def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_hol
     loaded Mission) with the orientation of ``calibration`` (None: direct
     georeferencing), cells of ``pixel_size`` m (default 2x the nadir GSD), written to
     ``output``; ``points``: optional GeoPackage of the matched 3-D points (z, sigma_z).
-    ``h_range``: (lo, hi) m search range of the heights (default from the ground points).
+    ``h_range``: (lo, hi) m search range of the heights of every tile (default: per
+    tile from the ground points near it, :func:`tile_height_range`, within the strip's
+    range of the ground points).
     ``scheduler``: the tiles as tasks on a Dask scheduler (:mod:`..executor`; empty: here)."""
     from ..ins.orientation import strip_models
     from ..io.output_guard import check_output
@@ -705,8 +761,10 @@ def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_hol
         check_output(points, m, name="POINTS", folder=False)
         if os.path.abspath(os.fspath(points)) == os.path.abspath(os.fspath(output)):
             raise OutputError(f"POINTS {points}: the same file as OUTPUT")
+    ref = None
     if h_range is None:
         h_range = height_range(m, st.height_margin_m, st.height_margin_rel)
+        ref = reference_points(m, calibration)
     elif not (np.all(np.isfinite(h_range)) and h_range[1] > h_range[0]):
         raise InputError(f"height range {h_range}: two heights, the lower first")
     orient, rest = progress.split(1, 20)
@@ -718,7 +776,8 @@ def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_hol
     if scheduler_address(scheduler) is not None:
         job = DtmJob(os.path.abspath(os.fspath(m.path)), strip, _plain(calibration), _plain(trajectories), ins_grade)
     summary = dtm_model(model, {ch: sdef.images[ch] for ch in CHANNELS}, m.mission_crs(), output, h_range,
-                        pixel_size, fill_holes, points, md, st, rest, job=job, scheduler=scheduler)
+                        pixel_size, fill_holes, points, md, st, rest, job=job, scheduler=scheduler,
+                        ref_points=ref)
     summary.update(strip=strip, output=os.fspath(output))
     progress.info(f"DTM {summary['cols']} x {summary['rows']} cells of {summary['pixel_size_m']:.3f} m: "
                   f"{summary['points']} points from {summary['matches']} matches "

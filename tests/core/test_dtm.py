@@ -164,6 +164,12 @@ def test_dtm_against_truth(dtm_mission, out_dir):
     assert cov >= 0.90 and r["coverage"] >= 0.90
     assert 0.5 <= r["normalized_rms"] <= 2.0
     assert r["filled"] == 0 and s["filled_cells"] == 0
+    # each tile searched the heights of the ground points near it (margin 30 m, not 50 m:
+    # this terrain spans 350 m under every tile of the mini strip), narrower than the strip's
+    g_lo, g_hi = s["height_range_m"]
+    assert s["tiles"] == len(s["tile_height_ranges_m"]) >= 2
+    for (lo, hi), fb in zip(s["tile_height_ranges_m"], s["tile_disparities_fb"]):
+        assert g_lo <= lo < hi <= g_hi and hi - lo < g_hi - g_lo - 20.0
 
 
 def test_dtm_points_layer_reopens_with_z(dtm_mission, out_dir):
@@ -217,6 +223,23 @@ def test_cancel_leaves_no_file(dtm_mission, tmp_path, monkeypatch):
     assert any("rectifying forward" in t for t in fb.texts)
     assert list(out.iterdir()) == []
     assert list(scratch.iterdir()) == []
+
+
+def test_tile_height_range_from_the_points_near_the_tile():
+    from threeline.core.products.rectified_grid import RectifiedGrid
+    grid = RectifiedGrid(cols=400, rows=400, pixel_size=1.0, track=0.7, origin=(1000.0, 2000.0), plane_h=0.0)
+    st = D.DtmSettings(tile_margin_m=10.0, height_margin_rel=0.25, tile_near=0.5, tile_min_points=3)
+    x, y = grid.xy(np.array([50.0, 60.0, 70.0, 300.0]), np.array([50.0, 60.0, 70.0, 300.0]))
+    pts = np.column_stack([x, y, [100.0, 120.0, 110.0, 500.0]])
+    # the tile 0..100 x 0..100: the first three points (100..120 m) +- (10 + 0.25 * 20) m;
+    # the fourth is 200 px away (near = 50 px)
+    lo, hi, src = D.tile_height_range(grid, (0, 100, 0, 100), pts, (0.0, 1000.0), st)
+    assert (lo, hi) == pytest.approx((85.0, 135.0)) and src.startswith("3 ")
+    # cut to the strip's range
+    assert D.tile_height_range(grid, (0, 100, 0, 100), pts, (90.0, 130.0), st)[:2] == (90.0, 130.0)
+    # too few points near: the strip's range, said so
+    lo, hi, src = D.tile_height_range(grid, (280, 320, 280, 320), pts, (0.0, 1000.0), st)
+    assert (lo, hi) == (0.0, 1000.0) and "strip's range" in src and "1 points" in src
 
 
 def test_block_medians_pick_the_median_match():
