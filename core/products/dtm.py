@@ -19,7 +19,8 @@ paper, section 4; docs/formats.md, section 5 "DTM"; method and figures: docs/dtm
 4. Every surviving match is brought back into the original strips (plane point ->
    ground-to-image per channel, :meth:`.rectify.ChannelGeometry.solve`, paper section
    4.2) and intersected rigorously by least squares with the calibrated orientation
-   (:func:`.intersect.intersect_points`: image-space Gauss-Newton, covariance
+   (:func:`.intersect.intersect_dense`, the Gauss-Newton of :func:`.intersect.intersect_points`:
+   image-space, covariance
    ``(A^T W A)^-1`` from ``sigma_px`` per image coordinate), giving each 3-D point its
    height and ``sigma_z``; points whose ray residuals exceed ``max_rmse_px`` are
    rejected (mismatches the chain did not catch).
@@ -53,7 +54,7 @@ from ..io.raster_io import GeoTiffWriter
 from ..parallel import slices, thread_map, workers
 from ..matching.dense import SgbmSettings, chain_disparity, disparity_window, match_pair, to_uint8
 from ..progress import Progress
-from .intersect import Rays, intersect_points
+from .intersect import intersect_dense
 from .ortho import OrthoGrid
 from .rectified_grid import PlaneLattice, rectified_grid
 from .tiled import _plain, _run_folder
@@ -301,7 +302,8 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
     """Mission-CRS points (P,3), sigma_z (P,) and ray residual RMS (P,) of the matches
     (forward pixel (fcols, rows), backward (bcols, rows), nadir (ncols, rows) or NaN):
     each pixel brought back into its original strip, the rays of a match intersected
-    by least squares (:func:`.intersect.intersect_points`)."""
+    by least squares (:func:`.intersect.intersect_dense`: the Gauss-Newton of
+    :func:`.intersect.intersect_points` for equal weights ``sigma_px``, no blunder test)."""
     n = fcols.size
     ids, chans, lines, samples = [], [], [], []
     for ch, cols in (("forward", fcols), ("backward", bcols), ("nadir", ncols)):
@@ -316,20 +318,19 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
         lines.append(ln[good])
         samples.append(sm[good])
     ids = np.concatenate(ids)
-    # only matches with 2+ rays reach the intersection (it names every one it leaves out)
+    # only matches with 2+ rays are intersected; the others stay NaN
     two = (np.bincount(ids, minlength=n) >= 2)[ids]
     ids = ids[two]
-    cov = np.broadcast_to(st.sigma_px ** 2 * np.eye(2), (ids.size, 2, 2))
-    rays = Rays(ids, np.full(ids.size, strip, dtype=object), np.concatenate(chans)[two],
-                np.concatenate(lines)[two], np.concatenate(samples)[two], cov)
-    # 1 mm is ample for a DTM point (the default 1e-5 m costs twice the iterations)
-    res = intersect_points(models, rays, crs, blunder_test=False, max_iter=st.max_iter, tol_m=st.tol_m)
+    matches, pidx = np.unique(ids, return_inverse=True)
     xyz = np.full((n, 3), np.nan)
     sz = np.full(n, np.nan)
     rmse = np.full(n, np.nan)
-    if len(res.ids):
-        k = res.ids.astype(np.int64)
-        xyz[k], sz[k], rmse[k] = res.xyz, res.sigma[:, 2], res.rmse_px
+    if matches.size:
+        # 1 mm is ample for a DTM point (the default 1e-5 m costs twice the iterations)
+        p, sig, r, _ = intersect_dense(models, strip, np.concatenate(chans)[two], np.concatenate(lines)[two],
+                                       np.concatenate(samples)[two], pidx, matches.size, st.sigma_px, crs,
+                                       max_iter=st.max_iter, tol_m=st.tol_m)
+        xyz[matches], sz[matches], rmse[matches] = p, sig[:, 2], r
     return xyz, sz, rmse
 
 

@@ -59,6 +59,7 @@ AMBIGUOUS_RATIO = 0.8      # another ray tests this high: the blunder cannot be 
 MIN_RAYS = 2
 JACOBIAN_STEP_M = 0.05     # forward-difference step of the image Jacobian (m)
 FIRST_PASS_TOL_M = 0.02    # Gauss-Newton tolerance of the first linearization pass (m)
+JACOBIAN_SPREAD_M = 5000.0  # intersect_dense: one m -> CRS Jacobian for points within this (m)
 
 
 @dataclass
@@ -332,6 +333,15 @@ def linear_intersection(lin: "LinearizedImage", samples, pidx, n_points):
     """Point nearest the rays of each point (m frame), the start of Gauss-Newton:
     sum (I - u u^T) X = sum (I - u u^T) X0 over the unit ray directions u (docs/formats.md, section 3,
     ``R_c^m x_c`` at the poses of ``lin``'s lines); NaN where the rays are (nearly) parallel."""
+    M, b = _linear_system(lin, samples, pidx, n_points)
+    X = np.full((n_points, 3), np.nan)
+    good = np.linalg.cond(M) < 1e10
+    X[good] = np.linalg.solve(M[good], b[good][..., None])[..., 0]
+    return X
+
+
+def _linear_system(lin: "LinearizedImage", samples, pidx, n_points):
+    """(M (P,3,3), b (P,3)) of :func:`linear_intersection`: M X = b."""
     M = np.zeros((n_points, 3, 3))
     b = np.zeros((n_points, 3))
     for s, c in sorted({(a, b) for a, b in zip(lin.strip, lin.channel)}):
@@ -342,10 +352,7 @@ def linear_intersection(lin: "LinearizedImage", samples, pidx, n_points):
         P = np.eye(3) - u[:, :, None] * u[:, None, :]
         M += _sum_by(pidx[k], P, n_points)
         b += _sum_by(pidx[k], np.einsum("nij,nj->ni", P, X0), n_points)
-    X = np.full((n_points, 3), np.nan)
-    good = np.linalg.cond(M) < 1e10
-    X[good] = np.linalg.solve(M[good], b[good][..., None])[..., 0]
-    return X
+    return M, b
 
 
 def _sum_by(index, values, n):
@@ -414,6 +421,109 @@ def _gauss_newton(models, rays, idx, pidx, X, max_iter, tol_m, W, lin=None, pass
     Qxx = np.full((P, 3, 3), np.nan)
     Qxx[inv] = np.linalg.inv(N[inv])
     return X, Qxx, v, A, ok, lin
+
+
+def _inverse3(M, max_cond):
+    """(inverse (P,3,3), ok (P,)) of symmetric positive (semi)definite 3x3 matrices in
+    closed form (adjugate / determinant); ok where the bound tr(M)^3 / det(M) of the
+    condition number (lambda_min >= det / tr^2) is below ``max_cond`` (NaN elsewhere):
+    no SVD per matrix."""
+    a, b, c = M[:, 0, 0], M[:, 0, 1], M[:, 0, 2]
+    d, e, f = M[:, 1, 1], M[:, 1, 2], M[:, 2, 2]
+    A = np.empty_like(M)
+    A[:, 0, 0] = d * f - e * e
+    A[:, 0, 1] = A[:, 1, 0] = c * e - b * f
+    A[:, 0, 2] = A[:, 2, 0] = b * e - c * d
+    A[:, 1, 1] = a * f - c * c
+    A[:, 1, 2] = A[:, 2, 1] = b * c - a * e
+    A[:, 2, 2] = a * d - b * b
+    det = a * A[:, 0, 0] + b * A[:, 0, 1] + c * A[:, 0, 2]
+    tr = a + d + f
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        ok = np.isfinite(det) & (det > 0) & (tr ** 3 < max_cond * det)
+        inv = A / np.where(ok, det, np.nan)[:, None, None]
+    return inv, ok
+
+
+def intersect_dense(models, strip, channel, line, sample, pidx, n_points, sigma_px, mission_crs, max_iter=5,
+                    tol_m=1e-3, passes=2):
+    """The intersection of :func:`intersect_points` without blunder test for many points
+    of one strip with equal isotropic weights (the DTM's matches): rays (N,) of
+    ``channel`` (str per ray), original pixels (``line``, ``sample``), point index
+    ``pidx`` (N,) int in [0, ``n_points``), every point with 2+ rays; ``sigma_px`` per
+    image coordinate (W = I / sigma_px^2). The same Gauss-Newton (module docstring, step
+    2: linear start, ``passes`` linearizations, forward-difference Jacobian of
+    :class:`LinearizedImage`), with integer point indices, the 3x3 normal equations
+    solved and inverted in closed form (:func:`_inverse3`) and no object arrays in the
+    loop; sigmas through one Jacobian of m -> CRS at the points' centroid when they lie
+    within ``JACOBIAN_SPREAD_M`` (a tile: the frames turn by 1e-4 rad per 600 m; sigma
+    changes < 1e-4 of itself), else per point. Returns (xyz (P,3) mission CRS, sigma
+    (P,3) mission CRS units, rmse_px (P,), ok (P,)); NaN where not ok (parallel rays, failed projection)."""
+    pidx = np.asarray(pidx, np.int64)
+    P, n = int(n_points), pidx.size
+    channel = np.asarray(channel, dtype=object)
+    strips = np.full(n, strip, dtype=object)
+    obs = np.column_stack([np.asarray(line, float), np.asarray(sample, float)])
+    w = 1.0 / float(sigma_px) ** 2
+    lin = LinearizedImage(models, strips, channel, obs[:, 0])
+    M, b = _linear_system(lin, obs[:, 1], pidx, P)
+    Minv, ok = _inverse3(M, 1e10)
+    X = np.einsum("nij,nj->ni", Minv, b)
+
+    def normal(A, v, use):
+        # N = sum A^T W A, g = -sum A^T W v over the usable rays of each point (6 + 3 sums)
+        At = np.where(use[:, None, None], A, 0.0)
+        vv = np.where(use[:, None], v, 0.0)
+        N = np.empty((P, 3, 3))
+        for i in range(3):
+            for j in range(i, 3):
+                N[:, i, j] = N[:, j, i] = np.bincount(pidx, w * np.einsum("nk,nk->n", At[:, :, i], At[:, :, j]), P)
+        g = np.stack([np.bincount(pidx, -w * np.einsum("nk,nk->n", At[:, :, i], vv), P) for i in range(3)], axis=1)
+        return N, g
+
+    def usable(comp, A):
+        bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
+        ok[pidx[bad]] = False
+        return ~bad & ok[pidx]
+
+    converged = False
+    for pss in range(passes):
+        if pss:
+            new = lin.image(X[pidx])[:, 0]
+            lin = LinearizedImage(models, strips, channel, np.where(np.isfinite(new), new, lin.lines))
+        tol = tol_m if pss == passes - 1 else max(tol_m, FIRST_PASS_TOL_M)
+        active, converged = ok.copy(), False
+        for _ in range(max_iter):
+            comp, A = lin.jacobian(X[pidx])
+            N, g = normal(A, comp - obs, usable(comp, A))
+            Ninv, solvable = _inverse3(N, 1e12)
+            solvable &= active & ok
+            ok &= solvable | ~active
+            dX = np.where(solvable[:, None], np.einsum("nij,nj->ni", np.nan_to_num(Ninv), g), 0.0)
+            X = X + dX
+            active = solvable & (np.max(np.abs(dX), axis=1) > tol)
+            if not active.any():
+                converged = True
+                break
+    if not converged:
+        comp, A = lin.jacobian(X[pidx])
+    v = comp - obs
+    N, _ = normal(A, v, usable(comp, A))
+    Qxx, inv = _inverse3(N, 1e12)
+    ok &= inv
+    rmse = np.sqrt(np.bincount(pidx, np.sum(v ** 2, axis=1), P) / np.maximum(2 * np.bincount(pidx, None, P), 1))
+    xyz, sigma = np.full((P, 3), np.nan), np.full((P, 3), np.nan)
+    k = np.flatnonzero(ok)
+    if k.size:
+        xyz[k] = mission_crs.m_to_crs(X[k])
+        if np.max(np.ptp(X[k], axis=0)) <= JACOBIAN_SPREAD_M:
+            # m -> CRS turns by about spread / earth radius across the points: one Jacobian
+            J = _crs_jacobian(mission_crs, np.mean(X[k], axis=0, keepdims=True))[1]
+        else:
+            J = _crs_jacobian(mission_crs, X[k])[1]
+        sigma[k] = np.sqrt(np.einsum("nij,njk,nik->ni", np.broadcast_to(J, (k.size, 3, 3)), Qxx[k], J))
+    rmse[~ok] = np.nan
+    return xyz, sigma, rmse, ok
 
 
 def normalized_residuals(v, A, cov, Qxx_rays):
