@@ -424,24 +424,19 @@ def _gauss_newton(models, rays, idx, pidx, X, max_iter, tol_m, W, lin=None, pass
 
 
 def _inverse3(M, max_cond):
-    """(inverse (P,3,3), ok (P,)) of symmetric positive (semi)definite 3x3 matrices in
-    closed form (adjugate / determinant); ok where the bound tr(M)^3 / det(M) of the
-    condition number (lambda_min >= det / tr^2) is below ``max_cond`` (NaN elsewhere):
-    no SVD per matrix."""
-    a, b, c = M[:, 0, 0], M[:, 0, 1], M[:, 0, 2]
-    d, e, f = M[:, 1, 1], M[:, 1, 2], M[:, 2, 2]
-    A = np.empty_like(M)
-    A[:, 0, 0] = d * f - e * e
-    A[:, 0, 1] = A[:, 1, 0] = c * e - b * f
-    A[:, 0, 2] = A[:, 2, 0] = b * e - c * d
-    A[:, 1, 1] = a * f - c * c
-    A[:, 1, 2] = A[:, 2, 1] = b * c - a * e
-    A[:, 2, 2] = a * d - b * b
-    det = a * A[:, 0, 0] + b * A[:, 0, 1] + c * A[:, 0, 2]
-    tr = a + d + f
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        ok = np.isfinite(det) & (det > 0) & (tr ** 3 < max_cond * det)
-        inv = A / np.where(ok, det, np.nan)[:, None, None]
+    """(inverse (P,3,3), ok (P,)) of symmetric positive (semi)definite 3x3 matrices by the
+    adjugate (:meth:`..adjustment.bundle.Bundle._block_inv`); ok where the bound
+    tr(M)^3 / det(M) of the condition number (lambda_min >= det / tr^2) is below
+    ``max_cond`` (NaN elsewhere): no SVD per matrix."""
+    from ..adjustment.bundle import Bundle
+    tr = np.trace(M, axis1=1, axis2=2)
+    with np.errstate(invalid="ignore", over="ignore"):
+        a, b, c, d, e, f = M[:, 0, 0], M[:, 0, 1], M[:, 0, 2], M[:, 1, 1], M[:, 1, 2], M[:, 2, 2]
+        det = a * (d * f - e * e) - b * (b * f - c * e) + c * (b * e - c * d)
+        ok = np.all(np.isfinite(M), axis=(1, 2)) & (det > 0) & (tr ** 3 < max_cond * det)
+    inv = np.full_like(M, np.nan)
+    if ok.any():
+        inv[ok] = Bundle._block_inv(M[ok])
     return inv, ok
 
 
