@@ -179,11 +179,13 @@ class LinearizedImage:
         out = np.full((m, self.n, 2), np.nan)
         for s, c in sorted({(a, b) for a, b in zip(self.strip, self.channel)}):
             k = np.flatnonzero((self.strip == s) & (self.channel == c))
-            pts = np.broadcast_to(Xs[:, None, k], (m, 3, k.size, 3)).reshape(-1, 3)
-            pose = (np.broadcast_to(self.X0[:, k], (m, 3, k.size, 3)).reshape(-1, 3),
-                    np.broadcast_to(self.R[:, k], (m, 3, k.size, 3, 3)).reshape(-1, 3, 3))
-            dx, sm = along_track_offset(self.models[s], c, None, pts, pose=pose)
-            dx, sm = dx.reshape(m, 3, k.size), sm.reshape(m, 3, k.size)
+            # the poses of the group once, each point set against them (no m-fold copy)
+            pose = (self.X0[:, k].reshape(-1, 3), self.R[:, k].reshape(-1, 3, 3))
+            dx, sm = np.empty((m, 3, k.size)), np.empty((m, 3, k.size))
+            for j in range(m):
+                pts = np.broadcast_to(Xs[j, k], (3, k.size, 3)).reshape(-1, 3)
+                a, b = along_track_offset(self.models[s], c, None, pts, pose=pose)
+                dx[j], sm[j] = a.reshape(3, k.size), b.reshape(3, k.size)
             with np.errstate(invalid="ignore", divide="ignore"):
                 dl = -dx[:, 1] / ((dx[:, 2] - dx[:, 0]) / (2 * self.h))
             out[:, k, 0] = self.lines[k] + dl
