@@ -83,6 +83,10 @@ def _context(folder, cols, rows):
                      OrthoGrid(float(x.min()), float(y.max()), 5.0, int(np.ptp(x) / 5) + 1, int(np.ptp(y) / 5) + 1),
                      crs.wkt())
         h_lo, h_hi = float(np.nanmin(z)) - LOCAL_RANGE_M, float(np.nanmax(z)) + LOCAL_RANGE_M
+    else:
+        # the window is one tile: the range threeline:dtm gives it (the ground points near it)
+        h_lo, h_hi, _ = D.tile_height_range(grid_s, (0, grid_s.cols, 0, grid_s.rows), D.reference_points(m, cal),
+                                            (h_lo, h_hi), st)
     from threeline.core.products.rectify import ChannelGeometry
     tables = {ch: ChannelGeometry(model, ch, grid_s, crs).table for ch in D.CHANNELS}
     bounds = D.disparity_bounds(tables, grid_s, crs, EllipsoidalHeightSurface(plane_h, model.frame),
@@ -102,6 +106,8 @@ def child_ours(folder, out, cols, rows):
     s["window_px"] = grid.cols * grid.rows
     s["h_lo"], s["h_hi"] = h_range
     s["overlap_cols"] = overlap_cols
+    s["tile_heights"] = "; ".join(f"{lo:.0f}..{hi:.0f}" for lo, hi in s["tile_height_ranges_m"])
+    s["tile_disparities"] = "; ".join(f"{lo:.0f}..{hi:.0f}" for lo, hi in filter(None, s["tile_disparities_fb"]))
     s["rows_full"] = D.rectified_grid(model, s["plane_h_m"], s["rectified_pixel_m"], crs).rows
     return {k: v for k, v in s.items() if isinstance(v, (int, float, str))}
 
@@ -179,8 +185,10 @@ def main(argv=None):
              "the process, all threads): the `dpa` preset (12000 detectors, 25 cm GSD, rendered from the "
              f"shipped DEM and texture, seed 1) of {a.lines} lines, the window of {a.cols} x {a.rows} rectified "
              f"pixels ({npx:.1f} Mpixel, {o['rectified_pixel_m']:.3f} m) in the middle of its triple overlap, "
-             f"truth calibration, heights {o['h_lo']:.0f}..{o['h_hi']:.0f} m"
-             + (f" (the truth terrain under the window +- {a.local_range:g} m)" if a.local_range is not None else "")
+             f"truth calibration, heights {o['tile_heights']} m"
+             + (f" (the truth terrain under the window +- {a.local_range:g} m)" if a.local_range is not None else
+                " (threeline:dtm's own range for the tile: the ground points near it + 30 m + 25 %)")
+             + f", forward-backward disparities {o['tile_disparities']} px"
              + ". Raw SGBM: one StereoSGBM.compute (3-way, block 5, "
              f"{g['num_disparities']} disparities from {g['min_disparity']}) of the same rectified forward / "
              "backward window; ours: threeline:dtm on that window (rectification of the three channels, SGBM of "
