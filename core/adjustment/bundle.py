@@ -30,6 +30,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from ..linalg import inverse_sym3
 from ..errors import ThreeLineError
 from ..progress import Progress
 from .jacobians import CAM_SCALARS, CHANNEL_SCALARS, ObservationGeometry, camera_labels, camera_units
@@ -504,30 +505,8 @@ class Bundle:
 
     @staticmethod
     def _block_inv(D):
-        """Inverses of symmetric 3x3 blocks by the adjugate (vectorized), LAPACK where
-        a block is ill-conditioned."""
-        a, b, c = D[:, 0, 0], D[:, 0, 1], D[:, 0, 2]
-        e, f, i = D[:, 1, 1], D[:, 1, 2], D[:, 2, 2]
-        A = np.empty_like(D)
-        A[:, 0, 0] = e * i - f * f
-        A[:, 0, 1] = A[:, 1, 0] = c * f - b * i
-        A[:, 0, 2] = A[:, 2, 0] = b * f - c * e
-        A[:, 1, 1] = a * i - c * c
-        A[:, 1, 2] = A[:, 2, 1] = b * c - a * f
-        A[:, 2, 2] = a * e - b * b
-        det = a * A[:, 0, 0] + b * A[:, 0, 1] + c * A[:, 0, 2]
-        scale = (np.abs(a) + np.abs(e) + np.abs(i)) ** 3
-        good = np.abs(det) > 1e-10 * scale
-        out = A / np.where(good, det, 1.0)[:, None, None]
-        if good.all():
-            return out
-        try:
-            out[~good] = np.linalg.inv(D[~good])
-            return out
-        except np.linalg.LinAlgError:
-            for k in np.flatnonzero(~good):
-                out[k] = np.linalg.pinv(D[k])
-            return out
+        """Inverses of the symmetric 3x3 point blocks (:func:`..linalg.inverse_sym3`)."""
+        return inverse_sym3(D)
 
     def _reduce(self, s, lam):
         """Schur complement with LM damping ``lam`` (relative, on the diagonals)."""

@@ -50,6 +50,7 @@ from ..geometry.projection import (DOUBLE, NO_SOLUTION, NOT_CONVERGED, OK, OUTSI
                                    describe_flags, line_start, pose_grid)
 from ..io.errors import MissionFileError
 from ..io.measurements_io import Measurements, read_measurements
+from ..linalg import inverse_sym3
 from ..io.rectified_measurements_io import RectifiedMeasurements, read_rectified_measurements, subset_rows
 from ..progress import Progress
 
@@ -427,10 +428,9 @@ def _gauss_newton(models, rays, idx, pidx, X, max_iter, tol_m, W, lin=None, pass
 
 def _inverse3(M, max_cond):
     """(inverse (P,3,3), ok (P,)) of symmetric positive (semi)definite 3x3 matrices by the
-    adjugate (:meth:`..adjustment.bundle.Bundle._block_inv`); ok where the bound
+    adjugate (:func:`..linalg.inverse_sym3`); ok where the bound
     tr(M)^3 / det(M) of the condition number (lambda_min >= det / tr^2) is below
     ``max_cond`` (NaN elsewhere): no SVD per matrix."""
-    from ..adjustment.bundle import Bundle
     tr = np.trace(M, axis1=1, axis2=2)
     with np.errstate(invalid="ignore", over="ignore"):
         a, b, c, d, e, f = M[:, 0, 0], M[:, 0, 1], M[:, 0, 2], M[:, 1, 1], M[:, 1, 2], M[:, 2, 2]
@@ -438,7 +438,7 @@ def _inverse3(M, max_cond):
         ok = np.all(np.isfinite(M), axis=(1, 2)) & (det > 0) & (tr ** 3 < max_cond * det)
     inv = np.full_like(M, np.nan)
     if ok.any():
-        inv[ok] = Bundle._block_inv(M[ok])
+        inv[ok] = inverse_sym3(M[ok])
     return inv, ok
 
 

@@ -4,7 +4,7 @@ import re
 from pathlib import Path
 
 CORE = Path(__file__).resolve().parents[2] / "core"
-ORDER = ["errors", "progress", "parallel", "blas_threads", "executor", "geodesy", "geometry", "io", "ins",
+ORDER = ["errors", "progress", "parallel", "blas_threads", "linalg", "executor", "geodesy", "geometry", "io", "ins",
          "adjustment", "matching", "measurement", "products", "simulation", "workflows"]
 RANK = {name: i for i, name in enumerate(ORDER)}
 # measurement and products are one level
