@@ -284,7 +284,9 @@ class ChannelGeometry:
             if not k.size:
                 continue
             win = _Window(self.table, l0, l1)
-            l, s, f = ground_to_image(win, self.channel, X[k], coarse_step=2.0)
+            # brackets at every line: a coarser search misses close pairs of roots
+            # and takes a later image for the first one
+            l, s, f = ground_to_image(win, self.channel, X[k], coarse_step=1.0)
             good = np.isfinite(l) & ((f & ~(1 | DOUBLE)) == 0)
             lines[k[good]], samples[k[good]] = l[good] + win.l0, s[good]
             double[k] = (f & DOUBLE) != 0
@@ -416,11 +418,15 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     lines = interp(nl, l_off)
     samples = interp(ns, s_off)
     # check at the cell centres
+    # every cell that holds pixels of the window, checked at its centre or, where that
+    # lies outside the window, at the window's nearest pixel (cells at the window's end)
+    ci = np.flatnonzero((ncol[1:] > c0) & (ncol[:-1] < c1))
+    ri = np.flatnonzero((nrow[1:] > r0) & (nrow[:-1] < r1))
     cc = ncol[:-1] + sc // 2
     rc = nrow[:-1] + sr // 2
-    ci = np.flatnonzero((cc >= c0) & (cc < c1))
-    ri = np.flatnonzero((rc >= r0) & (rc < r1))
-    CC, RR = np.meshgrid(cc[ci], rc[ri])
+    CC, RR = np.meshgrid(np.clip(cc[ci], c0, c1 - 1), np.clip(rc[ri], r0, r1 - 1))
+    # (those go to the per-pixel solution when they fail: the other levels need the centre)
+    rim = np.add.outer((rc[ri] < r0) | (rc[ri] >= r1), (cc[ci] < c0) | (cc[ci] >= c1))
     il = lines[(RR - r0).astype(int), (CC - c0).astype(int)] + l_off
     is_ = samples[(RR - r0).astype(int), (CC - c0).astype(int)] + s_off
     el, es, ed = geom.solve(CC, RR, guess=il.ravel())
@@ -436,6 +442,12 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     in_fold = geom.in_fold(CC, pad=0.5 * sc).reshape(CC.shape)
     tol = np.where(in_fold, 0.25 * st.tolerance_px, st.tolerance_px)
     redo = near & (corners | ed | ~(err <= tol))
+    # a cell of a fold with clean nodes and centre can still hold a sliver imaged two or
+    # three times (the first image is then far from the interpolated one): every cell
+    # inside a fold interval is solved per pixel (even where the centre's first image
+    # lies outside the image: a neighbour's can lie inside)
+    lines_exist = ~(outside[:-1, :-1] & outside[1:, :-1] & outside[:-1, 1:] & outside[1:, 1:])[np.ix_(ri, ci)]
+    redo |= lines_exist & geom.in_fold(CC).reshape(CC.shape)
     # the spline rings across a joint of the detector arrays: the cells near one go
     # to the row-wise level, whose segments crossing it are solved per pixel (other
     # failing cells are solved per pixel: where the motion is rough the rows are too)
@@ -451,13 +463,13 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     # cells where the motion is rougher than the step (clean nodes, no fold, no joint):
     # the same interpolation on a 4x finer along-track lattice over each group of them
     # (not beside a fold: a finer lattice ending there rings, those go per pixel)
-    finer = redo & ~(corners | ed | joint) & ~geom.in_fold(CC, pad=2.5 * sc).reshape(CC.shape)
+    finer = redo & ~(corners | ed | joint | rim) & ~geom.in_fold(CC, pad=2.5 * sc).reshape(CC.shape)
     if finer.any() and sc >= 8:
         redo &= ~finer
         _refine_finer(geom, lines, samples, l_off, s_off, finer, cc[ci], rc[ri], c0, c1, r0, r1, sc, sr, st, stats)
     if redo.any():
         # fold cells go straight to the per-pixel window search (rows cross the fold too)
-        direct = corners | ed | in_fold | ~joint
+        direct = corners | ed | in_fold | ~joint | rim
         still, seg_r, seg_c = _refine_rows(geom, lines, samples, l_off, s_off, redo & ~direct, ncol, Wc,
                                            cc[ci], rc[ri], c0, r0, sc, sr, st.tolerance_px, stats)
         redo = still | (redo & direct)
