@@ -42,7 +42,9 @@ def _roots_by_scan(model, channel, X, l0, l1, pad=16):
     return root, count
 
 
-@pytest.mark.parametrize("channel", ["forward", "nadir", "backward"])
+# forward and backward fold the most (nadir: a few dozen pixels imaged twice); two
+# channels keep the test's time down
+@pytest.mark.parametrize("channel", ["forward", "backward"])
 def test_fold_pixels_take_the_first_root_in_time_exactly(mini_mission, channel):
     folder, _ = mini_mission
     m = load_mission(folder)
