@@ -8,7 +8,7 @@ import numpy as np
 
 from ..core.adjustment.attitude_series import attitude_correction_series
 from ..core.geometry.footprint import mission_surface
-from ..core.geometry.pose_cache import CachedPoseModel
+from ..core.geometry.pose_table import PoseTable
 from ..core.geometry.projection import OK, ground_to_image
 from ..core.ins.orientation import strip_models
 from ..core.io.image_io import read_image
@@ -86,12 +86,12 @@ class MissionSession:
         if strip not in self._models:
             held = self._adjusted.get(self.calibration, {}).get("models", {})
             raw = held.get(strip) or strip_models(self.mission, self.calibration or None, names=[strip])[strip]
-            self._models[strip] = CachedPoseModel(raw)
+            self._models[strip] = PoseTable(raw, outside="model")
         return self._models[strip]
 
     def adjustment_trajectories(self, margin_s=5.0, margin_lines=200):
         """{strip: stored Trajectory} cut to the strip's scan lines and a margin (more
-        than `CachedPoseModel`'s): what the adjustment and its outputs need."""
+        than the `PoseTable`'s): what the adjustment and its outputs need."""
         out = {}
         for sd in self.mission.strips:
             tr = self.mission.trajectory(sd.name) if sd.trajectory_path else None

@@ -25,7 +25,7 @@ from ..parallel import slices, thread_map
 
 from ..geometry.projection import OK, ground_to_image, image_to_ground
 from ..geometry.rotations import boresight_matrix
-from ..geometry.sensor_model import PushbroomModel
+from ..geometry.pose_table import PoseTable
 from ..geometry.terrain import HorizontalPlane
 from .patches import bicubic, keys_weights
 
@@ -52,12 +52,11 @@ class OffsetSurface:
 
 
 def with_boresight(model, boresight):
-    """A shallow copy of a PushbroomModel with another boresight (bw, bp, bk) rad."""
+    """A shallow copy of a PushbroomModel (or a `PoseTable`, whose R_c^m follows its
+    boresight) with another boresight (bw, bp, bk) rad."""
     m = copy.copy(model)
     m.boresight = np.asarray(boresight, float)
     m.R_c_b = boresight_matrix(*m.boresight)
-    if hasattr(m, "_table"):
-        m._table = (None, None, None)
     return m
 
 
@@ -396,63 +395,15 @@ def _tap_matrix(u, size):
     return W, S, nodes, ok
 
 
-class CachedPoseModel:
-    """A PushbroomModel whose poses are interpolated linearly from a table every
-    ``step`` lines (default 0.25), for the many projections of the prediction.
-
-    The error of the linear interpolation is a dt^2/8 in position and w^2 dt^2/8 in
-    attitude over the table step dt: at 0.25 lines of the DPA (about 3 ms to 11 ms),
-    micrometres and 1e-7 rad for the simulator's motion -- far below a pixel. Lines
-    outside the table use the exact model. The boresight stays live (R_c^b applied to
-    the cached R_b^m), so `with_boresight` works on it.
-    """
-
-    def __init__(self, model, step=0.25, margin_lines=None):
-        self.model = model
-        self.camera = model.camera
-        self.line_times = model.line_times
-        self.n_lines = model.n_lines
-        self.frame = model.frame
-        self.name = model.name
-        self.boresight = np.asarray(model.boresight, float)
-        self.R_c_b = boresight_matrix(*self.boresight)
-        n = model.n_lines
-        margin = margin_lines if margin_lines is not None else max(50.0, 0.25 * n)
-        self.step = float(step)
-        self.l0 = -float(margin)
-        self.lines = np.arange(self.l0, n - 1 + margin + step, step)
-        # the sensor model's pose equation (docs/formats.md, section 3), without the boresight
-        X0, R_b_m = model.body_pose_at_time(model.line_times.time(self.lines))
-        self.X0 = X0
-        self.dX0 = np.diff(X0, axis=0)
-        self.R_b_m = R_b_m
-        self._table = (None, None, None)
-
-    def _R_table(self):
-        """R_c^m at the table's lines and its increments, for the current boresight."""
-        key = tuple(np.round(self.boresight, 15))
-        if self._table[0] != key:
-            R = self.R_b_m @ self.R_c_b
-            self._table = (key, R, np.diff(R, axis=0))
-        return self._table[1], self._table[2]
-
-    def pose(self, lines):
-        lines = np.atleast_1d(np.asarray(lines, float))
-        u = (lines - self.l0) / self.step
-        inside = (u >= 0) & (u <= len(self.lines) - 1)
-        i = np.clip(np.floor(np.where(inside, u, 0)).astype(np.int64), 0, len(self.lines) - 2)
-        f = (np.where(inside, u, 0) - i)
-        Rt, dR = self._R_table()
-        X0 = self.X0[i] + f[:, None] * self.dX0[i]
-        R = Rt[i] + f[:, None, None] * dR[i]
-        if not inside.all():
-            k = ~inside
-            X0e, R_b_m = self.model.body_pose_at_time(self.line_times.time(lines[k]))
-            X0[k] = X0e
-            R[k] = R_b_m @ self.R_c_b
-        return X0, R
-
-    rays_m = PushbroomModel.rays_m      # the same rays, from the cached poses
+def cached_pose_model(model):
+    """``model`` with its poses tabulated every 0.25 lines over the strip and a margin of
+    a quarter of it (:class:`..geometry.pose_table.PoseTable`, exact model beyond), for
+    the many projections of the prediction; a table is returned as it is. At 0.25 lines
+    of the DPA (about 3 ms) the interpolation error is micrometres and 1e-7 rad for the
+    simulator's motion, far below a pixel; the boresight stays live (`with_boresight`)."""
+    if isinstance(model, PoseTable):
+        return model
+    return PoseTable(model, step=0.25, margin=max(50.0, 0.25 * model.n_lines), outside="model")
 
 
 def intersect_surface(surface, origins, directions, iterations=8, tol_m=1e-4):

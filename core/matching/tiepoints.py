@@ -41,7 +41,7 @@ from ..ins.orientation import strip_models
 from .consistency import back_match, closure, restart
 from .interest_points import grid_interest_points
 from .matcher import REASONS, MatchSettings, match_batch, templates_at
-from .prediction import (CachedPoseModel, ChannelMap, PointSurface, ground_of_pixels, refine_boresight,
+from .prediction import (ChannelMap, cached_pose_model, PointSurface, ground_of_pixels, refine_boresight,
                          search_radius, with_boresight)
 
 # coverage cell states
@@ -251,8 +251,8 @@ def plan_tie_points(mission, settings, surface):
 
 
 def cached_models(models):
-    """The strip models wrapped once in `prediction.CachedPoseModel` (a new dict)."""
-    return {k: (v if isinstance(v, CachedPoseModel) else CachedPoseModel(v)) for k, v in models.items()}
+    """The strip models wrapped once in `prediction.cached_pose_model` (a new dict)."""
+    return {k: cached_pose_model(v) for k, v in models.items()}
 
 
 def find_tie_points(mission, settings: TiePointSettings | None = None, surface=None, models=None,

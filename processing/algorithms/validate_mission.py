@@ -72,8 +72,7 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
             parameters[self.MISSION] = os.path.join(mission, "mission.json")
         return super(ThreeLineAlgorithm, self).checkParameterValues(parameters, context)
 
-    def processAlgorithm(self, parameters, context, feedback):  # noqa: N802
-        from ...core.errors import ThreeLineError
+    def process(self, parameters, context, progress):
         from ...core.workflows.validate import validate
 
         mission = parameters.get(self.MISSION) or self.parameterAsFile(parameters, self.MISSION, context)
@@ -81,11 +80,8 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
         if not mission:
             raise QgsProcessingException(self.tr("No mission given"))
         mission = resolve_mission_path(str(mission))
-        feedback.pushInfo(self.tr("Validating {}").format(mission))
-        try:
-            result = validate(mission, output, progress=feedback)
-        except ThreeLineError as exc:
-            raise QgsProcessingException(str(exc)) from None
+        progress.pushInfo(self.tr("Validating {}").format(mission))
+        result = validate(mission, output, progress=progress)
 
         problems = list(result.get("problems", []))
         n_errors = 0
@@ -94,14 +90,14 @@ class ValidateMissionAlgorithm(ThreeLineAlgorithm):
             text = _format_problem(problem)
             if severity == "error":
                 n_errors += 1
-                feedback.reportError(text, False)
+                progress.reportError(text, False)
             elif severity == "warning":
-                feedback.pushWarning(text)
+                progress.pushWarning(text)
             else:
-                feedback.pushInfo("{}: {}".format(severity, text))
+                progress.pushInfo("{}: {}".format(severity, text))
 
         ok = bool(result.get("ok", n_errors == 0)) and n_errors == 0
-        feedback.pushInfo(
+        progress.pushInfo(
             self.tr("{} problem(s), {} error(s); report written to {}").format(len(problems), n_errors, output)
         )
         if n_errors:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from threeline.core.geodesy.local_frame import LocalFrame
-from threeline.core.matching.prediction import (CachedPoseModel, ChannelMap, intersect_surface, predict,
+from threeline.core.matching.prediction import (ChannelMap, cached_pose_model, intersect_surface, predict,
                                                 refine_boresight, search_radius, with_boresight)
 from threeline.core.geometry.projection import ground_to_image, image_to_ground
 from threeline.core.geometry.terrain import Dem, HorizontalPlane, TerrainSurface
@@ -38,7 +38,7 @@ def test_predict_reproduces_projection_of_ground_points(model):
 
 
 def test_cached_pose_model_matches_the_exact_pose(model):
-    c = CachedPoseModel(model)
+    c = cached_pose_model(model)
     lines = np.linspace(-10, 410, 777)
     X0a, Ra = model.pose(lines)
     X0b, Rb = c.pose(lines)
@@ -52,7 +52,7 @@ def test_cached_pose_model_matches_the_exact_pose(model):
 
 
 def test_channel_map_exact_at_integer_lines(model):
-    c = CachedPoseModel(model)
+    c = cached_pose_model(model)
     cm = ChannelMap(c, "nadir", c, "forward", PLANE, (400, 1000), line_step=2.0, sample_step=16.0)
     rng = np.random.default_rng(1)
     l = np.round(rng.uniform(320, 399, 200))

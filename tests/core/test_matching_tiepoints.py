@@ -114,7 +114,7 @@ def test_signalized_plates_are_found_in_every_channel(tmp_path):
     integration), so the plate model is rendered with one ray per pixel (render_sub=1)
     and a PSF standing for the interpolation's blur."""
     from geometry_fixtures import make_model
-    from threeline.core.matching.prediction import CachedPoseModel
+    from threeline.core.matching.prediction import cached_pose_model
     from threeline.core.matching.targets import TargetSettings, detect_targets
     from threeline.core.matching.tiepoints import _load
     from threeline.core.geometry.projection import ground_to_image, image_to_ground
@@ -128,7 +128,7 @@ def test_signalized_plates_are_found_in_every_channel(tmp_path):
     images = {}
     ids = np.array([f"P{i}" for i in range(len(X))], object)
     st = TargetSettings(plate_size_m=9.0, psf_sigma_px=0.5, boresight_sigma_deg=0.05, render_sub=1)
-    meas, report = detect_targets({"strip01": CachedPoseModel(truth)}, lambda s, c: _load(mission, s, c, images),
+    meas, report = detect_targets({"strip01": cached_pose_model(truth)}, lambda s, c: _load(mission, s, c, images),
                                   ids, X, st, surface=surface)
     assert set(meas.source) == {"auto"}
     errors, visible = [], 0

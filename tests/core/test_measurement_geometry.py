@@ -6,7 +6,7 @@ import pytest
 
 from sim_fixtures import make_mission
 from threeline.core.geometry.footprint import footprint_m, mission_surface, perspective_centres_m
-from threeline.core.geometry.pose_cache import CachedPoseModel
+from threeline.core.geometry.pose_table import PoseTable
 from threeline.core.geometry.projection import ground_to_image
 from threeline.core.ins.orientation import strip_models
 from threeline.core.io.image_io import read_image
@@ -27,7 +27,7 @@ def desk(tmp_path_factory):
 
 def test_cached_poses_agree_with_the_model(desk):
     _, _, model, _ = desk
-    cached = CachedPoseModel(model)
+    cached = PoseTable(model, outside="model")
     lines = np.random.default_rng(0).uniform(-40, model.n_lines + 40, 500)
     X0, R = model.pose(lines)
     X1, R1 = cached.pose(lines)
@@ -56,7 +56,7 @@ def test_footprint_encloses_the_imaged_points(desk):
 
 def test_linked_views_on_the_dem_predict_the_truth(desk):
     folder, mission, model, truth = desk
-    lv = LinkedViews(CachedPoseModel(model), mission_surface(mission, folder / "truth" / "dem.tif"))
+    lv = LinkedViews(PoseTable(model, outside="model"), mission_surface(mission, folder / "truth" / "dem.tif"))
     err = []
     for i in np.flatnonzero(truth.channel == "nadir"):
         X, out = lv.transfer("nadir", truth.line[i], truth.sample[i])
@@ -71,7 +71,7 @@ def test_linked_views_on_the_dem_predict_the_truth(desk):
 
 def test_lsm_refinement_against_a_measured_channel(desk):
     folder, mission, model, truth = desk
-    cm = CachedPoseModel(model)
+    cm = PoseTable(model, outside="model")
     surface = mission_surface(mission, folder / "truth" / "dem.tif")
     imgs = {c: read_image(mission.strip("strip01").images[c]) for c in ("nadir", "forward")}
     err = []
@@ -94,7 +94,7 @@ def test_linked_transfer_agrees_with_the_strip_wide_search(desk):
     strip-wide search of ground_to_image, and its guess is nearer the root than the
     constant line offset between the channels it starts from."""
     folder, mission, model, _ = desk
-    lv = LinkedViews(CachedPoseModel(model), mission_surface(mission, folder / "truth" / "dem.tif"))
+    lv = LinkedViews(PoseTable(model, outside="model"), mission_surface(mission, folder / "truth" / "dem.tif"))
     rng = np.random.default_rng(5)
     n = model.n_lines
     det = model.camera.channel("nadir").detectors
