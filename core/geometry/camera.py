@@ -40,6 +40,20 @@ class Distortion:
         dy = yp * radial + self.p2 * (r2 + 2 * yp * yp) + 2 * self.p1 * xp * yp
         return dx, dy
 
+    def jacobian(self, xp, yp):
+        """(..., 2, 2) d(x' + dx, y' + dy) / d(x', y'): the derivative of the ideal
+        coordinates with respect to the measured ones (:meth:`correction` differentiated)."""
+        r2 = xp * xp + yp * yp
+        radial = self.k1 * r2 + self.k2 * r2 * r2 + self.k3 * r2 ** 3
+        dr = self.k1 + 2 * self.k2 * r2 + 3 * self.k3 * r2 * r2          # d radial / d r^2
+        cross = 2 * xp * yp * dr
+        J = np.empty(np.shape(xp) + (2, 2))
+        J[..., 0, 0] = 1 + radial + 2 * xp * xp * dr + 6 * self.p1 * xp + 2 * self.p2 * yp
+        J[..., 0, 1] = cross + 2 * self.p1 * yp + 2 * self.p2 * xp
+        J[..., 1, 0] = cross + 2 * self.p2 * xp + 2 * self.p1 * yp
+        J[..., 1, 1] = 1 + radial + 2 * yp * yp * dr + 6 * self.p2 * yp + 2 * self.p1 * xp
+        return J
+
 
 @dataclass
 class Channel:
@@ -83,6 +97,17 @@ class Channel:
             s = _interp_lin(y, ty, idx)
         return s, _interp_lin(s, idx, self.table[:, 0])
 
+    def slopes(self, sample):
+        """(dy/ds mm, dx/ds mm) of the detector layout at fractional detectors: the
+        linear layout's, or those of the detector table's segment holding ``sample`` (the
+        end segments beyond the table, as its linear extrapolation); the derivatives of
+        :meth:`detector_xy` and, inverted, of :meth:`sample_of_y`."""
+        s = np.asarray(sample, float)
+        if self.table is None:
+            return np.full_like(s, self.y_step_mm), np.zeros_like(s)
+        i = np.clip(np.floor(np.nan_to_num(s)).astype(np.int64), 0, self.detectors - 2)
+        d = self.table[i + 1] - self.table[i]
+        return d[..., 1], d[..., 0]
 
 def _interp_lin(x, xp, fp):
     """np.interp with linear extrapolation at both ends."""
@@ -165,6 +190,32 @@ class Camera:
         xd, yd = self.distort(x_mm, y_mm)
         s, xline = self.channel(channel).sample_of_y(yd)
         return s, xd - xline
+
+    def detector_jacobian(self, channel, x_mm, y_mm):
+        """(sample, dx, J) of :meth:`detector_from_focal_plane` with J (..., 2, 2) =
+        d(dx, sample) / d(x, y) (rows dx in mm, sample in px; per mm of the ideal
+        coordinates): the inverse of the distortion's Jacobian at the measured
+        coordinates (they are the ideal ones minus the correction), then the channel's
+        slopes (:meth:`Channel.slopes`)."""
+        xd, yd = self.distort(x_mm, y_mm)
+        ch = self.channel(channel)
+        s, xline = ch.sample_of_y(yd)
+        dyds, dxds = ch.slopes(s)
+        dsdy = 1.0 / dyds
+        J = np.zeros(np.shape(xd) + (2, 2))
+        if self.distortion.is_zero:
+            # d(xd, yd)/d(x, y) = I
+            J[..., 0, 0], J[..., 0, 1] = 1.0, -dxds * dsdy
+            J[..., 1, 1] = dsdy
+            return s, xd - xline, J
+        x0, y0 = self.principal_point_mm
+        D = self.distortion.jacobian(xd - x0, yd - y0)
+        det = D[..., 0, 0] * D[..., 1, 1] - D[..., 0, 1] * D[..., 1, 0]
+        # d(xd, yd)/d(x, y) = D^-1 (2 x 2 adjugate)
+        ixx, ixy, iyx, iyy = D[..., 1, 1] / det, -D[..., 0, 1] / det, -D[..., 1, 0] / det, D[..., 0, 0] / det
+        J[..., 1, 0], J[..., 1, 1] = dsdy * iyx, dsdy * iyy
+        J[..., 0, 0], J[..., 0, 1] = ixx - dxds * J[..., 1, 0], ixy - dxds * J[..., 1, 1]
+        return s, xd - xline, J
 
     def project_c(self, xc):
         """Ideal focal-plane (x, y) mm of vectors in c (N,3); NaN where z_c >= 0."""

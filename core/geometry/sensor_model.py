@@ -71,3 +71,30 @@ class PushbroomModel:
         X0, R = self.pose(lines)
         d = np.einsum("nij,nj->ni", R, self.camera.ray_c(channel, samples))
         return X0, d
+
+
+def offset_jacobian(camera, channel, X_m, pose):
+    """Along-track offset dx (N,) mm and sample (N,) of ground points X_m (N,3) in m at
+    fixed poses ``pose`` = (X0 (N,3), R_c^m (N,3,3)) (the quantities of
+    :func:`.projection.along_track_offset`), and G (N,2,3) = d(dx, sample)/dX_m (mm and
+    px per m) at those fixed poses: the collinearity of docs/formats.md, section 3
+    (paper eq. 3) inverted for the point, x_c = R_c^m^T (X - X0), x = x0 - f x_c1 / x_c3,
+    y = y0 - f x_c2 / x_c3, so
+
+        d(x, y)/dX = -f / x_c3 [[r_1 - (x_c1 / x_c3) r_3], [r_2 - (x_c2 / x_c3) r_3]]^T
+
+    with r_i the columns of R_c^m, then the camera's ideal focal plane -> (dx, sample)
+    derivative (:meth:`.camera.Camera.detector_jacobian`: distortion, detector layout)."""
+    X0, R = pose
+    xc = np.einsum("nji,nj->ni", R, X_m - X0)
+    x, y = camera.project_c(xc)
+    s, dx, Jd = camera.detector_jacobian(channel, x, y)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        fz = -camera.focal_length_mm / xc[:, 2:3]
+        r0, r1 = xc[:, 0:1] / xc[:, 2:3], xc[:, 1:2] / xc[:, 2:3]
+    Px = fz * (R[:, :, 0] - r0 * R[:, :, 2])            # d x / dX (N,3) mm per m
+    Py = fz * (R[:, :, 1] - r1 * R[:, :, 2])
+    G = np.empty(X_m.shape[:-1] + (2, 3))
+    G[:, 0] = Jd[:, 0, 0, None] * Px + Jd[:, 0, 1, None] * Py
+    G[:, 1] = Jd[:, 1, 0, None] * Px + Jd[:, 1, 1, None] * Py
+    return dx, s, G

@@ -20,8 +20,9 @@
    line solved from the along-track condition (:class:`LinearizedImage`: exact at the
    image lines, first order in the line about them), weights ``W = C^-1`` per ray.
    Gauss-Newton from the linear multi-ray intersection (the point nearest all rays),
-   linearized first about the observed lines, then about the computed ones; Jacobian
-   by forward differences. Cofactors ``Qxx = (A^T W A)^-1``, NOT scaled by the
+   linearized first about the observed lines, then about the computed ones; analytic
+   Jacobian (:meth:`LinearizedImage.jacobian`); one loop (:func:`_gauss_newton`) for
+   this function and the DTM's :func:`intersect_dense`. Cofactors ``Qxx = (A^T W A)^-1``, NOT scaled by the
    residuals (docs/formats.md: sigmas propagated from the measurement sigmas), propagated to the
    mission CRS through the Jacobian of m -> CRS.
 3. Blunder test (points with 3+ rays): normalized residuals ``w = v / sqrt(Qvv_ii)``,
@@ -46,6 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError, OutputError
+from ..geometry.sensor_model import offset_jacobian
 from ..geometry.projection import (DOUBLE, NO_SOLUTION, NOT_CONVERGED, OK, OUTSIDE, along_track_offset,
                                    describe_flags, line_start, pose_grid)
 from ..io.errors import MissionFileError
@@ -58,7 +60,7 @@ DEFAULT_SIGMA_PX = 0.3
 W_CRITICAL = 3.29          # Baarda, alpha = 0.1 % two-sided
 AMBIGUOUS_RATIO = 0.8      # another ray tests this high: the blunder cannot be pinned
 MIN_RAYS = 2
-JACOBIAN_STEP_M = 0.05     # forward-difference step of the image Jacobian (m)
+JACOBIAN_STEP_M = 0.05     # forward-difference step of the plane (x, y) -> m frame Jacobian (m)
 FIRST_PASS_TOL_M = 0.02    # Gauss-Newton tolerance of the first linearization pass (m)
 JACOBIAN_SPREAD_M = 5000.0  # intersect_dense: one m -> CRS Jacobian for points within this (m)
 
@@ -143,13 +145,18 @@ class LinearizedImage:
         self.channel = np.asarray(channel, dtype=object)
         self.lines = np.asarray(lines, float)
         self.n = n = self.lines.size
+        self.groups = _groups(self.strip, self.channel)
         if poses is None:
             # poses (3, n, ...) of the lines l - h, l, l + h: one evaluation per strip
+            strips = {}
+            for st, _, k in self.groups:
+                strips.setdefault(st, []).append(k)
             X0, R = np.full((3, n, 3), np.nan), np.full((3, n, 3, 3), np.nan)
-            for s in sorted(set(self.strip)):
-                k = np.flatnonzero(self.strip == s)
-                x, r = models[s].pose(np.concatenate([self.lines[k] - h, self.lines[k], self.lines[k] + h]))
-                X0[:, k], R[:, k] = x.reshape(3, k.size, 3), r.reshape(3, k.size, 3, 3)
+            for st, ks in strips.items():
+                k = ks[0] if len(ks) == 1 else np.concatenate([np.arange(n)[i] for i in ks])
+                lk = self.lines[k]
+                x, r = models[st].pose(np.concatenate([lk - h, lk, lk + h]))
+                X0[:, k], R[:, k] = x.reshape(3, lk.size, 3), r.reshape(3, lk.size, 3, 3)
             poses = (X0, R)
         self.X0, self.R = poses
 
@@ -157,6 +164,12 @@ class LinearizedImage:
         """The same linearization for the rays ``idx`` (no pose evaluation)."""
         return LinearizedImage(self.models, self.strip[idx], self.channel[idx], self.lines[idx], self.h,
                                (self.X0[:, idx], self.R[:, idx]))
+
+    def at(self, lines) -> "LinearizedImage":
+        """The same rays linearized about other lines (NaN: keep this one's line)."""
+        lines = np.asarray(lines, float)
+        return LinearizedImage(self.models, self.strip, self.channel, np.where(np.isfinite(lines), lines, self.lines),
+                               self.h)
 
     @staticmethod
     def concatenate(items) -> "LinearizedImage":
@@ -170,35 +183,78 @@ class LinearizedImage:
         """(X0, R_c^m) of the lines themselves for the rays ``k``."""
         return self.X0[1, k], self.R[1, k]
 
+    def _offsets(self, s, c, k, X, poses=(0, 1, 2)):
+        """[(dx, sample)] of points X (rays k) at the poses ``poses`` of their lines."""
+        return [along_track_offset(self.models[s], c, None, X, pose=(self.X0[j, k], self.R[j, k])) for j in poses]
+
     def image(self, X):
         """(..., n, 2) (line, sample) of points X (..., n, 3) in m, one per ray (leading
         axes: several point sets evaluated in one pass)."""
         X = np.asarray(X, float)
         lead = X.shape[:-2]
         Xs = X.reshape(-1, self.n, 3)
-        m = Xs.shape[0]
-        out = np.full((m, self.n, 2), np.nan)
-        for s, c in sorted({(a, b) for a, b in zip(self.strip, self.channel)}):
-            k = np.flatnonzero((self.strip == s) & (self.channel == c))
-            # the poses of the group once, each point set against them (no m-fold copy)
-            pose = (self.X0[:, k].reshape(-1, 3), self.R[:, k].reshape(-1, 3, 3))
-            dx, sm = np.empty((m, 3, k.size)), np.empty((m, 3, k.size))
-            for j in range(m):
-                pts = np.broadcast_to(Xs[j, k], (3, k.size, 3)).reshape(-1, 3)
-                a, b = along_track_offset(self.models[s], c, None, pts, pose=pose)
-                dx[j], sm[j] = a.reshape(3, k.size), b.reshape(3, k.size)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                dl = -dx[:, 1] / ((dx[:, 2] - dx[:, 0]) / (2 * self.h))
-            out[:, k, 0] = self.lines[k] + dl
-            out[:, k, 1] = sm[:, 1] + (sm[:, 2] - sm[:, 0]) / (2 * self.h) * dl
+        out = np.full((Xs.shape[0], self.n, 2), np.nan)
+        for s, c, k in self.groups:
+            for j in range(Xs.shape[0]):
+                (dx0, s0), (dx1, s1), (dx2, s2) = self._offsets(s, c, k, Xs[j, k])
+                out[j, k] = self._newton_step(k, dx0, dx1, dx2, s0, s1, s2)[0]
         return out.reshape(lead + (self.n, 2))
 
-    def jacobian(self, X, step=JACOBIAN_STEP_M):
-        """(image (n,2), A (n,2,3) = d(line, sample)/dX px per m) by forward differences
-        (the four point sets in one pass)."""
+    def _newton_step(self, k, dx0, dx1, dx2, s0, s1, s2):
+        """((m,2) image, dx' per line, s' per line, dl) of the rays k from their offsets
+        and samples at the three poses (class docstring)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ddx = (dx2 - dx0) / (2 * self.h)
+            ds = (s2 - s0) / (2 * self.h)
+            dl = -dx1 / ddx
+        return np.column_stack([self.lines[k] + dl, s1 + ds * dl]), ddx, ds, dl
+
+    def jacobian(self, X):
+        """(image (n,2) as :meth:`image`, A (n,2,3) = d(line, sample)/dX px per m) of
+        points X (n,3), one per ray, analytic: the image line solves dx(X, l) = 0, so
+        (implicit function; paper section 4.2, the along-track condition of the
+        scan-line search)
+
+            d line / dX   = -(d dx / dX) / dx',    d sample / dX = d s / dX + s' d line / dX
+
+        with d dx / dX, d s / dX at the fixed pose of the ray's line (the collinearity
+        derivative, :func:`..geometry.sensor_model.offset_jacobian`) and the line
+        derivatives dx', s' from the pose change between the lines l - h and l + h (as
+        :meth:`image`). At the rays' image lines (dx(l) = 0: every pass's converged
+        point, the covariance) this is the derivative of :meth:`image` itself; away from
+        them it leaves out the change of those derivatives along the line (relative
+        size |dl| / (lines over which the pose turns noticeably)), which moves only the
+        iterates, not the point Gauss-Newton converges to."""
         X = np.asarray(X, float)
-        f = self.image(np.stack([X] + [X + step * e for e in np.eye(3)]))
-        return f[0], np.stack([(f[j + 1] - f[0]) / step for j in range(3)], axis=2)
+        img, A = np.full((self.n, 2), np.nan), np.full((self.n, 2, 3), np.nan)
+        for s, c, k in self.groups:
+            Xk = X[k]
+            (dx0, s0), (dx2, s2) = self._offsets(s, c, k, Xk, (0, 2))
+            dx1, s1, G = offset_jacobian(self.models[s].camera, c, Xk, (self.X0[1, k], self.R[1, k]))
+            img[k], ddx, ds, _ = self._newton_step(k, dx0, dx1, dx2, s0, s1, s2)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                a_line = G[:, 0] / -ddx[:, None]
+            A[k, 0] = a_line
+            A[k, 1] = G[:, 1] + ds[:, None] * a_line
+        return img, A
+
+
+def _groups(strip, channel):
+    """[(strip, channel, rays)] of the rays' (strip, channel) pairs; ``rays`` a slice where
+    a pair's rays are contiguous (views of the per-ray arrays, no copies), else indices."""
+    n = strip.size
+    if not n:
+        return []
+    cut = np.flatnonzero((strip[1:] != strip[:-1]) | (channel[1:] != channel[:-1])) + 1
+    starts, ends = np.concatenate([[0], cut]), np.concatenate([cut, [n]])
+    runs = {}
+    for a, b in zip(starts, ends):
+        runs.setdefault((strip[a], channel[a]), []).append((int(a), int(b)))
+    out = []
+    for (s, c), rs in sorted(runs.items()):
+        k = slice(*rs[0]) if len(rs) == 1 else np.concatenate([np.arange(a, b) for a, b in rs])
+        out.append((s, c, k))
+    return out
 
 
 def image_coordinates(models, strip, channel, X, lines):
@@ -335,20 +391,18 @@ def _where(table, i):
 def linear_intersection(lin: "LinearizedImage", samples, pidx, n_points):
     """Point nearest the rays of each point (m frame), the start of Gauss-Newton:
     sum (I - u u^T) X = sum (I - u u^T) X0 over the unit ray directions u (docs/formats.md, section 3,
-    ``R_c^m x_c`` at the poses of ``lin``'s lines); NaN where the rays are (nearly) parallel."""
+    ``R_c^m x_c`` at the poses of ``lin``'s lines); NaN where the rays are (nearly) parallel
+    (condition bound of :func:`_inverse3` >= 1e10)."""
     M, b = _linear_system(lin, samples, pidx, n_points)
-    X = np.full((n_points, 3), np.nan)
-    good = np.linalg.cond(M) < 1e10
-    X[good] = np.linalg.solve(M[good], b[good][..., None])[..., 0]
-    return X
+    Minv, _ = _inverse3(M, 1e10)
+    return np.einsum("nij,nj->ni", Minv, b)
 
 
 def _linear_system(lin: "LinearizedImage", samples, pidx, n_points):
     """(M (P,3,3), b (P,3)) of :func:`linear_intersection`: M X = b."""
     M = np.zeros((n_points, 3, 3))
     b = np.zeros((n_points, 3))
-    for s, c in sorted({(a, b) for a, b in zip(lin.strip, lin.channel)}):
-        k = np.flatnonzero((lin.strip == s) & (lin.channel == c))
+    for s, c, k in lin.groups:
         X0, R = lin.center_pose(k)
         d = np.einsum("nij,nj->ni", R, lin.models[s].camera.ray_c(c, samples[k]))
         u = d / np.linalg.norm(d, axis=1, keepdims=True)
@@ -368,45 +422,60 @@ def _sum_by(index, values, n):
     return out.reshape((n,) + values.shape[1:])
 
 
-def _normal_equations(A, W, v, pidx, use, P):
-    AtW = np.einsum("nki,nkj->nij", A, W)                   # A^T W (n,3,2)
-    N = _sum_by(pidx[use], np.einsum("nik,nkj->nij", AtW[use], A[use]), P)
-    g = _sum_by(pidx[use], -np.einsum("nik,nk->ni", AtW[use], v[use]), P)
+def _normal_equations(A, w, v, pidx, use, P):
+    """(N (P,3,3) = sum A^T W A, g (P,3) = -sum A^T W v) over the rays ``use`` of each
+    point; ``w``: W per ray (n,2,2) or a scalar (W = w I). 6 + 3 sums by np.bincount
+    (N is symmetric)."""
+    A = np.where(use[:, None, None], A, 0.0)
+    v = np.where(use[:, None], v, 0.0)
+    AtW = w * np.swapaxes(A, 1, 2) if np.ndim(w) == 0 else np.einsum("nki,nkj->nij", A, w)   # (n,3,2)
+    N = np.empty((P, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            N[:, i, j] = N[:, j, i] = np.bincount(pidx, AtW[:, i, 0] * A[:, 0, j] + AtW[:, i, 1] * A[:, 1, j], P)
+    g = np.stack([np.bincount(pidx, -(AtW[:, i, 0] * v[:, 0] + AtW[:, i, 1] * v[:, 1]), P) for i in range(3)],
+                 axis=1)
     return N, g
 
 
-def _gauss_newton(models, rays, idx, pidx, X, max_iter, tol_m, W, lin=None, passes=2):
-    """Weighted Gauss-Newton for the points ``X`` (P,3; NaN: start from the linear
-    intersection) from the rays ``idx`` (point index ``pidx``), linearized in the line
-    about the observed lines (``lin``, built here if None), then (second pass) about the
-    lines computed in the first; returns (X, Qxx (P,3,3), v (n,2), A (n,2,3), ok (P,),
-    the last LinearizedImage)."""
+def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, passes=2):
+    """Weighted Gauss-Newton (module docstring, step 2) for the points X (P,3 m; NaN rows:
+    start from :func:`linear_intersection`) from the rays of ``lin`` (observations
+    ``obs`` (n,2) original pixels, point index ``pidx`` (n,) in [0, P)), weights ``w``
+    (W = C^-1 per ray (n,2,2), or a scalar: W = w I). Linearized in the line about the
+    lines of ``lin`` (the observed ones), then ``passes`` - 1 times about the lines
+    computed from the last pass's points (the first passes to ``FIRST_PASS_TOL_M``);
+    analytic Jacobian (:meth:`LinearizedImage.jacobian`); the 3 x 3 normal equations
+    solved and inverted in closed form (:func:`_inverse3`, condition bound 1e12).
+    Returns (X, Qxx (P,3,3) = N^-1, v (n,2) computed - observed, A (n,2,3), ok (P,), the
+    last LinearizedImage); not ok: parallel rays, a failed projection, no convergence."""
+    pidx = np.asarray(pidx, np.int64)
     P = X.shape[0]
-    obs = np.stack([rays.line[idx], rays.sample[idx]], axis=1)
-    if lin is None:
-        lin = LinearizedImage(models, rays.strip[idx], rays.channel[idx], rays.line[idx])
     start = ~np.all(np.isfinite(X), axis=1)
     if start.any():
         X = X.copy()
-        X[start] = linear_intersection(lin, rays.sample[idx], pidx, P)[start]
+        X[start] = linear_intersection(lin, obs[:, 1], pidx, P)[start]
     ok = np.all(np.isfinite(X), axis=1)
+
+    def usable(comp, A):
+        bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
+        ok[pidx[bad]] = False
+        return ~bad & ok[pidx]
+
+    converged = False
     for pss in range(passes):
         if pss:
-            new = lin.image(X[pidx])[:, 0]
-            lin = LinearizedImage(models, rays.strip[idx], rays.channel[idx],
-                                  np.where(np.isfinite(new), new, lin.lines))
+            lin = lin.at(lin.image(X[pidx])[:, 0])
         # the first pass only brings the lines close to the solution's
         tol = tol_m if pss == passes - 1 else max(tol_m, FIRST_PASS_TOL_M)
         active, converged = ok.copy(), False
         for _ in range(max_iter):
             comp, A = lin.jacobian(X[pidx])
-            bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
-            ok[np.unique(pidx[bad])] = False
-            N, g = _normal_equations(A, W, comp - obs, pidx, ~bad & ok[pidx], P)
-            solvable = active & ok & (np.linalg.cond(N) < 1e12)
+            N, g = _normal_equations(A, w, comp - obs, pidx, usable(comp, A), P)
+            Ninv, solvable = _inverse3(N, 1e12)
+            solvable &= active & ok
             ok &= solvable | ~active
-            dX = np.zeros((P, 3))
-            dX[solvable] = np.linalg.solve(N[solvable], g[solvable][..., None])[..., 0]
+            dX = np.where(solvable[:, None], np.einsum("nij,nj->ni", np.nan_to_num(Ninv), g), 0.0)
             X = X + dX
             active = solvable & (np.max(np.abs(dX), axis=1) > tol)
             if not active.any():
@@ -414,15 +483,11 @@ def _gauss_newton(models, rays, idx, pidx, X, max_iter, tol_m, W, lin=None, pass
                 break
     if not converged:
         comp, A = lin.jacobian(X[pidx])
-    # else: comp, A of the last iteration, before a step below tol_m (1e-5 px effect)
+    # else: comp, A of the last iteration, before a step below tol_m
     v = comp - obs
-    bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
-    ok[np.unique(pidx[bad])] = False
-    N, _ = _normal_equations(A, W, v, pidx, ~bad & ok[pidx], P)
-    inv = ok & (np.linalg.cond(N) < 1e12)
+    N, _ = _normal_equations(A, w, v, pidx, usable(comp, A), P)
+    Qxx, inv = _inverse3(N, 1e12)
     ok &= inv
-    Qxx = np.full((P, 3, 3), np.nan)
-    Qxx[inv] = np.linalg.inv(N[inv])
     return X, Qxx, v, A, ok, lin
 
 
@@ -446,68 +511,21 @@ def intersect_dense(models, strip, channel, line, sample, pidx, n_points, sigma_
                     tol_m=1e-3, passes=2):
     """The intersection of :func:`intersect_points` without blunder test for many points
     of one strip with equal isotropic weights (the DTM's matches): rays (N,) of
-    ``channel`` (str per ray), original pixels (``line``, ``sample``), point index
-    ``pidx`` (N,) int in [0, ``n_points``), every point with 2+ rays; ``sigma_px`` per
-    image coordinate (W = I / sigma_px^2). The same Gauss-Newton (module docstring, step
-    2: linear start, ``passes`` linearizations, forward-difference Jacobian of
-    :class:`LinearizedImage`), with integer point indices, the 3x3 normal equations
-    solved and inverted in closed form (:func:`_inverse3`) and no object arrays in the
-    loop; sigmas through one Jacobian of m -> CRS at the points' centroid when they lie
-    within ``JACOBIAN_SPREAD_M`` (a tile: the frames turn by 1e-4 rad per 600 m; sigma
-    changes < 1e-4 of itself), else per point. Returns (xyz (P,3) mission CRS, sigma
-    (P,3) mission CRS units, rmse_px (P,), ok (P,)); NaN where not ok (parallel rays, failed projection)."""
+    ``channel`` (str per ray; rays of one channel best contiguous: their poses are then
+    views, not copies), original pixels (``line``, ``sample``), point index ``pidx`` (N,)
+    int in [0, ``n_points``), every point with 2+ rays; ``sigma_px`` per image
+    coordinate (W = I / sigma_px^2). The same Gauss-Newton (:func:`_gauss_newton`), with
+    integer point indices and no object arrays in the loop; sigmas through one Jacobian
+    of m -> CRS at the points' centroid when they lie within ``JACOBIAN_SPREAD_M`` (a
+    tile: the frames turn by 1e-4 rad per 600 m; sigma changes < 1e-4 of itself), else
+    per point. Returns (xyz (P,3) mission CRS, sigma (P,3) mission CRS units, rmse_px
+    (P,), ok (P,)); NaN where not ok (parallel rays, failed projection)."""
     pidx = np.asarray(pidx, np.int64)
     P, n = int(n_points), pidx.size
-    channel = np.asarray(channel, dtype=object)
-    strips = np.full(n, strip, dtype=object)
     obs = np.column_stack([np.asarray(line, float), np.asarray(sample, float)])
-    w = 1.0 / float(sigma_px) ** 2
-    lin = LinearizedImage(models, strips, channel, obs[:, 0])
-    M, b = _linear_system(lin, obs[:, 1], pidx, P)
-    Minv, ok = _inverse3(M, 1e10)
-    X = np.einsum("nij,nj->ni", Minv, b)
-
-    def normal(A, v, use):
-        # N = sum A^T W A, g = -sum A^T W v over the usable rays of each point (6 + 3 sums)
-        At = np.where(use[:, None, None], A, 0.0)
-        vv = np.where(use[:, None], v, 0.0)
-        N = np.empty((P, 3, 3))
-        for i in range(3):
-            for j in range(i, 3):
-                N[:, i, j] = N[:, j, i] = np.bincount(pidx, w * np.einsum("nk,nk->n", At[:, :, i], At[:, :, j]), P)
-        g = np.stack([np.bincount(pidx, -w * np.einsum("nk,nk->n", At[:, :, i], vv), P) for i in range(3)], axis=1)
-        return N, g
-
-    def usable(comp, A):
-        bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
-        ok[pidx[bad]] = False
-        return ~bad & ok[pidx]
-
-    converged = False
-    for pss in range(passes):
-        if pss:
-            new = lin.image(X[pidx])[:, 0]
-            lin = LinearizedImage(models, strips, channel, np.where(np.isfinite(new), new, lin.lines))
-        tol = tol_m if pss == passes - 1 else max(tol_m, FIRST_PASS_TOL_M)
-        active, converged = ok.copy(), False
-        for _ in range(max_iter):
-            comp, A = lin.jacobian(X[pidx])
-            N, g = normal(A, comp - obs, usable(comp, A))
-            Ninv, solvable = _inverse3(N, 1e12)
-            solvable &= active & ok
-            ok &= solvable | ~active
-            dX = np.where(solvable[:, None], np.einsum("nij,nj->ni", np.nan_to_num(Ninv), g), 0.0)
-            X = X + dX
-            active = solvable & (np.max(np.abs(dX), axis=1) > tol)
-            if not active.any():
-                converged = True
-                break
-    if not converged:
-        comp, A = lin.jacobian(X[pidx])
-    v = comp - obs
-    N, _ = normal(A, v, usable(comp, A))
-    Qxx, inv = _inverse3(N, 1e12)
-    ok &= inv
+    lin = LinearizedImage(models, np.full(n, strip, dtype=object), np.asarray(channel, dtype=object), obs[:, 0])
+    X, Qxx, v, _, ok, _ = _gauss_newton(lin, obs, pidx, np.full((P, 3), np.nan), 1.0 / float(sigma_px) ** 2,
+                                        max_iter, tol_m, passes)
     rmse = np.sqrt(np.bincount(pidx, np.sum(v ** 2, axis=1), P) / np.maximum(2 * np.bincount(pidx, None, P), 1))
     xyz, sigma = np.full((P, 3), np.nan), np.full((P, 3), np.nan)
     k = np.flatnonzero(ok)
@@ -585,8 +603,10 @@ def intersect_points(models, rays: Rays, mission_crs=None, w_critical=W_CRITICAL
         local[pts] = np.arange(pts.size)
         lp = local[pidx_all[sel]]
         X0 = np.full((pts.size, 3), np.nan) if start else X[pts]
-        lin0 = rays.linearization[sel] if rays.linearization is not None else None
-        Xs, Qs, v, A, ok, lin = _gauss_newton(models, rays, sel, lp, X0, max_iter, tol_m, W_all[sel], lin=lin0)
+        lin0 = rays.linearization[sel] if rays.linearization is not None else \
+            LinearizedImage(models, rays.strip[sel], rays.channel[sel], rays.line[sel])
+        obs = np.stack([rays.line[sel], rays.sample[sel]], axis=1)
+        Xs, Qs, v, A, ok, _ = _gauss_newton(lin0, obs, lp, X0, W_all[sel], max_iter, tol_m)
         comp_final[sel] = v + np.stack([rays.line[sel], rays.sample[sel]], axis=1)
         X[pts], Qxx[pts] = Xs, Qs
         for p in pts[~ok]:
