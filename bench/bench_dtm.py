@@ -1,7 +1,7 @@
 """DTM of a section of one DPA strip: our whole threeline:dtm pipeline against raw cv2.StereoSGBM.
 
     PYTHONPATH=$P .venv/bin/python bench/bench_dtm.py [--lines 8800] [--cols 1024] [--rows 2048]
-        [--out build/bench_dtm]
+        [--out build/bench_dtm] [--local-range 30 | --ranges 30,tile]
 
 Simulates the ``dpa`` preset (12000 detectors, 25 cm GSD, rendered from the shipped DEM
 and texture) with ``--lines`` lines: the triple overlap of a DPA strip starts about
@@ -19,7 +19,9 @@ its getrusage; CPU = user + system of all its threads; the 1-minute load average
   disparity range) on the whole window, left image only.
 
 Mpixel/s are window pixels (one forward-backward pair) per second; the full strip is
-extrapolated from the rate. Writes the section "DTM" of bench/RESULTS.md.
+extrapolated from the rate; the CPU of the rigorous intersection (back-projection and least
+squares, the threads' own CPU seconds) per match. ``--ranges`` runs several height
+ranges into the one section. Writes the section "DTM" of bench/RESULTS.md.
 """
 from __future__ import annotations
 
@@ -149,6 +151,9 @@ def main(argv=None):
     ap.add_argument("--local-range", type=float, default=None,
                     help="height range: the truth terrain under the window +- this (m) instead of the ground "
                          "points' range of the strip")
+    ap.add_argument("--ranges", default=None,
+                    help="several runs into the one section, comma-separated: 'tile' (threeline:dtm's own "
+                         "per-tile range) or a --local-range value, e.g. 30,tile")
     ap.add_argument("--child", nargs="+")
     a = ap.parse_args(argv)
     global LOCAL_RANGE_M
@@ -167,26 +172,47 @@ def main(argv=None):
     t = time.perf_counter()
     folder = _setup(a.out, a.lines)
     setup_s = time.perf_counter() - t
-    common = ["--out", a.out, "--cols", str(a.cols), "--rows", str(a.rows)]
-    if a.local_range is not None:
-        common += ["--local-range", str(a.local_range)]
-    script = os.path.abspath(__file__)
-    res = {"sgbm": _run_child(["sgbm", folder], common, script=script),
-           "ours": _run_child(["ours", folder], common, script=script)}
+    variants = ([None if v.strip() == "tile" else float(v) for v in a.ranges.split(",")] if a.ranges
+                else [a.local_range])
+    lines, results = [SECTION, ""], {}
+    for i, local in enumerate(variants):
+        # the children read the range from the environment
+        if local is None:
+            os.environ.pop("BENCH_DTM_LOCAL_RANGE_M", None)
+        else:
+            os.environ["BENCH_DTM_LOCAL_RANGE_M"] = str(local)
+        common = ["--out", a.out, "--cols", str(a.cols), "--rows", str(a.rows)]
+        if local is not None:
+            common += ["--local-range", str(local)]
+        script = os.path.abspath(__file__)
+        res = {"sgbm": _run_child(["sgbm", folder], common, script=script),
+               "ours": _run_child(["ours", folder], common, script=script)}
+        results["tile" if local is None else f"local_{local:g}"] = res
+        if i:
+            lines += ["The same bench with "
+                      + ("threeline:dtm's own per-tile height range (no `--local-range`): the matching plane is "
+                         "then the middle of the strip's range and the conservative triple overlap of the strip's "
+                         "range covers only part of the window, so it grids fewer cells and points; compare the "
+                         "costs per match." if local is None else f"`--local-range {local:g}`."), ""]
+        lines += _report(a, local, res, setup_s if i == 0 else None)
+    return publish(lines, results, SECTION)
+
+
+def _report(a, local, res, setup_s):
+    """The lines of one run: what was run, the table, ours / raw and the costs per match."""
     o, g = res["ours"], res["sgbm"]
     npx = o["window_px"] / 1e6
     full_px = (o["overlap_cols"] + FULL_LINES - a.lines) * o["rows_full"] / 1e6
     rate = npx / o["wall_s"]
-    lines = [SECTION, "",
-             f"`bench/bench_dtm.py --lines {a.lines} --cols {a.cols} --rows {a.rows}"
-             + (f" --local-range {a.local_range:g}" if a.local_range is not None else "")
+    lines = [f"`bench/bench_dtm.py --lines {a.lines} --cols {a.cols} --rows {a.rows}"
+             + (f" --local-range {local:g}" if local is not None else "")
              + f"` on {os.cpu_count()} cores "
              "shared with other jobs (load: the 1-minute load average during each run; CPU s: user + system of "
              "the process, all threads): the `dpa` preset (12000 detectors, 25 cm GSD, rendered from the "
              f"shipped DEM and texture, seed 1) of {a.lines} lines, the window of {a.cols} x {a.rows} rectified "
              f"pixels ({npx:.1f} Mpixel, {o['rectified_pixel_m']:.3f} m) in the middle of its triple overlap, "
              f"truth calibration, heights {o['tile_heights']} m"
-             + (f" (the truth terrain under the window +- {a.local_range:g} m)" if a.local_range is not None else
+             + (f" (the truth terrain under the window +- {local:g} m)" if local is not None else
                 " (threeline:dtm's own range for the tile: the ground points near it + 30 m + 25 %)")
              + f", forward-backward disparities {o['tile_disparities']} px"
              + ". Raw SGBM: one StereoSGBM.compute (3-way, block 5, "
@@ -201,13 +227,19 @@ def main(argv=None):
                      f"| {npx / r['cpu_s']:.2f} | {r['load']:.1f} | {r['peak_rss_mb']:.0f} |")
     parts = ", ".join(f"{k.replace('seconds_', '')} {o[k]:.1f} s" for k in ("seconds_matching",
                                                                           "seconds_intersection") if k in o)
+    per = ""
+    if o.get("matches") and "cpu_seconds_intersection" in o:
+        bp, it = o["cpu_seconds_back_projection"], o["cpu_seconds_intersection"]
+        per = (f" CPU of the rigorous intersection: back-projection into the strips {bp:.1f} s + least squares "
+               f"{it:.1f} s = {1e3 * (bp + it) / o['matches']:.4f} ms per match ({1e3 * bp / o['matches']:.4f} + "
+               f"{1e3 * it / o['matches']:.4f}), {100 * (bp + it) / o['cpu_s']:.0f} % of ours.")
     lines += ["", f"Ours / raw SGBM: {o['wall_s'] / g['wall_s']:.1f}x wall, {o['cpu_s'] / g['cpu_s']:.1f}x CPU "
-              f"(inside ours: {parts}; {o['points']} points from {o['matches']} validated matches, "
-              f"{o['cols']} x {o['rows']} cells of {o['pixel_size_m']:.2f} m). "
+              f"(inside ours, wall: {parts}; {o['points']} points from {o['matches']} validated matches, "
+              f"{o['cols']} x {o['rows']} cells of {o['pixel_size_m']:.2f} m).{per} "
               f"Full strip ({FULL_LINES} lines: triple overlap about {full_px:.0f} Mpixel per pair) at this rate: "
-              f"{full_px / rate / 60:.0f} min wall (extrapolated). Setup (simulation) {setup_s:.0f} s, not counted.",
-              ""]
-    return publish(lines, res, SECTION)
+              f"{full_px / rate / 60:.0f} min wall (extrapolated)."
+              + (f" Setup (simulation) {setup_s:.0f} s, not counted." if setup_s is not None else ""), ""]
+    return lines
 
 
 if __name__ == "__main__":

@@ -67,6 +67,10 @@ NODATA = -9999.0
 FILLED = -1.0
 CHANNELS = ("forward", "nadir", "backward")
 BLOCK = 512
+# per tile and summed over the tiles: counts, wall seconds, CPU seconds (the threads' own)
+TILE_COUNTS = {"matches": 0, "intersected": 0, "validated": 0, "rejected_rmse": 0, "points": 0,
+               "seconds_matching": 0.0, "seconds_intersection": 0.0, "cpu_seconds_back_projection": 0.0,
+               "cpu_seconds_intersection": 0.0}
 
 
 @dataclasses.dataclass
@@ -298,12 +302,15 @@ def match_tile(images, bounds, st: DtmSettings):
     return out
 
 
-def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSettings, crs):
+def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSettings, crs, cpu=None):
     """Mission-CRS points (P,3), sigma_z (P,) and ray residual RMS (P,) of the matches
     (forward pixel (fcols, rows), backward (bcols, rows), nadir (ncols, rows) or NaN):
     each pixel brought back into its original strip, the rays of a match intersected
     by least squares (:func:`.intersect.intersect_dense`: the Gauss-Newton of
-    :func:`.intersect.intersect_points` for equal weights ``sigma_px``, no blunder test)."""
+    :func:`.intersect.intersect_points` for equal weights ``sigma_px``, no blunder test).
+    ``cpu``: a dict that gets this thread's CPU seconds of the back-projection and of the
+    intersection ("back_projection", "intersection")."""
+    t0 = time.thread_time()
     n = fcols.size
     ids, chans, lines, samples = [], [], [], []
     for ch, cols in (("forward", fcols), ("backward", bcols), ("nadir", ncols)):
@@ -325,12 +332,15 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
     xyz = np.full((n, 3), np.nan)
     sz = np.full(n, np.nan)
     rmse = np.full(n, np.nan)
+    t1 = time.thread_time()
     if matches.size:
         # 1 mm is ample for a DTM point (the default 1e-5 m costs twice the iterations)
         p, sig, r, _ = intersect_dense(models, strip, np.concatenate(chans)[two], np.concatenate(lines)[two],
                                        np.concatenate(samples)[two], pidx, matches.size, st.sigma_px, crs,
                                        max_iter=st.max_iter, tol_m=st.tol_m)
         xyz[matches], sz[matches], rmse[matches] = p, sig[:, 2], r
+    if cpu is not None:
+        cpu.update(back_projection=t1 - t0, intersection=time.thread_time() - t1)
     return xyz, sz, rmse
 
 
@@ -519,13 +529,11 @@ def tile_points(ctx: _TileContext, tile, bounds, st: DtmSettings, stride=1, chec
     matched (:func:`match_tile`), every validated match (or the block medians of
     ``stride``) intersected (:func:`intersect_matches`, pieces on threads), mismatches
     (ray RMS > ``max_rmse_px``) dropped. Returns (xyz (P,3) mission CRS, sigma_z (P,),
-    counts {matches, intersected, validated, rejected_rmse, points, seconds_matching,
-    seconds_intersection})."""
+    counts (the keys of ``TILE_COUNTS``))."""
     check = check or (lambda: None)
     c0, c1, r0, r1 = tile
     grid = ctx.grid
-    counts = {"matches": 0, "intersected": 0, "validated": 0, "rejected_rmse": 0, "points": 0,
-              "seconds_matching": 0.0, "seconds_intersection": 0.0}
+    counts = dict(TILE_COUNTS)
     none = (np.zeros((0, 3)), np.zeros(0), counts)
     if bounds[("forward", "backward")] is None:
         return none
@@ -559,10 +567,14 @@ def tile_points(ctx: _TileContext, tile, bounds, st: DtmSettings, stride=1, chec
     t_i = time.perf_counter()
     # pieces of at most st.chunk matches on the threads
     pieces = slices(fcols.size, max(workers(), -(-fcols.size // st.chunk)), minimum=1000)
-    parts = thread_map(lambda k: intersect_matches(ctx.models, ctx.model.name, ctx.geoms, fcols[k], rows[k],
-                                                   bcols[k], ncols[k], st, ctx.crs), pieces)
+    cpu = [{} for _ in pieces]
+    parts = thread_map(lambda i: intersect_matches(ctx.models, ctx.model.name, ctx.geoms, fcols[pieces[i]],
+                                                   rows[pieces[i]], bcols[pieces[i]], ncols[pieces[i]], st, ctx.crs,
+                                                   cpu[i]), range(len(pieces)))
     xyz, sz, rmse = (np.concatenate(v) for v in zip(*parts))
     counts["seconds_intersection"] = time.perf_counter() - t_i
+    for k in ("back_projection", "intersection"):
+        counts["cpu_seconds_" + k] = sum(c.get(k, 0.0) for c in cpu)
     good = np.isfinite(sz) & (rmse <= st.max_rmse_px)
     counts.update(intersected=int(rr.size), validated=int(np.isfinite(ncols).sum()),
                   rejected_rmse=int((np.isfinite(sz) & ~good).sum()), points=int(good.sum()))
@@ -615,8 +627,7 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
     else:
         tmp = tempfile.mkdtemp(prefix="threeline_dtm_")
         folder.callback(shutil.rmtree, tmp, ignore_errors=True)
-    summary = {"matches": 0, "intersected": 0, "validated": 0, "rejected_rmse": 0, "points": 0,
-               "seconds_matching": 0.0, "seconds_intersection": 0.0}
+    summary = dict(TILE_COUNTS)
     pts_out = []
     try:
         paths = {}

@@ -209,9 +209,10 @@ class LinearizedImage:
             dl = -dx1 / ddx
         return np.column_stack([self.lines[k] + dl, s1 + ds * dl]), ddx, ds, dl
 
-    def jacobian(self, X):
+    def jacobian(self, X, rays=None):
         """(image (n,2) as :meth:`image`, A (n,2,3) = d(line, sample)/dX px per m) of
-        points X (n,3), one per ray, analytic: the image line solves dx(X, l) = 0, so
+        points X (n,3), one per ray (``rays``: only those rays, sorted indices, X one
+        point per such ray; their (image, A) in that order), analytic: the image line solves dx(X, l) = 0, so
         (implicit function; paper section 4.2, the along-track condition of the
         scan-line search)
 
@@ -226,16 +227,28 @@ class LinearizedImage:
         size |dl| / (lines over which the pose turns noticeably)), which moves only the
         iterates, not the point Gauss-Newton converges to."""
         X = np.asarray(X, float)
-        img, A = np.full((self.n, 2), np.nan), np.full((self.n, 2, 3), np.nan)
+        m = self.n if rays is None else rays.size
+        img, A = np.full((m, 2), np.nan), np.full((m, 2, 3), np.nan)
         for s, c, k in self.groups:
-            Xk = X[k]
+            if rays is None:
+                out = k
+            else:
+                # the requested rays (sorted) of this group, and where they go in the output
+                if isinstance(k, slice):
+                    out = slice(*np.searchsorted(rays, [k.start, k.stop]))
+                else:
+                    out = np.flatnonzero(np.isin(rays, k, assume_unique=True))
+                k = rays[out]
+                if not k.size:
+                    continue
+            Xk = X[out]
             (dx0, s0), (dx2, s2) = self._offsets(s, c, k, Xk, (0, 2))
             dx1, s1, G = offset_jacobian(self.models[s].camera, c, Xk, (self.X0[1, k], self.R[1, k]))
-            img[k], ddx, ds, _ = self._newton_step(k, dx0, dx1, dx2, s0, s1, s2)
+            img[out], ddx, ds, _ = self._newton_step(k, dx0, dx1, dx2, s0, s1, s2)
             with np.errstate(invalid="ignore", divide="ignore"):
                 a_line = G[:, 0] / -ddx[:, None]
-            A[k, 0] = a_line
-            A[k, 1] = G[:, 1] + ds[:, None] * a_line
+            A[out, 0] = a_line
+            A[out, 1] = G[:, 1] + ds[:, None] * a_line
         return img, A
 
 
@@ -422,13 +435,11 @@ def _sum_by(index, values, n):
     return out.reshape((n,) + values.shape[1:])
 
 
-def _normal_equations(A, w, v, pidx, use, P):
-    """(N (P,3,3) = sum A^T W A, g (P,3) = -sum A^T W v) over the rays ``use`` of each
-    point; ``w``: W per ray (n,2,2) or a scalar (W = w I). 6 + 3 sums by np.bincount
-    (N is symmetric)."""
-    A = np.where(use[:, None, None], A, 0.0)
-    v = np.where(use[:, None], v, 0.0)
-    AtW = w * np.swapaxes(A, 1, 2) if np.ndim(w) == 0 else np.einsum("nki,nkj->nij", A, w)   # (n,3,2)
+def _normal_equations(A, w, v, pidx, P):
+    """(N (P,3,3) = sum A^T W A, g (P,3) = -sum A^T W v) over the given rays (A (k,2,3),
+    v (k,2), point index pidx (k,)) of each point; ``w``: W per ray (k,2,2) or a scalar
+    (W = w I). 6 + 3 sums by np.bincount (N is symmetric)."""
+    AtW = w * np.swapaxes(A, 1, 2) if np.ndim(w) == 0 else np.einsum("nki,nkj->nij", A, w)   # (k,3,2)
     N = np.empty((P, 3, 3))
     for i in range(3):
         for j in range(i, 3):
@@ -457,10 +468,20 @@ def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, pass
         X[start] = linear_intersection(lin, obs[:, 1], pidx, P)[start]
     ok = np.all(np.isfinite(X), axis=1)
 
-    def usable(comp, A):
-        bad = ~np.all(np.isfinite(comp), axis=1) | ~np.all(np.isfinite(A), axis=(1, 2))
-        ok[pidx[bad]] = False
-        return ~bad & ok[pidx]
+    n = pidx.size
+    comp, A = np.full((n, 2), np.nan), np.full((n, 2, 3), np.nan)
+
+    def evaluate(moved):
+        # image and Jacobian of the rays whose point moved (the others' are current);
+        # their bad rays (no image) take their points out
+        r = np.flatnonzero(moved[pidx])
+        comp[r], A[r] = lin.jacobian(X[pidx[r]], None if r.size == n else r)
+        bad = ~np.all(np.isfinite(comp[r]), axis=1) | ~np.all(np.isfinite(A[r]), axis=(1, 2))
+        ok[pidx[r[bad]]] = False
+
+    def normals(r):
+        # the normal equations over the rays r (all rays of their points)
+        return _normal_equations(A[r], w if np.ndim(w) == 0 else w[r], comp[r] - obs[r], pidx[r], P)
 
     converged = False
     for pss in range(passes):
@@ -468,26 +489,31 @@ def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, pass
             lin = lin.at(lin.image(X[pidx])[:, 0])
         # the first pass only brings the lines close to the solution's
         tol = tol_m if pss == passes - 1 else max(tol_m, FIRST_PASS_TOL_M)
-        active, converged = ok.copy(), False
+        active, moved, converged = ok.copy(), ok.copy(), False
         for _ in range(max_iter):
-            comp, A = lin.jacobian(X[pidx])
-            N, g = _normal_equations(A, w, comp - obs, pidx, usable(comp, A), P)
-            Ninv, solvable = _inverse3(N, 1e12)
-            solvable &= active & ok
+            evaluate(moved)
+            act = np.flatnonzero(active & ok)
+            N, g = normals(np.flatnonzero((active & ok)[pidx]))
+            Ninv, solvable_a = _inverse3(N[act], 1e12)
+            solvable = np.zeros(P, bool)
+            solvable[act] = solvable_a
             ok &= solvable | ~active
-            dX = np.where(solvable[:, None], np.einsum("nij,nj->ni", np.nan_to_num(Ninv), g), 0.0)
+            dX = np.zeros((P, 3))
+            dX[act] = np.where(solvable_a[:, None], np.einsum("nij,nj->ni", np.nan_to_num(Ninv), g[act]), 0.0)
             X = X + dX
+            moved = solvable
             active = solvable & (np.max(np.abs(dX), axis=1) > tol)
             if not active.any():
                 converged = True
                 break
     if not converged:
-        comp, A = lin.jacobian(X[pidx])
+        evaluate(moved)
     # else: comp, A of the last iteration, before a step below tol_m
+    N, _ = normals(np.flatnonzero(ok[pidx]))
     v = comp - obs
-    N, _ = _normal_equations(A, w, v, pidx, usable(comp, A), P)
     Qxx, inv = _inverse3(N, 1e12)
     ok &= inv
+    v[~ok[pidx]] = np.nan
     return X, Qxx, v, A, ok, lin
 
 
