@@ -139,13 +139,13 @@ class LinearizedImage:
     Exact where dx(l) = 0, i.e. when ``lines`` are the point's image lines; the
     intersection therefore re-linearizes at the computed lines (second pass)."""
 
-    def __init__(self, models, strip, channel, lines, h=0.5, poses=None):
+    def __init__(self, models, strip, channel, lines, h=0.5, poses=None, groups=None):
         self.models, self.h = models, float(h)
         self.strip = np.asarray(strip, dtype=object)
         self.channel = np.asarray(channel, dtype=object)
         self.lines = np.asarray(lines, float)
         self.n = n = self.lines.size
-        self.groups = _groups(self.strip, self.channel)
+        self.groups = _groups(self.strip, self.channel) if groups is None else groups
         if poses is None:
             # poses (3, n, ...) of the lines l - h, l, l + h: one evaluation per strip
             strips = {}
@@ -169,7 +169,7 @@ class LinearizedImage:
         """The same rays linearized about other lines (NaN: keep this one's line)."""
         lines = np.asarray(lines, float)
         return LinearizedImage(self.models, self.strip, self.channel, np.where(np.isfinite(lines), lines, self.lines),
-                               self.h)
+                               self.h, groups=self.groups)
 
     @staticmethod
     def concatenate(items) -> "LinearizedImage":
