@@ -53,7 +53,10 @@ def test_image_jacobian_matches_finite_differences(mini, distorted):
     X = _ground_points(model, rng, 150)
     step = 1e-4                                      # m: forward difference
     for ch in ("forward", "nadir", "backward"):
-        lines, _, _ = pj.ground_to_image(model, ch, X)
+        # the search grid projects the points from lines far away, outside the field of
+        # view, where the distortion polynomial overflows (offsets NaN, left out by the search)
+        with np.errstate(over="ignore", invalid="ignore"):
+            lines, _, _ = pj.ground_to_image(model, ch, X)
         ok = np.isfinite(lines)
         assert ok.sum() > 100
         n = int(ok.sum())
