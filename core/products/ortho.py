@@ -81,7 +81,7 @@ _CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
 class OrthoSettings:
     node_step: int | None = None  # lattice spacing in x and y (px); None: from the motion (4 .. 16)
     tolerance_px: float = 0.01   # max interpolation error accepted at a lattice cell's centre
-    layer_m: float = 10.0        # largest spacing of the height layers (m; solved only near a node's heights)
+    layer_m: float = 10.0        # largest spacing of the height layers (m; at least three layers)
     tile: int = 512              # output tile (px), a multiple of the writer's 512 block
     idw_radius_px: float = 1.5
     idw_neighbours: int = 8
@@ -312,102 +312,125 @@ class OrthoGeometry:
 
     def indirect_map(self, c0, c1, r0, r1, H, stats=None):
         """(lines, samples) (r1-r0, c1-c0) of the cells of the window with DTM heights H:
-        nodes every node_step px at height layers, bicubic in x, y (the not-a-knot
-        spline evaluated separably as a float32 matmul), linear in h."""
+        :meth:`interpolated_map`, then every lattice cell checked (:meth:`check_cells`)
+        and the cells that fail solved pixel by pixel (:meth:`solve_near`)."""
+        lines, samples, slope = self.interpolated_map(c0, c1, r0, r1, H, stats)
+        self.check_cells(lines, samples, slope, c0, r0, H, stats)
+        return lines, samples
+
+    def interpolated_map(self, c0, c1, r0, r1, H, stats=None):
+        """(lines, samples, slope) of the cells of the window with DTM heights H, from
+        nodes every node_step px at height layers (spacing <= ``layer_m``, at least
+        three) spanning the window's heights: bicubic in x, y (the not-a-knot spline
+        evaluated separably as a float32 matmul) and quadratic in h over the three
+        layers around the cell's height (Lagrange). For a sample s px from the principal
+        point at distance D from the terrain, s(h) ~ s D / (D - h): linear interpolation
+        errs by s dh^2 / (4 D^2) (0.013 px for dh = 10 m at dpa's swath edge, s = 6000 px,
+        D ~ 3400 m), the quadratic by ~ 0.4 s dh^3 / D^3 (6e-5 px). Every layer is solved
+        at every node: a layer solved only near the cells that use it needs its other
+        nodes filled, and the not-a-knot spline rings by tenths of a pixel next to filled
+        nodes. ``slope``: the along-track offset's slope (mm per line) at the first layer."""
         st = self.st
         s = self.node_step
         ncol = np.arange(c0 - s, c1 + 2 * s, s, dtype=float)
         nrow = np.arange(r0 - s, r1 + 2 * s, s, dtype=float)
         ok = np.isfinite(H)
         lo, hi = float(H[ok].min()), float(H[ok].max())
-        n_layers = max(2, int(np.ceil((hi - lo) / st.layer_m)) + 1)
+        n_layers = max(3, int(np.ceil((hi - lo + 1.0) / st.layer_m)) + 1)
         layers = np.linspace(lo - 0.5, hi + 0.5, n_layers)
+        dh = layers[1] - layers[0]
         C, R = np.meshgrid(ncol, nrow)
-        cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
-        Hc = np.where(ok, H, lo)
-        k = np.clip(np.searchsorted(layers, Hc) - 1, 0, n_layers - 2)
-        # a layer's nodes are solved only within the spline's reach (2 nodes) of the cells
-        # that use it (their height between it and a neighbour layer): in rough terrain
-        # each part of the tile needs only the few layers around its own heights
-        bi = np.clip(((rows - nrow[0]) // s).astype(int), 0, nrow.size - 1)
-        bj = np.clip(((cols - ncol[0]) // s).astype(int), 0, ncol.size - 1)
-        need = np.zeros((n_layers,) + C.shape, bool)
-        for j in range(n_layers):
-            use = ok & ((k == j) | (k + 1 == j))
-            if use.any():
-                m = np.zeros(C.shape, bool)
-                ui, uj = np.nonzero(use)
-                m[bi[ui], bj[uj]] = True
-                need[j] = ndimage.binary_dilation(m, np.ones((5, 5), bool))
-        nl, ns = np.full(need.shape, np.nan), np.full(need.shape, np.nan)
+        # the nodes' m-frame points are linear in h: base + h * up, interpolated once
+        base = self.points_m(C, R, 0.0)
+        up = self.points_m(C, R, 1.0) - base
+        nl, ns = np.empty((n_layers,) + C.shape), np.empty((n_layers,) + C.shape)
         # layer by layer: a node's solution on the previous layer is the Newton start of
-        # the next one (a fraction of a line away), the footprint predictor only where none
+        # the next one (a fraction of a line away), the footprint predictor for the first
         slope = None
         for j in range(n_layers):
-            if not need[j].any():
-                continue
-            m = need[j]
-            X = self.points_m(C[m], R[m], layers[j])
+            X = base + layers[j] * up
             if slope is None:
-                nl[j][m], ns[j][m] = self.solve(X, None, cols=C[m], rows=R[m])
-                slope = self._slope(X, nl[j][m])
+                a, b = self.solve(X, None, cols=C.ravel(), rows=R.ravel())
+                slope = self._slope(X, a)
             else:
-                nl[j][m], ns[j][m] = self.solve_near(X, nl[j - 1][m], slope)
+                a, b = self.solve_near(X, nl[j - 1].ravel(), slope)
+            nl[j], ns[j] = a.reshape(C.shape), b.reshape(C.shape)
         if stats is not None:
-            stats["nodes"] = stats.get("nodes", 0) + int(need.sum())
-        w = ((Hc - layers[k]) / (layers[k + 1] - layers[k])).astype(np.float32)
-        Wr, Wc = _spline_matrix(nrow, rows), _spline_matrix(ncol, cols)
-        used = [j for j in range(n_layers) if need[j].any()]
-        slot = np.full(n_layers, 0, np.intp)
-        slot[used] = np.arange(len(used))
-        k0, k1 = slot[k][None], slot[k + 1][None]
+            stats["nodes"] = stats.get("nodes", 0) + nl.size
+        # the middle one of the three layers a cell uses (its nearest, inside the stack)
+        Hc = np.where(ok, H, lo)
+        u = (Hc - layers[0]) / dh
+        k = np.clip(np.rint(u).astype(np.intp), 1, n_layers - 2)
+        t = (u - k).astype(np.float32)
+        weights = (0.5 * t * (t - 1), (1 - t) * (1 + t), 0.5 * t * (t + 1))
+        Wr, Wc = _spline_matrix(nrow, np.arange(r0, r1, dtype=float)), _spline_matrix(ncol, np.arange(c0, c1, dtype=float))
         out = []
         for nodes in (nl, ns):
             fin = np.isfinite(nodes)
             off = float(np.round(np.median(nodes[fin]))) if fin.any() else 0.0
-            # every layer a cell uses, then the two around its height picked per cell
-            V = np.stack([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T) for j in used])
-            a, b = np.take_along_axis(V, k0, 0)[0], np.take_along_axis(V, k1, 0)[0]
-            res = a + w * (b - a)
+            V = np.stack([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T) for j in range(n_layers)])
+            res = sum(w * np.take_along_axis(V, (k + d)[None], 0)[0] for d, w in zip((-1, 0, 1), weights))
             out.append(np.where(ok, res.astype(np.float64) + off, np.nan))
         # a node without a solution spoils the cells around it: those cells are dropped
-        bad = ndimage.binary_dilation((need & ~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
+        bad = ndimage.binary_dilation((~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
         if bad.any():
+            bi = np.clip((np.arange(r0, r1) - nrow[0]) // s, 0, nrow.size - 1).astype(np.intp)
+            bj = np.clip((np.arange(c0, c1) - ncol[0]) // s, 0, ncol.size - 1).astype(np.intp)
             m = bad[np.ix_(bi, bj)]
             out[0][m], out[1][m] = np.nan, np.nan
-        lines, samples = out
-        # check at every lattice cell's centre; cells off by more than tolerance_px (fast
-        # attitude changes, folds) are solved exactly pixel by pixel
-        cc = np.arange(c0 + s // 2, c1, s)
-        rc = np.arange(r0 + s // 2, r1, s)
-        CC, RR = np.meshgrid(cc, rc)
-        il, is_ = lines[RR - r0, CC - c0], samples[RR - r0, CC - c0]
-        hc = H[RR - r0, CC - c0]
+        return out[0], out[1], slope
+
+    def check_cells(self, lines, samples, slope, c0, r0, H, stats=None):
+        """In place: the maps (window origin c0, r0; cells with DTM heights H) checked
+        against the exact solution (:meth:`solve_near`) at every lattice cell's centre
+        and the midpoints of its four edges (shared with the neighbours: three points
+        per cell); a cell off by more than ``tolerance_px`` at any of its five points
+        (fast attitude changes, folds) is solved pixel by pixel. The centre alone lets
+        0.03 px errors of the turbulent mini flight through (at 0.01 px tolerance), the
+        five points 0.016 px."""
+        st = self.st
+        s = self.node_step
+        h, w = lines.shape
+        nr, nc = -(-h // s), -(-w // s)
+        ci, cj = np.meshgrid(np.arange(nr) * s, np.arange(nc) * s, indexing="ij")
+        mid_r, mid_c = np.minimum(ci + s // 2, h - 1), np.minimum(cj + s // 2, w - 1)
+        # the three points of each cell: centre, top edge's and left edge's midpoints
+        PR = np.stack([mid_r, ci, mid_r])
+        PC = np.stack([mid_c, mid_c, cj])
+        il, is_, hc = lines[PR, PC], samples[PR, PC], H[PR, PC]
         chk = np.isfinite(il) & np.isfinite(hc)
         el, es = np.full(il.shape, np.nan), np.full(il.shape, np.nan)
         if chk.any():
-            el[chk], es[chk] = self.solve_near(self.points_m(CC[chk], RR[chk], hc[chk]), il[chk], slope)
+            el[chk], es[chk] = self.solve_near(self.points_m(PC[chk] + c0, PR[chk] + r0, hc[chk]), il[chk], slope)
         err = np.maximum(np.abs(el - il), np.abs(es - is_))
-        redo = chk & ~(err <= st.tolerance_px) & (self.valid(il, is_) | self.valid(el, es))
+        off = chk & ~(err <= st.tolerance_px) & (self.valid(il, is_) | self.valid(el, es))
+        redo = off.any(axis=0)
+        redo[:-1] |= off[1, 1:]              # the bottom edge: the top edge of the cell below
+        redo[:, :-1] |= off[2][:, 1:]        # the right edge: the left edge of the cell to the right
         if stats is not None:
-            stats["lattice_cells"] = stats.get("lattice_cells", 0) + int(chk.sum())
+            stats["lattice_cells"] = stats.get("lattice_cells", 0) + int(chk[0].sum())
+            stats["checks"] = stats.get("checks", 0) + int(chk.sum())
             stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
-        if redo.any():
-            # the along-track offset's slope (mm per line) at each failing cell's centre
-            ri, rj = np.nonzero(redo)
-            Xc = self.points_m(CC[ri, rj], RR[ri, rj], hc[ri, rj])
-            fp, _ = along_track_offset(self.table, self.channel, el[ri, rj] + 0.5, Xc)
-            fm, _ = along_track_offset(self.table, self.channel, el[ri, rj] - 0.5, Xc)
-            slope = np.full(lines.shape, np.nan)
-            for i, j, d in zip(ri, rj, fp - fm):
-                a, b = RR[i, j] - r0 - s // 2, CC[i, j] - c0 - s // 2
-                slope[max(0, a):a + s, max(0, b):b + s] = d
-            pr, pc = np.nonzero(np.isfinite(slope) & ok)
-            if stats is not None:
-                stats["pixels_exact"] = stats.get("pixels_exact", 0) + int(pr.size)
-            lines[pr, pc], samples[pr, pc] = self.solve_near(self.points_m(pc + c0, pr + r0, H[pr, pc]),
-                                                             lines[pr, pc], slope[pr, pc])
-        return out[0], out[1]
+        if not redo.any():
+            return lines, samples
+        # the along-track offset's slope (mm per line) at each failing cell's centre (the
+        # tile's where the centre has no solution): attitude kinks change it
+        ri, rj = np.nonzero(redo)
+        Xc = self.points_m(PC[0, ri, rj] + c0, PR[0, ri, rj] + r0, np.where(np.isfinite(hc[0, ri, rj]),
+                                                                            hc[0, ri, rj], 0.0))
+        ec = el[0, ri, rj]
+        fp, _ = along_track_offset(self.table, self.channel, ec + 0.5, Xc)
+        fm, _ = along_track_offset(self.table, self.channel, ec - 0.5, Xc)
+        d = np.where(np.isfinite(fp - fm), fp - fm, slope)
+        cell_slope = np.full((nr, nc), np.nan)
+        cell_slope[ri, rj] = d
+        px_slope = np.repeat(np.repeat(cell_slope, s, axis=0), s, axis=1)[:h, :w]
+        pr, pc = np.nonzero(np.isfinite(px_slope) & np.isfinite(H))
+        if stats is not None:
+            stats["pixels_exact"] = stats.get("pixels_exact", 0) + int(pr.size)
+        lines[pr, pc], samples[pr, pc] = self.solve_near(self.points_m(pc + c0, pr + r0, H[pr, pc]),
+                                                         lines[pr, pc], px_slope[pr, pc])
+        return lines, samples
 
     def hidden(self, lines, samples, c0, c1, r0, r1, H):
         """True where the terrain hides the cell from its scan line's perspective centre.
