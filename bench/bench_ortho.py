@@ -27,6 +27,7 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import sys
 import tempfile
 import time
@@ -127,20 +128,40 @@ def _geoloc_on_dtm(model, crs, surface, out, step):
         X, ok = image_to_ground(model, "nadir", LL.ravel(), SS.ravel(), surface)
         xy = crs.m_to_crs(X)[:, :2]
         xy[~ok] = np.nan
-        ds = gdal.GetDriverByName("GTiff").Create(geo, LL.shape[1], LL.shape[0], 2, gdal.GDT_Float64)
+        ds = _create(geo + ".tmp.tif", LL.shape[1], LL.shape[0], 2, gdal.GDT_Float64)
         for b in range(2):
             ds.GetRasterBand(b + 1).WriteArray(xy[:, b].reshape(LL.shape))
             ds.GetRasterBand(b + 1).SetNoDataValue(float("nan"))
         ds = None
+        os.replace(geo + ".tmp.tif", geo)       # a killed run leaves no half-written cache
     return geo
+
+
+def _create(path, width, height, bands, dtype, options=()):
+    """A new GeoTIFF at ``path`` (a stale one from an earlier run removed first); a
+    failure names the path, GDAL's last message and the free disk (the last full run's
+    gdalwarp child once failed here with an empty RuntimeError, not reproduced since)."""
+    from osgeo import gdal
+    if os.path.exists(path):
+        gdal.GetDriverByName("GTiff").Delete(path)
+    try:
+        ds = gdal.GetDriverByName("GTiff").Create(path, width, height, bands, dtype, list(options))
+    except RuntimeError as exc:
+        ds, msg = None, str(exc)
+    else:
+        msg = gdal.GetLastErrorMsg()
+    if ds is None:
+        free = shutil.disk_usage(os.path.dirname(os.path.abspath(path))).free / 2 ** 30
+        raise SystemExit(f"GDAL cannot create {path} ({width} x {height} x {bands}): {msg!r}; {free:.1f} GiB free")
+    return ds
 
 
 def _warp(vrt, path, grid, crs, dtype, window=None, bands=1):
     from osgeo import gdal
     c0, c1, r0, r1 = window or (0, grid.cols, 0, grid.rows)
     p = grid.pixel_size
-    ds = gdal.GetDriverByName("GTiff").Create(path, c1 - c0, r1 - r0, bands, dtype,
-                                              ["TILED=YES", "COMPRESS=DEFLATE", "NUM_THREADS=2", "BIGTIFF=IF_SAFER"])
+    ds = _create(path, c1 - c0, r1 - r0, bands, dtype,
+                 ["TILED=YES", "COMPRESS=DEFLATE", "NUM_THREADS=2", "BIGTIFF=IF_SAFER"])
     ds.SetGeoTransform((grid.x0 + c0 * p, p, 0.0, grid.y0 - r0 * p, 0.0, -p))
     ds.SetProjection(crs.wkt())
     t, c = time.perf_counter(), BR.cpu_seconds()
@@ -247,14 +268,18 @@ def main(argv=None):
     rm1 = BR.remap_throughput()
     ours = res["indirect"]
     npx = ours["cols"] * ours["rows"]
-    lines = [SECTION, "", f"`bench/bench_ortho.py --lines {a.lines} --section {a.section}` on {os.cpu_count()} "
+    lines = [SECTION, "", f"`bench/bench_ortho.py --lines {a.lines} --section {a.section} --direct-size "
+             f"{a.direct_size}` on {os.cpu_count()} "
              f"cores shared with other jobs: nadir channel 12000 x {a.lines} of bench_rectify's strip on its "
              f"truth DEM, ortho {ours['cols']} x {ours['rows']} = {npx / 1e6:.1f} Mpixel of "
              f"{ours['pixel_size_m']:.3f} m, bilinear; ours: node step {ours.get('node_step')} px, "
+             f"{ours.get('nodes', 0)} nodes, {ours.get('checks', 0)} check points, "
              f"{ours.get('cells_exact', 0)} of {ours.get('lattice_cells', 0)} lattice cells solved per pixel "
              f"({ours.get('pixels_exact', 0) / max(npx, 1):.1%} of the cells), {ours.get('hidden_cells', 0)} hidden "
-             f"cells; its per-strip set-up (DTM surface and warp, footprint predictor, motion step) "
-             f"{ours.get('setup_s', 0):.1f} s wall, {ours.get('setup_cpu_s', 0):.1f} CPU-s. "
+             f"cells; its set-up cut to the section (DTM surface and warp, footprint predictor, motion step) "
+             f"{ours.get('setup_s', 0):.1f} s wall, {ours.get('setup_cpu_s', 0):.1f} CPU-s; per-thread CPU-s of the "
+             f"tiles: map {ours.get('map_cpu_s', 0):.1f}, visibility {ours.get('visibility_cpu_s', 0):.1f}, "
+             f"crop + remap {ours.get('resample_cpu_s', 0):.1f} (the rest: DTM reads, DEFLATE, overviews). "
              "Geolocation error against the exact "
              "ground-to-image of the cell's DTM point, 3000 random cells of the middle 512 x 512 window "
              "(600 for the IDW). Load: 1-minute load average during the run; CPU s: user + system, all threads.",

@@ -9,17 +9,18 @@ point is (x, y, h_DTM(x, y)) at the cell centre.
 ``indirect`` (default): the cells' ground points are brought back into the strip by
 scan-line search (:func:`..geometry.projection.ground_to_image`, paper section 4.2) at a
 coarse lattice of nodes in x, y (every ``node_step`` px, by default from the motion as
-rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer_m``)
-spanning the tile's heights, each layer solved only near the cells whose heights use
-it; (line, sample) are interpolated to every cell by not-a-knot bicubic splines in x, y
-(evaluated separably as float32 matrix products) and linearly in height, checked at
-every lattice cell's centre (cells off by more than ``tolerance_px`` solved per pixel),
-then the image is resampled by ``cv2.remap`` from crops of the source lines (so strips
-longer than OpenCV's 32767 rows work). The interpolation error in height is
-~ (dh/2)^2 / (H - h)^2 times the cell's image offset from the principal point, 0.003 px
-for dh = 10 m at H - h = 2000 m and 500 px. Ground points of cells come from
-:class:`OrthoLattice` (OSR on a coarse lattice, bilinear in x, y, linear in h), not
-from a transformation per cell.
+rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer_m``, at
+least three) spanning the tile's heights, every layer at every node; (line, sample) are
+interpolated to every cell by not-a-knot bicubic splines in x, y (evaluated separably as
+float32 matrix products) and quadratically in height over the three layers around the
+cell's height, checked at every lattice cell's centre and edge midpoints (cells off by
+more than ``tolerance_px`` at any of the five solved per pixel), then the image is
+resampled by ``cv2.remap`` from crops of the source lines (so strips longer than
+OpenCV's 32767 rows work). The interpolation error in height is ~ 0.4 s dh^3 / D^3 for
+an image offset s from the principal point at distance D from the terrain (linear
+interpolation: s dh^2 / (4 D^2), 0.013 px at dpa's swath edge for dh = 10 m). Ground
+points of cells come from :class:`OrthoLattice` (OSR on a coarse lattice, bilinear in x,
+y, linear in h), not from a transformation per cell.
 
 ``direct`` (the paper's): every strip pixel the tile can see is projected with its scan
 line's pose onto the DTM (:func:`..geometry.projection.image_to_ground` with
@@ -33,10 +34,11 @@ traced at every ``visibility_step``-th cell and cell by cell only around hidden 
 and not at all where the terrain provably cannot hide the cell (:class:`SlopeBound`:
 the DTM is flatter than the ray within its reach).
 
-Speed: the first height layer's nodes are solved from the footprint predictor, the
-other layers and the cell checks by Newton steps with a fixed slope from the solution
-next to them (:meth:`OrthoGeometry.solve_near`, three evaluations per point); the tiles
-run in groups on :func:`..parallel.thread_map`; the product is DEFLATE level 1.
+Speed: the first height layer's nodes start from a plane through 16 of them (solved
+from the footprint predictor), the other layers, the checks and the per-pixel cells from
+the solution next to them (the layer below, the interpolated map), all by a Newton step
+and secant steps (:meth:`OrthoGeometry.solve_near`, three or four evaluations per point);
+the tiles run in groups on :func:`..parallel.thread_map`; the product is DEFLATE level 1.
 
 :func:`ortho_window` is the per-window entry point (the tile loop of
 :func:`ortho_model` calls it; other executors can run windows as tasks).
@@ -174,9 +176,12 @@ def open_dtm(path):
         raise InputError(f"DTM {path}: {exc}") from None
 
 
-def terrain_surface(dem, model, channel, crs, margin_m=200.0):
+def terrain_surface(dem, model, channel, crs, margin_m=200.0, grid=None):
     """The DTM as a TerrainSurface of the m frame, cut to the channel's footprint between
-    the DTM's lowest and highest heights (plus ``margin_m``)."""
+    the DTM's lowest and highest heights (plus ``margin_m``) and, with ``grid`` (an
+    :class:`OrthoGrid`, a section of the footprint), to the grid plus ``margin_m`` and
+    the DTM's relief (the reach of a ray up to 45 deg off nadir that can still meet
+    the terrain: the visibility check follows rays that far)."""
     from .rectified_grid import footprint_xy
     lo, hi = float(np.nanmin(dem.array)), float(np.nanmax(dem.array))
     xy = np.concatenate([footprint_xy(model, crs, h, [channel], n_edge=50) for h in (lo, hi)])
@@ -191,6 +196,19 @@ def terrain_surface(dem, model, channel, crs, margin_m=200.0):
     bounds = (max(bounds[0], e0), max(bounds[1], n0), min(bounds[2], e1), min(bounds[3], n1))
     if bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
         raise InputError(f"DTM {dem.path}: it does not cover the footprint of strip {model.name}, channel {channel}")
+    if grid is not None:
+        t = np.linspace(0.0, 1.0, 9)
+        gx = grid.x0 + grid.pixel_size * grid.cols * np.concatenate([t, t, np.zeros(9), np.ones(9)])
+        gy = grid.y0 - grid.pixel_size * grid.rows * np.concatenate([np.zeros(9), np.ones(9), t, t])
+        G = crs.crs_to_m(np.column_stack([gx, gy, np.full(gx.size, 0.5 * (lo + hi))]))
+        m = margin_m + (hi - lo)
+        # on the nodes of the whole footprint's surface: the same heights, so the same mask
+        step = abs(dem.geotransform[1]) * (111320.0 * np.cos(model.frame.lat0) if dcrs.is_geographic else 1.0)
+        e0 = bounds[0] + max(0.0, np.floor((G[:, 0].min() - m - bounds[0]) / step)) * step
+        n0 = bounds[1] + max(0.0, np.floor((G[:, 1].min() - m - bounds[1]) / step)) * step
+        bounds = (e0, n0, min(bounds[2], G[:, 0].max() + m), min(bounds[3], G[:, 1].max() + m))
+        if bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
+            raise InputError(f"DTM {dem.path}: it does not cover the ortho grid of strip {model.name}")
     return TerrainSurface(dem, model.frame, bounds_m=bounds)
 
 
@@ -232,6 +250,9 @@ class OrthoGeometry:
         X, ok = image_to_ground(self.table, channel, LL.ravel(), SS.ravel(), surface)
         xyz = crs.m_to_crs(X[ok])
         self._tree, self._tree_lines = cKDTree(xyz[:, :2]), LL.ravel()[ok]
+        # the along-track offset's slope at points of known line: the start of the secant
+        # steps of the first layer's nodes
+        self.slope0 = self._slope(X[ok], LL.ravel()[ok], n=64) if ok.any() else np.nan
         self.terrain_h = float(np.mean(xyz[:, 2])) if ok.any() else 0.0
         self.lattice = OrthoLattice(grid, crs, self.terrain_h, settings.lattice_step)
         self.node_step = settings.node_step or self._motion_step()
@@ -278,18 +299,48 @@ class OrthoGeometry:
         lines[bad], samples[bad] = np.nan, np.nan
         return lines, samples
 
-    def solve_near(self, X, guess, slope):
+    def _solve_layer(self, X, C, R, n=4):
+        """Exact (lines, samples, slope) of the nodes X (N,3) at the grid cells of the 2-D
+        lattice (C, R) without a start: n x n of them solved from the footprint predictor
+        (:meth:`solve_near`, six secant steps from the strip's slope), a plane in (col,
+        row) through their lines as the start of :meth:`solve_near` (three steps, with
+        their slope) for all."""
+        sub = np.ix_(*(np.unique(np.linspace(0, m - 1, n).astype(np.intp)) for m in C.shape))
+        ii = np.arange(C.size).reshape(C.shape)[sub].ravel()
+        cols, rows = C.ravel(), R.ravel()
+        _, i = self._tree.query(np.column_stack(self.grid.xy(cols[ii], rows[ii])))
+        la, _ = self.solve_near(X[ii], self._tree_lines[i], self.slope0, steps=6)
+        slope = self._slope(X[ii], la)
+        f = np.isfinite(la)
+        if f.sum() < 3 or not np.isfinite(slope):
+            a, b = self.solve(X, None, cols=cols, rows=rows)
+            return a, b, self._slope(X, a)
+        A = np.column_stack([np.ones(f.sum()), cols[ii][f], rows[ii][f]])
+        coef = np.linalg.lstsq(A, la[f], rcond=None)[0]
+        a, b = self.solve_near(X, coef[0] + coef[1] * cols + coef[2] * rows, slope, steps=3)
+        return a, b, slope
+
+    def solve_near(self, X, guess, slope, steps=2):
         """Exact (lines, samples) of m-frame points X (N,3) whose line is known to a
         fraction of a line (``guess``, the interpolated map) with the along-track offset's
-        slope (mm per line, N; that of a nearby point): two Newton steps with that slope,
-        accepted where the offset is then within ground_to_image's convergence bound
-        (1e-6 mm, ~1e-4 px); :meth:`solve` for the others. Three evaluations per point
-        instead of the seven of the damped secant search."""
+        slope (mm per line, N; that of a nearby point): a Newton step with that slope,
+        then ``steps - 1`` secant steps (the slope through the last two iterates: the
+        slope of a neighbour is off by up to ~30 % where the attitude rates change, and
+        fixed-slope steps then converge too slowly), accepted where the offset is then
+        within ground_to_image's convergence bound (1e-6 mm, ~1e-4 px); :meth:`solve`
+        for the others. steps + 1 evaluations per point instead of the seven of the
+        damped secant search."""
         lines = np.array(guess, float)
-        for _ in range(2):
-            dx, _ = along_track_offset(self.table, self.channel, lines, X)
+        dx, _ = along_track_offset(self.table, self.channel, lines, X)
+        slope = np.broadcast_to(slope, lines.shape)
+        for _ in range(steps):
+            prev, fprev = lines, dx
             lines = lines - dx / slope
-        dx, samples = along_track_offset(self.table, self.channel, lines, X)
+            dx, samples = along_track_offset(self.table, self.channel, lines, X)
+            step = lines - prev
+            with np.errstate(invalid="ignore", divide="ignore"):
+                secant = (dx - fprev) / step
+            slope = np.where(np.abs(step) > 1e-7, secant, slope)
         bad = ~(np.abs(dx) <= 1e-6)
         if bad.any():
             lines[bad], samples[bad] = self.solve(X[bad], guess[bad])
@@ -345,13 +396,11 @@ class OrthoGeometry:
         up = self.points_m(C, R, 1.0) - base
         nl, ns = np.empty((n_layers,) + C.shape), np.empty((n_layers,) + C.shape)
         # layer by layer: a node's solution on the previous layer is the Newton start of
-        # the next one (a fraction of a line away), the footprint predictor for the first
-        slope = None
+        # the next one (a fraction of a line away); the first by _solve_layer
         for j in range(n_layers):
             X = base + layers[j] * up
-            if slope is None:
-                a, b = self.solve(X, None, cols=C.ravel(), rows=R.ravel())
-                slope = self._slope(X, a)
+            if j == 0:
+                a, b, slope = self._solve_layer(X, C, R)
             else:
                 a, b = self.solve_near(X, nl[j - 1].ravel(), slope)
             nl[j], ns[j] = a.reshape(C.shape), b.reshape(C.shape)
@@ -363,14 +412,19 @@ class OrthoGeometry:
         k = np.clip(np.rint(u).astype(np.intp), 1, n_layers - 2)
         t = (u - k).astype(np.float32)
         weights = (0.5 * t * (t - 1), (1 - t) * (1 + t), 0.5 * t * (t + 1))
-        Wr, Wc = _spline_matrix(nrow, np.arange(r0, r1, dtype=float)), _spline_matrix(ncol, np.arange(c0, c1, dtype=float))
+        Wr = _spline_matrix(nrow, np.arange(r0, r1, dtype=float))
+        Wc = _spline_matrix(ncol, np.arange(c0, c1, dtype=float))
+        npx = H.size
+        at = (k * npx + np.arange(npx).reshape(k.shape)).ravel()    # the cell's middle layer in V
         out = []
         for nodes in (nl, ns):
             fin = np.isfinite(nodes)
             off = float(np.round(np.median(nodes[fin]))) if fin.any() else 0.0
-            V = np.stack([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T) for j in range(n_layers)])
-            res = sum(w * np.take_along_axis(V, (k + d)[None], 0)[0] for d, w in zip((-1, 0, 1), weights))
-            out.append(np.where(ok, res.astype(np.float64) + off, np.nan))
+            V = np.concatenate([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T).ravel() for j in range(n_layers)])
+            res = np.zeros(npx, np.float32)
+            for d, w in zip((-npx, 0, npx), weights):
+                res += V.take(at + d) * w.ravel()
+            out.append(np.where(ok, res.reshape(H.shape).astype(np.float64) + off, np.nan))
         # a node without a solution spoils the cells around it: those cells are dropped
         bad = ndimage.binary_dilation((~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
         if bad.any():
@@ -617,6 +671,10 @@ def _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, dtype):
     return out, got
 
 
+def _add(stats, key, value):
+    stats[key] = stats.get(key, 0) + value
+
+
 def ortho_window(geom, source, H, c0, c1, r0, r1, method="indirect", resampling="bilinear", stats=None):
     """The ortho pixels of the window [c0, c1) x [r0, r1) (grid columns, rows) and
     their alpha: ``(data (r1-r0, c1-c0) of the source dtype, alpha bool)``; alpha is
@@ -627,24 +685,32 @@ def ortho_window(geom, source, H, c0, c1, r0, r1, method="indirect", resampling=
     :class:`.rectify.SourceLines` (read thread-safely); ``H``: the DTM heights of the
     window's cells (r1-r0, c1-c0) on the ortho grid (m, ellipsoidal, NaN = none);
     ``method`` in ``METHODS``, ``resampling`` bilinear/bicubic (indirect only);
-    ``stats``: optional dict of counters (nodes, lattice_cells, cells_exact,
-    hidden_cells, cells). Windows are independent: :func:`ortho_model` loops over them
-    and any executor may run them as tasks."""
+    ``stats``: optional dict of counters (nodes, lattice_cells, checks, cells_exact,
+    pixels_exact, hidden_cells, cells) and of this thread's CPU seconds (map_cpu_s,
+    visibility_cpu_s, resample_cpu_s: crop, read and remap or IDW). Windows are
+    independent: :func:`ortho_model` loops over them and any executor may run them as
+    tasks."""
     data = np.zeros((r1 - r0, c1 - c0), source.dtype)
     valid = np.zeros(data.shape, bool)
     stats = {} if stats is None else stats
     if not np.isfinite(H).any():
         return data, valid
+    t0 = time.thread_time()
     lines, samples = geom.indirect_map(c0, c1, r0, r1, H, stats)
     valid = geom.valid(lines, samples)
+    t1 = time.thread_time()
+    _add(stats, "map_cpu_s", t1 - t0)
     if not valid.any():
         return data, valid
     hid = geom.hidden(lines, samples, c0, c1, r0, r1, H)
+    t2 = time.thread_time()
+    _add(stats, "visibility_cpu_s", t2 - t1)
     if method == "indirect":
         data = _indirect_tile(geom, source, lines, samples, valid, _CV_INTERP[resampling])
     else:
         data, got = _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, source.dtype)
         valid &= got
+    _add(stats, "resample_cpu_s", time.thread_time() - t2)
     stats["hidden_cells"] = stats.get("hidden_cells", 0) + int((hid & valid).sum())
     valid &= ~hid
     stats["cells"] = stats.get("cells", 0) + int(valid.sum())
@@ -671,7 +737,8 @@ def ortho_setup(model, channel, dtm_path, crs, pixel_size=None, settings=None, g
     dem = open_dtm(dtm_path)
     if not np.isfinite(dem.array).any():
         raise InputError(f"DTM {dtm_path}: holds no valid height")
-    surface = terrain_surface(dem, model, channel, crs)
+    # a grid given (a section): the surface, and so the set-up, cut to it
+    surface = terrain_surface(dem, model, channel, crs, grid=grid)
     if pixel_size is None:
         pixel_size = nadir_gsd(model, crs, float(np.nanmean(dem.array)))
     grid = grid or ortho_grid(model, channel, crs, surface, pixel_size)

@@ -69,6 +69,47 @@ def test_indirect_map_agrees_with_exact_solution(mini_mission):
         assert err.max() <= 0.05, (channel, err.max())
 
 
+def test_cell_check_sees_errors_at_the_edge_midpoints(mini_mission):
+    """OrthoGeometry.check_cells checks each lattice cell at its centre and at the
+    midpoints of its edges: an error of 0.1 px put at a left edge's and at a bottom
+    edge's midpoint of cells that pass (their centres untouched) is found, the cells on
+    both sides of each edge are solved pixel by pixel, and the two points come out
+    exact."""
+    from threeline.core.geometry.projection import ground_to_image
+    folder, _ = mini_mission
+    m = load_mission(folder)
+    crs = m.mission_crs()
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    surface = O.terrain_surface(O.open_dtm(folder / "truth" / "dem.tif"), model, "nadir", crs)
+    grid = O.ortho_grid(model, "nadir", crs, surface, 3.0)
+    geom = O.OrthoGeometry(model, "nadir", grid, crs, surface, O.OrthoSettings())
+    n, s = 96, geom.node_step
+    assert n % s == 0
+    c0, r0 = grid.cols // 2 - n // 2, grid.rows // 2 - n // 2
+    with tempfile.TemporaryDirectory() as d:
+        H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
+            c0, r0, n, n).astype(float)
+    lines, samples, slope = geom.interpolated_map(c0, c0 + n, r0, r0 + n, H)
+    clean, _ = geom.check_cells(lines.copy(), samples.copy(), slope, c0, r0, H)
+    cells = n // s
+    passed = (clean == lines).reshape(cells, s, cells, s).all(axis=(1, 3))
+    # a cell that passes with its left neighbour, one that passes with the cell below
+    left = np.argwhere(passed[:, 1:] & passed[:, :-1])[0] + [0, 1]
+    below = np.argwhere(passed[:-1] & passed[1:])[-1]
+    pts = [(left[0] * s + s // 2, left[1] * s), ((below[0] + 1) * s, below[1] * s + s // 2)]
+    spoiled = lines.copy()
+    for r, c in pts:
+        spoiled[r, c] += 0.1
+    stats = {}
+    fixed, fixed_s = geom.check_cells(spoiled, samples.copy(), slope, c0, r0, H, stats)
+    rr, cc = np.array(pts).T
+    el, es, _ = ground_to_image(model, "nadir", geom.points_m(c0 + cc, r0 + rr, H[rr, cc]))
+    assert np.abs(fixed[rr, cc] - el).max() < 0.01 and np.abs(fixed_s[rr, cc] - es).max() < 0.01
+    redone = (fixed != lines).reshape(cells, s, cells, s).any(axis=(1, 3))
+    for a, b in [(tuple(left), (left[0], left[1] - 1)), (tuple(below), (below[0] + 1, below[1]))]:
+        assert redone[a] and redone[b], (a, b)
+
+
 @pytest.mark.parametrize("method", ["indirect", "direct"])
 def test_ortho_against_truth(mini_mission, out_dir, method):
     folder, _ = mini_mission
