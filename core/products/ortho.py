@@ -9,17 +9,18 @@ point is (x, y, h_DTM(x, y)) at the cell centre.
 ``indirect`` (default): the cells' ground points are brought back into the strip by
 scan-line search (:func:`..geometry.projection.ground_to_image`, paper section 4.2) at a
 coarse lattice of nodes in x, y (every ``node_step`` px, by default from the motion as
-rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer_m``)
-spanning the tile's heights, each layer solved only near the cells whose heights use
-it; (line, sample) are interpolated to every cell by not-a-knot bicubic splines in x, y
-(evaluated separably as float32 matrix products) and linearly in height, checked at
-every lattice cell's centre (cells off by more than ``tolerance_px`` solved per pixel),
-then the image is resampled by ``cv2.remap`` from crops of the source lines (so strips
-longer than OpenCV's 32767 rows work). The interpolation error in height is
-~ (dh/2)^2 / (H - h)^2 times the cell's image offset from the principal point, 0.003 px
-for dh = 10 m at H - h = 2000 m and 500 px. Ground points of cells come from
-:class:`OrthoLattice` (OSR on a coarse lattice, bilinear in x, y, linear in h), not
-from a transformation per cell.
+rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer_m``, at
+least three) spanning the tile's heights, every layer at every node; (line, sample) are
+interpolated to every cell by not-a-knot bicubic splines in x, y (evaluated separably as
+float32 matrix products) and quadratically in height over the three layers around the
+cell's height, checked at every lattice cell's centre and edge midpoints (cells off by
+more than ``tolerance_px`` at any of the five solved per pixel), then the image is
+resampled by ``cv2.remap`` from crops of the source lines (so strips longer than
+OpenCV's 32767 rows work). The interpolation error in height is ~ 0.4 s dh^3 / D^3 for
+an image offset s from the principal point at distance D from the terrain (linear
+interpolation: s dh^2 / (4 D^2), 0.013 px at dpa's swath edge for dh = 10 m). Ground
+points of cells come from :class:`OrthoLattice` (OSR on a coarse lattice, bilinear in x,
+y, linear in h), not from a transformation per cell.
 
 ``direct`` (the paper's): every strip pixel the tile can see is projected with its scan
 line's pose onto the DTM (:func:`..geometry.projection.image_to_ground` with
@@ -33,10 +34,11 @@ traced at every ``visibility_step``-th cell and cell by cell only around hidden 
 and not at all where the terrain provably cannot hide the cell (:class:`SlopeBound`:
 the DTM is flatter than the ray within its reach).
 
-Speed: the first height layer's nodes are solved from the footprint predictor, the
-other layers and the cell checks by Newton steps with a fixed slope from the solution
-next to them (:meth:`OrthoGeometry.solve_near`, three evaluations per point); the tiles
-run in groups on :func:`..parallel.thread_map`; the product is DEFLATE level 1.
+Speed: the first height layer's nodes start from a plane through 16 of them (solved
+from the footprint predictor), the other layers, the checks and the per-pixel cells from
+the solution next to them (the layer below, the interpolated map), all by a Newton step
+and secant steps (:meth:`OrthoGeometry.solve_near`, three or four evaluations per point);
+the tiles run in groups on :func:`..parallel.thread_map`; the product is DEFLATE level 1.
 
 :func:`ortho_window` is the per-window entry point (the tile loop of
 :func:`ortho_model` calls it; other executors can run windows as tasks).
@@ -81,7 +83,7 @@ _CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
 class OrthoSettings:
     node_step: int | None = None  # lattice spacing in x and y (px); None: from the motion (4 .. 16)
     tolerance_px: float = 0.01   # max interpolation error accepted at a lattice cell's centre
-    layer_m: float = 10.0        # largest spacing of the height layers (m; solved only near a node's heights)
+    layer_m: float = 10.0        # largest spacing of the height layers (m; at least three layers)
     tile: int = 512              # output tile (px), a multiple of the writer's 512 block
     idw_radius_px: float = 1.5
     idw_neighbours: int = 8
@@ -174,9 +176,12 @@ def open_dtm(path):
         raise InputError(f"DTM {path}: {exc}") from None
 
 
-def terrain_surface(dem, model, channel, crs, margin_m=200.0):
+def terrain_surface(dem, model, channel, crs, margin_m=200.0, grid=None):
     """The DTM as a TerrainSurface of the m frame, cut to the channel's footprint between
-    the DTM's lowest and highest heights (plus ``margin_m``)."""
+    the DTM's lowest and highest heights (plus ``margin_m``) and, with ``grid`` (an
+    :class:`OrthoGrid`, a section of the footprint), to the grid plus ``margin_m`` and
+    the DTM's relief (the reach of a ray up to 45 deg off nadir that can still meet
+    the terrain: the visibility check follows rays that far)."""
     from .rectified_grid import footprint_xy
     lo, hi = float(np.nanmin(dem.array)), float(np.nanmax(dem.array))
     xy = np.concatenate([footprint_xy(model, crs, h, [channel], n_edge=50) for h in (lo, hi)])
@@ -191,6 +196,19 @@ def terrain_surface(dem, model, channel, crs, margin_m=200.0):
     bounds = (max(bounds[0], e0), max(bounds[1], n0), min(bounds[2], e1), min(bounds[3], n1))
     if bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
         raise InputError(f"DTM {dem.path}: it does not cover the footprint of strip {model.name}, channel {channel}")
+    if grid is not None:
+        t = np.linspace(0.0, 1.0, 9)
+        gx = grid.x0 + grid.pixel_size * grid.cols * np.concatenate([t, t, np.zeros(9), np.ones(9)])
+        gy = grid.y0 - grid.pixel_size * grid.rows * np.concatenate([np.zeros(9), np.ones(9), t, t])
+        G = crs.crs_to_m(np.column_stack([gx, gy, np.full(gx.size, 0.5 * (lo + hi))]))
+        m = margin_m + (hi - lo)
+        # on the nodes of the whole footprint's surface: the same heights, so the same mask
+        step = abs(dem.geotransform[1]) * (111320.0 * np.cos(model.frame.lat0) if dcrs.is_geographic else 1.0)
+        e0 = bounds[0] + max(0.0, np.floor((G[:, 0].min() - m - bounds[0]) / step)) * step
+        n0 = bounds[1] + max(0.0, np.floor((G[:, 1].min() - m - bounds[1]) / step)) * step
+        bounds = (e0, n0, min(bounds[2], G[:, 0].max() + m), min(bounds[3], G[:, 1].max() + m))
+        if bounds[2] <= bounds[0] or bounds[3] <= bounds[1]:
+            raise InputError(f"DTM {dem.path}: it does not cover the ortho grid of strip {model.name}")
     return TerrainSurface(dem, model.frame, bounds_m=bounds)
 
 
@@ -232,6 +250,9 @@ class OrthoGeometry:
         X, ok = image_to_ground(self.table, channel, LL.ravel(), SS.ravel(), surface)
         xyz = crs.m_to_crs(X[ok])
         self._tree, self._tree_lines = cKDTree(xyz[:, :2]), LL.ravel()[ok]
+        # the along-track offset's slope at points of known line: the start of the secant
+        # steps of the first layer's nodes
+        self.slope0 = self._slope(X[ok], LL.ravel()[ok], n=64) if ok.any() else np.nan
         self.terrain_h = float(np.mean(xyz[:, 2])) if ok.any() else 0.0
         self.lattice = OrthoLattice(grid, crs, self.terrain_h, settings.lattice_step)
         self.node_step = settings.node_step or self._motion_step()
@@ -278,18 +299,48 @@ class OrthoGeometry:
         lines[bad], samples[bad] = np.nan, np.nan
         return lines, samples
 
-    def solve_near(self, X, guess, slope):
+    def _solve_layer(self, X, C, R, n=4):
+        """Exact (lines, samples, slope) of the nodes X (N,3) at the grid cells of the 2-D
+        lattice (C, R) without a start: n x n of them solved from the footprint predictor
+        (:meth:`solve_near`, six secant steps from the strip's slope), a plane in (col,
+        row) through their lines as the start of :meth:`solve_near` (three steps, with
+        their slope) for all."""
+        sub = np.ix_(*(np.unique(np.linspace(0, m - 1, n).astype(np.intp)) for m in C.shape))
+        ii = np.arange(C.size).reshape(C.shape)[sub].ravel()
+        cols, rows = C.ravel(), R.ravel()
+        _, i = self._tree.query(np.column_stack(self.grid.xy(cols[ii], rows[ii])))
+        la, _ = self.solve_near(X[ii], self._tree_lines[i], self.slope0, steps=6)
+        slope = self._slope(X[ii], la)
+        f = np.isfinite(la)
+        if f.sum() < 3 or not np.isfinite(slope):
+            a, b = self.solve(X, None, cols=cols, rows=rows)
+            return a, b, self._slope(X, a)
+        A = np.column_stack([np.ones(f.sum()), cols[ii][f], rows[ii][f]])
+        coef = np.linalg.lstsq(A, la[f], rcond=None)[0]
+        a, b = self.solve_near(X, coef[0] + coef[1] * cols + coef[2] * rows, slope, steps=3)
+        return a, b, slope
+
+    def solve_near(self, X, guess, slope, steps=2):
         """Exact (lines, samples) of m-frame points X (N,3) whose line is known to a
         fraction of a line (``guess``, the interpolated map) with the along-track offset's
-        slope (mm per line, N; that of a nearby point): two Newton steps with that slope,
-        accepted where the offset is then within ground_to_image's convergence bound
-        (1e-6 mm, ~1e-4 px); :meth:`solve` for the others. Three evaluations per point
-        instead of the seven of the damped secant search."""
+        slope (mm per line, N; that of a nearby point): a Newton step with that slope,
+        then ``steps - 1`` secant steps (the slope through the last two iterates: the
+        slope of a neighbour is off by up to ~30 % where the attitude rates change, and
+        fixed-slope steps then converge too slowly), accepted where the offset is then
+        within ground_to_image's convergence bound (1e-6 mm, ~1e-4 px); :meth:`solve`
+        for the others. steps + 1 evaluations per point instead of the seven of the
+        damped secant search."""
         lines = np.array(guess, float)
-        for _ in range(2):
-            dx, _ = along_track_offset(self.table, self.channel, lines, X)
+        dx, _ = along_track_offset(self.table, self.channel, lines, X)
+        slope = np.broadcast_to(slope, lines.shape)
+        for _ in range(steps):
+            prev, fprev = lines, dx
             lines = lines - dx / slope
-        dx, samples = along_track_offset(self.table, self.channel, lines, X)
+            dx, samples = along_track_offset(self.table, self.channel, lines, X)
+            step = lines - prev
+            with np.errstate(invalid="ignore", divide="ignore"):
+                secant = (dx - fprev) / step
+            slope = np.where(np.abs(step) > 1e-7, secant, slope)
         bad = ~(np.abs(dx) <= 1e-6)
         if bad.any():
             lines[bad], samples[bad] = self.solve(X[bad], guess[bad])
@@ -312,102 +363,128 @@ class OrthoGeometry:
 
     def indirect_map(self, c0, c1, r0, r1, H, stats=None):
         """(lines, samples) (r1-r0, c1-c0) of the cells of the window with DTM heights H:
-        nodes every node_step px at height layers, bicubic in x, y (the not-a-knot
-        spline evaluated separably as a float32 matmul), linear in h."""
+        :meth:`interpolated_map`, then every lattice cell checked (:meth:`check_cells`)
+        and the cells that fail solved pixel by pixel (:meth:`solve_near`)."""
+        lines, samples, slope = self.interpolated_map(c0, c1, r0, r1, H, stats)
+        self.check_cells(lines, samples, slope, c0, r0, H, stats)
+        return lines, samples
+
+    def interpolated_map(self, c0, c1, r0, r1, H, stats=None):
+        """(lines, samples, slope) of the cells of the window with DTM heights H, from
+        nodes every node_step px at height layers (spacing <= ``layer_m``, at least
+        three) spanning the window's heights: bicubic in x, y (the not-a-knot spline
+        evaluated separably as a float32 matmul) and quadratic in h over the three
+        layers around the cell's height (Lagrange). For a sample s px from the principal
+        point at distance D from the terrain, s(h) ~ s D / (D - h): linear interpolation
+        errs by s dh^2 / (4 D^2) (0.013 px for dh = 10 m at dpa's swath edge, s = 6000 px,
+        D ~ 3400 m), the quadratic by ~ 0.4 s dh^3 / D^3 (6e-5 px). Every layer is solved
+        at every node: a layer solved only near the cells that use it needs its other
+        nodes filled, and the not-a-knot spline rings by tenths of a pixel next to filled
+        nodes. ``slope``: the along-track offset's slope (mm per line) at the first layer."""
         st = self.st
         s = self.node_step
         ncol = np.arange(c0 - s, c1 + 2 * s, s, dtype=float)
         nrow = np.arange(r0 - s, r1 + 2 * s, s, dtype=float)
         ok = np.isfinite(H)
         lo, hi = float(H[ok].min()), float(H[ok].max())
-        n_layers = max(2, int(np.ceil((hi - lo) / st.layer_m)) + 1)
+        n_layers = max(3, int(np.ceil((hi - lo + 1.0) / st.layer_m)) + 1)
         layers = np.linspace(lo - 0.5, hi + 0.5, n_layers)
+        dh = layers[1] - layers[0]
         C, R = np.meshgrid(ncol, nrow)
-        cols, rows = np.arange(c0, c1, dtype=float), np.arange(r0, r1, dtype=float)
-        Hc = np.where(ok, H, lo)
-        k = np.clip(np.searchsorted(layers, Hc) - 1, 0, n_layers - 2)
-        # a layer's nodes are solved only within the spline's reach (2 nodes) of the cells
-        # that use it (their height between it and a neighbour layer): in rough terrain
-        # each part of the tile needs only the few layers around its own heights
-        bi = np.clip(((rows - nrow[0]) // s).astype(int), 0, nrow.size - 1)
-        bj = np.clip(((cols - ncol[0]) // s).astype(int), 0, ncol.size - 1)
-        need = np.zeros((n_layers,) + C.shape, bool)
-        for j in range(n_layers):
-            use = ok & ((k == j) | (k + 1 == j))
-            if use.any():
-                m = np.zeros(C.shape, bool)
-                ui, uj = np.nonzero(use)
-                m[bi[ui], bj[uj]] = True
-                need[j] = ndimage.binary_dilation(m, np.ones((5, 5), bool))
-        nl, ns = np.full(need.shape, np.nan), np.full(need.shape, np.nan)
+        # the nodes' m-frame points are linear in h: base + h * up, interpolated once
+        base = self.points_m(C, R, 0.0)
+        up = self.points_m(C, R, 1.0) - base
+        nl, ns = np.empty((n_layers,) + C.shape), np.empty((n_layers,) + C.shape)
         # layer by layer: a node's solution on the previous layer is the Newton start of
-        # the next one (a fraction of a line away), the footprint predictor only where none
-        slope = None
+        # the next one (a fraction of a line away); the first by _solve_layer
         for j in range(n_layers):
-            if not need[j].any():
-                continue
-            m = need[j]
-            X = self.points_m(C[m], R[m], layers[j])
-            if slope is None:
-                nl[j][m], ns[j][m] = self.solve(X, None, cols=C[m], rows=R[m])
-                slope = self._slope(X, nl[j][m])
+            X = base + layers[j] * up
+            if j == 0:
+                a, b, slope = self._solve_layer(X, C, R)
             else:
-                nl[j][m], ns[j][m] = self.solve_near(X, nl[j - 1][m], slope)
+                a, b = self.solve_near(X, nl[j - 1].ravel(), slope)
+            nl[j], ns[j] = a.reshape(C.shape), b.reshape(C.shape)
         if stats is not None:
-            stats["nodes"] = stats.get("nodes", 0) + int(need.sum())
-        w = ((Hc - layers[k]) / (layers[k + 1] - layers[k])).astype(np.float32)
-        Wr, Wc = _spline_matrix(nrow, rows), _spline_matrix(ncol, cols)
-        used = [j for j in range(n_layers) if need[j].any()]
-        slot = np.full(n_layers, 0, np.intp)
-        slot[used] = np.arange(len(used))
-        k0, k1 = slot[k][None], slot[k + 1][None]
+            stats["nodes"] = stats.get("nodes", 0) + nl.size
+        # the middle one of the three layers a cell uses (its nearest, inside the stack)
+        Hc = np.where(ok, H, lo)
+        u = (Hc - layers[0]) / dh
+        k = np.clip(np.rint(u).astype(np.intp), 1, n_layers - 2)
+        t = (u - k).astype(np.float32)
+        weights = (0.5 * t * (t - 1), (1 - t) * (1 + t), 0.5 * t * (t + 1))
+        Wr = _spline_matrix(nrow, np.arange(r0, r1, dtype=float))
+        Wc = _spline_matrix(ncol, np.arange(c0, c1, dtype=float))
+        npx = H.size
+        at = (k * npx + np.arange(npx).reshape(k.shape)).ravel()    # the cell's middle layer in V
         out = []
         for nodes in (nl, ns):
             fin = np.isfinite(nodes)
             off = float(np.round(np.median(nodes[fin]))) if fin.any() else 0.0
-            # every layer a cell uses, then the two around its height picked per cell
-            V = np.stack([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T) for j in used])
-            a, b = np.take_along_axis(V, k0, 0)[0], np.take_along_axis(V, k1, 0)[0]
-            res = a + w * (b - a)
-            out.append(np.where(ok, res.astype(np.float64) + off, np.nan))
+            V = np.concatenate([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T).ravel() for j in range(n_layers)])
+            res = np.zeros(npx, np.float32)
+            for d, w in zip((-npx, 0, npx), weights):
+                res += V.take(at + d) * w.ravel()
+            out.append(np.where(ok, res.reshape(H.shape).astype(np.float64) + off, np.nan))
         # a node without a solution spoils the cells around it: those cells are dropped
-        bad = ndimage.binary_dilation((need & ~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
+        bad = ndimage.binary_dilation((~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
         if bad.any():
+            bi = np.clip((np.arange(r0, r1) - nrow[0]) // s, 0, nrow.size - 1).astype(np.intp)
+            bj = np.clip((np.arange(c0, c1) - ncol[0]) // s, 0, ncol.size - 1).astype(np.intp)
             m = bad[np.ix_(bi, bj)]
             out[0][m], out[1][m] = np.nan, np.nan
-        lines, samples = out
-        # check at every lattice cell's centre; cells off by more than tolerance_px (fast
-        # attitude changes, folds) are solved exactly pixel by pixel
-        cc = np.arange(c0 + s // 2, c1, s)
-        rc = np.arange(r0 + s // 2, r1, s)
-        CC, RR = np.meshgrid(cc, rc)
-        il, is_ = lines[RR - r0, CC - c0], samples[RR - r0, CC - c0]
-        hc = H[RR - r0, CC - c0]
+        return out[0], out[1], slope
+
+    def check_cells(self, lines, samples, slope, c0, r0, H, stats=None):
+        """In place: the maps (window origin c0, r0; cells with DTM heights H) checked
+        against the exact solution (:meth:`solve_near`) at every lattice cell's centre
+        and the midpoints of its four edges (shared with the neighbours: three points
+        per cell); a cell off by more than ``tolerance_px`` at any of its five points
+        (fast attitude changes, folds) is solved pixel by pixel. The centre alone lets
+        0.03 px errors of the turbulent mini flight through (at 0.01 px tolerance), the
+        five points 0.016 px."""
+        st = self.st
+        s = self.node_step
+        h, w = lines.shape
+        nr, nc = -(-h // s), -(-w // s)
+        ci, cj = np.meshgrid(np.arange(nr) * s, np.arange(nc) * s, indexing="ij")
+        mid_r, mid_c = np.minimum(ci + s // 2, h - 1), np.minimum(cj + s // 2, w - 1)
+        # the three points of each cell: centre, top edge's and left edge's midpoints
+        PR = np.stack([mid_r, ci, mid_r])
+        PC = np.stack([mid_c, mid_c, cj])
+        il, is_, hc = lines[PR, PC], samples[PR, PC], H[PR, PC]
         chk = np.isfinite(il) & np.isfinite(hc)
         el, es = np.full(il.shape, np.nan), np.full(il.shape, np.nan)
         if chk.any():
-            el[chk], es[chk] = self.solve_near(self.points_m(CC[chk], RR[chk], hc[chk]), il[chk], slope)
+            el[chk], es[chk] = self.solve_near(self.points_m(PC[chk] + c0, PR[chk] + r0, hc[chk]), il[chk], slope)
         err = np.maximum(np.abs(el - il), np.abs(es - is_))
-        redo = chk & ~(err <= st.tolerance_px) & (self.valid(il, is_) | self.valid(el, es))
+        off = chk & ~(err <= st.tolerance_px) & (self.valid(il, is_) | self.valid(el, es))
+        redo = off.any(axis=0)
+        redo[:-1] |= off[1, 1:]              # the bottom edge: the top edge of the cell below
+        redo[:, :-1] |= off[2][:, 1:]        # the right edge: the left edge of the cell to the right
         if stats is not None:
-            stats["lattice_cells"] = stats.get("lattice_cells", 0) + int(chk.sum())
+            stats["lattice_cells"] = stats.get("lattice_cells", 0) + int(chk[0].sum())
+            stats["checks"] = stats.get("checks", 0) + int(chk.sum())
             stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
-        if redo.any():
-            # the along-track offset's slope (mm per line) at each failing cell's centre
-            ri, rj = np.nonzero(redo)
-            Xc = self.points_m(CC[ri, rj], RR[ri, rj], hc[ri, rj])
-            fp, _ = along_track_offset(self.table, self.channel, el[ri, rj] + 0.5, Xc)
-            fm, _ = along_track_offset(self.table, self.channel, el[ri, rj] - 0.5, Xc)
-            slope = np.full(lines.shape, np.nan)
-            for i, j, d in zip(ri, rj, fp - fm):
-                a, b = RR[i, j] - r0 - s // 2, CC[i, j] - c0 - s // 2
-                slope[max(0, a):a + s, max(0, b):b + s] = d
-            pr, pc = np.nonzero(np.isfinite(slope) & ok)
-            if stats is not None:
-                stats["pixels_exact"] = stats.get("pixels_exact", 0) + int(pr.size)
-            lines[pr, pc], samples[pr, pc] = self.solve_near(self.points_m(pc + c0, pr + r0, H[pr, pc]),
-                                                             lines[pr, pc], slope[pr, pc])
-        return out[0], out[1]
+        if not redo.any():
+            return lines, samples
+        # the along-track offset's slope (mm per line) at each failing cell's centre (the
+        # tile's where the centre has no solution): attitude kinks change it
+        ri, rj = np.nonzero(redo)
+        Xc = self.points_m(PC[0, ri, rj] + c0, PR[0, ri, rj] + r0, np.where(np.isfinite(hc[0, ri, rj]),
+                                                                            hc[0, ri, rj], 0.0))
+        ec = el[0, ri, rj]
+        fp, _ = along_track_offset(self.table, self.channel, ec + 0.5, Xc)
+        fm, _ = along_track_offset(self.table, self.channel, ec - 0.5, Xc)
+        d = np.where(np.isfinite(fp - fm), fp - fm, slope)
+        cell_slope = np.full((nr, nc), np.nan)
+        cell_slope[ri, rj] = d
+        px_slope = np.repeat(np.repeat(cell_slope, s, axis=0), s, axis=1)[:h, :w]
+        pr, pc = np.nonzero(np.isfinite(px_slope) & np.isfinite(H))
+        if stats is not None:
+            stats["pixels_exact"] = stats.get("pixels_exact", 0) + int(pr.size)
+        lines[pr, pc], samples[pr, pc] = self.solve_near(self.points_m(pc + c0, pr + r0, H[pr, pc]),
+                                                         lines[pr, pc], px_slope[pr, pc])
+        return lines, samples
 
     def hidden(self, lines, samples, c0, c1, r0, r1, H):
         """True where the terrain hides the cell from its scan line's perspective centre.
@@ -594,6 +671,10 @@ def _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, dtype):
     return out, got
 
 
+def _add(stats, key, value):
+    stats[key] = stats.get(key, 0) + value
+
+
 def ortho_window(geom, source, H, c0, c1, r0, r1, method="indirect", resampling="bilinear", stats=None):
     """The ortho pixels of the window [c0, c1) x [r0, r1) (grid columns, rows) and
     their alpha: ``(data (r1-r0, c1-c0) of the source dtype, alpha bool)``; alpha is
@@ -604,24 +685,32 @@ def ortho_window(geom, source, H, c0, c1, r0, r1, method="indirect", resampling=
     :class:`.rectify.SourceLines` (read thread-safely); ``H``: the DTM heights of the
     window's cells (r1-r0, c1-c0) on the ortho grid (m, ellipsoidal, NaN = none);
     ``method`` in ``METHODS``, ``resampling`` bilinear/bicubic (indirect only);
-    ``stats``: optional dict of counters (nodes, lattice_cells, cells_exact,
-    hidden_cells, cells). Windows are independent: :func:`ortho_model` loops over them
-    and any executor may run them as tasks."""
+    ``stats``: optional dict of counters (nodes, lattice_cells, checks, cells_exact,
+    pixels_exact, hidden_cells, cells) and of this thread's CPU seconds (map_cpu_s,
+    visibility_cpu_s, resample_cpu_s: crop, read and remap or IDW). Windows are
+    independent: :func:`ortho_model` loops over them and any executor may run them as
+    tasks."""
     data = np.zeros((r1 - r0, c1 - c0), source.dtype)
     valid = np.zeros(data.shape, bool)
     stats = {} if stats is None else stats
     if not np.isfinite(H).any():
         return data, valid
+    t0 = time.thread_time()
     lines, samples = geom.indirect_map(c0, c1, r0, r1, H, stats)
     valid = geom.valid(lines, samples)
+    t1 = time.thread_time()
+    _add(stats, "map_cpu_s", t1 - t0)
     if not valid.any():
         return data, valid
     hid = geom.hidden(lines, samples, c0, c1, r0, r1, H)
+    t2 = time.thread_time()
+    _add(stats, "visibility_cpu_s", t2 - t1)
     if method == "indirect":
         data = _indirect_tile(geom, source, lines, samples, valid, _CV_INTERP[resampling])
     else:
         data, got = _direct_tile(geom, source, lines, samples, valid, c0, c1, r0, r1, source.dtype)
         valid &= got
+    _add(stats, "resample_cpu_s", time.thread_time() - t2)
     stats["hidden_cells"] = stats.get("hidden_cells", 0) + int((hid & valid).sum())
     valid &= ~hid
     stats["cells"] = stats.get("cells", 0) + int(valid.sum())
@@ -648,7 +737,8 @@ def ortho_setup(model, channel, dtm_path, crs, pixel_size=None, settings=None, g
     dem = open_dtm(dtm_path)
     if not np.isfinite(dem.array).any():
         raise InputError(f"DTM {dtm_path}: holds no valid height")
-    surface = terrain_surface(dem, model, channel, crs)
+    # a grid given (a section): the surface, and so the set-up, cut to it
+    surface = terrain_surface(dem, model, channel, crs, grid=grid)
     if pixel_size is None:
         pixel_size = nadir_gsd(model, crs, float(np.nanmean(dem.array)))
     grid = grid or ortho_grid(model, channel, crs, surface, pixel_size)
