@@ -50,7 +50,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import InputError, OutputError
 from ..geometry.pose_table import PoseTable
-from ..geometry.projection import DOUBLE, ground_to_image, image_to_ground
+from ..geometry.projection import DOUBLE, along_track_offset, ground_to_image, image_to_ground
 from ..geometry.terrain import EllipsoidalHeightSurface
 from ..io.raster_io import GeoTiffWriter
 from ..parallel import thread_map, workers
@@ -256,10 +256,11 @@ class ChannelGeometry:
             m |= (cols >= lo - pad) & (cols <= hi + pad)
         return m
 
-    def solve(self, cols, rows, guess=None):
+    def solve(self, cols, rows, guess=None, pixels=False):
         """Exact (lines, samples, double) of pixel centres (cols, rows) (flattened):
-        Newton from ``guess`` (default the predictor), the window search in folds.
-        NaN where there is no solution."""
+        Newton from ``guess`` (default the predictor), the window search in folds
+        (``pixels``: many neighbouring pixels, the fold ones by :meth:`fold_pixels`,
+        same roots). NaN where there is no solution."""
         cols, rows = np.ravel(cols), np.ravel(rows)
         X = self.lattice.points(cols, rows)
         guess = np.full(cols.size, np.nan) if guess is None else np.ravel(guess).astype(float)
@@ -283,14 +284,168 @@ class ChannelGeometry:
             k = np.flatnonzero(fold & (cols >= lo) & (cols <= hi))
             if not k.size:
                 continue
-            win = _Window(self.table, l0, l1)
-            # brackets at every line: a coarser search misses close pairs of roots
-            # and takes a later image for the first one
-            l, s, f = ground_to_image(win, self.channel, X[k], coarse_step=1.0)
-            good = np.isfinite(l) & ((f & ~(1 | DOUBLE)) == 0)
-            lines[k[good]], samples[k[good]] = l[good] + win.l0, s[good]
-            double[k] = (f & DOUBLE) != 0
+            if pixels:
+                fl, fs, fd, done = self.fold_pixels(cols[k], rows[k], X[k], l0, l1)
+                lines[k], samples[k], double[k] = fl, fs, fd
+                k = k[~done]
+                if not k.size:
+                    continue
+            lines[k], samples[k], double[k] = self.window_search(X[k], l0, l1)
         return lines, samples, double
+
+    def window_search(self, X, l0, l1):
+        """(lines, samples, double) of the plane points X (N,3) by ground_to_image over
+        the lines l0 .. l1 of a fold window, bracketed at every line (a coarser search
+        misses close pairs of roots and takes a later image for the first one): the
+        first root in time, DOUBLE where there are several. NaN where none."""
+        win = _Window(self.table, l0, l1)
+        l, s, f = ground_to_image(win, self.channel, X, coarse_step=1.0)
+        good = np.isfinite(l) & ((f & ~(1 | DOUBLE)) == 0)
+        return (np.where(good, l + win.l0, np.nan), np.where(good, s, np.nan), (f & DOUBLE) != 0)
+
+    def fold_pixels(self, cols, rows, X, l0, l1, cell_px=None, eps_px=0.1, chunk=400_000):
+        """The roots of :meth:`window_search` for many pixels (cols, rows) of one fold
+        window (plane points X (N,3)), vectorized: ``(lines, samples, double, done)``,
+        ``done`` False where the caller must run the window search itself.
+
+        The along-track offset dx(l; X) (:func:`..geometry.projection.along_track_offset`,
+        mm in the detector plane) is computed exactly at every line l of the window
+        (the window search's bracketing lines) at the nodes of a ``cell_px`` lattice
+        of the grid (default 16 px, 32 in windows of more than 400 lines: the nodes
+        cost lines / cell_px^2 per pixel, the intervals to test cell_px); at a pixel
+        it is the bilinear interpolation of its cell's four nodes (the map of the plane
+        into the focal plane is smooth: on the turbulent mini strip 0.0015 px off in a
+        16 px cell, 0.006 px in a 32 px cell, ~0.02 px across the butt joint of the
+        detector arrays), checked
+        against the exact offset at every cell's centre. A line interval can bracket a
+        root for a pixel of the cell only where the nodes' range, widened by
+        ``eps_px``, holds 0 (a bilinear function takes its extremes at the corners);
+        in those intervals the pixel's own signs are taken from the interpolation, or
+        from the exact offset where |dx| < ``eps_px``, so every sign change of the
+        window search is found: the first in time is the root taken (the others set
+        DOUBLE), refined by secant steps on the exact offset from the interpolated
+        root. Not done (the window search's): cells whose centre check is off by more
+        than eps_px / 2, roots not converged to 1e-5 line inside their bracket."""
+        n = cols.size
+        lines, samples = np.full(n, np.nan), np.full(n, np.nan)
+        double, done = np.zeros(n, bool), np.zeros(n, bool)
+        L = np.arange(np.floor(l0) - 1, np.ceil(l1) + 2)     # the window search's lines
+        X0, Rm = self.table.pose(L)
+        eps = eps_px * self.model.camera.pixel_size_mm
+        g = float(cell_px or (16 if L.size <= 400 else 32))
+        ic, ir = np.floor(cols / g).astype(np.int64), np.floor(rows / g).astype(np.int64)
+        # cells and their corner nodes by an integer key (row-major over the pixels' range)
+        i0, j0 = ic.min(), ir.min()
+        nr = int(ir.max() - j0) + 2
+        key, cell_of = np.unique((ic - i0) * nr + (ir - j0), return_inverse=True)
+        cell = np.stack([key // nr + i0, key % nr + j0], 1)
+        ckey = key[:, None] + np.array([0, nr, 1, nr + 1])[None]     # (0,0) (1,0) (0,1) (1,1)
+        nkey, node_of = np.unique(ckey.ravel(), return_inverse=True)
+        node, node_of = np.stack([nkey // nr + i0, nkey % nr + j0], 1), node_of.reshape(-1, 4)
+        D = self._dx_all_lines(self.lattice.points(node[:, 0] * g, node[:, 1] * g), X0, Rm)
+        Dc = D[node_of]                                        # (cells, 4, lines)
+        lo, hi = Dc.min(axis=1), Dc.max(axis=1)
+        cand = (np.minimum(lo[:, :-1], lo[:, 1:]) <= eps) & (np.maximum(hi[:, :-1], hi[:, 1:]) >= -eps)
+        cand &= np.isfinite(lo[:, :-1]) & np.isfinite(lo[:, 1:])
+        # the interpolation checked at every cell's centre, at the ends of its candidate intervals
+        kc, jc = np.nonzero(cand)
+        ok_cell = np.ones(cell.shape[0], bool)
+        if kc.size:
+            kc, jc = np.concatenate([kc, kc]), np.concatenate([jc, jc + 1])
+            Xc = self.lattice.points((cell[kc, 0] + 0.5) * g, (cell[kc, 1] + 0.5) * g)
+            ex, _ = along_track_offset(self.table, self.channel, None, Xc, pose=(X0[jc], Rm[jc]))
+            err = np.abs(ex - Dc[kc, :, jc].mean(axis=1))
+            bad = np.zeros(cell.shape[0])
+            np.maximum.at(bad, kc, np.where(np.isfinite(err), err, np.inf))
+            ok_cell = bad <= 0.5 * eps
+        ok_cell &= np.isfinite(Dc).all(axis=(1, 2))
+        # per cell: the lines that end a candidate interval, in time order (padded to
+        # the most any cell of the chunk has), and the bilinear coefficients there
+        need = np.zeros((cell.shape[0], L.size), bool)
+        need[:, :-1] |= cand
+        need[:, 1:] |= cand
+        todo = np.flatnonzero(ok_cell[cell_of])
+        done[todo] = True
+        per_cell = need.sum(axis=1)
+        todo = todo[np.argsort(per_cell[cell_of[todo]], kind="stable")]   # similar widths together
+        width = per_cell[cell_of[todo]]
+        u, v = cols / g - ic, rows / g - ir
+        a = 0
+        while a < todo.size:
+            b = min(todo.size, a + max(1, chunk // max(int(width[a]), 1)))
+            if (b - a) * width[b - 1] > chunk:        # at most ``chunk`` (pixel, line) values
+                b = a + max(1, chunk // int(width[b - 1]))
+            kmax = int(width[b - 1])
+            p, a = todo[a:b], b
+            if kmax < 2:
+                continue                              # no candidate interval: no root
+            cells, inv = np.unique(cell_of[p], return_inverse=True)
+            order = np.argsort(~need[cells], axis=1, kind="stable")[:, :kmax]
+            nk = np.take_along_axis(need[cells], order, axis=1)          # real entries
+            f = Dc[cells[:, None], :, order]                              # (cells, kmax, 4)
+            c00, c10, c01, c11 = f[..., 0], f[..., 1], f[..., 2], f[..., 3]
+            pu, pv = u[p][:, None], v[p][:, None]
+            F = (c00[inv] + pu * (c10 - c00)[inv] + pv * (c01 - c00)[inv]
+                 + (pu * pv) * (c11 - c10 - c01 + c00)[inv])             # (pixels, kmax)
+            jl = order[inv]
+            near = np.nonzero(~(np.abs(F) >= eps) & nk[inv])    # near zero the interpolation may err
+            if near[0].size:
+                F[near], _ = along_track_offset(self.table, self.channel, None, X[p[near[0]]],
+                                                pose=(X0[jl[near]], Rm[jl[near]]))
+            interval = nk[:, 1:] & (order[:, 1:] == order[:, :-1] + 1)
+            interval &= np.take_along_axis(np.pad(cand[cells], ((0, 0), (0, 1))), order[:, :-1], axis=1)
+            sg = np.sign(F)
+            change = (sg[:, :-1] * sg[:, 1:] <= 0) & (sg[:, :-1] != 0) & interval[inv]
+            change &= np.isfinite(F[:, :-1]) & np.isfinite(F[:, 1:])
+            nroot = change.sum(axis=1)
+            double[p] = nroot > 1
+            h = np.flatnonzero(nroot > 0)
+            first = np.argmax(change[h], axis=1)                          # first in time
+            q = p[h]
+            t, smp, conv = self._secant_in(X[q], L[jl[h, first]], F[h, first], F[h, first + 1])
+            lines[q[conv]], samples[q[conv]] = t[conv], smp[conv]
+            done[q[~conv]] = False
+        return lines, samples, double, done
+
+    def _dx_all_lines(self, X, X0, Rm, chunk=250_000):
+        """Along-track offsets (N, M) of the points X (N,3) from the M poses (X0, Rm)."""
+        n, m = X.shape[0], X0.shape[0]
+        out = np.empty((n, m))
+        step = max(1, chunk // max(m, 1))
+        for a in range(0, n, step):
+            b = min(n, a + step)
+            k = b - a
+            out[a:b] = along_track_offset(self.table, self.channel, None, np.repeat(X[a:b], m, axis=0),
+                                          pose=(np.tile(X0, (k, 1)), np.tile(Rm, (k, 1, 1))))[0].reshape(k, m)
+        return out
+
+    def _secant_in(self, X, a, fa, fb, tol=1e-5, max_iter=8):
+        """Root line of the exact along-track offset of X (N,3) in the brackets
+        [a, a + 1] (end values fa, fb, of opposite signs): secant steps from the linear
+        interpolation of the ends, kept in the bracket. (lines, samples, converged)."""
+        t = a + np.clip(fa / (fa - fb), 0.0, 1.0)
+        slope = fb - fa
+        s = np.full(t.size, np.nan)
+        conv = np.zeros(t.size, bool)
+        act = np.arange(t.size)
+        t_prev = f_prev = None
+        for _ in range(max_iter):
+            f, s[act] = along_track_offset(self.table, self.channel, t[act], X[act])
+            if t_prev is not None:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    sec = (f - f_prev) / (t[act] - t_prev)
+                slope[act] = np.where(np.isfinite(sec) & (sec != 0), sec, slope[act])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = np.where(f != 0, f / slope[act], 0.0)
+            new = np.clip(t[act] - step, a[act] - 1e-3, a[act] + 1.0 + 1e-3)
+            fin = (np.abs(step) <= tol) & np.isfinite(f)
+            conv[act[fin]] = True
+            t_prev, f_prev = t[act][~fin], f[~fin]
+            t[act[~fin]] = new[~fin]
+            act = act[~fin]
+            if not act.size:
+                break
+        return t, s, conv
 
     def hopeless(self, lines):
         """True where a (predicted) line lies more than ``margin_lines`` before the first
@@ -447,7 +602,15 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     # inside a fold interval is solved per pixel (even where the centre's first image
     # lies outside the image: a neighbour's can lie inside)
     lines_exist = ~(outside[:-1, :-1] & outside[1:, :-1] & outside[:-1, 1:] & outside[1:, 1:])[np.ix_(ri, ci)]
-    redo |= lines_exist & geom.in_fold(CC).reshape(CC.shape)
+    # ... but not the cells beside the swath across track: no detector reaches them in any
+    # image (the sample is monotonic across track, the corners bound the cell's, and the
+    # images of one point in a fold differ by a few detectors at most)
+    cs = np.stack([ns[:-1, :-1], ns[1:, :-1], ns[:-1, 1:], ns[1:, 1:]])[:, ri][:, :, ci]
+    cs = np.concatenate([cs, es[None], is_[None]])
+    with np.errstate(invalid="ignore"):
+        beside = np.all(~np.isfinite(cs) | (cs < -16) | (cs > geom.detectors + 16), axis=0)
+        beside &= np.isfinite(cs).any(axis=0)
+    redo |= lines_exist & ~beside & geom.in_fold(CC).reshape(CC.shape)
     # the spline rings across a joint of the detector arrays: the cells near one go
     # to the row-wise level, whose segments crossing it are solved per pixel (other
     # failing cells are solved per pixel: where the motion is rough the rows are too)
@@ -485,7 +648,8 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         pc, pr = np.concatenate(pix_c), np.concatenate(pix_r)
         ir, ic = pr - r0, pc - c0
         g = lines[ir, ic] + l_off
-        xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan))
+        xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan),
+                               pixels=True)
         lines[ir, ic], samples[ir, ic] = xl - l_off, xs - s_off
         if stats is not None:
             stats["pixels_exact"] = stats.get("pixels_exact", 0) + pc.size

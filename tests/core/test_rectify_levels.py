@@ -79,3 +79,61 @@ def test_columns_no_scan_line_reaches_are_empty_without_solving(mini_mission):
     m = load_mission(folder)
     data, valid = R.rectify_window(geom, R.SourceLines(m.strip("strip01").images["nadir"]), 0, c1, 0, grid.rows)
     assert data.shape == (grid.rows, c1) and not valid.any()
+
+
+@pytest.mark.parametrize("channel", ["forward", "backward"])
+def test_fold_pixels_find_the_roots_of_the_window_search(mini_mission, channel):
+    """The vectorized solution of the fold pixels (offsets interpolated in lattice cells,
+    exact near zero, secant refinement) against the window search it replaces
+    (ground_to_image bracketed at every line of the fold window, the sensor model's
+    own offsets): same pixels with a root, the same first root in time to 1e-4 px, and
+    DOUBLE (a second sign change) only where the search flags it too."""
+    folder, _ = mini_mission
+    model, crs, grid, geom = _geometry(folder, channel)
+    rng = np.random.default_rng(3)
+    n_multi = 0
+    for lo, hi, l0, l1 in geom.fold_windows[:4]:
+        cols = rng.uniform(max(lo, 0), min(hi, grid.cols - 1), 6000).round()
+        rows = rng.integers(0, grid.rows, 6000).astype(float)
+        X = geom.lattice.points(cols, rows)
+        lines, samples, double, done = geom.fold_pixels(cols, rows, X, l0, l1)
+        assert done.mean() > 0.99, done.mean()
+        el, es, ed = geom.window_search(X[done], l0, l1)
+        assert np.array_equal(np.isfinite(lines[done]), np.isfinite(el))
+        d = np.hypot(lines[done] - el, samples[done] - es)
+        assert np.nanmax(d) <= 1e-4, np.nanmax(d)
+        # the search's DOUBLE also flags touches without a sign change: ours is a subset
+        assert not (double[done] & ~ed).any()
+        n_multi += int(double.sum())
+    assert n_multi > 100, n_multi
+
+
+def test_fold_cells_beside_the_swath_are_not_solved(mini_mission):
+    """Grid rows of a fold that no detector reaches (the grid covers the footprint of
+    all channels and of the wavy flight): the map is empty there, as the window
+    search says, and no pixel is solved one by one."""
+    folder, _ = mini_mission
+    model, crs, grid, geom = _geometry(folder, "nadir")
+    det, pad = geom.detectors, geom.step_rows(0.02) + 4
+    best = (0, None)
+    for lo, hi, l0, l1 in geom.fold_windows:
+        c0, c1 = max(0, int(lo)), min(grid.cols, int(np.ceil(hi)))
+        # every pixel of the fold: the first image's sample (the search's)
+        C, Rr = np.meshgrid(np.arange(c0, c1, dtype=float), np.arange(grid.rows, dtype=float))
+        _, s, _ = geom.window_search(geom.lattice.points(C.ravel(), Rr.ravel()), l0, l1)
+        s = s.reshape(C.shape)
+        with np.errstate(invalid="ignore"):
+            far = np.all(np.isfinite(s) & ((s > det + 32) | (s < -32)), axis=1)
+        # the rows beside the swath at either end, less the lattice cells that reach inside
+        top = int(np.argmin(far)) - pad
+        bottom = int(np.argmin(far[::-1])) - pad
+        if top > best[0]:
+            best = (top, (c0, c1, 0, top))
+        if bottom > best[0]:
+            best = (bottom, (c0, c1, grid.rows - bottom, grid.rows))
+    assert best[0] >= 16, "no fold of the nadir channel reaches 16 rows beside the swath"
+    c0, c1, r0, r1 = best[1]
+    stats = {}
+    lines, samples = R.indirect_map(geom, c0, c1, r0, r1, None, stats)
+    assert stats["cells"] > 0 and stats.get("pixels_exact", 0) == 0, stats
+    assert not geom.valid(lines, samples).any()
