@@ -392,7 +392,9 @@ def main(argv=None):
               f"2-thread rate (wall), {npx / ours['cpu_s'] / 1e6 / (0.5 * (rm0[1] + rm1[1])):.2f} of its "
               f"1-thread rate per CPU-s. Ours: nodes {ours.get('nodes', 0)}, cells {ours.get('cells', 0)}, "
               f"of which {ours.get('cells_rows', 0)} refined row-wise and "
-              f"{ours.get('pixels_exact', 0)} pixels solved one by one; "
+              f"{ours.get('pixels_exact', 0)} pixels solved one by one, {ours.get('pixels_fold', 0)} of them "
+              f"in the fold by the vectorized root search ({ours.get('pixels_fold_search', 0)} left to the "
+              f"window search); "
               f"setup (simulation + texture) {setup_s:.0f} s, not counted.", ""]
     if "gdalwarp" in res:
         g = res["gdalwarp"]

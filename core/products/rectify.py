@@ -256,11 +256,12 @@ class ChannelGeometry:
             m |= (cols >= lo - pad) & (cols <= hi + pad)
         return m
 
-    def solve(self, cols, rows, guess=None, pixels=False):
+    def solve(self, cols, rows, guess=None, pixels=False, stats=None):
         """Exact (lines, samples, double) of pixel centres (cols, rows) (flattened):
         Newton from ``guess`` (default the predictor), the window search in folds
         (``pixels``: many neighbouring pixels, the fold ones by :meth:`fold_pixels`,
-        same roots). NaN where there is no solution."""
+        same roots; ``stats``: counts them as pixels_fold, those left to the window
+        search as pixels_fold_search). NaN where there is no solution."""
         cols, rows = np.ravel(cols), np.ravel(rows)
         X = self.lattice.points(cols, rows)
         guess = np.full(cols.size, np.nan) if guess is None else np.ravel(guess).astype(float)
@@ -287,6 +288,9 @@ class ChannelGeometry:
             if pixels:
                 fl, fs, fd, done = self.fold_pixels(cols[k], rows[k], X[k], l0, l1)
                 lines[k], samples[k], double[k] = fl, fs, fd
+                if stats is not None:
+                    stats["pixels_fold"] = stats.get("pixels_fold", 0) + k.size
+                    stats["pixels_fold_search"] = stats.get("pixels_fold_search", 0) + int((~done).sum())
                 k = k[~done]
                 if not k.size:
                     continue
@@ -311,8 +315,9 @@ class ChannelGeometry:
         The along-track offset dx(l; X) (:func:`..geometry.projection.along_track_offset`,
         mm in the detector plane) is computed exactly at every line l of the window
         (the window search's bracketing lines) at the nodes of a ``cell_px`` lattice
-        of the grid (default 16 px, 32 in windows of more than 400 lines: the nodes
-        cost lines / cell_px^2 per pixel, the intervals to test cell_px); at a pixel
+        of the grid (``cell_px`` = (columns, rows); default 16 x 16 px, 16 x 128 in
+        windows of more than 400 lines: the nodes cost lines / (columns x rows) per
+        pixel, the intervals to test grow with the columns); at a pixel
         it is the bilinear interpolation of its cell's four nodes (the map of the plane
         into the focal plane is smooth: on the turbulent mini strip 0.0015 px off in a
         16 px cell, 0.006 px in a 32 px cell, ~0.02 px across the butt joint of the
@@ -324,16 +329,17 @@ class ChannelGeometry:
         from the exact offset where |dx| < ``eps_px``, so every sign change of the
         window search is found: the first in time is the root taken (the others set
         DOUBLE), refined by secant steps on the exact offset from the interpolated
-        root. Not done (the window search's): cells whose centre check is off by more
-        than eps_px / 2, roots not converged to 1e-5 line inside their bracket."""
+        root. Cells whose centre check is off by more than eps_px / 2 are done again in
+        cells a quarter as wide and high (down to 8 x 8 px); not done (the window search's):
+        those that still fail, roots not converged to 1e-5 line inside their bracket."""
         n = cols.size
         lines, samples = np.full(n, np.nan), np.full(n, np.nan)
         double, done = np.zeros(n, bool), np.zeros(n, bool)
         L = np.arange(np.floor(l0) - 1, np.ceil(l1) + 2)     # the window search's lines
         X0, Rm = self.table.pose(L)
         eps = eps_px * self.model.camera.pixel_size_mm
-        g = float(cell_px or (16 if L.size <= 400 else 32))
-        ic, ir = np.floor(cols / g).astype(np.int64), np.floor(rows / g).astype(np.int64)
+        gc, gr = (float(v) for v in (cell_px or ((16, 16) if L.size <= 400 else (16, 128))))
+        ic, ir = np.floor(cols / gc).astype(np.int64), np.floor(rows / gr).astype(np.int64)
         # cells and their corner nodes by an integer key (row-major over the pixels' range)
         i0, j0 = ic.min(), ir.min()
         nr = int(ir.max() - j0) + 2
@@ -342,7 +348,7 @@ class ChannelGeometry:
         ckey = key[:, None] + np.array([0, nr, 1, nr + 1])[None]     # (0,0) (1,0) (0,1) (1,1)
         nkey, node_of = np.unique(ckey.ravel(), return_inverse=True)
         node, node_of = np.stack([nkey // nr + i0, nkey % nr + j0], 1), node_of.reshape(-1, 4)
-        D = self._dx_all_lines(self.lattice.points(node[:, 0] * g, node[:, 1] * g), X0, Rm)
+        D = self._dx_all_lines(self.lattice.points(node[:, 0] * gc, node[:, 1] * gr), X0, Rm)
         Dc = D[node_of]                                        # (cells, 4, lines)
         lo, hi = Dc.min(axis=1), Dc.max(axis=1)
         cand = (np.minimum(lo[:, :-1], lo[:, 1:]) <= eps) & (np.maximum(hi[:, :-1], hi[:, 1:]) >= -eps)
@@ -352,7 +358,7 @@ class ChannelGeometry:
         ok_cell = np.ones(cell.shape[0], bool)
         if kc.size:
             kc, jc = np.concatenate([kc, kc]), np.concatenate([jc, jc + 1])
-            Xc = self.lattice.points((cell[kc, 0] + 0.5) * g, (cell[kc, 1] + 0.5) * g)
+            Xc = self.lattice.points((cell[kc, 0] + 0.5) * gc, (cell[kc, 1] + 0.5) * gr)
             ex, _ = along_track_offset(self.table, self.channel, None, Xc, pose=(X0[jc], Rm[jc]))
             err = np.abs(ex - Dc[kc, :, jc].mean(axis=1))
             bad = np.zeros(cell.shape[0])
@@ -369,7 +375,7 @@ class ChannelGeometry:
         per_cell = need.sum(axis=1)
         todo = todo[np.argsort(per_cell[cell_of[todo]], kind="stable")]   # similar widths together
         width = per_cell[cell_of[todo]]
-        u, v = cols / g - ic, rows / g - ir
+        u, v = cols / gc - ic, rows / gr - ir
         a = 0
         while a < todo.size:
             b = min(todo.size, a + max(1, chunk // max(int(width[a]), 1)))
@@ -405,6 +411,12 @@ class ChannelGeometry:
             t, smp, conv = self._secant_in(X[q], L[jl[h, first]], F[h, first], F[h, first + 1])
             lines[q[conv]], samples[q[conv]] = t[conv], smp[conv]
             done[q[~conv]] = False
+        left = np.flatnonzero(~done)
+        if left.size and max(gc, gr) > 8:
+            # cells that failed the check (a butt joint of the detector arrays: the offset
+            # jumps there): again in cells of a quarter of the size, the rest to the caller
+            lines[left], samples[left], double[left], done[left] = self.fold_pixels(
+                cols[left], rows[left], X[left], l0, l1, (max(8, gc // 4), max(8, gr // 4)), eps_px, chunk)
         return lines, samples, double, done
 
     def _dx_all_lines(self, X, X0, Rm, chunk=250_000):
@@ -649,7 +661,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         ir, ic = pr - r0, pc - c0
         g = lines[ir, ic] + l_off
         xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan),
-                               pixels=True)
+                               pixels=True, stats=stats)
         lines[ir, ic], samples[ir, ic] = xl - l_off, xs - s_off
         if stats is not None:
             stats["pixels_exact"] = stats.get("pixels_exact", 0) + pc.size
