@@ -117,6 +117,8 @@ def child_indirect(folder, out):
     s = R.rectify_model(model, "nadir", m.strip("strip01").images["nadir"], grid, crs,
                         os.path.join(out, "ours_indirect.tif"))
     s["wall_s"], s["cpu_s"] = time.perf_counter() - t, cpu_seconds() - c
+    # the peak so far is the product's (the check below holds maps of its own)
+    s["product_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     # geolocation error of the maps at random pixels
     geom = R.ChannelGeometry(model, "nadir", grid, crs)
     cols, rows = _sample_pixels(grid)
@@ -394,7 +396,8 @@ def main(argv=None):
               f"of which {ours.get('cells_rows', 0)} refined row-wise and "
               f"{ours.get('pixels_exact', 0)} pixels solved one by one, {ours.get('pixels_fold', 0)} of them "
               f"in the fold by the vectorized root search ({ours.get('pixels_fold_search', 0)} left to the "
-              f"window search); "
+              f"window search); peak RSS of the product alone (before the geolocation check) "
+              f"{ours.get('product_rss_mb', float('nan')):.0f} MB; "
               f"setup (simulation + texture) {setup_s:.0f} s, not counted.", ""]
     if "gdalwarp" in res:
         g = res["gdalwarp"]
