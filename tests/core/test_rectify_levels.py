@@ -114,23 +114,21 @@ def test_fold_cells_beside_the_swath_are_not_solved(mini_mission):
     search says, and no pixel is solved one by one."""
     folder, _ = mini_mission
     model, crs, grid, geom = _geometry(folder, "nadir")
-    det, pad = geom.detectors, geom.step_rows(0.02) + 4
+    det, pad, edge = geom.detectors, geom.step_rows(0.02) + 4, 160
     best = (0, None)
     for lo, hi, l0, l1 in geom.fold_windows:
         c0, c1 = max(0, int(lo)), min(grid.cols, int(np.ceil(hi)))
-        # every pixel of the fold: the first image's sample (the search's)
-        C, Rr = np.meshgrid(np.arange(c0, c1, dtype=float), np.arange(grid.rows, dtype=float))
-        _, s, _ = geom.window_search(geom.lattice.points(C.ravel(), Rr.ravel()), l0, l1)
-        s = s.reshape(C.shape)
-        with np.errstate(invalid="ignore"):
-            far = np.all(np.isfinite(s) & ((s > det + 32) | (s < -32)), axis=1)
-        # the rows beside the swath at either end, less the lattice cells that reach inside
-        top = int(np.argmin(far)) - pad
-        bottom = int(np.argmin(far[::-1])) - pad
-        if top > best[0]:
-            best = (top, (c0, c1, 0, top))
-        if bottom > best[0]:
-            best = (bottom, (c0, c1, grid.rows - bottom, grid.rows))
+        for r0, r1, flip in ((0, edge, False), (grid.rows - edge, grid.rows, True)):
+            # every 2nd column of the fold, the rows at one edge: the first image's sample
+            C, Rr = np.meshgrid(np.arange(c0, c1, 2, dtype=float), np.arange(r0, r1, dtype=float))
+            _, s, _ = geom.window_search(geom.lattice.points(C.ravel(), Rr.ravel()), l0, l1)
+            s = s.reshape(C.shape)[::-1] if flip else s.reshape(C.shape)
+            with np.errstate(invalid="ignore"):
+                far = np.all(np.isfinite(s) & ((s > det + 32) | (s < -32)), axis=1)
+            # the rows beside the swath from the edge, less the lattice cells that reach inside
+            n = (int(np.argmin(far)) if not far.all() else edge) - pad
+            if n > best[0]:
+                best = (n, (c0, c1, grid.rows - n, grid.rows) if flip else (c0, c1, 0, n))
     assert best[0] >= 16, "no fold of the nadir channel reaches 16 rows beside the swath"
     c0, c1, r0, r1 = best[1]
     stats = {}
