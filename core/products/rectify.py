@@ -17,7 +17,8 @@ again on a 4x finer along-track lattice instead (docs/rectify.md). Where the sca
 fold back (pitch rate > V/H, docs/formats.md, section 4), detected from the channel's footprint
 moving backwards, the points are searched for in the window of lines around the fold
 and the first image in time is taken (flag DOUBLE), like ground_to_image without a
-prediction.
+prediction; the pixels of the fold cells all at once by the same search vectorized
+over lattice cells (:meth:`ChannelGeometry.fold_pixels`).
 
 ``direct`` (the paper's): every pixel of the channel is projected with its scan line's
 pose onto the plane (:func:`..geometry.projection.image_to_ground` with
