@@ -165,9 +165,15 @@ class GeoTiffWriter:
                     os.remove(cog_tmp)
         else:
             if factors:
+                # overviews on a handle without GDAL threads: with the creation's
+                # NUM_THREADS, a decoding job that must flush a dirty block of the full
+                # cache waits for the compression pool it occupies (a full dpa channel,
+                # 662 Mpixel + alpha, hung in GDALRegenerateOverviewsMultiBand, GDAL 3.6)
+                self.ds.FlushCache()
+                self.ds = None
                 with _gdal_config(COMPRESS_OVERVIEW="DEFLATE", ZLEVEL_OVERVIEW=str(self.zlevel),
-                                  GDAL_TIFF_OVR_BLOCKSIZE=str(BLOCK),
-                                  GDAL_NUM_THREADS=str(self.threads)):
+                                  GDAL_TIFF_OVR_BLOCKSIZE=str(BLOCK), GDAL_NUM_THREADS="1"):
+                    self.ds = gdal.OpenEx(self.tmp, gdal.OF_RASTER | gdal.OF_UPDATE, open_options=["NUM_THREADS=1"])
                     self.ds.BuildOverviews(self.resampling, factors)
             self.ds.FlushCache()
             self.ds = None
