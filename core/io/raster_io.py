@@ -4,8 +4,9 @@
 temporary file next to the output: tiled 512 x 512, DEFLATE level 1 (compressed by
 ``NUM_THREADS`` GDAL threads; level 1 costs a third of the default level's time), an
 alpha band or a nodata value, the CRS as WKT, a (possibly rotated) geotransform in
-GDAL's pixel-is-area convention and the ``THREELINE_*`` metadata items. On success it builds internal overviews (tiled,
-DEFLATE, after the full-resolution data; ``cog=True`` instead copies the file through
+GDAL's pixel-is-area convention and the ``THREELINE_*`` metadata items; GDAL's block
+cache is ``cache_mb`` while it writes. On success it builds internal overviews (tiled,
+DEFLATE, on one thread, after the full-resolution data; ``cog=True`` instead copies the file through
 GDAL's COG driver, whose layout puts the overviews first) and renames the file onto
 the output with ``os.replace``; a failure or a cancel removes the temporary file, so
 no half-written product is ever visible.
@@ -86,7 +87,10 @@ class GeoTiffWriter:
         except OSError as exc:
             raise OutputError(f"{self.path}: cannot write here: {exc}") from None
         self._old_cache = gdal.GetCacheMax()
-        gdal.SetCacheMax(max(self._old_cache, self.cache_mb * 1024 * 1024))
+        # the block cache holds the dirty tiles until they are compressed: bounded to
+        # cache_mb while writing (GDAL's default, 5 % of the RAM, put a full dpa channel
+        # over 2 GB), the caller's setting restored after
+        gdal.SetCacheMax(self.cache_mb * 1024 * 1024)
         n = self.bands + (1 if self.alpha else 0)
         opts = ["TILED=YES", f"BLOCKXSIZE={BLOCK}", f"BLOCKYSIZE={BLOCK}", "COMPRESS=DEFLATE",
                 f"ZLEVEL={self.zlevel}", f"NUM_THREADS={self.threads}", "BIGTIFF=IF_SAFER",
