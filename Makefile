@@ -45,7 +45,7 @@ venv: $(VENV)/.stamp
 $(VENV)/.stamp: requirements.txt | deps
 	test -x $(PY) || $(SYS_PY) -m venv --system-site-packages $(VENV)
 	$(PY) -m pip install --disable-pip-version-check -q -r requirements.txt
-	$(PY) -c "import numpy, scipy, cv2, pytest, pytest_qgis, qgis.core; assert int(numpy.__version__.split('.')[0]) < 2, numpy.__version__"
+	$(PY) -c "import numpy, scipy, cv2, pytest, pytest_qgis, xdist, qgis.core; assert int(numpy.__version__.split('.')[0]) < 2, numpy.__version__"
 	touch $@
 
 profile: $(BUILD)/.profile-stamp
@@ -63,12 +63,15 @@ $(BUILD)/.profile-stamp: metadata.txt | deps
 	@echo "profile: $(QGIS_CONFIG) (plugin threeline enabled, threeline:validatemission listed)"
 	touch $@
 
-# `make test TESTS="tests/core/test_x.py -k name"` runs a part of the suite
+# `make test TESTS="tests/core/test_x.py -k name"` runs a part of the suite (in one
+# process); the whole suite runs on one pytest-xdist worker per core, at most 4 (each
+# test file whole on one worker: its module fixtures are built once). WORKERS=0: serial.
 TESTS ?= tests
+WORKERS ?= $(if $(filter tests,$(TESTS)),$(shell n=$$(nproc); [ $$n -gt 4 ] && n=4; echo $$n),0)
 
 test: venv profile
 	@rc=0; $(QGIS_ENV) THREELINE_QGIS_CONFIG=$(QGIS_CONFIG) \
-	  $(VENV)/bin/pytest $(TESTS) || rc=$$?; \
+	  $(VENV)/bin/pytest -n $(WORKERS) --dist loadfile $(TESTS) || rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "test: no tests were collected (pytest exit 5) -> failure"; exit 1; fi; \
 	exit $$rc
 
