@@ -79,18 +79,10 @@ def bench_mini(out):
 
 
 def write_results(text):
-    path = os.path.join(HERE, "RESULTS.md")
-    old = open(path, encoding="utf-8").read() if os.path.exists(path) else "# Benchmarks\n"
-    if SECTION in old:
-        head, rest = old.split(SECTION, 1)
-        nxt = rest.find("\n## ")
-        tail = rest[nxt + 1:] if nxt >= 0 else ""
-        new = head + text + ("\n" + tail if tail else "")
-    else:
-        new = old.rstrip("\n") + "\n\n" + text
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(new)
-    return path
+    """Replace (or append) the SECTION of bench/RESULTS.md by ``text``."""
+    sys.path.insert(0, HERE)
+    from results_md import write_section
+    return write_section(SECTION, text)
 
 
 def main(argv=None):
