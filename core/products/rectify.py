@@ -52,6 +52,7 @@ from scipy.spatial import cKDTree
 from ..errors import InputError, OutputError
 from ..geometry.pose_table import PoseTable
 from ..geometry.projection import DOUBLE, along_track_offset, ground_to_image, image_to_ground
+from ..geometry.roots import illinois
 from ..geometry.terrain import EllipsoidalHeightSurface
 from ..io.raster_io import GeoTiffWriter
 from ..parallel import thread_map, workers
@@ -329,8 +330,8 @@ class ChannelGeometry:
         in those intervals the pixel's own signs are taken from the interpolation, or
         from the exact offset where |dx| < ``eps_px``, so every sign change of the
         window search is found: the first in time is the root taken (the others set
-        DOUBLE), refined by secant steps on the exact offset from the interpolated
-        root. Cells whose centre check is off by more than eps_px / 2 are done again in
+        DOUBLE), refined on the exact offset inside its bracket (:meth:`_root_in`).
+        Cells whose centre check is off by more than eps_px / 2 are done again in
         cells a quarter as wide and high (down to 8 x 8 px); not done (the window search's):
         those that still fail, roots not converged to 1e-5 line inside their bracket."""
         n = cols.size
@@ -409,7 +410,7 @@ class ChannelGeometry:
             h = np.flatnonzero(nroot > 0)
             first = np.argmax(change[h], axis=1)                          # first in time
             q = p[h]
-            t, smp, conv = self._secant_in(X[q], L[jl[h, first]], F[h, first], F[h, first + 1])
+            t, smp, conv = self._root_in(X[q], L[jl[h, first]], F[h, first], F[h, first + 1])
             lines[q[conv]], samples[q[conv]] = t[conv], smp[conv]
             done[q[~conv]] = False
         left = np.flatnonzero(~done)
@@ -432,33 +433,18 @@ class ChannelGeometry:
                                           pose=(np.tile(X0, (k, 1)), np.tile(Rm, (k, 1, 1))))[0].reshape(k, m)
         return out
 
-    def _secant_in(self, X, a, fa, fb, tol=1e-5, max_iter=8):
+    def _root_in(self, X, a, fa, fb, tol=1e-5, max_iter=12):
         """Root line of the exact along-track offset of X (N,3) in the brackets
-        [a, a + 1] (end values fa, fb, of opposite signs): secant steps from the linear
-        interpolation of the ends, kept in the bracket. (lines, samples, converged)."""
-        t = a + np.clip(fa / (fa - fb), 0.0, 1.0)
-        slope = fb - fa
-        s = np.full(t.size, np.nan)
-        conv = np.zeros(t.size, bool)
-        act = np.arange(t.size)
-        t_prev = f_prev = None
-        for _ in range(max_iter):
-            f, s[act] = along_track_offset(self.table, self.channel, t[act], X[act])
-            if t_prev is not None:
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    sec = (f - f_prev) / (t[act] - t_prev)
-                slope[act] = np.where(np.isfinite(sec) & (sec != 0), sec, slope[act])
-            with np.errstate(divide="ignore", invalid="ignore"):
-                step = np.where(f != 0, f / slope[act], 0.0)
-            new = np.clip(t[act] - step, a[act] - 1e-3, a[act] + 1.0 + 1e-3)
-            fin = (np.abs(step) <= tol) & np.isfinite(f)
-            conv[act[fin]] = True
-            t_prev, f_prev = t[act][~fin], f[~fin]
-            t[act[~fin]] = new[~fin]
-            act = act[~fin]
-            if not act.size:
-                break
-        return t, s, conv
+        [a, a + 1] (end values fa, fb of opposite signs, interpolated or exact: their
+        signs are right, module docstring of :meth:`fold_pixels`) by the geometry
+        layer's bracketing solver (:func:`..geometry.roots.illinois`). (lines, samples,
+        converged: the offset there within ``tol`` line of zero by the bracket's slope)."""
+        t = illinois(lambda c: along_track_offset(self.table, self.channel, c, X)[0], a, fa, a + 1.0, fb,
+                     tol, max_iter)
+        f, smp = along_track_offset(self.table, self.channel, t, X)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            conv = np.abs(f / (fb - fa)) <= tol
+        return t, smp, conv & np.isfinite(smp)
 
     def hopeless(self, lines):
         """True where a (predicted) line lies more than ``margin_lines`` before the first
