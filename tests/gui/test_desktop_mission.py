@@ -1,6 +1,7 @@
 """The mission on the map: "Open mission" and drag-and-drop add a layer group in the
 mission CRS (flight lines, footprints, ground points by role with measurement counts);
 nothing is written into the mission folder; unload leaves nothing behind."""
+import gc
 import os
 
 import numpy as np
@@ -74,6 +75,10 @@ def test_unload_and_reload_leave_nothing(desk_iface, desk_mission, tmp_path, qgi
     window = desk_iface.mainWindow()
     project = QgsProject.instance()
     signals = (project.readProject, project.layersAdded)
+    # objects of earlier tests in this process that are already unreachable go now, not
+    # during the rounds (their slots would leave fewer receivers than the baseline)
+    gc.collect()
+    flush()
     receivers = [project.receivers(sig) for sig in signals]
     for round_ in range(2):
         p = ThreeLinePlugin(desk_iface)
