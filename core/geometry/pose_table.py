@@ -58,7 +58,7 @@ class PoseTable:
         self.lines = self.first + self.step * np.arange(k + 1, dtype=float)
         self.last = float(self.lines[-1])
         self._X0, self._R_b_m = model.body_pose_at_time(model.line_times.time(self.lines))
-        self._cache = (None, None, None)
+        self._cache = (None, None, None, None)
 
     def __getattr__(self, name):          # lever arms, correction, interpolator, ...
         model = self.__dict__.get("model")
@@ -68,12 +68,13 @@ class PoseTable:
 
     def _table(self):
         """Rows [X0 | R_c^m] (K,12) at the table's lines for the current boresight, and
-        each row's change to the next line (K-1,12)."""
+        each row's change to the next line (K-1,12); R_c^b of that boresight is cached
+        beside them."""
         key = tuple(self.boresight.tolist())
         if self._cache[0] != key:
-            R = self._R_b_m @ boresight_matrix(*self.boresight)
-            table = np.concatenate([self._X0, R.reshape(-1, 9)], axis=1)
-            self._cache = (key, table[:-1], np.diff(table, axis=0))
+            R_c_b = boresight_matrix(*self.boresight)
+            table = np.concatenate([self._X0, (self._R_b_m @ R_c_b).reshape(-1, 9)], axis=1)
+            self._cache = (key, table[:-1], np.diff(table, axis=0), R_c_b)
         return self._cache[1], self._cache[2]
 
     def pose(self, lines):
@@ -91,7 +92,7 @@ class PoseTable:
             out = (lines < self.first) | (lines > self.last)
             if out.any():
                 X0e, R_b_m = self.model.body_pose_at_time(self.line_times.time(lines[out]))
-                X0[out], R[out] = X0e, R_b_m @ boresight_matrix(*self.boresight)
+                X0[out], R[out] = X0e, R_b_m @ self._cache[3]      # R_c^b of the table's boresight
         return X0, R
 
     # the sensor model's rays from this table's poses (it needs only pose() and camera)
