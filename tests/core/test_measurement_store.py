@@ -1,15 +1,13 @@
 """The GeoPackage measurement store (core/measurement/store.py): one committed
 transaction per change, CSV exchange in the documented formats, strict errors, a killed writer loses
 nothing it confirmed."""
-import os
-import signal
-import subprocess
 import sys
 import textwrap
 
 import numpy as np
 import pytest
 
+from killed_process import child_env, kill_after_line
 from threeline.core.errors import InputError, OutputError
 from threeline.core.io.measurements_io import read_measurements
 from threeline.core.io.rectified_measurements_io import read_rectified_measurements
@@ -114,20 +112,7 @@ def test_a_killed_writer_loses_nothing_confirmed(tmp_path):
         print("CONFIRMED", flush=True)
         time.sleep(60)
     """)
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env)
-    try:
-        assert proc.stdout.readline().strip() == "CONFIRMED"
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        for pipe in (proc.stdout, proc.stderr):
-            if pipe is not None:
-                pipe.close()
-    assert proc.returncode == -signal.SIGKILL
+    assert kill_after_line([sys.executable, "-c", script], "CONFIRMED", child_env()) == "CONFIRMED"
     with MeasurementStore(path) as st:
         rows = st.all()
     assert len(rows) == 25

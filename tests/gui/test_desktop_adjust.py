@@ -2,8 +2,6 @@
 the background and updates the residual layer in place (the L1 views:
 test_desktop_rasters.py)."""
 import os
-import signal
-import subprocess
 import sys
 from pathlib import Path
 
@@ -11,6 +9,7 @@ import numpy as np
 import pytest
 
 from desk_helpers import truth_measurements, wait_for
+from killed_process import child_env, kill_after_line
 
 pytestmark = pytest.mark.qgis
 HERE = Path(__file__).resolve().parent
@@ -22,26 +21,9 @@ def test_killed_qgis_process_keeps_the_measurement(desk_mission, tmp_path):
     store = tmp_path / "killed.gpkg"
     pid = "P004"
     tl, ts = truth[("strip01", pid, "forward")]
-    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
-    env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
-    proc = subprocess.Popen([sys.executable, str(HERE / "measure_and_wait.py"), str(folder / "mission.json"),
-                             str(store), pid, "forward", str(tl + 1.0), str(ts - 0.8)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    try:
-        line = ""
-        while not line.startswith("ACCEPTED"):
-            line = proc.stdout.readline()
-            if not line and proc.poll() is not None:
-                pytest.fail("the measuring process ended: " + proc.stderr.read()[-3000:])
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        for pipe in (proc.stdout, proc.stderr):
-            if pipe is not None:
-                pipe.close()
-    assert proc.returncode == -signal.SIGKILL
+    line = kill_after_line([sys.executable, str(HERE / "measure_and_wait.py"), str(folder / "mission.json"),
+                            str(store), pid, "forward", str(tl + 1.0), str(ts - 0.8)],
+                           "ACCEPTED", child_env(QT_QPA_PLATFORM="offscreen"))
     _, l_txt, s_txt = line.split()
     from threeline.core.measurement.store import MeasurementStore
     with MeasurementStore(store) as st:
