@@ -14,9 +14,11 @@ its getrusage; CPU = user + system of all its threads; the 1-minute load average
   overlap (``DtmSettings.section``): rectification of the three channels, SGBM of
   forward-backward, forward-nadir and nadir-backward both ways, sub-pixel refinement,
   chain validation, rigorous intersection of every match, gridding, GeoTIFF;
-* raw SGBM: the same rectified forward / backward windows (written by the same
-  ``rectify_model``, not timed), one ``StereoSGBM.compute`` (same block, P1/P2 and
-  disparity range) on the whole window, left image only.
+* raw SGBM: the same rectified windows (written by the same ``rectify_model``, not
+  timed), one ``StereoSGBM.compute`` (same block, P1/P2 and disparity range) of forward /
+  backward on the whole window, left image only (the issue's reference), and, side by
+  side, the raw SGBM of the same three pairs both ways (6 ``compute`` calls: what ours
+  runs before any work of its own), so the overhead of everything else is visible.
 
 Mpixel/s are window pixels (one forward-backward pair) per second; the full strip is
 extrapolated from the rate; the CPU of the rigorous intersection (back-projection and least
@@ -53,7 +55,8 @@ def _setup(out, lines):
 
 
 def _context(folder, cols, rows):
-    """(mission, calibration, model, crs, settings with the section, h_range, disparity range of fb)."""
+    """(mission, calibration, model, crs, settings with the section, h_range, disparity ranges
+    {(left, right): (lo, hi) or None} of the three pairs, the window's grid, overlap columns)."""
     from threeline.core.geometry.terrain import EllipsoidalHeightSurface
     from threeline.core.ins.orientation import strip_models
     from threeline.core.io.mission_io import load_mission
@@ -94,12 +97,12 @@ def _context(folder, cols, rows):
     bounds = D.disparity_bounds(tables, grid_s, crs, EllipsoidalHeightSurface(plane_h, model.frame),
                                 0, grid_s.cols, 0, grid_s.rows, h_lo, h_hi)
     overlap_cols = float(a.max() - a.min())
-    return m, cal, model, crs, st, (h_lo, h_hi), bounds[("forward", "backward")], grid_s, overlap_cols
+    return m, cal, model, crs, st, (h_lo, h_hi), bounds, grid_s, overlap_cols
 
 
 def child_ours(folder, out, cols, rows):
     from threeline.core.products import dtm as D
-    m, cal, model, crs, st, h_range, fb, grid, overlap_cols = _context(folder, cols, rows)
+    m, cal, model, crs, st, h_range, _bounds, grid, overlap_cols = _context(folder, cols, rows)
     t, c = time.perf_counter(), cpu_seconds()
     # without --local-range: each tile's range from the ground points near it (the default)
     s = D.dtm(m, os.path.join(out, "ours_dtm.tif"), calibration=cal,
@@ -115,31 +118,46 @@ def child_ours(folder, out, cols, rows):
 
 
 def child_sgbm(folder, out, cols, rows):
+    """Raw SGBM on the rectified window: forward-backward one way (the issue's reference),
+    and the same three pairs threeline:dtm matches, each both ways (6 compute() calls, the
+    right image's pass on the mirrored pair as :func:`..matching.dense.match_pair` runs it)."""
     import cv2
     from threeline.core.matching.dense import SgbmSettings, disparity_window, to_uint8
     from threeline.core.products import dtm as D
     from threeline.core.products.rectify import rectify_model
-    m, cal, model, crs, st, h_range, fb, grid, _ = _context(folder, cols, rows)
+    m, cal, model, crs, st, h_range, bounds, grid, _ = _context(folder, cols, rows)
     images = {}
     with tempfile.TemporaryDirectory(dir=out) as tmp:
-        for ch in ("forward", "backward"):
+        for ch in D.CHANNELS:
             path = os.path.join(tmp, f"{ch}.tif")
             rectify_model(model, ch, m.strip("strip01").images[ch], grid, crs, path)
             images[ch] = D._Rectified(path).window(0, 0, grid.cols, grid.rows)
-    (F, vf), (B, vb) = images["forward"], images["backward"]
-    f8, b8 = to_uint8([F, B], [vf, vb])
+    u8 = dict(zip(D.CHANNELS, to_uint8([images[ch][0] for ch in D.CHANNELS], [images[ch][1] for ch in D.CHANNELS])))
     sg = SgbmSettings()
-    lo, n = disparity_window(fb[0] - st.disparity_margin_px, fb[1] + st.disparity_margin_px)
     b = sg.block_size
-    matcher = cv2.StereoSGBM_create(minDisparity=lo, numDisparities=n, blockSize=b, P1=sg.p1_factor * b * b,
-                                    P2=sg.p2_factor * b * b, disp12MaxDiff=-1, uniquenessRatio=sg.uniqueness,
-                                    speckleWindowSize=sg.speckle_window, speckleRange=sg.speckle_range,
-                                    mode=sg.mode)
+
+    def matcher(pair):
+        lo, n = disparity_window(bounds[pair][0] - st.disparity_margin_px, bounds[pair][1] + st.disparity_margin_px)
+        return lo, n, cv2.StereoSGBM_create(minDisparity=lo, numDisparities=n, blockSize=b, P1=sg.p1_factor * b * b,
+                                            P2=sg.p2_factor * b * b, disp12MaxDiff=-1, uniquenessRatio=sg.uniqueness,
+                                            speckleWindowSize=sg.speckle_window, speckleRange=sg.speckle_range,
+                                            mode=sg.mode)
+    fb = ("forward", "backward")
+    lo, n, mt = matcher(fb)
     t, c = time.perf_counter(), cpu_seconds()
-    d = matcher.compute(f8, b8)
+    d = mt.compute(u8["forward"], u8["backward"])
     wall, cpu = time.perf_counter() - t, cpu_seconds() - c
+    # the three pairs both ways: what threeline:dtm's matching runs before its own work
+    pairs = [p for p in (fb, ("forward", "nadir"), ("nadir", "backward")) if bounds[p] is not None]
+    mts = [(p, matcher(p)[2]) for p in pairs]
+    t6, c6 = time.perf_counter(), cpu_seconds()
+    for (left, right), mp in mts:
+        mp.compute(u8[left], u8[right])
+        mp.compute(np.ascontiguousarray(u8[right][:, ::-1]), np.ascontiguousarray(u8[left][:, ::-1]))
+    wall6, cpu6 = time.perf_counter() - t6, cpu_seconds() - c6
     return {"wall_s": wall, "cpu_s": cpu, "window_px": grid.cols * grid.rows, "num_disparities": n,
-            "min_disparity": lo, "valid": float(np.mean(d >= 16 * lo)), "threads": cv2.getNumThreads()}
+            "min_disparity": lo, "valid": float(np.mean(d >= 16 * lo)), "threads": cv2.getNumThreads(),
+            "six_wall_s": wall6, "six_cpu_s": cpu6, "six_runs": 2 * len(mts)}
 
 
 def main(argv=None):
@@ -222,7 +240,10 @@ def _report(a, local, res, setup_s):
              "gridding, GeoTIFF).", "",
              "| run | wall s | CPU s | Mpixel/s per pair (wall) | Mpixel per CPU-s | load | peak RSS MB |",
              "|---|---|---|---|---|---|---|"]
-    for name, r in (("raw cv2.StereoSGBM (fb, one direction)", g), ("ours, whole pipeline", o)):
+    six = {"wall_s": g["six_wall_s"], "cpu_s": g["six_cpu_s"], "load": g["load"], "peak_rss_mb": g["peak_rss_mb"]}
+    for name, r in (("raw cv2.StereoSGBM (fb, one direction)", g),
+                    (f"raw cv2.StereoSGBM, the same three pairs both ways ({g['six_runs']} runs)", six),
+                    ("ours, whole pipeline", o)):
         lines.append(f"| {name} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {npx / r['wall_s']:.2f} "
                      f"| {npx / r['cpu_s']:.2f} | {r['load']:.1f} | {r['peak_rss_mb']:.0f} |")
     parts = ", ".join(f"{k.replace('seconds_', '')} {o[k]:.1f} s" for k in ("seconds_matching",
@@ -233,11 +254,23 @@ def _report(a, local, res, setup_s):
         per = (f" CPU of the rigorous intersection: back-projection into the strips {bp:.1f} s + least squares "
                f"{it:.1f} s = {1e3 * (bp + it) / o['matches']:.4f} ms per match ({1e3 * bp / o['matches']:.4f} + "
                f"{1e3 * it / o['matches']:.4f}), {100 * (bp + it) / o['cpu_s']:.0f} % of ours.")
-    lines += ["", f"Ours / raw SGBM: {o['wall_s'] / g['wall_s']:.1f}x wall, {o['cpu_s'] / g['cpu_s']:.1f}x CPU "
+    phases = [("rectification of the three channels", "cpu_seconds_rectification"),
+              ("tile geometry", "cpu_seconds_geometry"), ("matching (SGBM, refinement, validation)",
+                                                          "cpu_seconds_matching"),
+              ("back-projection", "cpu_seconds_back_projection"), ("least squares", "cpu_seconds_intersection"),
+              ("gridding and writing", "cpu_seconds_writing")]
+    known = [(name, o[k]) for name, k in phases if k in o]
+    if known:
+        rest = o["cpu_s"] - sum(v for _, v in known)
+        per += (" CPU by phase: " + ", ".join(f"{name} {v:.1f} s" for name, v in known)
+                + f", the rest (orientation, ranges, triple overlap) {rest:.1f} s.")
+    lines += ["", f"Ours / raw SGBM (fb, one direction): {o['wall_s'] / g['wall_s']:.1f}x wall, "
+              f"{o['cpu_s'] / g['cpu_s']:.1f}x CPU; ours / raw SGBM of the same three pairs both ways: "
+              f"{o['wall_s'] / six['wall_s']:.1f}x wall, {o['cpu_s'] / six['cpu_s']:.1f}x CPU "
               f"(inside ours, wall: {parts}; {o['points']} points from {o['matches']} validated matches, "
               f"{o['cols']} x {o['rows']} cells of {o['pixel_size_m']:.2f} m).{per} "
               f"Full strip ({FULL_LINES} lines: triple overlap about {full_px:.0f} Mpixel per pair) at this rate: "
-              f"{full_px / rate / 60:.0f} min wall (extrapolated)."
+              f"{full_px / rate / 60:.0f} min wall, {full_px / npx * o['cpu_s'] / 3600:.1f} CPU-h (extrapolated)."
               + (f" Setup (simulation) {setup_s:.0f} s, not counted." if setup_s is not None else ""), ""]
     return lines
 

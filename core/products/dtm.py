@@ -48,6 +48,7 @@ from osgeo import gdal, ogr
 from ..blas_threads import blas_threads
 from ..errors import InputError, OutputError
 from ..executor import open_executor, scheduler_address
+from ..geometry.pose_table import PoseTable
 from ..geometry.projection import ground_to_image, image_to_ground
 from ..geometry.terrain import EllipsoidalHeightSurface
 from ..io.raster_io import GeoTiffWriter
@@ -67,10 +68,11 @@ NODATA = -9999.0
 FILLED = -1.0
 CHANNELS = ("forward", "nadir", "backward")
 BLOCK = 512
-# per tile and summed over the tiles: counts, wall seconds, CPU seconds (the threads' own)
+# per tile and summed over the tiles: counts, wall seconds, CPU seconds (of the intersection
+# the threads' own; of the matching the process's while it runs, OpenCV's threads included)
 TILE_COUNTS = {"matches": 0, "intersected": 0, "validated": 0, "rejected_rmse": 0, "points": 0,
-               "seconds_matching": 0.0, "seconds_intersection": 0.0, "cpu_seconds_back_projection": 0.0,
-               "cpu_seconds_intersection": 0.0}
+               "seconds_matching": 0.0, "seconds_intersection": 0.0, "cpu_seconds_matching": 0.0,
+               "cpu_seconds_back_projection": 0.0, "cpu_seconds_intersection": 0.0}
 
 
 @dataclasses.dataclass
@@ -92,7 +94,8 @@ class DtmSettings:
     require_validation: bool = True  # forward-backward matches without a nadir chain are dropped
     max_iter: int = 5                # Gauss-Newton of the intersection: iterations, tolerance (m)
     tol_m: float = 1e-3
-    chunk: int = 50000               # matches intersected at once (memory)
+    chunk: int = 10000               # matches intersected at once: arrays that stay in the CPU's
+    #                                  caches (50000: 1.3-1.7x the CPU per match, docs/dtm.md)
     fill_max_px: int = 100           # FILL_HOLES: search distance (DTM cells)
     intersect_stride: int | None = 1      # 1: intersect every match; k > 1: the median match of
     #                                       every k x k/2 block (None: k = PIXEL_SIZE / rectified pixel)
@@ -496,7 +499,8 @@ class _TileContext:
     def __init__(self, model, crs, grid, paths):
         self.model, self.crs, self.grid, self.paths = model, crs, grid, dict(paths)
         lattice = PlaneLattice(grid, crs)
-        self.geoms = {ch: ChannelGeometry(model, ch, grid, crs, lattice) for ch in CHANNELS}
+        table = PoseTable(model)          # the strip's poses: one table for the three channels
+        self.geoms = {ch: ChannelGeometry(model, ch, grid, crs, lattice, table=table) for ch in CHANNELS}
         self.tables = {ch: self.geoms[ch].table for ch in CHANNELS}
         self.models = {model.name: self.tables["nadir"]}
 
@@ -547,9 +551,10 @@ def tile_points(ctx: _TileContext, tile, bounds, st: DtmSettings, stride=1, chec
     images_w = [_Rectified(ctx.paths[ch]).window(wc0, wr0, wc1 - wc0, wr1 - wr0) for ch in CHANNELS]
     if not all(v.any() for _, v in images_w):
         return none
-    t_m = time.perf_counter()
+    t_m, c_m = time.perf_counter(), time.process_time()
     d = match_tile(images_w, bounds, st)
     counts["seconds_matching"] = time.perf_counter() - t_m
+    counts["cpu_seconds_matching"] = time.process_time() - c_m
     check()
     core = (slice(r0 - wr0, r1 - wr0), slice(c0 - wc0, c1 - wc0))
     dfb, dfn = d["fb"][core], d["fn_valid"][core]
@@ -631,11 +636,14 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
     pts_out = []
     try:
         paths = {}
+        c_rect = time.process_time()
         for ch, p in zip(CHANNELS, p_rect.split(1, 1, 1)):
             p.text(f"DTM: rectifying {ch}")
             paths[ch] = os.path.join(tmp, f"{ch}.tif")
             rectify_model(model, ch, images[ch], grid, crs, paths[ch], progress=p)
+        c_geom = time.process_time()
         ctx = _TileContext(model, crs, grid, paths)
+        c_tiles = time.process_time()
         surface = EllipsoidalHeightSurface(plane_h, model.frame)
         gridder = _Gridder(dgrid, os.path.join(tmp, "raw.tif"), crs.wkt())
         T = int(st.tile)
@@ -682,6 +690,7 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
                 p.check()
                 take(i, *tile_points(ctx, t, bounds[i], st, stride, p.check))
                 p.check()
+        c_write = time.process_time()
         gridder.flush(None)
         gridder.close()
         p_write.text("DTM: writing")
@@ -693,6 +702,8 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
                                            fill_holes, md, st, p_write)
         if points:
             _write_points(points, pts_out, crs)
+        summary.update(cpu_seconds_rectification=c_geom - c_rect, cpu_seconds_geometry=c_tiles - c_geom,
+                       cpu_seconds_writing=time.process_time() - c_write)
     finally:
         folder.close()
     seconds = time.perf_counter() - t_start

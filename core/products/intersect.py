@@ -63,6 +63,9 @@ MIN_RAYS = 2
 JACOBIAN_STEP_M = 0.05     # forward-difference step of the plane (x, y) -> m frame Jacobian (m)
 FIRST_PASS_TOL_M = 0.02    # Gauss-Newton tolerance of the first linearization pass (m)
 JACOBIAN_SPREAD_M = 5000.0  # intersect_dense: one m -> CRS Jacobian for points within this (m)
+LOCAL_FIT_M = 1000.0       # m_to_crs_local: a quadratic m -> CRS for points within this (m) ...
+LOCAL_FIT_TOL = 1e-5       # ... when it agrees with the exact map to this (CRS units, m) ...
+LOCAL_FIT_MIN = 2000       # ... for at least this many points (fewer: the exact map is as cheap)
 
 
 @dataclass
@@ -544,8 +547,9 @@ def intersect_dense(models, strip, channel, line, sample, pidx, n_points, sigma_
     integer point indices and no object arrays in the loop; sigmas through one Jacobian
     of m -> CRS at the points' centroid when they lie within ``JACOBIAN_SPREAD_M`` (a
     tile: the frames turn by 1e-4 rad per 600 m; sigma changes < 1e-4 of itself), else
-    per point. Returns (xyz (P,3) mission CRS, sigma (P,3) mission CRS units, rmse_px
-    (P,), ok (P,)); NaN where not ok (parallel rays, failed projection)."""
+    per point; the points themselves through :func:`m_to_crs_local` (exact to 1e-5 m).
+    Returns (xyz (P,3) mission CRS, sigma (P,3) mission CRS units, rmse_px (P,), ok (P,));
+    NaN where not ok (parallel rays, failed projection)."""
     pidx = np.asarray(pidx, np.int64)
     P, n = int(n_points), pidx.size
     obs = np.column_stack([np.asarray(line, float), np.asarray(sample, float)])
@@ -556,7 +560,7 @@ def intersect_dense(models, strip, channel, line, sample, pidx, n_points, sigma_
     xyz, sigma = np.full((P, 3), np.nan), np.full((P, 3), np.nan)
     k = np.flatnonzero(ok)
     if k.size:
-        xyz[k] = mission_crs.m_to_crs(X[k])
+        xyz[k] = m_to_crs_local(mission_crs, X[k])
         if np.max(np.ptp(X[k], axis=0)) <= JACOBIAN_SPREAD_M:
             # m -> CRS turns by about spread / earth radius across the points: one Jacobian
             J = _crs_jacobian(mission_crs, np.mean(X[k], axis=0, keepdims=True))[1]
@@ -700,6 +704,38 @@ def intersect_points(models, rays: Rays, mission_crs=None, w_critical=W_CRITICAL
     left_out = [{"id": str(ids[p]), "reason": left[p]} for p in sorted(left)]
     return IntersectionResult(ids[keep], Xk, Qk, xyz, sigma, n_rays, rmse, point, residuals, w_all, rejected,
                               left_out, rejections)
+
+
+def _quadratic_terms(u):
+    """(n,10) monomials 1, u_i, u_i^2, u_i u_j of u (n,3)."""
+    a, b, c = u[:, 0], u[:, 1], u[:, 2]
+    return np.column_stack([np.ones_like(a), a, b, c, a * a, b * b, c * c, a * b, a * c, b * c])
+
+
+def m_to_crs_local(mission_crs, X_m):
+    """Mission-CRS points (P,3) of m-frame points X_m (P,3) within ``LOCAL_FIT_M`` of each
+    other (a DTM tile's): a quadratic polynomial in X_m fitted by least squares to the
+    exact map (:meth:`MissionCrs.m_to_crs`, geodetic conversion and projection) at the
+    4 x 4 x 4 nodes of the points' bounding box and checked against it at 27 points
+    between the nodes; the map's terms of third order (about d^3 / R^2 over a span d,
+    R the earth radius: 2.5e-5 m at 1 km, 3e-7 m at 250 m) are all it leaves out. The
+    exact map itself for fewer than ``LOCAL_FIT_MIN`` points, wider spreads, a geographic
+    CRS, or when the check exceeds ``LOCAL_FIT_TOL`` (the fit's error bound, not a
+    guess: the exact conversion is ~2 us per point, the polynomial ~0.1 us)."""
+    X_m = np.asarray(X_m, float)
+    if X_m.shape[0] < LOCAL_FIT_MIN or mission_crs.is_geographic:
+        return mission_crs.m_to_crs(X_m)
+    lo, hi = X_m.min(axis=0), X_m.max(axis=0)
+    if np.max(hi - lo) > LOCAL_FIT_M:
+        return mission_crs.m_to_crs(X_m)
+    centre, half = 0.5 * (lo + hi), np.maximum(0.5 * (hi - lo), 1.0)
+    nodes = np.stack(np.meshgrid(*[np.linspace(-1.0, 1.0, 4)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    check = np.stack(np.meshgrid(*[np.array([-2 / 3, 0.0, 2 / 3])] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    exact = mission_crs.m_to_crs(centre + half * np.concatenate([nodes, check]))
+    coef = np.linalg.lstsq(_quadratic_terms(nodes), exact[:nodes.shape[0]], rcond=None)[0]
+    if not np.max(np.abs(_quadratic_terms(check) @ coef - exact[nodes.shape[0]:])) <= LOCAL_FIT_TOL:
+        return mission_crs.m_to_crs(X_m)
+    return _quadratic_terms((X_m - centre) / half) @ coef
 
 
 def _crs_jacobian(mission_crs, X_m, step=1.0):
