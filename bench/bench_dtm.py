@@ -235,7 +235,9 @@ def _report(a, local, res, setup_s):
              + f", forward-backward disparities {o['tile_disparities']} px"
              + ". Raw SGBM: one StereoSGBM.compute (3-way, block 5, "
              f"{g['num_disparities']} disparities from {g['min_disparity']}) of the same rectified forward / "
-             "backward window; ours: threeline:dtm on that window (rectification of the three channels, SGBM of "
+             "backward window, and beside it the same three pairs both ways (6 compute() calls, the second of each "
+             "on the mirrored pair, as threeline:dtm runs them); ours: threeline:dtm on that window (rectification "
+             "of the three channels, SGBM of "
              "three pairs both ways, sub-pixel refinement, chain validation, intersection of every match, "
              "gridding, GeoTIFF).", "",
              "| run | wall s | CPU s | Mpixel/s per pair (wall) | Mpixel per CPU-s | load | peak RSS MB |",
