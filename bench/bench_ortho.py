@@ -9,7 +9,7 @@ channel's north-up grid at the nadir GSD; ``--section`` N: its middle N x N cell
 (0: all). Each method runs in its own process (peak RSS from getrusage):
 
 * ours ``indirect`` end to end (:func:`threeline.core.products.ortho.ortho_model`: DTM
-  warp, node lattice, maps, visibility, cv2.remap, DEFLATE tiles, overviews);
+  heights per tile, node lattice, maps, visibility, cv2.remap, DEFLATE tiles, overviews);
 * ``gdalwarp`` with geolocation arrays: every ``--geoloc-step``-th strip pixel projected
   onto the DTM with the same poses (the DTM-projected grid), warped into the same grid;
 * ours ``direct`` (IDW of every strip pixel projected onto the DTM) on one
@@ -20,6 +20,8 @@ scan-line search, for the cell's ground point on the DTM): ours from the maps,
 gdalwarp's and the IDW's from warping/gridding images whose values are the source line
 and sample, 3000 random cells of the middle 512 x 512 window. Also ``cv2.remap``
 bilinear alone, in the same run. Writes the section "Ortho" of bench/RESULTS.md.
+``--accuracy``: only the maps against the exact solution at 20000 random cells of each of
+three tiles of the section (middle at attitude kinks, swath edge, corner), printed.
 """
 from __future__ import annotations
 
@@ -72,10 +74,9 @@ def _cells(grid, n=3000, seed=5):
 
 
 def _heights(dtm, grid, crs, tmp):
-    from osgeo import gdal
+    """The DTM heights of the middle window's cells, as the product gets them."""
     from threeline.core.products import ortho as O
-    c0, c1, r0, r1 = _window(grid)
-    return gdal.Open(O.warp_dtm(dtm, grid, crs.wkt(), tmp)).ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(float)
+    return O.DtmOnGrid(dtm, grid, crs, tmp).heights(*_window(grid))
 
 
 def _errors(geom, model, grid, H, cols, rows, lines, samples):
@@ -235,6 +236,32 @@ def child_direct(data, out, section, size):
                                    got[1][rows - r0, cols - c0])}
 
 
+def accuracy(data, section, tiles=((3072, 6144), (7680, 0), (0, 0)), n=20000, seed=11):
+    """Max and RMS (px) of our maps against the exact solution (ground_to_image with
+    scan-line search) at ``n`` random cells of each 512 x 512 tile (c0, r0) of the
+    section, with the tile's sample range and map CPU seconds; printed, not published."""
+    from threeline.core.geometry.projection import ground_to_image
+    from threeline.core.products import ortho as O
+    m, model, crs, dtm, surface, grid = _context(data, section)
+    geom = _geometry(model, crs, surface, grid)
+    n_lines, det = model.n_lines, model.camera.channel("nadir").detectors
+    with tempfile.TemporaryDirectory() as tmp:
+        heights = O.DtmOnGrid(dtm, grid, crs, tmp)
+        for c0, r0 in tiles:
+            H = heights.heights(c0, c0 + WIN, r0, r0 + WIN)
+            t = time.thread_time()
+            lines, samples = geom.indirect_map(c0, c0 + WIN, r0, r0 + WIN, H)
+            cpu = time.thread_time() - t
+            rng = np.random.default_rng(seed)
+            rr, cc = rng.integers(0, WIN, n), rng.integers(0, WIN, n)
+            el, es, fl = ground_to_image(model, "nadir", geom.points_m(cc + c0, rr + r0, H[rr, cc]))
+            ok = (np.isfinite(el) & ((fl & ~1) == 0) & (el > 2) & (el < n_lines - 3) & (es > 2) & (es < det - 3)
+                  & np.isfinite(lines[rr, cc]))
+            d = np.hypot(lines[rr, cc] - el, samples[rr, cc] - es)[ok]
+            print(f"tile ({c0}, {r0}): {ok.sum()} cells, max {d.max():.4f} px, RMS {np.sqrt(np.mean(d ** 2)):.4f} px, "
+                  f"samples {np.nanmin(samples):.0f} .. {np.nanmax(samples):.0f}, map {cpu:.3f} CPU-s")
+
+
 # ------------------------------------------------------------------------ driver
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -246,8 +273,13 @@ def main(argv=None):
     ap.add_argument("--direct-size", type=int, default=512)
     ap.add_argument("--skip", nargs="*", default=[], choices=["gdalwarp", "direct"])
     ap.add_argument("--child", nargs="+")
+    ap.add_argument("--accuracy", action="store_true",
+                    help="only the maps against the exact solution on three tiles of the section (printed)")
     a = ap.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
+    if a.accuracy:
+        accuracy(BR._setup(a.data, a.lines), a.section)
+        return 0
     if a.child:
         kind, data = a.child[0], a.child[1]
         res = {"indirect": lambda: child_indirect(data, a.out, a.section),
@@ -276,10 +308,11 @@ def main(argv=None):
              f"{ours.get('nodes', 0)} nodes, {ours.get('checks', 0)} check points, "
              f"{ours.get('cells_exact', 0)} of {ours.get('lattice_cells', 0)} lattice cells solved per pixel "
              f"({ours.get('pixels_exact', 0) / max(npx, 1):.1%} of the cells), {ours.get('hidden_cells', 0)} hidden "
-             f"cells; its set-up cut to the section (DTM surface and warp, footprint predictor, motion step) "
+             f"cells; its set-up cut to the section (DTM surface, footprint predictor, motion step) "
              f"{ours.get('setup_s', 0):.1f} s wall, {ours.get('setup_cpu_s', 0):.1f} CPU-s; per-thread CPU-s of the "
-             f"tiles: map {ours.get('map_cpu_s', 0):.1f}, visibility {ours.get('visibility_cpu_s', 0):.1f}, "
-             f"crop + remap {ours.get('resample_cpu_s', 0):.1f} (the rest: DTM reads, DEFLATE, overviews). "
+             f"tiles: DTM heights {ours.get('dtm_cpu_s', 0):.1f}, map {ours.get('map_cpu_s', 0):.1f}, "
+             f"visibility {ours.get('visibility_cpu_s', 0):.1f}, "
+             f"crop + remap {ours.get('resample_cpu_s', 0):.1f} (the rest: DEFLATE, overviews, threads). "
              "Geolocation error against the exact "
              "ground-to-image of the cell's DTM point, 3000 random cells of the middle 512 x 512 window "
              "(600 for the IDW). Load: 1-minute load average during the run; CPU s: user + system, all threads.",

@@ -2,9 +2,10 @@
 
 The grid is north-up in the mission CRS (square pixels of ``pixel_size`` m, origin
 snapped to whole pixels), covering the channel's footprint on the DTM. The DTM (any
-GDAL raster of ellipsoidal heights, any CRS) is reprojected once onto that grid with
-``gdal.Warp`` (bilinear, a temporary file) and read tile by tile: each cell's ground
-point is (x, y, h_DTM(x, y)) at the cell centre.
+GDAL raster of ellipsoidal heights, any CRS) is resampled bilinearly onto that grid as
+``gdal.Warp`` does it (:class:`DtmOnGrid`: tile by tile from the DTM's array when it is
+in the mission CRS, else one warp into a temporary file): each cell's ground point is
+(x, y, h_DTM(x, y)) at the cell centre.
 
 ``indirect`` (default): the cells' ground points are brought back into the strip by
 scan-line search (:func:`..geometry.projection.ground_to_image`, paper section 4.2) at a
@@ -13,7 +14,8 @@ rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer
 least three) spanning the tile's heights, every layer at every node; (line, sample) are
 interpolated to every cell by not-a-knot bicubic splines in x, y (evaluated separably as
 float32 matrix products) and quadratically in height over the three layers around the
-cell's height, checked at every lattice cell's centre and edge midpoints (cells off by
+cell's height (or by one quadratic over all layers where it fits every layer's nodes),
+checked at every lattice cell's centre and edge midpoints (cells off by
 more than ``tolerance_px`` at any of the five solved per pixel), then the image is
 resampled by ``cv2.remap`` from crops of the source lines (so strips longer than
 OpenCV's 32767 rows work). The interpolation error in height is ~ 0.4 s dh^3 / D^3 for
@@ -51,6 +53,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import os
 import shutil
 import tempfile
@@ -91,7 +94,8 @@ class OrthoSettings:
     hidden_tolerance_px: float = 2.0    # ... this many ortho pixels
     track_vertices: int = 64
     visibility_step: int = 4     # visibility traced every this many px, per pixel only near hidden cells
-    lattice_step: int = 32       # m-frame points exact (OSR) every this many px, bilinear in between
+    lattice_step: int = 32       # m-frame points exact (OSR) every this many px (at least) ...
+    lattice_m: float = 100.0     # ... or this many metres, bilinear in between (error ~ s^2 / 8R: 0.2 mm)
     zlevel: int = 1              # DEFLATE level of the product (1: ~5x faster than GDAL's 6, about the same size)
 
 
@@ -226,6 +230,117 @@ def warp_dtm(path, grid: OrthoGrid, crs_wkt, folder):
     return out
 
 
+class DtmOnGrid:
+    """The DTM's heights at the cells of ``grid`` (m, ellipsoidal, NaN = none), window by
+    window: what ``gdal.Warp`` with bilinear resampling gives (:func:`warp_dtm`), computed
+    per window from the DTM's own array when the DTM is in the mission CRS, north-up and
+    at least as coarse as the grid (then the warp is plain bilinear between the four DTM
+    nodes around the cell centre, with GDAL's renormalisation: nodes outside the DTM or
+    without a height are left out and the weights of the others rescaled to a sum of 1;
+    a cell centre outside the DTM's extent has no height), else from one warp of the
+    whole grid into a temporary GeoTIFF in ``folder``. Heights are rounded to float32 as
+    the warp's output. The per-window path is thread-safe (windows in the workers) and
+    costs ~1 ms per 512 x 512 window against ~18 ms of the warp on the dpa bench."""
+
+    def __init__(self, path, grid: OrthoGrid, crs, folder):
+        self.path, self.grid = os.fspath(path), grid
+        self.dem, self._band, self._ds = None, None, None
+        dem = open_dtm(path)
+        gt = dem.geotransform
+        same = osr_same(dem.crs_wkt, crs.wkt())
+        if same and gt[1] > 0 and gt[5] < 0 and grid.pixel_size <= min(gt[1], -gt[5]) * 1.0001:
+            self.dem = dem
+            self._valid = np.isfinite(dem.array)
+            self._values = np.where(self._valid, dem.array, 0.0)
+        else:
+            self._ds = gdal.Open(warp_dtm(path, grid, crs.wkt(), folder))
+            self._band = self._ds.GetRasterBand(1)
+
+    @property
+    def per_window(self):
+        """True when :meth:`heights` may run in worker threads (no shared GDAL dataset)."""
+        return self.dem is not None
+
+    def heights(self, c0, c1, r0, r1):
+        """(r1-r0, c1-c0) float64 heights of the window's cells."""
+        if self.dem is None:
+            return self._band.ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
+        gt, g = self.dem.geotransform, self.grid
+        x, y = g.xy(np.arange(c0, c1), np.arange(r0, r1))
+        j, wj, cin = _bilinear_taps((x - gt[0]) / gt[1], self.dem.array.shape[1])
+        i, wi, rin = _bilinear_taps((y - gt[3]) / gt[5], self.dem.array.shape[0])
+        ra, rb, ja, jb = int(i.min()), int(i.max()) + 2, int(j.min()), int(j.max()) + 2
+        V, M = self._values[ra:rb, ja:jb], self._valid[ra:rb, ja:jb]
+        whole = M.all()
+        if whole and (rb - ra) * (jb - ja) <= 4096:
+            # every node valid and the DTM much coarser than the grid: the weights
+            # renormalised per row and column, two small matrix products
+            Wi, Wj = _tap_matrix(i - ra, wi, rb - ra), _tap_matrix(j - ja, wj, jb - ja)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                Wi, Wj = Wi / Wi.sum(axis=1)[:, None], Wj / Wj.sum(axis=1)[:, None]
+            h = cv2.gemm(Wi, cv2.gemm(V, Wj, 1.0, None, 0.0, flags=cv2.GEMM_2_T), 1.0, None, 0.0)
+            h[~rin] = np.nan
+            h[:, ~cin] = np.nan
+            return h.astype(np.float32).astype(np.float64)
+        else:
+            # along x on the DTM rows the window needs, then along y
+            i, j = i - ra, j - ja
+            num = V[:, j] * wj[0] + V[:, j + 1] * wj[1]
+            den = M[:, j] * wj[0] + M[:, j + 1] * wj[1]
+            num = num[i] * wi[0][:, None] + num[i + 1] * wi[1][:, None]
+            den = den[i] * wi[0][:, None] + den[i + 1] * wi[1][:, None]
+        ok = (den > 1e-5) & rin[:, None] & cin[None, :]
+        if not whole:
+            # as GDAL: no height where the DTM pixel holding the cell centre has none
+            own = self._valid[np.ix_(np.clip(np.floor((y - gt[3]) / gt[5]).astype(np.int64), 0,
+                                             self._valid.shape[0] - 1),
+                                     np.clip(np.floor((x - gt[0]) / gt[1]).astype(np.int64), 0,
+                                             self._valid.shape[1] - 1))]
+            ok &= own
+        with np.errstate(invalid="ignore", divide="ignore"):
+            h = np.where(ok, num / den, np.nan)
+        return h.astype(np.float32).astype(np.float64)
+
+    def close(self):
+        self._band = self._ds = None
+
+
+def _bilinear_taps(u, n):
+    """For pixel-edge coordinates ``u`` (0 .. n: the raster's extent) of n nodes: the
+    first of the two nodes around u - 0.5 (clipped to 0 .. n-2), their weights (2, N)
+    (0 for a node outside 0 .. n-1) and whether u is inside the extent."""
+    v = u - 0.5
+    f = np.floor(v)
+    w1 = v - f
+    i = f.astype(np.int64)
+    w = np.stack([1.0 - w1, w1])
+    w[0][(i < 0) | (i > n - 1)] = 0.0
+    w[1][(i + 1 < 0) | (i + 1 > n - 1)] = 0.0
+    i0 = np.clip(i, 0, max(n - 2, 0))
+    # a tap clipped onto the other node keeps its weight where that node is the real one
+    w = np.where(i0 == i, w, np.where(i < 0, np.stack([w[1], np.zeros_like(w1)]), np.stack([np.zeros_like(w1), w[0]])))
+    inside = (u >= 0) & (u <= n)
+    return i0, w, inside
+
+
+def _tap_matrix(i, w, n):
+    """Dense (N, n) matrix of the two-tap weights ``w`` (2, N) at nodes i, i + 1."""
+    W = np.zeros((i.size, n))
+    k = np.arange(i.size)
+    W[k, i] = w[0]
+    W[k, i + 1] += w[1]
+    return W
+
+
+def osr_same(wkt_a, wkt_b):
+    """True when two CRS texts define the same CRS (OSR, axis order ignored)."""
+    from osgeo import osr
+    a, b = osr.SpatialReference(), osr.SpatialReference()
+    a.ImportFromWkt(wkt_a)
+    b.ImportFromWkt(wkt_b)
+    return bool(a.IsSame(b, ["IGNORE_DATA_AXIS_TO_SRS_AXIS_MAPPING=YES"]))
+
+
 def nadir_track_wkt(model, crs, vertices=64):
     """WKT LINESTRING of the perspective centres' mission-CRS (x, y) (the nadir track)."""
     X0, _ = model.pose(np.linspace(0, model.n_lines - 1, max(2, vertices)))
@@ -254,7 +369,8 @@ class OrthoGeometry:
         # steps of the first layer's nodes
         self.slope0 = self._slope(X[ok], LL.ravel()[ok], n=64) if ok.any() else np.nan
         self.terrain_h = float(np.mean(xyz[:, 2])) if ok.any() else 0.0
-        self.lattice = OrthoLattice(grid, crs, self.terrain_h, settings.lattice_step)
+        self.lattice = OrthoLattice(grid, crs, self.terrain_h,
+                                    max(settings.lattice_step, int(settings.lattice_m / grid.pixel_size)))
         self.node_step = settings.node_step or self._motion_step()
         self.slopes = SlopeBound(surface)
 
@@ -300,11 +416,12 @@ class OrthoGeometry:
         return lines, samples
 
     def _solve_layer(self, X, C, R, n=4):
-        """Exact (lines, samples, slope) of the nodes X (N,3) at the grid cells of the 2-D
+        """Exact (lines, samples, slope, the nodes' slopes) of the nodes X (N,3) at the grid cells of the 2-D
         lattice (C, R) without a start: n x n of them solved from the footprint predictor
         (:meth:`solve_near`, six secant steps from the strip's slope), a plane in (col,
-        row) through their lines as the start of :meth:`solve_near` (three steps, with
-        their slope) for all."""
+        row) through their lines as the start of :meth:`solve_near` (five steps, with
+        their slope: at attitude kinks the plane is lines off and three left ~90 % of
+        the nodes to the full solver) for all."""
         sub = np.ix_(*(np.unique(np.linspace(0, m - 1, n).astype(np.intp)) for m in C.shape))
         ii = np.arange(C.size).reshape(C.shape)[sub].ravel()
         cols, rows = C.ravel(), R.ravel()
@@ -314,13 +431,14 @@ class OrthoGeometry:
         f = np.isfinite(la)
         if f.sum() < 3 or not np.isfinite(slope):
             a, b = self.solve(X, None, cols=cols, rows=rows)
-            return a, b, self._slope(X, a)
+            slope = self._slope(X, a)
+            return a, b, slope, np.full(a.shape, slope)
         A = np.column_stack([np.ones(f.sum()), cols[ii][f], rows[ii][f]])
         coef = np.linalg.lstsq(A, la[f], rcond=None)[0]
-        a, b = self.solve_near(X, coef[0] + coef[1] * cols + coef[2] * rows, slope, steps=3)
-        return a, b, slope
+        a, b, slopes = self.solve_near(X, coef[0] + coef[1] * cols + coef[2] * rows, slope, steps=5, with_slope=True)
+        return a, b, slope, slopes
 
-    def solve_near(self, X, guess, slope, steps=2):
+    def solve_near(self, X, guess, slope, steps=2, with_slope=False):
         """Exact (lines, samples) of m-frame points X (N,3) whose line is known to a
         fraction of a line (``guess``, the interpolated map) with the along-track offset's
         slope (mm per line, N; that of a nearby point): a Newton step with that slope,
@@ -329,22 +447,26 @@ class OrthoGeometry:
         fixed-slope steps then converge too slowly), accepted where the offset is then
         within ground_to_image's convergence bound (1e-6 mm, ~1e-4 px); :meth:`solve`
         for the others. steps + 1 evaluations per point instead of the seven of the
-        damped secant search."""
+        damped secant search. ``with_slope``: also the last secant slope of each point
+        (the start of the next height layer's solution: at attitude kinks the tile's
+        one slope left ~40 % of those nodes to the full solver)."""
         lines = np.array(guess, float)
         dx, _ = along_track_offset(self.table, self.channel, lines, X)
         slope = np.broadcast_to(slope, lines.shape)
         for _ in range(steps):
             prev, fprev = lines, dx
-            lines = lines - dx / slope
-            dx, samples = along_track_offset(self.table, self.channel, lines, X)
-            step = lines - prev
+            # a flat secant (beyond the strip's poses) gives no line: the full solver then
             with np.errstate(invalid="ignore", divide="ignore"):
+                lines = lines - dx / slope
+            dx, samples = along_track_offset(self.table, self.channel, lines, X)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                step = lines - prev
                 secant = (dx - fprev) / step
             slope = np.where(np.abs(step) > 1e-7, secant, slope)
         bad = ~(np.abs(dx) <= 1e-6)
         if bad.any():
             lines[bad], samples[bad] = self.solve(X[bad], guess[bad])
-        return lines, samples
+        return (lines, samples, slope) if with_slope else (lines, samples)
 
     def _slope(self, X, lines, n=16):
         """The along-track offset's slope (mm per line): the median of central differences
@@ -389,7 +511,6 @@ class OrthoGeometry:
         lo, hi = float(H[ok].min()), float(H[ok].max())
         n_layers = max(3, int(np.ceil((hi - lo + 1.0) / st.layer_m)) + 1)
         layers = np.linspace(lo - 0.5, hi + 0.5, n_layers)
-        dh = layers[1] - layers[0]
         C, R = np.meshgrid(ncol, nrow)
         # the nodes' m-frame points are linear in h: base + h * up, interpolated once
         base = self.points_m(C, R, 0.0)
@@ -400,31 +521,71 @@ class OrthoGeometry:
         for j in range(n_layers):
             X = base + layers[j] * up
             if j == 0:
-                a, b, slope = self._solve_layer(X, C, R)
+                a, b, slope, slopes = self._solve_layer(X, C, R)
             else:
-                a, b = self.solve_near(X, nl[j - 1].ravel(), slope)
+                a, b, slopes = self.solve_near(X, nl[j - 1].ravel(), slopes, with_slope=True)
+            # a node's own slope unless it is off (a flat secant outside the strip, NaN)
+            with np.errstate(invalid="ignore"):
+                slopes = np.where((slopes / slope > 0.3) & (slopes / slope < 3.0), slopes, slope)
             nl[j], ns[j] = a.reshape(C.shape), b.reshape(C.shape)
         if stats is not None:
             stats["nodes"] = stats.get("nodes", 0) + nl.size
-        # the middle one of the three layers a cell uses (its nearest, inside the stack)
+        Wr, Wc = _window_spline(s, r1 - r0), _window_spline(s, c1 - c0)
+        offs = [float(np.round(np.median(v[np.isfinite(v)]))) if np.isfinite(v).any() else 0.0 for v in (nl, ns)]
+        # one quadratic in t = (h - h_mid) / half range through the first, middle and
+        # last layers (Lagrange, as coefficients of 1, t, t^2) where it meets every other
+        # layer at every node within a tenth of the tolerance (always with three
+        # layers): three grids per map to interpolate instead of one per layer, and no
+        # per-cell choice of layers. (Over 30-45 m of relief a quadratic, and a cubic
+        # alike, is off by 0.001-0.004 px on dpa's samples: the piecewise form then.)
+        h_mid, half = 0.5 * (layers[0] + layers[-1]), 0.5 * (layers[-1] - layers[0])
+        tj = (layers - h_mid) / half
+        deg = 2
+        pick = np.array([0, n_layers // 2, n_layers - 1])
+        inv = np.linalg.inv(np.vander(tj[pick], deg + 1, increasing=True))
+        quad = [tuple(sum(inv[r, c] * v[pick[c]] for c in range(deg + 1)) for r in range(deg + 1))
+                for v in (nl, ns)]
+        one = n_layers == 3
+        if not one:
+            with np.errstate(invalid="ignore"):
+                err = max(np.nanmax(np.abs(_horner(q, tj[:, None, None]) - v), initial=0.0)
+                          for q, v in zip(quad, (nl, ns)))
+            one = err <= 0.1 * st.tolerance_px
         Hc = np.where(ok, H, lo)
-        u = (Hc - layers[0]) / dh
-        k = np.clip(np.rint(u).astype(np.intp), 1, n_layers - 2)
-        t = (u - k).astype(np.float32)
-        weights = (0.5 * t * (t - 1), (1 - t) * (1 + t), 0.5 * t * (t + 1))
-        Wr = _spline_matrix(nrow, np.arange(r0, r1, dtype=float))
-        Wc = _spline_matrix(ncol, np.arange(c0, c1, dtype=float))
-        npx = H.size
-        at = (k * npx + np.arange(npx).reshape(k.shape)).ravel()    # the cell's middle layer in V
+        nr_, w = nrow.size, c1 - c0
+        if one:
+            if stats is not None:
+                stats["windows_one_quadratic"] = stats.get("windows_one_quadratic", 0) + 1
+            F = [_fill_rows(g - off * (i == 0)) for q, off in zip(quad, offs) for i, g in enumerate(q)]
+            t = ((Hc - h_mid) / half).astype(np.float32)
+        else:
+            F = [_fill_rows(v[j] - off) for v, off in zip((nl, ns), offs) for j in range(n_layers)]
+        # all grids of both maps in two matrix products: the node grids (less their
+        # median, so float32 keeps ~1e-4 px) stacked, W_c along x, then W_r along y on
+        # all of them at once: V[row, grid, col]
+        T1 = _mm(np.concatenate(F), Wc).reshape(len(F), nr_, w)
+        V = cv2.gemm(Wr, np.ascontiguousarray(T1.transpose(1, 0, 2)).reshape(nr_, -1), 1.0, None, 0.0)
         out = []
-        for nodes in (nl, ns):
-            fin = np.isfinite(nodes)
-            off = float(np.round(np.median(nodes[fin]))) if fin.any() else 0.0
-            V = np.concatenate([_mm(Wr, _mm(_fill_rows(nodes[j] - off), Wc).T).ravel() for j in range(n_layers)])
-            res = np.zeros(npx, np.float32)
-            for d, w in zip((-npx, 0, npx), weights):
-                res += V.take(at + d) * w.ravel()
-            out.append(np.where(ok, res.reshape(H.shape).astype(np.float64) + off, np.nan))
+        if one:
+            V = V.reshape(r1 - r0, len(F), w)
+            n = deg + 1
+            for m, off in enumerate(offs):
+                res = _horner([V[:, n * m + i] for i in range(n)], t)
+                out.append(np.where(ok, res.astype(np.float64) + off, np.nan))
+        else:
+            # quadratic (Lagrange) over the three layers around the cell's height
+            u = (Hc - layers[0]) / (layers[1] - layers[0])
+            k = np.clip(np.rint(u).astype(np.intp), 1, n_layers - 2)
+            t = (u - k).astype(np.float32)
+            weights = (0.5 * t * (t - 1), (1 - t) * (1 + t), 0.5 * t * (t + 1))
+            at = (np.arange(r1 - r0, dtype=np.intp)[:, None] * (len(F) * w) + k * w
+                  + np.arange(w, dtype=np.intp)[None, :]).ravel()      # the cell's middle layer, lines
+            V = V.ravel()
+            for m, off in enumerate(offs):
+                res = np.zeros(H.size, np.float32)
+                for d, wt in zip((-1, 0, 1), weights):
+                    res += V.take(at + (m * n_layers + d) * w) * wt.ravel()
+                out.append(np.where(ok, res.reshape(H.shape).astype(np.float64) + off, np.nan))
         # a node without a solution spoils the cells around it: those cells are dropped
         bad = ndimage.binary_dilation((~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
         if bad.any():
@@ -553,6 +714,24 @@ class OrthoGeometry:
         return (sin_e > 0) & (margin > 1e-6) & (tol * margin > above + 0.01)
 
 
+def _horner(coef, t):
+    """sum_i coef[i] t^i."""
+    res = coef[-1]
+    for c in coef[-2::-1]:
+        res = c + t * res
+    return res
+
+
+@functools.lru_cache(maxsize=64)
+def _window_spline(step, n):
+    """The spline matrix (:func:`.rectify._spline_matrix`) of a window's n cells from its
+    nodes at -step, 0, step, ... (< n + 2 step) relative to the window's first cell: the
+    same for every window of that size (built once instead of per window, ~5 ms)."""
+    W = _spline_matrix(np.arange(-step, n + 2 * step, step, dtype=float), np.arange(n, dtype=float))
+    W.flags.writeable = False
+    return W
+
+
 class SlopeBound:
     """Upper bounds of the slope |grad U| of a :class:`..geometry.terrain.TerrainSurface`
     (bilinear between its nodes: inside a cell each gradient component is at most the
@@ -605,6 +784,13 @@ class OrthoLattice:
              for hh in self.h]
         self.base, self.up = P[0], (P[1] - P[0]) / dh
         self.shape = (rn.size, cn.size)
+        # per lattice cell the bilinear form a + b wc + c wr + d wc wr of base and up
+        # (one gather of 8 rows per point instead of eight fancy-indexed corners)
+        coef = []
+        for n in (self.base, self.up):
+            a, b, c, d = n[:-1, :-1], n[:-1, 1:], n[1:, :-1], n[1:, 1:]
+            coef += [a, b - a, c - a, d - b - c + a]
+        self._coef = np.stack(coef, axis=2).reshape(-1, 8, 3)
 
     def points(self, cols, rows, h):
         cols, rows = np.ravel(np.asarray(cols, float)), np.ravel(np.asarray(rows, float))
@@ -613,11 +799,27 @@ class OrthoLattice:
         i = np.clip(np.floor(fr).astype(np.int64), 0, self.shape[0] - 2)
         j = np.clip(np.floor(fc).astype(np.int64), 0, self.shape[1] - 2)
         wr, wc = (fr - i)[:, None], (fc - j)[:, None]
-        out = []
-        for n in (self.base, self.up):
-            out.append((n[i, j] * (1 - wc) + n[i, j + 1] * wc) * (1 - wr)
-                       + (n[i + 1, j] * (1 - wc) + n[i + 1, j + 1] * wc) * wr)
-        return out[0] + (h - self.h[0])[:, None] * out[1]
+        q = i * (self.shape[1] - 1) + j
+        i0, i1, j0, j1 = (int(i.min()), int(i.max()), int(j.min()), int(j.max())) if q.size else (0, 9, 0, 9)
+        if (i1 - i0 + 1) * (j1 - j0 + 1) <= 4:
+            # a window's points lie in a few lattice cells: per cell one (N, 8) x (8, 3)
+            # product of the bilinear basis (times 1 and h) and the cell's coefficients
+            dh = (h - self.h[0])[:, None]
+            Bm = np.hstack([np.ones_like(wc), wc, wr, wr * wc])
+            Bm = np.hstack([Bm, Bm * dh])
+            if i0 == i1 and j0 == j1:
+                return cv2.gemm(Bm, self._coef[q[0]], 1.0, None, 0.0)
+            out = np.empty((q.size, 3))
+            for qq in {a * (self.shape[1] - 1) + b for a in range(i0, i1 + 1) for b in range(j0, j1 + 1)}:
+                sel = np.flatnonzero(q == qq)
+                if sel.size:
+                    out[sel] = cv2.gemm(Bm[sel], self._coef[qq], 1.0, None, 0.0)
+            return out
+        K = np.take(self._coef, q, axis=0)
+        wrc = wr * wc
+        base = K[:, 0] + K[:, 1] * wc + K[:, 2] * wr + K[:, 3] * wrc
+        up = K[:, 4] + K[:, 5] * wc + K[:, 6] * wr + K[:, 7] * wrc
+        return base + (h - self.h[0])[:, None] * up
 
 
 _NO_LATTICE = object()   # ChannelGeometry for the step analysis only: no plane lattice needed
@@ -785,8 +987,7 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
     stats = {"hidden_cells": 0, "cells": 0}
     tmp = tempfile.mkdtemp(prefix="threeline_ortho_")
     try:
-        dtm_ds = gdal.Open(warp_dtm(dtm_path, grid, crs.wkt(), tmp))
-        dtm_band = dtm_ds.GetRasterBand(1)
+        dtm_grid = DtmOnGrid(dtm_path, grid, crs, tmp)
         prep.set(1.0)
         stats["setup_s"], stats["setup_cpu_s"] = time.perf_counter() - t_start, time.process_time() - c_start
         T = max(512, st.tile // 512 * 512)
@@ -797,14 +998,18 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
         def window(task):
             (c0, c1, r0, r1), H = task
             tile_stats = {}
+            if H is None:
+                t = time.thread_time()
+                H = dtm_grid.heights(c0, c1, r0, r1)
+                tile_stats["dtm_cpu_s"] = time.thread_time() - t
             return ortho_window(geom, source, H, c0, c1, r0, r1, method, resampling, tile_stats) + (tile_stats,)
 
         with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), source.dtype,
                            alpha=True, metadata=md, zlevel=st.zlevel) as writer:
             for i, p in work.steps(range(0, len(tiles), n), "ortho tiles"):
                 group = tiles[i:i + n]
-                heights = [dtm_band.ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
-                           for c0, c1, r0, r1 in group]
+                # a shared GDAL dataset is read here, the per-window heights in the workers
+                heights = [None if dtm_grid.per_window else dtm_grid.heights(*t) for t in group]
                 for (c0, _, r0, _), (data, valid, tile_stats) in zip(group, thread_map(window, zip(group, heights))):
                     p.check()
                     for k, v in tile_stats.items():
@@ -812,7 +1017,7 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
                     if valid.any():
                         writer.write(data, c0, r0, alpha=valid)
             progress.text("ortho: overviews")
-        dtm_ds = None
+        dtm_grid.close()
     finally:
         with contextlib.suppress(OSError):
             shutil.rmtree(tmp)
