@@ -1,15 +1,21 @@
 """The GeoTIFF writer of every raster product (docs/formats.md, section 5, "Rasters written by the plugin").
 
 :class:`GeoTiffWriter` writes a product window by window with bounded memory into a
-temporary file next to the output: tiled 512 x 512, DEFLATE level 1 (compressed by
-``NUM_THREADS`` GDAL threads; level 1 costs a third of the default level's time), an
-alpha band or a nodata value, the CRS as WKT, a (possibly rotated) geotransform in
-GDAL's pixel-is-area convention and the ``THREELINE_*`` metadata items; GDAL's block
-cache is ``cache_mb`` while it writes. On success it builds internal overviews (tiled,
-DEFLATE, on one thread, after the full-resolution data; ``cog=True`` instead copies the file through
-GDAL's COG driver, whose layout puts the overviews first) and renames the file onto
-the output with ``os.replace``; a failure or a cancel removes the temporary file, so
-no half-written product is ever visible.
+temporary file next to the output: tiled 512 x 512, band-interleaved, DEFLATE level 1
+(compressed by ``NUM_THREADS`` GDAL threads; level 1 costs a third of the default
+level's time, band interleaving a quarter less than pixel interleaving with an alpha
+band), an alpha band or a nodata value, the CRS as WKT, a (possibly rotated)
+geotransform in GDAL's pixel-is-area convention and the ``THREELINE_*`` metadata items;
+GDAL's block cache is ``cache_mb`` while it writes. Internal overviews (tiled, DEFLATE,
+factors :func:`overview_factors`): with ``resampling="AVERAGE"`` and windows aligned
+to the largest factor (rectify's 1024 x 2048 windows) every written window is reduced
+in memory level by level (:func:`halve`, the mean weighted by the alpha band or the
+nodata mask, as GDAL's AVERAGE) and written into the overview levels at once, so the
+product is never read back; otherwise (an unaligned window, another resampling) GDAL
+builds them at the end (on one thread, after the full-resolution data). ``cog=True``
+instead copies the file through GDAL's COG driver, whose layout puts the overviews
+first. On success the file is renamed onto the output with ``os.replace``; a failure
+or a cancel removes the temporary file, so no half-written product is ever visible.
 
 Usage::
 
@@ -22,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import os
 
+import cv2
 import numpy as np
 from osgeo import gdal
 
@@ -40,6 +47,38 @@ BLOCK = 512
 # DEFLATE level 1: a third of level 6's CPU time (GDAL 3.6, a 28 Mpixel rectified image:
 # 0.5 instead of 1.6 CPU-s), files within a few percent of its size (bench/RESULTS.md)
 ZLEVEL = 1
+
+
+def halve(data, weight=None):
+    """The 2 x 2 weighted mean of ``data`` (bands, h, w): ``(mean (bands, ceil(h/2),
+    ceil(w/2)) float, weight mean (1 or bands, same))``; ``weight`` (1 or bands, h, w)
+    in [0, 1] (alpha / opaque, or 1 where not nodata; None: all 1), 0 outside an odd
+    edge. A cell without weight gets 0. GDAL's AVERAGE with a mask, one level from the
+    previous one (the weights carried along), by cv2.resize INTER_AREA (exact 2 x 2
+    means) of data x weight and of the weight."""
+    b, h, w = data.shape
+    h2, w2 = (h + 1) // 2, (w + 1) // 2
+    ftype = np.float64 if data.dtype.itemsize > 4 or data.dtype.kind in "iu" and data.dtype.itemsize == 4 \
+        else np.float32
+
+    def pad(a):
+        return np.pad(a, ((0, 0), (0, 2 * h2 - h), (0, 2 * w2 - w))) if (2 * h2, 2 * w2) != (h, w) else a
+
+    def area(a):
+        return cv2.resize(a, (w2, h2), interpolation=cv2.INTER_AREA)
+
+    data = data.astype(ftype, copy=False)
+    if weight is not None and weight.min() >= 1:
+        weight = None                                   # all opaque: plain means
+    if weight is None and (h, w) == (2 * h2, 2 * w2):
+        return np.stack([area(d) for d in data]), np.ones((1, h2, w2), ftype)
+    weight = pad(np.ones((1, h, w), ftype) if weight is None else weight.astype(ftype, copy=False))
+    data = pad(data)
+    wm = np.stack([area(x) for x in weight])
+    num = np.stack([area(d * weight[min(i, weight.shape[0] - 1)]) for i, d in enumerate(data)])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mean = np.where(wm > 0, num / wm, 0.0)
+    return mean, wm
 
 
 def overview_factors(cols, rows, block=BLOCK):
@@ -79,6 +118,8 @@ class GeoTiffWriter:
         self.zlevel = ZLEVEL if zlevel is None else int(zlevel)   # DEFLATE level 1..12 (None: ZLEVEL)
         self.ds = None
         self.tmp = None
+        # overview levels filled from the written windows (see module doc); None: by GDAL
+        self._levels = None
 
     # --- lifecycle
     def __enter__(self):
@@ -93,8 +134,7 @@ class GeoTiffWriter:
         gdal.SetCacheMax(self.cache_mb * 1024 * 1024)
         n = self.bands + (1 if self.alpha else 0)
         opts = ["TILED=YES", f"BLOCKXSIZE={BLOCK}", f"BLOCKYSIZE={BLOCK}", "COMPRESS=DEFLATE",
-                f"ZLEVEL={self.zlevel}", f"NUM_THREADS={self.threads}", "BIGTIFF=IF_SAFER",
-                "INTERLEAVE=PIXEL" if n > 1 else "INTERLEAVE=BAND"]
+                f"ZLEVEL={self.zlevel}", f"NUM_THREADS={self.threads}", "BIGTIFF=IF_SAFER", "INTERLEAVE=BAND"]
         if self.alpha:
             opts.append("ALPHA=YES")
         try:
@@ -117,6 +157,12 @@ class GeoTiffWriter:
                 band.SetDescription(str(self.band_descriptions[b]))
         if self.alpha:
             self.ds.GetRasterBand(n).SetColorInterpretation(gdal.GCI_AlphaBand)
+        factors = overview_factors(self.cols, self.rows) if self.overviews and not self.cog else []
+        if factors and self.resampling.upper() == "AVERAGE":
+            # empty overview levels now (same layout as GDAL's), filled as windows come
+            with self._overview_config():
+                self.ds.BuildOverviews("NONE", factors)
+            self._levels = factors
         return self
 
     def __exit__(self, exc_type, exc, tb):
@@ -141,15 +187,56 @@ class GeoTiffWriter:
         if a.shape[0] != self.bands:
             raise ValueError(f"{a.shape[0]} bands given, the raster has {self.bands}")
         a = a.astype(self.dtype, copy=False)
+        data = a
+        opaque = np.iinfo(self.dtype).max if self.dtype.kind in "ui" else 255
         if self.alpha:
             if alpha is None:
                 alpha = np.full(a.shape[1:], 255, np.uint8)
             al = np.asarray(alpha)
-            opaque = np.iinfo(self.dtype).max if self.dtype.kind in "ui" else 255
             al = np.where(al, opaque, 0) if al.dtype == bool else al
             a = np.concatenate([a, al.astype(self.dtype)[None]])
-        # all bands of the window at once: pixel-interleaved blocks are written whole
         self.ds.WriteArray(np.ascontiguousarray(a), col0, row0)
+        if self._levels:
+            if self._aligned(col0, row0, a.shape[2], a.shape[1]):
+                self._write_levels(data, a[-1] if self.alpha else None, opaque, col0, row0)
+            else:
+                self._levels = None                  # GDAL builds them at the end
+
+    def _aligned(self, col0, row0, w, h):
+        """True when the window [col0, col0+w) x [row0, row0+h) maps onto whole pixels of
+        every overview level (its start a multiple of the largest factor, its end too or
+        the raster's edge)."""
+        f = self._levels[-1]
+        return (col0 % f == 0 and row0 % f == 0 and ((col0 + w) % f == 0 or col0 + w == self.cols)
+                and ((row0 + h) % f == 0 or row0 + h == self.rows))
+
+    def _write_levels(self, data, alpha, opaque, col0, row0):
+        """The window's reductions (:func:`halve`) written into every overview level."""
+        if alpha is not None:
+            weight = alpha[None].astype(np.float32) / np.float32(opaque)
+        elif self.nodata is not None:
+            nd = float(self.nodata)
+            weight = (~np.isnan(data) if np.isnan(nd) else data != self.dtype.type(nd)).astype(np.float32)
+        else:
+            weight = None
+        level = data
+        for i, f in enumerate(self._levels):
+            level, weight = halve(level, weight)
+            out = level
+            if self.dtype.kind in "ui":
+                info = np.iinfo(self.dtype)
+                out = np.clip(np.rint(level), info.min, info.max)
+            if self.alpha:
+                out = np.concatenate([out, np.rint(weight * opaque)])
+            elif self.nodata is not None:
+                out = np.where(weight > 0, out, self.nodata)
+            out = out.astype(self.dtype)
+            for b in range(out.shape[0]):
+                self.ds.GetRasterBand(b + 1).GetOverview(i).WriteArray(out[b], col0 // f, row0 // f)
+
+    def _overview_config(self):
+        return _gdal_config(COMPRESS_OVERVIEW="DEFLATE", ZLEVEL_OVERVIEW=str(self.zlevel),
+                            GDAL_TIFF_OVR_BLOCKSIZE=str(BLOCK), INTERLEAVE_OVERVIEW="BAND")
 
     # --- internals
     def _finish(self):
@@ -168,15 +255,14 @@ class GeoTiffWriter:
                 with contextlib.suppress(OSError):
                     os.remove(cog_tmp)
         else:
-            if factors:
+            if factors and not self._levels:
                 # overviews on a handle without GDAL threads: with the creation's
                 # NUM_THREADS, a decoding job that must flush a dirty block of the full
                 # cache waits for the compression pool it occupies (a full dpa channel,
                 # 662 Mpixel + alpha, hung in GDALRegenerateOverviewsMultiBand, GDAL 3.6)
                 self.ds.FlushCache()
                 self.ds = None
-                with _gdal_config(COMPRESS_OVERVIEW="DEFLATE", ZLEVEL_OVERVIEW=str(self.zlevel),
-                                  GDAL_TIFF_OVR_BLOCKSIZE=str(BLOCK), GDAL_NUM_THREADS="1"):
+                with self._overview_config(), _gdal_config(GDAL_NUM_THREADS="1"):
                     self.ds = gdal.OpenEx(self.tmp, gdal.OF_RASTER | gdal.OF_UPDATE, open_options=["NUM_THREADS=1"])
                     self.ds.BuildOverviews(self.resampling, factors)
             self.ds.FlushCache()

@@ -69,3 +69,65 @@ def test_nodata_float_product(tmp_path):
     ds = gdal.Open(str(out))
     assert ds.GetRasterBand(1).GetNoDataValue() == -9999 and ds.GetRasterBand(2).GetDescription() == "sigma"
     np.testing.assert_array_equal(ds.GetRasterBand(1).ReadAsArray(), z)
+
+
+def _block_mean(v, w, f):
+    """Independent reference: the f x f mean of v weighted by w (0 where no weight)."""
+    h, wd = v.shape
+    num = (v * w).reshape(h // f, f, wd // f, f).sum(axis=(1, 3))
+    den = w.reshape(h // f, f, wd // f, f).sum(axis=(1, 3))
+    return np.where(den > 0, num / np.where(den > 0, den, 1), 0), den / f ** 2
+
+
+def test_overviews_from_aligned_windows_are_alpha_weighted_means(tmp_path):
+    """Windows aligned to the largest overview factor: the overview levels are filled
+    from the windows (never read back): the alpha-weighted means of the data, the
+    alpha the mean of the alpha, equal to GDAL's AVERAGE (the unaligned path) within
+    rounding where the data are opaque."""
+    rng = np.random.default_rng(3)
+    rows, cols = 1536, 2048
+    data = rng.integers(0, 255, (rows, cols), dtype=np.uint8)
+    alpha = np.ones(data.shape, bool)
+    alpha[100:403, 301:777] = False                         # a hole with odd edges
+    out, ref = tmp_path / "aligned.tif", tmp_path / "gdal.tif"
+    for path, step in ((out, 512), (ref, 700)):             # 700: not aligned, GDAL builds them
+        with GeoTiffWriter(path, cols, rows, GT, _wkt(), np.uint8, alpha=True) as w:
+            for c in range(0, cols, 1024):
+                for r in range(0, rows, step):
+                    w.write(data[r:r + step, c:c + 1024], c, r, alpha=alpha[r:r + step, c:c + 1024])
+    ds, dg = gdal.Open(str(out)), gdal.Open(str(ref))
+    assert overview_factors(cols, rows) == [2, 4]
+    v, a = data.astype(float), alpha.astype(float)
+    for i, f in enumerate((2, 4)):
+        mean, am = _block_mean(v, a, f)
+        ov = ds.GetRasterBand(1).GetOverview(i).ReadAsArray()
+        oa = ds.GetRasterBand(2).GetOverview(i).ReadAsArray()
+        assert ov.shape == (rows // f, cols // f)
+        assert np.abs(ov - np.rint(mean)).max() <= 0.5 + 1e-9
+        np.testing.assert_array_equal(oa, np.rint(255 * am))
+        opaque = am == 1
+        g = dg.GetRasterBand(1).GetOverview(i).ReadAsArray()
+        assert opaque.sum() > 0.8 * opaque.size
+        assert np.abs(ov[opaque].astype(int) - g[opaque]).max() <= 1
+    np.testing.assert_array_equal(ds.GetRasterBand(1).ReadAsArray(), data)
+    assert ds.GetMetadata("IMAGE_STRUCTURE")["INTERLEAVE"] == "BAND"
+
+
+def test_overviews_from_windows_with_nodata_and_odd_edge(tmp_path):
+    """A float product with nodata and an odd size: overview cells over nodata only stay
+    nodata, the others are the means of their valid pixels."""
+    rows, cols = 1101, 1203                                 # factors 2, 4: edges padded
+    z = np.add.outer(np.arange(rows, dtype=np.float32), 0.5 * np.arange(cols, dtype=np.float32))
+    z[:, :333] = -9999.0
+    out = tmp_path / "z.tif"
+    with GeoTiffWriter(out, cols, rows, (0, 1, 0, 0, 0, -1), _wkt(), np.float32, nodata=-9999) as w:
+        for r in range(0, rows, 512):
+            for c in range(0, cols, 512):
+                w.write(z[r:r + 512, c:c + 512], c, r)
+    ds = gdal.Open(str(out))
+    ov = ds.GetRasterBand(1).GetOverview(0).ReadAsArray()
+    assert ov.shape == ((rows + 1) // 2, (cols + 1) // 2)
+    zp = np.pad(z, ((0, 1), (0, 1)), constant_values=-9999.0).astype(float)
+    mean, wm = _block_mean(np.where(zp == -9999, 0, zp), (zp != -9999).astype(float), 2)
+    np.testing.assert_array_equal(ov == -9999, wm == 0)
+    np.testing.assert_allclose(ov[wm > 0], mean[wm > 0], rtol=0, atol=1e-3)
