@@ -102,6 +102,22 @@ def _errors(model, grid, crs, cols, rows, lines, samples):
     return error_stats(d)
 
 
+PHASES = (("geometry", "set-up (pose table, footprint tracks, steps)"), ("nodes", "grid nodes (Newton)"),
+          ("check", "cell-centre checks"), ("spline", "spline products"), ("finer", "finer level (rest)"),
+          ("rows", "row-wise level"), ("pixels", "per-pixel Newton"), ("fold", "fold pixels (vectorized)"),
+          ("search", "window search"), ("window", "masks, crops (rest of the windows)"), ("remap", "cv2.remap"),
+          ("read", "source reads"), ("write", "writer calls"), ("finish", "last tiles + overviews"))
+
+
+def phase_breakdown(s):
+    """'name s (share)' of every CPU phase of ``rectify_model``'s stats (thread CPU,
+    exclusive), and the rest (GDAL's compression threads, thread pool)."""
+    total = s["cpu_total"]
+    parts = [(label, s.get("cpu_" + k, 0.0)) for k, label in PHASES]
+    parts.append(("rest (DEFLATE in GDAL's threads, pool)", total - sum(v for _, v in parts)))
+    return ", ".join(f"{label} {v:.1f} s ({100 * v / total:.0f} %)" for label, v in parts)
+
+
 def error_stats(d):
     """RMS, median, 99th percentile and max (px) of distances ``d``: a few outliers (a warp's
     holes) dominate the RMS, the percentiles show the bulk."""
@@ -398,7 +414,9 @@ def main(argv=None):
               f"in the fold by the vectorized root search ({ours.get('pixels_fold_search', 0)} left to the "
               f"window search); peak RSS of the product alone (before the geolocation check) "
               f"{ours.get('product_rss_mb', float('nan')):.0f} MB; "
-              f"setup (simulation + texture) {setup_s:.0f} s, not counted.", ""]
+              f"setup (simulation + texture) {setup_s:.0f} s, not counted.", "",
+              f"CPU by phase of ours ({ours['cpu_total']:.1f} CPU-s in rectify_model, thread CPU, nested "
+              f"phases apart): {phase_breakdown(ours)}.", ""]
     if "gdalwarp" in res:
         g = res["gdalwarp"]
         lines.insert(-1, f"ours / gdalwarp speed: {g['wall_s'] / ours['wall_s']:.1f}x wall, "

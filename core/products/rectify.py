@@ -36,6 +36,7 @@ and :mod:`..geometry.projection`; line poses are tabulated once (:class:`..geome
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import os
@@ -78,6 +79,45 @@ class RectifySettings:
     idw_radius_px: float = 1.5
     idw_neighbours: int = 8
     idw_tile: int = 512
+
+
+# --------------------------------------------------------------------------- CPU phases
+_PHASE = threading.local()
+_PHASE_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _phase(stats, name):
+    """Charge this thread's CPU time (``time.thread_time``) inside the block to
+    ``stats["cpu_<name>"]``, exclusive of nested phases (a phase inside another is
+    subtracted from it): the per-phase breakdown of the bench. No-op without ``stats``."""
+    if stats is None:
+        yield
+        return
+    stack = _PHASE.__dict__.setdefault("stack", [])
+
+    def charge(now):
+        if stack:
+            with _PHASE_LOCK:
+                key = "cpu_" + stack[-1]
+                stats[key] = stats.get(key, 0.0) + now - _PHASE.mark
+        _PHASE.mark = now
+
+    charge(time.thread_time())
+    stack.append(name)
+    try:
+        yield
+    finally:
+        charge(time.thread_time())
+        stack.pop()
+
+
+def _count(stats, **counts):
+    """Add ``counts`` to the counters of ``stats`` (shared by the window threads)."""
+    if stats is not None:
+        with _PHASE_LOCK:
+            for k, v in counts.items():
+                stats[k] = stats.get(k, 0) + v
 
 
 # --------------------------------------------------------------------------- geometry
@@ -263,7 +303,8 @@ class ChannelGeometry:
         Newton from ``guess`` (default the predictor), the window search in folds
         (``pixels``: many neighbouring pixels, the fold ones by :meth:`fold_pixels`,
         same roots; ``stats``: counts them as pixels_fold, those left to the window
-        search as pixels_fold_search). NaN where there is no solution."""
+        search as pixels_fold_search, all points of the window search as points_search; CPU
+        of the searches as cpu_fold, cpu_search). NaN where there is no solution."""
         cols, rows = np.ravel(cols), np.ravel(rows)
         X = self.lattice.points(cols, rows)
         guess = np.full(cols.size, np.nan) if guess is None else np.ravel(guess).astype(float)
@@ -288,15 +329,16 @@ class ChannelGeometry:
             if not k.size:
                 continue
             if pixels:
-                fl, fs, fd, done = self.fold_pixels(cols[k], rows[k], X[k], l0, l1)
+                with _phase(stats, "fold"):
+                    fl, fs, fd, done = self.fold_pixels(cols[k], rows[k], X[k], l0, l1)
                 lines[k], samples[k], double[k] = fl, fs, fd
-                if stats is not None:
-                    stats["pixels_fold"] = stats.get("pixels_fold", 0) + k.size
-                    stats["pixels_fold_search"] = stats.get("pixels_fold_search", 0) + int((~done).sum())
+                _count(stats, pixels_fold=k.size, pixels_fold_search=int((~done).sum()))
                 k = k[~done]
                 if not k.size:
                     continue
-            lines[k], samples[k], double[k] = self.window_search(X[k], l0, l1)
+            with _phase(stats, "search"):
+                lines[k], samples[k], double[k] = self.window_search(X[k], l0, l1)
+            _count(stats, points_search=k.size)
         return lines, samples, double
 
     def window_search(self, X, l0, l1):
@@ -546,8 +588,9 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     ncol = np.arange(c0 - 2 * sc, c1 - 1 + 3 * sc, sc, dtype=float)
     nrow = np.arange(r0 - 2 * sr, r1 - 1 + 3 * sr, sr, dtype=float)
     C, R = np.meshgrid(ncol, nrow)
-    pl = geom.predict_lines(C, R).reshape(C.shape)
-    nl, ns, nd = geom.solve(C, R, guess=pl)
+    with _phase(stats, "nodes"):
+        pl = geom.predict_lines(C, R).reshape(C.shape)
+        nl, ns, nd = geom.solve(C, R, guess=pl, stats=stats)
     nl, ns, nd = nl.reshape(C.shape), ns.reshape(C.shape), nd.reshape(C.shape)
     # nodes predicted far before the strip's first or after its last line (the grid
     # covers the footprint of all channels): a cell with four of them holds no pixel
@@ -569,8 +612,9 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
             return _mm(Wr, _mm(V, Wc).T)
         return _mm(_mm(Wr, V.T), Wc)
 
-    lines = interp(nl, l_off)
-    samples = interp(ns, s_off)
+    with _phase(stats, "spline"):
+        lines = interp(nl, l_off)
+        samples = interp(ns, s_off)
     # check at the cell centres
     # every cell that holds pixels of the window, checked at its centre or, where that
     # lies outside the window, at the window's nearest pixel (cells at the window's end)
@@ -583,7 +627,8 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     rim = np.add.outer((rc[ri] < r0) | (rc[ri] >= r1), (cc[ci] < c0) | (cc[ci] >= c1))
     il = lines[(RR - r0).astype(int), (CC - c0).astype(int)] + l_off
     is_ = samples[(RR - r0).astype(int), (CC - c0).astype(int)] + s_off
-    el, es, ed = geom.solve(CC, RR, guess=il.ravel())
+    with _phase(stats, "check"):
+        el, es, ed = geom.solve(CC, RR, guess=il.ravel(), stats=stats)
     el, es, ed = el.reshape(CC.shape), es.reshape(CC.shape), ed.reshape(CC.shape)
     # cells wholly outside the image need no check (the map scale is ~1 px/px)
     reach = 0.6 * max(sc, sr) + 2.0
@@ -617,10 +662,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     for j in geom.joints:
         joint |= near & (np.abs(is_ - j) <= 3 * sr + 4)
     redo |= joint
-    if stats is not None:
-        stats["nodes"] = stats.get("nodes", 0) + C.size + CC.size
-        stats["cells"] = stats.get("cells", 0) + CC.size
-        stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
+    _count(stats, nodes=C.size + CC.size, cells=CC.size, cells_exact=int(redo.sum()))
     seg_r = seg_c = np.zeros(0, int)
     # cells where the motion is rougher than the step (clean nodes, no fold, no joint):
     # the same interpolation on a 4x finer along-track lattice over each group of them
@@ -628,12 +670,15 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     finer = redo & ~(corners | ed | joint | rim) & ~geom.in_fold(CC, pad=2.5 * sc).reshape(CC.shape)
     if finer.any() and sc >= 8:
         redo &= ~finer
-        _refine_finer(geom, lines, samples, l_off, s_off, finer, cc[ci], rc[ri], c0, c1, r0, r1, sc, sr, st, stats)
+        with _phase(stats, "finer"):
+            _refine_finer(geom, lines, samples, l_off, s_off, finer, cc[ci], rc[ri], c0, c1, r0, r1, sc, sr, st,
+                          stats)
     if redo.any():
         # fold cells go straight to the per-pixel window search (rows cross the fold too)
         direct = corners | ed | in_fold | ~joint | rim
-        still, seg_r, seg_c = _refine_rows(geom, lines, samples, l_off, s_off, redo & ~direct, ncol, Wc,
-                                           cc[ci], rc[ri], c0, r0, sc, sr, st.tolerance_px, stats)
+        with _phase(stats, "rows"):
+            still, seg_r, seg_c = _refine_rows(geom, lines, samples, l_off, s_off, redo & ~direct, ncol, Wc,
+                                               cc[ci], rc[ri], c0, r0, sc, sr, st.tolerance_px, stats)
         redo = still | (redo & direct)
     if redo.any() or seg_r.size:
         pix_c, pix_r = [seg_c + c0], [seg_r + r0]
@@ -647,11 +692,11 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         pc, pr = np.concatenate(pix_c), np.concatenate(pix_r)
         ir, ic = pr - r0, pc - c0
         g = lines[ir, ic] + l_off
-        xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan),
-                               pixels=True, stats=stats)
+        with _phase(stats, "pixels"):
+            xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan),
+                                   pixels=True, stats=stats)
         lines[ir, ic], samples[ir, ic] = xl - l_off, xs - s_off
-        if stats is not None:
-            stats["pixels_exact"] = stats.get("pixels_exact", 0) + pc.size
+        _count(stats, pixels_exact=pc.size)
     return lines, samples, l_off, s_off
 
 
@@ -674,8 +719,7 @@ def _refine_finer(geom, lines, samples, l_off, s_off, cells, cell_c, cell_r, c0,
         fl, fs, fl_off, fs_off = indirect_map32(geom, ca, cb, ra, rb, fine, stats)
         lines[ra - r0:rb - r0, ca - c0:cb - c0] = fl + np.float32(fl_off - l_off)
         samples[ra - r0:rb - r0, ca - c0:cb - c0] = fs + np.float32(fs_off - s_off)
-    if stats is not None:
-        stats["cells_finer"] = stats.get("cells_finer", 0) + int(cells.sum())
+    _count(stats, cells_finer=int(cells.sum()))
 
 
 def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, cell_r, c0, r0, sc, sr, tol, stats):
@@ -704,7 +748,7 @@ def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, ce
     if not rr.size:
         return cells, none, none
     C, R = np.meshgrid(ncol, rr + r0)
-    nl, ns, nd = geom.solve(C, R)
+    nl, ns, nd = geom.solve(C, R, stats=stats)
     nl, ns = nl.reshape(C.shape), ns.reshape(C.shape)
     bad = ~np.isfinite(nl) | nd.reshape(C.shape)
     L = _mm(_fill_rows(nl - l_off), Wc)
@@ -729,14 +773,13 @@ def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, ce
         still[i, j] = False
         x = cross[k, jn - 1]
         pr.append(np.arange(ra, rb)), pc.append(np.full(rb - ra, int(cell_c[j]) - c0)), px.append(x)
-    if stats is not None:
-        stats["cells_rows"] = stats.get("cells_rows", 0) + len(pr)
+    _count(stats, cells_rows=len(pr))
     if not pr:
         return still, none, none
     pr, pc, px = np.concatenate(pr), np.concatenate(pc), np.concatenate(px)
     chk = ~px
     il, is_ = lines[pr[chk], pc[chk]] + l_off, samples[pr[chk], pc[chk]] + s_off
-    el, es, ed = geom.solve((pc[chk] + c0).astype(float), (pr[chk] + r0).astype(float), guess=il)
+    el, es, ed = geom.solve((pc[chk] + c0).astype(float), (pr[chk] + r0).astype(float), guess=il, stats=stats)
     off = px.copy()
     off[chk] = ~(np.maximum(np.abs(el - il), np.abs(es - is_)) <= tol) | ed
     off[chk] &= geom.valid(il, is_, margin=2.0) | geom.valid(el, es, margin=2.0)
@@ -834,7 +877,8 @@ def rectify_window(geom, source, c0, c1, r0, r1, settings=None, method="indirect
     any executor may run them as tasks."""
     st = settings or RectifySettings()
     if method == "indirect":
-        return _indirect_window(geom, source, crop, c0, c1, r0, r1, st, _CV_INTERP[resampling], stats)
+        with _phase(stats, "window"):
+            return _indirect_window(geom, source, crop, c0, c1, r0, r1, st, _CV_INTERP[resampling], stats)
     if crop is None:
         crop = _direct_crop(geom, source, c0, c1, r0, r1)
     out = np.zeros((r1 - r0, c1 - c0), source.dtype)
@@ -882,11 +926,13 @@ def _indirect_window(geom, source, source_crop, c0, c1, r0, r1, st, interp, stat
     if src is not None and a >= l0 and b <= l0 + src.shape[0]:
         crop = src[a - l0:b - l0, s_a:s_b]
     else:   # no cache, or beyond the band's cached lines (extreme motion): read the crop itself
-        crop = source.read(s_a, a, s_b - s_a, b - a)
+        with _phase(stats, "read"):
+            crop = source.read(s_a, a, s_b - s_a, b - a)
     if crop.shape[0] > 32000:
         raise InputError("a window of the rectification needs more than 32000 source lines; "
                          "reduce the band width")
-    return _remap(crop, s_a - s_off, a - l_off, lines, samples, valid, interp), valid
+    with _phase(stats, "remap"):
+        return _remap(crop, s_a - s_off, a - l_off, lines, samples, valid, interp), valid
 
 
 def _direct_window(geom, model, source_crop, c0, c1, r0, r1, st, stats):
@@ -929,8 +975,7 @@ def _direct_window(geom, model, source_crop, c0, c1, r0, r1, st, stats):
     keep = ((pts[:, 0] > c0 - 2 - st.idw_radius_px) & (pts[:, 0] < c1 + 1 + st.idw_radius_px)
             & (pts[:, 1] > r0 - 2 - st.idw_radius_px) & (pts[:, 1] < r1 + 1 + st.idw_radius_px))
     pts, values = pts[keep], values[keep]
-    if stats is not None:
-        stats["source_pixels"] = stats.get("source_pixels", 0) + int(keep.sum())
+    _count(stats, source_pixels=int(keep.sum()))
     if pts.shape[0] == 0:
         return out, valid
     tree = cKDTree(pts)
@@ -1016,13 +1061,13 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     progress = Progress.wrap(progress)
     st = settings or RectifySettings()
     check_method(method, METHODS, resampling)
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), time.process_time()
     source = SourceLines.of_channel(image_path, model, channel)
     prep, work = progress.split(1, 20)
     prep.set(0.0, "rectification: geometry")
     geom = ChannelGeometry(model, channel, grid, crs)
     prep.set(1.0)
-    stats = {}
+    stats = {"cpu_geometry": time.process_time() - cpu_start}
     band = max(512, (st.band_cols // 512) * 512)
     bands = [(c, min(grid.cols, c + band)) for c in range(0, grid.cols, band)]
     md = rectify_metadata(grid, method, resampling, metadata)
@@ -1031,8 +1076,9 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
                        alpha=True, metadata=md, cog=cog) as writer:
         for (c0, c1), p in work.steps(bands, "rectifying band"):
             # the source lines this band can see, read once through the sliding cache
-            la, lb = _band_lines(geom, c0, c1, grid.rows)
-            crop = source.lines(la, lb + 1)
+            with _phase(stats, "read"):
+                la, lb = _band_lines(geom, c0, c1, grid.rows)
+                crop = source.lines(la, lb + 1)
             windows = [(r, min(grid.rows, r + wrows)) for r in range(0, grid.rows, wrows)]
 
             def run(rw, c0=c0, c1=c1, crop=crop):
@@ -1041,9 +1087,14 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
 
             results = thread_map(run, windows)
             p.check()
-            for (r0, r1), (data, valid) in zip(windows, results):
-                writer.write(data, c0, r0, alpha=valid)
+            with _phase(stats, "write"):
+                for (r0, r1), (data, valid) in zip(windows, results):
+                    writer.write(data, c0, r0, alpha=valid)
         progress.text("rectification: overviews")
+        cpu_finish = time.process_time()
+    # the writer's last tiles and its overviews (all threads: nothing else runs then)
+    stats["cpu_finish"] = time.process_time() - cpu_finish
+    stats["cpu_total"] = time.process_time() - cpu_start
     seconds = time.perf_counter() - t_start
     n = grid.cols * grid.rows
     return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "plane_h_m": grid.plane_h,
