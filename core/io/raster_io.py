@@ -187,18 +187,18 @@ class GeoTiffWriter:
         if a.shape[0] != self.bands:
             raise ValueError(f"{a.shape[0]} bands given, the raster has {self.bands}")
         a = a.astype(self.dtype, copy=False)
-        data = a
         opaque = np.iinfo(self.dtype).max if self.dtype.kind in "ui" else 255
+        al = None
         if self.alpha:
-            if alpha is None:
-                alpha = np.full(a.shape[1:], 255, np.uint8)
-            al = np.asarray(alpha)
-            al = np.where(al, opaque, 0) if al.dtype == bool else al
-            a = np.concatenate([a, al.astype(self.dtype)[None]])
-        self.ds.WriteArray(np.ascontiguousarray(a), col0, row0)
+            al = np.full(a.shape[1:], 255, self.dtype) if alpha is None else np.asarray(alpha)
+            al = np.multiply(al, self.dtype.type(opaque), dtype=self.dtype) if al.dtype == bool \
+                else al.astype(self.dtype, copy=False)
+        # band by band (band-interleaved file): no stacked copy of the window
+        for b, plane in enumerate(list(a) + ([al] if self.alpha else [])):
+            self.ds.GetRasterBand(b + 1).WriteArray(plane, col0, row0)
         if self._levels:
             if self._aligned(col0, row0, a.shape[2], a.shape[1]):
-                self._write_levels(data, a[-1] if self.alpha else None, opaque, col0, row0)
+                self._write_levels(a, al, opaque, col0, row0)
             else:
                 self._levels = None                  # GDAL builds them at the end
 

@@ -337,19 +337,88 @@ class ChannelGeometry:
                 if not k.size:
                     continue
             with _phase(stats, "search"):
-                lines[k], samples[k], double[k] = self.window_search(X[k], l0, l1)
+                lines[k], samples[k], double[k] = self.window_search(X[k], l0, l1, cols[k], rows[k])
             _count(stats, points_search=k.size)
         return lines, samples, double
 
-    def window_search(self, X, l0, l1):
+    def window_search(self, X, l0, l1, cols=None, rows=None, group_lines=64):
         """(lines, samples, double) of the plane points X (N,3) by ground_to_image over
         the lines l0 .. l1 of a fold window, bracketed at every line (a coarser search
         misses close pairs of roots and takes a later image for the first one): the
-        first root in time, DOUBLE where there are several. NaN where none."""
+        first root in time, DOUBLE where there are several. NaN where none.
+
+        With the points' pixel centres (``cols``, ``rows``) each point is searched only
+        in the lines of the window whose footprint passes near it
+        (:meth:`crossing_lines`: every root lies there), the points grouped by their
+        line range (to ``group_lines``), so a point costs the lines that can image it
+        rather than the whole window (944 lines on dpa: its columns are crossed by
+        different detectors at different lines)."""
+        if cols is None:
+            return self._search_lines(X, l0, l1)
+        la, lb = self.crossing_lines(cols, rows, l0, l1)
+        n = X.shape[0]
+        lines, samples, double = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, bool)
+        some = np.flatnonzero(lb >= la)                  # the others: no line comes near
+        key = np.stack([np.floor(la[some] / group_lines), np.ceil(lb[some] / group_lines)], 1)
+        groups, inv = np.unique(key, axis=0, return_inverse=True)
+        for g, (ga, gb) in enumerate(groups):
+            k = some[inv.ravel() == g]
+            lines[k], samples[k], double[k] = self._search_lines(X[k], max(l0, ga * group_lines),
+                                                                 min(l1, gb * group_lines))
+        return lines, samples, double
+
+    def _search_lines(self, X, l0, l1):
         win = _Window(self.table, l0, l1)
         l, s, f = ground_to_image(win, self.channel, X, coarse_step=1.0)
         good = np.isfinite(l) & ((f & ~(1 | DOUBLE)) == 0)
         return (np.where(good, l + win.l0, np.nan), np.where(good, s, np.nan), (f & DOUBLE) != 0)
+
+    def crossing_lines(self, cols, rows, l0, l1, margin_px=32.0, chunk=2_000_000):
+        """First and last line (``la``, ``lb``; la > lb: none) of l0 .. l1 between which
+        lie all the lines whose footprint on the plane passes within ``margin_px`` of the
+        pixel centres (cols, rows). The footprint's column at each row comes from the
+        footprint tracks (:meth:`_footprint_tracks`, linear across track between the
+        tracked detectors, the end segments extended); per row its running maximum
+        (from the first line) and running minimum (from the last) are monotonic, so
+        the first line that can reach ``col - margin`` and the last that can reach
+        ``col + margin`` are binary searches. A root of the along-track offset needs the
+        footprint at the point, so all roots of l0 .. l1 lie in [la, lb]; the margin
+        covers the footprint's curvature between the tracked detectors (a fraction of a
+        pixel for a line's image on a plane; the camera's distortion) and the motion
+        between tabulated lines."""
+        L = self.track_lines
+        j = np.flatnonzero((L >= l0 - 2) & (L <= l1 + 2))
+        A, B = self.track_a[:, j], self.track_b[:, j]            # (tracks, lines)
+        if B[0].mean() > B[-1].mean():
+            A, B = A[::-1], B[::-1]
+        # rows to 4-px bins: across 2 rows the footprint's column moves < 1 px (its skew
+        # to the grid columns is the crab angle), far inside the margin
+        ru, inv = np.unique(np.round(rows / 4.0) * 4.0, return_inverse=True)
+        inv = inv.ravel()
+        lo_env, hi_env = np.empty((ru.size, j.size)), np.empty((ru.size, j.size))
+        step = max(1, chunk // max(j.size * B.shape[0], 1))
+        for a in range(0, ru.size, step):
+            r = ru[a:a + step, None]
+            # the track segment (pair of tracked detectors) of each row, per line
+            k = np.clip((B[None] < r[:, :, None]).sum(axis=1) - 1, 0, B.shape[0] - 2)   # (rows, lines)
+            li = np.arange(j.size)[None]
+            b0, b1, a0, a1 = B[k, li], B[k + 1, li], A[k, li], A[k + 1, li]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                col = a0 + (r - b0) * np.where(b1 != b0, (a1 - a0) / (b1 - b0), 0.0)
+            lo_env[a:a + step] = np.maximum.accumulate(col, axis=1)
+            hi_env[a:a + step] = np.minimum.accumulate(col[:, ::-1], axis=1)[:, ::-1]
+        # the rows' envelopes one after the other in one sorted array (offset per row)
+        span = 4.0 * (np.abs(np.concatenate([lo_env.ravel(), hi_env.ravel(), cols])).max() + margin_px + 1.0)
+        off = np.arange(ru.size)[:, None] * span
+        first = np.searchsorted((lo_env + off).ravel(), cols - margin_px + inv * span) - inv * j.size
+        last = np.searchsorted((hi_env + off).ravel(), cols + margin_px + inv * span, side="right") - 1 \
+            - inv * j.size
+        none = (first >= j.size) | (last < 0) | (first > last)
+        la = L[j[np.clip(first, 0, j.size - 1)]]
+        lb = L[j[np.clip(last, 0, j.size - 1)]]
+        dl = float(L[1] - L[0]) if L.size > 1 else 1.0
+        la, lb = np.maximum(l0, la - 2 * dl - 2), np.minimum(l1, lb + 2 * dl + 2)
+        return np.where(none, np.inf, la), np.where(none, -np.inf, lb)
 
     def fold_pixels(self, cols, rows, X, l0, l1, cell_px=None, eps_px=0.1, chunk=400_000):
         """The roots of :meth:`window_search` for many pixels (cols, rows) of one fold
@@ -574,6 +643,32 @@ def _spline_matrix(nodes, at):
     return (BSpline.design_matrix(at, b.t, 3) @ b.c).astype(np.float32)
 
 
+class _SplineRows:
+    """The same spline as :func:`_spline_matrix` in its two factors: ``coef`` (coefficients,
+    nodes) float32, the inverse collocation matrix, and the B-spline design matrix kept
+    as its 4 non-zero taps per point, grouped by knot interval (points of one interval
+    share their 4 coefficients). :meth:`expand` evaluates at every point from the
+    coefficients by one (points, 4) x (4, n) product per interval: 4 multiply-adds per
+    output value instead of one per node (the dense matrix)."""
+
+    def __init__(self, nodes, at):
+        b = make_interp_spline(nodes, np.eye(nodes.size), k=3, axis=0)
+        self.coef = np.ascontiguousarray(b.c, np.float32)
+        D = BSpline.design_matrix(at, b.t, 3).toarray()
+        first = np.minimum(np.argmax(D != 0, axis=1), D.shape[1] - 4)
+        self.taps = np.ascontiguousarray(D[np.arange(at.size)[:, None], first[:, None] + np.arange(4)], np.float32)
+        cut = np.flatnonzero(np.diff(first)) + 1
+        self.groups = [(int(a), int(b_), int(first[a])) for a, b_ in zip(np.r_[0, cut], np.r_[cut, at.size])]
+        self.size = at.size
+
+    def expand(self, T):
+        """(points, n) float32 values of the spline whose coefficients are the rows of T (coefficients, n)."""
+        out = np.empty((self.size, T.shape[1]), np.float32)
+        for a, b, j in self.groups:
+            cv2.gemm(self.taps[a:b], T[j:j + 4], 1.0, None, 0.0, dst=out[a:b])
+        return out
+
+
 def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | None = None, stats=None):
     """``(lines, samples, line_offset, sample_offset)`` of the pixel centres of the
     window [c0, c1) x [r0, r1): float32 maps relative to the two offsets (so float32
@@ -602,14 +697,21 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     fin = np.isfinite(nl)
     l_off = float(np.round(np.median(nl[fin]))) if fin.any() else 0.0
     s_off = float(np.round(np.median(ns[fin]))) if fin.any() else 0.0
-    Wr = _spline_matrix(nrow, np.arange(r0, r1, dtype=float))
     Wc = _spline_matrix(ncol, np.arange(c0, c1, dtype=float))
+    # the cheaper association: (nr x nc) is tiny, the output (rows x cols) large; with
+    # fewer node rows than columns (the usual case) the product onto the output rows
+    # by their 4 taps (a quarter of the cost of the dense matrix; the transposed case
+    # stays dense: there the transposition costs what the taps save)
+    by_rows = nrow.size <= ncol.size
+    if by_rows:
+        Sr = _SplineRows(nrow, np.arange(r0, r1, dtype=float))
+    else:
+        Wr = _spline_matrix(nrow, np.arange(r0, r1, dtype=float))
 
     def interp(values, off):
         V = _fill_rows(values - off).astype(np.float32)
-        # the cheaper association: (nr x nc) is tiny, the output (rows x cols) large
-        if nrow.size <= ncol.size:
-            return _mm(Wr, _mm(V, Wc).T)
+        if by_rows:
+            return Sr.expand(_mm(_mm(Sr.coef, V.T), Wc))
         return _mm(_mm(Wr, V.T), Wc)
 
     with _phase(stats, "spline"):
@@ -748,7 +850,12 @@ def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, ce
     if not rr.size:
         return cells, none, none
     C, R = np.meshgrid(ncol, rr + r0)
-    nl, ns, nd = geom.solve(C, R, stats=stats)
+    # Newton from the interpolated lines (a fraction of a line off) where the node
+    # column lies in the window, from the predictor beyond it
+    inside = (ncol >= c0) & (ncol < c0 + w)
+    guess = np.full(C.shape, np.nan)
+    guess[:, inside] = lines[rr][:, (ncol[inside] - c0).astype(int)] + l_off
+    nl, ns, nd = geom.solve(C, R, guess=guess, stats=stats)
     nl, ns = nl.reshape(C.shape), ns.reshape(C.shape)
     bad = ~np.isfinite(nl) | nd.reshape(C.shape)
     L = _mm(_fill_rows(nl - l_off), Wc)
@@ -840,13 +947,20 @@ class SourceLines:
         return self.data[l0 - self.l0:l1 - self.l0], l0
 
 
-def _remap(src, s0, l0, lines, samples, valid, interp):
-    """cv2.remap of the crop ``src`` (first line l0, first sample s0) at (lines, samples)."""
+def _remap(src, s0, l0, lines, samples, valid, interp, inplace=False):
+    """cv2.remap of the crop ``src`` (first line l0, first sample s0) at (lines, samples);
+    ``inplace``: the float32 maps ``lines``, ``samples`` may be overwritten (no copies)."""
     out = np.zeros(lines.shape, src.dtype)
     if not valid.any() or src.size == 0:
         return out
-    mx = np.where(valid, samples - np.float32(s0), np.float32(-10.0)).astype(np.float32, copy=False)
-    my = np.where(valid, lines - np.float32(l0), np.float32(-10.0)).astype(np.float32, copy=False)
+    if inplace and lines.dtype == samples.dtype == np.float32:
+        mx, my = np.subtract(samples, np.float32(s0), out=samples), np.subtract(lines, np.float32(l0), out=lines)
+        invalid = ~valid
+        np.copyto(mx, np.float32(-10.0), where=invalid)
+        np.copyto(my, np.float32(-10.0), where=invalid)
+    else:
+        mx = np.where(valid, samples - np.float32(s0), np.float32(-10.0)).astype(np.float32, copy=False)
+        my = np.where(valid, lines - np.float32(l0), np.float32(-10.0)).astype(np.float32, copy=False)
     # remap's maps are limited to 32767 columns: split wide windows
     for a in range(0, lines.shape[1], 32000):
         b = min(lines.shape[1], a + 32000)
@@ -856,9 +970,11 @@ def _remap(src, s0, l0, lines, samples, valid, interp):
 
 
 def _crop_range(values, valid, size, pad, offset=0.0):
-    v = values[valid]
-    return (max(0, int(np.floor(v.min() + offset)) - pad),
-            min(size, int(np.ceil(v.max() + offset)) + pad + 1))
+    """[first, last + 1) index of the source rows (or columns) the valid ``values`` (+ offset)
+    need, widened by ``pad``, inside 0 .. size (masked reductions: no copy)."""
+    lo = float(np.min(values, where=valid, initial=np.inf))
+    hi = float(np.max(values, where=valid, initial=-np.inf))
+    return (max(0, int(np.floor(lo + offset)) - pad), min(size, int(np.ceil(hi + offset)) + pad + 1))
 
 
 # --------------------------------------------------------------------------- methods
@@ -932,7 +1048,7 @@ def _indirect_window(geom, source, source_crop, c0, c1, r0, r1, st, interp, stat
         raise InputError("a window of the rectification needs more than 32000 source lines; "
                          "reduce the band width")
     with _phase(stats, "remap"):
-        return _remap(crop, s_a - s_off, a - l_off, lines, samples, valid, interp), valid
+        return _remap(crop, s_a - s_off, a - l_off, lines, samples, valid, interp, inplace=True), valid
 
 
 def _direct_window(geom, model, source_crop, c0, c1, r0, r1, st, stats):
@@ -1053,6 +1169,20 @@ def nadir_gsd(model, crs, height):
     return float((h_pc - height) * model.camera.pixel_size_mm / model.camera.focal_length_mm)
 
 
+@contextlib.contextmanager
+def _cv_single_thread():
+    """OpenCV on one thread inside the block (restored after) when the windows run in
+    our thread pool: OpenCV's own threads inside each remap / gemm / resize would only
+    add hand-over and spinning."""
+    n = cv2.getNumThreads()
+    if workers() > 1:
+        cv2.setNumThreads(1)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(n)
+
+
 def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, method="indirect",
                   resampling="bilinear", metadata=None, settings=None, progress=None, cog=False):
     """Write the rectified image of ``channel`` of the strip ``model`` on ``grid`` to
@@ -1072,8 +1202,8 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     bands = [(c, min(grid.cols, c + band)) for c in range(0, grid.cols, band)]
     md = rectify_metadata(grid, method, resampling, metadata)
     wrows = st.idw_tile if method == "direct" else st.window_rows
-    with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), source.dtype,
-                       alpha=True, metadata=md, cog=cog) as writer:
+    with _cv_single_thread(), GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(),
+                                            source.dtype, alpha=True, metadata=md, cog=cog) as writer:
         for (c0, c1), p in work.steps(bands, "rectifying band"):
             # the source lines this band can see, read once through the sliding cache
             with _phase(stats, "read"):

@@ -135,3 +135,31 @@ def test_fold_cells_beside_the_swath_are_not_solved(mini_mission):
     lines, samples = R.indirect_map(geom, c0, c1, r0, r1, None, stats)
     assert stats["cells"] > 0 and stats.get("pixels_exact", 0) == 0, stats
     assert not geom.valid(lines, samples).any()
+
+
+def test_window_search_in_the_lines_crossing_each_point_finds_the_same_roots(mini_mission):
+    """The window search restricted to the lines whose footprint passes near each point
+    (ChannelGeometry.crossing_lines) against the search over the whole fold window:
+    the same first root, the same DOUBLE flags, the same points without a root, over
+    random points of every fold window (columns widened, rows beyond the swath)."""
+    folder, _ = mini_mission
+    model, crs, grid, geom = _geometry(folder, "forward")
+    rng = np.random.default_rng(5)
+    n_double = n_lines = n_window = 0
+    for lo, hi, l0, l1 in geom.fold_windows:
+        cols = rng.uniform(lo - 40, hi + 40, 3000)
+        rows = rng.uniform(-30, grid.rows + 30, 3000)
+        X = geom.lattice.points(cols, rows)
+        full = geom.window_search(X, l0, l1)
+        near = geom.window_search(X, l0, l1, cols, rows)
+        np.testing.assert_array_equal(np.isnan(near[0]), np.isnan(full[0]))
+        np.testing.assert_array_equal(near[2], full[2])
+        ok = np.isfinite(full[0])
+        np.testing.assert_allclose(near[0][ok], full[0][ok], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(near[1][ok], full[1][ok], rtol=0, atol=1e-6)
+        la, lb = geom.crossing_lines(cols, rows, l0, l1)
+        n_double += int(full[2].sum())
+        n_lines += float(np.clip(lb - la + 1, 0, None).sum())
+        n_window += 3000 * (l1 - l0 + 1)
+    assert n_double > 50                          # the folds' multiple images are in the sample
+    assert n_lines < 0.7 * n_window               # and the restriction does restrict
