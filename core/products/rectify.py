@@ -247,12 +247,17 @@ class ChannelGeometry:
         """The largest along-track node spacing (px) at which a cubic spline through the
         footprint tracks (grid position of every line, at a few detectors) reproduces
         them to ``tolerance_px`` / 2 (99th percentile; folds are solved apart): the
-        attitude motion, not the strip's size, sets how fine the lattice must be."""
+        attitude motion, not the strip's size, sets how fine the lattice must be. The
+        steps are grid pixels (~lines); strips of more than 20000 lines are tracked
+        every 2 lines, so the index stride is the step over the tracks' spacing (it was
+        the step itself there: half the spacing the motion allows on a full dpa strip)."""
         L = self.track_lines
+        dl = float(L[1] - L[0]) if L.size > 1 else 1.0
         for s in steps:
-            if L.size < 8 * s:
+            stride = max(1, int(round(s / dl)))
+            if L.size < 8 * stride:
                 continue
-            idx = np.arange(0, L.size, s)
+            idx = np.arange(0, L.size, stride)
             inner = (L >= L[idx[0]]) & (L <= L[idx[-1]])
             err = []
             for tr in (self.track_a, self.track_b):

@@ -163,3 +163,18 @@ def test_window_search_in_the_lines_crossing_each_point_finds_the_same_roots(min
         n_window += 3000 * (l1 - l0 + 1)
     assert n_double > 50                          # the folds' multiple images are in the sample
     assert n_lines < 0.7 * n_window               # and the restriction does restrict
+
+
+def test_node_step_is_in_pixels_whatever_the_tracks_sampling(mini_mission):
+    """Strips of more than 20000 lines are tracked every 2 lines: the along-track node
+    step found on those tracks is the same number of pixels as on tracks of every line
+    (it was the number of track samples, half the spacing the motion allows)."""
+    import copy
+    folder, _ = mini_mission
+    _, _, _, geom = _geometry(folder, "nadir")
+    every = geom.node_step(0.02)
+    half = copy.copy(geom)
+    half.track_lines, half.track_a, half.track_b = geom.track_lines[::2], geom.track_a[:, ::2], geom.track_b[:, ::2]
+    half.track_a_mono = geom.track_a_mono[:, ::2]
+    assert every >= 2                          # a stride of 1 sample would be 2 px
+    assert half.node_step(0.02) == every
