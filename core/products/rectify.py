@@ -42,6 +42,7 @@ import hashlib
 import os
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -56,7 +57,7 @@ from ..geometry.projection import DOUBLE, along_track_offset, ground_to_image, i
 from ..geometry.roots import illinois
 from ..geometry.terrain import EllipsoidalHeightSurface
 from ..io.raster_io import GeoTiffWriter
-from ..parallel import thread_map, workers
+from ..parallel import workers
 from ..progress import Progress
 from .rectified_grid import PlaneLattice, RectifiedGrid, rectified_grid, strip_track
 
@@ -1208,23 +1209,28 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     md = rectify_metadata(grid, method, resampling, metadata)
     wrows = st.idw_tile if method == "direct" else st.window_rows
     with _cv_single_thread(), GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(),
-                                            source.dtype, alpha=True, metadata=md, cog=cog) as writer:
+                                            source.dtype, alpha=True, metadata=md, cog=cog) as writer, \
+            ThreadPoolExecutor(max_workers=workers()) as pool:
+        done = None        # the previous band's results: written while this band's windows run
         for (c0, c1), p in work.steps(bands, "rectifying band"):
             # the source lines this band can see, read once through the sliding cache
+            # (views of the previous cache stay valid: it is replaced, not overwritten)
             with _phase(stats, "read"):
                 la, lb = _band_lines(geom, c0, c1, grid.rows)
                 crop = source.lines(la, lb + 1)
             windows = [(r, min(grid.rows, r + wrows)) for r in range(0, grid.rows, wrows)]
 
-            def run(rw, c0=c0, c1=c1, crop=crop):
+            def run(rw, c0=c0, c1=c1, crop=crop, p=p):
                 p.check()
                 return rectify_window(geom, source, c0, c1, rw[0], rw[1], st, method, resampling, crop, stats)
 
-            results = thread_map(run, windows)
+            futures = [pool.submit(run, rw) for rw in windows]
+            if done:
+                _write_band(writer, stats, *done)
+            done = (c0, windows, [f.result() for f in futures])
             p.check()
-            with _phase(stats, "write"):
-                for (r0, r1), (data, valid) in zip(windows, results):
-                    writer.write(data, c0, r0, alpha=valid)
+        if done:
+            _write_band(writer, stats, *done)
         progress.text("rectification: overviews")
         cpu_finish = time.process_time()
     # the writer's last tiles and its overviews (all threads: nothing else runs then)
@@ -1235,6 +1241,13 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "plane_h_m": grid.plane_h,
             "track_deg": grid.track_deg, "seconds": seconds, "mpixel_per_s": n / seconds / 1e6,
             "method": method, "threads": workers(), **stats}
+
+
+def _write_band(writer, stats, c0, windows, results):
+    """The windows of the band starting at column ``c0`` into ``writer``."""
+    with _phase(stats, "write"):
+        for (r0, r1), (data, valid) in zip(windows, results):
+            writer.write(data, c0, r0, alpha=valid)
 
 
 def rectify(mission, output, strip=None, channel="nadir", calibration=None, height=None, pixel_size=None,
