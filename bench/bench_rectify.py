@@ -15,7 +15,9 @@ runs, each in its own process (peak RSS from getrusage of the child):
 
 Geolocation error against the exact per-pixel solution (ground_to_image of the sensor
 model): ours from the maps, gdalwarp's and the IDW's by warping images whose values are
-the source line and sample. Also ``cv2.remap`` bilinear alone on this machine.
+the source line and sample. Also ``cv2.remap`` bilinear alone on this machine, and
+ours' CPU by phase (the ``cpu_*`` stats of ``rectify_model``: thread CPU of each phase,
+nested phases apart; the rest is GDAL's compression threads and the pool).
 Writes the section "Rectification" of bench/RESULTS.md.
 """
 from __future__ import annotations
