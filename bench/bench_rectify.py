@@ -15,7 +15,9 @@ runs, each in its own process (peak RSS from getrusage of the child):
 
 Geolocation error against the exact per-pixel solution (ground_to_image of the sensor
 model): ours from the maps, gdalwarp's and the IDW's by warping images whose values are
-the source line and sample. Also ``cv2.remap`` bilinear alone on this machine.
+the source line and sample. Also ``cv2.remap`` bilinear alone on this machine, and
+ours' CPU by phase (the ``cpu_*`` stats of ``rectify_model``: thread CPU of each phase,
+nested phases apart; the rest is GDAL's compression threads and the pool).
 Writes the section "Rectification" of bench/RESULTS.md.
 """
 from __future__ import annotations
@@ -100,6 +102,22 @@ def _errors(model, grid, crs, cols, rows, lines, samples):
     if not d.size:
         return {"rms_px": float("nan"), "max_px": float("nan"), "n": 0}
     return error_stats(d)
+
+
+PHASES = (("geometry", "set-up (pose table, footprint tracks, steps)"), ("nodes", "grid nodes (Newton)"),
+          ("check", "cell-centre checks"), ("spline", "spline products"), ("finer", "finer level (rest)"),
+          ("rows", "row-wise level"), ("pixels", "per-pixel Newton"), ("fold", "fold pixels (vectorized)"),
+          ("search", "window search"), ("window", "masks, crops (rest of the windows)"), ("remap", "cv2.remap"),
+          ("read", "source reads"), ("write", "writer calls"), ("finish", "last tiles + overviews"))
+
+
+def phase_breakdown(s):
+    """'name s (share)' of every CPU phase of ``rectify_model``'s stats (thread CPU,
+    exclusive), and the rest (GDAL's compression threads, thread pool)."""
+    total = s["cpu_total"]
+    parts = [(label, s.get("cpu_" + k, 0.0)) for k, label in PHASES]
+    parts.append(("rest (DEFLATE in GDAL's threads, pool)", total - sum(v for _, v in parts)))
+    return ", ".join(f"{label} {v:.1f} s ({100 * v / total:.0f} %)" for label, v in parts)
 
 
 def error_stats(d):
@@ -398,7 +416,9 @@ def main(argv=None):
               f"in the fold by the vectorized root search ({ours.get('pixels_fold_search', 0)} left to the "
               f"window search); peak RSS of the product alone (before the geolocation check) "
               f"{ours.get('product_rss_mb', float('nan')):.0f} MB; "
-              f"setup (simulation + texture) {setup_s:.0f} s, not counted.", ""]
+              f"setup (simulation + texture) {setup_s:.0f} s, not counted.", "",
+              f"CPU by phase of ours ({ours['cpu_total']:.1f} CPU-s in rectify_model, thread CPU, nested "
+              f"phases apart): {phase_breakdown(ours)}.", ""]
     if "gdalwarp" in res:
         g = res["gdalwarp"]
         lines.insert(-1, f"ours / gdalwarp speed: {g['wall_s'] / ours['wall_s']:.1f}x wall, "

@@ -36,11 +36,13 @@ and :mod:`..geometry.projection`; line poses are tabulated once (:class:`..geome
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import os
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -55,7 +57,7 @@ from ..geometry.projection import DOUBLE, along_track_offset, ground_to_image, i
 from ..geometry.roots import illinois
 from ..geometry.terrain import EllipsoidalHeightSurface
 from ..io.raster_io import GeoTiffWriter
-from ..parallel import thread_map, workers
+from ..parallel import workers
 from ..progress import Progress
 from .rectified_grid import PlaneLattice, RectifiedGrid, rectified_grid, strip_track
 
@@ -78,6 +80,45 @@ class RectifySettings:
     idw_radius_px: float = 1.5
     idw_neighbours: int = 8
     idw_tile: int = 512
+
+
+# --------------------------------------------------------------------------- CPU phases
+_PHASE = threading.local()
+_PHASE_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _phase(stats, name):
+    """Charge this thread's CPU time (``time.thread_time``) inside the block to
+    ``stats["cpu_<name>"]``, exclusive of nested phases (a phase inside another is
+    subtracted from it): the per-phase breakdown of the bench. No-op without ``stats``."""
+    if stats is None:
+        yield
+        return
+    stack = _PHASE.__dict__.setdefault("stack", [])
+
+    def charge(now):
+        if stack:
+            with _PHASE_LOCK:
+                key = "cpu_" + stack[-1]
+                stats[key] = stats.get(key, 0.0) + now - _PHASE.mark
+        _PHASE.mark = now
+
+    charge(time.thread_time())
+    stack.append(name)
+    try:
+        yield
+    finally:
+        charge(time.thread_time())
+        stack.pop()
+
+
+def _count(stats, **counts):
+    """Add ``counts`` to the counters of ``stats`` (shared by the window threads)."""
+    if stats is not None:
+        with _PHASE_LOCK:
+            for k, v in counts.items():
+                stats[k] = stats.get(k, 0) + v
 
 
 # --------------------------------------------------------------------------- geometry
@@ -207,12 +248,17 @@ class ChannelGeometry:
         """The largest along-track node spacing (px) at which a cubic spline through the
         footprint tracks (grid position of every line, at a few detectors) reproduces
         them to ``tolerance_px`` / 2 (99th percentile; folds are solved apart): the
-        attitude motion, not the strip's size, sets how fine the lattice must be."""
+        attitude motion, not the strip's size, sets how fine the lattice must be. The
+        steps are grid pixels (~lines); strips of more than 20000 lines are tracked
+        every 2 lines, so the index stride is the step over the tracks' spacing (it was
+        the step itself there: half the spacing the motion allows on a full dpa strip)."""
         L = self.track_lines
+        dl = float(L[1] - L[0]) if L.size > 1 else 1.0
         for s in steps:
-            if L.size < 8 * s:
+            stride = max(1, int(round(s / dl)))
+            if L.size < 8 * stride:
                 continue
-            idx = np.arange(0, L.size, s)
+            idx = np.arange(0, L.size, stride)
             inner = (L >= L[idx[0]]) & (L <= L[idx[-1]])
             err = []
             for tr in (self.track_a, self.track_b):
@@ -263,7 +309,8 @@ class ChannelGeometry:
         Newton from ``guess`` (default the predictor), the window search in folds
         (``pixels``: many neighbouring pixels, the fold ones by :meth:`fold_pixels`,
         same roots; ``stats``: counts them as pixels_fold, those left to the window
-        search as pixels_fold_search). NaN where there is no solution."""
+        search as pixels_fold_search, all points of the window search as points_search; CPU
+        of the searches as cpu_fold, cpu_search). NaN where there is no solution."""
         cols, rows = np.ravel(cols), np.ravel(rows)
         X = self.lattice.points(cols, rows)
         guess = np.full(cols.size, np.nan) if guess is None else np.ravel(guess).astype(float)
@@ -288,26 +335,96 @@ class ChannelGeometry:
             if not k.size:
                 continue
             if pixels:
-                fl, fs, fd, done = self.fold_pixels(cols[k], rows[k], X[k], l0, l1)
+                with _phase(stats, "fold"):
+                    fl, fs, fd, done = self.fold_pixels(cols[k], rows[k], X[k], l0, l1)
                 lines[k], samples[k], double[k] = fl, fs, fd
-                if stats is not None:
-                    stats["pixels_fold"] = stats.get("pixels_fold", 0) + k.size
-                    stats["pixels_fold_search"] = stats.get("pixels_fold_search", 0) + int((~done).sum())
+                _count(stats, pixels_fold=k.size, pixels_fold_search=int((~done).sum()))
                 k = k[~done]
                 if not k.size:
                     continue
-            lines[k], samples[k], double[k] = self.window_search(X[k], l0, l1)
+            with _phase(stats, "search"):
+                lines[k], samples[k], double[k] = self.window_search(X[k], l0, l1, cols[k], rows[k])
+            _count(stats, points_search=k.size)
         return lines, samples, double
 
-    def window_search(self, X, l0, l1):
+    def window_search(self, X, l0, l1, cols=None, rows=None, group_lines=64):
         """(lines, samples, double) of the plane points X (N,3) by ground_to_image over
         the lines l0 .. l1 of a fold window, bracketed at every line (a coarser search
         misses close pairs of roots and takes a later image for the first one): the
-        first root in time, DOUBLE where there are several. NaN where none."""
+        first root in time, DOUBLE where there are several. NaN where none.
+
+        With the points' pixel centres (``cols``, ``rows``) each point is searched only
+        in the lines of the window whose footprint passes near it
+        (:meth:`crossing_lines`: every root lies there), the points grouped by their
+        line range (to ``group_lines``), so a point costs the lines that can image it
+        rather than the whole window (944 lines on dpa: its columns are crossed by
+        different detectors at different lines)."""
+        if cols is None:
+            return self._search_lines(X, l0, l1)
+        la, lb = self.crossing_lines(cols, rows, l0, l1)
+        n = X.shape[0]
+        lines, samples, double = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, bool)
+        some = np.flatnonzero(lb >= la)                  # the others: no line comes near
+        key = np.stack([np.floor(la[some] / group_lines), np.ceil(lb[some] / group_lines)], 1)
+        groups, inv = np.unique(key, axis=0, return_inverse=True)
+        for g, (ga, gb) in enumerate(groups):
+            k = some[inv.ravel() == g]
+            lines[k], samples[k], double[k] = self._search_lines(X[k], max(l0, ga * group_lines),
+                                                                 min(l1, gb * group_lines))
+        return lines, samples, double
+
+    def _search_lines(self, X, l0, l1):
         win = _Window(self.table, l0, l1)
         l, s, f = ground_to_image(win, self.channel, X, coarse_step=1.0)
         good = np.isfinite(l) & ((f & ~(1 | DOUBLE)) == 0)
         return (np.where(good, l + win.l0, np.nan), np.where(good, s, np.nan), (f & DOUBLE) != 0)
+
+    def crossing_lines(self, cols, rows, l0, l1, margin_px=32.0, chunk=2_000_000):
+        """First and last line (``la``, ``lb``; la > lb: none) of l0 .. l1 between which
+        lie all the lines whose footprint on the plane passes within ``margin_px`` of the
+        pixel centres (cols, rows). The footprint's column at each row comes from the
+        footprint tracks (:meth:`_footprint_tracks`, linear across track between the
+        tracked detectors, the end segments extended); per row its running maximum
+        (from the first line) and running minimum (from the last) are monotonic, so
+        the first line that can reach ``col - margin`` and the last that can reach
+        ``col + margin`` are binary searches. A root of the along-track offset needs the
+        footprint at the point, so all roots of l0 .. l1 lie in [la, lb]; the margin
+        covers the footprint's curvature between the tracked detectors (a fraction of a
+        pixel for a line's image on a plane; the camera's distortion) and the motion
+        between tabulated lines."""
+        L = self.track_lines
+        j = np.flatnonzero((L >= l0 - 2) & (L <= l1 + 2))
+        A, B = self.track_a[:, j], self.track_b[:, j]            # (tracks, lines)
+        if B[0].mean() > B[-1].mean():
+            A, B = A[::-1], B[::-1]
+        # rows to 4-px bins: across 2 rows the footprint's column moves < 1 px (its skew
+        # to the grid columns is the crab angle), far inside the margin
+        ru, inv = np.unique(np.round(rows / 4.0) * 4.0, return_inverse=True)
+        inv = inv.ravel()
+        lo_env, hi_env = np.empty((ru.size, j.size)), np.empty((ru.size, j.size))
+        step = max(1, chunk // max(j.size * B.shape[0], 1))
+        for a in range(0, ru.size, step):
+            r = ru[a:a + step, None]
+            # the track segment (pair of tracked detectors) of each row, per line
+            k = np.clip((B[None] < r[:, :, None]).sum(axis=1) - 1, 0, B.shape[0] - 2)   # (rows, lines)
+            li = np.arange(j.size)[None]
+            b0, b1, a0, a1 = B[k, li], B[k + 1, li], A[k, li], A[k + 1, li]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                col = a0 + (r - b0) * np.where(b1 != b0, (a1 - a0) / (b1 - b0), 0.0)
+            lo_env[a:a + step] = np.maximum.accumulate(col, axis=1)
+            hi_env[a:a + step] = np.minimum.accumulate(col[:, ::-1], axis=1)[:, ::-1]
+        # the rows' envelopes one after the other in one sorted array (offset per row)
+        span = 4.0 * (np.abs(np.concatenate([lo_env.ravel(), hi_env.ravel(), cols])).max() + margin_px + 1.0)
+        off = np.arange(ru.size)[:, None] * span
+        first = np.searchsorted((lo_env + off).ravel(), cols - margin_px + inv * span) - inv * j.size
+        last = np.searchsorted((hi_env + off).ravel(), cols + margin_px + inv * span, side="right") - 1 \
+            - inv * j.size
+        none = (first >= j.size) | (last < 0) | (first > last)
+        la = L[j[np.clip(first, 0, j.size - 1)]]
+        lb = L[j[np.clip(last, 0, j.size - 1)]]
+        dl = float(L[1] - L[0]) if L.size > 1 else 1.0
+        la, lb = np.maximum(l0, la - 2 * dl - 2), np.minimum(l1, lb + 2 * dl + 2)
+        return np.where(none, np.inf, la), np.where(none, -np.inf, lb)
 
     def fold_pixels(self, cols, rows, X, l0, l1, cell_px=None, eps_px=0.1, chunk=400_000):
         """The roots of :meth:`window_search` for many pixels (cols, rows) of one fold
@@ -532,6 +649,32 @@ def _spline_matrix(nodes, at):
     return (BSpline.design_matrix(at, b.t, 3) @ b.c).astype(np.float32)
 
 
+class _SplineRows:
+    """The same spline as :func:`_spline_matrix` in its two factors: ``coef`` (coefficients,
+    nodes) float32, the inverse collocation matrix, and the B-spline design matrix kept
+    as its 4 non-zero taps per point, grouped by knot interval (points of one interval
+    share their 4 coefficients). :meth:`expand` evaluates at every point from the
+    coefficients by one (points, 4) x (4, n) product per interval: 4 multiply-adds per
+    output value instead of one per node (the dense matrix)."""
+
+    def __init__(self, nodes, at):
+        b = make_interp_spline(nodes, np.eye(nodes.size), k=3, axis=0)
+        self.coef = np.ascontiguousarray(b.c, np.float32)
+        D = BSpline.design_matrix(at, b.t, 3).toarray()
+        first = np.minimum(np.argmax(D != 0, axis=1), D.shape[1] - 4)
+        self.taps = np.ascontiguousarray(D[np.arange(at.size)[:, None], first[:, None] + np.arange(4)], np.float32)
+        cut = np.flatnonzero(np.diff(first)) + 1
+        self.groups = [(int(a), int(b_), int(first[a])) for a, b_ in zip(np.r_[0, cut], np.r_[cut, at.size])]
+        self.size = at.size
+
+    def expand(self, T):
+        """(points, n) float32 values of the spline whose coefficients are the rows of T (coefficients, n)."""
+        out = np.empty((self.size, T.shape[1]), np.float32)
+        for a, b, j in self.groups:
+            cv2.gemm(self.taps[a:b], T[j:j + 4], 1.0, None, 0.0, dst=out[a:b])
+        return out
+
+
 def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | None = None, stats=None):
     """``(lines, samples, line_offset, sample_offset)`` of the pixel centres of the
     window [c0, c1) x [r0, r1): float32 maps relative to the two offsets (so float32
@@ -546,8 +689,9 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     ncol = np.arange(c0 - 2 * sc, c1 - 1 + 3 * sc, sc, dtype=float)
     nrow = np.arange(r0 - 2 * sr, r1 - 1 + 3 * sr, sr, dtype=float)
     C, R = np.meshgrid(ncol, nrow)
-    pl = geom.predict_lines(C, R).reshape(C.shape)
-    nl, ns, nd = geom.solve(C, R, guess=pl)
+    with _phase(stats, "nodes"):
+        pl = geom.predict_lines(C, R).reshape(C.shape)
+        nl, ns, nd = geom.solve(C, R, guess=pl, stats=stats)
     nl, ns, nd = nl.reshape(C.shape), ns.reshape(C.shape), nd.reshape(C.shape)
     # nodes predicted far before the strip's first or after its last line (the grid
     # covers the footprint of all channels): a cell with four of them holds no pixel
@@ -559,18 +703,26 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     fin = np.isfinite(nl)
     l_off = float(np.round(np.median(nl[fin]))) if fin.any() else 0.0
     s_off = float(np.round(np.median(ns[fin]))) if fin.any() else 0.0
-    Wr = _spline_matrix(nrow, np.arange(r0, r1, dtype=float))
     Wc = _spline_matrix(ncol, np.arange(c0, c1, dtype=float))
+    # the cheaper association: (nr x nc) is tiny, the output (rows x cols) large; with
+    # fewer node rows than columns (the usual case) the product onto the output rows
+    # by their 4 taps (a quarter of the cost of the dense matrix; the transposed case
+    # stays dense: there the transposition costs what the taps save)
+    by_rows = nrow.size <= ncol.size
+    if by_rows:
+        Sr = _SplineRows(nrow, np.arange(r0, r1, dtype=float))
+    else:
+        Wr = _spline_matrix(nrow, np.arange(r0, r1, dtype=float))
 
     def interp(values, off):
         V = _fill_rows(values - off).astype(np.float32)
-        # the cheaper association: (nr x nc) is tiny, the output (rows x cols) large
-        if nrow.size <= ncol.size:
-            return _mm(Wr, _mm(V, Wc).T)
+        if by_rows:
+            return Sr.expand(_mm(_mm(Sr.coef, V.T), Wc))
         return _mm(_mm(Wr, V.T), Wc)
 
-    lines = interp(nl, l_off)
-    samples = interp(ns, s_off)
+    with _phase(stats, "spline"):
+        lines = interp(nl, l_off)
+        samples = interp(ns, s_off)
     # check at the cell centres
     # every cell that holds pixels of the window, checked at its centre or, where that
     # lies outside the window, at the window's nearest pixel (cells at the window's end)
@@ -583,7 +735,8 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     rim = np.add.outer((rc[ri] < r0) | (rc[ri] >= r1), (cc[ci] < c0) | (cc[ci] >= c1))
     il = lines[(RR - r0).astype(int), (CC - c0).astype(int)] + l_off
     is_ = samples[(RR - r0).astype(int), (CC - c0).astype(int)] + s_off
-    el, es, ed = geom.solve(CC, RR, guess=il.ravel())
+    with _phase(stats, "check"):
+        el, es, ed = geom.solve(CC, RR, guess=il.ravel(), stats=stats)
     el, es, ed = el.reshape(CC.shape), es.reshape(CC.shape), ed.reshape(CC.shape)
     # cells wholly outside the image need no check (the map scale is ~1 px/px)
     reach = 0.6 * max(sc, sr) + 2.0
@@ -617,10 +770,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     for j in geom.joints:
         joint |= near & (np.abs(is_ - j) <= 3 * sr + 4)
     redo |= joint
-    if stats is not None:
-        stats["nodes"] = stats.get("nodes", 0) + C.size + CC.size
-        stats["cells"] = stats.get("cells", 0) + CC.size
-        stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
+    _count(stats, nodes=C.size + CC.size, cells=CC.size, cells_exact=int(redo.sum()))
     seg_r = seg_c = np.zeros(0, int)
     # cells where the motion is rougher than the step (clean nodes, no fold, no joint):
     # the same interpolation on a 4x finer along-track lattice over each group of them
@@ -628,12 +778,15 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     finer = redo & ~(corners | ed | joint | rim) & ~geom.in_fold(CC, pad=2.5 * sc).reshape(CC.shape)
     if finer.any() and sc >= 8:
         redo &= ~finer
-        _refine_finer(geom, lines, samples, l_off, s_off, finer, cc[ci], rc[ri], c0, c1, r0, r1, sc, sr, st, stats)
+        with _phase(stats, "finer"):
+            _refine_finer(geom, lines, samples, l_off, s_off, finer, cc[ci], rc[ri], c0, c1, r0, r1, sc, sr, st,
+                          stats)
     if redo.any():
         # fold cells go straight to the per-pixel window search (rows cross the fold too)
         direct = corners | ed | in_fold | ~joint | rim
-        still, seg_r, seg_c = _refine_rows(geom, lines, samples, l_off, s_off, redo & ~direct, ncol, Wc,
-                                           cc[ci], rc[ri], c0, r0, sc, sr, st.tolerance_px, stats)
+        with _phase(stats, "rows"):
+            still, seg_r, seg_c = _refine_rows(geom, lines, samples, l_off, s_off, redo & ~direct, ncol, Wc,
+                                               cc[ci], rc[ri], c0, r0, sc, sr, st.tolerance_px, stats)
         redo = still | (redo & direct)
     if redo.any() or seg_r.size:
         pix_c, pix_r = [seg_c + c0], [seg_r + r0]
@@ -647,11 +800,11 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         pc, pr = np.concatenate(pix_c), np.concatenate(pix_r)
         ir, ic = pr - r0, pc - c0
         g = lines[ir, ic] + l_off
-        xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan),
-                               pixels=True, stats=stats)
+        with _phase(stats, "pixels"):
+            xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan),
+                                   pixels=True, stats=stats)
         lines[ir, ic], samples[ir, ic] = xl - l_off, xs - s_off
-        if stats is not None:
-            stats["pixels_exact"] = stats.get("pixels_exact", 0) + pc.size
+        _count(stats, pixels_exact=pc.size)
     return lines, samples, l_off, s_off
 
 
@@ -674,8 +827,7 @@ def _refine_finer(geom, lines, samples, l_off, s_off, cells, cell_c, cell_r, c0,
         fl, fs, fl_off, fs_off = indirect_map32(geom, ca, cb, ra, rb, fine, stats)
         lines[ra - r0:rb - r0, ca - c0:cb - c0] = fl + np.float32(fl_off - l_off)
         samples[ra - r0:rb - r0, ca - c0:cb - c0] = fs + np.float32(fs_off - s_off)
-    if stats is not None:
-        stats["cells_finer"] = stats.get("cells_finer", 0) + int(cells.sum())
+    _count(stats, cells_finer=int(cells.sum()))
 
 
 def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, cell_r, c0, r0, sc, sr, tol, stats):
@@ -704,7 +856,12 @@ def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, ce
     if not rr.size:
         return cells, none, none
     C, R = np.meshgrid(ncol, rr + r0)
-    nl, ns, nd = geom.solve(C, R)
+    # Newton from the interpolated lines (a fraction of a line off) where the node
+    # column lies in the window, from the predictor beyond it
+    inside = (ncol >= c0) & (ncol < c0 + w)
+    guess = np.full(C.shape, np.nan)
+    guess[:, inside] = lines[rr][:, (ncol[inside] - c0).astype(int)] + l_off
+    nl, ns, nd = geom.solve(C, R, guess=guess, stats=stats)
     nl, ns = nl.reshape(C.shape), ns.reshape(C.shape)
     bad = ~np.isfinite(nl) | nd.reshape(C.shape)
     L = _mm(_fill_rows(nl - l_off), Wc)
@@ -729,14 +886,13 @@ def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, ce
         still[i, j] = False
         x = cross[k, jn - 1]
         pr.append(np.arange(ra, rb)), pc.append(np.full(rb - ra, int(cell_c[j]) - c0)), px.append(x)
-    if stats is not None:
-        stats["cells_rows"] = stats.get("cells_rows", 0) + len(pr)
+    _count(stats, cells_rows=len(pr))
     if not pr:
         return still, none, none
     pr, pc, px = np.concatenate(pr), np.concatenate(pc), np.concatenate(px)
     chk = ~px
     il, is_ = lines[pr[chk], pc[chk]] + l_off, samples[pr[chk], pc[chk]] + s_off
-    el, es, ed = geom.solve((pc[chk] + c0).astype(float), (pr[chk] + r0).astype(float), guess=il)
+    el, es, ed = geom.solve((pc[chk] + c0).astype(float), (pr[chk] + r0).astype(float), guess=il, stats=stats)
     off = px.copy()
     off[chk] = ~(np.maximum(np.abs(el - il), np.abs(es - is_)) <= tol) | ed
     off[chk] &= geom.valid(il, is_, margin=2.0) | geom.valid(el, es, margin=2.0)
@@ -797,13 +953,20 @@ class SourceLines:
         return self.data[l0 - self.l0:l1 - self.l0], l0
 
 
-def _remap(src, s0, l0, lines, samples, valid, interp):
-    """cv2.remap of the crop ``src`` (first line l0, first sample s0) at (lines, samples)."""
+def _remap(src, s0, l0, lines, samples, valid, interp, inplace=False):
+    """cv2.remap of the crop ``src`` (first line l0, first sample s0) at (lines, samples);
+    ``inplace``: the float32 maps ``lines``, ``samples`` may be overwritten (no copies)."""
     out = np.zeros(lines.shape, src.dtype)
     if not valid.any() or src.size == 0:
         return out
-    mx = np.where(valid, samples - np.float32(s0), np.float32(-10.0)).astype(np.float32, copy=False)
-    my = np.where(valid, lines - np.float32(l0), np.float32(-10.0)).astype(np.float32, copy=False)
+    if inplace and lines.dtype == samples.dtype == np.float32:
+        mx, my = np.subtract(samples, np.float32(s0), out=samples), np.subtract(lines, np.float32(l0), out=lines)
+        invalid = ~valid
+        np.copyto(mx, np.float32(-10.0), where=invalid)
+        np.copyto(my, np.float32(-10.0), where=invalid)
+    else:
+        mx = np.where(valid, samples - np.float32(s0), np.float32(-10.0)).astype(np.float32, copy=False)
+        my = np.where(valid, lines - np.float32(l0), np.float32(-10.0)).astype(np.float32, copy=False)
     # remap's maps are limited to 32767 columns: split wide windows
     for a in range(0, lines.shape[1], 32000):
         b = min(lines.shape[1], a + 32000)
@@ -813,9 +976,11 @@ def _remap(src, s0, l0, lines, samples, valid, interp):
 
 
 def _crop_range(values, valid, size, pad, offset=0.0):
-    v = values[valid]
-    return (max(0, int(np.floor(v.min() + offset)) - pad),
-            min(size, int(np.ceil(v.max() + offset)) + pad + 1))
+    """[first, last + 1) index of the source rows (or columns) the valid ``values`` (+ offset)
+    need, widened by ``pad``, inside 0 .. size (masked reductions: no copy)."""
+    lo = float(np.min(values, where=valid, initial=np.inf))
+    hi = float(np.max(values, where=valid, initial=-np.inf))
+    return (max(0, int(np.floor(lo + offset)) - pad), min(size, int(np.ceil(hi + offset)) + pad + 1))
 
 
 # --------------------------------------------------------------------------- methods
@@ -834,7 +999,8 @@ def rectify_window(geom, source, c0, c1, r0, r1, settings=None, method="indirect
     any executor may run them as tasks."""
     st = settings or RectifySettings()
     if method == "indirect":
-        return _indirect_window(geom, source, crop, c0, c1, r0, r1, st, _CV_INTERP[resampling], stats)
+        with _phase(stats, "window"):
+            return _indirect_window(geom, source, crop, c0, c1, r0, r1, st, _CV_INTERP[resampling], stats)
     if crop is None:
         crop = _direct_crop(geom, source, c0, c1, r0, r1)
     out = np.zeros((r1 - r0, c1 - c0), source.dtype)
@@ -882,11 +1048,13 @@ def _indirect_window(geom, source, source_crop, c0, c1, r0, r1, st, interp, stat
     if src is not None and a >= l0 and b <= l0 + src.shape[0]:
         crop = src[a - l0:b - l0, s_a:s_b]
     else:   # no cache, or beyond the band's cached lines (extreme motion): read the crop itself
-        crop = source.read(s_a, a, s_b - s_a, b - a)
+        with _phase(stats, "read"):
+            crop = source.read(s_a, a, s_b - s_a, b - a)
     if crop.shape[0] > 32000:
         raise InputError("a window of the rectification needs more than 32000 source lines; "
                          "reduce the band width")
-    return _remap(crop, s_a - s_off, a - l_off, lines, samples, valid, interp), valid
+    with _phase(stats, "remap"):
+        return _remap(crop, s_a - s_off, a - l_off, lines, samples, valid, interp, inplace=True), valid
 
 
 def _direct_window(geom, model, source_crop, c0, c1, r0, r1, st, stats):
@@ -929,8 +1097,7 @@ def _direct_window(geom, model, source_crop, c0, c1, r0, r1, st, stats):
     keep = ((pts[:, 0] > c0 - 2 - st.idw_radius_px) & (pts[:, 0] < c1 + 1 + st.idw_radius_px)
             & (pts[:, 1] > r0 - 2 - st.idw_radius_px) & (pts[:, 1] < r1 + 1 + st.idw_radius_px))
     pts, values = pts[keep], values[keep]
-    if stats is not None:
-        stats["source_pixels"] = stats.get("source_pixels", 0) + int(keep.sum())
+    _count(stats, source_pixels=int(keep.sum()))
     if pts.shape[0] == 0:
         return out, valid
     tree = cKDTree(pts)
@@ -1008,6 +1175,20 @@ def nadir_gsd(model, crs, height):
     return float((h_pc - height) * model.camera.pixel_size_mm / model.camera.focal_length_mm)
 
 
+@contextlib.contextmanager
+def _cv_single_thread():
+    """OpenCV on one thread inside the block (restored after) when the windows run in
+    our thread pool: OpenCV's own threads inside each remap / gemm / resize would only
+    add hand-over and spinning."""
+    n = cv2.getNumThreads()
+    if workers() > 1:
+        cv2.setNumThreads(1)
+    try:
+        yield
+    finally:
+        cv2.setNumThreads(n)
+
+
 def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, method="indirect",
                   resampling="bilinear", metadata=None, settings=None, progress=None, cog=False):
     """Write the rectified image of ``channel`` of the strip ``model`` on ``grid`` to
@@ -1016,39 +1197,57 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     progress = Progress.wrap(progress)
     st = settings or RectifySettings()
     check_method(method, METHODS, resampling)
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), time.process_time()
     source = SourceLines.of_channel(image_path, model, channel)
     prep, work = progress.split(1, 20)
     prep.set(0.0, "rectification: geometry")
     geom = ChannelGeometry(model, channel, grid, crs)
     prep.set(1.0)
-    stats = {}
+    stats = {"cpu_geometry": time.process_time() - cpu_start}
     band = max(512, (st.band_cols // 512) * 512)
     bands = [(c, min(grid.cols, c + band)) for c in range(0, grid.cols, band)]
     md = rectify_metadata(grid, method, resampling, metadata)
     wrows = st.idw_tile if method == "direct" else st.window_rows
-    with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), source.dtype,
-                       alpha=True, metadata=md, cog=cog) as writer:
+    with _cv_single_thread(), GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(),
+                                            source.dtype, alpha=True, metadata=md, cog=cog) as writer, \
+            ThreadPoolExecutor(max_workers=workers()) as pool:
+        done = None        # the previous band's results: written while this band's windows run
         for (c0, c1), p in work.steps(bands, "rectifying band"):
             # the source lines this band can see, read once through the sliding cache
-            la, lb = _band_lines(geom, c0, c1, grid.rows)
-            crop = source.lines(la, lb + 1)
+            # (views of the previous cache stay valid: it is replaced, not overwritten)
+            with _phase(stats, "read"):
+                la, lb = _band_lines(geom, c0, c1, grid.rows)
+                crop = source.lines(la, lb + 1)
             windows = [(r, min(grid.rows, r + wrows)) for r in range(0, grid.rows, wrows)]
 
-            def run(rw, c0=c0, c1=c1, crop=crop):
+            def run(rw, c0=c0, c1=c1, crop=crop, p=p):
                 p.check()
                 return rectify_window(geom, source, c0, c1, rw[0], rw[1], st, method, resampling, crop, stats)
 
-            results = thread_map(run, windows)
+            futures = [pool.submit(run, rw) for rw in windows]
+            if done:
+                _write_band(writer, stats, *done)
+            done = (c0, windows, [f.result() for f in futures])
             p.check()
-            for (r0, r1), (data, valid) in zip(windows, results):
-                writer.write(data, c0, r0, alpha=valid)
+        if done:
+            _write_band(writer, stats, *done)
         progress.text("rectification: overviews")
+        cpu_finish = time.process_time()
+    # the writer's last tiles and its overviews (all threads: nothing else runs then)
+    stats["cpu_finish"] = time.process_time() - cpu_finish
+    stats["cpu_total"] = time.process_time() - cpu_start
     seconds = time.perf_counter() - t_start
     n = grid.cols * grid.rows
     return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "plane_h_m": grid.plane_h,
             "track_deg": grid.track_deg, "seconds": seconds, "mpixel_per_s": n / seconds / 1e6,
             "method": method, "threads": workers(), **stats}
+
+
+def _write_band(writer, stats, c0, windows, results):
+    """The windows of the band starting at column ``c0`` into ``writer``."""
+    with _phase(stats, "write"):
+        for (r0, r1), (data, valid) in zip(windows, results):
+            writer.write(data, c0, r0, alpha=valid)
 
 
 def rectify(mission, output, strip=None, channel="nadir", calibration=None, height=None, pixel_size=None,
