@@ -13,8 +13,7 @@ coarse lattice of nodes in x, y (every ``node_step`` px, by default from the mot
 rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer_m``, at
 least three) spanning the tile's heights, every layer at every node; (line, sample) are
 interpolated to every cell by not-a-knot bicubic splines in x, y (evaluated separably as
-float32 matrix products) and quadratically in height over the three layers around the
-cell's height (or by one quadratic over all layers where it fits every layer's nodes),
+float32 matrix products) and in height by the polynomial through all layers (Horner),
 checked at every lattice cell's centre and edge midpoints (cells off by
 more than ``tolerance_px`` at any of the five solved per pixel), then the image is
 resampled by ``cv2.remap`` from crops of the source lines (so strips longer than
@@ -451,18 +450,25 @@ class OrthoGeometry:
         (the start of the next height layer's solution: at attitude kinks the tile's
         one slope left ~40 % of those nodes to the full solver)."""
         lines = np.array(guess, float)
-        dx, _ = along_track_offset(self.table, self.channel, lines, X)
-        slope = np.broadcast_to(slope, lines.shape)
+        dx, samples = along_track_offset(self.table, self.channel, lines, X)
+        slope = np.array(np.broadcast_to(slope, lines.shape), float)
+        # only the points not yet within the bound iterate on (after the Newton step
+        # most of them are: a fifth to a third fewer evaluations)
+        act = np.flatnonzero(~(np.abs(dx) <= 1e-6))
         for _ in range(steps):
-            prev, fprev = lines, dx
+            if not act.size:
+                break
+            la, fa, sa, Xa = lines[act], dx[act], slope[act], X[act]
             # a flat secant (beyond the strip's poses) gives no line: the full solver then
             with np.errstate(invalid="ignore", divide="ignore"):
-                lines = lines - dx / slope
-            dx, samples = along_track_offset(self.table, self.channel, lines, X)
+                ln = la - fa / sa
+            fn, sn = along_track_offset(self.table, self.channel, ln, Xa)
             with np.errstate(invalid="ignore", divide="ignore"):
-                step = lines - prev
-                secant = (dx - fprev) / step
-            slope = np.where(np.abs(step) > 1e-7, secant, slope)
+                step = ln - la
+                secant = (fn - fa) / step
+            lines[act], dx[act], samples[act] = ln, fn, sn
+            slope[act] = np.where(np.abs(step) > 1e-7, secant, sa)
+            act = act[~(np.abs(fn) <= 1e-6)]
         bad = ~(np.abs(dx) <= 1e-6)
         if bad.any():
             lines[bad], samples[bad] = self.solve(X[bad], guess[bad])
@@ -495,11 +501,11 @@ class OrthoGeometry:
         """(lines, samples, slope) of the cells of the window with DTM heights H, from
         nodes every node_step px at height layers (spacing <= ``layer_m``, at least
         three) spanning the window's heights: bicubic in x, y (the not-a-knot spline
-        evaluated separably as a float32 matmul) and quadratic in h over the three
-        layers around the cell's height (Lagrange). For a sample s px from the principal
-        point at distance D from the terrain, s(h) ~ s D / (D - h): linear interpolation
-        errs by s dh^2 / (4 D^2) (0.013 px for dh = 10 m at dpa's swath edge, s = 6000 px,
-        D ~ 3400 m), the quadratic by ~ 0.4 s dh^3 / D^3 (6e-5 px). Every layer is solved
+        evaluated separably as a float32 matmul) and in h by the polynomial of degree
+        n - 1 through the n layers: for a sample s px from the principal point at
+        distance D from the terrain, s(h) ~ s D / (D - h), its error is ~ s (dh / D)^n
+        (5e-7 px for dh = 10 m, n = 4, s = 6000 px, D ~ 3400 m; linear interpolation:
+        s dh^2 / (4 D^2), 0.013 px). Every layer is solved
         at every node: a layer solved only near the cells that use it needs its other
         nodes filled, and the not-a-knot spline rings by tenths of a pixel next to filled
         nodes. ``slope``: the along-track offset's slope (mm per line) at the first layer."""
@@ -532,60 +538,33 @@ class OrthoGeometry:
             stats["nodes"] = stats.get("nodes", 0) + nl.size
         Wr, Wc = _window_spline(s, r1 - r0), _window_spline(s, c1 - c0)
         offs = [float(np.round(np.median(v[np.isfinite(v)]))) if np.isfinite(v).any() else 0.0 for v in (nl, ns)]
-        # one quadratic in t = (h - h_mid) / half range through the first, middle and
-        # last layers (Lagrange, as coefficients of 1, t, t^2) where it meets every other
-        # layer at every node within a tenth of the tolerance (always with three
-        # layers): three grids per map to interpolate instead of one per layer, and no
-        # per-cell choice of layers. (Over 30-45 m of relief a quadratic, and a cubic
-        # alike, is off by 0.001-0.004 px on dpa's samples: the piecewise form then.)
+        # in height the polynomial through all layers, in t = (h - h_mid) / half range
+        # (Lagrange, as coefficients of 1, t, .. t^(n-1)): n grids per map to
+        # interpolate, evaluated per cell by Horner (the piecewise quadratic over the
+        # three layers around the cell's height, as before, gathered its layers per cell:
+        # ~20 ms of a 4-layer tile's ~40, now ~2; on the bench's tiles the same
+        # errors against the exact solution, max 0.0126 / 0.0116 / 0.0091 px).
+        # Its error for s(h) ~ s D / (D - h) is ~ s (dh / D)^n, 5e-7 px for
+        # dh = 10 m, n = 4 at dpa's swath edge; the cell check catches the rest.
         h_mid, half = 0.5 * (layers[0] + layers[-1]), 0.5 * (layers[-1] - layers[0])
-        tj = (layers - h_mid) / half
-        deg = 2
-        pick = np.array([0, n_layers // 2, n_layers - 1])
-        inv = np.linalg.inv(np.vander(tj[pick], deg + 1, increasing=True))
-        quad = [tuple(sum(inv[r, c] * v[pick[c]] for c in range(deg + 1)) for r in range(deg + 1))
-                for v in (nl, ns)]
-        one = n_layers == 3
-        if not one:
-            with np.errstate(invalid="ignore"):
-                err = max(np.nanmax(np.abs(_horner(q, tj[:, None, None]) - v), initial=0.0)
-                          for q, v in zip(quad, (nl, ns)))
-            one = err <= 0.1 * st.tolerance_px
+        inv = np.linalg.inv(np.vander((layers - h_mid) / half, n_layers, increasing=True))
+        poly = [[sum(inv[r, c] * v[c] for c in range(n_layers)) for r in range(n_layers)] for v in (nl, ns)]
         Hc = np.where(ok, H, lo)
         nr_, w = nrow.size, c1 - c0
-        if one:
-            if stats is not None:
-                stats["windows_one_quadratic"] = stats.get("windows_one_quadratic", 0) + 1
-            F = [_fill_rows(g - off * (i == 0)) for q, off in zip(quad, offs) for i, g in enumerate(q)]
-            t = ((Hc - h_mid) / half).astype(np.float32)
-        else:
-            F = [_fill_rows(v[j] - off) for v, off in zip((nl, ns), offs) for j in range(n_layers)]
+        F = [_fill_rows(g - off * (i == 0)) for q, off in zip(poly, offs) for i, g in enumerate(q)]
+        t = ((Hc - h_mid) / half).astype(np.float32)
         # all grids of both maps in two matrix products: the node grids (less their
         # median, so float32 keeps ~1e-4 px) stacked, W_c along x, then W_r along y on
         # all of them at once: V[row, grid, col]
         T1 = _mm(np.concatenate(F), Wc).reshape(len(F), nr_, w)
         V = cv2.gemm(Wr, np.ascontiguousarray(T1.transpose(1, 0, 2)).reshape(nr_, -1), 1.0, None, 0.0)
+        V = V.reshape(r1 - r0, len(F), w)
         out = []
-        if one:
-            V = V.reshape(r1 - r0, len(F), w)
-            n = deg + 1
-            for m, off in enumerate(offs):
-                res = _horner([V[:, n * m + i] for i in range(n)], t)
-                out.append(np.where(ok, res.astype(np.float64) + off, np.nan))
-        else:
-            # quadratic (Lagrange) over the three layers around the cell's height
-            u = (Hc - layers[0]) / (layers[1] - layers[0])
-            k = np.clip(np.rint(u).astype(np.intp), 1, n_layers - 2)
-            t = (u - k).astype(np.float32)
-            weights = (0.5 * t * (t - 1), (1 - t) * (1 + t), 0.5 * t * (t + 1))
-            at = (np.arange(r1 - r0, dtype=np.intp)[:, None] * (len(F) * w) + k * w
-                  + np.arange(w, dtype=np.intp)[None, :]).ravel()      # the cell's middle layer, lines
-            V = V.ravel()
-            for m, off in enumerate(offs):
-                res = np.zeros(H.size, np.float32)
-                for d, wt in zip((-1, 0, 1), weights):
-                    res += V.take(at + (m * n_layers + d) * w) * wt.ravel()
-                out.append(np.where(ok, res.reshape(H.shape).astype(np.float64) + off, np.nan))
+        for m, off in enumerate(offs):
+            res = _horner([V[:, n_layers * m + i] for i in range(n_layers)], t).astype(np.float64)
+            res += off
+            res[~ok] = np.nan
+            out.append(res)
         # a node without a solution spoils the cells around it: those cells are dropped
         bad = ndimage.binary_dilation((~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
         if bad.any():
@@ -647,14 +626,15 @@ class OrthoGeometry:
                                                          lines[pr, pc], px_slope[pr, pc])
         return lines, samples
 
-    def hidden(self, lines, samples, c0, c1, r0, r1, H):
+    def hidden(self, lines, samples, c0, c1, r0, r1, H, valid=None):
         """True where the terrain hides the cell from its scan line's perspective centre.
 
         Traced (:func:`..geometry.projection.is_hidden`) at every ``visibility_step``-th
         cell; blocks between traced cells that are all visible, and not next to a hidden
         one, are visible; the others are traced cell by cell (occlusions narrower than
-        the step can be missed)."""
-        sel = self.valid(lines, samples)
+        the step can be missed). ``valid``: :meth:`valid` of the maps when the caller
+        has it (1.4 ms per 512 x 512 window)."""
+        sel = self.valid(lines, samples) if valid is None else valid
         hid = np.zeros(lines.shape, bool)
         if not sel.any():
             return hid
@@ -904,7 +884,7 @@ def ortho_window(geom, source, H, c0, c1, r0, r1, method="indirect", resampling=
     _add(stats, "map_cpu_s", t1 - t0)
     if not valid.any():
         return data, valid
-    hid = geom.hidden(lines, samples, c0, c1, r0, r1, H)
+    hid = geom.hidden(lines, samples, c0, c1, r0, r1, H, valid)
     t2 = time.thread_time()
     _add(stats, "visibility_cpu_s", t2 - t1)
     if method == "indirect":
