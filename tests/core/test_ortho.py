@@ -69,6 +69,37 @@ def test_indirect_map_agrees_with_exact_solution(mini_mission):
         assert err.max() <= 0.05, (channel, err.max())
 
 
+def test_solve_near_converges_and_stops_at_solved_points(mini_mission):
+    """OrthoGeometry.solve_near from lines 0.4 off the exact solution (ground_to_image
+    with scan-line search) ends on it within 1e-3 px; points whose guess already meets
+    the acceptance bound are returned as given, not iterated on."""
+    from threeline.core.geometry.projection import along_track_offset, ground_to_image
+    folder, _ = mini_mission
+    m = load_mission(folder)
+    crs = m.mission_crs()
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    surface = O.terrain_surface(O.open_dtm(folder / "truth" / "dem.tif"), model, "nadir", crs)
+    grid = O.ortho_grid(model, "nadir", crs, surface, 3.0)
+    geom = O.OrthoGeometry(model, "nadir", grid, crs, surface, O.OrthoSettings())
+    rng = np.random.default_rng(3)
+    cols = rng.integers(grid.cols // 4, 3 * grid.cols // 4, 400)
+    rows = rng.integers(grid.rows // 4, 3 * grid.rows // 4, 400)
+    X = geom.points_m(cols, rows, float(np.nanmean(surface.dem.array)))
+    el, es, fl = ground_to_image(model, "nadir", X)
+    ok = np.isfinite(el) & ((fl & ~1) == 0)
+    X, el, es = X[ok], el[ok], es[ok]
+    assert el.size > 300
+    slope = geom._slope(X, el)
+    lines, samples = geom.solve_near(X, el + 0.4, slope)
+    assert np.abs(lines - el).max() < 1e-3 and np.abs(samples - es).max() < 1e-3
+    # its own solutions meet the bound (1e-6 mm of along-track offset): given back as they are
+    dx, _ = along_track_offset(geom.table, "nadir", lines, X)
+    done = np.abs(dx) <= 1e-6
+    assert done.mean() > 0.9, done.mean()
+    again, again_s = geom.solve_near(X, lines, slope)
+    assert np.array_equal(again[done], lines[done]) and np.array_equal(again_s[done], samples[done])
+
+
 def test_cell_check_sees_errors_at_the_edge_midpoints(mini_mission):
     """OrthoGeometry.check_cells checks each lattice cell at its centre and at the
     midpoints of its edges: an error of 0.1 px put at a left edge's and at a bottom
