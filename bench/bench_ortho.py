@@ -22,6 +22,7 @@ and sample, 3000 random cells of the middle 512 x 512 window. Also ``cv2.remap``
 bilinear alone, in the same run. Writes the section "Ortho" of bench/RESULTS.md.
 ``--accuracy``: only the maps against the exact solution at 20000 random cells of each of
 three tiles of the section (middle at attitude kinks, swath edge, corner), printed.
+The writer's share: the product's tiles written again by the GeoTiffWriter alone.
 """
 from __future__ import annotations
 
@@ -107,6 +108,7 @@ def child_indirect(data, out, section):
     s = O.ortho_model(model, "nadir", m.strip("strip01").images["nadir"], dtm, crs,
                       os.path.join(out, "ours_indirect.tif"), grid.pixel_size, grid=grid)
     s["wall_s"], s["cpu_s"] = time.perf_counter() - t, BR.cpu_seconds() - c
+    s["writer_cpu_s"] = _writer_cpu(os.path.join(out, "ours_indirect.tif"))
     geom = _geometry(model, crs, surface, grid)
     with tempfile.TemporaryDirectory() as tmp:
         H = _heights(dtm, grid, crs, tmp)
@@ -117,6 +119,29 @@ def child_indirect(data, out, section):
     s["geolocation"] = _errors(geom, model, grid, H, cols, rows, lines[rows - r0, cols - c0],
                                samples[rows - r0, cols - c0])
     return s
+
+
+def _writer_cpu(path):
+    """CPU seconds of the GeoTiffWriter alone on the product at ``path``: its 512 x 512
+    tiles (data + alpha) read back and written again as the ortho writes them (DEFLATE
+    at the ortho's level, overviews, atomic rename), into a scratch file."""
+    from osgeo import gdal
+    from threeline.core.io.raster_io import GeoTiffWriter
+    from threeline.core.products.ortho import OrthoSettings
+    src = gdal.Open(path)
+    cols, rows = src.RasterXSize, src.RasterYSize
+    tiles = [(c, r, src.GetRasterBand(1).ReadAsArray(c, r, min(WIN, cols - c), min(WIN, rows - r)),
+              src.GetRasterBand(2).ReadAsArray(c, r, min(WIN, cols - c), min(WIN, rows - r)) > 0)
+             for r in range(0, rows, WIN) for c in range(0, cols, WIN)]
+    scratch = path + ".writer.tif"
+    c = BR.cpu_seconds()
+    with GeoTiffWriter(scratch, cols, rows, src.GetGeoTransform(), src.GetProjection(), tiles[0][2].dtype,
+                       alpha=True, zlevel=OrthoSettings().zlevel) as writer:
+        for c0, r0, data, alpha in tiles:
+            writer.write(data, c0, r0, alpha=alpha)
+    cpu = BR.cpu_seconds() - c
+    os.remove(scratch)
+    return cpu
 
 
 def _geoloc_on_dtm(model, crs, surface, out, step):
@@ -312,7 +337,8 @@ def main(argv=None):
              f"{ours.get('setup_s', 0):.1f} s wall, {ours.get('setup_cpu_s', 0):.1f} CPU-s; per-thread CPU-s of the "
              f"tiles: DTM heights {ours.get('dtm_cpu_s', 0):.1f}, map {ours.get('map_cpu_s', 0):.1f}, "
              f"visibility {ours.get('visibility_cpu_s', 0):.1f}, "
-             f"crop + remap {ours.get('resample_cpu_s', 0):.1f} (the rest: DEFLATE, overviews, threads). "
+             f"crop + remap {ours.get('resample_cpu_s', 0):.1f} (the rest: DEFLATE, overviews, threads; the "
+             f"GeoTiffWriter alone, the product's tiles written again: {ours.get('writer_cpu_s', 0):.1f} CPU-s). "
              "Geolocation error against the exact "
              "ground-to-image of the cell's DTM point, 3000 random cells of the middle 512 x 512 window "
              "(600 for the IDW). Load: 1-minute load average during the run; CPU s: user + system, all threads.",

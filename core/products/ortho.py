@@ -540,31 +540,66 @@ class OrthoGeometry:
         offs = [float(np.round(np.median(v[np.isfinite(v)]))) if np.isfinite(v).any() else 0.0 for v in (nl, ns)]
         # in height the polynomial through all layers, in t = (h - h_mid) / half range
         # (Lagrange, as coefficients of 1, t, .. t^(n-1)): n grids per map to
-        # interpolate, evaluated per cell by Horner (the piecewise quadratic over the
-        # three layers around the cell's height, as before, gathered its layers per cell:
-        # ~20 ms of a 4-layer tile's ~40, now ~2; on the bench's tiles the same
-        # errors against the exact solution, max 0.0126 / 0.0116 / 0.0091 px).
-        # Its error for s(h) ~ s D / (D - h) is ~ s (dh / D)^n, 5e-7 px for
-        # dh = 10 m, n = 4 at dpa's swath edge; the cell check catches the rest.
+        # interpolate, evaluated per cell by Horner, where it agrees with the piecewise
+        # quadratic over the three layers around each height (Lagrange) within a tenth
+        # of the tolerance at every node halfway between the layers (always with three
+        # layers: the same quadratic); else that piecewise quadratic, its layers
+        # gathered per cell (~20 ms of a 4-layer tile's ~40 against ~2 for Horner). On
+        # dpa's smooth s(h) ~ s D / (D - h) the polynomial errs by ~ s (dh / D)^n (5e-7 px
+        # for dh = 10 m, n = 4 at the swath edge); on the turbulent mini flight's forward
+        # channel (7 layers over > 50 m) it rings by up to 0.04 px between the layers.
         h_mid, half = 0.5 * (layers[0] + layers[-1]), 0.5 * (layers[-1] - layers[0])
-        inv = np.linalg.inv(np.vander((layers - h_mid) / half, n_layers, increasing=True))
+        tj = (layers - h_mid) / half
+        inv = np.linalg.inv(np.vander(tj, n_layers, increasing=True))
         poly = [[sum(inv[r, c] * v[c] for c in range(n_layers)) for r in range(n_layers)] for v in (nl, ns)]
+        one = n_layers == 3
+        if not one:
+            um = np.arange(n_layers - 1) + 0.5
+            km = np.clip(np.rint(um).astype(np.intp), 1, n_layers - 2)
+            tm = um - km
+            err = 0.0
+            with np.errstate(invalid="ignore"):
+                for q, v in zip(poly, (nl, ns)):
+                    for u, k, t in zip(um, km, tm):
+                        pw = 0.5 * t * (t - 1) * v[k - 1] + (1 - t) * (1 + t) * v[k] + 0.5 * t * (t + 1) * v[k + 1]
+                        err = max(err, np.nanmax(np.abs(_horner(q, tj[0] + u * (tj[1] - tj[0])) - pw),
+                                                 initial=0.0))
+            one = err <= 0.1 * st.tolerance_px
         Hc = np.where(ok, H, lo)
         nr_, w = nrow.size, c1 - c0
-        F = [_fill_rows(g - off * (i == 0)) for q, off in zip(poly, offs) for i, g in enumerate(q)]
-        t = ((Hc - h_mid) / half).astype(np.float32)
+        if one:
+            if stats is not None:
+                stats["windows_one_polynomial"] = stats.get("windows_one_polynomial", 0) + 1
+            F = [_fill_rows(g - off * (i == 0)) for q, off in zip(poly, offs) for i, g in enumerate(q)]
+        else:
+            F = [_fill_rows(v[j] - off) for v, off in zip((nl, ns), offs) for j in range(n_layers)]
         # all grids of both maps in two matrix products: the node grids (less their
         # median, so float32 keeps ~1e-4 px) stacked, W_c along x, then W_r along y on
         # all of them at once: V[row, grid, col]
         T1 = _mm(np.concatenate(F), Wc).reshape(len(F), nr_, w)
         V = cv2.gemm(Wr, np.ascontiguousarray(T1.transpose(1, 0, 2)).reshape(nr_, -1), 1.0, None, 0.0)
-        V = V.reshape(r1 - r0, len(F), w)
         out = []
-        for m, off in enumerate(offs):
-            res = _horner([V[:, n_layers * m + i] for i in range(n_layers)], t).astype(np.float64)
-            res += off
-            res[~ok] = np.nan
-            out.append(res)
+        if one:
+            V = V.reshape(r1 - r0, len(F), w)
+            t = ((Hc - h_mid) / half).astype(np.float32)
+            for m, off in enumerate(offs):
+                res = _horner([V[:, n_layers * m + i] for i in range(n_layers)], t).astype(np.float64)
+                res += off
+                res[~ok] = np.nan
+                out.append(res)
+        else:
+            u = (Hc - layers[0]) / (layers[1] - layers[0])
+            k = np.clip(np.rint(u).astype(np.intp), 1, n_layers - 2)
+            t = (u - k).astype(np.float32)
+            weights = (0.5 * t * (t - 1), (1 - t) * (1 + t), 0.5 * t * (t + 1))
+            at = (np.arange(r1 - r0, dtype=np.intp)[:, None] * (len(F) * w) + k * w
+                  + np.arange(w, dtype=np.intp)[None, :]).ravel()      # the cell's middle layer, lines
+            V = V.ravel()
+            for m, off in enumerate(offs):
+                res = np.zeros(H.size, np.float32)
+                for d, wt in zip((-1, 0, 1), weights):
+                    res += V.take(at + (m * n_layers + d) * w) * wt.ravel()
+                out.append(np.where(ok, res.reshape(H.shape).astype(np.float64) + off, np.nan))
         # a node without a solution spoils the cells around it: those cells are dropped
         bad = ndimage.binary_dilation((~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
         if bad.any():
