@@ -69,6 +69,31 @@ def test_indirect_map_agrees_with_exact_solution(mini_mission):
         assert err.max() <= 0.05, (channel, err.max())
 
 
+def test_indirect_map_every_cell_between_the_height_layers(mini_mission):
+    """Every cell of a 256 x 256 forward tile of the turbulent mini flight (relief > 50 m,
+    7 height layers) against the exact solution: max <= 0.025 px (0.018 with the
+    piecewise quadratic in height; the polynomial through all 7 layers there rang by
+    0.041 px between them, which 1500 random cells of the test above let through)."""
+    from threeline.core.geometry.projection import ground_to_image
+    folder, _ = mini_mission
+    m = load_mission(folder)
+    crs = m.mission_crs()
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    surface = O.terrain_surface(O.open_dtm(folder / "truth" / "dem.tif"), model, "forward", crs)
+    grid = O.ortho_grid(model, "forward", crs, surface, 3.0)
+    geom = O.OrthoGeometry(model, "forward", grid, crs, surface, O.OrthoSettings())
+    c0, r0 = grid.cols // 2 - 128, grid.rows // 2 - 128
+    with tempfile.TemporaryDirectory() as d:
+        H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
+            c0, r0, 256, 256).astype(float)
+    lines, samples = geom.indirect_map(c0, c0 + 256, r0, r0 + 256, H)
+    i, j = (a.ravel() for a in np.mgrid[0:256, 0:256])
+    el, es, _ = ground_to_image(model, "forward", geom.points_m(c0 + j, r0 + i, H[i, j]))
+    err = np.hypot(lines[i, j] - el, samples[i, j] - es)
+    assert np.isfinite(err).all() and H.max() - H.min() > 50
+    assert err.max() <= 0.025, err.max()
+
+
 def test_solve_near_converges_and_stops_at_solved_points(mini_mission):
     """OrthoGeometry.solve_near from lines 0.4 off the exact solution (ground_to_image
     with scan-line search) ends on it within 1e-3 px; points whose guess already meets
