@@ -69,6 +69,17 @@ def test_indirect_map_agrees_with_exact_solution(mini_mission):
         assert err.max() <= 0.05, (channel, err.max())
 
 
+def _mini_geometry(folder, channel):
+    """(model, crs, surface, grid, geometry) of ``channel`` of the mini strip on its truth
+    DEM, with the truth calibration, at 3 m cells."""
+    m = load_mission(folder)
+    crs = m.mission_crs()
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    surface = O.terrain_surface(O.open_dtm(folder / "truth" / "dem.tif"), model, channel, crs)
+    grid = O.ortho_grid(model, channel, crs, surface, 3.0)
+    return model, crs, surface, grid, O.OrthoGeometry(model, channel, grid, crs, surface, O.OrthoSettings())
+
+
 def test_indirect_map_every_cell_between_the_height_layers(mini_mission):
     """Every cell of a 256 x 256 forward tile of the turbulent mini flight (relief > 50 m,
     7 height layers) against the exact solution: max <= 0.025 px (0.018 with the
@@ -76,12 +87,7 @@ def test_indirect_map_every_cell_between_the_height_layers(mini_mission):
     0.041 px between them, which 1500 random cells of the test above let through)."""
     from threeline.core.geometry.projection import ground_to_image
     folder, _ = mini_mission
-    m = load_mission(folder)
-    crs = m.mission_crs()
-    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
-    surface = O.terrain_surface(O.open_dtm(folder / "truth" / "dem.tif"), model, "forward", crs)
-    grid = O.ortho_grid(model, "forward", crs, surface, 3.0)
-    geom = O.OrthoGeometry(model, "forward", grid, crs, surface, O.OrthoSettings())
+    model, crs, surface, grid, geom = _mini_geometry(folder, "forward")
     c0, r0 = grid.cols // 2 - 128, grid.rows // 2 - 128
     with tempfile.TemporaryDirectory() as d:
         H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
@@ -100,12 +106,7 @@ def test_solve_near_converges_and_stops_at_solved_points(mini_mission):
     the acceptance bound are returned as given, not iterated on."""
     from threeline.core.geometry.projection import along_track_offset, ground_to_image
     folder, _ = mini_mission
-    m = load_mission(folder)
-    crs = m.mission_crs()
-    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
-    surface = O.terrain_surface(O.open_dtm(folder / "truth" / "dem.tif"), model, "nadir", crs)
-    grid = O.ortho_grid(model, "nadir", crs, surface, 3.0)
-    geom = O.OrthoGeometry(model, "nadir", grid, crs, surface, O.OrthoSettings())
+    model, crs, surface, grid, geom = _mini_geometry(folder, "nadir")
     rng = np.random.default_rng(3)
     cols = rng.integers(grid.cols // 4, 3 * grid.cols // 4, 400)
     rows = rng.integers(grid.rows // 4, 3 * grid.rows // 4, 400)
