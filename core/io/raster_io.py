@@ -67,17 +67,18 @@ def halve(data, weight=None):
     def area(a):
         return cv2.resize(a, (w2, h2), interpolation=cv2.INTER_AREA)
 
-    data = data.astype(ftype, copy=False)
     if weight is not None and weight.min() >= 1:
         weight = None                                   # all opaque: plain means
     if weight is None and (h, w) == (2 * h2, 2 * w2):
-        return np.stack([area(d) for d in data]), np.ones((1, h2, w2), ftype)
+        return np.stack([area(d.astype(ftype, copy=False)) for d in data]), np.ones((1, h2, w2), ftype)
     weight = pad(np.ones((1, h, w), ftype) if weight is None else weight.astype(ftype, copy=False))
-    data = pad(data)
     wm = np.stack([area(x) for x in weight])
-    num = np.stack([area(d * weight[min(i, weight.shape[0] - 1)]) for i, d in enumerate(data)])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mean = np.where(wm > 0, num / wm, 0.0)
+    num = np.empty((b, h2, w2), ftype)
+    for i, d in enumerate(pad(data)):
+        # d x weight in one float buffer per band (no float copy of the whole window)
+        num[i] = area(np.multiply(d, weight[min(i, weight.shape[0] - 1)], dtype=ftype))
+    mean = np.zeros_like(num)
+    np.divide(num, wm, out=mean, where=np.broadcast_to(wm > 0, num.shape))
     return mean, wm
 
 
@@ -213,7 +214,15 @@ class GeoTiffWriter:
     def _write_levels(self, data, alpha, opaque, col0, row0):
         """The window's reductions (:func:`halve`) written into every overview level."""
         if alpha is not None:
-            weight = alpha[None].astype(np.float32) / np.float32(opaque)
+            lo, hi = _min_max(alpha)
+            if hi == 0:                                  # all transparent: every level 0
+                for i, f in enumerate(self._levels):
+                    zero = np.zeros((-(-alpha.shape[0] // f), -(-alpha.shape[1] // f)), self.dtype)
+                    for b in range(self.bands + 1):
+                        self.ds.GetRasterBand(b + 1).GetOverview(i).WriteArray(zero, col0 // f, row0 // f)
+                return
+            # all opaque: the plain means (no weight pass over the window)
+            weight = None if lo >= opaque else np.divide(alpha[None], np.float32(opaque), dtype=np.float32)
         elif self.nodata is not None:
             nd = float(self.nodata)
             weight = (~np.isnan(data) if np.isnan(nd) else data != self.dtype.type(nd)).astype(np.float32)
@@ -222,17 +231,18 @@ class GeoTiffWriter:
         level = data
         for i, f in enumerate(self._levels):
             level, weight = halve(level, weight)
-            out = level
+            planes = list(level)
             if self.dtype.kind in "ui":
                 info = np.iinfo(self.dtype)
-                out = np.clip(np.rint(level), info.min, info.max)
+                planes = [np.clip(np.rint(p), info.min, info.max) for p in level]   # level is carried on
             if self.alpha:
-                out = np.concatenate([out, np.rint(weight * opaque)])
+                planes.append(np.rint(weight[0] * opaque))
             elif self.nodata is not None:
-                out = np.where(weight > 0, out, self.nodata)
-            out = out.astype(self.dtype)
-            for b in range(out.shape[0]):
-                self.ds.GetRasterBand(b + 1).GetOverview(i).WriteArray(out[b], col0 // f, row0 // f)
+                planes = [np.where(weight[min(b, weight.shape[0] - 1)] > 0, p, self.nodata)
+                          for b, p in enumerate(planes)]
+            for b, p in enumerate(planes):
+                self.ds.GetRasterBand(b + 1).GetOverview(i).WriteArray(p.astype(self.dtype, copy=False),
+                                                                       col0 // f, row0 // f)
 
     def _overview_config(self):
         return _gdal_config(COMPRESS_OVERVIEW="DEFLATE", ZLEVEL_OVERVIEW=str(self.zlevel),
@@ -277,6 +287,14 @@ class GeoTiffWriter:
                 with contextlib.suppress(OSError):
                     os.remove(f)
             self.tmp = None
+
+
+def _min_max(a):
+    """(min, max) of a 2-D array (OpenCV's single pass for the types it takes)."""
+    if a.dtype in (np.uint8, np.uint16, np.int16, np.float32, np.float64) and a.strides[-1] == a.itemsize:
+        lo, hi = cv2.minMaxLoc(a)[:2]
+        return lo, hi
+    return a.min(), a.max()
 
 
 @contextlib.contextmanager

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import hashlib
 import os
 import threading
@@ -675,6 +676,20 @@ class _SplineRows:
         return out
 
 
+@functools.lru_cache(maxsize=32)
+def _window_splines(width, sc, height, sr, by_rows):
+    """``(Wc, Sr, Wr)`` of a window of ``width`` x ``height`` pixels with node steps
+    ``sc``, ``sr`` (nodes from -2 steps before its first pixel, as in
+    :func:`indirect_map32`): the spline is translation invariant, so every window of
+    one shape shares them (read-only); ``Sr`` (:class:`_SplineRows`) with ``by_rows``,
+    else the dense ``Wr``."""
+    ncol = np.arange(-2 * sc, width - 1 + 3 * sc, sc, dtype=float)
+    nrow = np.arange(-2 * sr, height - 1 + 3 * sr, sr, dtype=float)
+    Wc = _spline_matrix(ncol, np.arange(width, dtype=float))
+    rows = np.arange(height, dtype=float)
+    return (Wc, _SplineRows(nrow, rows), None) if by_rows else (Wc, None, _spline_matrix(nrow, rows))
+
+
 def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | None = None, stats=None):
     """``(lines, samples, line_offset, sample_offset)`` of the pixel centres of the
     window [c0, c1) x [r0, r1): float32 maps relative to the two offsets (so float32
@@ -703,16 +718,12 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     fin = np.isfinite(nl)
     l_off = float(np.round(np.median(nl[fin]))) if fin.any() else 0.0
     s_off = float(np.round(np.median(ns[fin]))) if fin.any() else 0.0
-    Wc = _spline_matrix(ncol, np.arange(c0, c1, dtype=float))
     # the cheaper association: (nr x nc) is tiny, the output (rows x cols) large; with
     # fewer node rows than columns (the usual case) the product onto the output rows
     # by their 4 taps (a quarter of the cost of the dense matrix; the transposed case
     # stays dense: there the transposition costs what the taps save)
     by_rows = nrow.size <= ncol.size
-    if by_rows:
-        Sr = _SplineRows(nrow, np.arange(r0, r1, dtype=float))
-    else:
-        Wr = _spline_matrix(nrow, np.arange(r0, r1, dtype=float))
+    Wc, Sr, Wr = _window_splines(c1 - c0, sc, r1 - r0, sr, by_rows)
 
     def interp(values, off):
         V = _fill_rows(values - off).astype(np.float32)
@@ -953,17 +964,19 @@ class SourceLines:
         return self.data[l0 - self.l0:l1 - self.l0], l0
 
 
-def _remap(src, s0, l0, lines, samples, valid, interp, inplace=False):
+def _remap(src, s0, l0, lines, samples, valid, interp, inplace=False, all_valid=False):
     """cv2.remap of the crop ``src`` (first line l0, first sample s0) at (lines, samples);
-    ``inplace``: the float32 maps ``lines``, ``samples`` may be overwritten (no copies)."""
+    ``inplace``: the float32 maps ``lines``, ``samples`` may be overwritten (no copies);
+    ``all_valid``: every pixel is valid (no masking passes)."""
     out = np.zeros(lines.shape, src.dtype)
-    if not valid.any() or src.size == 0:
+    if src.size == 0 or not (all_valid or valid.any()):
         return out
     if inplace and lines.dtype == samples.dtype == np.float32:
         mx, my = np.subtract(samples, np.float32(s0), out=samples), np.subtract(lines, np.float32(l0), out=lines)
-        invalid = ~valid
-        np.copyto(mx, np.float32(-10.0), where=invalid)
-        np.copyto(my, np.float32(-10.0), where=invalid)
+        if not all_valid:
+            invalid = ~valid
+            np.copyto(mx, np.float32(-10.0), where=invalid)
+            np.copyto(my, np.float32(-10.0), where=invalid)
     else:
         mx = np.where(valid, samples - np.float32(s0), np.float32(-10.0)).astype(np.float32, copy=False)
         my = np.where(valid, lines - np.float32(l0), np.float32(-10.0)).astype(np.float32, copy=False)
@@ -971,15 +984,34 @@ def _remap(src, s0, l0, lines, samples, valid, interp, inplace=False):
     for a in range(0, lines.shape[1], 32000):
         b = min(lines.shape[1], a + 32000)
         out[:, a:b] = cv2.remap(src, mx[:, a:b], my[:, a:b], interp, borderMode=cv2.BORDER_REPLICATE)
-    out[~valid] = 0
+    if not all_valid:
+        np.copyto(out, 0, where=~valid)
     return out
+
+
+def _valid_mask(lines, samples, n_lines, detectors, l_off=0.0, s_off=0.0):
+    """The pixels whose (line, sample) (+ offsets) fall on the image, [-0.5, n - 0.5]
+    (NaN: not), as bool: two cv2.inRange passes instead of numpy's five comparisons."""
+    if lines.dtype != np.float32 or samples.dtype != np.float32 or lines.ndim != 2:
+        return ((lines >= -0.5 - l_off) & (lines <= n_lines - 0.5 - l_off)
+                & (samples >= -0.5 - s_off) & (samples <= detectors - 0.5 - s_off))
+    valid = cv2.inRange(lines, -0.5 - l_off, n_lines - 0.5 - l_off)
+    np.bitwise_and(valid, cv2.inRange(samples, -0.5 - s_off, detectors - 0.5 - s_off), out=valid)
+    np.bitwise_and(valid, 1, out=valid)                 # 255 -> 1: a bool view
+    return valid.view(bool)
 
 
 def _crop_range(values, valid, size, pad, offset=0.0):
     """[first, last + 1) index of the source rows (or columns) the valid ``values`` (+ offset)
-    need, widened by ``pad``, inside 0 .. size (masked reductions: no copy)."""
-    lo = float(np.min(values, where=valid, initial=np.inf))
-    hi = float(np.max(values, where=valid, initial=-np.inf))
+    need, widened by ``pad``, inside 0 .. size (one masked cv2.minMaxLoc pass for float32;
+    ``valid`` None: all valid)."""
+    if values.dtype == np.float32 and values.ndim == 2 and values.strides[-1] == 4:
+        lo, hi = cv2.minMaxLoc(values, None if valid is None else valid.view(np.uint8))[:2]
+    elif valid is None:
+        lo, hi = float(values.min()), float(values.max())
+    else:
+        lo = float(np.min(values, where=valid, initial=np.inf))
+        hi = float(np.max(values, where=valid, initial=-np.inf))
     return (max(0, int(np.floor(lo + offset)) - pad), min(size, int(np.ceil(hi + offset)) + pad + 1))
 
 
@@ -1038,13 +1070,15 @@ def _direct_crop(geom, source, c0, c1, r0, r1):
 def _indirect_window(geom, source, source_crop, c0, c1, r0, r1, st, interp, stats):
     src, l0 = source_crop if source_crop is not None else (None, 0)
     lines, samples, l_off, s_off = indirect_map32(geom, c0, c1, r0, r1, st, stats)
-    valid = (np.isfinite(lines) & (lines >= -0.5 - l_off) & (lines <= geom.n_lines - 0.5 - l_off)
-             & (samples >= -0.5 - s_off) & (samples <= geom.detectors - 0.5 - s_off))
-    if not valid.any():
+    valid = _valid_mask(lines, samples, geom.n_lines, geom.detectors, l_off, s_off)
+    n_valid = int(np.count_nonzero(valid))
+    if n_valid == 0:
         return np.zeros(lines.shape, source.dtype), valid
+    # windows inside the swath (most of them): no masked passes
+    all_valid = n_valid == valid.size
     pad = 3
-    a, b = _crop_range(lines, valid, geom.n_lines, pad, l_off)
-    s_a, s_b = _crop_range(samples, valid, geom.detectors, pad, s_off)
+    a, b = _crop_range(lines, None if all_valid else valid, geom.n_lines, pad, l_off)
+    s_a, s_b = _crop_range(samples, None if all_valid else valid, geom.detectors, pad, s_off)
     if src is not None and a >= l0 and b <= l0 + src.shape[0]:
         crop = src[a - l0:b - l0, s_a:s_b]
     else:   # no cache, or beyond the band's cached lines (extreme motion): read the crop itself
@@ -1054,7 +1088,8 @@ def _indirect_window(geom, source, source_crop, c0, c1, r0, r1, st, interp, stat
         raise InputError("a window of the rectification needs more than 32000 source lines; "
                          "reduce the band width")
     with _phase(stats, "remap"):
-        return _remap(crop, s_a - s_off, a - l_off, lines, samples, valid, interp, inplace=True), valid
+        return _remap(crop, s_a - s_off, a - l_off, lines, samples, valid, interp, inplace=True,
+                      all_valid=all_valid), valid
 
 
 def _direct_window(geom, model, source_crop, c0, c1, r0, r1, st, stats):

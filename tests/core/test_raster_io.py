@@ -113,6 +113,32 @@ def test_overviews_from_aligned_windows_are_alpha_weighted_means(tmp_path):
     assert ds.GetMetadata("IMAGE_STRUCTURE")["INTERLEAVE"] == "BAND"
 
 
+def test_overviews_of_wholly_transparent_and_wholly_opaque_windows(tmp_path):
+    """The windows' fast paths (no weight pass): a window with no opaque pixel gives
+    transparent zeros in every level, an opaque one the plain means with alpha 255, a
+    mixed one the weighted means, all equal to the independent block means."""
+    rng = np.random.default_rng(5)
+    rows, cols = 1024, 3072                                 # factors 2, 4; windows 1024 x 1024
+    data = rng.integers(1, 255, (rows, cols), dtype=np.uint8)
+    alpha = np.zeros(data.shape, bool)
+    alpha[:, 1024:2048] = True                              # window 2 opaque
+    alpha[::3, 2048:] = True                                # window 3 mixed
+    out = tmp_path / "fast.tif"
+    with GeoTiffWriter(out, cols, rows, GT, _wkt(), np.uint8, alpha=True) as w:
+        for c in range(0, cols, 1024):
+            w.write(data[:, c:c + 1024], c, 0, alpha=alpha[:, c:c + 1024])
+    ds = gdal.Open(str(out))
+    for i, f in enumerate(overview_factors(cols, rows)):
+        mean, am = _block_mean(data.astype(float), alpha.astype(float), f)
+        ov = ds.GetRasterBand(1).GetOverview(i).ReadAsArray()
+        oa = ds.GetRasterBand(2).GetOverview(i).ReadAsArray()
+        n = 1024 // f
+        assert not ov[:, :n].any() and not oa[:, :n].any()
+        assert (oa[:, n:2 * n] == 255).all()
+        assert np.abs(ov - np.rint(mean)).max() <= 0.5 + 1e-9
+        np.testing.assert_array_equal(oa, np.rint(255 * am))
+
+
 def test_overviews_from_windows_with_nodata_and_odd_edge(tmp_path):
     """A float product with nodata and an odd size: overview cells over nodata only stay
     nodata, the others are the means of their valid pixels."""

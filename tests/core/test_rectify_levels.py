@@ -178,3 +178,28 @@ def test_node_step_is_in_pixels_whatever_the_tracks_sampling(mini_mission):
     half.track_a_mono = geom.track_a_mono[:, ::2]
     assert every >= 2                          # a stride of 1 sample would be 2 px
     assert half.node_step(0.02) == every
+
+
+def test_window_mask_and_crops_match_their_numpy_definitions():
+    """The window's valid mask (two cv2.inRange passes) is the pixels with line in
+    [-0.5, n - 0.5] and sample in [-0.5, d - 0.5] (NaN never), and the source crop the
+    [floor(min) - pad, ceil(max) + pad + 1) of the valid ones, with or without a mask."""
+    rng = np.random.default_rng(2)
+    lines = rng.uniform(-40.0, 140.0, (300, 200)).astype(np.float32)
+    samples = rng.uniform(-30.0, 90.0, (300, 200)).astype(np.float32)
+    lines[:7, :9] = np.nan
+    lines[10, 10], samples[11, 11] = -0.5 - 20.0, 63.5 - 5.0     # on the bounds (offsets 20, 5)
+    valid = R._valid_mask(lines, samples, 100, 64, 20.0, 5.0)
+    l, s = lines.astype(float) + 20.0, samples.astype(float) + 5.0
+    with np.errstate(invalid="ignore"):
+        ref = (l >= -0.5) & (l <= 99.5) & (s >= -0.5) & (s <= 63.5)
+    assert valid.dtype == bool and 0 < ref.sum() < ref.size
+    np.testing.assert_array_equal(valid, ref)
+    for values, size, off in ((lines, 100, 20.0), (samples, 64, 5.0)):
+        v = values[ref].astype(float) + off
+        expect = (max(0, int(np.floor(v.min())) - 3), min(size, int(np.ceil(v.max())) + 3 + 1))
+        assert R._crop_range(values, valid, size, 3, off) == expect
+        inner = values[100:, 50:60] if values is samples else values[200:, :]
+        w = inner.astype(float) + off
+        assert R._crop_range(np.ascontiguousarray(inner), None, size, 3, off) == (
+            max(0, int(np.floor(w.min())) - 3), min(size, int(np.ceil(w.max())) + 3 + 1))
