@@ -244,6 +244,7 @@ class DtmOnGrid:
     def __init__(self, path, grid: OrthoGrid, crs, folder):
         self.path, self.grid = os.fspath(path), grid
         self.dem, self._band, self._ds = None, None, None
+        self.warped = None          # the warped GeoTIFF in ``folder`` when not per window
         dem = open_dtm(path)
         gt = dem.geotransform
         same = osr_same(dem.crs_wkt, crs.wkt())
@@ -252,7 +253,8 @@ class DtmOnGrid:
             self._valid = np.isfinite(dem.array)
             self._values = np.where(self._valid, dem.array, 0.0)
         else:
-            self._ds = gdal.Open(warp_dtm(path, grid, crs.wkt(), folder))
+            self.warped = warp_dtm(path, grid, crs.wkt(), folder)
+            self._ds = gdal.Open(self.warped)
             self._band = self._ds.GetRasterBand(1)
 
     @property

@@ -93,6 +93,19 @@ def _context(job):
         return _cached_context(job)
 
 
+@functools.lru_cache(maxsize=1)       # a DTM array per process, not more
+def _cached_dtm_on_grid(job: ProductJob, folder):
+    ctx = _cached_context(job)
+    return O.DtmOnGrid(job.dtm, ctx["grid"], ctx["crs"], folder)
+
+
+def _dtm_on_grid(job, folder):
+    """The ortho cell heights of ``job`` (:class:`.ortho.DtmOnGrid`, the DTM's array
+    loaded once per process), for tasks that compute them per tile."""
+    with _LOCK:
+        return _cached_dtm_on_grid(job, folder)
+
+
 # --------------------------------------------------------------------------- tasks
 def _write_tile(path, data, valid):
     """Data and validity (1/0, same data type) of one window as a 2-band GeoTIFF, atomically."""
@@ -132,16 +145,20 @@ def rectify_tile(job: ProductJob, window, folder):
 
 
 def ortho_tile(job: ProductJob, window, dtm_on_grid, folder):
-    """Task: the ortho tile ``(c0, c1, r0, r1)`` of ``job`` (:func:`.ortho.ortho_window`,
-    cell heights read from ``dtm_on_grid``, the DTM warped onto the ortho grid) into
-    ``folder``. Returns (tile path or None, stats)."""
+    """Task: the ortho tile ``(c0, c1, r0, r1)`` of ``job`` (:func:`.ortho.ortho_window`)
+    into ``folder``; its cell heights read from ``dtm_on_grid`` (the DTM warped onto the
+    ortho grid) or, when it is None, computed for the tile from the DTM itself
+    (:class:`.ortho.DtmOnGrid`, the same heights). Returns (tile path or None, stats)."""
     t0 = time.perf_counter()
     c0, c1, r0, r1 = window
     ctx = _context(job)
     stats = {"hidden_cells": 0, "cells": 0, "context_s": time.perf_counter() - t0}
-    ds = gdal.Open(dtm_on_grid)
-    H = ds.GetRasterBand(1).ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
-    ds = None
+    if dtm_on_grid is None:
+        H = _dtm_on_grid(job, folder).heights(c0, c1, r0, r1)
+    else:
+        ds = gdal.Open(dtm_on_grid)
+        H = ds.GetRasterBand(1).ReadAsArray(c0, r0, c1 - c0, r1 - r0).astype(np.float64)
+        ds = None
     data, valid = O.ortho_window(ctx["geom"], R.SourceLines(ctx["image"]), H, c0, c1, r0, r1, job.method,
                                  job.resampling, stats)
     path = _write_tile(_tile_path(folder, c0, r0), data, valid) if valid.any() else None
@@ -256,7 +273,10 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
                for r in range(0, grid.rows, T) for c in range(0, grid.cols, T)]
     md = O.ortho_metadata(model, crs, grid, method, resampling, dtm, st, strip, channel, calibration)
     with _run_folder(output) as folder, open_executor(scheduler) as ex:
-        dtm_on_grid = O.warp_dtm(dtm, grid, crs.wkt(), folder)
+        # per tile from the DTM's array where that gives the warp's heights, else one warp
+        heights = O.DtmOnGrid(dtm, grid, crs, folder)
+        dtm_on_grid = heights.warped
+        del heights
         progress.info(f"ortho: {len(windows)} tiles on {ex.name}")
         results = ex.map(ortho_tile, [(job, w, dtm_on_grid, folder) for w in windows], _labels(job, windows),
                          work, what="ortho")
@@ -266,7 +286,7 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
     seconds = time.perf_counter() - t_start
     return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "seconds": seconds,
             "mpixel_per_s": grid.cols * grid.rows / seconds / 1e6, "method": method, "tiles": len(windows),
-            "executor": ex.name, "hidden_cells": 0, "cells": 0, **stats,
+            "executor": ex.name, "hidden_cells": 0, "cells": 0, "dtm_heights_per_tile": dtm_on_grid is None, **stats,
             "strip": strip, "channel": channel, "output": os.fspath(output)}
 
 

@@ -136,6 +136,7 @@ def test_dask_products_equal_the_local_ones(cluster, products, tmp_path):
     s = tiled.ortho(folder, tmp_path / "ortho.tif", str(folder / "truth" / "dem.tif"), calibration=cal,
                     pixel_size=4.0, scheduler=cluster)
     assert s["tiles"] >= 2 and s["cells"] > 0
+    assert s["dtm_heights_per_tile"]          # the workers' own heights (DtmOnGrid), no warped grid
     _same_product(out / "ortho.tif", tmp_path / "ortho.tif")
     assert sorted(os.listdir(tmp_path)) == ["ortho.tif", "rect.tif"]     # no tiles left beside them
 
