@@ -226,6 +226,8 @@ class GeoTiffWriter:
         elif self.nodata is not None:
             nd = float(self.nodata)
             weight = (~np.isnan(data) if np.isnan(nd) else data != self.dtype.type(nd)).astype(np.float32)
+            if np.isnan(nd):
+                data = np.where(weight > 0, data, 0)          # NaN x 0 would be NaN in the means
         else:
             weight = None
         level = data

@@ -139,21 +139,23 @@ def test_overviews_of_wholly_transparent_and_wholly_opaque_windows(tmp_path):
         np.testing.assert_array_equal(oa, np.rint(255 * am))
 
 
-def test_overviews_from_windows_with_nodata_and_odd_edge(tmp_path):
-    """A float product with nodata and an odd size: overview cells over nodata only stay
-    nodata, the others are the means of their valid pixels."""
+@pytest.mark.parametrize("nodata", [-9999.0, float("nan")])
+def test_overviews_from_windows_with_nodata_and_odd_edge(tmp_path, nodata):
+    """A float product with nodata (a number, or NaN) and an odd size: overview cells
+    over nodata only stay nodata, the others are the means of their valid pixels."""
     rows, cols = 1101, 1203                                 # factors 2, 4: edges padded
     z = np.add.outer(np.arange(rows, dtype=np.float32), 0.5 * np.arange(cols, dtype=np.float32))
-    z[:, :333] = -9999.0
+    z[:, :333] = nodata                                     # an odd column: mixed 2 x 2 blocks
     out = tmp_path / "z.tif"
-    with GeoTiffWriter(out, cols, rows, (0, 1, 0, 0, 0, -1), _wkt(), np.float32, nodata=-9999) as w:
+    with GeoTiffWriter(out, cols, rows, (0, 1, 0, 0, 0, -1), _wkt(), np.float32, nodata=nodata) as w:
         for r in range(0, rows, 512):
             for c in range(0, cols, 512):
                 w.write(z[r:r + 512, c:c + 512], c, r)
     ds = gdal.Open(str(out))
     ov = ds.GetRasterBand(1).GetOverview(0).ReadAsArray()
     assert ov.shape == ((rows + 1) // 2, (cols + 1) // 2)
-    zp = np.pad(z, ((0, 1), (0, 1)), constant_values=-9999.0).astype(float)
-    mean, wm = _block_mean(np.where(zp == -9999, 0, zp), (zp != -9999).astype(float), 2)
-    np.testing.assert_array_equal(ov == -9999, wm == 0)
+    zp = np.pad(z, ((0, 1), (0, 1)), constant_values=nodata).astype(float)
+    valid = ~np.isnan(zp) if np.isnan(nodata) else zp != nodata
+    mean, wm = _block_mean(np.where(valid, zp, 0), valid.astype(float), 2)
+    np.testing.assert_array_equal(np.isnan(ov) if np.isnan(nodata) else ov == nodata, wm == 0)
     np.testing.assert_allclose(ov[wm > 0], mean[wm > 0], rtol=0, atol=1e-3)
