@@ -635,14 +635,13 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
     summary = dict(TILE_COUNTS)
     pts_out = []
     try:
-        paths = {}
+        paths = {ch: os.path.join(tmp, f"{ch}.tif") for ch in CHANNELS}
+        c_geom = time.process_time()
+        ctx = _TileContext(model, crs, grid, paths)     # its geometries serve the rectification too
         c_rect = time.process_time()
         for ch, p in zip(CHANNELS, p_rect.split(1, 1, 1)):
             p.text(f"DTM: rectifying {ch}")
-            paths[ch] = os.path.join(tmp, f"{ch}.tif")
-            rectify_model(model, ch, images[ch], grid, crs, paths[ch], progress=p)
-        c_geom = time.process_time()
-        ctx = _TileContext(model, crs, grid, paths)
+            rectify_model(model, ch, images[ch], grid, crs, paths[ch], progress=p, geometry=ctx.geoms[ch])
         c_tiles = time.process_time()
         surface = EllipsoidalHeightSurface(plane_h, model.frame)
         gridder = _Gridder(dgrid, os.path.join(tmp, "raw.tif"), crs.wkt())
@@ -702,7 +701,7 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
                                            fill_holes, md, st, p_write)
         if points:
             _write_points(points, pts_out, crs)
-        summary.update(cpu_seconds_rectification=c_geom - c_rect, cpu_seconds_geometry=c_tiles - c_geom,
+        summary.update(cpu_seconds_rectification=c_tiles - c_rect, cpu_seconds_geometry=c_rect - c_geom,
                        cpu_seconds_writing=time.process_time() - c_write)
     finally:
         folder.close()

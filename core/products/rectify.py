@@ -1225,10 +1225,14 @@ def _cv_single_thread():
 
 
 def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, method="indirect",
-                  resampling="bilinear", metadata=None, settings=None, progress=None, cog=False):
+                  resampling="bilinear", metadata=None, settings=None, progress=None, cog=False, geometry=None):
     """Write the rectified image of ``channel`` of the strip ``model`` on ``grid`` to
-    ``output`` (GeoTIFF, alpha band). Returns a summary dict (sizes, seconds, Mpixel/s,
-    cells solved exactly)."""
+    ``output`` (GeoTIFF, alpha band). ``geometry``: the :class:`ChannelGeometry` of this
+    channel on this grid when the caller has built it already (the DTM's tiles use the
+    same). Returns a summary dict (sizes, seconds, Mpixel/s, cells solved exactly)."""
+    if geometry is not None and (geometry.channel != channel or geometry.grid is not grid
+                                 or geometry.model is not model):
+        raise ValueError("rectify_model: the geometry given is of another channel, grid or strip")
     progress = Progress.wrap(progress)
     st = settings or RectifySettings()
     check_method(method, METHODS, resampling)
@@ -1236,7 +1240,7 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
     source = SourceLines.of_channel(image_path, model, channel)
     prep, work = progress.split(1, 20)
     prep.set(0.0, "rectification: geometry")
-    geom = ChannelGeometry(model, channel, grid, crs)
+    geom = geometry or ChannelGeometry(model, channel, grid, crs)
     prep.set(1.0)
     stats = {"cpu_geometry": time.process_time() - cpu_start}
     band = max(512, (st.band_cols // 512) * 512)
