@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import sys
 import tempfile
 import time
@@ -39,7 +38,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from bench_rectify import _run_child, cpu_seconds, publish  # noqa: E402
+from bench_rectify import _run_child, cpu_seconds, peak_rss_mb, publish  # noqa: E402
 
 SECTION = "## DTM"
 FULL_LINES = 40000
@@ -183,7 +182,7 @@ def main(argv=None):
         kind, folder = a.child
         fn = {"ours": child_ours, "sgbm": child_sgbm}[kind]
         res = fn(folder, a.out, a.cols, a.rows)
-        res["_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        res["_rss_mb"] = peak_rss_mb()
         res["load_end"] = os.getloadavg()[0]
         print(json.dumps(res, default=float))
         return 0

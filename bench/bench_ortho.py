@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import shutil
 import sys
 import tempfile
@@ -310,7 +309,7 @@ def main(argv=None):
         res = {"indirect": lambda: child_indirect(data, a.out, a.section),
                "gdalwarp": lambda: child_gdalwarp(data, a.out, a.section, a.geoloc_step),
                "direct": lambda: child_direct(data, a.out, a.section, a.direct_size)}[kind]()
-        res["_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        res["_rss_mb"] = BR.peak_rss_mb()
         res["load_end"] = os.getloadavg()[0]
         print(json.dumps(res, default=float))
         return 0

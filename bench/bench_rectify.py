@@ -136,7 +136,7 @@ def child_indirect(folder, out):
                         os.path.join(out, "ours_indirect.tif"))
     s["wall_s"], s["cpu_s"] = time.perf_counter() - t, cpu_seconds() - c
     # the peak so far is the product's (the check below holds maps of its own)
-    s["product_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    s["product_rss_mb"] = peak_rss_mb()
     # geolocation error of the maps at random pixels
     geom = R.ChannelGeometry(model, "nadir", grid, crs)
     cols, rows = _sample_pixels(grid)
@@ -199,6 +199,21 @@ def cpu_seconds():
     """User + system CPU seconds of this process (all its threads) so far."""
     r = resource.getrusage(resource.RUSAGE_SELF)
     return r.ru_utime + r.ru_stime
+
+
+def peak_rss_mb():
+    """Peak resident memory (MB) of this process's own image: ``VmHWM`` of
+    /proc/self/status. Not ``ru_maxrss``: a child inherits its parent's RSS at the fork
+    through exec (Linux), so a bench child spawned after an in-process simulation of
+    1.7 GB reported 1.7 GB whatever it used."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def _geoloc_vrt(folder, out, step, value_image=None):
@@ -364,7 +379,7 @@ def main(argv=None):
         res = {"indirect": lambda: child_indirect(folder, a.out),
                "gdalwarp": lambda: child_gdalwarp(folder, a.out, a.geoloc_step),
                "direct": lambda: child_direct(folder, a.out, a.direct_cols)}[kind]()
-        res["_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        res["_rss_mb"] = peak_rss_mb()
         res["load_end"] = os.getloadavg()[0]
         print(json.dumps(res, default=float))
         return 0
