@@ -273,16 +273,16 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
                for r in range(0, grid.rows, T) for c in range(0, grid.cols, T)]
     md = O.ortho_metadata(model, crs, grid, method, resampling, dtm, st, strip, channel, calibration)
     with _run_folder(output) as folder, open_executor(scheduler) as ex:
-        # per tile from the DTM's array where that gives the warp's heights, else one warp
-        heights = O.DtmOnGrid(dtm, grid, crs, folder)
-        dtm_on_grid = heights.warped
-        del heights
+        # per tile from the DTM's array where that gives the warp's heights, else one warp;
+        # built through the tasks' cache, so the tasks of this process reuse it
+        dtm_on_grid = _dtm_on_grid(job, folder).warped
         progress.info(f"ortho: {len(windows)} tiles on {ex.name}")
         results = ex.map(ortho_tile, [(job, w, dtm_on_grid, folder) for w in windows], _labels(job, windows),
                          work, what="ortho")
         t_assemble = time.perf_counter()
         stats = _assemble(output, grid, crs, source.dtype, md, windows, results, final, zlevel=st.zlevel)
         stats["assemble_s"] = time.perf_counter() - t_assemble
+    _cached_dtm_on_grid.cache_clear()        # its DTM array and files are this run's
     seconds = time.perf_counter() - t_start
     return {"cols": grid.cols, "rows": grid.rows, "pixel_size_m": grid.pixel_size, "seconds": seconds,
             "mpixel_per_s": grid.cols * grid.rows / seconds / 1e6, "method": method, "tiles": len(windows),
