@@ -6,11 +6,14 @@
 Simulates the ``dpa`` preset without rendering (the geometry is what matters) and
 writes a synthetic 12000 x N uint8 texture as the nadir image. On the same grid
 (flight-aligned, nadir GSD, mean ground-point height) and with bilinear resampling it
-runs, each in its own process (peak RSS from getrusage of the child):
+runs, each in its own process (peak RSS: the child's VmHWM):
 
 * ours ``indirect`` end to end (geometry, maps, cv2.remap, DEFLATE tiles, overviews);
 * ``gdalwarp`` with geolocation arrays (GDAL's backmap) built from the same poses on
-  the plane, every ``--geoloc-step`` pixels and lines, into the same rotated grid;
+  the plane, every ``--geoloc-step`` pixels and lines, into the same rotated grid:
+  once with its own DEFLATE defaults and nodata 0, once writing the product ours
+  writes (alpha band, 512 x 512 tiles, DEFLATE level 1, AVERAGE overviews; the alpha
+  band also puts gdalwarp on its faster kernel without a destination nodata mask);
 * ours ``direct`` (IDW) on ``--direct-cols`` output columns (extrapolated).
 
 Geolocation error against the exact per-pixel solution (ground_to_image of the sensor
@@ -239,20 +242,52 @@ def _geoloc_vrt(folder, out, step, value_image=None):
     return vrt, grid, crs
 
 
-def _warp_into(vrt, path, grid, crs, dtype, cols=None, bands=1):
+def _warp_into(vrt, path, grid, crs, dtype, cols=None, bands=1, product=False):
+    """Warp ``vrt`` onto ``grid`` (columns ``cols``) into ``path``; (dataset, (wall s, CPU s)).
+    ``product``: the same GeoTIFF as ours (512 x 512 tiles, DEFLATE level 1, band
+    interleaved, an alpha band instead of nodata, internal AVERAGE overviews down to one
+    block, built inside the timing); otherwise gdalwarp's plain DEFLATE output (256 x 256
+    tiles, level 6, nodata 0, no overviews)."""
     from osgeo import gdal
+
+    from threeline.core.io.raster_io import BLOCK, ZLEVEL, overview_factors
     c0, c1 = cols or (0, grid.cols)
     gt = list(grid.geotransform)
     gt[0], gt[3] = gt[0] + c0 * gt[1], gt[3] + c0 * gt[4]
-    ds = gdal.GetDriverByName("GTiff").Create(path, c1 - c0, grid.rows, bands, dtype,
-                                              ["TILED=YES", "COMPRESS=DEFLATE", "NUM_THREADS=2", "BIGTIFF=IF_SAFER"])
+    opts = ["TILED=YES", "COMPRESS=DEFLATE", "NUM_THREADS=2", "BIGTIFF=IF_SAFER"]
+    if product:
+        opts += [f"BLOCKXSIZE={BLOCK}", f"BLOCKYSIZE={BLOCK}", f"ZLEVEL={ZLEVEL}", "INTERLEAVE=BAND"]
+    ds = gdal.GetDriverByName("GTiff").Create(path, c1 - c0, grid.rows, bands + int(product), dtype, opts)
     ds.SetGeoTransform(gt)
     ds.SetProjection(crs.wkt())
+    if product:
+        ds.GetRasterBand(bands + 1).SetColorInterpretation(gdal.GCI_AlphaBand)
     t, c = time.perf_counter(), cpu_seconds()
-    gdal.Warp(ds, vrt, geoloc=True, resampleAlg="bilinear", multithread=True,
-              warpOptions=["NUM_THREADS=2"], warpMemoryLimit=512, dstNodata=0 if bands == 1 else -1e9)
+    nodata = {} if product else {"dstNodata": 0 if bands == 1 else -1e9}
+    gdal.Warp(ds, vrt, geoloc=True, resampleAlg="bilinear", multithread=True, dstAlpha=product,
+              warpOptions=["NUM_THREADS=2"], warpMemoryLimit=512, **nodata)
     ds.FlushCache()
+    if product:
+        for k, v in {"COMPRESS_OVERVIEW": "DEFLATE", "ZLEVEL_OVERVIEW": str(ZLEVEL),
+                     "INTERLEAVE_OVERVIEW": "BAND", "GDAL_TIFF_OVR_BLOCKSIZE": str(BLOCK),
+                     "GDAL_NUM_THREADS": "2"}.items():
+            gdal.SetConfigOption(k, v)
+        ds.BuildOverviews("AVERAGE", overview_factors(c1 - c0, grid.rows))
+        ds.FlushCache()
     return ds, (time.perf_counter() - t, cpu_seconds() - c)
+
+
+def child_gdalwarp_product(folder, out, step):
+    """gdalwarp writing the product ours writes (alpha band, 512 tiles, DEFLATE level 1,
+    overviews): the like-for-like time; its geolocation is the plain run's."""
+    from osgeo import gdal
+    vrt, grid, crs = _geoloc_vrt(folder, out, step)
+    ds, (dt, dc) = _warp_into(vrt, os.path.join(out, "gdalwarp_product.tif"), grid, crs, gdal.GDT_Byte,
+                              product=True)
+    n_ovr = ds.GetRasterBand(1).GetOverviewCount()
+    del ds
+    return {"wall_s": dt, "cpu_s": dc, "cols": grid.cols, "rows": grid.rows, "geoloc_step": step,
+            "overviews": n_ovr, "geolocation": {"rms_px": float("nan"), "max_px": float("nan")}}
 
 
 def child_gdalwarp(folder, out, step):
@@ -364,7 +399,7 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join(os.path.dirname(HERE), "build", "bench_rectify"))
     ap.add_argument("--direct-cols", type=int, default=1024)
     ap.add_argument("--geoloc-step", type=int, default=16)
-    ap.add_argument("--skip", nargs="*", default=[], choices=["gdalwarp", "direct"])
+    ap.add_argument("--skip", nargs="*", default=[], choices=["gdalwarp", "gdalwarp_product", "direct"])
     ap.add_argument("--section-cols", type=int, default=0,
                     help="only the middle N output columns of the grid (0: the whole strip)")
     ap.add_argument("--child", nargs="+")
@@ -378,6 +413,7 @@ def main(argv=None):
         kind, folder = a.child[0], a.child[1]
         res = {"indirect": lambda: child_indirect(folder, a.out),
                "gdalwarp": lambda: child_gdalwarp(folder, a.out, a.geoloc_step),
+               "gdalwarp_product": lambda: child_gdalwarp_product(folder, a.out, a.geoloc_step),
                "direct": lambda: child_direct(folder, a.out, a.direct_cols)}[kind]()
         res["_rss_mb"] = peak_rss_mb()
         res["load_end"] = os.getloadavg()[0]
@@ -390,8 +426,8 @@ def main(argv=None):
     common = ["--out", a.out, "--direct-cols", str(a.direct_cols), "--geoloc-step", str(a.geoloc_step),
               "--section-cols", str(a.section_cols)]
     res = {"indirect": _run_child(["indirect", folder], common)}
-    for k in ("gdalwarp", "direct"):
-        if k not in a.skip:
+    for k in ("gdalwarp", "gdalwarp_product", "direct"):
+        if k not in a.skip and not (k == "gdalwarp_product" and "gdalwarp" in a.skip):
             res[k] = _run_child([k, folder], common)
     rm1 = remap_throughput()
     ours = res["indirect"]
@@ -400,6 +436,10 @@ def main(argv=None):
     if "gdalwarp" in res:
         g = res["gdalwarp"]
         rows.append((f"gdalwarp -geoloc (step {g['geoloc_step']}, bilinear)", g, g["wall_s"], g["cpu_s"]))
+    if "gdalwarp_product" in res:
+        g = res["gdalwarp_product"]
+        rows.append((f"gdalwarp -geoloc, ours' product (alpha, 512 tiles, level 1, {g['overviews']} overviews)",
+                     g, g["wall_s"], g["cpu_s"]))
     if "direct" in res:
         d = res["direct"]
         rows.append((f"ours direct IDW ({a.direct_cols} columns, extrapolated)", d,
@@ -436,8 +476,15 @@ def main(argv=None):
               f"phases apart): {phase_breakdown(ours)}.", ""]
     if "gdalwarp" in res:
         g = res["gdalwarp"]
-        lines.insert(-1, f"ours / gdalwarp speed: {g['wall_s'] / ours['wall_s']:.1f}x wall, "
-                     f"{g['cpu_s'] / ours['cpu_s']:.1f}x CPU.")
+        speed = (f"ours / gdalwarp speed: {g['wall_s'] / ours['wall_s']:.1f}x wall, "
+                 f"{g['cpu_s'] / ours['cpu_s']:.1f}x CPU (gdalwarp's own output: 256 x 256 tiles, DEFLATE "
+                 "level 6, nodata, no overviews)")
+        if "gdalwarp_product" in res:
+            p = res["gdalwarp_product"]
+            speed += (f"; against gdalwarp writing ours' product (alpha band, 512 x 512 tiles, DEFLATE level 1, "
+                      f"AVERAGE overviews built in the timing): {p['wall_s'] / ours['wall_s']:.1f}x wall, "
+                      f"{p['cpu_s'] / ours['cpu_s']:.1f}x CPU")
+        lines.insert(-1, speed + ".")
     return publish(lines, res, SECTION)
 
 
