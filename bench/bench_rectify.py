@@ -267,6 +267,7 @@ def _warp_into(vrt, path, grid, crs, dtype, cols=None, bands=1, product=False):
     gdal.Warp(ds, vrt, geoloc=True, resampleAlg="bilinear", multithread=True, dstAlpha=product,
               warpOptions=["NUM_THREADS=2"], warpMemoryLimit=512, **nodata)
     ds.FlushCache()
+    warp = (time.perf_counter() - t, cpu_seconds() - c)
     if product:
         for k, v in {"COMPRESS_OVERVIEW": "DEFLATE", "ZLEVEL_OVERVIEW": str(ZLEVEL),
                      "INTERLEAVE_OVERVIEW": "BAND", "GDAL_TIFF_OVR_BLOCKSIZE": str(BLOCK),
@@ -274,7 +275,7 @@ def _warp_into(vrt, path, grid, crs, dtype, cols=None, bands=1, product=False):
             gdal.SetConfigOption(k, v)
         ds.BuildOverviews("AVERAGE", overview_factors(c1 - c0, grid.rows))
         ds.FlushCache()
-    return ds, (time.perf_counter() - t, cpu_seconds() - c)
+    return ds, (time.perf_counter() - t, cpu_seconds() - c) + warp
 
 
 def child_gdalwarp_product(folder, out, step):
@@ -282,18 +283,19 @@ def child_gdalwarp_product(folder, out, step):
     overviews): the like-for-like time; its geolocation is the plain run's."""
     from osgeo import gdal
     vrt, grid, crs = _geoloc_vrt(folder, out, step)
-    ds, (dt, dc) = _warp_into(vrt, os.path.join(out, "gdalwarp_product.tif"), grid, crs, gdal.GDT_Byte,
-                              product=True)
+    ds, (dt, dc, wt, wc) = _warp_into(vrt, os.path.join(out, "gdalwarp_product.tif"), grid, crs, gdal.GDT_Byte,
+                                      product=True)
     n_ovr = ds.GetRasterBand(1).GetOverviewCount()
     del ds
-    return {"wall_s": dt, "cpu_s": dc, "cols": grid.cols, "rows": grid.rows, "geoloc_step": step,
+    return {"wall_s": dt, "cpu_s": dc, "warp_wall_s": wt, "warp_cpu_s": wc, "cols": grid.cols, "rows": grid.rows,
+            "geoloc_step": step,
             "overviews": n_ovr, "geolocation": {"rms_px": float("nan"), "max_px": float("nan")}}
 
 
 def child_gdalwarp(folder, out, step):
     from osgeo import gdal
     vrt, grid, crs = _geoloc_vrt(folder, out, step)
-    ds, (dt, dc) = _warp_into(vrt, os.path.join(out, "gdalwarp.tif"), grid, crs, gdal.GDT_Byte)
+    ds, (dt, dc, _, _) = _warp_into(vrt, os.path.join(out, "gdalwarp.tif"), grid, crs, gdal.GDT_Byte)
     del ds                      # closes the file
     # its geolocation: warp the source line and sample indices over a band of columns
     m, cal, model, crs, grid = _context(folder)
@@ -483,7 +485,9 @@ def main(argv=None):
             p = res["gdalwarp_product"]
             speed += (f"; against gdalwarp writing ours' product (alpha band, 512 x 512 tiles, DEFLATE level 1, "
                       f"AVERAGE overviews built in the timing): {p['wall_s'] / ours['wall_s']:.1f}x wall, "
-                      f"{p['cpu_s'] / ours['cpu_s']:.1f}x CPU")
+                      f"{p['cpu_s'] / ours['cpu_s']:.1f}x CPU; its warp alone (with the alpha band, before "
+                      f"the overviews) {p['warp_wall_s']:.1f} s wall, {p['warp_cpu_s']:.1f} CPU-s: "
+                      f"{p['warp_wall_s'] / ours['wall_s']:.1f}x wall, {p['warp_cpu_s'] / ours['cpu_s']:.1f}x CPU")
         lines.insert(-1, speed + ".")
     return publish(lines, res, SECTION)
 
