@@ -242,12 +242,14 @@ def _geoloc_vrt(folder, out, step, value_image=None):
     return vrt, grid, crs
 
 
-def _warp_into(vrt, path, grid, crs, dtype, cols=None, bands=1, product=False):
-    """Warp ``vrt`` onto ``grid`` (columns ``cols``) into ``path``; (dataset, (wall s, CPU s)).
+def _warp_into(vrt, path, grid, crs, dtype, cols=None, bands=1, product=False, overviews=False):
+    """Warp ``vrt`` onto ``grid`` (columns ``cols``) into ``path``; (dataset, (wall s, CPU s
+    of the whole run, wall s, CPU s of the warp alone)).
     ``product``: the same GeoTIFF as ours (512 x 512 tiles, DEFLATE level 1, band
     interleaved, an alpha band instead of nodata, internal AVERAGE overviews down to one
     block, built inside the timing); otherwise gdalwarp's plain DEFLATE output (256 x 256
-    tiles, level 6, nodata 0, no overviews)."""
+    tiles, level 6, nodata 0), with internal AVERAGE overviews after the warp when
+    ``overviews``."""
     from osgeo import gdal
 
     from threeline.core.io.raster_io import BLOCK, ZLEVEL, overview_factors
@@ -268,10 +270,12 @@ def _warp_into(vrt, path, grid, crs, dtype, cols=None, bands=1, product=False):
               warpOptions=["NUM_THREADS=2"], warpMemoryLimit=512, **nodata)
     ds.FlushCache()
     warp = (time.perf_counter() - t, cpu_seconds() - c)
-    if product:
-        for k, v in {"COMPRESS_OVERVIEW": "DEFLATE", "ZLEVEL_OVERVIEW": str(ZLEVEL),
-                     "INTERLEAVE_OVERVIEW": "BAND", "GDAL_TIFF_OVR_BLOCKSIZE": str(BLOCK),
-                     "GDAL_NUM_THREADS": "2"}.items():
+    if product or overviews:
+        config = {"COMPRESS_OVERVIEW": "DEFLATE", "GDAL_NUM_THREADS": "2"}
+        if product:
+            config.update(ZLEVEL_OVERVIEW=str(ZLEVEL), INTERLEAVE_OVERVIEW="BAND",
+                          GDAL_TIFF_OVR_BLOCKSIZE=str(BLOCK))
+        for k, v in config.items():
             gdal.SetConfigOption(k, v)
         ds.BuildOverviews("AVERAGE", overview_factors(c1 - c0, grid.rows))
         ds.FlushCache()
@@ -295,7 +299,8 @@ def child_gdalwarp_product(folder, out, step):
 def child_gdalwarp(folder, out, step):
     from osgeo import gdal
     vrt, grid, crs = _geoloc_vrt(folder, out, step)
-    ds, (dt, dc, _, _) = _warp_into(vrt, os.path.join(out, "gdalwarp.tif"), grid, crs, gdal.GDT_Byte)
+    ds, (tt, tc, dt, dc) = _warp_into(vrt, os.path.join(out, "gdalwarp.tif"), grid, crs, gdal.GDT_Byte,
+                                      overviews=True)
     del ds                      # closes the file
     # its geolocation: warp the source line and sample indices over a band of columns
     m, cal, model, crs, grid = _context(folder)
@@ -311,7 +316,8 @@ def child_gdalwarp(folder, out, step):
     ll, ss = L[rows, cols - c0], S[rows, cols - c0]
     bad = (ll < -1e8) | (ss < -1e8)
     ll[bad], ss[bad] = np.nan, np.nan
-    return {"wall_s": dt, "cpu_s": dc, "cols": grid.cols, "rows": grid.rows, "geoloc_step": step,
+    return {"wall_s": dt, "cpu_s": dc, "with_overviews_wall_s": tt, "with_overviews_cpu_s": tc,
+            "cols": grid.cols, "rows": grid.rows, "geoloc_step": step,
             "geolocation": _errors(model, grid, crs, cols, rows, ll, ss)}
 
 
@@ -480,7 +486,10 @@ def main(argv=None):
         g = res["gdalwarp"]
         speed = (f"ours / gdalwarp speed: {g['wall_s'] / ours['wall_s']:.1f}x wall, "
                  f"{g['cpu_s'] / ours['cpu_s']:.1f}x CPU (gdalwarp's own output: 256 x 256 tiles, DEFLATE "
-                 "level 6, nodata, no overviews)")
+                 "level 6, nodata, no overviews); with AVERAGE overviews built after the warp (a nodata "
+                 f"product as SPEC allows it) {g['with_overviews_wall_s']:.1f} s wall, "
+                 f"{g['with_overviews_cpu_s']:.1f} CPU-s: {g['with_overviews_wall_s'] / ours['wall_s']:.1f}x wall, "
+                 f"{g['with_overviews_cpu_s'] / ours['cpu_s']:.1f}x CPU")
         if "gdalwarp_product" in res:
             p = res["gdalwarp_product"]
             speed += (f"; against gdalwarp writing ours' product (alpha band, 512 x 512 tiles, DEFLATE level 1, "
