@@ -146,7 +146,7 @@ class LinearizedImage:
         self.models, self.h = models, float(h)
         self.strip = np.asarray(strip, dtype=object)
         self.channel = np.asarray(channel, dtype=object)
-        self.lines = np.asarray(lines, float)
+        self.lines = lines = np.asarray(lines, float)
         self.n = n = self.lines.size
         self.groups = _groups(self.strip, self.channel) if groups is None else groups
         if poses is None:
@@ -154,13 +154,18 @@ class LinearizedImage:
             strips = {}
             for st, _, k in self.groups:
                 strips.setdefault(st, []).append(k)
-            X0, R = np.full((3, n, 3), np.nan), np.full((3, n, 3, 3), np.nan)
-            for st, ks in strips.items():
-                k = ks[0] if len(ks) == 1 else np.concatenate([np.arange(n)[i] for i in ks])
-                lk = self.lines[k]
-                x, r = models[st].pose(np.concatenate([lk - h, lk, lk + h]))
-                X0[:, k], R[:, k] = x.reshape(3, lk.size, 3), r.reshape(3, lk.size, 3, 3)
-            poses = (X0, R)
+            if len(strips) == 1:
+                # one strip (the DTM's rays): its poses are the arrays, nothing scattered
+                x, r = models[next(iter(strips))].pose(np.concatenate([lines - h, lines, lines + h]))
+                poses = (x.reshape(3, n, 3), r.reshape(3, n, 3, 3))
+            else:
+                X0, R = np.full((3, n, 3), np.nan), np.full((3, n, 3, 3), np.nan)
+                for st, ks in strips.items():
+                    k = ks[0] if len(ks) == 1 else np.concatenate([np.arange(n)[i] for i in ks])
+                    lk = self.lines[k]
+                    x, r = models[st].pose(np.concatenate([lk - h, lk, lk + h]))
+                    X0[:, k], R[:, k] = x.reshape(3, lk.size, 3), r.reshape(3, lk.size, 3, 3)
+                poses = (X0, R)
         self.X0, self.R = poses
 
     def __getitem__(self, idx) -> "LinearizedImage":
@@ -416,16 +421,26 @@ def linear_intersection(lin: "LinearizedImage", samples, pidx, n_points):
 
 def _linear_system(lin: "LinearizedImage", samples, pidx, n_points):
     """(M (P,3,3), b (P,3)) of :func:`linear_intersection`: M X = b."""
-    M = np.zeros((n_points, 3, 3))
-    b = np.zeros((n_points, 3))
+    return _ray_system(lin.X0[1], ray_directions(lin, samples), pidx, n_points)
+
+
+def ray_directions(lin: "LinearizedImage", samples):
+    """Unit directions u (n,3) in the m frame of the rays of ``lin``'s lines (centre
+    poses) and ``samples``: ``R_c^m x_c`` (docs/formats.md, section 3); the ray of a ray's
+    observation (line, sample) is ``X0(line) + t u``, every point of which the channel
+    images at that line and sample."""
+    u = np.full((lin.n, 3), np.nan)
     for s, c, k in lin.groups:
-        X0, R = lin.center_pose(k)
+        _, R = lin.center_pose(k)
         d = np.einsum("nij,nj->ni", R, lin.models[s].camera.ray_c(c, samples[k]))
-        u = d / np.linalg.norm(d, axis=1, keepdims=True)
-        P = np.eye(3) - u[:, :, None] * u[:, None, :]
-        M += _sum_by(pidx[k], P, n_points)
-        b += _sum_by(pidx[k], np.einsum("nij,nj->ni", P, X0), n_points)
-    return M, b
+        u[k] = d / np.linalg.norm(d, axis=1, keepdims=True)
+    return u
+
+
+def _ray_system(X0, u, pidx, n_points):
+    """(M, b) of sum (I - u u^T) X = sum (I - u u^T) X0 over rays (X0 (n,3), u (n,3))."""
+    P = np.eye(3) - u[:, :, None] * u[:, None, :]
+    return _sum_by(pidx, P, n_points), _sum_by(pidx, np.einsum("nij,nj->ni", P, X0), n_points)
 
 
 def _sum_by(index, values, n):
@@ -452,7 +467,7 @@ def _normal_equations(A, w, v, pidx, P):
     return N, g
 
 
-def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, passes=2):
+def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, passes=2, lazy=False):
     """Weighted Gauss-Newton (module docstring, step 2) for the points X (P,3 m; NaN rows:
     start from :func:`linear_intersection`) from the rays of ``lin`` (observations
     ``obs`` (n,2) original pixels, point index ``pidx`` (n,) in [0, P)), weights ``w``
@@ -461,8 +476,11 @@ def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, pass
     computed from the last pass's points (the first passes to ``FIRST_PASS_TOL_M``);
     analytic Jacobian (:meth:`LinearizedImage.jacobian`); the 3 x 3 normal equations
     solved and inverted in closed form (:func:`_inverse3`, condition bound 1e12).
-    Returns (X, Qxx (P,3,3) = N^-1, v (n,2) computed - observed, A (n,2,3), ok (P,), the
-    last LinearizedImage); not ok: parallel rays, a failed projection, no convergence."""
+    ``lazy``: a point whose step fell below the tolerance is not evaluated again (its v,
+    A and Qxx stay those of its last linearization, ``X_eval``), so a few slow points do
+    not cost a whole evaluation. Returns (X, Qxx (P,3,3) = N^-1, v (n,2) computed - observed, A (n,2,3), ok (P,), the
+    last LinearizedImage, X_eval (P,3): the points v, A and Qxx were evaluated at, before
+    the last step); not ok: parallel rays, a failed projection, no convergence."""
     pidx = np.asarray(pidx, np.int64)
     P = X.shape[0]
     start = ~np.all(np.isfinite(X), axis=1)
@@ -473,22 +491,31 @@ def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, pass
 
     n = pidx.size
     comp, A = np.full((n, 2), np.nan), np.full((n, 2, 3), np.nan)
+    X_eval = X.copy()
 
     def evaluate(moved):
         # image and Jacobian of the rays whose point moved (the others' are current);
         # their bad rays (no image) take their points out
         r = np.flatnonzero(moved[pidx])
         comp[r], A[r] = lin.jacobian(X[pidx[r]], None if r.size == n else r)
+        X_eval[moved] = X[moved]
         bad = ~np.all(np.isfinite(comp[r]), axis=1) | ~np.all(np.isfinite(A[r]), axis=(1, 2))
         ok[pidx[r[bad]]] = False
 
     def normals(r):
         # the normal equations over the rays r (all rays of their points)
+        if r.size == n:
+            return _normal_equations(A, w, comp - obs, pidx, P)
         return _normal_equations(A[r], w if np.ndim(w) == 0 else w[r], comp[r] - obs[r], pidx[r], P)
 
     converged = False
+    Q_last = np.full((P, 3, 3), np.nan)       # lazy: N^-1 of each point's last linearization
     for pss in range(passes):
-        if pss:
+        if pss and lazy:
+            # the lines of the last pass's points: its last image and Jacobian updated by
+            # the last step (second order in a step below the pass's tolerance)
+            lin = lin.at(comp[:, 0] + np.einsum("nj,nj->n", A[:, 0], X[pidx] - X_eval[pidx]))
+        elif pss:
             lin = lin.at(lin.image(X[pidx])[:, 0])
         # the first pass only brings the lines close to the solution's
         tol = tol_m if pss == passes - 1 else max(tol_m, FIRST_PASS_TOL_M)
@@ -498,26 +525,37 @@ def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, pass
             act = np.flatnonzero(active & ok)
             N, g = normals(np.flatnonzero((active & ok)[pidx]))
             Ninv, solvable_a = _inverse3(N[act], 1e12)
+            if lazy:
+                Q_last[act] = Ninv
             solvable = np.zeros(P, bool)
             solvable[act] = solvable_a
             ok &= solvable | ~active
             dX = np.zeros((P, 3))
             dX[act] = np.where(solvable_a[:, None], np.einsum("nij,nj->ni", np.nan_to_num(Ninv), g[act]), 0.0)
             X = X + dX
-            moved = solvable
             active = solvable & (np.max(np.abs(dX), axis=1) > tol)
+            moved = active if lazy else solvable
             if not active.any():
                 converged = True
                 break
     if not converged:
         evaluate(moved)
     # else: comp, A of the last iteration, before a step below tol_m
-    N, _ = normals(np.flatnonzero(ok[pidx]))
+    if lazy:
+        # the points evaluated after their last solve (no convergence) need their N^-1
+        again = np.flatnonzero((moved & ok)[pidx]) if not converged else np.zeros(0, np.int64)
+        if again.size:
+            N, _ = normals(again)
+            k = np.flatnonzero(moved & ok)
+            Q_last[k], _ = _inverse3(N[k], 1e12)
+        Qxx, inv = Q_last, np.all(np.isfinite(Q_last), axis=(1, 2))
+    else:
+        N, _ = normals(np.flatnonzero(ok[pidx]))
+        Qxx, inv = _inverse3(N, 1e12)
     v = comp - obs
-    Qxx, inv = _inverse3(N, 1e12)
     ok &= inv
     v[~ok[pidx]] = np.nan
-    return X, Qxx, v, A, ok, lin
+    return X, Qxx, v, A, ok, lin, X_eval
 
 
 def _inverse3(M, max_cond):
@@ -543,8 +581,13 @@ def intersect_dense(models, strip, channel, line, sample, pidx, n_points, sigma_
     ``channel`` (str per ray; rays of one channel best contiguous: their poses are then
     views, not copies), original pixels (``line``, ``sample``), point index ``pidx`` (N,)
     int in [0, ``n_points``), every point with 2+ rays; ``sigma_px`` per image
-    coordinate (W = I / sigma_px^2). The same Gauss-Newton (:func:`_gauss_newton`), with
-    integer point indices and no object arrays in the loop; sigmas through one Jacobian
+    coordinate (W = I / sigma_px^2). The same Gauss-Newton (:func:`_gauss_newton`, its
+    ``passes``, from the point nearest the rays), with integer point indices and no object
+    arrays in the loop, lazy (a point whose step fell below the tolerance is not evaluated
+    again; the next pass linearized about the lines of the last image and Jacobian
+    updated by that step instead of a new image evaluation). The residuals are those of
+    the final point (the last step's linear change added: exact to second order in a step
+    below ``tol_m``). Sigmas through one Jacobian
     of m -> CRS at the points' centroid when they lie within ``JACOBIAN_SPREAD_M`` (a
     tile: the frames turn by 1e-4 rad per 600 m; sigma changes < 1e-4 of itself), else
     per point; the points themselves through :func:`m_to_crs_local` (exact to 1e-5 m).
@@ -554,8 +597,10 @@ def intersect_dense(models, strip, channel, line, sample, pidx, n_points, sigma_
     P, n = int(n_points), pidx.size
     obs = np.column_stack([np.asarray(line, float), np.asarray(sample, float)])
     lin = LinearizedImage(models, np.full(n, strip, dtype=object), np.asarray(channel, dtype=object), obs[:, 0])
-    X, Qxx, v, _, ok, _ = _gauss_newton(lin, obs, pidx, np.full((P, 3), np.nan), 1.0 / float(sigma_px) ** 2,
-                                        max_iter, tol_m, passes)
+    w = 1.0 / float(sigma_px) ** 2
+    X, Qxx, v, A, ok, _, X_eval = _gauss_newton(lin, obs, pidx, np.full((P, 3), np.nan), w, max_iter, tol_m, passes,
+                                                lazy=True)
+    v = v + np.einsum("nij,nj->ni", A, X[pidx] - X_eval[pidx])
     rmse = np.sqrt(np.bincount(pidx, np.sum(v ** 2, axis=1), P) / np.maximum(2 * np.bincount(pidx, None, P), 1))
     xyz, sigma = np.full((P, 3), np.nan), np.full((P, 3), np.nan)
     k = np.flatnonzero(ok)
@@ -636,7 +681,7 @@ def intersect_points(models, rays: Rays, mission_crs=None, w_critical=W_CRITICAL
         lin0 = rays.linearization[sel] if rays.linearization is not None else \
             LinearizedImage(models, rays.strip[sel], rays.channel[sel], rays.line[sel])
         obs = np.stack([rays.line[sel], rays.sample[sel]], axis=1)
-        Xs, Qs, v, A, ok, _ = _gauss_newton(lin0, obs, lp, X0, W_all[sel], max_iter, tol_m)
+        Xs, Qs, v, A, ok, _, _ = _gauss_newton(lin0, obs, lp, X0, W_all[sel], max_iter, tol_m)
         comp_final[sel] = v + np.stack([rays.line[sel], rays.sample[sel]], axis=1)
         X[pts], Qxx[pts] = Xs, Qs
         for p in pts[~ok]:
