@@ -1,7 +1,7 @@
 """DTM of a section of one DPA strip: our whole threeline:dtm pipeline against raw cv2.StereoSGBM.
 
     PYTHONPATH=$P .venv/bin/python bench/bench_dtm.py [--lines 8800] [--cols 1024] [--rows 2048]
-        [--out build/bench_dtm] [--local-range 30 | --ranges 30,tile]
+        [--out build/bench_dtm] [--local-range 30 | --ranges 30,tile] [--lr-check mirrored|sgbm]
 
 Simulates the ``dpa`` preset (12000 detectors, 25 cm GSD, rendered from the shipped DEM
 and texture) with ``--lines`` lines: the triple overlap of a DPA strip starts about
@@ -12,13 +12,15 @@ its getrusage; CPU = user + system of all its threads; the 1-minute load average
 * ours: :func:`threeline.core.products.dtm.dtm` with the truth calibration on the
   ``--cols`` x ``--rows`` window of the rectified grid in the middle of the triple
   overlap (``DtmSettings.section``): rectification of the three channels, SGBM of
-  forward-backward, forward-nadir and nadir-backward both ways, sub-pixel refinement,
-  chain validation, rigorous intersection of every match, gridding, GeoTIFF;
+  forward-backward, forward-nadir and nadir-backward with the left-right check,
+  sub-pixel refinement, chain validation, rigorous intersection of every match,
+  gridding, GeoTIFF;
 * raw SGBM: the same rectified windows (written by the same ``rectify_model``, not
   timed), one ``StereoSGBM.compute`` (same block, P1/P2 and disparity range) of forward /
   backward on the whole window, left image only (the issue's reference), and, side by
-  side, the raw SGBM of the same three pairs both ways (6 ``compute`` calls: what ours
-  runs before any work of its own), so the overhead of everything else is visible.
+  side, the raw SGBM of the same three pairs as ours runs them (3 ``compute`` calls with
+  OpenCV's left-right check, or 6 with ``lr_check="mirrored"``: what ours runs before
+  any work of its own), so the overhead of everything else is visible.
 
 Mpixel/s are window pixels (one forward-backward pair) per second; the full strip is
 extrapolated from the rate; the CPU of the rigorous intersection (back-projection and least
@@ -43,6 +45,12 @@ from bench_rectify import _run_child, cpu_seconds, peak_rss_mb, publish  # noqa:
 SECTION = "## DTM"
 FULL_LINES = 40000
 LOCAL_RANGE_M = float(os.environ["BENCH_DTM_LOCAL_RANGE_M"]) if os.environ.get("BENCH_DTM_LOCAL_RANGE_M") else None
+LR_CHECK = None            # --lr-check: SgbmSettings.lr_check of both children (None: its default)
+
+
+def _sgbm_settings():
+    from threeline.core.matching.dense import SgbmSettings
+    return SgbmSettings() if LR_CHECK is None else SgbmSettings(lr_check=LR_CHECK)
 
 
 def _setup(out, lines):
@@ -75,7 +83,7 @@ def _context(folder, cols, rows):
     # the middle of the overlap's columns, the middle of the grid's rows
     c_mid, r_mid = int(0.5 * (a.min() + a.max())), grid.rows // 2
     section = (c_mid - cols // 2, c_mid + cols - cols // 2, r_mid - rows // 2, r_mid + rows - rows // 2)
-    st = D.DtmSettings(section=section)
+    st = D.DtmSettings(section=section, sgbm=_sgbm_settings())
     grid_s, _ = D._section(grid, overlap, section)
     if LOCAL_RANGE_M is not None:
         # the heights of the truth terrain under the window +- LOCAL_RANGE_M (what a coarse
@@ -118,10 +126,12 @@ def child_ours(folder, out, cols, rows):
 
 def child_sgbm(folder, out, cols, rows):
     """Raw SGBM on the rectified window: forward-backward one way (the issue's reference),
-    and the same three pairs threeline:dtm matches, each both ways (6 compute() calls, the
-    right image's pass on the mirrored pair as :func:`..matching.dense.match_pair` runs it)."""
+    and the same three pairs threeline:dtm matches, as :func:`..matching.dense.match_pair`
+    runs them: with OpenCV's left-right check (``disp12MaxDiff``, 3 compute() calls; the
+    default ``lr_check="sgbm"``) or each both ways (6, the right image's pass on the
+    mirrored pair, ``lr_check="mirrored"``)."""
     import cv2
-    from threeline.core.matching.dense import SgbmSettings, disparity_window, to_uint8
+    from threeline.core.matching.dense import disparity_window, to_uint8
     from threeline.core.products import dtm as D
     from threeline.core.products.rectify import rectify_model
     m, cal, model, crs, st, h_range, bounds, grid, _ = _context(folder, cols, rows)
@@ -132,13 +142,16 @@ def child_sgbm(folder, out, cols, rows):
             rectify_model(model, ch, m.strip("strip01").images[ch], grid, crs, path)
             images[ch] = D._Rectified(path).window(0, 0, grid.cols, grid.rows)
     u8 = dict(zip(D.CHANNELS, to_uint8([images[ch][0] for ch in D.CHANNELS], [images[ch][1] for ch in D.CHANNELS])))
-    sg = SgbmSettings()
+    sg = _sgbm_settings()
     b = sg.block_size
 
-    def matcher(pair):
+    mirrored = sg.lr_check == "mirrored"
+
+    def matcher(pair, disp12=-1):
         lo, n = disparity_window(bounds[pair][0] - st.disparity_margin_px, bounds[pair][1] + st.disparity_margin_px)
         return lo, n, cv2.StereoSGBM_create(minDisparity=lo, numDisparities=n, blockSize=b, P1=sg.p1_factor * b * b,
-                                            P2=sg.p2_factor * b * b, disp12MaxDiff=-1, uniquenessRatio=sg.uniqueness,
+                                            P2=sg.p2_factor * b * b, disp12MaxDiff=disp12,
+                                            uniquenessRatio=sg.uniqueness,
                                             speckleWindowSize=sg.speckle_window, speckleRange=sg.speckle_range,
                                             mode=sg.mode)
     fb = ("forward", "backward")
@@ -146,17 +159,20 @@ def child_sgbm(folder, out, cols, rows):
     t, c = time.perf_counter(), cpu_seconds()
     d = mt.compute(u8["forward"], u8["backward"])
     wall, cpu = time.perf_counter() - t, cpu_seconds() - c
-    # the three pairs both ways: what threeline:dtm's matching runs before its own work
+    # the three pairs as threeline:dtm's matching runs them before its own work
     pairs = [p for p in (fb, ("forward", "nadir"), ("nadir", "backward")) if bounds[p] is not None]
-    mts = [(p, matcher(p)[2]) for p in pairs]
+    disp12 = -1 if mirrored else max(1, int(np.ceil(sg.lr_tolerance_px)))
+    mts = [(p, matcher(p, disp12)[2]) for p in pairs]
     t6, c6 = time.perf_counter(), cpu_seconds()
     for (left, right), mp in mts:
         mp.compute(u8[left], u8[right])
-        mp.compute(np.ascontiguousarray(u8[right][:, ::-1]), np.ascontiguousarray(u8[left][:, ::-1]))
+        if mirrored:
+            mp.compute(np.ascontiguousarray(u8[right][:, ::-1]), np.ascontiguousarray(u8[left][:, ::-1]))
     wall6, cpu6 = time.perf_counter() - t6, cpu_seconds() - c6
     return {"wall_s": wall, "cpu_s": cpu, "window_px": grid.cols * grid.rows, "num_disparities": n,
             "min_disparity": lo, "valid": float(np.mean(d >= 16 * lo)), "threads": cv2.getNumThreads(),
-            "six_wall_s": wall6, "six_cpu_s": cpu6, "six_runs": 2 * len(mts)}
+            "six_wall_s": wall6, "six_cpu_s": cpu6, "six_runs": (2 if mirrored else 1) * len(mts),
+            "lr_check": sg.lr_check}
 
 
 def main(argv=None):
@@ -171,9 +187,12 @@ def main(argv=None):
     ap.add_argument("--ranges", default=None,
                     help="several runs into the one section, comma-separated: 'tile' (threeline:dtm's own "
                          "per-tile range) or a --local-range value, e.g. 30,tile")
+    ap.add_argument("--lr-check", choices=("mirrored", "sgbm"), default=None,
+                    help="the left-right check of the matching (SgbmSettings.lr_check; default: its default)")
     ap.add_argument("--child", nargs="+")
     a = ap.parse_args(argv)
-    global LOCAL_RANGE_M
+    global LOCAL_RANGE_M, LR_CHECK
+    LR_CHECK = a.lr_check
     if a.local_range is not None:
         os.environ["BENCH_DTM_LOCAL_RANGE_M"] = str(a.local_range)
         LOCAL_RANGE_M = a.local_range
@@ -199,6 +218,8 @@ def main(argv=None):
         else:
             os.environ["BENCH_DTM_LOCAL_RANGE_M"] = str(local)
         common = ["--out", a.out, "--cols", str(a.cols), "--rows", str(a.rows)]
+        if a.lr_check:
+            common += ["--lr-check", a.lr_check]
         if local is not None:
             common += ["--local-range", str(local)]
         script = os.path.abspath(__file__)
@@ -221,8 +242,12 @@ def _report(a, local, res, setup_s):
     npx = o["window_px"] / 1e6
     full_px = (o["overlap_cols"] + FULL_LINES - a.lines) * o["rows_full"] / 1e6
     rate = npx / o["wall_s"]
+    runs = (f"{g['six_runs']} compute() calls with OpenCV's left-right check, disp12MaxDiff"
+            if g.get("lr_check") == "sgbm" else f"{g['six_runs']} compute() calls, the second of each on the "
+            "mirrored pair")
     lines = [f"`bench/bench_dtm.py --lines {a.lines} --cols {a.cols} --rows {a.rows}"
              + (f" --local-range {local:g}" if local is not None else "")
+             + (f" --lr-check {a.lr_check}" if a.lr_check else "")
              + f"` on {os.cpu_count()} cores "
              "shared with other jobs (load: the 1-minute load average during each run; CPU s: user + system of "
              "the process, all threads): the `dpa` preset (12000 detectors, 25 cm GSD, rendered from the "
@@ -234,16 +259,15 @@ def _report(a, local, res, setup_s):
              + f", forward-backward disparities {o['tile_disparities']} px"
              + ". Raw SGBM: one StereoSGBM.compute (3-way, block 5, "
              f"{g['num_disparities']} disparities from {g['min_disparity']}) of the same rectified forward / "
-             "backward window, and beside it the same three pairs both ways (6 compute() calls, the second of each "
-             "on the mirrored pair, as threeline:dtm runs them); ours: threeline:dtm on that window (rectification "
-             "of the three channels, SGBM of "
-             "three pairs both ways, sub-pixel refinement, chain validation, intersection of every match, "
+             f"backward window, and beside it the same three pairs as threeline:dtm runs them ({runs}); ours: "
+             "threeline:dtm on that window (rectification of the three channels, SGBM of the three pairs with "
+             "the left-right check, sub-pixel refinement, chain validation, intersection of every match, "
              "gridding, GeoTIFF).", "",
              "| run | wall s | CPU s | Mpixel/s per pair (wall) | Mpixel per CPU-s | load | peak RSS MB |",
              "|---|---|---|---|---|---|---|"]
     six = {"wall_s": g["six_wall_s"], "cpu_s": g["six_cpu_s"], "load": g["load"], "peak_rss_mb": g["peak_rss_mb"]}
     for name, r in (("raw cv2.StereoSGBM (fb, one direction)", g),
-                    (f"raw cv2.StereoSGBM, the same three pairs both ways ({g['six_runs']} runs)", six),
+                    (f"raw cv2.StereoSGBM, the same three pairs as ours ({g['six_runs']} runs)", six),
                     ("ours, whole pipeline", o)):
         lines.append(f"| {name} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {npx / r['wall_s']:.2f} "
                      f"| {npx / r['cpu_s']:.2f} | {r['load']:.1f} | {r['peak_rss_mb']:.0f} |")
@@ -266,7 +290,7 @@ def _report(a, local, res, setup_s):
         per += (" CPU by phase: " + ", ".join(f"{name} {v:.1f} s" for name, v in known)
                 + f", the rest (orientation, ranges, triple overlap) {rest:.1f} s.")
     lines += ["", f"Ours / raw SGBM (fb, one direction): {o['wall_s'] / g['wall_s']:.1f}x wall, "
-              f"{o['cpu_s'] / g['cpu_s']:.1f}x CPU; ours / raw SGBM of the same three pairs both ways: "
+              f"{o['cpu_s'] / g['cpu_s']:.1f}x CPU; ours / raw SGBM of the same three pairs as ours: "
               f"{o['wall_s'] / six['wall_s']:.1f}x wall, {o['cpu_s'] / six['cpu_s']:.1f}x CPU "
               f"(inside ours, wall: {parts}; {o['points']} points from {o['matches']} validated matches, "
               f"{o['cols']} x {o['rows']} cells of {o['pixel_size_m']:.2f} m).{per} "

@@ -10,7 +10,10 @@ from the matching cost's parabola fit (sub-pixel).
 :func:`match_pair`: SGBM (``MODE_SGBM_3WAY``) in both directions over the disparity
 range [d_min, d_max] given by the caller (from the geometry, never a blind full range);
 uniqueness and speckle filtering inside SGBM, then a left-right consistency check: the
-right image's own disparity at ``x - d`` must agree with ``d`` to ``lr_tolerance_px``.
+right image's own disparity at ``x - d`` must agree with ``d`` to ``lr_tolerance_px``
+(``SgbmSettings.lr_check``: by default a second SGBM run on the mirrored pair; or
+OpenCV's own check, ``disp12MaxDiff``, whose right disparities come from the same cost
+volume: half the SGBM time, a weaker filter of mismatches, docs/dtm.md, "Performance").
 :func:`chain_disparity`: the disparity of a third image through an intermediate one
 (forward -> nadir -> backward), the validation of a forward-backward match by a second
 pair of images.
@@ -37,6 +40,8 @@ class SgbmSettings:
     speckle_window: int = 100     # px; regions of fewer pixels are removed
     speckle_range: int = 2        # disparity variation inside a region (px)
     lr_tolerance_px: float = 1.0
+    lr_check: str = "mirrored"    # "mirrored": a second SGBM run on the mirrored pair; "sgbm":
+    #                               OpenCV's own check (disp12MaxDiff) from the one cost volume
     refine_window: int = 15       # least-squares sub-pixel refinement (0: SGBM's own)
     refine_iterations: int = 3
     outlier_window: int = 5       # local-median mismatch filter (cv2.medianBlur: 3 or 5)
@@ -58,10 +63,10 @@ def to_uint8(images, valid):
             for im, v in zip(images, valid)]
 
 
-def _sgbm(left, right, d_min, n_disp, st: SgbmSettings):
+def _sgbm(left, right, d_min, n_disp, st: SgbmSettings, disp12=-1):
     b = st.block_size
     m = cv2.StereoSGBM_create(minDisparity=int(d_min), numDisparities=int(n_disp), blockSize=b,
-                              P1=st.p1_factor * b * b, P2=st.p2_factor * b * b, disp12MaxDiff=-1,
+                              P1=st.p1_factor * b * b, P2=st.p2_factor * b * b, disp12MaxDiff=int(disp12),
                               uniquenessRatio=st.uniqueness, speckleWindowSize=st.speckle_window,
                               speckleRange=st.speckle_range, mode=st.mode)
     d = m.compute(left, right).astype(np.float32) / 16.0
@@ -83,22 +88,32 @@ def match_pair(left, right, left_valid, right_valid, d_min, d_max, settings=None
     ``left``/``right``: 8-bit images of one shape (rows across track, columns along the
     parallax); ``*_valid``: their masks (pixels outside the strip). A disparity is kept
     when SGBM finds it in both directions (left-right check within
-    ``lr_tolerance_px``), its pixel and its partner lie inside the valid masks.
+    ``lr_tolerance_px``, OpenCV's integer one with ``lr_check="sgbm"``), its pixel and its
+    partner lie inside the valid masks.
     """
     st = settings or SgbmSettings()
+    if st.lr_check not in ("mirrored", "sgbm"):
+        raise ValueError(f"lr_check must be 'mirrored' or 'sgbm', not {st.lr_check!r}")
     lo, n = disparity_window(d_min, d_max)
-    dl = _sgbm(left, right, lo, n, st)
-    # the right image's disparities: both images mirrored keep the sign of d
-    dr = _sgbm(np.ascontiguousarray(right[:, ::-1]), np.ascontiguousarray(left[:, ::-1]), lo, n, st)[:, ::-1]
+    if st.lr_check == "sgbm":
+        # OpenCV's left-right check (integer tolerance) on the right disparities of the same cost volume
+        dl = _sgbm(left, right, lo, n, st, disp12=max(1, int(np.ceil(st.lr_tolerance_px))))
+        dr = None
+    else:
+        dl = _sgbm(left, right, lo, n, st)
+        # the right image's disparities: both images mirrored keep the sign of d
+        dr = _sgbm(np.ascontiguousarray(right[:, ::-1]), np.ascontiguousarray(left[:, ::-1]), lo, n, st)[:, ::-1]
     rows, cols = dl.shape
     x = np.arange(cols, dtype=np.float32)[None, :]
     xr = x - dl
     xi = np.rint(np.where(np.isfinite(xr), xr, -1)).astype(np.int64)
     inside = (xi >= 0) & (xi < cols)
     r_idx = np.broadcast_to(np.arange(rows)[:, None], dl.shape)
-    partner = np.full(dl.shape, np.nan, np.float32)
-    partner[inside] = dr[r_idx[inside], xi[inside]]
-    ok = inside & np.isfinite(dl) & (np.abs(partner - dl) <= st.lr_tolerance_px) & left_valid
+    ok = inside & np.isfinite(dl) & left_valid
+    if dr is not None:
+        partner = np.full(dl.shape, np.nan, np.float32)
+        partner[inside] = dr[r_idx[inside], xi[inside]]
+        ok &= np.abs(partner - dl) <= st.lr_tolerance_px
     ok[inside] &= right_valid[r_idx[inside], xi[inside]]
     ok &= (dl >= d_min) & (dl <= d_max)
     d = np.where(ok, dl, np.float32(np.nan))

@@ -305,10 +305,67 @@ def match_tile(images, bounds, st: DtmSettings):
     return out
 
 
-def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSettings, crs, cpu=None):
+class LineGuess:
+    """Start lines of the back-projection of plane pixels of one channel over a tile: the
+    exact solutions (:meth:`.rectify.ChannelGeometry.solve`) at nodes every ``step_cols``
+    x ``step_rows`` rectified pixels of the window ``[c_lo, c_hi] x [r_lo, r_hi]``,
+    interpolated by a bicubic spline (scipy ``RectBivariateSpline``), checked against the
+    exact solutions between the nodes: used only when their 99th percentile error
+    (``check_lines``) is below ``max_error_lines``. On the bench's DPA window 1e-3 lines
+    (the line predictor: 1.5 lines), so Newton reaches the same root (1e-9 lines) with about
+    two fewer evaluations of its nine; a turbulent flight's map is too rough for the nodes
+    (the predictor then). NaN (the predictor) near nodes without a solution (outside the
+    strip, folds) and across the butt joint of two detector arrays (where the map jumps)."""
+
+    def __init__(self, geom, c_lo, c_hi, r_lo, r_hi, step_cols=8, step_rows=32, max_error_lines=0.05):
+        from scipy import ndimage
+        from scipy.interpolate import RectBivariateSpline
+        self.sc, self.sr = float(step_cols), float(step_rows)
+        self.cn = np.arange(np.floor(c_lo) - 2 * self.sc, c_hi + 3 * self.sc, self.sc)
+        self.rn = np.arange(np.floor(r_lo) - 2 * self.sr, r_hi + 3 * self.sr, self.sr)
+        self.spline, self.check_lines = None, np.nan
+        C, R = np.meshgrid(self.cn, self.rn, indexing="ij")
+        lines, samples, double = geom.solve(C.ravel(), R.ravel())
+        good = (np.isfinite(lines) & ~double).reshape(C.shape)
+        if good.sum() < 16:
+            return
+        L = np.where(good, lines.reshape(C.shape), geom.predict_lines(C.ravel(), R.ravel()).reshape(C.shape))
+        # a query is guessed only where the 4 x 4 nodes of its spline cell all have solutions
+        # on one detector array (the map jumps at the butt joint of two)
+        array = np.searchsorted(geom.joints, np.nan_to_num(samples)).reshape(C.shape).astype(np.int16)
+        box = dict(size=4, origin=(-2, -2))
+        self.bad = (ndimage.maximum_filter((~good).astype(np.uint8), **box) > 0) | \
+            (ndimage.maximum_filter(array, **box) != ndimage.minimum_filter(array, **box))
+        spline = RectBivariateSpline(self.cn, self.rn, L, kx=3, ky=3)
+        # the check: the centres of every other cell inside the window
+        cc, rc = np.meshgrid(self.cn[2:-3:2] + 0.5 * self.sc, self.rn[2:-3:2] + 0.5 * self.sr, indexing="ij")
+        cc, rc = cc.ravel(), rc.ravel()
+        exact, _, dbl = geom.solve(cc, rc)
+        g = self._masked(spline, cc, rc)
+        k = np.isfinite(exact) & ~dbl & np.isfinite(g)
+        if k.sum() >= 16:
+            self.check_lines = float(np.percentile(np.abs(g[k] - exact[k]), 99))
+            if self.check_lines <= max_error_lines:
+                self.spline = spline
+
+    def _masked(self, spline, cols, rows):
+        i = np.clip(np.floor((cols - self.cn[0]) / self.sc).astype(np.int64) - 1, 0, self.bad.shape[0] - 1)
+        j = np.clip(np.floor((rows - self.rn[0]) / self.sr).astype(np.int64) - 1, 0, self.bad.shape[1] - 1)
+        return np.where(self.bad[i, j], np.nan, spline.ev(cols, rows))
+
+    def __call__(self, cols, rows):
+        """Start lines (N,) of the plane pixels (cols, rows); NaN: no guess."""
+        if self.spline is None:
+            return np.full(np.size(cols), np.nan)
+        return self._masked(self.spline, np.asarray(cols, float), np.asarray(rows, float))
+
+
+def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSettings, crs, cpu=None,
+                      guesses=None):
     """Mission-CRS points (P,3), sigma_z (P,) and ray residual RMS (P,) of the matches
     (forward pixel (fcols, rows), backward (bcols, rows), nadir (ncols, rows) or NaN):
-    each pixel brought back into its original strip, the rays of a match intersected
+    each pixel brought back into its original strip (``guesses``: {channel:
+    :class:`LineGuess`}, Newton's start lines), the rays of a match intersected
     by least squares (:func:`.intersect.intersect_dense`: the Gauss-Newton of
     :func:`.intersect.intersect_points` for equal weights ``sigma_px``, no blunder test).
     ``cpu``: a dict that gets this thread's CPU seconds of the back-projection and of the
@@ -321,7 +378,8 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
         if not k.size:
             continue
         geom = geoms[ch]
-        ln, sm, dbl = geom.solve(cols[k], rows[k])
+        guess = guesses[ch](cols[k], rows[k]) if guesses and ch in guesses else None
+        ln, sm, dbl = geom.solve(cols[k], rows[k], guess=guess)
         good = geom.valid(ln, sm) & ~dbl
         ids.append(k[good])
         chans.append(np.full(int(good.sum()), ch, dtype=object))
@@ -569,17 +627,24 @@ def tile_points(ctx: _TileContext, tile, bounds, st: DtmSettings, stride=1, chec
     rows = (rr + r0).astype(float)
     bcols = fcols - dfb[rr, cc_]
     ncols = fcols - dfn[rr, cc_]
-    t_i = time.perf_counter()
+    t_i, c_g = time.perf_counter(), time.thread_time()
+    guesses = {}
+    for ch, cols in (("forward", fcols), ("backward", bcols), ("nadir", ncols)):
+        c = cols[np.isfinite(cols)]
+        if c.size:
+            guesses[ch] = LineGuess(ctx.geoms[ch], c.min(), c.max(), rows.min(), rows.max())
+    c_g = time.thread_time() - c_g
     # pieces of at most st.chunk matches on the threads
     pieces = slices(fcols.size, max(workers(), -(-fcols.size // st.chunk)), minimum=1000)
     cpu = [{} for _ in pieces]
     parts = thread_map(lambda i: intersect_matches(ctx.models, ctx.model.name, ctx.geoms, fcols[pieces[i]],
                                                    rows[pieces[i]], bcols[pieces[i]], ncols[pieces[i]], st, ctx.crs,
-                                                   cpu[i]), range(len(pieces)))
+                                                   cpu[i], guesses), range(len(pieces)))
     xyz, sz, rmse = (np.concatenate(v) for v in zip(*parts))
     counts["seconds_intersection"] = time.perf_counter() - t_i
     for k in ("back_projection", "intersection"):
         counts["cpu_seconds_" + k] = sum(c.get(k, 0.0) for c in cpu)
+    counts["cpu_seconds_back_projection"] += c_g
     good = np.isfinite(sz) & (rmse <= st.max_rmse_px)
     counts.update(intersected=int(rr.size), validated=int(np.isfinite(ncols).sum()),
                   rejected_rmse=int((np.isfinite(sz) & ~good).sum()), points=int(good.sum()))

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from osgeo import gdal, ogr
 from feedback import Feedback
-from sim_fixtures import make_mission, simulation_json
+from sim_fixtures import SMOOTH, make_mission, simulation_json
 
 from threeline.core.errors import Canceled, InputError, OutputError
 from threeline.core.ins.orientation import strip_models
 from threeline.core.io.mission_io import load_mission
-from threeline.core.matching.dense import chain_disparity, match_pair
+from threeline.core.matching.dense import SgbmSettings, chain_disparity, match_pair
 from threeline.core.products import dtm as D
 from threeline.core.products.dtm_check import dtm_against_reference, triple_overlap_on_terrain
 from threeline.core.products.ortho import OrthoGrid
@@ -52,8 +52,8 @@ def _texture(rows, cols, seed=3):
     return t
 
 
-def test_match_pair_recovers_a_known_subpixel_disparity():
-    rows, cols, d_true = 200, 300, 7.4
+def _shifted_pair(rows, cols, d_true):
+    """(left, right) 8-bit textures with right(x - d_true) = left(x)."""
     base = _texture(rows, cols + 40)
     x = np.arange(cols, dtype=np.float32)
     # left(x) = base(x + 20), right(x) = base(x + 20 + d): right(x - d) = left(x)
@@ -61,7 +61,30 @@ def test_match_pair_recovers_a_known_subpixel_disparity():
     my = np.broadcast_to(np.arange(rows, dtype=np.float32)[:, None], (rows, cols)).astype(np.float32)
     left = cv2.remap(base, mx_l, my, cv2.INTER_CUBIC)
     right = cv2.remap(base, mx_l + d_true, my, cv2.INTER_CUBIC)
-    l8, r8 = np.clip(left, 0, 255).astype(np.uint8), np.clip(right, 0, 255).astype(np.uint8)
+    return np.clip(left, 0, 255).astype(np.uint8), np.clip(right, 0, 255).astype(np.uint8)
+
+
+def test_match_pair_with_opencvs_left_right_check():
+    """lr_check="sgbm" (OpenCV's disp12MaxDiff, one SGBM run): the same sub-pixel
+    disparity; a range without the true disparity lets more through than the mirrored
+    second run does (a weaker mismatch filter, docs/dtm.md), but still rejects most."""
+    rows, cols, d_true = 200, 300, 7.4
+    l8, r8 = _shifted_pair(rows, cols, d_true)
+    valid = np.ones((rows, cols), bool)
+    d = match_pair(l8, r8, valid, valid, 0.0, 20.0, SgbmSettings(lr_check="sgbm"))
+    inner = d[20:-20, 40:-20]
+    assert np.isfinite(inner).mean() > 0.95
+    assert abs(np.nanmedian(inner) - d_true) < 0.15
+    bad = [np.isfinite(match_pair(l8, r8, valid, valid, 12.0, 30.0, SgbmSettings(lr_check=c))[20:-20, 40:-20]).mean()
+           for c in ("sgbm", "mirrored")]
+    assert bad[1] < bad[0] < 0.3
+    with pytest.raises(ValueError, match="lr_check"):
+        match_pair(l8, r8, valid, valid, 0.0, 20.0, SgbmSettings(lr_check="both"))
+
+
+def test_match_pair_recovers_a_known_subpixel_disparity():
+    rows, cols, d_true = 200, 300, 7.4
+    l8, r8 = _shifted_pair(rows, cols, d_true)
     valid = np.ones((rows, cols), bool)
     d = match_pair(l8, r8, valid, valid, 0.0, 20.0)
     inner = d[20:-20, 40:-20]
@@ -240,6 +263,50 @@ def test_tile_height_range_from_the_points_near_the_tile():
     # too few points near: the strip's range, said so
     lo, hi, src = D.tile_height_range(grid, (280, 320, 280, 320), pts, (0.0, 1000.0), st)
     assert (lo, hi) == (0.0, 1000.0) and "strip's range" in src and "1 points" in src
+
+
+def _tile_context(folder):
+    from threeline.core.products.rectified_grid import rectified_grid
+    from threeline.core.products.rectify import nadir_gsd
+    m = load_mission(folder)
+    model = strip_models(m, str(folder / "truth" / "calibration.json"))["strip01"]
+    crs = m.mission_crs()
+    plane_h = float(np.mean(D.height_range(m)))
+    grid = rectified_grid(model, plane_h, nadir_gsd(model, crs, plane_h), crs)
+    return D._TileContext(model, crs, grid, {})
+
+
+def test_line_guess_starts_the_back_projection_at_the_exact_lines(tmp_path_factory, dtm_mission):
+    """LineGuess (the bicubic spline of the exact back-projection at nodes every 8 x 32 px)
+    against the exact lines of random plane pixels: on a smooth flight far closer than the
+    line predictor, NaN only near nodes without a solution or across the butt joint of
+    the detector arrays, and Newton from it reaches the same roots; on the turbulent mini
+    strip its own check finds the map too rough and it gives no guess (the predictor)."""
+    folder, _ = make_mission(tmp_path_factory, "smooth_geometry", n_lines=1100, n_points=60, turbulence=SMOOTH,
+                             render_images=False)
+    ctx = _tile_context(folder)
+    rng = np.random.default_rng(5)
+    for ch in D.CHANNELS:
+        geom = ctx.geoms[ch]
+        cols = rng.uniform(0.3 * ctx.grid.cols, 0.7 * ctx.grid.cols, 4000)
+        rows = rng.uniform(0.1 * ctx.grid.rows, 0.9 * ctx.grid.rows, 4000)
+        exact, samples, double = geom.solve(cols, rows)
+        ok = geom.valid(exact, samples) & ~double
+        lg = D.LineGuess(geom, cols.min(), cols.max(), rows.min(), rows.max())
+        assert lg.check_lines < 0.05, ch
+        guess = lg(cols, rows)
+        has = ok & np.isfinite(guess)
+        assert has.sum() > 0.8 * ok.sum() > 2000, ch
+        err = np.abs(guess[has] - exact[has])
+        pred = np.abs(geom.predict_lines(cols[has], rows[has]) - exact[has])
+        assert np.percentile(err, 99) < 0.05 and np.median(err) < 0.1 * np.median(pred), ch
+        lines, samples2, _ = geom.solve(cols, rows, guess=guess)
+        np.testing.assert_allclose(lines[ok], exact[ok], rtol=0, atol=1e-7)
+        np.testing.assert_allclose(samples2[ok], samples[ok], rtol=0, atol=1e-6)
+    rough = _tile_context(dtm_mission[0])
+    geom = rough.geoms["forward"]
+    lg = D.LineGuess(geom, 0, rough.grid.cols, 0, rough.grid.rows)
+    assert lg.check_lines > 0.05 and np.isnan(lg(np.array([500.0]), np.array([100.0]))).all()
 
 
 def test_block_medians_pick_the_median_match():
