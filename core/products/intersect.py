@@ -421,26 +421,16 @@ def linear_intersection(lin: "LinearizedImage", samples, pidx, n_points):
 
 def _linear_system(lin: "LinearizedImage", samples, pidx, n_points):
     """(M (P,3,3), b (P,3)) of :func:`linear_intersection`: M X = b."""
-    return _ray_system(lin.X0[1], ray_directions(lin, samples), pidx, n_points)
-
-
-def ray_directions(lin: "LinearizedImage", samples):
-    """Unit directions u (n,3) in the m frame of the rays of ``lin``'s lines (centre
-    poses) and ``samples``: ``R_c^m x_c`` (docs/formats.md, section 3); the ray of a ray's
-    observation (line, sample) is ``X0(line) + t u``, every point of which the channel
-    images at that line and sample."""
-    u = np.full((lin.n, 3), np.nan)
+    M = np.zeros((n_points, 3, 3))
+    b = np.zeros((n_points, 3))
     for s, c, k in lin.groups:
-        _, R = lin.center_pose(k)
+        X0, R = lin.center_pose(k)
         d = np.einsum("nij,nj->ni", R, lin.models[s].camera.ray_c(c, samples[k]))
-        u[k] = d / np.linalg.norm(d, axis=1, keepdims=True)
-    return u
-
-
-def _ray_system(X0, u, pidx, n_points):
-    """(M, b) of sum (I - u u^T) X = sum (I - u u^T) X0 over rays (X0 (n,3), u (n,3))."""
-    P = np.eye(3) - u[:, :, None] * u[:, None, :]
-    return _sum_by(pidx, P, n_points), _sum_by(pidx, np.einsum("nij,nj->ni", P, X0), n_points)
+        u = d / np.linalg.norm(d, axis=1, keepdims=True)
+        P = np.eye(3) - u[:, :, None] * u[:, None, :]
+        M += _sum_by(pidx[k], P, n_points)
+        b += _sum_by(pidx[k], np.einsum("nij,nj->ni", P, X0), n_points)
+    return M, b
 
 
 def _sum_by(index, values, n):
@@ -478,9 +468,10 @@ def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, pass
     solved and inverted in closed form (:func:`_inverse3`, condition bound 1e12).
     ``lazy``: a point whose step fell below the tolerance is not evaluated again (its v,
     A and Qxx stay those of its last linearization, ``X_eval``), so a few slow points do
-    not cost a whole evaluation. Returns (X, Qxx (P,3,3) = N^-1, v (n,2) computed - observed, A (n,2,3), ok (P,), the
-    last LinearizedImage, X_eval (P,3): the points v, A and Qxx were evaluated at, before
-    the last step); not ok: parallel rays, a failed projection, no convergence."""
+    not cost a whole evaluation. Returns (X, Qxx (P,3,3) = N^-1, v (n,2) computed -
+    observed, A (n,2,3), ok (P,), the last LinearizedImage, X_eval (P,3): the points v, A
+    and Qxx were evaluated at, before the last step); not ok: parallel rays, a failed
+    projection, no convergence."""
     pidx = np.asarray(pidx, np.int64)
     P = X.shape[0]
     start = ~np.all(np.isfinite(X), axis=1)
