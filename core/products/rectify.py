@@ -13,7 +13,9 @@ checked against the exact solution at the centre of every lattice cell; a cell w
 centre is off by more than ``tolerance_px``, or that touches a node without a clean
 solution (a strip end, a fold), is solved exactly pixel by pixel; a group of failing
 cells with clean nodes away from folds (motion rougher than the step) is interpolated
-again on a 4x finer along-track lattice instead (docs/rectify.md). Where the scan lines
+again on a 4x finer along-track lattice instead; cells near a butt joint of the
+detector arrays (the map jumps there) take, pixel by pixel, the interpolated map of
+the piece of the detector table their detectors lie on (docs/rectify.md). Where the scan lines
 fold back (pitch rate > V/H, docs/formats.md, section 4), detected from the channel's footprint
 moving backwards, the points are searched for in the window of lines around the fold
 and the first image in time is taken (flag DOUBLE), like ground_to_image without a
@@ -37,6 +39,7 @@ and :mod:`..geometry.projection`; line poses are tabulated once (:class:`..geome
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import functools
 import hashlib
@@ -135,6 +138,28 @@ class _Window:
         return self.table.pose(np.asarray(lines, float) + self.l0)
 
 
+class _CameraView:
+    """A pose table seen through another camera (the same poses and lines)."""
+
+    def __init__(self, table, camera):
+        self.table, self.camera = table, camera
+        self.frame, self.n_lines = table.frame, table.n_lines
+
+    def pose(self, lines):
+        return self.table.pose(lines)
+
+
+def _piece_camera(camera, channel, a, b):
+    """``camera`` whose ``channel`` has the rows a .. b of its detector table, extended
+    linearly beyond them (the end segments) to all its detectors."""
+    t = channel.table
+    k = np.arange(channel.detectors, dtype=float)[:, None]
+    ext = np.where(k < a, t[a] + (k - a) * (t[a + 1] - t[a]), np.where(k > b, t[b] + (k - b) * (t[b] - t[b - 1]), t))
+    chans = dict(camera.channels)
+    chans[channel.name] = dataclasses.replace(channel, table=ext)
+    return dataclasses.replace(camera, channels=chans)
+
+
 def detector_joints(channel, jump=0.01):
     """Fractional detector positions (k + 0.5) where the channel's detector table jumps
     (the butt joint of two arrays): the focal-plane step between neighbours differs
@@ -145,6 +170,13 @@ def detector_joints(channel, jump=0.01):
     med = np.median(d, axis=0)
     pix = max(abs(float(med[1])), 1e-9)
     return np.flatnonzero(np.abs(d - med).max(axis=1) > jump * pix) + 0.5
+
+
+def lattice_step(grid, cell_m=100.0):
+    """Pixels between the exact (OSR) nodes of the :class:`PlaneLattice` of ``grid``: cells of
+    at most ``cell_m`` (bilinear error ~ s^2 / (8 R) = 2e-4 m at 100 m), 8 to 128 px (dpa's
+    0.25 m pixels: 128 px = 32 m, 2e-5 m; a 32-px lattice cost 650 000 OSR points there)."""
+    return int(np.clip(np.floor(cell_m / grid.pixel_size), 8, 128))
 
 
 class ChannelGeometry:
@@ -160,11 +192,31 @@ class ChannelGeometry:
         self.margin_lines = 48.0
         self.detectors = model.camera.channel(channel).detectors
         self.table = table or PoseTable(model)
-        self.lattice = lattice or PlaneLattice(grid, crs)
+        self.lattice = lattice or PlaneLattice(grid, crs, step=lattice_step(grid))
         self.surface = EllipsoidalHeightSurface(grid.plane_h, model.frame)
         self.joints = detector_joints(model.camera.channel(channel))
         self._footprint_tracks(crs, n_tracks)
         self._step = {}
+
+    def joint_pieces(self):
+        """``[(first, last, geometry)]``: the pieces of the channel's detector table
+        between its butt joints (the arrays, and the segment of two detectors that bridges
+        each joint), each as this geometry with the table of that piece extended linearly
+        beyond its ends (a smooth camera: no joint, the same lattice, tracks and folds).
+        Inside ``first`` .. ``last`` (detectors; the outer pieces open-ended) a piece's
+        table is the channel's, so are its roots. Built once."""
+        if getattr(self, "_pieces", None) is None:
+            ch = self.model.camera.channel(self.channel)
+            k = np.floor(self.joints).astype(int)
+            breaks = np.unique(np.concatenate([[0, self.detectors - 1], k, k + 1]))
+            self._pieces = []
+            for i, (a, b) in enumerate(zip(breaks[:-1], breaks[1:])):
+                g = copy.copy(self)
+                g.joints, g._pieces, g._step = np.zeros(0), [], self._step
+                g.table = _CameraView(self.table, _piece_camera(self.model.camera, ch, int(a), int(b)))
+                self._pieces.append((-np.inf if i == 0 else float(a),
+                                     np.inf if i == breaks.size - 2 else float(b), g))
+        return self._pieces
 
     def step_cols(self, tolerance_px):
         if tolerance_px not in self._step:
@@ -327,8 +379,10 @@ class ChannelGeometry:
         hopeless = self.hopeless(guess)
         plain = np.flatnonzero(~fold & np.isfinite(guess) & ~hopeless)
         if plain.size:
+            # Newton stops after a step below 1e-6 line: superlinear, the error left is far
+            # smaller (the maps are float32, ~1e-4 px)
             l, s, f = ground_to_image(self.table, self.channel, X[plain], line_guess=guess[plain], search=False,
-                                      max_iter=15)
+                                      max_iter=15, tol_lines=1e-6)
             good = (f & ~1) == 0                  # OUTSIDE is fine: the mask comes later
             lines[plain[good]], samples[plain[good]] = l[good], s[good]
         for lo, hi, l0, l1 in self.fold_windows:
@@ -347,6 +401,37 @@ class ChannelGeometry:
                 lines[k], samples[k], double[k] = self.window_search(X[k], l0, l1, cols[k], rows[k])
             _count(stats, points_search=k.size)
         return lines, samples, double
+
+    def check(self, cols, rows, lines, stats=None, h=0.01, max_step=0.25):
+        """(lines, samples, double) of pixel centres (cols, rows) (flattened) near their
+        interpolated ``lines``, for the checks of an interpolation (only the error of the
+        interpolation is taken from them): away from folds one secant step of the
+        along-track offset from the interpolated line (its values there and ``h`` lines
+        on; the sample moved with it), kept where the step is at most ``max_step`` lines.
+        Two evaluations instead of a Newton solution's six or more; the offset is linear
+        in the line to a few percent over a line (the pose table's slope changes at each
+        tabulated line), so the error found is the interpolation's to a few percent of
+        it (dpa: 5e-4 px at 0.02 px). The others (folds, where the first root in time is
+        needed; longer steps; no value) by :meth:`solve`."""
+        cols, rows = np.ravel(cols).astype(float), np.ravel(rows).astype(float)
+        g = np.ravel(lines).astype(float)
+        out_l, out_s, out_d = np.full(cols.size, np.nan), np.full(cols.size, np.nan), np.zeros(cols.size, bool)
+        done = np.zeros(cols.size, bool)
+        k = np.flatnonzero(np.isfinite(g) & ~self.in_fold(cols) & ~self.hopeless(g))
+        if k.size:
+            X = self.lattice.points(cols[k], rows[k])
+            f0, s0 = along_track_offset(self.table, self.channel, g[k], X)
+            f1, s1 = along_track_offset(self.table, self.channel, g[k] + h, X)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = f0 * h / (f0 - f1)
+            ok = np.isfinite(t) & (np.abs(t) <= max_step) & np.isfinite(s0) & np.isfinite(s1)
+            out_l[k[ok]] = g[k[ok]] + t[ok]
+            out_s[k[ok]] = s0[ok] + t[ok] * (s1[ok] - s0[ok]) / h
+            done[k[ok]] = True
+        rest = np.flatnonzero(~done)
+        if rest.size:
+            out_l[rest], out_s[rest], out_d[rest] = self.solve(cols[rest], rows[rest], guess=g[rest], stats=stats)
+        return out_l, out_s, out_d
 
     def window_search(self, X, l0, l1, cols=None, rows=None, group_lines=64):
         """(lines, samples, double) of the plane points X (N,3) by ground_to_image over
@@ -557,8 +642,8 @@ class ChannelGeometry:
         signs are right, module docstring of :meth:`fold_pixels`) by the geometry
         layer's bracketing solver (:func:`..geometry.roots.illinois`). (lines, samples,
         converged: the offset there within ``tol`` line of zero by the bracket's slope)."""
-        t = illinois(lambda c: along_track_offset(self.table, self.channel, c, X)[0], a, fa, a + 1.0, fb,
-                     tol, max_iter)
+        t = illinois(lambda c, k: along_track_offset(self.table, self.channel, c, X[k])[0], a, fa, a + 1.0, fb,
+                     tol, max_iter, subset=True)
         f, smp = along_track_offset(self.table, self.channel, t, X)
         with np.errstate(divide="ignore", invalid="ignore"):
             conv = np.abs(f / (fb - fa)) <= tol
@@ -675,19 +760,28 @@ class _SplineRows:
             cv2.gemm(self.taps[a:b], T[j:j + 4], 1.0, None, 0.0, dst=out[a:b])
         return out
 
+    def expand_right(self, T):
+        """(n, points) float32 values of the splines whose coefficients are the columns of
+        T (n, coefficients): the same taps applied from the right (into column blocks)."""
+        out = np.empty((T.shape[0], self.size), np.float32)
+        for a, b, j in self.groups:
+            cv2.gemm(T[:, j:j + 4], self.taps[a:b], 1.0, None, 0.0, dst=out[:, a:b], flags=cv2.GEMM_2_T)
+        return out
+
 
 @functools.lru_cache(maxsize=32)
 def _window_splines(width, sc, height, sr, by_rows):
-    """``(Wc, Sr, Wr)`` of a window of ``width`` x ``height`` pixels with node steps
-    ``sc``, ``sr`` (nodes from -2 steps before its first pixel, as in
-    :func:`indirect_map32`): the spline is translation invariant, so every window of
-    one shape shares them (read-only); ``Sr`` (:class:`_SplineRows`) with ``by_rows``,
-    else the dense ``Wr``."""
+    """``(Sc, Sr)`` (:class:`_SplineRows` along the columns and the rows) with ``by_rows``,
+    else the dense ``(Wc, Wr)`` (:func:`_spline_matrix`), of a window of ``width`` x
+    ``height`` pixels with node steps ``sc``, ``sr`` (nodes from -2 steps before its first
+    pixel, as in :func:`indirect_map32`): the spline is translation invariant, so every
+    window of one shape shares them (read-only)."""
     ncol = np.arange(-2 * sc, width - 1 + 3 * sc, sc, dtype=float)
     nrow = np.arange(-2 * sr, height - 1 + 3 * sr, sr, dtype=float)
-    Wc = _spline_matrix(ncol, np.arange(width, dtype=float))
-    rows = np.arange(height, dtype=float)
-    return (Wc, _SplineRows(nrow, rows), None) if by_rows else (Wc, None, _spline_matrix(nrow, rows))
+    cols, rows = np.arange(width, dtype=float), np.arange(height, dtype=float)
+    if by_rows:
+        return _SplineRows(ncol, cols), _SplineRows(nrow, rows)
+    return _spline_matrix(ncol, cols), _spline_matrix(nrow, rows)
 
 
 def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | None = None, stats=None):
@@ -723,13 +817,13 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     # by their 4 taps (a quarter of the cost of the dense matrix; the transposed case
     # stays dense: there the transposition costs what the taps save)
     by_rows = nrow.size <= ncol.size
-    Wc, Sr, Wr = _window_splines(c1 - c0, sc, r1 - r0, sr, by_rows)
+    Sc, Sr = _window_splines(c1 - c0, sc, r1 - r0, sr, by_rows)
 
     def interp(values, off):
         V = _fill_rows(values - off).astype(np.float32)
-        if by_rows:
-            return Sr.expand(_mm(_mm(Sr.coef, V.T), Wc))
-        return _mm(_mm(Wr, V.T), Wc)
+        if by_rows:     # coefficients (tiny products), then the taps along columns and rows
+            return Sr.expand(Sc.expand_right(_mm(_mm(Sr.coef, V.T), Sc.coef)))
+        return _mm(_mm(Sr, V.T), Sc)
 
     with _phase(stats, "spline"):
         lines = interp(nl, l_off)
@@ -747,7 +841,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     il = lines[(RR - r0).astype(int), (CC - c0).astype(int)] + l_off
     is_ = samples[(RR - r0).astype(int), (CC - c0).astype(int)] + s_off
     with _phase(stats, "check"):
-        el, es, ed = geom.solve(CC, RR, guess=il.ravel(), stats=stats)
+        el, es, ed = geom.check(CC, RR, il, stats=stats)
     el, es, ed = el.reshape(CC.shape), es.reshape(CC.shape), ed.reshape(CC.shape)
     # cells wholly outside the image need no check (the map scale is ~1 px/px)
     reach = 0.6 * max(sc, sr) + 2.0
@@ -774,9 +868,8 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         beside = np.all(~np.isfinite(cs) | (cs < -16) | (cs > geom.detectors + 16), axis=0)
         beside &= np.isfinite(cs).any(axis=0)
     redo |= lines_exist & ~beside & geom.in_fold(CC).reshape(CC.shape)
-    # the spline rings across a joint of the detector arrays: the cells near one go
-    # to the row-wise level, whose segments crossing it are solved per pixel (other
-    # failing cells are solved per pixel: where the motion is rough the rows are too)
+    # the spline rings across a joint of the detector arrays: the cells near one take
+    # the maps of the detector table's pieces (_refine_joint)
     joint = np.zeros(redo.shape, bool)
     for j in geom.joints:
         joint |= near & (np.abs(is_ - j) <= 3 * sr + 4)
@@ -793,11 +886,11 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
             _refine_finer(geom, lines, samples, l_off, s_off, finer, cc[ci], rc[ri], c0, c1, r0, r1, sc, sr, st,
                           stats)
     if redo.any():
-        # fold cells go straight to the per-pixel window search (rows cross the fold too)
+        # fold cells go straight to the per-pixel window search
         direct = corners | ed | in_fold | ~joint | rim
         with _phase(stats, "rows"):
-            still, seg_r, seg_c = _refine_rows(geom, lines, samples, l_off, s_off, redo & ~direct, ncol, Wc,
-                                               cc[ci], rc[ri], c0, r0, sc, sr, st.tolerance_px, stats)
+            still, seg_r, seg_c = _refine_joint(geom, lines, samples, l_off, s_off, redo & ~direct, cc[ci], rc[ri],
+                                                c0, c1, r0, r1, sc, sr, st, stats)
         redo = still | (redo & direct)
     if redo.any() or seg_r.size:
         pix_c, pix_r = [seg_c + c0], [seg_r + r0]
@@ -815,8 +908,19 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
             xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan),
                                    pixels=True, stats=stats)
         lines[ir, ic], samples[ir, ic] = xl - l_off, xs - s_off
-        _count(stats, pixels_exact=pc.size)
+        _count(stats, pixels_exact=pc.size, pixels_rows=int(seg_r.size))
     return lines, samples, l_off, s_off
+
+
+def _cell_groups(cells, cell_c, cell_r, c0, c1, r0, r1, sc, sr):
+    """``(slice, c_a, c_b, r_a, r_b)`` of every connected group of the ``cells`` (bool, cell
+    rows x cell columns; centres ``cell_c``, ``cell_r``): its cells and its bounding box
+    of pixels [c_a, c_b) x [r_a, r_b), clipped to the window [c0, c1) x [r0, r1)."""
+    labels, _ = ndimage.label(cells, np.ones((3, 3), bool))
+    for sl in ndimage.find_objects(labels):
+        i, j = sl
+        yield (sl, int(max(c0, cell_c[j.start] - sc // 2)), int(min(c1, cell_c[j.stop - 1] - sc // 2 + sc)),
+               int(max(r0, cell_r[i.start] - sr // 2)), int(min(r1, cell_r[i.stop - 1] - sr // 2 + sr)))
 
 
 def _refine_finer(geom, lines, samples, l_off, s_off, cells, cell_c, cell_r, c0, c1, r0, r1, sc, sr, st, stats):
@@ -828,91 +932,47 @@ def _refine_finer(geom, lines, samples, l_off, s_off, cells, cell_c, cell_r, c0,
     per ``sc // 4`` pixels instead of a solution per pixel; the result is written into
     ``lines``/``samples`` (relative to ``l_off``/``s_off``) in place."""
     fine = dataclasses.replace(st, step_cols=max(2, sc // 4), step_rows=sr)
-    labels, n = ndimage.label(cells, np.ones((3, 3), bool))
-    for sl in ndimage.find_objects(labels):
-        i, j = sl
-        ca = int(max(c0, cell_c[j.start] - sc // 2))
-        cb = int(min(c1, cell_c[j.stop - 1] - sc // 2 + sc))
-        ra = int(max(r0, cell_r[i.start] - sr // 2))
-        rb = int(min(r1, cell_r[i.stop - 1] - sr // 2 + sr))
+    for _, ca, cb, ra, rb in _cell_groups(cells, cell_c, cell_r, c0, c1, r0, r1, sc, sr):
         fl, fs, fl_off, fs_off = indirect_map32(geom, ca, cb, ra, rb, fine, stats)
         lines[ra - r0:rb - r0, ca - c0:cb - c0] = fl + np.float32(fl_off - l_off)
         samples[ra - r0:rb - r0, ca - c0:cb - c0] = fs + np.float32(fs_off - s_off)
     _count(stats, cells_finer=int(cells.sum()))
 
 
-def _refine_rows(geom, lines, samples, l_off, s_off, cells, ncol, Wc, cell_c, cell_r, c0, r0, sc, sr, tol, stats):
-    """Second level for the cells (bool, cell rows x cell columns) near a butt joint of
-    the detector arrays whose nodes are clean: the map is discontinuous across track
-    there, smooth along track.
-    Every pixel row of those cells is solved at the node columns only and interpolated
-    along track by the same spline (``Wc``), 1/``sc`` of the per-pixel cost, and
-    checked at the cell's centre column in every row. Returns ``(cells, rows, cols)``:
-    the cells left to the caller (a node of theirs unsolved in some row) and the
-    window pixels (row, col index arrays) of the row segments (one row of one cell)
-    that still fail, to be solved per pixel."""
-    h, w = lines.shape
+def _refine_joint(geom, lines, samples, l_off, s_off, cells, cell_c, cell_r, c0, c1, r0, r1, sc, sr, st, stats):
+    """Level for the ``cells`` (bool, cell rows x cell columns) near a butt joint of the
+    detector arrays whose nodes are clean. The map is discontinuous there, but each
+    piece of the detector table between the joints (an array, or the segment that
+    bridges a joint) extended linearly beyond its ends is a smooth camera of its own
+    (:meth:`ChannelGeometry.joint_pieces`). Over each connected group of the cells
+    (bounding box) every piece's map is interpolated by :func:`indirect_map32` on the
+    same lattice (its own checks and fallbacks); a pixel takes the piece whose
+    interpolated sample lies inside the piece's detector range: there the piece's
+    table is the channel's, so its root is a root of the channel. Returns ``(cells,
+    rows, cols)``: the cells left to the caller (none) and the window pixels (row, col
+    index arrays) that no piece claims (rounding at a piece's end), to be solved per pixel."""
+    # a 4x stricter check (as in folds): a piece's cells are checked at their centres only,
+    # where the row-wise level this replaces checked every pixel row
+    fixed = dataclasses.replace(st, step_cols=sc, step_rows=sr, tolerance_px=0.25 * st.tolerance_px)
+    pieces = geom.joint_pieces()
+    pr, pc = [], []
+    for sl, ca, cb, ra, rb in _cell_groups(cells, cell_c, cell_r, c0, c1, r0, r1, sc, sr):
+        # the group's own pixels (the box may hold cells of other kinds; cells begin at
+        # the window's first pixel, whole steps apart)
+        left = np.repeat(np.repeat(cells[sl], sr, axis=0), sc, axis=1)[:rb - ra, :cb - ca].copy()
+        L, S = lines[ra - r0:rb - r0, ca - c0:cb - c0], samples[ra - r0:rb - r0, ca - c0:cb - c0]
+        for lo, hi, g in pieces:
+            pl, ps, pl_off, ps_off = indirect_map32(g, ca, cb, ra, rb, fixed, stats)
+            with np.errstate(invalid="ignore"):
+                take = left & (ps >= np.float32(lo - ps_off)) & (ps <= np.float32(hi - ps_off))
+            L[take] = pl[take] + np.float32(pl_off - l_off)
+            S[take] = ps[take] + np.float32(ps_off - s_off)
+            left &= ~take
+        k = np.nonzero(left)
+        pr.append(k[0] + ra - r0), pc.append(k[1] + ca - c0)
+    _count(stats, cells_rows=int(cells.sum()))
     none = np.zeros(0, int)
-
-    def span(i, j):
-        ra, rb = max(0, int(cell_r[i]) - sr // 2 - r0), min(h, int(cell_r[i]) - sr // 2 - r0 + sr)
-        ca, cb = max(0, int(cell_c[j]) - sc // 2 - c0), min(w, int(cell_c[j]) - sc // 2 - c0 + sc)
-        return ra, rb, ca, cb
-
-    rows_of = np.zeros(h, bool)
-    for i in np.flatnonzero(cells.any(axis=1)):
-        ra, rb, _, _ = span(i, 0)
-        rows_of[ra:rb] = True
-    rr = np.flatnonzero(rows_of)
-    if not rr.size:
-        return cells, none, none
-    C, R = np.meshgrid(ncol, rr + r0)
-    # Newton from the interpolated lines (a fraction of a line off) where the node
-    # column lies in the window, from the predictor beyond it
-    inside = (ncol >= c0) & (ncol < c0 + w)
-    guess = np.full(C.shape, np.nan)
-    guess[:, inside] = lines[rr][:, (ncol[inside] - c0).astype(int)] + l_off
-    nl, ns, nd = geom.solve(C, R, guess=guess, stats=stats)
-    nl, ns = nl.reshape(C.shape), ns.reshape(C.shape)
-    bad = ~np.isfinite(nl) | nd.reshape(C.shape)
-    L = _mm(_fill_rows(nl - l_off), Wc)
-    S = _mm(_fill_rows(ns - s_off), Wc)
-    # row segments whose node samples (within 2 intervals) cross a joint
-    cross = np.zeros((rr.size, ncol.size - 1), bool)
-    for jt in geom.joints:
-        side = np.where(np.isfinite(ns), ns > jt, False)
-        cross |= side[:, 1:] != side[:, :-1]
-    cross = ndimage.binary_dilation(cross, np.ones((1, 5), bool)) if cross.any() else cross
-    pos = np.full(h, -1)
-    pos[rr] = np.arange(rr.size)
-    still = cells.copy()
-    pr, pc, px = [], [], []
-    for i, j in zip(*np.nonzero(cells)):
-        ra, rb, ca, cb = span(i, j)
-        k = pos[ra:rb]
-        jn = int(np.searchsorted(ncol, cell_c[j]))
-        if bad[k][:, max(0, jn - 2):jn + 2].any():
-            continue
-        lines[ra:rb, ca:cb], samples[ra:rb, ca:cb] = L[k, ca:cb], S[k, ca:cb]
-        still[i, j] = False
-        x = cross[k, jn - 1]
-        pr.append(np.arange(ra, rb)), pc.append(np.full(rb - ra, int(cell_c[j]) - c0)), px.append(x)
-    _count(stats, cells_rows=len(pr))
-    if not pr:
-        return still, none, none
-    pr, pc, px = np.concatenate(pr), np.concatenate(pc), np.concatenate(px)
-    chk = ~px
-    il, is_ = lines[pr[chk], pc[chk]] + l_off, samples[pr[chk], pc[chk]] + s_off
-    el, es, ed = geom.solve((pc[chk] + c0).astype(float), (pr[chk] + r0).astype(float), guess=il, stats=stats)
-    off = px.copy()
-    off[chk] = ~(np.maximum(np.abs(el - il), np.abs(es - is_)) <= tol) | ed
-    off[chk] &= geom.valid(il, is_, margin=2.0) | geom.valid(el, es, margin=2.0)
-    # the failing row segments: sc pixels of one row around each failed centre
-    a = np.clip(pc[off] - sc // 2, 0, w)
-    seg_r = np.repeat(pr[off], sc)
-    seg_c = (a[:, None] + np.arange(sc)[None]).ravel()
-    keep = seg_c < w
-    return still, seg_r[keep], seg_c[keep]
+    return np.zeros_like(cells), (np.concatenate(pr) if pr else none), (np.concatenate(pc) if pc else none)
 
 
 # --------------------------------------------------------------------------- source

@@ -196,3 +196,29 @@ def test_the_one_root_solver_against_brentq():
     got = illinois(f, a, f(a), b, f(b), 1e-13, 100)
     want = [brentq(lambda x, kk=kk: x ** 3 - kk * x - 1.0, lo, 3.0, xtol=1e-14) for kk, lo in zip(k, a)]
     np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_the_root_solver_on_the_brackets_not_done_finds_the_same_roots():
+    """illinois with ``subset`` (f evaluated only at the brackets still iterating, each
+    stopping at its own width): the roots of the full iteration and of brentq, with far
+    fewer evaluations where one bracket is slow (a steep cubic among gentle ones)."""
+    from scipy.optimize import brentq
+
+    from threeline.core.geometry.roots import illinois
+
+    k = np.concatenate([np.linspace(-2.0, 5.0, 39), [60.0]])
+    fk = lambda x, kk: x ** 3 - kk * x - 1.0          # noqa: E731
+    a, b = np.full(k.size, -3.0), np.full(k.size, 9.0)
+    a = np.where(fk(a, k) * fk(b, k) < 0, a, 0.5)
+    evaluated = []
+
+    def f_sub(x, idx):
+        evaluated.append(idx.size)
+        return fk(x, k[idx])
+
+    got = illinois(f_sub, a, fk(a, k), b, fk(b, k), 1e-12, 100, subset=True)
+    full = illinois(lambda x: fk(x, k), a, fk(a, k), b, fk(b, k), 1e-12, 100)
+    want = [brentq(lambda x, kk=kk: fk(x, kk), lo, hi, xtol=1e-14) for kk, lo, hi in zip(k, a, b)]
+    np.testing.assert_allclose(got, want, atol=1e-10)
+    np.testing.assert_allclose(got, full, atol=1e-10)
+    assert evaluated[0] == k.size and sum(evaluated) < 0.7 * len(evaluated) * k.size, evaluated

@@ -203,3 +203,65 @@ def test_window_mask_and_crops_match_their_numpy_definitions():
         w = inner.astype(float) + off
         assert R._crop_range(np.ascontiguousarray(inner), None, size, 3, off) == (
             max(0, int(np.floor(w.min())) - 3), min(size, int(np.ceil(w.max())) + 3 + 1))
+
+
+@pytest.mark.parametrize("channel", ["nadir", "backward"])
+def test_pixels_at_the_butt_joint_take_the_map_of_their_own_array(mini_mission, channel):
+    """At the butt joint of the detector arrays (a jump in the detector table) the map
+    is discontinuous. Each piece of the table (an array, the segment bridging the
+    joint) extended linearly is a smooth camera of its own, the channel's inside the
+    piece's detectors; near the joint a pixel takes the interpolated map of the piece
+    whose detectors it falls on. Against the exact solution: 0.02 px RMS, 0.05 px max
+    at the pixels within 3 detectors of the joint, with next to no pixel of the joint's
+    cells left to the per-pixel solution (the row-wise level it replaces solved every
+    row segment crossing the joint pixel by pixel)."""
+    folder, _ = mini_mission
+    model, crs, grid, geom = _geometry(folder, channel)
+    ch = model.camera.channel(channel)
+    assert geom.joints.size == 1
+    pieces = geom.joint_pieces()
+    assert [(lo, hi) for lo, hi, _ in pieces][1:-1] == [(np.floor(geom.joints[0]), np.ceil(geom.joints[0]))]
+    s = np.arange(ch.detectors, dtype=float)
+    for lo, hi, g in pieces:
+        x, y = g.table.camera.channel(channel).detector_xy(s)
+        inside = (s >= lo) & (s <= hi)
+        assert np.array_equal(np.column_stack([x, y])[inside], ch.table[inside])
+        assert np.abs(np.diff(x, 2)[~inside[1:-1]]).max() < 1e-12     # linear beyond the piece
+    # a window away from the folds, across the whole swath
+    c0 = next(c for c in range(0, grid.cols - 768, 128) if not geom.in_fold([c, c + 768], pad=64).any()
+              and np.isfinite(geom.solve([c, c + 768], [grid.rows / 2] * 2)[0]).all())
+    stats = {}
+    lines, samples = R.indirect_map(geom, c0, c0 + 768, 0, grid.rows, None, stats)
+    assert stats["cells_rows"] > 0
+    sc, sr = geom.step_cols(0.02), geom.step_rows(0.02)
+    # the pixels no piece claims (rounding at a piece's end), solved one by one
+    assert stats.get("pixels_rows", 0) <= 0.01 * stats["cells_rows"] * sc * sr, stats
+    rr, cc = np.nonzero(np.abs(samples - geom.joints[0]) < 3.0)
+    k = np.random.default_rng(11).choice(rr.size, min(3000, rr.size), replace=False)
+    d, inside = _errors(model, channel, grid, crs, geom, lines, samples, c0, cc[k] + c0, rr[k], double=False)
+    assert d.size > 1000 and inside > 0.999
+    assert np.sqrt(np.mean(d ** 2)) <= 0.02, np.sqrt(np.mean(d ** 2))
+    assert d.max() <= 0.05, d.max()
+
+
+def test_the_cell_check_finds_the_interpolation_error(mini_mission):
+    """ChannelGeometry.check (one secant step of the along-track offset from the
+    interpolated line) against the exact solution: the error of a line that is off by
+    up to 0.05 line is found to 3 % of it or 5e-4 px, whichever is larger; in folds
+    (first root in time) it is the exact solution itself."""
+    folder, _ = mini_mission
+    model, crs, grid, geom = _geometry(folder, "nadir")
+    rng = np.random.default_rng(13)
+    cols, rows = rng.uniform(0, grid.cols, 20000), rng.uniform(0, grid.rows, 20000)
+    el, es, ed = geom.solve(cols, rows)
+    ok = geom.valid(el, es) & ~ed
+    cols, rows, el, es = cols[ok], rows[ok], el[ok], es[ok]
+    off = rng.uniform(-0.05, 0.05, el.size)
+    cl, cs, cd = geom.check(cols, rows, el + off)
+    assert np.isfinite(cl).all()
+    err = np.abs(cl - (el + off)) - np.abs(off)                 # the error found minus the true one
+    assert np.all(np.abs(err) <= np.maximum(0.03 * np.abs(off), 5e-4)), np.abs(err).max()
+    assert np.abs(cs - es).max() <= 2e-3
+    fold = geom.in_fold(cols)
+    if fold.any():
+        np.testing.assert_allclose(cl[fold], el[fold], atol=1e-6)
