@@ -91,17 +91,17 @@ def ground_to_image(model, channel, X_m, line_guess=None, surface=None, tol_line
     guess = None if line_guess is None else np.broadcast_to(np.asarray(line_guess, float), (n,)).copy()
     if search is None:
         search = guess is None
+    dx, samples = np.full(n, np.nan), np.full(n, np.nan)
     if search:
         g = grid if grid is not None else pose_grid(model, coarse_step)
         for a in range(0, n, chunk):
             sl = slice(a, a + chunk)
             lo, hi, fl = _bracket(model, channel, X_m[sl], g.lines, g.X0, g.R,
                                   None if guess is None else guess[sl])
-            lines[sl] = _refine(model, channel, X_m[sl], lo, hi, tol_lines, max_iter)
+            lines[sl], dx[sl], samples[sl] = _refine(model, channel, X_m[sl], lo, hi, tol_lines, max_iter)
             flags[sl] |= fl
     else:
-        lines = _newton(model, channel, X_m, guess, tol_lines, max_iter)
-    dx, samples = along_track_offset(model, channel, np.where(np.isfinite(lines), lines, 0.0), X_m)
+        lines, dx, samples = _newton(model, channel, X_m, guess, tol_lines, max_iter)
     bad = ~np.isfinite(lines) | ~np.isfinite(dx) | (np.abs(dx) > 1e-6)
     flags |= np.where(bad & np.isfinite(lines), NOT_CONVERGED, 0)
     flags |= np.where(~np.isfinite(lines), NO_SOLUTION, 0)
@@ -188,11 +188,12 @@ def _bracket(model, channel, X, grid, X0g, Rg, guess=None):
 
 
 def _refine(model, channel, X, lo, hi, tol, max_iter):
-    """Root of the along-track offset inside [lo, hi] (Illinois regula falsi + secant)."""
+    """Root of the along-track offset inside [lo, hi] (Illinois regula falsi + secant):
+    (lines, offsets, samples) as :func:`_newton`."""
     out = np.full(X.shape[0], np.nan)
     k = np.flatnonzero(np.isfinite(lo))
     if not k.size:
-        return out
+        return out, out.copy(), out.copy()
     fa, _ = along_track_offset(model, channel, lo[k], X[k])
     fb, _ = along_track_offset(model, channel, hi[k], X[k])
     out[k] = illinois(lambda c: along_track_offset(model, channel, c, X[k])[0], lo[k], fa, hi[k], fb,
@@ -201,9 +202,10 @@ def _refine(model, channel, X, lo, hi, tol, max_iter):
 
 
 def _newton(model, channel, X, lines, tol, max_iter, h=1e-3):
-    """Damped secant-Newton iterations on the line.
+    """Damped secant-Newton iterations on the line: ``(lines, offsets, samples)``, the
+    along-track offset (mm) and the sample at the lines returned (NaN where a line is).
 
-    The derivative of the along-track offset starts as a central difference and is
+    The derivative of the along-track offset starts as a forward difference and is
     then updated from the last two iterates (secant: one evaluation per iteration,
     superlinear); it is kept where the step is too small for a clean difference or the
     update changes its sign. A step is halved until |offset| decreases, so the
@@ -213,12 +215,12 @@ def _newton(model, channel, X, lines, tol, max_iter, h=1e-3):
     lines = lines.copy()
     active = np.flatnonzero(np.isfinite(lines))
     f = np.full(lines.shape, np.nan)
+    smp = np.full(lines.shape, np.nan)
     deriv = np.full(lines.shape, np.nan)
     if active.size:
-        f[active], _ = along_track_offset(model, channel, lines[active], X[active])
+        f[active], smp[active] = along_track_offset(model, channel, lines[active], X[active])
         fp, _ = along_track_offset(model, channel, lines[active] + h, X[active])
-        fm, _ = along_track_offset(model, channel, lines[active] - h, X[active])
-        deriv[active] = (fp - fm) / (2 * h)
+        deriv[active] = (fp - f[active]) / h
     for _ in range(max_iter):
         if not active.size:
             break
@@ -227,19 +229,18 @@ def _newton(model, channel, X, lines, tol, max_iter, h=1e-3):
             delta = np.clip(fa / da, -50.0, 50.0)
         delta = np.where(np.isfinite(delta), delta, 0.0)
         new_l = l - delta
-        new_f, _ = along_track_offset(model, channel, new_l, X[active])
+        new_f, new_s = along_track_offset(model, channel, new_l, X[active])
         for _ in range(12):
             worse = ~(np.abs(new_f) < np.abs(fa)) & (np.abs(delta) > tol)
             if not worse.any():
                 break
             delta = np.where(worse, 0.5 * delta, delta)
             new_l = l - delta
-            nf, _ = along_track_offset(model, channel, new_l[worse], X[active[worse]])
-            new_f[worse] = nf
+            new_f[worse], new_s[worse] = along_track_offset(model, channel, new_l[worse], X[active[worse]])
         with np.errstate(divide="ignore", invalid="ignore"):
             sec = (fa - new_f) / delta
         upd = (np.abs(delta) > 1e-6) & np.isfinite(sec) & (np.sign(sec) == np.sign(da))
         deriv[active] = np.where(upd, sec, da)
-        lines[active], f[active] = new_l, new_f
+        lines[active], f[active], smp[active] = new_l, new_f, new_s
         active = active[(np.abs(delta) > tol) & (new_f != 0)]
-    return lines
+    return lines, f, smp
