@@ -109,7 +109,7 @@ def _errors(model, grid, crs, cols, rows, lines, samples):
 
 PHASES = (("geometry", "set-up (pose table, footprint tracks, steps)"), ("nodes", "grid nodes (Newton)"),
           ("check", "cell-centre checks"), ("spline", "spline products"), ("finer", "finer level (rest)"),
-          ("rows", "row-wise level"), ("pixels", "per-pixel Newton"), ("fold", "fold pixels (vectorized)"),
+          ("rows", "detector joint (pieces)"), ("pixels", "per-pixel Newton"), ("fold", "fold pixels (vectorized)"),
           ("search", "window search"), ("window", "masks, crops (rest of the windows)"), ("remap", "cv2.remap"),
           ("read", "source reads"), ("write", "writer calls"), ("finish", "last tiles + overviews"))
 
@@ -474,7 +474,7 @@ def main(argv=None):
               f"Ours end to end: {npx / ours['wall_s'] / 1e6 / (0.5 * (rm0[2] + rm1[2])):.2f} of remap's "
               f"2-thread rate (wall), {npx / ours['cpu_s'] / 1e6 / (0.5 * (rm0[1] + rm1[1])):.2f} of its "
               f"1-thread rate per CPU-s. Ours: nodes {ours.get('nodes', 0)}, cells {ours.get('cells', 0)}, "
-              f"of which {ours.get('cells_rows', 0)} refined row-wise and "
+              f"of which {ours.get('cells_rows', 0)} at the detector joint taken from the detector table's pieces and "
               f"{ours.get('pixels_exact', 0)} pixels solved one by one, {ours.get('pixels_fold', 0)} of them "
               f"in the fold by the vectorized root search ({ours.get('pixels_fold_search', 0)} left to the "
               f"window search); peak RSS of the product alone (before the geolocation check) "
