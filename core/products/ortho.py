@@ -79,6 +79,11 @@ gdal.UseExceptions()
 
 METHODS = ("indirect", "direct")
 _CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
+# a point farther than this beyond the strip's first or last line (on the ground, at
+# least END_MARGIN_LINES lines) is taken to have no line in the strip: a fold brings a
+# line's footprint back by metres (pitch swings of a few tenths of a degree), not 100 m
+END_REACH_M = 100.0
+END_MARGIN_LINES = 64.0
 
 
 @dataclasses.dataclass
@@ -369,6 +374,11 @@ class OrthoGeometry:
         # the along-track offset's slope at points of known line: the start of the secant
         # steps of the first layer's nodes
         self.slope0 = self._slope(X[ok], LL.ravel()[ok], n=64) if ok.any() else np.nan
+        # how far beyond the strip's first or last line a point may lie and still be seen
+        # by a line of the strip (where the flight folds back): END_REACH_M on the ground
+        X0, _ = model.pose(np.array([0.0, self.n_lines - 1.0]))
+        advance = float(np.linalg.norm(X0[1] - X0[0])) / max(1.0, self.n_lines - 1.0)
+        self.end_margin_lines = max(END_MARGIN_LINES, END_REACH_M / max(advance, 1e-3))
         self.terrain_h = float(np.mean(xyz[:, 2])) if ok.any() else 0.0
         self.lattice = OrthoLattice(grid, crs, self.terrain_h,
                                     max(settings.lattice_step, int(settings.lattice_m / grid.pixel_size)))
@@ -396,12 +406,24 @@ class OrthoGeometry:
     def solve(self, X, guess=None, cols=None, rows=None):
         """Exact (lines, samples) of m-frame points X (N,3): Newton from ``guess`` (default
         the predictor, looked up at the grid cells ``cols``, ``rows`` when given), a
-        scan-line search over the strip where that fails; NaN without a solution."""
+        scan-line search over the strip where that fails; NaN without a solution, and
+        at once for points :meth:`beyond_ends` (the corners of a north-up grid around a
+        strip not flown along a grid axis: a third of the nodes of a strip flown
+        south-west; each cost Newton's 20 iterations and a scan-line search, ~55 us, as
+        much as the map of five whole cells)."""
         guess = np.full(X.shape[0], np.nan) if guess is None else np.array(guess, float).ravel()
+        lines, samples = np.full(X.shape[0], np.nan), np.full(X.shape[0], np.nan)
+        keep = np.flatnonzero(~self.beyond_ends(X))
+        if keep.size:
+            cols, rows = (None if a is None else np.ravel(a)[keep] for a in (cols, rows))
+            lines[keep], samples[keep] = self._solve_inside(X[keep], guess[keep], cols, rows)
+        return lines, samples
+
+    def _solve_inside(self, X, guess, cols, rows):
         miss = ~np.isfinite(guess)
         if miss.any():
             if cols is not None:
-                x, y = self.grid.xy(np.ravel(cols)[miss], np.ravel(rows)[miss])
+                x, y = self.grid.xy(cols[miss], rows[miss])
                 _, i = self._tree.query(np.column_stack([x, y]))
             else:
                 _, i = self._tree.query(self.crs.m_to_crs(X[miss])[:, :2])
@@ -415,6 +437,22 @@ class OrthoGeometry:
             bad[bad] = ~np.isfinite(l2) | ((f2 & ~(1 | 8)) != 0)
         lines[bad], samples[bad] = np.nan, np.nan
         return lines, samples
+
+    def beyond_ends(self, X):
+        """True where the m-frame points X (N,3) lie more than ``end_margin_lines`` before
+        the strip's first or after its last line: the along-track offset at that end
+        line over the strip's slope (``slope0``, mm per line: the image scale, to ~30 %
+        with relief and attitude) is the point's distance in lines beyond it (a local
+        slope at the end is no better: turbulence doubles or halves it for a second)."""
+        out = np.zeros(X.shape[0], bool)
+        if not np.isfinite(self.slope0) or self.slope0 == 0.0 or X.shape[0] == 0:
+            return out
+        for end, sign in ((0.0, -1.0), (self.n_lines - 1.0, 1.0)):
+            f0, _ = along_track_offset(self.table, self.channel, np.full(X.shape[0], end), X)
+            # the root's line relative to the end line, linear in the strip's slope
+            with np.errstate(invalid="ignore"):
+                out |= sign * (-f0 / self.slope0) > self.end_margin_lines
+        return out
 
     def _solve_layer(self, X, C, R, n=4):
         """Exact (lines, samples, slope, the nodes' slopes) of the nodes X (N,3) at the grid cells of the 2-D
