@@ -55,6 +55,7 @@ from ..io.raster_io import GeoTiffWriter
 from ..parallel import slices, thread_map, workers
 from ..matching.dense import SgbmSettings, chain_disparity, disparity_window, match_pair, to_uint8
 from ..progress import Progress
+from .dtm_spikes import remove_spikes
 from .intersect import intersect_dense
 from .ortho import OrthoGrid
 from .rectified_grid import PlaneLattice, rectified_grid
@@ -97,6 +98,7 @@ class DtmSettings:
     chunk: int = 10000               # matches intersected at once: arrays that stay in the CPU's
     #                                  caches (50000: 1.3-1.7x the CPU per match, docs/dtm.md)
     fill_max_px: int = 100           # FILL_HOLES: search distance (DTM cells)
+    spike_cells: int = 16            # blobs of fewer cells off the surface are removed (dtm_spikes; < 2: none)
     intersect_stride: int | None = 1      # 1: intersect every match; k > 1: the median match of
     #                                       every k x k/2 block (None: k = PIXEL_SIZE / rectified pixel)
     section: tuple | None = None     # (c0, c1, r0, r1) of the rectified grid: only this window
@@ -762,7 +764,7 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
               "THREELINE_GRIDDING": "median", "THREELINE_TRIPLE_OVERLAP": overlap.ExportToWkt(),
               "THREELINE_FILL_HOLES": "true" if fill_holes else "false"}
         md.update(metadata or {})
-        filled, covered, inside = _publish(os.path.join(tmp, "raw.tif"), dgrid, crs.wkt(), output, overlap,
+        filled, covered, inside, spikes = _publish(os.path.join(tmp, "raw.tif"), dgrid, crs.wkt(), output, overlap,
                                            fill_holes, md, st, p_write)
         if points:
             _write_points(points, pts_out, crs)
@@ -775,17 +777,21 @@ def _dtm_model(model, images, crs, output, h_range, pixel_size, fill_holes, poin
                    plane_h_m=plane_h, height_range_m=[h_lo, h_hi],
                    tile_height_ranges_m=[[lo, hi] for lo, hi, _ in ranges],
                    tile_disparities_fb=[b[("forward", "backward")] for b in bounds], cells=covered, filled_cells=filled,
+                   spike_cells=spikes,
                    overlap_cells=inside, coverage=covered / max(inside, 1), seconds=seconds,
                    mpixel_per_s=grid.cols * grid.rows / seconds / 1e6, tiles=len(tiles))
     return summary
 
 
 def _publish(raw, grid, wkt, output, overlap, fill_holes, md, st, progress):
-    """Copy the gridded raw DTM through GeoTiffWriter (FILL_HOLES applied inside the
-    triple overlap); returns (filled cells, matched cells inside the overlap, overlap cells)."""
+    """Copy the gridded raw DTM through GeoTiffWriter, its spikes removed first
+    (:func:`.dtm_spikes.remove_spikes`), FILL_HOLES applied inside the triple overlap;
+    returns (filled cells, matched cells inside the overlap, overlap cells, spike cells
+    removed)."""
     progress = Progress.wrap(progress)
     ds = gdal.Open(raw, gdal.GA_Update)
     b1, b2 = ds.GetRasterBand(1), ds.GetRasterBand(2)
+    spikes = remove_spikes(ds, NODATA, grid.pixel_size, st.spike_cells, BLOCK, progress) if st.spike_cells > 1 else 0
     if fill_holes:
         gdal.FillNodata(b1, None, maxSearchDist=st.fill_max_px, smoothingIterations=0)
         ds.FlushCache()
@@ -809,7 +815,7 @@ def _publish(raw, grid, wkt, output, overlap, fill_holes, md, st, progress):
                 inside += int(mask.sum())
                 w.write(np.stack([H, S]), c0, r0)
     ds = None
-    return filled, covered, inside
+    return filled, covered, inside, spikes
 
 
 def _write_points(path, parts, crs):
@@ -868,8 +874,9 @@ def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_hol
     summary.update(strip=strip, output=os.fspath(output))
     progress.info(f"DTM {summary['cols']} x {summary['rows']} cells of {summary['pixel_size_m']:.3f} m: "
                   f"{summary['points']} points from {summary['matches']} matches "
-                  f"({summary['validated']} confirmed by the nadir image), coverage of the triple overlap "
-                  f"{100 * summary['coverage']:.1f} %, {summary['seconds']:.1f} s")
+                  f"({summary['validated']} confirmed by the nadir image), {summary['spike_cells']} spike cells "
+                  f"removed, coverage of the triple overlap {100 * summary['coverage']:.1f} %, "
+                  f"{summary['seconds']:.1f} s")
     return summary
 
 

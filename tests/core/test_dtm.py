@@ -137,15 +137,75 @@ def test_fill_holes_marks_filled_cells(tmp_path):
     # the area: the left three quarters of the grid (the hole lies inside)
     area = ogr.CreateGeometryFromWkt("POLYGON ((1000 2000, 1060 2000, 1060 1940, 1000 1940, 1000 2000))")
     out = tmp_path / "dtm.tif"
-    filled, covered, inside = D._publish(str(raw), grid, wkt, str(out), area, True, {"THREELINE_PRODUCT": "dtm"},
-                                         D.DtmSettings(), None)
+    filled, covered, inside, spikes = D._publish(str(raw), grid, wkt, str(out), area, True,
+                                                 {"THREELINE_PRODUCT": "dtm"}, D.DtmSettings(), None)
     o = gdal.Open(str(out))
     H2, S2 = o.GetRasterBand(1).ReadAsArray(), o.GetRasterBand(2).ReadAsArray()
     assert filled == hole.sum() and (S2 == D.FILLED).sum() == hole.sum()
     assert np.all(S2[hole] == D.FILLED) and np.all(S2[~hole] == 0.3)
     # inverse-distance fill of a plane: close to it
     assert np.max(np.abs(H2[hole] - (100 + 0.5 * xx + 0.2 * yy)[hole])) < 2.0
-    assert inside == 30 * 30 and covered == inside - hole.sum()
+    assert inside == 30 * 30 and covered == inside - hole.sum() and spikes == 0
+
+
+def _surface_with_spikes(rows=120, cols=160, seed=5):
+    """(heights, valid, spikes) of a 6 m-cell DTM: a plane, a slope of 55 deg along both
+    axes (8.6 m per cell along each, 64 deg down its fall line), 0.3 m noise, a hole;
+    spikes: one cell +300 m, a pair +50 m, a 3 x 3 patch +40 m, an island of 4 cells in
+    the hole -280 m, and one lone cell in the hole at the surface's height (no neighbour
+    vouches for it: removed too). Not spikes: a 5 x 5 patch +40 m (25 cells: a blob of
+    the surface's size to the filter)."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:rows, 0:cols].astype(float)
+    h = 300 + 0.1 * 6 * xx + np.where(xx > 100, (xx - 100 + yy) * 6 * np.tan(np.radians(55)), 0.0)
+    h += rng.normal(0, 0.3, h.shape)
+    valid = np.ones(h.shape, bool)
+    valid[60:80, 20:40] = False
+    spikes = np.zeros(h.shape, bool)
+    for (r, c, dr, dc, dh) in ((10, 10, 1, 1, 300), (20, 30, 1, 2, 50), (40, 50, 3, 3, 40), (65, 25, 2, 2, -280)):
+        h[r:r + dr, c:c + dc] += dh
+        spikes[r:r + dr, c:c + dc] = True
+        valid[r:r + dr, c:c + dc] = True
+    valid[75, 35] = spikes[75, 35] = True
+    h[90:95, 60:65] += 40
+    return h, valid, spikes
+
+
+def test_spike_mask_removes_blobs_off_the_surface():
+    from threeline.core.products.dtm_spikes import max_step_m, spike_mask
+    h, valid, spikes = _surface_with_spikes()
+    step = max_step_m(6.0, 0.3)
+    assert step == pytest.approx(12.0)
+    m = spike_mask(h, valid, step)
+    assert np.array_equal(m, spikes), (np.argwhere(m & ~spikes), np.argwhere(spikes & ~m))
+    # the steep slope and the 25-cell patch stand; a step bound below the slope's breaks it up
+    assert not m[:, 100:].any() and not m[90:95, 60:65].any()
+    assert spike_mask(h, valid, 8.0)[:, 101:].mean() > 0.9
+
+
+def test_remove_spikes_by_windows_equals_the_whole_grid(tmp_path):
+    """remove_spikes on a tiled raster in 64-cell windows (halo 32) removes exactly the
+    cells spike_mask finds on the whole array, in both bands, and counts them."""
+    from threeline.core.products.dtm_spikes import max_step_m, remove_spikes, spike_mask
+    h, valid, spikes = _surface_with_spikes(rows=300, cols=230, seed=8)
+    rng = np.random.default_rng(2)
+    r, c = rng.integers(0, 300, 60), rng.integers(0, 230, 60)
+    h[r, c] += rng.choice([-1, 1], 60) * rng.uniform(20, 400, 60)        # lone spikes across window edges
+    H = np.where(valid, h, D.NODATA).astype(np.float32)
+    S = np.where(valid, 0.3, D.NODATA).astype(np.float32)
+    path = tmp_path / "raw.tif"
+    ds = gdal.GetDriverByName("GTiff").Create(str(path), 230, 300, 2, gdal.GDT_Float32, ["TILED=YES"])
+    for b, a in ((1, H), (2, S)):
+        ds.GetRasterBand(b).SetNoDataValue(D.NODATA)
+        ds.GetRasterBand(b).WriteArray(a)
+    expect = spike_mask(H.astype(float), valid, max_step_m(6.0, 0.3))
+    assert expect.sum() >= spikes.sum() + 40
+    n = remove_spikes(ds, D.NODATA, 6.0, block=64)
+    H2, S2 = ds.GetRasterBand(1).ReadAsArray(), ds.GetRasterBand(2).ReadAsArray()
+    ds = None
+    assert n == expect.sum()
+    assert np.array_equal(H2 == D.NODATA, ~valid | expect) and np.array_equal(S2 == D.NODATA, ~valid | expect)
+    assert np.array_equal(H2[valid & ~expect], H[valid & ~expect])
 
 
 def _utm_wkt():
