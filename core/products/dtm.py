@@ -44,6 +44,7 @@ import time
 
 import numpy as np
 from osgeo import gdal, ogr
+from scipy import ndimage
 
 from ..blas_threads import blas_threads
 from ..errors import InputError, OutputError
@@ -59,7 +60,8 @@ from .intersect import intersect_dense
 from .ortho import OrthoGrid
 from .rectified_grid import PlaneLattice, rectified_grid
 from .tiled import _plain, _run_folder
-from .rectify import (METHODS, ChannelGeometry, calibration_label, nadir_gsd, product_inputs, rectify_model)
+from .rectify import (METHODS, ChannelGeometry, calibration_label, indirect_map32, nadir_gsd, product_inputs,
+                      rectify_model)
 
 gdal.UseExceptions()
 ogr.UseExceptions()
@@ -91,6 +93,8 @@ class DtmSettings:
     validation_px: float = 1.0       # forward -> nadir -> backward chain vs forward-backward
     sigma_px: float = 0.3            # a match's standard deviation per image coordinate (px)
     max_rmse_px: float = 1.0         # ray residual RMS above which a point is a mismatch
+    secant_lines: float = 0.005      # back-projection: one secant step from the map's start line
+    #                                  where it moves at most this (lines), else Newton (docs/dtm.md)
     require_validation: bool = True  # forward-backward matches without a nadir chain are dropped
     max_iter: int = 5                # Gauss-Newton of the intersection: iterations, tolerance (m)
     tol_m: float = 1e-3
@@ -305,59 +309,40 @@ def match_tile(images, bounds, st: DtmSettings):
     return out
 
 
-class LineGuess:
-    """Start lines of the back-projection of plane pixels of one channel over a tile: the
-    exact solutions (:meth:`.rectify.ChannelGeometry.solve`) at nodes every ``step_cols``
-    x ``step_rows`` rectified pixels of the window ``[c_lo, c_hi] x [r_lo, r_hi]``,
-    interpolated by a bicubic spline (scipy ``RectBivariateSpline``), checked against the
-    exact solutions between the nodes: used only when their 99th percentile error
-    (``check_lines``) is below ``max_error_lines``. On the bench's DPA window 1e-3 lines
-    (the line predictor: 1.5 lines), so Newton reaches the same root (1e-9 lines) with about
-    two fewer evaluations of its nine; a turbulent flight's map is too rough for the nodes
-    (the predictor then). NaN (the predictor) near nodes without a solution (outside the
-    strip, folds) and across the butt joint of two detector arrays (where the map jumps)."""
+class MapStart:
+    """Start lines of the back-projection of plane points of one channel (the rectified
+    grid's pixel index coordinates ``cols``, ``rows``): the rectification's own float32
+    line map (:func:`.rectify.indirect_map32`: the spline of the exact solutions at its
+    nodes, checked at every cell, folds, rough motion and the butt joint of the detector
+    arrays solved apart; ~0.002 px) over the pixels the points lie between, interpolated
+    bilinearly at their sub-pixel positions (``scipy.ndimage.map_coordinates``). NaN (the
+    solver's predictor) where a neighbouring pixel of the map has no line and outside its
+    window. On the bench's DPA window Newton (:meth:`.rectify.ChannelGeometry.solve`)
+    starts ~1e-3 lines from its root instead of the predictor's 1.5 (docs/dtm.md)."""
 
-    def __init__(self, geom, c_lo, c_hi, r_lo, r_hi, step_cols=8, step_rows=32, max_error_lines=0.05):
-        from scipy import ndimage
-        from scipy.interpolate import RectBivariateSpline
-        self.sc, self.sr = float(step_cols), float(step_rows)
-        self.cn = np.arange(np.floor(c_lo) - 2 * self.sc, c_hi + 3 * self.sc, self.sc)
-        self.rn = np.arange(np.floor(r_lo) - 2 * self.sr, r_hi + 3 * self.sr, self.sr)
-        self.spline, self.check_lines = None, np.nan
-        C, R = np.meshgrid(self.cn, self.rn, indexing="ij")
-        lines, samples, double = geom.solve(C.ravel(), R.ravel())
-        good = (np.isfinite(lines) & ~double).reshape(C.shape)
-        if good.sum() < 16:
+    def __init__(self, geom, cols, rows, settings=None):
+        fin = np.isfinite(cols) & np.isfinite(rows)
+        self.lines, self.c0, self.r0, self.l_off = None, 0, 0, 0.0
+        if not fin.any():
             return
-        L = np.where(good, lines.reshape(C.shape), geom.predict_lines(C.ravel(), R.ravel()).reshape(C.shape))
-        # a query is guessed only where the 4 x 4 nodes of its spline cell all have solutions
-        # on one detector array (the map jumps at the butt joint of two)
-        array = np.searchsorted(geom.joints, np.nan_to_num(samples)).reshape(C.shape).astype(np.int16)
-        box = dict(size=4, origin=(-2, -2))
-        self.bad = (ndimage.maximum_filter((~good).astype(np.uint8), **box) > 0) | \
-            (ndimage.maximum_filter(array, **box) != ndimage.minimum_filter(array, **box))
-        spline = RectBivariateSpline(self.cn, self.rn, L, kx=3, ky=3)
-        # the check: the centres of every other cell inside the window
-        cc, rc = np.meshgrid(self.cn[2:-3:2] + 0.5 * self.sc, self.rn[2:-3:2] + 0.5 * self.sr, indexing="ij")
-        cc, rc = cc.ravel(), rc.ravel()
-        exact, _, dbl = geom.solve(cc, rc)
-        g = self._masked(spline, cc, rc)
-        k = np.isfinite(exact) & ~dbl & np.isfinite(g)
-        if k.sum() >= 16:
-            self.check_lines = float(np.percentile(np.abs(g[k] - exact[k]), 99))
-            if self.check_lines <= max_error_lines:
-                self.spline = spline
-
-    def _masked(self, spline, cols, rows):
-        i = np.clip(np.floor((cols - self.cn[0]) / self.sc).astype(np.int64) - 1, 0, self.bad.shape[0] - 1)
-        j = np.clip(np.floor((rows - self.rn[0]) / self.sr).astype(np.int64) - 1, 0, self.bad.shape[1] - 1)
-        return np.where(self.bad[i, j], np.nan, spline.ev(cols, rows))
+        g = geom.grid
+        # the pixels around the points: bilinear interpolation needs the next one too
+        self.c0 = max(0, int(np.floor(np.min(cols[fin]))))
+        self.r0 = max(0, int(np.floor(np.min(rows[fin]))))
+        c1 = min(g.cols, int(np.floor(np.max(cols[fin]))) + 2)
+        r1 = min(g.rows, int(np.floor(np.max(rows[fin]))) + 2)
+        if c1 <= self.c0 or r1 <= self.r0:
+            return
+        self.lines, _, self.l_off, _ = indirect_map32(geom, self.c0, c1, self.r0, r1, settings)
 
     def __call__(self, cols, rows):
-        """Start lines (N,) of the plane pixels (cols, rows); NaN: no guess."""
-        if self.spline is None:
-            return np.full(np.size(cols), np.nan)
-        return self._masked(self.spline, np.asarray(cols, float), np.asarray(rows, float))
+        """Start lines (N,) of the plane points (cols, rows); NaN: none."""
+        cols, rows = np.ravel(cols).astype(float), np.ravel(rows).astype(float)
+        if self.lines is None:
+            return np.full(cols.size, np.nan)
+        out = ndimage.map_coordinates(self.lines, [rows - self.r0, cols - self.c0], output=np.float64, order=1,
+                                      mode="constant", cval=np.nan, prefilter=False)
+        return out + self.l_off
 
 
 def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSettings, crs, cpu=None,
@@ -365,7 +350,9 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
     """Mission-CRS points (P,3), sigma_z (P,) and ray residual RMS (P,) of the matches
     (forward pixel (fcols, rows), backward (bcols, rows), nadir (ncols, rows) or NaN):
     each pixel brought back into its original strip (``guesses``: {channel:
-    :class:`LineGuess`}, Newton's start lines), the rays of a match intersected
+    :class:`MapStart`}, the start lines: one secant step, :meth:`.rectify.ChannelGeometry.check`,
+    where it moves at most ``st.secant_lines``, else Newton to 1e-6 line; without: Newton
+    from the line predictor), the rays of a match intersected
     by least squares (:func:`.intersect.intersect_dense`: the Gauss-Newton of
     :func:`.intersect.intersect_points` for equal weights ``sigma_px``, no blunder test).
     ``cpu``: a dict that gets this thread's CPU seconds of the back-projection and of the
@@ -378,8 +365,13 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
         if not k.size:
             continue
         geom = geoms[ch]
-        guess = guesses[ch](cols[k], rows[k]) if guesses and ch in guesses else None
-        ln, sm, dbl = geom.solve(cols[k], rows[k], guess=guess)
+        if guesses and ch in guesses:
+            # from the map's line (~1e-3 off) one secant step of the along-track offset lands
+            # within ~1e-5 line of the root (two evaluations instead of Newton's four); longer
+            # steps, folds and points without a start by Newton (solve)
+            ln, sm, dbl = geom.check(cols[k], rows[k], guesses[ch](cols[k], rows[k]), max_step=st.secant_lines)
+        else:
+            ln, sm, dbl = geom.solve(cols[k], rows[k])
         good = geom.valid(ln, sm) & ~dbl
         ids.append(k[good])
         chans.append(np.full(int(good.sum()), ch, dtype=object))
@@ -627,13 +619,18 @@ def tile_points(ctx: _TileContext, tile, bounds, st: DtmSettings, stride=1, chec
     rows = (rr + r0).astype(float)
     bcols = fcols - dfb[rr, cc_]
     ncols = fcols - dfn[rr, cc_]
-    t_i, c_g = time.perf_counter(), time.thread_time()
-    guesses = {}
-    for ch, cols in (("forward", fcols), ("backward", bcols), ("nadir", ncols)):
-        c = cols[np.isfinite(cols)]
-        if c.size:
-            guesses[ch] = LineGuess(ctx.geoms[ch], c.min(), c.max(), rows.min(), rows.max())
-    c_g = time.thread_time() - c_g
+    t_i = time.perf_counter()
+    # Newton's start lines: the rectification's maps of each channel over its matches, on the threads
+
+    def start(item):
+        t = time.thread_time()
+        return MapStart(ctx.geoms[item[0]], item[1], rows), time.thread_time() - t
+
+    chan_cols = [(ch, cols) for ch, cols in (("forward", fcols), ("backward", bcols), ("nadir", ncols))
+                 if np.isfinite(cols).any()]
+    made = thread_map(start, chan_cols)
+    guesses = {ch: g for (ch, _), (g, _) in zip(chan_cols, made)}
+    c_g = sum(c for _, c in made)
     # pieces of at most st.chunk matches on the threads
     pieces = slices(fcols.size, max(workers(), -(-fcols.size // st.chunk)), minimum=1000)
     cpu = [{} for _ in pieces]

@@ -276,37 +276,66 @@ def _tile_context(folder):
     return D._TileContext(model, crs, grid, {})
 
 
-def test_line_guess_starts_the_back_projection_at_the_exact_lines(tmp_path_factory, dtm_mission):
-    """LineGuess (the bicubic spline of the exact back-projection at nodes every 8 x 32 px)
-    against the exact lines of random plane pixels: on a smooth flight far closer than the
-    line predictor, NaN only near nodes without a solution or across the butt joint of
-    the detector arrays, and Newton from it reaches the same roots; on the turbulent mini
-    strip its own check finds the map too rough and it gives no guess (the predictor)."""
+def test_map_start_starts_the_back_projection_at_the_exact_lines(tmp_path_factory, dtm_mission):
+    """MapStart (the rectification's line map, rectify.indirect_map32, interpolated
+    bilinearly at sub-pixel positions) against the exact lines of random plane points: on a
+    smooth flight and on the turbulent mini strip (whose map the node spline of the former
+    LineGuess found 2-5 lines rough) far closer than the line predictor, NaN only outside
+    its window, and Newton from it reaches the same roots. (On the mini strip the line map
+    bends within a pixel near its folds: the bilinear start is then a few hundredths of a
+    line off, at whole pixels 0.002-0.01.)"""
     folder, _ = make_mission(tmp_path_factory, "smooth_geometry", n_lines=1100, n_points=60, turbulence=SMOOTH,
                              render_images=False)
-    ctx = _tile_context(folder)
     rng = np.random.default_rng(5)
-    for ch in D.CHANNELS:
-        geom = ctx.geoms[ch]
-        cols = rng.uniform(0.3 * ctx.grid.cols, 0.7 * ctx.grid.cols, 4000)
-        rows = rng.uniform(0.1 * ctx.grid.rows, 0.9 * ctx.grid.rows, 4000)
-        exact, samples, double = geom.solve(cols, rows)
-        ok = geom.valid(exact, samples) & ~double
-        lg = D.LineGuess(geom, cols.min(), cols.max(), rows.min(), rows.max())
-        assert lg.check_lines < 0.05, ch
-        guess = lg(cols, rows)
-        has = ok & np.isfinite(guess)
-        assert has.sum() > 0.8 * ok.sum() > 2000, ch
-        err = np.abs(guess[has] - exact[has])
-        pred = np.abs(geom.predict_lines(cols[has], rows[has]) - exact[has])
-        assert np.percentile(err, 99) < 0.05 and np.median(err) < 0.1 * np.median(pred), ch
-        lines, samples2, _ = geom.solve(cols, rows, guess=guess)
-        np.testing.assert_allclose(lines[ok], exact[ok], rtol=0, atol=1e-7)
-        np.testing.assert_allclose(samples2[ok], samples[ok], rtol=0, atol=1e-6)
-    rough = _tile_context(dtm_mission[0])
-    geom = rough.geoms["forward"]
-    lg = D.LineGuess(geom, 0, rough.grid.cols, 0, rough.grid.rows)
-    assert lg.check_lines > 0.05 and np.isnan(lg(np.array([500.0]), np.array([100.0]))).all()
+    for name, ctx, p99 in (("smooth", _tile_context(folder), 0.01), ("mini", _tile_context(dtm_mission[0]), 0.1)):
+        for ch in D.CHANNELS:
+            geom = ctx.geoms[ch]
+            cols = rng.uniform(0.3 * ctx.grid.cols, 0.7 * ctx.grid.cols, 4000)
+            rows = rng.uniform(0.1 * ctx.grid.rows, 0.9 * ctx.grid.rows, 4000)
+            exact, samples, double = geom.solve(cols, rows)
+            ok = geom.valid(exact, samples) & ~double
+            ms = D.MapStart(geom, cols, rows)
+            guess = ms(cols, rows)
+            has = ok & np.isfinite(guess)
+            assert has.sum() > 0.99 * ok.sum() > 2000, (name, ch)
+            err = np.abs(guess[has] - exact[has])
+            pred = np.abs(geom.predict_lines(cols[has], rows[has]) - exact[has])
+            assert np.percentile(err, 99) < p99 and np.median(err) < 0.01 * np.median(pred), (name, ch)
+            lines, samples2, _ = geom.solve(cols, rows, guess=guess)
+            np.testing.assert_allclose(lines[ok], exact[ok], rtol=0, atol=1e-7)
+            np.testing.assert_allclose(samples2[ok], samples[ok], rtol=0, atol=1e-6)
+            # outside the window of the points it was made for: no start (the predictor)
+            assert np.isnan(ms(np.array([cols.min() - 2, cols.mean()]), np.array([rows.mean(), rows.max() + 2]))).all()
+
+
+def test_intersection_from_the_map_starts_gives_the_newton_points(tmp_path_factory, dtm_mission):
+    """intersect_matches with the MapStart lines (one secant step where it is short, else
+    Newton) against the same matches back-projected by Newton from the line predictor:
+    plane points seen by all three channels (the same pixel in each rectified image) give
+    the same points to 0.1 mm (the secant step's 1e-5 line on the 3 m pixels of the turbulent
+    mini strip; the intersection's own tolerance is 1 mm) and the plane point itself to 1 mm,
+    on a smooth flight and on the mini strip (folds: Newton and the window search)."""
+    folder, _ = make_mission(tmp_path_factory, "smooth_geometry", n_lines=1100, n_points=60, turbulence=SMOOTH,
+                             render_images=False)
+    rng = np.random.default_rng(11)
+    st = D.DtmSettings()
+    for name, ctx in (("smooth", _tile_context(folder)), ("mini", _tile_context(dtm_mission[0]))):
+        cols = np.round(rng.uniform(0.2 * ctx.grid.cols, 0.8 * ctx.grid.cols, 6000))
+        rows = np.round(rng.uniform(0.1 * ctx.grid.rows, 0.9 * ctx.grid.rows, 6000))
+        seen = np.ones(cols.size, bool)
+        for ch in D.CHANNELS:
+            lines, samples, double = ctx.geoms[ch].solve(cols, rows)
+            seen &= ctx.geoms[ch].valid(lines, samples) & ~double
+        cols, rows = cols[seen], rows[seen]
+        assert cols.size > 500, name
+        starts = {ch: D.MapStart(ctx.geoms[ch], cols, rows) for ch in D.CHANNELS}
+        args = (ctx.models, ctx.model.name, ctx.geoms, cols, rows, cols, cols, st, ctx.crs)
+        xyz, sz, rmse = D.intersect_matches(*args, guesses=starts)
+        ref, sz_ref, _ = D.intersect_matches(*args)
+        assert np.isfinite(sz).all() and np.isfinite(sz_ref).all(), name
+        assert np.abs(xyz - ref).max() < 1e-4 and np.abs(sz - sz_ref).max() < 1e-4, name
+        truth = ctx.crs.m_to_crs(ctx.geoms["nadir"].lattice.points(cols, rows))
+        assert np.abs(xyz - truth).max() < 1e-3 and rmse.max() < 0.01, name
 
 
 def test_block_medians_pick_the_median_match():
