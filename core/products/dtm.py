@@ -313,36 +313,47 @@ class MapStart:
     """Start lines of the back-projection of plane points of one channel (the rectified
     grid's pixel index coordinates ``cols``, ``rows``): the rectification's own float32
     line map (:func:`.rectify.indirect_map32`: the spline of the exact solutions at its
-    nodes, checked at every cell, folds, rough motion and the butt joint of the detector
-    arrays solved apart; ~0.002 px) over the pixels the points lie between, interpolated
-    bilinearly at their sub-pixel positions (``scipy.ndimage.map_coordinates``). NaN (the
-    solver's predictor) where a neighbouring pixel of the map has no line and outside its
-    window. On the bench's DPA window Newton (:meth:`.rectify.ChannelGeometry.solve`)
-    starts ~1e-3 lines from its root instead of the predictor's 1.5 (docs/dtm.md)."""
+    nodes, checked at every cell, rough motion and the butt joint of the detector arrays
+    solved apart; ~0.002 px) over the pixels the points lie between, interpolated
+    bilinearly at their sub-pixel positions (``scipy.ndimage.map_coordinates``). Not in
+    the channel's fold intervals (``ChannelGeometry.folds``): the back-projection runs the
+    window search there whatever the start, and the map would solve every pixel of them
+    (most of its cost on the turbulent mini strip). NaN (the solver's predictor) there,
+    where a neighbouring pixel of the map has no line and outside the points' window. On
+    the bench's DPA window the start is ~1e-3 lines from the root, the predictor's 1.5
+    (docs/dtm.md)."""
 
     def __init__(self, geom, cols, rows, settings=None):
         fin = np.isfinite(cols) & np.isfinite(rows)
-        self.lines, self.c0, self.r0, self.l_off = None, 0, 0, 0.0
+        self.maps = []                    # (first col, first row, lines, line offset) per column piece
         if not fin.any():
             return
         g = geom.grid
-        # the pixels around the points: bilinear interpolation needs the next one too
-        self.c0 = max(0, int(np.floor(np.min(cols[fin]))))
-        self.r0 = max(0, int(np.floor(np.min(rows[fin]))))
+        # the pixels around the points (bilinear interpolation needs the next one too),
+        # cut into the pieces between the folds
+        c0 = max(0, int(np.floor(np.min(cols[fin]))))
+        r0 = max(0, int(np.floor(np.min(rows[fin]))))
         c1 = min(g.cols, int(np.floor(np.max(cols[fin]))) + 2)
         r1 = min(g.rows, int(np.floor(np.max(rows[fin]))) + 2)
-        if c1 <= self.c0 or r1 <= self.r0:
-            return
-        self.lines, _, self.l_off, _ = indirect_map32(geom, self.c0, c1, self.r0, r1, settings)
+        edges = [c0]
+        for lo, hi in geom.folds:
+            edges += [int(np.clip(np.floor(lo), c0, c1)), int(np.clip(np.ceil(hi) + 1, c0, c1))]
+        edges.append(c1)
+        for a, b in zip(edges[::2], edges[1::2]):
+            if b - a >= 2 and r1 - r0 >= 2:
+                lines, _, l_off, _ = indirect_map32(geom, a, b, r0, r1, settings)
+                self.maps.append((a, r0, lines, l_off))
 
     def __call__(self, cols, rows):
         """Start lines (N,) of the plane points (cols, rows); NaN: none."""
         cols, rows = np.ravel(cols).astype(float), np.ravel(rows).astype(float)
-        if self.lines is None:
-            return np.full(cols.size, np.nan)
-        out = ndimage.map_coordinates(self.lines, [rows - self.r0, cols - self.c0], output=np.float64, order=1,
-                                      mode="constant", cval=np.nan, prefilter=False)
-        return out + self.l_off
+        out = np.full(cols.size, np.nan)
+        for a, r0, lines, l_off in self.maps:
+            k = np.flatnonzero((cols >= a) & (cols <= a + lines.shape[1] - 1))
+            if k.size:
+                out[k] = ndimage.map_coordinates(lines, [rows[k] - r0, cols[k] - a], output=np.float64, order=1,
+                                                 mode="constant", cval=np.nan, prefilter=False) + l_off
+        return out
 
 
 def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSettings, crs, cpu=None,
@@ -368,7 +379,9 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
         if guesses and ch in guesses:
             # from the map's line (~1e-3 off) one secant step of the along-track offset lands
             # within ~1e-5 line of the root (two evaluations instead of Newton's four); longer
-            # steps, folds and points without a start by Newton (solve)
+            # steps and points without a start by Newton, folds by the window search (solve;
+            # not solve(pixels=True): its vectorized fold search flags fewer double images,
+            # docs/dtm.md)
             ln, sm, dbl = geom.check(cols[k], rows[k], guesses[ch](cols[k], rows[k]), max_step=st.secant_lines)
         else:
             ln, sm, dbl = geom.solve(cols[k], rows[k])

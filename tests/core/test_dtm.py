@@ -280,8 +280,9 @@ def test_map_start_starts_the_back_projection_at_the_exact_lines(tmp_path_factor
     """MapStart (the rectification's line map, rectify.indirect_map32, interpolated
     bilinearly at sub-pixel positions) against the exact lines of random plane points: on a
     smooth flight and on the turbulent mini strip (whose map the node spline of the former
-    LineGuess found 2-5 lines rough) far closer than the line predictor, NaN only outside
-    its window, and Newton from it reaches the same roots. (On the mini strip the line map
+    LineGuess found 2-5 lines rough) far closer than the line predictor, NaN in the folds
+    (where the back-projection runs the window search) and outside its window, and Newton
+    from it reaches the same roots. (On the mini strip the line map
     bends within a pixel near its folds: the bilinear start is then a few hundredths of a
     line off, at whole pixels 0.002-0.01.)"""
     folder, _ = make_mission(tmp_path_factory, "smooth_geometry", n_lines=1100, n_points=60, turbulence=SMOOTH,
@@ -296,8 +297,11 @@ def test_map_start_starts_the_back_projection_at_the_exact_lines(tmp_path_factor
             ok = geom.valid(exact, samples) & ~double
             ms = D.MapStart(geom, cols, rows)
             guess = ms(cols, rows)
-            has = ok & np.isfinite(guess)
-            assert has.sum() > 0.99 * ok.sum() > 2000, (name, ch)
+            # none in the folds (the window search's there), one wherever more than 2 px from a fold
+            fold = geom.in_fold(cols)
+            assert np.isnan(guess[fold]).all() and (name == "mini") == fold.any(), (name, ch)
+            has = ok & ~fold & np.isfinite(guess)
+            assert not (ok & ~has & ~geom.in_fold(cols, pad=2.0)).any() and has.sum() > 1500, (name, ch)
             err = np.abs(guess[has] - exact[has])
             pred = np.abs(geom.predict_lines(cols[has], rows[has]) - exact[has])
             assert np.percentile(err, 99) < p99 and np.median(err) < 0.01 * np.median(pred), (name, ch)
