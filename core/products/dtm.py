@@ -17,8 +17,9 @@ paper, section 4; docs/formats.md, section 5 "DTM"; method and figures: docs/dtm
    and the match gets the nadir ray as a third ray; where the nadir pair has no match
    (occlusion, low contrast) the forward-backward match stands alone (2 rays).
 4. Every surviving match is brought back into the original strips (plane point ->
-   ground-to-image per channel, :meth:`.rectify.ChannelGeometry.solve`, paper section
-   4.2) and intersected rigorously by least squares with the calibrated orientation
+   ground-to-image per channel, paper section 4.2: from the rectification's own line map,
+   :class:`MapStart`, one secant step, :meth:`.rectify.ChannelGeometry.check`, else
+   :meth:`.rectify.ChannelGeometry.solve`) and intersected rigorously by least squares with the calibrated orientation
    (:func:`.intersect.intersect_dense`, the Gauss-Newton of :func:`.intersect.intersect_points`:
    image-space, covariance
    ``(A^T W A)^-1`` from ``sigma_px`` per image coordinate), giving each 3-D point its
@@ -633,7 +634,7 @@ def tile_points(ctx: _TileContext, tile, bounds, st: DtmSettings, stride=1, chec
     bcols = fcols - dfb[rr, cc_]
     ncols = fcols - dfn[rr, cc_]
     t_i = time.perf_counter()
-    # Newton's start lines: the rectification's maps of each channel over its matches, on the threads
+    # the back-projection's start lines: the rectification's map of each channel over its matches
 
     def start(item):
         t = time.thread_time()
