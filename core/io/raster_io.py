@@ -232,16 +232,17 @@ class GeoTiffWriter:
             weight = None
         level = data
         for i, f in enumerate(self._levels):
+            # no weight and even sides: halve's weight is exactly 1 (an opaque level, plain means next)
+            full = weight is None and level.shape[1] % 2 == 0 and level.shape[2] % 2 == 0
             level, weight = halve(level, weight)
-            planes = list(level)
-            if self.dtype.kind in "ui":
-                info = np.iinfo(self.dtype)
-                planes = [np.clip(np.rint(p), info.min, info.max) for p in level]   # level is carried on
+            planes = [_rounded(p, self.dtype) if self.dtype.kind in "ui" else p for p in level]   # level carried on
             if self.alpha:
-                planes.append(np.rint(weight[0] * opaque))
+                planes.append(np.full(level.shape[1:], opaque, self.dtype) if full
+                              else _rounded(weight[0] * opaque, self.dtype))
             elif self.nodata is not None:
                 planes = [np.where(weight[min(b, weight.shape[0] - 1)] > 0, p, self.nodata)
                           for b, p in enumerate(planes)]
+            weight = None if full else weight
             for b, p in enumerate(planes):
                 self.ds.GetRasterBand(b + 1).GetOverview(i).WriteArray(p.astype(self.dtype, copy=False),
                                                                        col0 // f, row0 // f)
@@ -289,6 +290,18 @@ class GeoTiffWriter:
                 with contextlib.suppress(OSError):
                     os.remove(f)
             self.tmp = None
+
+
+def _rounded(a, dtype):
+    """The float values ``a`` rounded half to even and saturated to ``dtype``
+    (``np.clip(np.rint(a), min, max)``; for integer types): uint8 from float32 by one
+    cv2.convertScaleAbs pass, the same rounding (the means and weights are >= 0)."""
+    if dtype == np.uint8 and a.dtype == np.float32 and a.ndim == 2:
+        return cv2.convertScaleAbs(a)
+    if dtype.kind not in "ui":
+        return np.rint(a).astype(dtype)
+    info = np.iinfo(dtype)
+    return np.clip(np.rint(a), info.min, info.max).astype(dtype)
 
 
 def _min_max(a):
