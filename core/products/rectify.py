@@ -229,13 +229,16 @@ class ChannelGeometry:
             self._step[key] = self.row_step(tolerance_px)
         return self._step[key]
 
-    def row_step(self, tolerance_px, steps=(128, 64, 32, 16)):
+    def row_step(self, tolerance_px, steps=(128, 96, 64, 48, 32, 24, 16)):
         """The largest across-track node spacing (px) at which a cubic spline through the
         exact solutions of every row of a few grid columns (away from folds) reproduces
         them to ``tolerance_px`` / 2 (99th percentile, as :meth:`node_step`): across
         track the map follows only the camera's distortion and the perspective of the
         plane, far smoother than the motion. Discontinuities (the butt joint of two
-        arrays in a detector table) are left to the cell check."""
+        arrays in a detector table) are left to the cell check. The steps between the
+        powers of two: the error grows as the step^4, so 64 can fail where 48 passes
+        (dpa: 0.0077 px at 48 where 64 gives 0.018, 32 0.005; 48 has 2/3 of 32's nodes and
+        cells for the same map error, bench/RESULTS.md)."""
         cand = [c for c in np.linspace(0.2, 0.8, 7) * (self.grid.cols - 1) if not self.in_fold([c])[0]][::2]
         rows = np.arange(self.grid.rows, dtype=float)
         runs = []
@@ -324,8 +327,26 @@ class ChannelGeometry:
         return 1
 
     def predict_lines(self, cols, rows):
-        """Approximate line (a few lines off at most) of pixel centres (cols, rows)."""
+        """Approximate line (a few lines off at most) of pixel centres (cols, rows).
+        The tracks' lines and rows at each distinct column once (a lattice has a few
+        node columns for thousands of nodes)."""
         cols, rows = np.ravel(cols).astype(float), np.ravel(rows).astype(float)
+        uc, inv = np.unique(cols, return_inverse=True)
+        G, B = self._tracks_at(uc)
+        G, B = G[inv.ravel()], B[inv.ravel()]
+        K = G.shape[1]
+        if B[0, -1] < B[0, 0]:
+            G, B = G[:, ::-1], B[:, ::-1]
+        j = np.clip(np.sum(B < rows[:, None], axis=1) - 1, 0, K - 2)
+        n = np.arange(cols.size)
+        b0, b1 = B[n, j], B[n, j + 1]
+        w = np.where(b1 != b0, (rows - b0) / np.where(b1 != b0, b1 - b0, 1.0), 0.0)
+        return G[n, j] + w * (G[n, j + 1] - G[n, j])
+
+    def _tracks_at(self, cols):
+        """(G, B) (cols, tracks): the line at which each footprint track reaches the
+        grid columns ``cols`` (monotonic envelope, extrapolated beyond the strip's
+        ends) and the track's grid row there."""
         K = self.track_a.shape[0]
         G = np.empty((cols.size, K))
         B = np.empty((cols.size, K))
@@ -341,13 +362,7 @@ class ChannelGeometry:
             if hi.any():
                 G[hi, k] = L[-1] + (cols[hi] - a[-1]) * (L[-1] - L[-17]) / max(a[-1] - a[-17], 1e-6)
             B[:, k] = np.interp(G[:, k], self.track_lines, self.track_b[k])
-        if B[0, -1] < B[0, 0]:
-            G, B = G[:, ::-1], B[:, ::-1]
-        j = np.clip(np.sum(B < rows[:, None], axis=1) - 1, 0, K - 2)
-        n = np.arange(cols.size)
-        b0, b1 = B[n, j], B[n, j + 1]
-        w = np.where(b1 != b0, (rows - b0) / np.where(b1 != b0, b1 - b0, 1.0), 0.0)
-        return G[n, j] + w * (G[n, j + 1] - G[n, j])
+        return G, B
 
     def in_fold(self, cols, pad=0.0):
         """True at the grid columns inside a fold interval widened by ``pad`` px."""
@@ -752,12 +767,40 @@ class _SplineRows:
         cut = np.flatnonzero(np.diff(first)) + 1
         self.groups = [(int(a), int(b_), int(first[a])) for a, b_ in zip(np.r_[0, cut], np.r_[cut, at.size])]
         self.size = at.size
+        # the run of interior intervals (uniform knots, points at the same offsets in
+        # each: their taps are the same numbers) evaluated as one block by :meth:`expand`
+        self.run = None
+        if len(self.groups) >= 8:
+            a, b, j = self.groups[len(self.groups) // 2]
+            same = [g for g in self.groups if g[1] - g[0] == b - a and g[2] - j == (g[0] - a) // (b - a)
+                    and (g[0] - a) % (b - a) == 0 and np.array_equal(self.taps[g[0]:g[1]], self.taps[a:b])]
+            k = [g[2] for g in same]
+            if len(same) >= 4 and k == list(range(k[0], k[0] + len(k))):
+                self.run = (same[0][0], b - a, same[0][2], len(same), self.taps[a:b].copy())
 
     def expand(self, T):
-        """(points, n) float32 values of the spline whose coefficients are the rows of T (coefficients, n)."""
+        """(points, n) float32 values of the spline whose coefficients are the rows of T (coefficients, n).
+        The run of interior intervals (``run``: n_run intervals of m points) by point
+        offset inside the interval: the m rows at that offset of all n_run intervals
+        are T's rows j0 + q .. j0 + q + 3 weighted by that offset's 4 taps, for q = 0 ..
+        n_run - 1: one 4 x 1 cv2.filter2D of T's rows (SIMD over n_run x n values; the
+        per-interval 4 x n products were ~30 % slower, bench/RESULTS.md)."""
         out = np.empty((self.size, T.shape[1]), np.float32)
+        lo = hi = 0
+        if self.run is not None:
+            a0, m, j0, nr, w = self.run
+            lo, hi = a0, a0 + m * nr
+            blocks = out[lo:hi].reshape(nr, m, T.shape[1])
+            src = np.ascontiguousarray(T[j0:j0 + nr + 3])
+            tmp = np.empty(src.shape, np.float32)
+            for i in range(m):
+                # anchor 0: row q of the result is sum_k w[i, k] src[q + k] (rows < nr: no border)
+                cv2.filter2D(src, cv2.CV_32F, w[i].reshape(4, 1), dst=tmp, anchor=(0, 0),
+                             borderType=cv2.BORDER_CONSTANT)
+                blocks[:, i, :] = tmp[:nr]
         for a, b, j in self.groups:
-            cv2.gemm(self.taps[a:b], T[j:j + 4], 1.0, None, 0.0, dst=out[a:b])
+            if not (lo <= a and b <= hi):
+                cv2.gemm(self.taps[a:b], T[j:j + 4], 1.0, None, 0.0, dst=out[a:b])
         return out
 
     def expand_right(self, T):
@@ -1028,9 +1071,9 @@ def _remap(src, s0, l0, lines, samples, valid, interp, inplace=False, all_valid=
     """cv2.remap of the crop ``src`` (first line l0, first sample s0) at (lines, samples);
     ``inplace``: the float32 maps ``lines``, ``samples`` may be overwritten (no copies);
     ``all_valid``: every pixel is valid (no masking passes)."""
-    out = np.zeros(lines.shape, src.dtype)
     if src.size == 0 or not (all_valid or valid.any()):
-        return out
+        return np.zeros(lines.shape, src.dtype)
+    out = np.empty(lines.shape, src.dtype)          # every pixel written by remap below
     if inplace and lines.dtype == samples.dtype == np.float32:
         mx, my = np.subtract(samples, np.float32(s0), out=samples), np.subtract(lines, np.float32(l0), out=lines)
         if not all_valid:
@@ -1041,7 +1084,9 @@ def _remap(src, s0, l0, lines, samples, valid, interp, inplace=False, all_valid=
         mx = np.where(valid, samples - np.float32(s0), np.float32(-10.0)).astype(np.float32, copy=False)
         my = np.where(valid, lines - np.float32(l0), np.float32(-10.0)).astype(np.float32, copy=False)
     # remap's maps are limited to 32767 columns: split wide windows
-    for a in range(0, lines.shape[1], 32000):
+    if lines.shape[1] <= 32000:                     # into the output itself (no copy)
+        cv2.remap(src, mx, my, interp, dst=out, borderMode=cv2.BORDER_REPLICATE)
+    for a in range(0, lines.shape[1], 32000) if lines.shape[1] > 32000 else ():
         b = min(lines.shape[1], a + 32000)
         out[:, a:b] = cv2.remap(src, mx[:, a:b], my[:, a:b], interp, borderMode=cv2.BORDER_REPLICATE)
     if not all_valid:
