@@ -265,3 +265,23 @@ def test_the_cell_check_finds_the_interpolation_error(mini_mission):
     fold = geom.in_fold(cols)
     if fold.any():
         np.testing.assert_allclose(cl[fold], el[fold], atol=1e-6)
+
+
+@pytest.mark.parametrize("height,step", [(2048, 48), (1581, 32), (2048, 128), (97, 16)])
+def test_spline_rows_by_taps_and_interior_filter_equal_the_dense_spline(height, step):
+    """The row expansion of the window splines (the 4 taps per interval, the run of
+    interior intervals by one 4-tap filter per offset) against an independent
+    evaluation: scipy's not-a-knot cubic spline through the node values, at every
+    row; and against the dense float32 matrix of the same spline."""
+    from scipy.interpolate import make_interp_spline
+    rng = np.random.default_rng(7)
+    nodes = np.arange(-2 * step, height - 1 + 3 * step, step, dtype=float)
+    values = np.cumsum(rng.normal(0.0, 1.0, (nodes.size, 40)), axis=0) * 30.0     # map-like scale (px)
+    Sr = R._SplineRows(nodes, np.arange(height, dtype=float))
+    assert (Sr.run is not None) == (height >= 8 * step)
+    got = Sr.expand(np.ascontiguousarray((Sr.coef.astype(float) @ values).astype(np.float32)))
+    exact = make_interp_spline(nodes, values, k=3, axis=0)(np.arange(height, dtype=float))
+    scale = np.abs(exact).max()
+    assert np.abs(got - exact).max() <= 2e-6 * scale + 1e-5
+    dense = R._spline_matrix(nodes, np.arange(height, dtype=float)) @ values.astype(np.float32)
+    assert np.abs(got - dense).max() <= 2e-6 * scale + 1e-5
