@@ -1232,6 +1232,11 @@ Texture images (TEXTURE): one or more image files (any GDAL format; band 1 is th
         </message>
         <message>
             <location filename="../processing/algorithms/base.py" />
+            <source>Channel by its camera.json name (overrides Channel)</source>
+            <translation type="unfinished" />
+        </message>
+        <message>
+            <location filename="../processing/algorithms/base.py" />
             <source>Calibration (calibration.json; empty: direct georeferencing)</source>
             <translation type="unfinished" />
         </message>

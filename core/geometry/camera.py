@@ -139,11 +139,46 @@ class Camera:
         return list(self.channels)
 
     def channel(self, name) -> Channel:
-        try:
-            return self.channels[name]
-        except KeyError:
+        """The channel ``name``, or the channel of the view ``name`` names when the camera
+        has no channel of that name (:meth:`resolve_channel`)."""
+        return self.channels[self.resolve_channel(name)]
+
+    def roles(self) -> dict:
+        """{view: channel name} for the views of a three-line camera (``CHANNELS``): a
+        channel named for its view is that view; the others take the views left by their
+        focal-plane position along track (x, the mean over the detector table): the channel
+        nearest x = 0 nadir, the one farthest ahead (x > 0) forward, the one farthest
+        behind backward (a camera whose channels are named otherwise, e.g. 'fwd_vnir',
+        or a single-line scanner: its one channel is nadir)."""
+        roles = {v: v for v in CHANNELS if v in self.channels}
+        rest = [n for n in self.channels if n not in roles.values()]
+        if not rest:
+            return roles
+        x = {n: float(np.mean(self.channels[n].detector_xy(np.arange(self.channels[n].detectors))[0]))
+             for n in self.channels}
+        if "nadir" not in roles:
+            roles["nadir"] = min(rest, key=lambda n: abs(x[n]))
+            rest.remove(roles["nadir"])
+        x0 = x[roles["nadir"]]
+        ahead = [n for n in rest if x[n] > x0]
+        behind = [n for n in rest if x[n] < x0]
+        if "forward" not in roles and ahead:
+            roles["forward"] = max(ahead, key=lambda n: x[n])
+        if "backward" not in roles and behind:
+            roles["backward"] = min(behind, key=lambda n: x[n])
+        return roles
+
+    def resolve_channel(self, name) -> str:
+        """The camera's channel name for ``name``: itself when the camera has a channel
+        of that name, else the channel of the view ``name`` (forward, nadir, backward;
+        :meth:`roles`); a KeyError naming the camera's channels otherwise."""
+        if name in self.channels:
+            return name
+        role = self.roles().get(name) if name in CHANNELS else None
+        if role is None:
             raise KeyError(f"camera {self.name!r} has no channel {name!r} "
-                           f"(channels: {', '.join(self.channels)})") from None
+                           f"(channels: {', '.join(self.channels)})")
+        return role
 
     def with_interior(self, focal_length_mm=None, principal_point_mm=None) -> "Camera":
         """A copy with overridden focal length / principal point (calibration results)."""

@@ -147,9 +147,10 @@ class Mission:
 
 def select_strip(mission: Mission, strip=None, channel=None):
     """(name, StripDefinition) of ``strip`` (default the first strip) after checking that
-    the mission has it and, for a ``channel``, that its camera has that channel and the
-    strip an image of it; an InputError naming STRIP or CHANNEL otherwise (the products
-    of one channel and the Processing dialog's parameter check)."""
+    the mission has it and, for a ``channel`` (a channel name or a view the camera has,
+    :meth:`..geometry.camera.Camera.resolve_channel`), that its camera has that channel
+    and the strip an image of it; an InputError naming STRIP or CHANNEL otherwise (the
+    products of one channel and the Processing dialog's parameter check)."""
     if not mission.strips:
         raise InputError(f"{mission.path}: the mission has no strips")
     strip = strip or mission.strips[0].name
@@ -157,9 +158,11 @@ def select_strip(mission: Mission, strip=None, channel=None):
         raise InputError(f"STRIP: the mission has no strip {strip!r} (strips: {', '.join(mission.strip_names)})")
     sdef = mission.strip(strip)
     if channel is not None:
-        if channel not in sdef.camera.channels:
+        try:
+            channel = sdef.camera.resolve_channel(channel)
+        except KeyError:
             raise InputError(f"CHANNEL: camera {sdef.camera.name!r} of strip {strip} has no channel {channel!r} "
-                             f"(channels: {', '.join(sdef.camera.channels)})")
+                             f"(channels: {', '.join(sdef.camera.channels)})") from None
         if channel not in sdef.images:
             raise InputError(f"{sdef.path}: strip {strip} has no image of channel {channel!r}")
     return strip, sdef

@@ -228,6 +228,13 @@ def _load(mission, strip, channel, cache, smooth_px=0.0):
     return cache[key]
 
 
+def _resolved(camera, channel):
+    try:
+        return camera.resolve_channel(channel)
+    except KeyError:
+        return None
+
+
 def plan_tie_points(mission, settings, surface):
     """The work of a tie-point run: (settings with ``match.curvature`` resolved for
     ``surface``, selected strips, their selected channels, the (S, T, channel) pairs to
@@ -240,6 +247,11 @@ def plan_tie_points(mission, settings, surface):
     strips = [s for s in mission.strip_names if st.strips is None or s in st.strips]
     if not strips:
         raise InputError(f"no strip selected (mission strips: {', '.join(mission.strip_names)})")
+    # the reference channel given by its view (nadir) on a camera whose channels are
+    # named otherwise: the camera's channel of that view (Camera.roles)
+    names = {_resolved(mission.strip(s).camera, st.reference_channel) for s in strips}
+    if len(names) == 1 and None not in names and names != {st.reference_channel}:
+        st = dataclasses.replace(st, reference_channel=names.pop())
     chans = {s: [c for c in mission.strip(s).channel_names if st.channels is None or c in st.channels]
              for s in strips}
     jobs = [(S, T, c) for S in strips if st.reference_channel in chans[S]

@@ -855,10 +855,14 @@ def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_hol
     progress = Progress.wrap(progress)
     st = settings or DtmSettings()
     m, strip, sdef = product_inputs(mission, output, strip, "nadir", pixel_size, "indirect", METHODS, "bilinear")
+    # the three views by the camera's channels (:meth:`..geometry.camera.Camera.roles`);
+    # inside, the channels go by their views (Camera.channel resolves them)
+    views = sdef.camera.roles()
     for ch in CHANNELS:
-        if ch not in sdef.images:
-            raise InputError(f"{sdef.path}: strip {strip} has no image of channel {ch!r} "
-                             "(the DTM matches forward, nadir and backward)")
+        if ch not in views or views[ch] not in sdef.images:
+            raise InputError(f"{sdef.path}: strip {strip} has no image of a {ch} channel "
+                             f"(the DTM matches forward, nadir and backward; camera channels: "
+                             f"{', '.join(sdef.camera.channels)})")
     if points:
         if not os.fspath(points).lower().endswith(".gpkg"):
             raise OutputError(f"POINTS {points}: a GeoPackage (.gpkg) is written")
@@ -879,7 +883,7 @@ def dtm(mission, output, strip=None, calibration=None, pixel_size=None, fill_hol
     job = None
     if scheduler_address(scheduler) is not None:
         job = DtmJob(os.path.abspath(os.fspath(m.path)), strip, _plain(calibration), _plain(trajectories), ins_grade)
-    summary = dtm_model(model, {ch: sdef.images[ch] for ch in CHANNELS}, m.mission_crs(), output, h_range,
+    summary = dtm_model(model, {ch: sdef.images[views[ch]] for ch in CHANNELS}, m.mission_crs(), output, h_range,
                         pixel_size, fill_holes, points, md, st, rest, job=job, scheduler=scheduler,
                         ref_points=ref)
     summary.update(strip=strip, output=os.fspath(output))

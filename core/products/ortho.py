@@ -1090,6 +1090,7 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
     from ..ins.orientation import strip_models
     progress = Progress.wrap(progress)
     m, strip, sdef = ortho_prechecks(mission, output, dtm, strip, channel, pixel_size, method, resampling)
+    channel = sdef.camera.resolve_channel(channel)       # a view (nadir) names the camera's channel
     orient, rest = progress.split(1, 10)
     orient.set(0.0, "orientation of the strip")
     model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]

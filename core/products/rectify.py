@@ -1403,6 +1403,7 @@ def rectify(mission, output, strip=None, channel="nadir", calibration=None, heig
     from ..ins.orientation import strip_models
     progress = Progress.wrap(progress)
     m, strip, sdef = product_inputs(mission, output, strip, channel, pixel_size, method, METHODS, resampling)
+    channel = sdef.camera.resolve_channel(channel)       # a view (nadir) names the camera's channel
     orient, rest = progress.split(1, 10)
     orient.set(0.0, "orientation of the strip")
     model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]

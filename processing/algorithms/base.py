@@ -176,9 +176,15 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
         self.addParameter(QgsProcessingParameterString(
             "STRIP", _tr("Strip (empty: the first)"), defaultValue="", optional=True))
         if channels:
+            from ..compat import advanced
             self.addParameter(QgsProcessingParameterEnum(
                 "CHANNEL", _tr("Channel"), options=list(channels), defaultValue="nadir",
                 usesStaticStrings=True))
+            # any channel of the camera by its name (cameras whose channels are not named
+            # for their views, more than three lines): overrides CHANNEL
+            self.addParameter(advanced(QgsProcessingParameterString(
+                "CHANNEL_NAME", _tr("Channel by its camera.json name (overrides Channel)"),
+                defaultValue="", optional=True)))
         self.addParameter(QgsProcessingParameterFile(
             "CALIBRATION", _tr("Calibration (calibration.json; empty: direct georeferencing)"),
             behavior=FILE, fileFilter=CALIBRATION_FILTER, optional=True))
@@ -217,6 +223,10 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
         channel = self.parameterDefinition("CHANNEL")
         if channel is not None:
             args["channel"] = self.enum_value(parameters, "CHANNEL", list(channel.options()), context)
+            named = self.parameterAsString(parameters, "CHANNEL_NAME", context).strip() \
+                if self.parameterDefinition("CHANNEL_NAME") is not None else ""
+            if named:
+                args["channel"] = named
         if self.parameterDefinition(SCHEDULER) is not None:
             args["scheduler"] = scheduler_value(self, parameters, context)
         return resolve_mission_path(self.parameterAsFile(parameters, "MISSION", context)), args
@@ -252,6 +262,8 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
         except ThreeLineError as exc:
             return False, "{}: {}".format(self.label("MISSION"), exc)
         channel = self._static_enum(parameters, "CHANNEL")
+        if self.parameterDefinition("CHANNEL_NAME") is not None and str(parameters.get("CHANNEL_NAME") or "").strip():
+            channel = str(parameters["CHANNEL_NAME"]).strip()
         selections = [(parameters.get("STRIP") or None, channel)] \
             if self.parameterDefinition("STRIP") is not None or channel is not None else []
         selections += [(s.strip(), None) for s in str(parameters.get("STRIPS") or "").split(",") if s.strip()]
@@ -260,9 +272,11 @@ class ThreeLineAlgorithm(QgsProcessingAlgorithm):
                 select_strip(m, strip, chan)
             except ThreeLineError as exc:   # "STRIP: ..." -> "Strip (STRIP): ..." (the dialog's label)
                 text = str(exc)
+                by_name = channel != self._static_enum(parameters, "CHANNEL")
                 for name in ("STRIP", "CHANNEL"):
                     if text.startswith(name + ":") and self.parameterDefinition(name) is not None:
-                        text = self.label(name) + text[len(name):]
+                        shown = "CHANNEL_NAME" if name == "CHANNEL" and by_name else name
+                        text = self.label(shown) + text[len(name):]
                 if self.parameterDefinition("STRIPS") is not None and text.startswith("STRIP:"):
                     text = self.label("STRIPS") + text[len("STRIP"):]
                 return False, text
