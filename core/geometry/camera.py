@@ -150,6 +150,14 @@ class Camera:
         nearest x = 0 nadir, the one farthest ahead (x > 0) forward, the one farthest
         behind backward (a camera whose channels are named otherwise, e.g. 'fwd_vnir',
         or a single-line scanner: its one channel is nadir)."""
+        cached = self.__dict__.get("_roles")
+        if cached is not None and cached[0] == tuple(self.channels):
+            return dict(cached[1])
+        roles = self._roles_of_channels()
+        self.__dict__["_roles"] = (tuple(self.channels), roles)    # Camera.channel asks per call
+        return dict(roles)
+
+    def _roles_of_channels(self):
         roles = {v: v for v in CHANNELS if v in self.channels}
         rest = [n for n in self.channels if n not in roles.values()]
         if not rest:
