@@ -1472,11 +1472,29 @@ def product_inputs(mission, output, strip, channel, pixel_size, method, methods,
     from ..io.mission_io import Mission, load_mission, select_strip
     m = mission if isinstance(mission, Mission) else load_mission(mission)
     strip, sdef = select_strip(m, strip, channel)
+    check_grid_crs(m)
     if pixel_size is not None and not pixel_size > 0:
         raise InputError(f"PIXEL_SIZE must be > 0 m, got {pixel_size}")
     check_method(method, methods, resampling)
     _check_output(output, m)
     return m, strip, sdef
+
+
+def check_grid_crs(mission):
+    """The products' grids (rectified, ortho, DTM) are laid out in mission-CRS units with
+    pixel sizes in metres: a geographic mission CRS (degrees) or a projected one in other
+    units (US feet) is refused with an InputError naming it (a grid of degrees came out
+    as a 1 x 1 image before)."""
+    crs = mission.mission_crs()
+    if crs.is_geographic:
+        raise InputError(f"{mission.path}: the mission CRS {mission.crs} is geographic (degrees); rectified "
+                         "images, orthos and DTMs are laid out on grids in metres: give the mission a projected "
+                         "CRS in metres (the UTM zone of the area, for example)")
+    to_m = float(crs.srs.GetLinearUnits())
+    if abs(to_m - 1.0) > 1e-9:
+        raise InputError(f"{mission.path}: the unit of the mission CRS {mission.crs} is "
+                         f"{crs.srs.GetLinearUnitsName()} ({to_m:g} m); rectified images, orthos and DTMs "
+                         "are laid out on grids in metres: give the mission a projected CRS in metres")
 
 
 def _check_output(output, mission):

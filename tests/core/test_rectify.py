@@ -261,6 +261,28 @@ def test_bad_parameters_are_named(mini_mission, tmp_path):
     assert not out.exists() and not list(tmp_path.iterdir())
 
 
+def test_a_mission_crs_not_in_metres_is_refused(mini_mission, tmp_path):
+    """Grids in degrees (EPSG:4326) or US feet (EPSG:2229) are refused by every product
+    with the CRS named (a geographic mission gave a 1 x 1 rectified image and ortho)."""
+    import json
+    import shutil
+    from threeline.core.products import dtm as D
+    from threeline.core.products import ortho as O
+    folder, _ = mini_mission
+    for crs, what in (("EPSG:4326", "geographic"), ("EPSG:2229", "US survey foot")):
+        mission = tmp_path / crs.replace(":", "_") / "mission"
+        shutil.copytree(folder, mission, ignore=shutil.ignore_patterns("*.tif"))
+        doc = json.loads((mission / "mission.json").read_text(encoding="utf-8"))
+        doc["crs"] = crs
+        (mission / "mission.json").write_text(json.dumps(doc), encoding="utf-8")
+        out = tmp_path / "out.tif"
+        for run in (lambda: R.rectify(mission, out), lambda: D.dtm(mission, out),
+                    lambda: O.ortho(mission, out, str(folder / "truth" / "dem.tif"))):
+            with pytest.raises(InputError, match=f"mission CRS {crs} .*{what}.*grids in metres"):
+                run()
+        assert not out.exists()
+
+
 class _Feedback:
     def __init__(self, after):
         self.t0, self.after, self.canceled_at = time.monotonic(), after, None
