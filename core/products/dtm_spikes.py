@@ -72,10 +72,10 @@ def remove_spikes(ds, nodata, cell_m, max_cells=MAX_CELLS, block=512, progress=N
     for c0, r0, w, h in windows:
         if progress is not None:
             progress.check()
-        a0, b0 = max(0, c0 - halo), max(0, r0 - halo)
-        a1, b1_ = min(cols, c0 + w + halo), min(rows, r0 + h + halo)
-        H = b1.ReadAsArray(a0, b0, a1 - a0, b1_ - b0)
-        m = spike_mask(H, H != nodata, step, max_cells)[r0 - b0:r0 - b0 + h, c0 - a0:c0 - a0 + w]
+        wc0, wr0 = max(0, c0 - halo), max(0, r0 - halo)              # the window with its halo
+        wc1, wr1 = min(cols, c0 + w + halo), min(rows, r0 + h + halo)
+        H = b1.ReadAsArray(wc0, wr0, wc1 - wc0, wr1 - wr0)
+        m = spike_mask(H, H != nodata, step, max_cells)[r0 - wr0:r0 - wr0 + h, c0 - wc0:c0 - wc0 + w]
         if m.any():
             found.append((c0, r0, w, h, m))
     n = 0
