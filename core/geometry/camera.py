@@ -150,12 +150,14 @@ class Camera:
         nearest x = 0 nadir, the one farthest ahead (x > 0) forward, the one farthest
         behind backward (a camera whose channels are named otherwise, e.g. 'fwd_vnir',
         or a single-line scanner: its one channel is nadir)."""
+        return dict(self._role_map())
+
+    def _role_map(self):
+        # cached per channel set, not copied: Camera.channel resolves a view per call
         cached = self.__dict__.get("_roles")
-        if cached is not None and cached[0] == tuple(self.channels):
-            return dict(cached[1])
-        roles = self._roles_of_channels()
-        self.__dict__["_roles"] = (tuple(self.channels), roles)    # Camera.channel asks per call
-        return dict(roles)
+        if cached is None or cached[0] != tuple(self.channels):
+            cached = self.__dict__["_roles"] = (tuple(self.channels), self._roles_of_channels())
+        return cached[1]
 
     def _roles_of_channels(self):
         roles = {v: v for v in CHANNELS if v in self.channels}
@@ -182,7 +184,7 @@ class Camera:
         :meth:`roles`); a KeyError naming the camera's channels otherwise."""
         if name in self.channels:
             return name
-        role = self.roles().get(name) if name in CHANNELS else None
+        role = self._role_map().get(name) if name in CHANNELS else None
         if role is None:
             raise KeyError(f"camera {self.name!r} has no channel {name!r} "
                            f"(channels: {', '.join(self.channels)})")
