@@ -1,7 +1,7 @@
 """Rectification of one full DPA channel (12000 x 40000): ours indirect, gdalwarp -geoloc, ours direct.
 
     PYTHONPATH=$P .venv/bin/python bench/bench_rectify.py [--lines 40000] [--out build/bench_rectify]
-        [--direct-cols 1024] [--geoloc-step 16]
+        [--direct-cols 1024] [--geoloc-step 16] [--repeat N]
 
 Simulates the ``dpa`` preset without rendering (the geometry is what matters) and
 writes a synthetic 12000 x N uint8 texture as the nadir image. On the same grid
@@ -21,6 +21,9 @@ model): ours from the maps, gdalwarp's and the IDW's by warping images whose val
 the source line and sample. Also ``cv2.remap`` bilinear alone on this machine, and
 ours' CPU by phase (the ``cpu_*`` stats of ``rectify_model``: thread CPU of each phase,
 nested phases apart; the rest is GDAL's compression threads and the pool).
+``--repeat N``: N - 1 more alternations of ours and gdalwarp's own output (timed
+products only) and the N pairs' ratios (median, minimum): the host's speed drifts by
+tens of percent between runs, the ratio of a pair run back to back much less.
 Writes the section "Rectification" of bench/RESULTS.md.
 """
 from __future__ import annotations
@@ -68,6 +71,8 @@ def _setup(out, lines):
 
 
 SECTION_COLS = int(os.environ.get("BENCH_SECTION_COLS", "0"))
+# the --repeat runs' children: the timed product only, no geolocation check
+TIME_ONLY = os.environ.get("BENCH_TIME_ONLY") == "1"
 
 
 def _context(folder):
@@ -140,6 +145,8 @@ def child_indirect(folder, out):
     s["wall_s"], s["cpu_s"] = time.perf_counter() - t, cpu_seconds() - c
     # the peak so far is the product's (the check below holds maps of its own)
     s["product_rss_mb"] = peak_rss_mb()
+    if TIME_ONLY:
+        return s
     # geolocation error of the maps at random pixels
     geom = R.ChannelGeometry(model, "nadir", grid, crs)
     cols, rows = _sample_pixels(grid)
@@ -302,6 +309,8 @@ def child_gdalwarp(folder, out, step):
     ds, (tt, tc, dt, dc) = _warp_into(vrt, os.path.join(out, "gdalwarp.tif"), grid, crs, gdal.GDT_Byte,
                                       overviews=True)
     del ds                      # closes the file
+    if TIME_ONLY:
+        return {"wall_s": dt, "cpu_s": dc, "with_overviews_wall_s": tt, "with_overviews_cpu_s": tc}
     # its geolocation: warp the source line and sample indices over a band of columns
     m, cal, model, crs, grid = _context(folder)
     n, det = model.n_lines, model.camera.channel("nadir").detectors
@@ -410,6 +419,9 @@ def main(argv=None):
     ap.add_argument("--skip", nargs="*", default=[], choices=["gdalwarp", "gdalwarp_product", "direct"])
     ap.add_argument("--section-cols", type=int, default=0,
                     help="only the middle N output columns of the grid (0: the whole strip)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="N: after the runs above, N - 1 more alternations of ours and gdalwarp's own output "
+                         "(timed products only), the ratios of all N tabulated")
     ap.add_argument("--child", nargs="+")
     a = ap.parse_args(argv)
     global SECTION_COLS
@@ -437,6 +449,14 @@ def main(argv=None):
     for k in ("gdalwarp", "gdalwarp_product", "direct"):
         if k not in a.skip and not (k == "gdalwarp_product" and "gdalwarp" in a.skip):
             res[k] = _run_child([k, folder], common)
+    pairs = [(res["indirect"], res["gdalwarp"])] if "gdalwarp" in res else []
+    if pairs and a.repeat > 1:
+        os.environ["BENCH_TIME_ONLY"] = "1"
+        try:
+            for _ in range(a.repeat - 1):
+                pairs.append((_run_child(["indirect", folder], common), _run_child(["gdalwarp", folder], common)))
+        finally:
+            del os.environ["BENCH_TIME_ONLY"]
     rm1 = remap_throughput()
     ours = res["indirect"]
     npx = ours["cols"] * ours["rows"]
@@ -498,7 +518,28 @@ def main(argv=None):
                       f"the overviews) {p['warp_wall_s']:.1f} s wall, {p['warp_cpu_s']:.1f} CPU-s: "
                       f"{p['warp_wall_s'] / ours['wall_s']:.1f}x wall, {p['warp_cpu_s'] / ours['cpu_s']:.1f}x CPU")
         lines.insert(-1, speed + ".")
+    if len(pairs) > 1:
+        lines += repeat_table(pairs)
     return publish(lines, res, SECTION)
+
+
+def repeat_table(pairs):
+    """Markdown lines: ours and gdalwarp's own output run alternately, each pair's ratios
+    and their median and minimum (the host's speed drifts between runs; the ratio of a
+    pair run back to back carries over)."""
+    out = ["Ours and gdalwarp's own output run alternately (run 1: the runs above; the others "
+           "time the products only):", "",
+           "| run | ours wall s | ours CPU s | gdalwarp wall s | gdalwarp CPU s | load | wall ratio | CPU ratio |",
+           "|---|---|---|---|---|---|---|---|"]
+    rw, rc = [], []
+    for i, (o, g) in enumerate(pairs, 1):
+        rw.append(g["wall_s"] / o["wall_s"])
+        rc.append(g["cpu_s"] / o["cpu_s"])
+        out.append(f"| {i} | {o['wall_s']:.1f} | {o['cpu_s']:.1f} | {g['wall_s']:.1f} | {g['cpu_s']:.1f} "
+                   f"| {0.5 * (o['load'] + g['load']):.1f} | {rw[-1]:.2f}x | {rc[-1]:.2f}x |")
+    out += ["", f"Ours / gdalwarp over the {len(pairs)} pairs: wall median {np.median(rw):.2f}x, minimum "
+            f"{min(rw):.2f}x; CPU median {np.median(rc):.2f}x, minimum {min(rc):.2f}x.", ""]
+    return out
 
 
 def publish(lines, res, section):

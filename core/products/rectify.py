@@ -1448,28 +1448,38 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
             ThreadPoolExecutor(max_workers=workers()) as pool:
         writer.in_passes(len(passes[0]))
         steps = [(k, cb) for k in range(len(passes)) for cb in col_bands]
-        done = None        # the previous band's results: written while this band's windows run
-        for (k, (c0, c1)), p in work.steps(steps, "rectifying band"):
-            if k and c0 == 0:
-                source = source.with_bands(passes[k])        # the next pass of image bands
-            # the source lines this band can see, read once through the sliding cache
-            # (views of the previous cache stay valid: it is replaced, not overwritten)
-            with _phase(stats, "read"):
-                la, lb = _band_lines(geom, c0, c1, grid.rows)
-                crop = source.lines(la, lb + 1)
-            windows = [(r, min(grid.rows, r + wrows)) for r in range(0, grid.rows, wrows)]
+        # the previous band is written window by window as its results come in, while
+        # this band's windows already wait in the pool behind them: the workers do not
+        # idle at a band's end, nor during the last band's writing
+        previous, futures = None, []
+        try:
+            for (k, (c0, c1)), p in work.steps(steps, "rectifying band"):
+                if k and c0 == 0:
+                    source = source.with_bands(passes[k])        # the next pass of image bands
+                # the source lines this band can see, read once through the sliding cache
+                # (views of the previous cache stay valid: it is replaced, not overwritten)
+                with _phase(stats, "read"):
+                    la, lb = _band_lines(geom, c0, c1, grid.rows)
+                    crop = source.lines(la, lb + 1)
+                windows = [(r, min(grid.rows, r + wrows)) for r in range(0, grid.rows, wrows)]
 
-            def run(rw, c0=c0, c1=c1, crop=crop, p=p, source=source):
+                def run(rw, c0=c0, c1=c1, crop=crop, p=p, source=source):
+                    p.check()
+                    return rectify_window(geom, source, c0, c1, rw[0], rw[1], st, method, resampling, crop,
+                                          stats)
+
+                futures = [pool.submit(run, rw) for rw in windows]
+                if previous:
+                    _write_band(writer, stats, *previous, check=p.check)
+                previous = (c0, windows, futures, k * BANDS_PER_PASS)
                 p.check()
-                return rectify_window(geom, source, c0, c1, rw[0], rw[1], st, method, resampling, crop, stats)
-
-            futures = [pool.submit(run, rw) for rw in windows]
-            if done:
-                _write_band(writer, stats, *done)
-            done = (c0, windows, [f.result() for f in futures], k * BANDS_PER_PASS)
-            p.check()
-        if done:
-            _write_band(writer, stats, *done)
+            if previous:
+                _write_band(writer, stats, *previous, check=progress.check)
+        except BaseException:
+            # a cancel or a failed window: the windows still queued are not run
+            for f in futures + (previous[2] if previous else []):
+                f.cancel()
+            raise
         progress.text("rectification: overviews")
         cpu_finish = time.process_time()
     # the writer's last tiles and its overviews (all threads: nothing else runs then)
@@ -1482,11 +1492,15 @@ def rectify_model(model, channel, image_path, grid: RectifiedGrid, crs, output, 
             "method": method, "threads": workers(), "bands": len(image_bands), **stats}
 
 
-def _write_band(writer, stats, c0, windows, results, band0=0):
+def _write_band(writer, stats, c0, windows, futures, band0=0, check=None):
     """The windows of the band starting at column ``c0`` into ``writer`` (image bands
-    from ``band0``, 0-based)."""
-    with _phase(stats, "write"):
-        for (r0, r1), (data, valid) in zip(windows, results):
+    from ``band0``, 0-based), each as soon as its future is done, in row order;
+    ``check`` (raises on cancel) before each."""
+    for (r0, r1), f in zip(windows, futures):
+        if check is not None:
+            check()
+        data, valid = f.result()
+        with _phase(stats, "write"):
             writer.write(bands_first(data), c0, r0, alpha=valid, band0=band0)
 
 

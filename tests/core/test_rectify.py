@@ -302,3 +302,31 @@ def test_cancel_stops_quickly_and_leaves_no_file(mini_mission, tmp_path):
                   settings=R.RectifySettings(band_cols=512, window_rows=512))
     assert time.monotonic() - fb.canceled_at < 2.0
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failing_window_stops_the_run_and_its_queued_windows(mini_mission, tmp_path, monkeypatch):
+    """The band pipeline keeps two bands of windows in the pool: a window that fails
+    stops the run with its error, the windows still queued do not run, no file is left."""
+    folder, _ = mini_mission
+    real, calls, fail_at = R.rectify_window, [], []
+
+    def window(*args, **kwargs):
+        calls.append(args[2:6])
+        if len(calls) == (fail_at[0] if fail_at else 0):
+            raise OutputError("window 3 failed")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(R, "rectify_window", window)
+    st = R.RectifySettings(band_cols=512, window_rows=128)
+    (tmp_path / "ok").mkdir()
+    R.rectify(folder, tmp_path / "ok" / "f.tif", channel="nadir", settings=st)
+    first_band = sum(1 for c in calls if c[0] == 0)
+    assert first_band >= 8 and len(calls) > first_band
+    calls.clear()
+    fail_at.append(3)
+    (tmp_path / "bad").mkdir()
+    with pytest.raises(OutputError, match="window 3 failed"):
+        R.rectify(folder, tmp_path / "bad" / "f.tif", channel="nadir", settings=st)
+    assert list((tmp_path / "bad").iterdir()) == []
+    # after the failure at most the windows the workers had already taken are run
+    assert len(calls) <= 3 + 2 * R.workers()
