@@ -139,6 +139,22 @@ def _parse_float(path, name, values, lines):
     return None, (i, MissionFileError(path, msg, line=int(lines[i]), column=name))
 
 
+def _header_hint(header, missing):
+    """Why a header lacks the columns, when it is a common export habit: another
+    separator (a spreadsheet's ';' or a tab: the format is comma-separated with '.'
+    decimals) or the names in another case (names are lower case)."""
+    if len(header) == 1:
+        for sep, name in ((";", "';'"), ("\t", "tabs"), ("|", "'|'")):
+            if sep in header[0]:
+                return (f". The columns are separated by {name}: the format is comma-separated, "
+                        "with '.' as the decimal point")
+    lower = {h.strip().lower(): h for h in header}
+    renamed = [f"{lower[c]} -> {c}" for c in missing if c in lower and lower[c] != c]
+    if renamed:
+        return ". Column names are lower case (" + ", ".join(renamed) + ")"
+    return ""
+
+
 def read_csv(path, required=(), optional=(), text=(), defaults=None, min_rows=1) -> CsvTable:
     """Read a documented CSV strictly.
 
@@ -179,7 +195,8 @@ def read_csv(path, required=(), optional=(), text=(), defaults=None, min_rows=1)
     missing = [c for c in required if c not in seen]
     if missing:
         raise MissionFileError(path, "missing required column(s): " + ", ".join(missing)
-                               + f" (header: {','.join(header)})", line=header_line)
+                               + f" (header: {','.join(header)})" + _header_hint(header, missing),
+                               line=header_line)
     lines = np.asarray(lines, dtype=np.int64)
     ncol = len(header)
     by_column = _columns_unquoted(rows, ncol)

@@ -128,3 +128,17 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert os.stat(p).st_mode & 0o777 == 0o666 & ~umask
+
+
+@pytest.mark.parametrize("text, hint", [
+    ("time;lat;lon;h\n1,5;48,9;8,9;250\n", "separated by ';': the format is comma-separated, with '.'"),
+    ("time\tlat\tlon\th\n1.5\t48.9\t8.9\t250\n", "separated by tabs"),
+    ("TIME,Lat,lon,H\n1.5,48.9,8.9,250\n", "lower case (TIME -> time, Lat -> lat, H -> h)"),
+])
+def test_a_spreadsheet_export_is_told_what_differs(tmp_path, text, hint):
+    """A header that is one field with another separator, or the names in capitals:
+    the error says so (the first line, with the header), not only 'missing columns'."""
+    p = write(tmp_path, "gps.csv", text)
+    with pytest.raises(MissionFileError, match="line 1: missing required column") as e:
+        read_csv(p, required=("time", "lat", "lon", "h"))
+    assert hint in str(e.value)
