@@ -311,8 +311,11 @@ def _check_strip(s, col, origin, ground_h=None):
         lt.n_lines = n_lines
         if not lt.is_regular and lt.table_lines[-1] < n_lines - 1 or \
                 not lt.is_regular and lt.table_lines[0] > 0:
+            one_based = lt.table_lines[0] == 1 and lt.table_lines[-1] == n_lines
             col.warning(s.line_times_path, f"line,time table covers lines {lt.table_lines[0]:g}.."
-                        f"{lt.table_lines[-1]:g}, the images have lines 0..{n_lines - 1}: extrapolated")
+                        f"{lt.table_lines[-1]:g}, the images have lines 0..{n_lines - 1}: extrapolated"
+                        + ("; it looks numbered from 1, and lines are numbered from 0 (the first image row is "
+                           "line 0): every line would take its successor's time" if one_based else ""))
     gaps = lt.gaps()
     if gaps.size:
         step = lt.median_step

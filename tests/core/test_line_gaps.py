@@ -157,3 +157,25 @@ def test_a_plane_point_on_the_lost_lines_is_left_out(gap_mission):
     rays, left = back_project({"strip01": model1}, crs, meas)
     assert list(rays.ids) == ["A"] and abs(rays.line[0] - 300.0) < 0.01
     assert len(left) == 1 and left[0]["id"] == "B" and "lines missing from strip01" in left[0]["reason"]
+
+
+def test_validation_tells_a_table_numbered_from_one(mini_mission, tmp_path):
+    """A line,time table written 1 .. n for images of n rows (a tool counting from 1):
+    every line would take its successor's time; the warning says why."""
+    folder, _ = mini_mission
+    dst = tmp_path / "mission"
+    shutil.copytree(folder, dst, ignore=shutil.ignore_patterns("*.tif"))
+    for p in (folder / "strips").glob("*/*.tif"):
+        os.symlink(p, dst / p.relative_to(folder))
+    d = dst / "strips" / "strip01"
+    sj = json.loads((d / "strip.json").read_text(encoding="utf-8"))
+    n = gdal.Open(str(d / "nadir.tif")).RasterYSize
+    lt = sj["line_times"]
+    (d / "line_times.csv").write_text("line,time\n" + "".join(f"{k + 1},{lt['t0'] + k * lt['dt']!r}\n"
+                                                               for k in range(n)), encoding="utf-8")
+    sj["line_times"] = "line_times.csv"
+    (d / "strip.json").write_text(json.dumps(sj), encoding="utf-8")
+    result = validate_mission(str(dst / "mission.json"))
+    warn = [p for p in result["problems"] if "line,time table covers lines 1.." in p["message"]]
+    assert len(warn) == 1 and warn[0]["severity"] == "warning"
+    assert "numbered from 1, and lines are numbered from 0" in warn[0]["message"]
