@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import InputError
 from .projection import image_to_ground
-from .terrain import Dem, HorizontalPlane, TerrainSurface
+from .terrain import Dem, HorizontalPlane, TerrainSurface, approx_height_range
 
 
 def border_pixels(n_lines, n_detectors, per_edge=24):
@@ -56,6 +56,23 @@ def mean_ground_height_m(mission):
     return float(np.mean(mission.mission_crs().crs_to_m(gp.xyz)[:, 2]))
 
 
+def dem_region(mission, dem_path):
+    """The region of the DEM ``dem_path`` a mission uses (for
+    :meth:`.terrain.Dem.open`): the flights of its strips (trajectory or GPS) in the
+    mission CRS, with a margin of 1.2 times the largest flying height above the DEM's
+    (approximate) lowest point, 500 m .. 20 km: rays up to 50 deg off nadir. None
+    (the whole DEM) when no strip has a flight record."""
+    tracks = [flight_track_crs(mission, s) for s in mission.strip_names]
+    pts = [t[1] for t in tracks if t is not None]
+    if not pts:
+        return None
+    xyz = np.concatenate(pts)
+    lo, _ = approx_height_range(dem_path)
+    lo = lo if np.isfinite(lo) else -500.0
+    margin = float(np.clip(1.2 * (np.nanmax(xyz[:, 2]) - lo), 500.0, 20_000.0))
+    return mission.crs, xyz[:, :2], margin
+
+
 def mission_surface(mission, dem_path=None):
     """The surface the desktop casts rays on: a DEM (any GDAL raster of ellipsoidal
     heights, resampled into the m frame, `TerrainSurface`), else the horizontal plane
@@ -63,7 +80,7 @@ def mission_surface(mission, dem_path=None):
     height)."""
     if dem_path:
         try:
-            dem = Dem.open(dem_path)
+            dem = Dem.open(dem_path, region=dem_region(mission, dem_path))
         except ValueError as exc:
             raise InputError(str(exc)) from None
         return TerrainSurface(dem, mission.frame())

@@ -17,6 +17,57 @@ from .roots import illinois
 gdal.UseExceptions()
 
 
+# the most DEM pixels a product holds in memory (float64: 2.4 GB), whole or its window
+MAX_CELLS = 3e8
+# TerrainSurface nodes transformed at once (bounded temporaries)
+NODES_PER_BLOCK = 1_000_000
+
+
+def approx_height_range(path):
+    """(lo, hi) of a DEM's heights from GDAL's approximate minimum and maximum (its
+    overviews or a sample of its blocks: no whole read of a large DEM); (NaN, NaN)
+    when the sample holds no valid height (a sparse mosaic); ValueError when GDAL
+    cannot open it."""
+    try:
+        ds = gdal.Open(str(path))          # held: a band outlives no dataset
+    except RuntimeError as exc:
+        raise ValueError(f"{path}: cannot open DEM: {str(exc).strip()}") from None
+    try:
+        lo, hi = ds.GetRasterBand(1).ComputeRasterMinMax(True)
+    except RuntimeError:
+        return float("nan"), float("nan")
+    return float(lo), float(hi)
+
+
+def _pixel_window(ds, gt, wkt, crs_text, xy, margin_m):
+    """(col0, row0, cols, rows) of ``ds``'s pixels within the bounding box of the
+    points ``xy`` of ``crs_text`` (the box's edges densified before the transform)
+    plus ``margin_m`` (converted to degrees for a geographic DEM), clipped to the
+    raster; a window of no pixels when they miss it."""
+    from osgeo import osr
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    xy = xy[np.all(np.isfinite(xy), axis=1)]
+    if not xy.size or gt[2] != 0 or gt[4] != 0:
+        return 0, 0, ds.RasterXSize, ds.RasterYSize
+    (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+    t = np.linspace(0.0, 1.0, 17)
+    box = np.column_stack([np.r_[x0 + t * (x1 - x0), x0 + t * (x1 - x0), np.full(17, x0), np.full(17, x1)],
+                           np.r_[np.full(17, y0), np.full(17, y1), y0 + t * (y1 - y0), y0 + t * (y1 - y0)]])
+    src, dst = osr.SpatialReference(), osr.SpatialReference()
+    src.SetFromUserInput(str(crs_text))
+    dst.SetFromUserInput(wkt)
+    for r in (src, dst):
+        r.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
+    pts = np.asarray(osr.CoordinateTransformation(src, dst).TransformPoints(box))[:, :2]
+    margin = margin_m / 111320.0 if dst.IsGeographic() else margin_m
+    (u0, v0), (u1, v1) = pts.min(axis=0) - margin, pts.max(axis=0) + margin
+    ca, cb = sorted(((u0 - gt[0]) / gt[1], (u1 - gt[0]) / gt[1]))
+    ra, rb = sorted(((v0 - gt[3]) / gt[5], (v1 - gt[3]) / gt[5]))
+    c0, c1 = max(0, int(np.floor(ca)) - 1), min(ds.RasterXSize, int(np.ceil(cb)) + 1)
+    r0, r1 = max(0, int(np.floor(ra)) - 1), min(ds.RasterYSize, int(np.ceil(rb)) + 1)
+    return c0, r0, c1 - c0, r1 - r0
+
+
 class Dem:
     """A single-band elevation raster: ``array`` (rows, cols) float64 with NaN for nodata,
     GDAL ``geotransform`` and CRS text (WKT)."""
@@ -30,20 +81,37 @@ class Dem:
             raise ValueError(f"{path or 'DEM'}: rotated geotransforms are not supported")
 
     @classmethod
-    def open(cls, path):
+    def open(cls, path, region=None, max_cells=MAX_CELLS):
+        """The DEM of ``path``, whole or, with ``region`` = (crs_text, xy (N, 2) in that
+        CRS, margin_m), only its pixels within the bounding box of those points plus
+        ``margin_m`` (a national DTM under one strip: the window, not the country).
+        More than ``max_cells`` pixels to hold is an error naming the size (a float64
+        array of that size would not fit the memory a product may use)."""
         try:
             ds = gdal.Open(str(path))
         except RuntimeError as exc:
             raise ValueError(f"{path}: cannot open DEM: {exc}") from None
-        band = ds.GetRasterBand(1)
-        arr = band.ReadAsArray().astype(float)
-        nodata = band.GetNoDataValue()
-        if nodata is not None:
-            arr[arr == nodata] = np.nan
         wkt = ds.GetProjection()
         if not wkt:
             raise ValueError(f"{path}: DEM has no CRS")
-        return cls(arr, ds.GetGeoTransform(), wkt, path)
+        gt = ds.GetGeoTransform()
+        c0, r0, nc, nr = 0, 0, ds.RasterXSize, ds.RasterYSize
+        if region is not None:
+            c0, r0, nc, nr = _pixel_window(ds, gt, wkt, *region)
+            if nc <= 0 or nr <= 0:
+                raise ValueError(f"{path}: the DEM does not cover the area of the strip(s) "
+                                 f"({ds.RasterXSize} x {ds.RasterYSize} pixels, none under it)")
+        if nc * nr > max_cells:
+            raise ValueError(f"{path}: {nc} x {nr} DEM pixels under the area ({nc * nr * 8 / 2 ** 30:.1f} GB as "
+                             f"float64, more than {max_cells:.0f} pixels): resample the DEM to a coarser "
+                             "grid (e.g. gdalwarp -tr) or cut it to the block")
+        band = ds.GetRasterBand(1)
+        arr = band.ReadAsArray(c0, r0, nc, nr).astype(float)
+        nodata = band.GetNoDataValue()
+        if nodata is not None:
+            arr[arr == nodata] = np.nan
+        gt = (gt[0] + c0 * gt[1] + r0 * gt[2], gt[1], gt[2], gt[3] + c0 * gt[4] + r0 * gt[5], gt[4], gt[5])
+        return cls(arr, gt, wkt, path)
 
     def height_at(self, x, y):
         """Bilinear height at CRS coordinates (NaN outside)."""
@@ -123,17 +191,24 @@ class TerrainSurface:
         self.e0, self.n0 = float(emin), float(nmin)
         ne = int(np.floor((emax - emin) / self.spacing)) + 1
         nn = int(np.floor((nmax - nmin) / self.spacing)) + 1
-        E, N = np.meshgrid(self.e0 + np.arange(ne) * self.spacing, self.n0 + np.arange(nn) * self.spacing)
-        e, n = E.ravel(), N.ravel()
-        u = np.zeros_like(e)
-        for _ in range(iterations):
-            lat, lon, h = frame.m_to_geodetic(np.column_stack([e, n, u]))
-            x, y, _ = crs.geodetic_to_crs(lat, lon, h)
-            hd = dem.height_at(x, y)
-            # move along the ellipsoid normal to the DEM height, keep the node's E, N:
-            # the normal's tilt against m changes U by (hd - h) / cos(tilt) ~ (hd - h)
-            u = u + (hd - h) * self._up_cosine(lat, lon)
-        self.grid = u.reshape(nn, ne)
+        es = self.e0 + np.arange(ne) * self.spacing
+        self.grid = np.empty((nn, ne))
+        # rows in blocks of about NODES_PER_BLOCK nodes: a lidar DTM under a strip has
+        # tens of millions of nodes, and each pass holds ~10 arrays of the block's size
+        rows_per = max(1, int(NODES_PER_BLOCK // max(ne, 1)))
+        for r0 in range(0, nn, rows_per):
+            r1 = min(nn, r0 + rows_per)
+            E, N = np.meshgrid(es, self.n0 + np.arange(r0, r1) * self.spacing)
+            e, n = E.ravel(), N.ravel()
+            u = np.zeros_like(e)
+            for _ in range(iterations):
+                lat, lon, h = frame.m_to_geodetic(np.column_stack([e, n, u]))
+                x, y, _ = crs.geodetic_to_crs(lat, lon, h)
+                hd = dem.height_at(x, y)
+                # move along the ellipsoid normal to the DEM height, keep the node's E, N:
+                # the normal's tilt against m changes U by (hd - h) / cos(tilt) ~ (hd - h)
+                u = u + (hd - h) * self._up_cosine(lat, lon)
+            self.grid[r0:r1] = u.reshape(r1 - r0, ne)
         self.u_min = float(np.nanmin(self.grid))
         self.u_max = float(np.nanmax(self.grid))
 

@@ -35,6 +35,7 @@ from ..errors import InputError
 from ..executor import open_executor, scheduler_address
 from ..io.measurements_io import Measurements
 from ..io.image_io import read_image
+from ..geometry.footprint import dem_region
 from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
 from ..progress import Progress
 from ..ins.orientation import strip_models
@@ -115,7 +116,10 @@ def prediction_surface(mission, dem=None, height=None):
     mission origin, else the terrain interpolated from the mission's ground points
     (`prediction.PointSurface`; one point or two: the plane at their mean U)."""
     if dem is not None:
-        d = dem if isinstance(dem, Dem) else Dem.open(dem)
+        try:
+            d = dem if isinstance(dem, Dem) else Dem.open(dem, region=dem_region(mission, dem))
+        except ValueError as exc:
+            raise InputError(f"DEM {dem}: {exc}") from None
         return TerrainSurface(d, mission.frame())
     if height is not None:
         lat0, lon0, _ = mission.origin

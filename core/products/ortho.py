@@ -68,7 +68,7 @@ from ..errors import InputError
 from ..geodesy.crs import MissionCrs
 from ..geometry.pose_table import PoseTable
 from ..geometry.projection import along_track_offset, ground_to_image, image_to_ground, is_hidden
-from ..geometry.terrain import Dem, TerrainSurface
+from ..geometry.terrain import Dem, TerrainSurface, approx_height_range
 from ..io.raster_io import GeoTiffWriter
 from ..parallel import thread_map, workers
 from ..progress import Progress
@@ -177,9 +177,36 @@ def _footprint_within_dtm(model, channel, crs, surface, lines, samples, max_node
     return (lo, hi) if np.all(hi > lo) else (None, None)
 
 
-def open_dtm(path):
+# horizontal margin (m) of the DTM window read around a strip's footprint
+DTM_MARGIN_M = 500.0
+
+
+def dtm_region(path, model, channel, crs):
+    """The region :meth:`..geometry.terrain.Dem.open` reads of the DTM ``path`` for an
+    ortho of ``channel`` of the strip ``model``: the channel's footprint on horizontal
+    planes at the DTM's (approximate) lowest and highest heights, 50 m beyond each,
+    plus ``DTM_MARGIN_M``."""
+    from .rectified_grid import footprint_xy
+    lo, hi = approx_height_range(path)
+    # a DTM of a whole country reaches above the aircraft: planes below its lowest centre
+    X0, _ = model.pose(np.linspace(0, model.n_lines - 1, 64))
+    top = float(np.min(crs.m_to_crs(X0)[:, 2])) - 100.0
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        lo, hi = -500.0, top            # no height in GDAL's sample: below sea level .. the aircraft
+    hi = min(hi + 50.0, top)
+    lo = min(lo - 50.0, hi - 1.0)
+    xy = np.concatenate([footprint_xy(model, crs, h, [channel], n_edge=50) for h in (lo, hi)])
+    return crs.crs_text, xy, DTM_MARGIN_M
+
+
+def open_dtm(path, model=None, channel=None, crs=None, region=None):
+    """The DTM of ``path`` as a :class:`..geometry.terrain.Dem`: with ``model``,
+    ``channel`` and ``crs`` only the window under the channel's footprint
+    (:func:`dtm_region`), with ``region`` that one, else whole."""
     try:
-        return Dem.open(path)
+        if region is None and model is not None:
+            region = dtm_region(path, model, channel, crs)
+        return Dem.open(path, region=region)
     except (ValueError, RuntimeError) as exc:
         raise InputError(f"DTM {path}: {exc}") from None
 
@@ -250,7 +277,9 @@ class DtmOnGrid:
         self.path, self.grid = os.fspath(path), grid
         self.dem, self._band, self._ds = None, None, None
         self.warped = None          # the warped GeoTIFF in ``folder`` when not per window
-        dem = open_dtm(path)
+        # only the DTM under the grid (a grid cell's bilinear nodes lie within a DTM pixel of it)
+        x1, y1 = grid.x0 + grid.cols * grid.pixel_size, grid.y0 - grid.rows * grid.pixel_size
+        dem = open_dtm(path, region=(crs.crs_text, [(grid.x0, grid.y0), (x1, y1)], 0.0))
         gt = dem.geotransform
         same = osr_same(dem.crs_wkt, crs.wkt())
         if same and gt[1] > 0 and gt[5] < 0 and grid.pixel_size <= min(gt[1], -gt[5]) * 1.0001:
@@ -979,17 +1008,31 @@ def ortho_prechecks(mission, output, dtm, strip, channel, pixel_size, method, re
     if not dtm:
         raise InputError("DTM: a raster of ellipsoidal heights is needed")
     m, strip, sdef = product_inputs(mission, output, strip, channel, pixel_size, method, METHODS, resampling)
-    open_dtm(dtm)
+    probe_dtm(dtm)
     return m, strip, sdef
+
+
+def probe_dtm(path):
+    """The DTM opens, has a CRS and a north-up or south-up geotransform (not rotated):
+    the checks of :meth:`..geometry.terrain.Dem.open` without reading its pixels."""
+    try:
+        ds = gdal.Open(os.fspath(path))
+    except RuntimeError as exc:
+        raise InputError(f"DTM {path}: cannot open DEM: {str(exc).strip()}") from None
+    if not ds.GetProjection():
+        raise InputError(f"DTM {path}: DEM has no CRS")
+    gt = ds.GetGeoTransform()
+    if gt[2] != 0 or gt[4] != 0:
+        raise InputError(f"DTM {path}: rotated geotransforms are not supported")
 
 
 def ortho_setup(model, channel, dtm_path, crs, pixel_size=None, settings=None, grid=None):
     """The per-strip set-up of an ortho: ``(grid, geometry)``. The DTM must hold a valid
     height; ``pixel_size`` None: the nadir GSD at the DTM's mean height; ``grid`` None:
     the channel's footprint on the DTM (:func:`ortho_grid`)."""
-    dem = open_dtm(dtm_path)
+    dem = open_dtm(dtm_path, model, channel, crs)
     if not np.isfinite(dem.array).any():
-        raise InputError(f"DTM {dtm_path}: holds no valid height")
+        raise InputError(f"DTM {dtm_path}: holds no valid height under strip {model.name}, channel {channel}")
     # a grid given (a section): the surface, and so the set-up, cut to it
     surface = terrain_surface(dem, model, channel, crs, grid=grid)
     if pixel_size is None:

@@ -1365,9 +1365,10 @@ def default_height(mission, dem=None):
     if gp is not None and len(gp.ids):
         return float(np.mean(gp.xyz[:, 2]))
     if dem:
+        from ..geometry.footprint import dem_region
         from ..geometry.terrain import Dem
         try:
-            d = Dem.open(dem)
+            d = Dem.open(dem, region=dem_region(mission, dem))
         except ValueError as exc:
             raise InputError(f"DEM {dem}: {exc}") from None
         if np.isfinite(d.array).any():

@@ -1,0 +1,69 @@
+"""A DTM much larger than the strip (a national mosaic): the products read the window
+under the strip, not the whole raster, and give what the cut DTM gives."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from osgeo import gdal
+from sim_fixtures import mini_mission  # noqa: F401
+
+from threeline.core.geometry.footprint import dem_region, mission_surface
+from threeline.core.geometry.terrain import Dem
+from threeline.core.io.mission_io import load_mission
+from threeline.core.products import ortho as O
+
+# the mosaic reaches this many DTM pixels beyond the mission's DTM on every side: at
+# the mini's 30 m pixels 6000 km, 4e10 pixels (160 GB as float32: no whole read)
+PAD_PX = 100_000
+
+
+@pytest.fixture(scope="module")
+def national(mini_mission, tmp_path_factory):
+    folder, _ = mini_mission
+    dem = folder / "truth" / "dem.tif"
+    ds = gdal.Open(str(dem))
+    gt, nx, ny = ds.GetGeoTransform(), ds.RasterXSize, ds.RasterYSize
+    bounds = (gt[0] - PAD_PX * gt[1], gt[3] + (ny + PAD_PX) * gt[5],
+              gt[0] + (nx + PAD_PX) * gt[1], gt[3] - PAD_PX * gt[5])
+    vrt = tmp_path_factory.mktemp("national") / "country.vrt"
+    gdal.BuildVRT(str(vrt), [str(dem)], outputBounds=bounds, VRTNodata=-32768)
+    assert gdal.Open(str(vrt)).RasterXSize == nx + 2 * PAD_PX
+    return folder, dem, vrt
+
+
+def test_the_window_under_the_mission_holds_the_dtm_s_own_heights(national):
+    folder, dem, vrt = national
+    m = load_mission(folder)
+    region = dem_region(m, str(vrt))
+    d = Dem.open(vrt, region=region)
+    whole = Dem.open(dem)
+    assert d.array.size < 20 * whole.array.size < 1e-3 * (whole.array.shape[0] + 2 * PAD_PX) ** 2
+    # the window's pixels are the DTM's: the same heights at the same coordinates
+    xs, ys = whole.node_coordinates()
+    X, Y = np.meshgrid(xs[::7], ys[::7])
+    np.testing.assert_array_equal(d.height_at(X, Y), whole.height_at(X, Y))
+    # the mosaic read whole is refused with its size, not a MemoryError from numpy
+    with pytest.raises(ValueError, match=r"DEM pixels under the area .* GB as float64.*resample the DEM"):
+        Dem.open(vrt)
+    surface = mission_surface(m, str(vrt))
+    assert np.isfinite(surface.u_min) and surface.grid.size < 4e6
+
+
+def test_an_ortho_on_a_national_dtm_is_the_ortho_on_its_cut(national, tmp_path):
+    """The same ortho from the mosaic and from a cut of it 3 km beyond the mission's DTM
+    (nodata where the mosaic has none, as the mosaic): the window read is the cut's."""
+    folder, dem, vrt = national
+    cal = str(folder / "truth" / "calibration.json")
+    a, b = tmp_path / "cut.tif", tmp_path / "national.tif"
+    ds = gdal.Open(str(dem))
+    gt, nx, ny = ds.GetGeoTransform(), ds.RasterXSize, ds.RasterYSize
+    pad = int(3000 / gt[1])
+    cut = tmp_path / "cut_dtm.tif"
+    gdal.Translate(str(cut), str(vrt), srcWin=[PAD_PX - pad, PAD_PX - pad, nx + 2 * pad, ny + 2 * pad])
+    O.ortho(folder, a, str(cut), calibration=cal, pixel_size=6.0)
+    O.ortho(folder, b, str(vrt), calibration=cal, pixel_size=6.0)
+    da, db = gdal.Open(str(a)), gdal.Open(str(b))
+    assert da.GetGeoTransform() == db.GetGeoTransform()
+    assert (da.RasterXSize, da.RasterYSize) == (db.RasterXSize, db.RasterYSize)
+    for k in (1, 2):
+        np.testing.assert_array_equal(da.GetRasterBand(k).ReadAsArray(), db.GetRasterBand(k).ReadAsArray())
