@@ -59,7 +59,9 @@ def _pixel_window(ds, gt, wkt, crs_text, xy, margin_m):
     for r in (src, dst):
         r.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
     pts = np.asarray(osr.CoordinateTransformation(src, dst).TransformPoints(box))[:, :2]
-    margin = margin_m / 111320.0 if dst.IsGeographic() else margin_m
+    margin = np.array([margin_m, margin_m])
+    if dst.IsGeographic():          # degrees: a degree of longitude shrinks with cos(lat)
+        margin = margin / 111320.0 / np.array([max(np.cos(np.radians(np.mean(pts[:, 1]))), 0.05), 1.0])
     (u0, v0), (u1, v1) = pts.min(axis=0) - margin, pts.max(axis=0) + margin
     ca, cb = sorted(((u0 - gt[0]) / gt[1], (u1 - gt[0]) / gt[1]))
     ra, rb = sorted(((v0 - gt[3]) / gt[5], (v1 - gt[3]) / gt[5]))

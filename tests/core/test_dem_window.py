@@ -67,3 +67,26 @@ def test_an_ortho_on_a_national_dtm_is_the_ortho_on_its_cut(national, tmp_path):
     assert (da.RasterXSize, da.RasterYSize) == (db.RasterXSize, db.RasterYSize)
     for k in (1, 2):
         np.testing.assert_array_equal(da.GetRasterBand(k).ReadAsArray(), db.GetRasterBand(k).ReadAsArray())
+
+
+def test_a_geographic_dtm_window_keeps_its_margin_in_metres(mini_mission, tmp_path):
+    """A DTM in degrees: the margin in longitude is widened by 1 / cos(lat), so points
+    the margin reaches east and west of the region are inside the window."""
+    folder, _ = mini_mission
+    m = load_mission(folder)
+    geo = tmp_path / "geo.tif"
+    gdal.Warp(str(geo), str(folder / "truth" / "dem.tif"), dstSRS="EPSG:4326", resampleAlg="bilinear")
+    whole = Dem.open(geo)
+    crs = m.mission_crs()
+    # a small box in the DTM's middle (mission CRS), a margin of 1000 m
+    xs, ys = whole.node_coordinates()
+    lat_c, lon_c = float(np.median(ys)), float(np.median(xs))
+    x, y, _ = crs.geodetic_to_crs(np.radians([lat_c]), np.radians([lon_c]), np.zeros(1))
+    box = np.array([[x[0] - 200, y[0] - 200], [x[0] + 200, y[0] + 200]])
+    d = Dem.open(geo, region=(m.crs, box, 1000.0))
+    probe = np.array([[x[0] - 1150, y[0]], [x[0] + 1150, y[0]], [x[0], y[0] - 1150], [x[0], y[0] + 1150]])
+    lat, lon, _ = crs.crs_to_geodetic(probe[:, 0], probe[:, 1], np.zeros(4))
+    ref = whole.height_at(np.degrees(lon), np.degrees(lat))
+    assert np.all(np.isfinite(ref))
+    np.testing.assert_allclose(d.height_at(np.degrees(lon), np.degrees(lat)), ref, rtol=0, atol=1e-6)
+    assert d.array.size < whole.array.size
