@@ -56,7 +56,7 @@ class OrthoAlgorithm(ThreeLineAlgorithm):
         "(used by Mosaic of ortho images). Cells hidden from the strip by the terrain are "
         "transparent.\n\n"
         "Advanced parameters:\n"
-        "Pixel size (PIXEL_SIZE, m; empty: the nadir GSD at the DTM's mean height).\n"
+        "Pixel size (PIXEL_SIZE, m; empty: the nadir GSD at the mean height of the DTM under the strip).\n"
         "Method (METHOD): indirect (each cell's ground point brought back into the strip by "
         "scan-line search on a coarse lattice in x, y and height layers, interpolated, "
         "resampled with Resampling (RESAMPLING): bilinear or bicubic) or direct (the paper's:"
