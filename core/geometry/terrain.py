@@ -39,6 +39,53 @@ def approx_height_range(path):
     return float(lo), float(hi)
 
 
+# a DEM whose heights differ from the ground points' by more than this (median) is
+# reported: orthometric heights (above a geoid, N = -106 .. +85 m) where ellipsoidal
+# ones are asked (docs/formats.md, section 1)
+DATUM_OFFSET_M = 10.0
+
+
+def dem_datum_offset(path, xyz, crs_text):
+    """(median, robust spread, n) of the ground points' heights minus the DEM's at
+    their positions (``xyz`` (N, 3) in ``crs_text``, ellipsoidal heights), from the DEM's
+    window under them; n = 0 when none lies on a DEM height."""
+    xyz = np.asarray(xyz, float).reshape(-1, 3)
+    if not len(xyz):
+        return float("nan"), float("nan"), 0
+    dem = Dem.open(path, region=(crs_text, xyz[:, :2], 100.0))
+    mcrs, dcrs = MissionCrs(crs_text), MissionCrs(dem.crs_wkt)
+    lat, lon, h = mcrs.crs_to_geodetic(xyz[:, 0], xyz[:, 1], xyz[:, 2])
+    x, y, _ = dcrs.geodetic_to_crs(lat, lon, h)
+    d = xyz[:, 2] - dem.height_at(x, y)
+    d = d[np.isfinite(d)]
+    if not d.size:
+        return float("nan"), float("nan"), 0
+    med = float(np.median(d))
+    return med, float(1.4826 * np.median(np.abs(d - med))), int(d.size)
+
+
+def dem_datum_warning(path, ground_points, crs_text, what="DEM", consequence=""):
+    """A warning (str) when the heights of the DEM ``path`` differ from the ground
+    points' (ellipsoidal) by more than ``DATUM_OFFSET_M`` (median of at least 3 points,
+    well beyond their spread): orthometric heights shift every ray's ground point by the
+    offset times the tangent of its angle off nadir (47 m in Germany: ~20 m at 25 deg).
+    None when it agrees, there are fewer than 3 points on it or none under it.
+    ``what``: the parameter's name; ``consequence``: what the run does with it."""
+    if ground_points is None or len(ground_points.ids) < 3:
+        return None
+    try:
+        med, spread, n = dem_datum_offset(path, ground_points.xyz, crs_text)
+    except ValueError:
+        return None            # no DEM under the points: nothing to compare
+    if n < 3 or not (abs(med) > DATUM_OFFSET_M and abs(med) > 3.0 * spread / np.sqrt(n)):
+        return None
+    return (f"{what} {path}: its heights lie {abs(med):.1f} m {'below' if med > 0 else 'above'} the mission's "
+            f"ground points (median of {n}, spread {spread:.1f} m). Are they orthometric heights (above a geoid) "
+            "instead of ellipsoidal ones? A height offset shifts every ray's ground point by the offset times "
+            f"the tangent of its angle off nadir{'; ' + consequence if consequence else ''}. Convert the {what} "
+            "to ellipsoidal heights (e.g. gdalwarp with the geoid model of its vertical datum).")
+
+
 def _pixel_window(ds, gt, wkt, crs_text, xy, margin_m):
     """(col0, row0, cols, rows) of ``ds``'s pixels within the bounding box of the
     points ``xy`` of ``crs_text`` (the box's edges densified before the transform)

@@ -36,7 +36,7 @@ from ..executor import open_executor, scheduler_address
 from ..io.measurements_io import Measurements
 from ..io.image_io import read_image
 from ..geometry.footprint import dem_region
-from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface
+from ..geometry.terrain import Dem, HorizontalPlane, TerrainSurface, dem_datum_warning
 from ..progress import Progress
 from ..ins.orientation import strip_models
 from .consistency import back_match, closure, restart
@@ -522,6 +522,11 @@ def run_tiepoints(mission_path, output_csv, gpkg=None, coverage_folder=None, dem
     models = strip_models(mission, calibration=calibration, trajectories=trajectories, ins_grade=ins_grade,
                           progress=p_mech)
     surface = prediction_surface(mission, dem=dem, height=height)
+    if dem is not None and not isinstance(dem, Dem):
+        warning = dem_datum_warning(dem, mission.ground_points, mission.crs, "DEM",
+                                    "the predictions of the tie points and plates are off by that")
+        if warning:
+            progress.warning(warning)
     images = {}
     if scheduler_address(scheduler) is None:
         res = find_tie_points(mission, st, surface=surface, models=models, images=images, progress=p_ties)

@@ -68,7 +68,7 @@ from ..errors import InputError
 from ..geodesy.crs import MissionCrs
 from ..geometry.pose_table import PoseTable
 from ..geometry.projection import along_track_offset, ground_to_image, image_to_ground, is_hidden
-from ..geometry.terrain import Dem, TerrainSurface, approx_height_range
+from ..geometry.terrain import Dem, TerrainSurface, approx_height_range, dem_datum_warning
 from ..io.raster_io import GeoTiffWriter
 from ..parallel import thread_map, workers
 from ..progress import Progress
@@ -1132,6 +1132,9 @@ def ortho(mission, output, dtm, strip=None, channel="nadir", calibration=None, p
     progress = Progress.wrap(progress)
     m, strip, sdef = ortho_prechecks(mission, output, dtm, strip, channel, pixel_size, method, resampling)
     channel = sdef.camera.resolve_channel(channel)       # a view (nadir) names the camera's channel
+    warning = dem_datum_warning(dtm, m.ground_points, m.crs, "DTM", "the ortho is computed on the DTM as given")
+    if warning:
+        progress.warning(warning)
     orient, rest = progress.split(1, 10)
     orient.set(0.0, "orientation of the strip")
     model = strip_models(m, calibration, trajectories, ins_grade=ins_grade, names=[strip], progress=orient)[strip]

@@ -90,3 +90,27 @@ def test_a_geographic_dtm_window_keeps_its_margin_in_metres(mini_mission, tmp_pa
     assert np.all(np.isfinite(ref))
     np.testing.assert_allclose(d.height_at(np.degrees(lon), np.degrees(lat)), ref, rtol=0, atol=1e-6)
     assert d.array.size < whole.array.size
+
+
+def test_an_orthometric_dtm_is_reported(mini_mission, tmp_path):
+    """A DTM 47 m below the ellipsoidal heights (geoid heights, as German DGM): the ortho
+    warns with the offset and the likely cause; the DTM as simulated does not."""
+    from feedback import Feedback
+    folder, _ = mini_mission
+    src = gdal.Open(str(folder / "truth" / "dem.tif"))
+    geoid = tmp_path / "dgm_dhhn.tif"
+    ds = gdal.GetDriverByName("GTiff").CreateCopy(str(geoid), src)
+    band = ds.GetRasterBand(1)
+    a = band.ReadAsArray()
+    nd = band.GetNoDataValue()
+    band.WriteArray(np.where(a == nd, a, a - 47.3) if nd is not None else a - 47.3)
+    ds = None
+    cal = str(folder / "truth" / "calibration.json")
+    fb = Feedback()
+    O.ortho(folder, tmp_path / "o.tif", str(geoid), calibration=cal, pixel_size=12.0, progress=fb)
+    hits = [w for w in fb.warnings if "orthometric heights" in w]
+    assert len(hits) == 1 and "lie 47." in hits[0] and "below the mission's ground points" in hits[0]
+    fb = Feedback()
+    O.ortho(folder, tmp_path / "t.tif", str(folder / "truth" / "dem.tif"), calibration=cal, pixel_size=12.0,
+            progress=fb)
+    assert not [w for w in fb.warnings if "orthometric" in w]
