@@ -263,10 +263,46 @@ def compute_quality(bundle, res, s):
         if role == CHECK:
             img = image_check(bundle, np.flatnonzero(m))
             ent.update(img)
+            # against the a priori sigmas: a misfit inflates sigma0 and with it the a posteriori ones
+            bias = check_bias(d, point_sigma[m] / sigma0 if sigma0 > 0 else point_sigma[m])
+            if bias:
+                warnings.append(bias)
         out[role] = ent
     out["determinability"] = determinability(normal.S, cols, psig, labels)
     out["global_test"] = global_test(vpv, redund)
     return out
+
+
+# check points off by more than this many times their sigmas (RMS, at least 1 m) are a
+# systematic error the adjustment absorbed at the control points
+CHECK_BIAS_RATIO = 10.0
+
+
+def check_bias(d, sigma):
+    """A warning (str) when the check points' differences ``d`` (n, 3) (mission CRS, m)
+    exceed their a priori adjusted sigmas ``sigma`` (n, 3) by more than ``CHECK_BIAS_RATIO``
+    (RMS) and 1 m on some axis, most of it a common offset: the strips fit the control
+    points, not the check points (a height datum, a unit or a time offset the unknowns
+    bent around). None otherwise."""
+    if len(d) < 3:
+        return None
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.sqrt(np.nanmean((d / np.maximum(sigma, 1e-3)) ** 2, axis=0))
+    rms, mean = np.sqrt(np.mean(d ** 2, axis=0)), np.mean(d, axis=0)
+    bad = [k for k in range(3) if ratio[k] > CHECK_BIAS_RATIO and rms[k] > 1.0]
+    if not bad:
+        return None
+    k = max(bad, key=lambda i: ratio[i])
+    axis = "xyz"[k]
+    offset = abs(mean[k]) > 0.7 * rms[k]
+    text = (f"check points are {rms[k]:.2f} m off in {axis} (RMS, {ratio[k]:.0f} times their sigmas"
+            + (f"; mean {mean[k]:+.2f} m" if offset else "") + "): the strips fit the control points but not the "
+            "check points, a systematic error the unknowns bent around at the control points")
+    if offset and k == 2:
+        text += ("; a common height offset: heights of another datum (orthometric heights above a geoid in the "
+                 "GPS, trajectory or ground points where ellipsoidal ones are asked) or a GPS height bias "
+                 "(estimating the GPS offsets shows it)")
+    return text
 
 
 def global_test(vtpv, redundancy, alpha=0.05):

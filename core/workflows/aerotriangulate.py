@@ -27,6 +27,8 @@ from .inputs import load_for_run
 MAX_REJECTED_FRACTION = 0.5
 
 LIKELY_CAUSES = ("units (trajectory angles in radians, heights in feet, GPS latitude/longitude in radians), "
+                 "heights of another datum (orthometric heights above a geoid, tens of metres off the ellipsoidal "
+                 "ones asked, in the GPS, trajectory or ground points), "
                  "a time offset between the line times and the trajectory or GPS, or a wrong file "
                  "(measurements, ground points or trajectory of another mission or CRS)")
 
