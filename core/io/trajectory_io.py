@@ -101,6 +101,38 @@ def _unit_checks(path, time, lat, lon, h, v, rph, lines, problems, deg_file):
                             "must give degrees", line=int(lines[1]), column="heading")
 
 
+# turns that tell the roll's sign: a coordinated bank above this (deg) for this long (s)
+TURN_BANK_DEG, TURN_MIN_S = 10.0, 10.0
+
+
+def _roll_sign_check(path, time, v, rph, lines, problems):
+    """In turns the aircraft banks into the turn: a right turn (heading increasing) needs
+    the right wing down, a positive roll (docs/formats.md, section 2: FRD body,
+    ``R_b^n = Rz(h) Ry(p) Rx(r)``); the coordinated bank is atan(V dpsi/dt / g), with
+    the turn rate from the velocity's direction. A record with 10 s or more of such turns
+    whose roll has the opposite sign almost everywhere has its roll mirrored (another
+    body frame, e.g. ENU or x-right); an error naming that."""
+    if time.size < 10:
+        return
+    track = np.unwrap(np.arctan2(v[:, 1], v[:, 0]))
+    speed = np.hypot(v[:, 0], v[:, 1])
+    rate = np.gradient(track, time)
+    bank = np.arctan(speed * rate / 9.81)
+    turning = (np.abs(bank) > np.radians(TURN_BANK_DEG)) & (speed > 5.0)
+    dt = np.gradient(time)
+    if float(np.sum(dt[turning])) < TURN_MIN_S:
+        return
+    r = rph[turning, 0]
+    against = (np.sign(r) == -np.sign(bank[turning])) & (np.abs(r) > np.radians(3.0))
+    if np.mean(against) > 0.8:
+        k = int(np.flatnonzero(turning)[0])
+        add_problem(problems, "error", path, "roll looks mirrored: in the turns (from "
+                    f"{time[k]:.1f} s, {float(np.sum(dt[turning])):.0f} s of them) the roll is "
+                    f"{np.degrees(np.median(np.abs(r))):.0f} deg the other way than the bank of the turn; "
+                    "roll must be positive with the right wing down (body x forward, y right, z down)",
+                    line=int(lines[k]), column="roll")
+
+
 def read_trajectory_csv(path, problems=None) -> Trajectory:
     """Read trajectory.csv strictly (degrees in the file -> radians). Findings (angles
     that look like radians: error; gaps: warning) go to ``problems``."""
@@ -124,6 +156,7 @@ def read_trajectory_csv(path, problems=None) -> Trajectory:
     rph = np.radians(np.column_stack([t["roll"], t["pitch"], t["heading"]]))
     local = []
     _unit_checks(path, t["time"], np.radians(lat), np.radians(lon), t["h"], v, rph, t.lines, local, True)
+    _roll_sign_check(path, t["time"], v, rph, t.lines, local)
     check_gaps(t, local, "trajectory")
     if problems is not None:
         problems.extend(local)
@@ -200,6 +233,7 @@ def read_sbet(path, problems=None) -> Trajectory:
     rph = np.column_stack([rec[:, 7], rec[:, 8], heading])
     local = []
     _unit_checks(path, time, lat, lon, alt, v, rph, np.arange(1, time.size + 1), local, False)
+    _roll_sign_check(path, time, v, rph, np.arange(1, time.size + 1), local)
     if problems is not None:
         problems.extend(local)
     return Trajectory(time, lat, lon, alt, v, rph)
