@@ -88,6 +88,14 @@ def _unit_checks(path, time, lat, lon, h, v, rph, lines, problems, deg_file):
             add_problem(problems, "warning", path, "positions and velocities disagree: the "
                         f"position change is {ratio:.3g} times the velocity", line=int(lines[1]),
                         column="v_n")
+        if 0.3 < ratio < 3.0:
+            # the direction too: swapped or mirrored velocity components keep the speed
+            off = float(np.degrees(np.median(np.abs(np.angle((dn + 1j * de) * np.conj(vn + 1j * ve))[moving]))))
+            if off > 30.0:
+                what = ("the wander-azimuth reading of x_vel, y_vel (docs/formats.md) does not fit this file"
+                        if not deg_file else "v_n, v_e swapped or of another frame (north, east, down asked)")
+                add_problem(problems, "error", path, f"the velocities point {off:.0f} deg away from the "
+                            f"direction the positions move: {what}", line=int(lines[1]), column="v_n")
         if deg_file:
             track = np.arctan2(ve[moving], vn[moving])
             hd = 0.5 * (rph[1:, 2] + rph[:-1, 2])[moving]

@@ -53,3 +53,20 @@ def test_a_mirrored_roll_is_an_error(tmp_path, side):
     hits = [p for p in problems if "roll looks mirrored" in str(p)]
     assert len(hits) == 1 and hits[0].severity == "error" and hits[0].column == "roll"
     assert "right wing down" in str(hits[0]) and hits[0].line > 1
+
+
+def test_swapped_velocity_components_are_an_error(tmp_path):
+    """v_n and v_e swapped keep the speed (the unit check passes) but not the direction."""
+    traj = _turning(1)
+    v = traj.v_ned[:, [1, 0, 2]]
+    path = tmp_path / "swapped.csv"
+    write_trajectory_csv(path, dataclasses.replace(traj, v_ned=v))
+    problems = []
+    read_trajectory(str(path), problems)
+    hits = [p for p in problems if "velocities point" in str(p)]
+    assert len(hits) == 1 and hits[0].severity == "error" and "v_n, v_e swapped" in str(hits[0])
+    ok = tmp_path / "ok.csv"
+    write_trajectory_csv(ok, traj)
+    problems = []
+    read_trajectory(str(ok), problems)
+    assert not [p for p in problems if "velocities point" in str(p)]
