@@ -92,10 +92,13 @@ def _unit_checks(path, time, lat, lon, h, v, rph, lines, problems, deg_file):
             # the direction too: swapped or mirrored velocity components keep the speed
             off = float(np.degrees(np.median(np.abs(np.angle((dn + 1j * de) * np.conj(vn + 1j * ve))[moving]))))
             if off > 30.0:
+                # SBET: a warning (the plugin interpolates positions with the velocities, a
+                # few cm at 200 Hz; the wander-frame reading is the one SBET readers quote)
                 what = ("the wander-azimuth reading of x_vel, y_vel (docs/formats.md) does not fit this file"
                         if not deg_file else "v_n, v_e swapped or of another frame (north, east, down asked)")
-                add_problem(problems, "error", path, f"the velocities point {off:.0f} deg away from the "
-                            f"direction the positions move: {what}", line=int(lines[1]), column="v_n")
+                add_problem(problems, "error" if deg_file else "warning", path, f"the velocities point "
+                            f"{off:.0f} deg away from the direction the positions move: {what}",
+                            line=int(lines[1]) if deg_file else None, column="v_n")
         if deg_file:
             track = np.arctan2(ve[moving], vn[moving])
             hd = 0.5 * (rph[1:, 2] + rph[:-1, 2])[moving]
