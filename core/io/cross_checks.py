@@ -224,12 +224,27 @@ def image_widths(strip) -> list:
     return out
 
 
+def ground_points_in_degrees(gp, srs) -> list:
+    """Every ground point within 180 m x 90 m of a projected CRS's false origin: x, y
+    that are longitude and latitude in degrees (an export in WGS84 for a mission in
+    UTM); an error naming the first point. ``srs``: the mission CRS (osr)."""
+    if gp is None or not len(gp) or srs is None or srs.IsGeographic():
+        return []
+    x, y = gp.xyz[:, 0], gp.xyz[:, 1]
+    if not (np.all(np.abs(x) <= 180.0) and np.all(np.abs(y) <= 90.0)):
+        return []
+    return [Problem("error", gp.path, int(gp.lines[0]) if gp.lines is not None else None,
+                    f"the ground points look like longitude/latitude in degrees (point '{gp.ids[0]}': x {x[0]:g}, "
+                    f"y {y[0]:g}), but the mission CRS is projected (metres): give x, y in the mission CRS", "x")]
+
+
 def mission_cross_checks(mission, names=None) -> list:
     """:func:`strip_cross_checks` and :func:`image_widths` for every strip of a loaded
-    mission (``names``: only those) against its ground points."""
+    mission (``names``: only those) against its ground points, and
+    :func:`ground_points_in_degrees`."""
     gp = mission.ground_points
     ground_h = gp.xyz[:, 2] if len(gp) else None
-    out = []
+    out = ground_points_in_degrees(gp, mission.mission_crs().srs)
     for s in mission.strips:
         if names is not None and s.name not in names:
             continue

@@ -43,7 +43,7 @@ import numpy as np
 
 from ..geodesy.ellipsoid import geodetic_to_ecef, ned_to_ecef_matrix
 from .camera_io import camera_from_doc
-from .cross_checks import strip_cross_checks
+from .cross_checks import ground_points_in_degrees, strip_cross_checks
 from .errors import MissionFileError, Problem
 from .gps_io import looks_like_radians, read_gps
 from .ground_points_io import read_ground_points
@@ -389,6 +389,10 @@ def _check_ground_points(gp, srs, col):
     """Geodetic (lat, lon, h) of the points, or None when the CRS transform fails."""
     from osgeo import osr
     if len(gp) == 0:
+        return None
+    degrees = ground_points_in_degrees(gp, srs)
+    if degrees:
+        col.problems += degrees
         return None
     geog = srs.CloneGeogCS()
     geog.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)

@@ -129,3 +129,34 @@ def test_duplicate_points_and_measurements_across_files(mission):
     assert p["line"] == 17 and p["file"] == "ground_points.csv"
     p = find(r, "measured again")
     assert p["file"] == "more.csv" and p["line"] == 2
+
+
+def test_ground_points_in_degrees_for_a_projected_crs(mission):
+    """Ground points exported as longitude/latitude for a mission in UTM: an error of the
+    validation and of the runs (the adjustment of such a mission 'succeeded' with sigma0
+    605 and check points 3800 km off)."""
+    from osgeo import osr
+    from threeline.core.errors import InputError
+    from threeline.core.io.mission_io import load_mission
+    from threeline.core.workflows.inputs import load_for_run
+    m = load_mission(mission)
+    geo = osr.SpatialReference()
+    geo.ImportFromEPSG(4326)
+    for r in (m.mission_crs().srs, geo):
+        r.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
+    ct = osr.CoordinateTransformation(m.mission_crs().srs, geo)
+    path = Path(m.ground_points.path)
+    rows = path.read_text(encoding="utf-8").splitlines()
+    hdr = rows[0].split(",")
+    xi, yi = hdr.index("x"), hdr.index("y")
+    out = [rows[0]]
+    for row in rows[1:]:
+        f = row.split(",")
+        lon, lat, _ = ct.TransformPoint(float(f[xi]), float(f[yi]))
+        f[xi], f[yi] = repr(lon), repr(lat)
+        out.append(",".join(f))
+    path.write_text("\n".join(out) + "\n", encoding="utf-8")
+    p = find(validate_mission(str(mission)), "look like longitude/latitude in degrees")
+    assert p["line"] == 2 and "mission CRS is projected" in p["message"]
+    with pytest.raises(InputError, match="look like longitude/latitude in degrees"):
+        load_for_run(str(mission))
