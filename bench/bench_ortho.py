@@ -115,6 +115,7 @@ def child_indirect(data, out, section):
     lines, samples = geom.indirect_map(c0, c1, r0, r1, H)
     cols, rows = _cells(grid)
     s["node_step"] = geom.node_step
+    s["steps"] = list(geom.steps)
     s["geolocation"] = _errors(geom, model, grid, H, cols, rows, lines[rows - r0, cols - c0],
                                samples[rows - r0, cols - c0])
     return s
@@ -231,6 +232,10 @@ class _IndexSource:
         ll, ss = np.mgrid[l0:l0 + height, s0:s0 + width].astype(float)
         return ll if self.which == 0 else ss
 
+    def empty(self, shape):
+        """A window of one band, as :meth:`threeline.core.products.rectify.SourceLines.empty`."""
+        return np.zeros(shape, self.dtype)
+
 
 def child_direct(data, out, section, size):
     from threeline.core.products import ortho as O
@@ -260,7 +265,7 @@ def child_direct(data, out, section, size):
                                    got[1][rows - r0, cols - c0])}
 
 
-def accuracy(data, section, tiles=((3072, 6144), (7680, 0), (0, 0)), n=20000, seed=11):
+def accuracy(data, section, tiles=((3072, 6144), (7680, 0), (0, 0), (6144, 4096), (6144, 7168)), n=20000, seed=11):
     """Max and RMS (px) of our maps against the exact solution (ground_to_image with
     scan-line search) at ``n`` random cells of each 512 x 512 tile (c0, r0) of the
     section, with the tile's sample range and map CPU seconds; printed, not published."""
@@ -328,10 +333,13 @@ def main(argv=None):
              f"{a.direct_size}` on {os.cpu_count()} "
              f"cores shared with other jobs: nadir channel 12000 x {a.lines} of bench_rectify's strip on its "
              f"truth DEM, ortho {ours['cols']} x {ours['rows']} = {npx / 1e6:.1f} Mpixel of "
-             f"{ours['pixel_size_m']:.3f} m, bilinear; ours: node step {ours.get('node_step')} px, "
-             f"{ours.get('nodes', 0)} nodes, {ours.get('checks', 0)} check points, "
-             f"{ours.get('cells_exact', 0)} of {ours.get('lattice_cells', 0)} lattice cells solved per pixel "
-             f"({ours.get('pixels_exact', 0) / max(npx, 1):.1%} of the cells), {ours.get('hidden_cells', 0)} hidden "
+             f"{ours['pixel_size_m']:.3f} m, bilinear; ours: node steps {' x '.join(map(str, ours.get('steps', [])))} "
+             f"px (x, y), {ours.get('nodes', 0)} nodes, {ours.get('checks', 0)} check points, "
+             f"{ours.get('cells_finer', 0)} of {ours.get('lattice_cells', 0)} lattice cells interpolated again on "
+             f"a 4x finer lattice, {ours.get('windows_pieces', 0)} windows across the detector arrays' butt joint "
+             f"from the arrays' own maps, {ours.get('pixels_exact', 0)} cells "
+             f"({ours.get('pixels_exact', 0) / max(npx, 1):.2%}) solved per pixel, "
+             f"{ours.get('hidden_cells', 0)} hidden "
              f"cells; its set-up cut to the section (DTM surface, footprint predictor, motion step) "
              f"{ours.get('setup_s', 0):.1f} s wall, {ours.get('setup_cpu_s', 0):.1f} CPU-s; per-thread CPU-s of the "
              f"tiles: DTM heights {ours.get('dtm_cpu_s', 0):.1f}, map {ours.get('map_cpu_s', 0):.1f}, "

@@ -6,6 +6,8 @@ without copying arrays into other processes. Results keep the order of the piece
 """
 from __future__ import annotations
 
+import collections
+import itertools
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -34,3 +36,33 @@ def slices(n, pieces=None, minimum=1):
     k = max(1, min(pieces, n // max(1, minimum)))
     bounds = [round(i * n / k) for i in range(k + 1)]
     return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def ordered_imap(fn, items, ahead=None):
+    """``fn(item)`` for the items, yielded in order, computed in a thread pool with at
+    most ``ahead`` (default 3 x :func:`workers`) items submitted and not yet consumed:
+    the workers go on with the next items while the caller handles a result (writes a
+    tile), with no barrier between groups, and memory stays bounded. ``items`` is
+    consumed lazily in the caller's thread (it may read shared state). When the caller
+    stops early (an exception, a cancel, ``close()``) the items still queued are not run;
+    an exception of ``fn`` propagates where its result is taken."""
+    n = workers()
+    if n <= 1:
+        for x in items:
+            yield fn(x)
+        return
+    ahead = max(1, ahead or 3 * n)
+    it = iter(items)
+    queue = collections.deque()
+    with ThreadPoolExecutor(max_workers=n) as pool:
+        try:
+            for x in itertools.islice(it, ahead):
+                queue.append(pool.submit(fn, x))
+            while queue:
+                result = queue.popleft().result()
+                for x in itertools.islice(it, 1):
+                    queue.append(pool.submit(fn, x))
+                yield result
+        finally:
+            for f in queue:
+                f.cancel()

@@ -9,13 +9,16 @@ in the mission CRS, else one warp into a temporary file): each cell's ground poi
 
 ``indirect`` (default): the cells' ground points are brought back into the strip by
 scan-line search (:func:`..geometry.projection.ground_to_image`, paper section 4.2) at a
-coarse lattice of nodes in x, y (every ``node_step`` px, by default from the motion as
-rectify's along-track step, 4 .. 16 px) and at height layers (spacing <= ``layer_m``, at
+coarse lattice of nodes in x, y (``OrthoGeometry.steps``: from rectify's along-track step,
+4 .. 16 px, and its across-track step, 16 .. 128 px, projected on the grid's axes by
+the track's azimuth; the detector arrays of a table with butt joints mapped apart) and
+at height layers (spacing <= ``layer_m``, at
 least three) spanning the tile's heights, every layer at every node; (line, sample) are
 interpolated to every cell by not-a-knot bicubic splines in x, y (evaluated separably as
 float32 matrix products) and in height by the polynomial through all layers (Horner),
 checked at every lattice cell's centre and edge midpoints (cells off by
-more than ``tolerance_px`` at any of the five solved per pixel), then the image is
+more than ``tolerance_px`` at any of the five interpolated again on a 4x finer lattice,
+solved per pixel where that fails too), then the image is
 resampled by ``cv2.remap`` from crops of the source lines (so strips longer than
 OpenCV's 32767 rows work). The interpolation error in height is ~ 0.4 s dh^3 / D^3 for
 an image offset s from the principal point at distance D from the terrain (linear
@@ -39,7 +42,8 @@ Speed: the first height layer's nodes start from a plane through 16 of them (sol
 from the footprint predictor), the other layers, the checks and the per-pixel cells from
 the solution next to them (the layer below, the interpolated map), all by a Newton step
 and secant steps (:meth:`OrthoGeometry.solve_near`, three or four evaluations per point);
-the tiles run in groups on :func:`..parallel.thread_map`; the product is DEFLATE level 1.
+the tiles run on :func:`..parallel.ordered_imap` (written in order while the next ones are
+computed) with one BLAS thread; the product is DEFLATE level 1.
 
 :func:`ortho_window` is the per-window entry point (the tile loop of
 :func:`ortho_model` calls it; other executors can run windows as tasks).
@@ -51,6 +55,7 @@ which :mod:`.mosaic` computes every cell's distance to nadir.
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import functools
 import os
@@ -69,10 +74,12 @@ from ..geodesy.crs import MissionCrs
 from ..geometry.pose_table import PoseTable
 from ..geometry.projection import along_track_offset, ground_to_image, image_to_ground, is_hidden
 from ..geometry.terrain import Dem, TerrainSurface, approx_height_range, dem_datum_warning
+from ..blas_threads import blas_threads
 from ..io.raster_io import GeoTiffWriter
-from ..parallel import thread_map, workers
+from ..parallel import ordered_imap
 from ..progress import Progress
-from .rectify import (SourceLines, bands_first, check_method, idw_values, lost_lines, product_inputs, _crop_range,
+from .rectify import (SourceLines, bands_first, check_method, detector_joints, idw_values, lost_lines, product_inputs,
+                      _CameraView, _piece_camera, _crop_range,
                       _fill_rows, _remap, _mm, _spline_matrix, calibration_label, nadir_gsd)
 
 gdal.UseExceptions()
@@ -88,7 +95,7 @@ END_MARGIN_LINES = 64.0
 
 @dataclasses.dataclass
 class OrthoSettings:
-    node_step: int | None = None  # lattice spacing in x and y (px); None: from the motion (4 .. 16)
+    node_step: int | None = None  # lattice spacing in x and y (px); None: from the motion and the track
     tolerance_px: float = 0.01   # max interpolation error accepted at a lattice cell's centre
     layer_m: float = 10.0        # largest spacing of the height layers (m; at least three layers)
     tile: int = 512              # output tile (px), a multiple of the writer's 512 block
@@ -411,22 +418,122 @@ class OrthoGeometry:
         self.terrain_h = float(np.mean(xyz[:, 2])) if ok.any() else 0.0
         self.lattice = OrthoLattice(grid, crs, self.terrain_h,
                                     max(settings.lattice_step, int(settings.lattice_m / grid.pixel_size)))
-        self.node_step = settings.node_step or self._motion_step()
+        # butt joints of the detector table: the pieces between them are mapped apart
+        self.joints = detector_joints(model.camera.channel(channel))
+        # (cols step, rows step): settings.node_step in both, else from the motion and the track
+        self.steps = (settings.node_step,) * 2 if settings.node_step else self._motion_steps()
+        self.node_step = min(self.steps)
         self.slopes = SlopeBound(surface)
+        self.pieces = self._joint_pieces()     # (last: copies of this geometry)
+        self._piece_hint = 0                   # the piece of the last window (a hint, shared by the threads)
 
-    def _motion_step(self):
-        """Node spacing (px) from the motion: the along-track step of rectify's analysis
-        (:meth:`.rectify.ChannelGeometry.node_step`) on a flight-aligned grid of the ortho's
-        pixel size, clamped to 4 .. 16 px (finer lattices cost more than the cells they
-        save); the ortho grid is north-up, so it serves both axes."""
+    def _motion_steps(self):
+        """Node spacings (cols, rows) in px from the motion and the track.
+
+        Along track the spacing is the along-track step of rectify's analysis
+        (:meth:`.rectify.ChannelGeometry.node_step`, the attitude motion) on a
+        flight-aligned grid of the ortho's pixel size, clamped to 4 .. 16 px (finer
+        lattices cost more than the cells they save); across track it is rectify's
+        across-track step (:meth:`.rectify.ChannelGeometry.row_step`: the camera's
+        distortion and the perspective only, 16 .. 128 px). On the north-up grid a
+        function of the along-track coordinate alone varies along x at |sin t| of its
+        rate (track azimuth t) and along y at |cos t|, so a spline with spacing s_a
+        along track needs s_a / |sin t| along x; each axis takes the smaller of what the
+        two directions allow, rounded down to the steps rectify tests (a strip flown due
+        east: 16 along x, the across-track step along y; at 45 deg both ~ 1.4 s_a)."""
         from .rectified_grid import rectified_grid
         from .rectify import ChannelGeometry
         try:
             rg = rectified_grid(self.model, self.terrain_h, self.grid.pixel_size, self.crs, [self.channel])
-            g = ChannelGeometry(self.model, self.channel, rg, self.crs, lattice=_NO_LATTICE, table=self.table)
-            return int(np.clip(g.node_step(self.st.tolerance_px), 4, 16))
+            g = ChannelGeometry(self.model, self.channel, rg, self.crs, table=self.table)
+            along = int(np.clip(g.node_step(self.st.tolerance_px), 4, 16))
+            across = int(np.clip(g.row_step(self.st.tolerance_px, skip_joints=True), along, 128))
         except InputError:
-            return 8
+            return 8, 8
+        sin_t, cos_t = abs(np.sin(rg.track)), abs(np.cos(rg.track))
+        with np.errstate(divide="ignore"):
+            sx = min(along / sin_t, across / cos_t)
+            sy = min(along / cos_t, across / sin_t)
+        allowed = np.array([4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128])
+        pick = [int(allowed[allowed <= max(v, along)].max()) for v in (sx, sy)]
+        return pick[0], pick[1]
+
+    def _joint_pieces(self, narrow=16):
+        """``[(first, last, geometry)]``: the pieces of the channel's detector table between
+        its butt joints (the arrays; the outer ones open-ended) of at least ``narrow``
+        detectors, each as this geometry with the piece's table extended linearly beyond
+        its ends (a smooth camera: :func:`.rectify._piece_camera`, as rectify's
+        :meth:`.rectify.ChannelGeometry.joint_pieces`). Inside first .. last the piece's
+        table is the channel's, so are its roots; the segments that bridge a joint (two
+        detectors) are solved per pixel instead (a map of their own would cost a whole
+        window's nodes for a sliver of cells)."""
+        if not self.joints.size:
+            return []
+        ch = self.model.camera.channel(self.channel)
+        k = np.floor(self.joints).astype(int)
+        breaks = np.unique(np.concatenate([[0, self.detectors - 1], k, k + 1]))
+        pieces = []
+        for i, (a, b) in enumerate(zip(breaks[:-1], breaks[1:])):
+            if b - a < narrow:
+                continue
+            g = copy.copy(self)
+            g.joints, g.pieces = np.zeros(0), []
+            g.table = _CameraView(self.table, _piece_camera(self.model.camera, ch, int(a), int(b)))
+            pieces.append((-np.inf if i == 0 else float(a), np.inf if i == breaks.size - 2 else float(b), g))
+        return pieces
+
+    def piecewise_map(self, c0, c1, r0, r1, H, stats=None, steps=None, pad=16.0):
+        """:meth:`interpolated_map` of a channel whose detector table has butt joints: the
+        map jumps at a joint and a spline through it rings by a factor ~0.27 per node
+        interval (2 - sqrt 3, the cubic spline's decay), several intervals wide. Each
+        piece of the table between the joints (:meth:`_joint_pieces`) is a smooth camera
+        whose table is the channel's on its detector range, so the window takes the map
+        of the piece its samples reach (one, away from the joints; tried first: the
+        last window's, then those the maps' samples reach) or, cell by cell, of the
+        piece its sample falls on; the cells no piece
+        claims (the bridging segments, a piece without a solution) are solved per pixel
+        (:meth:`solve_near`)."""
+        maps = {}
+        k = self._piece_hint if 0 <= self._piece_hint < len(self.pieces) else 0
+        while k is not None:
+            maps[k] = self.pieces[k][2].interpolated_map(c0, c1, r0, r1, H, stats, steps)
+            # the pieces the samples reach (a piece's samples beyond its range are the
+            # channel's to within the joint's jump, a few detectors; ``pad`` covers it)
+            a = min(np.nanmin(m[1], initial=np.inf) for m in maps.values()) - pad
+            b = max(np.nanmax(m[1], initial=-np.inf) for m in maps.values()) + pad
+            k = next((q for q, (lo, hi, _) in enumerate(self.pieces) if q not in maps and lo <= b and hi >= a), None)
+        if len(maps) > 1:
+            # a piece tried first (the hint) whose range none of the samples reach: not used
+            with np.errstate(invalid="ignore"):
+                maps = {q: m for q, m in maps.items()
+                        if any(((v[1] >= self.pieces[q][0] - pad) & (v[1] <= self.pieces[q][1] + pad)).any()
+                               for v in maps.values())}
+        if len(maps) == 1:
+            self._piece_hint = next(iter(maps))     # (the next window most likely lies on the same side)
+            return next(iter(maps.values()))
+        use = [(lo, hi, maps[q]) for q, (lo, hi, _) in enumerate(self.pieces) if q in maps]
+        lines = samples = left = slope = None
+        for lo, hi, (pl, ps, sl) in use:
+            if lines is None:
+                lines, samples, slope = np.full(pl.shape, np.nan), np.full(ps.shape, np.nan), sl
+                left = np.isfinite(H)
+            with np.errstate(invalid="ignore"):
+                take = left & (ps >= lo) & (ps <= hi)
+            lines[take], samples[take] = pl[take], ps[take]
+            if not np.isfinite(slope):
+                slope = sl
+            left &= ~take
+            # the unclaimed cells' start: the nearest piece's map (a fraction of a line off)
+            fill = left & np.isfinite(pl) & ~np.isfinite(lines)
+            lines[fill], samples[fill] = pl[fill], ps[fill]
+        pr, pc = np.nonzero(left & np.isfinite(lines))
+        if stats is not None:
+            stats["windows_pieces"] = stats.get("windows_pieces", 0) + 1
+            stats["pixels_exact"] = stats.get("pixels_exact", 0) + int(pr.size)
+        if pr.size:
+            X = self.points_m(pc + c0, pr + r0, H[pr, pc])
+            lines[pr, pc], samples[pr, pc] = self.solve_near(X, lines[pr, pc], slope)
+        return lines, samples, slope
 
     def points_m(self, cols, rows, h):
         """m-frame points (N,3) of cells (cols, rows) at heights h (:class:`OrthoLattice`)."""
@@ -561,15 +668,21 @@ class OrthoGeometry:
               & (samples >= -0.5) & (samples <= self.detectors - 0.5))
         return lost_lines(self.model.line_times, lines, 0.0, ok) if gaps else ok
 
-    def indirect_map(self, c0, c1, r0, r1, H, stats=None):
+    def indirect_map(self, c0, c1, r0, r1, H, stats=None, steps=None, finer=True):
         """(lines, samples) (r1-r0, c1-c0) of the cells of the window with DTM heights H:
-        :meth:`interpolated_map`, then every lattice cell checked (:meth:`check_cells`)
-        and the cells that fail solved pixel by pixel (:meth:`solve_near`)."""
-        lines, samples, slope = self.interpolated_map(c0, c1, r0, r1, H, stats)
-        self.check_cells(lines, samples, slope, c0, r0, H, stats)
+        :meth:`interpolated_map` on the lattice of ``steps`` (default ``self.steps``; with
+        butt joints in the detector table :meth:`piecewise_map`), then every lattice cell
+        checked (:meth:`check_cells`): the cells that fail go to
+        a finer lattice (``finer``) or are solved pixel by pixel."""
+        steps = steps or self.steps
+        if self.pieces and np.isfinite(H).any():
+            lines, samples, slope = self.piecewise_map(c0, c1, r0, r1, H, stats, steps)
+        else:
+            lines, samples, slope = self.interpolated_map(c0, c1, r0, r1, H, stats, steps)
+        self.check_cells(lines, samples, slope, c0, r0, H, stats, steps, finer)
         return lines, samples
 
-    def interpolated_map(self, c0, c1, r0, r1, H, stats=None):
+    def interpolated_map(self, c0, c1, r0, r1, H, stats=None, steps=None):
         """(lines, samples, slope) of the cells of the window with DTM heights H, from
         nodes every node_step px at height layers (spacing <= ``layer_m``, at least
         three) spanning the window's heights: bicubic in x, y (the not-a-knot spline
@@ -582,9 +695,9 @@ class OrthoGeometry:
         nodes filled, and the not-a-knot spline rings by tenths of a pixel next to filled
         nodes. ``slope``: the along-track offset's slope (mm per line) at the first layer."""
         st = self.st
-        s = self.node_step
-        ncol = np.arange(c0 - s, c1 + 2 * s, s, dtype=float)
-        nrow = np.arange(r0 - s, r1 + 2 * s, s, dtype=float)
+        sx, sy = steps or self.steps
+        ncol = np.arange(c0 - sx, c1 + 2 * sx, sx, dtype=float)
+        nrow = np.arange(r0 - sy, r1 + 2 * sy, sy, dtype=float)
         ok = np.isfinite(H)
         lo, hi = float(H[ok].min()), float(H[ok].max())
         n_layers = max(3, int(np.ceil((hi - lo + 1.0) / st.layer_m)) + 1)
@@ -608,7 +721,7 @@ class OrthoGeometry:
             nl[j], ns[j] = a.reshape(C.shape), b.reshape(C.shape)
         if stats is not None:
             stats["nodes"] = stats.get("nodes", 0) + nl.size
-        Wr, Wc = _window_spline(s, r1 - r0), _window_spline(s, c1 - c0)
+        Wr, Wc = _window_spline(sy, r1 - r0), _window_spline(sx, c1 - c0)
         offs = [float(np.round(np.median(v[np.isfinite(v)]))) if np.isfinite(v).any() else 0.0 for v in (nl, ns)]
         # in height the polynomial through all layers, in t = (h - h_mid) / half range
         # (Lagrange, as coefficients of 1, t, .. t^(n-1)): n grids per map to
@@ -675,13 +788,13 @@ class OrthoGeometry:
         # a node without a solution spoils the cells around it: those cells are dropped
         bad = ndimage.binary_dilation((~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
         if bad.any():
-            bi = np.clip((np.arange(r0, r1) - nrow[0]) // s, 0, nrow.size - 1).astype(np.intp)
-            bj = np.clip((np.arange(c0, c1) - ncol[0]) // s, 0, ncol.size - 1).astype(np.intp)
+            bi = np.clip((np.arange(r0, r1) - nrow[0]) // sy, 0, nrow.size - 1).astype(np.intp)
+            bj = np.clip((np.arange(c0, c1) - ncol[0]) // sx, 0, ncol.size - 1).astype(np.intp)
             m = bad[np.ix_(bi, bj)]
             out[0][m], out[1][m] = np.nan, np.nan
         return out[0], out[1], slope
 
-    def check_cells(self, lines, samples, slope, c0, r0, H, stats=None):
+    def check_cells(self, lines, samples, slope, c0, r0, H, stats=None, steps=None, finer=False):
         """In place: the maps (window origin c0, r0; cells with DTM heights H) checked
         against the exact solution (:meth:`solve_near`) at every lattice cell's centre
         and the midpoints of its four edges (shared with the neighbours: three points
@@ -690,11 +803,11 @@ class OrthoGeometry:
         0.03 px errors of the turbulent mini flight through (at 0.01 px tolerance), the
         five points 0.016 px."""
         st = self.st
-        s = self.node_step
+        sx, sy = steps or self.steps
         h, w = lines.shape
-        nr, nc = -(-h // s), -(-w // s)
-        ci, cj = np.meshgrid(np.arange(nr) * s, np.arange(nc) * s, indexing="ij")
-        mid_r, mid_c = np.minimum(ci + s // 2, h - 1), np.minimum(cj + s // 2, w - 1)
+        nr, nc = -(-h // sy), -(-w // sx)
+        ci, cj = np.meshgrid(np.arange(nr) * sy, np.arange(nc) * sx, indexing="ij")
+        mid_r, mid_c = np.minimum(ci + sy // 2, h - 1), np.minimum(cj + sx // 2, w - 1)
         # the three points of each cell: centre, top edge's and left edge's midpoints
         PR = np.stack([mid_r, ci, mid_r])
         PC = np.stack([mid_c, mid_c, cj])
@@ -710,11 +823,27 @@ class OrthoGeometry:
         redo[:-1] |= off[1, 1:]              # the bottom edge: the top edge of the cell below
         redo[:, :-1] |= off[2][:, 1:]        # the right edge: the left edge of the cell to the right
         if stats is not None:
-            stats["lattice_cells"] = stats.get("lattice_cells", 0) + int(chk[0].sum())
+            if finer:       # (the top level's cells; the finer levels' checks count too)
+                stats["lattice_cells"] = stats.get("lattice_cells", 0) + int(chk[0].sum())
             stats["checks"] = stats.get("checks", 0) + int(chk.sum())
-            stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
         if not redo.any():
             return lines, samples
+        if finer and max(sx, sy) > 4:
+            # each connected group of failing cells again on a lattice 4x finer in both
+            # axes (its own joints, checks and per-pixel cells): rough motion needs more
+            # nodes, not a solution per pixel (a 16 x 128 cell is 2048 of them)
+            fine = (max(2, sx // 4), max(2, sy // 4))
+            labels, _ = ndimage.label(redo, np.ones((3, 3), bool))
+            for i, j in ndimage.find_objects(labels):
+                ra, rb, ca, cb = i.start * sy, min(h, i.stop * sy), j.start * sx, min(w, j.stop * sx)
+                fl, fs = self.indirect_map(c0 + ca, c0 + cb, r0 + ra, r0 + rb, H[ra:rb, ca:cb], stats, fine, False)
+                m = np.repeat(np.repeat(redo[i, j], sy, axis=0), sx, axis=1)[:rb - ra, :cb - ca]
+                lines[ra:rb, ca:cb][m], samples[ra:rb, ca:cb][m] = fl[m], fs[m]
+            if stats is not None:
+                stats["cells_finer"] = stats.get("cells_finer", 0) + int(redo.sum())
+            return lines, samples
+        if stats is not None:
+            stats["cells_exact"] = stats.get("cells_exact", 0) + int(redo.sum())
         # the along-track offset's slope (mm per line) at each failing cell's centre (the
         # tile's where the centre has no solution): attitude kinks change it
         ri, rj = np.nonzero(redo)
@@ -726,7 +855,7 @@ class OrthoGeometry:
         d = np.where(np.isfinite(fp - fm), fp - fm, slope)
         cell_slope = np.full((nr, nc), np.nan)
         cell_slope[ri, rj] = d
-        px_slope = np.repeat(np.repeat(cell_slope, s, axis=0), s, axis=1)[:h, :w]
+        px_slope = np.repeat(np.repeat(cell_slope, sy, axis=0), sx, axis=1)[:h, :w]
         pr, pc = np.nonzero(np.isfinite(px_slope) & np.isfinite(H))
         if stats is not None:
             stats["pixels_exact"] = stats.get("pixels_exact", 0) + int(pr.size)
@@ -910,7 +1039,6 @@ class OrthoLattice:
         return base + (h - self.h[0])[:, None] * up
 
 
-_NO_LATTICE = object()   # ChannelGeometry for the step analysis only: no plane lattice needed
 
 
 # --------------------------------------------------------------------------- methods
@@ -1067,8 +1195,8 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
     to ``output`` (GeoTIFF: the channel image's ``bands``, 1-based or "all", in its data
     type, then an alpha band; the tiles resample all of them at once). ``grid``: an
     :class:`OrthoGrid` to use instead of the channel's whole footprint (a section, the
-    benchmark). The tiles run in groups on :func:`..parallel.thread_map` (numpy,
-    OpenCV and GDAL release the GIL) and are written in order. Returns a summary dict."""
+    benchmark). The tiles run on :func:`..parallel.ordered_imap` (numpy, OpenCV and
+    GDAL release the GIL) and are written in order as the workers go on. Returns a summary dict."""
     progress = Progress.wrap(progress)
     st = settings or OrthoSettings()
     check_method(method, METHODS, resampling)
@@ -1088,7 +1216,6 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
         T = max(512, st.tile // 512 * 512)
         tiles = [(c, min(grid.cols, c + T), r, min(grid.rows, r + T))
                  for r in range(0, grid.rows, T) for c in range(0, grid.cols, T)]
-        n = 2 * workers()
 
         def window(task):
             (c0, c1, r0, r1), H = task
@@ -1099,19 +1226,24 @@ def ortho_model(model, channel, image_path, dtm_path, crs, output, pixel_size=No
                 tile_stats["dtm_cpu_s"] = time.thread_time() - t
             return ortho_window(geom, source, H, c0, c1, r0, r1, method, resampling, tile_stats) + (tile_stats,)
 
-        with GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(), source.dtype,
-                           bands=len(source.bands), alpha=True, metadata=md, zlevel=st.zlevel,
-                           band_descriptions=source.descriptions()) as writer:
-            for i, p in work.steps(range(0, len(tiles), n), "ortho tiles"):
-                group = tiles[i:i + n]
-                # a shared GDAL dataset is read here, the per-window heights in the workers
-                heights = [None if dtm_grid.per_window else dtm_grid.heights(*t) for t in group]
-                for (c0, _, r0, _), (data, valid, tile_stats) in zip(group, thread_map(window, zip(group, heights))):
-                    p.check()
+        # a shared GDAL dataset is read in this thread (as the tiles are queued), the
+        # per-window heights in the workers
+        tasks = ((t, None if dtm_grid.per_window else dtm_grid.heights(*t)) for t in tiles)
+        # one BLAS thread: the workers are the parallelism (OpenBLAS's own threads spun
+        # on the small products of the lattice, ~20 % of the process CPU)
+        with blas_threads(1), GeoTiffWriter(output, grid.cols, grid.rows, grid.geotransform, crs.wkt(),
+                                            source.dtype, bands=len(source.bands), alpha=True, metadata=md,
+                                            zlevel=st.zlevel, band_descriptions=source.descriptions()) as writer:
+            results = ordered_imap(window, tasks)
+            try:
+                for ((c0, _, r0, _), (data, valid, tile_stats)), _ in work.steps(zip(tiles, results), "ortho tiles",
+                                                                                  total=len(tiles)):
                     for k, v in tile_stats.items():
                         stats[k] = stats.get(k, 0) + v
                     if valid.any():
                         writer.write(bands_first(data), c0, r0, alpha=valid)
+            finally:
+                results.close()
             progress.text("ortho: overviews")
         dtm_grid.close()
     finally:

@@ -229,7 +229,7 @@ class ChannelGeometry:
             self._step[key] = self.row_step(tolerance_px)
         return self._step[key]
 
-    def row_step(self, tolerance_px, steps=(128, 96, 64, 48, 32, 24, 16)):
+    def row_step(self, tolerance_px, steps=(128, 96, 64, 48, 32, 24, 16), skip_joints=False):
         """The largest across-track node spacing (px) at which a cubic spline through the
         exact solutions of every row of a few grid columns (away from folds) reproduces
         them to ``tolerance_px`` / 2 (99th percentile, as :meth:`node_step`): across
@@ -238,7 +238,9 @@ class ChannelGeometry:
         arrays in a detector table) are left to the cell check. The steps between the
         powers of two: the error grows as the step^4, so 64 can fail where 48 passes
         (dpa: 0.0077 px at 48 where 64 gives 0.018, 32 0.005; 48 has 2/3 of 32's nodes and
-        cells for the same map error, bench/RESULTS.md)."""
+        cells for the same map error, bench/RESULTS.md). ``skip_joints``: the rows whose
+        sample lies within three steps (in samples) of a joint are left out of the error
+        (for a caller that maps the pieces between the joints apart, as the ortho does)."""
         cand = [c for c in np.linspace(0.2, 0.8, 7) * (self.grid.cols - 1) if not self.in_fold([c])[0]][::2]
         rows = np.arange(self.grid.rows, dtype=float)
         runs = []
@@ -256,9 +258,13 @@ class ChannelGeometry:
                     break
                 idx = np.arange(ia, ib + 1, s)
                 seg = np.arange(idx[0], idx[-1] + 1)
+                keep = np.ones(seg.size, bool)
+                if skip_joints and self.joints.size:
+                    reach = 3.0 * s * np.nanmedian(np.abs(np.diff(samples[seg]))) + 4.0
+                    keep = ~(np.abs(samples[seg][:, None] - self.joints[None, :]) <= reach).any(axis=1)
                 for v in (lines, samples):
                     fit = make_interp_spline(rows[idx], v[idx], k=3)(rows[seg])
-                    worst = max(worst, float(np.nanpercentile(np.abs(fit - v[seg]), 99)))
+                    worst = max(worst, float(np.nanpercentile(np.abs(fit - v[seg])[keep], 99)))
             if runs and worst <= 0.5 * tolerance_px:
                 return s
         return 16            # rough across track too (turbulent flights): the cell check decides

@@ -100,6 +100,45 @@ def test_indirect_map_every_cell_between_the_height_layers(mini_mission):
     assert err.max() <= 0.025, err.max()
 
 
+@pytest.mark.parametrize("channel", ["nadir", "backward"])
+def test_cells_at_the_butt_joint_take_the_map_of_their_own_array(mini_mission, channel):
+    """The mini camera's detector table has a butt joint: its map jumps there and a
+    spline through the jump rings over several node intervals. Each array of the table,
+    extended linearly, is a smooth camera of its own (the channel's on its detectors);
+    a window across the joint takes, cell by cell, the map of the array its sample falls
+    on. Against the exact solution every cell within 3 detectors of the joint is within
+    0.025 px, and under 10 % of the window is left to the per-pixel solution (2 % nadir,
+    9 % backward; before, on square 4 px cells without the arrays' maps or a finer
+    level: 18 % and 26 %, the cells the ringing and the turbulent motion spoiled)."""
+    from threeline.core.geometry.projection import ground_to_image
+    folder, _ = mini_mission
+    model, crs, surface, grid, geom = _mini_geometry(folder, channel)
+    assert geom.joints.size == 1 and len(geom.pieces) == 2
+    # a window whose middle row crosses the joint, in the middle of the strip
+    cols = np.arange(32, grid.cols - 32, 8.0)
+    rows = np.full(cols.size, grid.rows / 2)
+    X = geom.points_m(cols, rows, np.full(cols.size, geom.terrain_h))
+    ok = np.isfinite(geom.solve(X, cols=cols, rows=rows)[0])
+    mid = cols[ok][ok.sum() // 2]
+    rr = np.arange(0, grid.rows, 4.0)
+    _, smp = geom.solve(geom.points_m(np.full(rr.size, mid), rr, np.full(rr.size, geom.terrain_h)),
+                        cols=np.full(rr.size, mid), rows=rr)
+    r_joint = rr[np.nanargmin(np.abs(smp - geom.joints[0]))]
+    c0, r0 = int(mid) - 128, int(r_joint) - 128
+    with tempfile.TemporaryDirectory() as d:
+        H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
+            c0, r0, 256, 256).astype(float)
+    stats = {}
+    lines, samples = geom.indirect_map(c0, c0 + 256, r0, r0 + 256, H, stats)
+    assert stats.get("windows_pieces", 0) >= 1, stats
+    assert stats.get("pixels_exact", 0) <= 0.1 * 256 * 256, stats
+    i, j = np.nonzero(np.abs(samples - geom.joints[0]) < 3.0)
+    assert i.size > 200
+    el, es, _ = ground_to_image(model, channel, geom.points_m(c0 + j, r0 + i, H[i, j]))
+    err = np.hypot(lines[i, j] - el, samples[i, j] - es)
+    assert np.isfinite(err).all() and err.max() <= 0.025, err.max()
+
+
 def test_solve_near_converges_and_stops_at_solved_points(mini_mission):
     """OrthoGeometry.solve_near from lines 0.4 off the exact solution (ground_to_image
     with scan-line search) ends on it within 1e-3 px; points whose guess already meets
@@ -127,7 +166,7 @@ def test_solve_near_converges_and_stops_at_solved_points(mini_mission):
 
 
 def test_cell_check_sees_errors_at_the_edge_midpoints(mini_mission):
-    """OrthoGeometry.check_cells checks each lattice cell at its centre and at the
+    """OrthoGeometry.check_cells checks each lattice cell (steps x by y px) at its centre and at the
     midpoints of its edges: an error of 0.1 px put at a left edge's and at a bottom
     edge's midpoint of cells that pass (their centres untouched) is found, the cells on
     both sides of each edge are solved pixel by pixel, and the two points come out
@@ -140,20 +179,20 @@ def test_cell_check_sees_errors_at_the_edge_midpoints(mini_mission):
     surface = O.terrain_surface(O.open_dtm(folder / "truth" / "dem.tif"), model, "nadir", crs)
     grid = O.ortho_grid(model, "nadir", crs, surface, 3.0)
     geom = O.OrthoGeometry(model, "nadir", grid, crs, surface, O.OrthoSettings())
-    n, s = 96, geom.node_step
-    assert n % s == 0
+    sx, sy = geom.steps
+    n = int(np.lcm(sx, sy)) * max(1, -(-96 // int(np.lcm(sx, sy))))
     c0, r0 = grid.cols // 2 - n // 2, grid.rows // 2 - n // 2
     with tempfile.TemporaryDirectory() as d:
         H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
             c0, r0, n, n).astype(float)
     lines, samples, slope = geom.interpolated_map(c0, c0 + n, r0, r0 + n, H)
     clean, _ = geom.check_cells(lines.copy(), samples.copy(), slope, c0, r0, H)
-    cells = n // s
-    passed = (clean == lines).reshape(cells, s, cells, s).all(axis=(1, 3))
+    shape = (n // sy, sy, n // sx, sx)
+    passed = (clean == lines).reshape(shape).all(axis=(1, 3))
     # a cell that passes with its left neighbour, one that passes with the cell below
     left = np.argwhere(passed[:, 1:] & passed[:, :-1])[0] + [0, 1]
     below = np.argwhere(passed[:-1] & passed[1:])[-1]
-    pts = [(left[0] * s + s // 2, left[1] * s), ((below[0] + 1) * s, below[1] * s + s // 2)]
+    pts = [(left[0] * sy + sy // 2, left[1] * sx), ((below[0] + 1) * sy, below[1] * sx + sx // 2)]
     spoiled = lines.copy()
     for r, c in pts:
         spoiled[r, c] += 0.1
@@ -162,7 +201,7 @@ def test_cell_check_sees_errors_at_the_edge_midpoints(mini_mission):
     rr, cc = np.array(pts).T
     el, es, _ = ground_to_image(model, "nadir", geom.points_m(c0 + cc, r0 + rr, H[rr, cc]))
     assert np.abs(fixed[rr, cc] - el).max() < 0.01 and np.abs(fixed_s[rr, cc] - es).max() < 0.01
-    redone = (fixed != lines).reshape(cells, s, cells, s).any(axis=(1, 3))
+    redone = (fixed != lines).reshape(shape).any(axis=(1, 3))
     for a, b in [(tuple(left), (left[0], left[1] - 1)), (tuple(below), (below[0] + 1, below[1]))]:
         assert redone[a] and redone[b], (a, b)
 
