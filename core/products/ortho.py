@@ -91,6 +91,9 @@ _CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
 # line's footprint back by metres (pitch swings of a few tenths of a degree), not 100 m
 END_REACH_M = 100.0
 END_MARGIN_LINES = 64.0
+# cells next to a node without a solution are mapped again only where the spoiled map
+# (the filled node's neighbours) puts them within this many lines (and detectors) of the strip
+BAD_REACH_LINES = 8.0
 
 
 @dataclasses.dataclass
@@ -482,7 +485,7 @@ class OrthoGeometry:
             pieces.append((-np.inf if i == 0 else float(a), np.inf if i == breaks.size - 2 else float(b), g))
         return pieces
 
-    def piecewise_map(self, c0, c1, r0, r1, H, stats=None, steps=None, pad=16.0):
+    def piecewise_map(self, c0, c1, r0, r1, H, stats=None, steps=None, pad=16.0, refine=True):
         """:meth:`interpolated_map` of a channel whose detector table has butt joints: the
         map jumps at a joint and a spline through it rings by a factor ~0.27 per node
         interval (2 - sqrt 3, the cubic spline's decay), several intervals wide. Each
@@ -496,7 +499,7 @@ class OrthoGeometry:
         maps = {}
         k = self._piece_hint if 0 <= self._piece_hint < len(self.pieces) else 0
         while k is not None:
-            maps[k] = self.pieces[k][2].interpolated_map(c0, c1, r0, r1, H, stats, steps)
+            maps[k] = self.pieces[k][2].interpolated_map(c0, c1, r0, r1, H, stats, steps, refine)
             # the pieces the samples reach (a piece's samples beyond its range are the
             # channel's to within the joint's jump, a few detectors; ``pad`` covers it)
             a = min(np.nanmin(m[1], initial=np.inf) for m in maps.values()) - pad
@@ -668,7 +671,7 @@ class OrthoGeometry:
               & (samples >= -0.5) & (samples <= self.detectors - 0.5))
         return lost_lines(self.model.line_times, lines, 0.0, ok) if gaps else ok
 
-    def indirect_map(self, c0, c1, r0, r1, H, stats=None, steps=None, finer=True):
+    def indirect_map(self, c0, c1, r0, r1, H, stats=None, steps=None, finer=True, refine=True):
         """(lines, samples) (r1-r0, c1-c0) of the cells of the window with DTM heights H:
         :meth:`interpolated_map` on the lattice of ``steps`` (default ``self.steps``; with
         butt joints in the detector table :meth:`piecewise_map`), then every lattice cell
@@ -676,13 +679,13 @@ class OrthoGeometry:
         a finer lattice (``finer``) or are solved pixel by pixel."""
         steps = steps or self.steps
         if self.pieces and np.isfinite(H).any():
-            lines, samples, slope = self.piecewise_map(c0, c1, r0, r1, H, stats, steps)
+            lines, samples, slope = self.piecewise_map(c0, c1, r0, r1, H, stats, steps, refine=refine)
         else:
-            lines, samples, slope = self.interpolated_map(c0, c1, r0, r1, H, stats, steps)
+            lines, samples, slope = self.interpolated_map(c0, c1, r0, r1, H, stats, steps, refine)
         self.check_cells(lines, samples, slope, c0, r0, H, stats, steps, finer)
         return lines, samples
 
-    def interpolated_map(self, c0, c1, r0, r1, H, stats=None, steps=None):
+    def interpolated_map(self, c0, c1, r0, r1, H, stats=None, steps=None, refine=True):
         """(lines, samples, slope) of the cells of the window with DTM heights H, from
         nodes every node_step px at height layers (spacing <= ``layer_m``, at least
         three) spanning the window's heights: bicubic in x, y (the not-a-knot spline
@@ -693,7 +696,9 @@ class OrthoGeometry:
         s dh^2 / (4 D^2), 0.013 px). Every layer is solved
         at every node: a layer solved only near the cells that use it needs its other
         nodes filled, and the not-a-knot spline rings by tenths of a pixel next to filled
-        nodes. ``slope``: the along-track offset's slope (mm per line) at the first layer."""
+        nodes. ``slope``: the along-track offset's slope (mm per line) at the first layer.
+        ``steps``: the lattice (default ``self.steps``); ``refine``: the cells next to a node
+        without a solution mapped again on a 4x finer lattice (else dropped)."""
         st = self.st
         sx, sy = steps or self.steps
         ncol = np.arange(c0 - sx, c1 + 2 * sx, sx, dtype=float)
@@ -785,13 +790,34 @@ class OrthoGeometry:
                 for d, wt in zip((-1, 0, 1), weights):
                     res += V.take(at + (m * n_layers + d) * w) * wt.ravel()
                 out.append(np.where(ok, res.reshape(H.shape).astype(np.float64) + off, np.nan))
-        # a node without a solution spoils the cells around it: those cells are dropped
-        bad = ndimage.binary_dilation((~np.isfinite(nl)).any(axis=0), np.ones((5, 5), bool))
+        # a node without a solution (beyond the strip's ends) spoils the cells within two
+        # node intervals: those cells are mapped again on a 4x finer lattice (whose
+        # spoiled band is 4x narrower: with 128 px across track, two intervals reached
+        # 256 px into the image along a slanted strip end), and dropped at the finest
+        unsolved = (~np.isfinite(nl)).any(axis=0)
+        bad = ndimage.binary_dilation(unsolved, np.ones((5, 5), bool))
         if bad.any():
             bi = np.clip((np.arange(r0, r1) - nrow[0]) // sy, 0, nrow.size - 1).astype(np.intp)
             bj = np.clip((np.arange(c0, c1) - ncol[0]) // sx, 0, ncol.size - 1).astype(np.intp)
             m = bad[np.ix_(bi, bj)]
+            # (only next to a solved node, where the spoiled map, a few lines off at most,
+            # still falls near the strip; a window wholly beyond the strip's end has none)
+            solved = ndimage.binary_dilation(~unsolved, np.ones((3, 3), bool))[np.ix_(bi, bj)]
+            with np.errstate(invalid="ignore"):
+                near = (m & ok & solved & (out[0] > -BAD_REACH_LINES) & (out[0] < self.n_lines - 1 + BAD_REACH_LINES)
+                        & (out[1] > -BAD_REACH_LINES) & (out[1] < self.detectors - 1 + BAD_REACH_LINES))
             out[0][m], out[1][m] = np.nan, np.nan
+            if refine and max(sx, sy) > 4 and near.any():
+                fine = (max(2, sx // 4), max(2, sy // 4))
+                labels, _ = ndimage.label(near)
+                for i, j in ndimage.find_objects(labels):
+                    # (checked on the finer lattice's own cells: the caller's checks are too sparse)
+                    fl, fs = self.indirect_map(c0 + j.start, c0 + j.stop, r0 + i.start, r0 + i.stop, H[i, j], stats,
+                                               fine, finer=False, refine=False)
+                    k = near[i, j]
+                    out[0][i, j][k], out[1][i, j][k] = fl[k], fs[k]
+                if stats is not None:
+                    stats["cells_near_unsolved_nodes"] = stats.get("cells_near_unsolved_nodes", 0) + int(near.sum())
         return out[0], out[1], slope
 
     def check_cells(self, lines, samples, slope, c0, r0, H, stats=None, steps=None, finer=False):

@@ -139,6 +139,38 @@ def test_cells_at_the_butt_joint_take_the_map_of_their_own_array(mini_mission, c
     assert np.isfinite(err).all() and err.max() <= 0.025, err.max()
 
 
+def test_cells_at_the_strip_start_are_kept_whatever_the_lattice(mini_mission):
+    """Nodes before the strip's first line have no solution and spoil the cells within
+    two node intervals; those cells are mapped again on a 4x finer lattice. On a lattice
+    of 32 x 128 px (dpa's is 16 x 128, with 12x finer pixels along track) every cell of
+    the windows at the strip's start whose exact image point lies on the image is in
+    the map (dropping the spoiled cells lost 4 643 of them there), 99.9 % within 0.025
+    px, the rest (at the first two lines) within 0.25 px. (The first window, rows 0-255,
+    holds a fold of the turbulent start: cells imaged twice, off the first root by up to
+    35 px on any lattice; it is left out.)"""
+    from threeline.core.geometry.projection import ground_to_image
+    folder, _ = mini_mission
+    model, crs, surface, grid, geom = _mini_geometry(folder, "nadir")
+    geom.steps = (32, 128)
+    with tempfile.TemporaryDirectory() as d:
+        Hall = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray().astype(float)
+    stats, n_on, missing, errors = {}, 0, 0, []
+    i, j = (a.ravel() for a in np.mgrid[0:256, 0:256])
+    for r0 in range(256, grid.rows - 256, 256):
+        H = Hall[r0:r0 + 256, :256]
+        ml, ms = geom.indirect_map(0, 256, r0, r0 + 256, H, stats)
+        el, es, fl = ground_to_image(model, "nadir", geom.points_m(j, r0 + i, H[i, j]))
+        on = (np.isfinite(el) & ((fl & ~1) == 0) & (el > 1) & (el < model.n_lines - 2) & (es > 1)
+              & (es < geom.detectors - 2) & np.isfinite(H[i, j]))
+        n_on += on.sum()
+        missing += (~np.isfinite(ml[i, j]) & on).sum()
+        errors.append(np.hypot(ml[i, j] - el, ms[i, j] - es)[on & np.isfinite(ml[i, j])])
+    err = np.concatenate(errors)
+    assert stats.get("cells_near_unsolved_nodes", 0) > 10000 and n_on > 100000
+    assert missing == 0, missing
+    assert np.percentile(err, 99.9) <= 0.025 and err.max() <= 0.25, (np.percentile(err, 99.9), err.max())
+
+
 def test_solve_near_converges_and_stops_at_solved_points(mini_mission):
     """OrthoGeometry.solve_near from lines 0.4 off the exact solution (ground_to_image
     with scan-line search) ends on it within 1e-3 px; points whose guess already meets
