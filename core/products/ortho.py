@@ -78,8 +78,8 @@ from ..blas_threads import blas_threads
 from ..io.raster_io import GeoTiffWriter
 from ..parallel import ordered_imap
 from ..progress import Progress
-from .rectify import (SourceLines, bands_first, check_method, detector_joints, idw_values, lost_lines, product_inputs,
-                      _CameraView, _piece_camera, _crop_range,
+from .rectify import (SourceLines, bands_first, check_method, detector_joints, idw_values, joint_piece_ranges,
+                      lost_lines, product_inputs, _CameraView, _piece_camera, _crop_range,
                       _fill_rows, _remap, _mm, _spline_matrix, calibration_label, nadir_gsd)
 
 gdal.UseExceptions()
@@ -92,8 +92,8 @@ _CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
 END_REACH_M = 100.0
 END_MARGIN_LINES = 64.0
 # cells next to a node without a solution are mapped again only where the spoiled map
-# (the filled node's neighbours) puts them within this many lines (and detectors) of the strip
-BAD_REACH_LINES = 8.0
+# (the filled node's neighbours) puts them within this many lines and detectors of the strip
+BAD_REACH = 8.0
 
 
 @dataclasses.dataclass
@@ -473,16 +473,14 @@ class OrthoGeometry:
         if not self.joints.size:
             return []
         ch = self.model.camera.channel(self.channel)
-        k = np.floor(self.joints).astype(int)
-        breaks = np.unique(np.concatenate([[0, self.detectors - 1], k, k + 1]))
         pieces = []
-        for i, (a, b) in enumerate(zip(breaks[:-1], breaks[1:])):
+        for first, last, a, b in joint_piece_ranges(self.joints, self.detectors):
             if b - a < narrow:
                 continue
             g = copy.copy(self)
             g.joints, g.pieces = np.zeros(0), []
-            g.table = _CameraView(self.table, _piece_camera(self.model.camera, ch, int(a), int(b)))
-            pieces.append((-np.inf if i == 0 else float(a), np.inf if i == breaks.size - 2 else float(b), g))
+            g.table = _CameraView(self.table, _piece_camera(self.model.camera, ch, a, b))
+            pieces.append((first, last, g))
         return pieces
 
     def piecewise_map(self, c0, c1, r0, r1, H, stats=None, steps=None, pad=16.0, refine=True):
@@ -804,11 +802,11 @@ class OrthoGeometry:
             # still falls near the strip; a window wholly beyond the strip's end has none)
             solved = ndimage.binary_dilation(~unsolved, np.ones((3, 3), bool))[np.ix_(bi, bj)]
             with np.errstate(invalid="ignore"):
-                near = (m & ok & solved & (out[0] > -BAD_REACH_LINES) & (out[0] < self.n_lines - 1 + BAD_REACH_LINES)
-                        & (out[1] > -BAD_REACH_LINES) & (out[1] < self.detectors - 1 + BAD_REACH_LINES))
+                near = (m & ok & solved & (out[0] > -BAD_REACH) & (out[0] < self.n_lines - 1 + BAD_REACH)
+                        & (out[1] > -BAD_REACH) & (out[1] < self.detectors - 1 + BAD_REACH))
             out[0][m], out[1][m] = np.nan, np.nan
             if refine and max(sx, sy) > 4 and near.any():
-                fine = (max(2, sx // 4), max(2, sy // 4))
+                fine = _finer((sx, sy))
                 labels, _ = ndimage.label(near)
                 for i, j in ndimage.find_objects(labels):
                     # (checked on the finer lattice's own cells: the caller's checks are too sparse)
@@ -858,7 +856,7 @@ class OrthoGeometry:
             # each connected group of failing cells again on a lattice 4x finer in both
             # axes (its own joints, checks and per-pixel cells): rough motion needs more
             # nodes, not a solution per pixel (a 16 x 128 cell is 2048 of them)
-            fine = (max(2, sx // 4), max(2, sy // 4))
+            fine = _finer((sx, sy))
             labels, _ = ndimage.label(redo, np.ones((3, 3), bool))
             for i, j in ndimage.find_objects(labels):
                 ra, rb, ca, cb = i.start * sy, min(h, i.stop * sy), j.start * sx, min(w, j.stop * sx)
@@ -955,6 +953,12 @@ class OrthoGeometry:
         above = self.surface.height_m(Y[:, 0], Y[:, 1]) - Y[:, 2]
         margin = sin_e - self.slopes.at(Y[:, 0], Y[:, 1], np.where(np.isfinite(reach), reach, np.inf)) * cos_e
         return (sin_e > 0) & (margin > 1e-6) & (tol * margin > above + 0.01)
+
+
+def _finer(steps):
+    """The lattice 4x finer in both axes (at least 2 px) on which the cells a lattice of
+    ``steps`` spoils or fails are mapped again."""
+    return tuple(max(2, s // 4) for s in steps)
 
 
 def _horner(coef, t):
@@ -1063,8 +1067,6 @@ class OrthoLattice:
         base = K[:, 0] + K[:, 1] * wc + K[:, 2] * wr + K[:, 3] * wrc
         up = K[:, 4] + K[:, 5] * wc + K[:, 6] * wr + K[:, 7] * wrc
         return base + (h - self.h[0])[:, None] * up
-
-
 
 
 # --------------------------------------------------------------------------- methods

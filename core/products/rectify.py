@@ -172,6 +172,18 @@ def detector_joints(channel, jump=0.01):
     return np.flatnonzero(np.abs(d - med).max(axis=1) > jump * pix) + 0.5
 
 
+def joint_piece_ranges(joints, detectors):
+    """``[(first, last, a, b)]`` of the pieces of a detector table between its butt
+    ``joints`` (:func:`detector_joints`): the arrays and the two-detector segments that
+    bridge each joint, rows a .. b of the table; first .. last the detector range the
+    piece's table is the channel's on (the outer pieces open-ended: -inf, inf)."""
+    k = np.floor(joints).astype(int)
+    breaks = np.unique(np.concatenate([[0, detectors - 1], k, k + 1]))
+    n = breaks.size - 1
+    return [(-np.inf if i == 0 else float(a), np.inf if i == n - 1 else float(b), int(a), int(b))
+            for i, (a, b) in enumerate(zip(breaks[:-1], breaks[1:]))]
+
+
 def lattice_step(grid, cell_m=100.0):
     """Pixels between the exact (OSR) nodes of the :class:`PlaneLattice` of ``grid``: cells of
     at most ``cell_m`` (bilinear error ~ s^2 / (8 R) = 2e-4 m at 100 m), 8 to 128 px (dpa's
@@ -207,15 +219,12 @@ class ChannelGeometry:
         table is the channel's, so are its roots. Built once."""
         if getattr(self, "_pieces", None) is None:
             ch = self.model.camera.channel(self.channel)
-            k = np.floor(self.joints).astype(int)
-            breaks = np.unique(np.concatenate([[0, self.detectors - 1], k, k + 1]))
             self._pieces = []
-            for i, (a, b) in enumerate(zip(breaks[:-1], breaks[1:])):
+            for first, last, a, b in joint_piece_ranges(self.joints, self.detectors):
                 g = copy.copy(self)
                 g.joints, g._pieces, g._step = np.zeros(0), [], self._step
-                g.table = _CameraView(self.table, _piece_camera(self.model.camera, ch, int(a), int(b)))
-                self._pieces.append((-np.inf if i == 0 else float(a),
-                                     np.inf if i == breaks.size - 2 else float(b), g))
+                g.table = _CameraView(self.table, _piece_camera(self.model.camera, ch, a, b))
+                self._pieces.append((first, last, g))
         return self._pieces
 
     def step_cols(self, tolerance_px):

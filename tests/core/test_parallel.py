@@ -48,12 +48,13 @@ def test_an_early_stop_leaves_the_queued_items_unrun(two_workers):
         ran.append(i)
         return i
 
-    gen = parallel.ordered_imap(work, range(100), ahead=6)
+    gen = parallel.ordered_imap(work, range(100), ahead=20)
     assert next(gen) == 0
     gen.close()
     time.sleep(0.05)
-    # the first item, the two that were running and a few of the queue at most
-    assert len(ran) <= 8
+    # the first item and the two running when it stopped; without the cancel the 20
+    # submitted ones would all run
+    assert len(ran) <= 4, ran
 
 
 def test_an_exception_of_a_worker_propagates_and_stops_the_rest(two_workers):
@@ -67,9 +68,10 @@ def test_an_exception_of_a_worker_propagates_and_stops_the_rest(two_workers):
         return i
 
     with pytest.raises(ValueError, match="window 3"):
-        list(parallel.ordered_imap(work, range(200), ahead=4))
+        list(parallel.ordered_imap(work, range(200), ahead=20))
     time.sleep(0.05)
-    assert len(ran) < 20
+    # items 0..3 and the two running then (without the cancel: the 23 submitted by then)
+    assert len(ran) <= 8, ran
 
 
 def test_one_worker_runs_in_the_callers_thread(monkeypatch):
