@@ -9,8 +9,10 @@ by ground-to-image (paper section 4.2, :func:`..geometry.projection.ground_to_im
 on a coarse lattice of nodes (``step_cols`` along track, ``step_rows`` across), the
 node solutions are interpolated to every pixel by tensor-product cubic B-splines, and
 the image is resampled by ``cv2.remap`` (bilinear or bicubic). The interpolation is
-checked against the exact solution at the centre of every lattice cell; a cell whose
-centre is off by more than ``tolerance_px``, or that touches a node without a clean
+checked against the exact solution at the centre of every lattice cell, and at the
+centre column of its first and last rows where the centre's error or the along-track
+spline's estimated error is not small (``EDGE_CENTRE``, ``EDGE_SPLINE``); a cell off
+by more than ``tolerance_px`` at a check, or that touches a node without a clean
 solution (a strip end, a fold), is solved exactly pixel by pixel; a group of failing
 cells with clean nodes away from folds (motion rougher than the step) is interpolated
 again on a 4x finer along-track lattice instead; cells near a butt joint of the
@@ -70,6 +72,13 @@ gdal.UseExceptions()
 METHODS = ("indirect", "direct")
 RESAMPLINGS = ("bilinear", "bicubic")
 _CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
+# the cells also checked at their first and last rows (indirect_map32): those whose
+# centre is off by more than EDGE_CENTRE of the tolerance, or whose along-track spline
+# errs by an estimated EDGE_SPLINE of it at their node rows (the mini and dpa strips:
+# a quarter of the cells, every cell whose row edges exceed the tolerance but 0.5 %
+# of them, off by at most 0.015 px at 0.02, docs/rectify.md)
+EDGE_CENTRE = 0.05
+EDGE_SPLINE = 0.25
 
 
 @dataclasses.dataclass
@@ -78,7 +87,7 @@ class RectifySettings:
 
     step_cols: int | None = None  # node spacing along track (px); None: from the motion (smoothness of the footprint)
     step_rows: int | None = None  # node spacing across track (px); None: from the camera/plane geometry
-    tolerance_px: float = 0.02    # max interpolation error accepted at a cell centre
+    tolerance_px: float = 0.02    # max interpolation error accepted at a cell's checks
     band_cols: int = 1024         # output columns per band (multiple of 512)
     window_rows: int = 2048       # output rows per piece of work inside a band
     idw_radius_px: float = 1.5
@@ -415,6 +424,17 @@ class ChannelGeometry:
                                       max_iter=15, tol_lines=1e-6)
             good = (f & ~1) == 0                  # OUTSIDE is fine: the mask comes later
             lines[plain[good]], samples[plain[good]] = l[good], s[good]
+            # a caller's guess far off (an interpolated map where the lines crowd without
+            # folding: 8 lines off on the mini strip) can leave Newton unconverged where
+            # the predictor's start converges: those again from the predictor
+            again = plain[~good & ~unknown[plain]]
+            if again.size:
+                l, s, f = ground_to_image(self.table, self.channel, X[again],
+                                          line_guess=self.predict_lines(cols[again], rows[again]), search=False,
+                                          max_iter=15, tol_lines=1e-6)
+                good = (f & ~1) == 0
+                lines[again[good]], samples[again[good]] = l[good], s[good]
+                _count(stats, points_guess_failed=int(again.size))
         for lo, hi, l0, l1 in self.fold_windows:
             k = np.flatnonzero(fold & (cols >= lo) & (cols <= hi))
             if not k.size:
@@ -912,6 +932,23 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     in_fold = geom.in_fold(CC, pad=0.5 * sc).reshape(CC.shape)
     tol = np.where(in_fold, 0.25 * st.tolerance_px, st.tolerance_px)
     redo = near & (corners | ed | ~(err <= tol))
+    # where the motion is rough the error can grow from the centre towards the cell's
+    # first or last row (mini: 0.003 px at a centre, 0.15 px at its row edge; dpa: 19
+    # cells over 0.05 px in 10 000 lines): the cells screened by the centre's error and
+    # by the along-track spline's estimated error at their node rows are checked there too
+    edge = near & ~redo & ((err > EDGE_CENTRE * tol) | (_spline_error_rows(nl, ns)[np.ix_(ri, ci)] > EDGE_SPLINE * tol))
+    if edge.any():
+        i, j = np.nonzero(edge)
+        pc = np.tile(CC[i, j], 2)
+        pr = np.concatenate([np.clip(nrow[ri[i]], r0, r1 - 1), np.clip(nrow[ri[i] + 1] - 1, r0, r1 - 1)])
+        at = ((pr - r0).astype(int), (pc - c0).astype(int))
+        il_e, is_e = lines[at] + l_off, samples[at] + s_off
+        with _phase(stats, "check"):
+            el_e, es_e, ed_e = geom.check(pc, pr, il_e, stats=stats)
+        err_e = np.maximum(np.abs(el_e - il_e), np.abs(es_e - is_e)).reshape(2, -1)
+        fail = (~(err_e <= tol[i, j]) | ed_e.reshape(2, -1)).any(axis=0)
+        redo[i[fail], j[fail]] = True
+        _count(stats, cells_edge_checked=int(i.size), cells_edge_failed=int(fail.sum()))
     # a cell of a fold with clean nodes and centre can still hold a sliver imaged two or
     # three times (the first image is then far from the interpolated one): every cell
     # inside a fold interval is solved per pixel (even where the centre's first image
@@ -968,6 +1005,22 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         lines[ir, ic], samples[ir, ic] = xl - l_off, xs - s_off
         _count(stats, pixels_exact=pc.size, pixels_rows=int(seg_r.size))
     return lines, samples, l_off, s_off
+
+
+def _spline_error_rows(nl, ns):
+    """(node rows - 1, node columns - 1): the estimated error (px) of the along-track
+    cubic spline between two node columns on the two node rows of each lattice cell,
+    the larger of lines and samples: 5/384 of the 4th difference of the node values
+    (the mid-interval error of cubic interpolation, 5/384 h^4 times the 4th
+    derivative) at the cell's four corner nodes; infinite where the difference reaches
+    the lattice's ends or a node without a solution."""
+    def d4(a):
+        out = np.full(a.shape, np.inf)
+        with np.errstate(invalid="ignore"):
+            out[:, 2:-2] = np.abs(a[:, :-4] - 4 * a[:, 1:-3] + 6 * a[:, 2:-2] - 4 * a[:, 3:-1] + a[:, 4:])
+        return np.where(np.isnan(out), np.inf, out)
+    D = np.maximum(d4(nl), d4(ns)) * (5.0 / 384.0)
+    return np.maximum(np.maximum(D[:-1, :-1], D[1:, :-1]), np.maximum(D[:-1, 1:], D[1:, 1:]))
 
 
 def _cell_groups(cells, cell_c, cell_r, c0, c1, r0, r1, sc, sr):

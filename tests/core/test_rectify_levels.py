@@ -244,6 +244,56 @@ def test_pixels_at_the_butt_joint_take_the_map_of_their_own_array(mini_mission, 
     assert d.max() <= 0.05, d.max()
 
 
+@pytest.mark.parametrize("channel", ["forward", "backward"])
+def test_cells_are_right_at_their_row_edges_not_only_at_their_centre(mini_mission, channel):
+    """On the turbulent mini strip a cell's along-track interpolation error can be small
+    at its centre and grow towards its first or last row (0.003 px at a centre, 0.15 px
+    at the row edge before the row-edge checks): the map at the centre column of every
+    cell's first and last rows, the pixels farthest from the nodes and the centre
+    check, agrees with the exact solution to 0.05 px over the first 1024 columns (the
+    strip start, folds and the rough motion between them)."""
+    folder, _ = mini_mission
+    model, crs, grid, geom = _geometry(folder, channel)
+    c0, c1 = 0, min(grid.cols, 1024)
+    stats = {}
+    lines, samples = R.indirect_map(geom, c0, c1, 0, grid.rows, None, stats)
+    sc, sr = geom.step_cols(0.02), geom.step_rows(0.02)
+    # nodes every sc columns from c0 and every sr rows from 0: cell centres at sc // 2
+    cols = np.arange(c0 + sc // 2, c1, sc)
+    rows = np.concatenate([np.arange(0, grid.rows, sr), np.arange(sr - 1, grid.rows, sr)])
+    C, Rw = np.meshgrid(cols, rows)
+    d, inside = _errors(model, channel, grid, crs, geom, lines, samples, c0, C.ravel(), Rw.ravel(), double=False)
+    assert d.size > 20000 and inside > 0.999
+    assert stats["cells_edge_failed"] > 0, stats
+    assert np.sqrt(np.mean(d ** 2)) <= 0.02, np.sqrt(np.mean(d ** 2))
+    assert d.max() <= 0.05, (d.max(), np.sum(d > 0.05))
+
+
+def test_a_start_far_off_is_solved_again_from_the_predictor(mini_mission):
+    """Where the scan lines crowd on the plane without folding back (over 10 lines per
+    grid column on the turbulent mini strip), an interpolated start a few lines off
+    leaves Newton unconverged (the product had holes there, 34 pixels in one column);
+    ChannelGeometry.solve then starts those points again from the line predictor: the
+    same solutions as without a start."""
+    folder, _ = mini_mission
+    model, crs, grid, geom = _geometry(folder, "nadir")
+    cols, rows = np.arange(grid.cols, dtype=float), np.arange(16, grid.rows, 32, dtype=float)
+    lines = geom.solve(*np.meshgrid(cols, rows))[0].reshape(rows.size, cols.size)
+    rate = np.abs(np.diff(lines, axis=1))
+    rate[:, geom.in_fold(cols[1:], pad=8)] = 0
+    r, c = np.unravel_index(np.argmax(np.nan_to_num(rate)), rate.shape)
+    assert rate[r, c] > 10, rate[r, c]
+    C, Rw = np.meshgrid(np.arange(c - 3, c + 5, dtype=float), np.arange(max(0, rows[r] - 64), rows[r] + 64))
+    ref, ref_s, _ = geom.solve(C, Rw)
+    ok = np.isfinite(ref)
+    assert ok.sum() > 500
+    stats = {}
+    got, got_s, _ = geom.solve(C, Rw, guess=ref + 8.0, stats=stats)
+    assert stats.get("points_guess_failed", 0) > 0, stats
+    assert np.isfinite(got[ok]).all(), np.sum(~np.isfinite(got[ok]))
+    assert np.abs(got - ref)[ok].max() < 1e-4 and np.abs(got_s - ref_s)[ok].max() < 1e-3
+
+
 def test_the_cell_check_finds_the_interpolation_error(mini_mission):
     """ChannelGeometry.check (one secant step of the along-track offset from the
     interpolated line) against the exact solution: the error of a line that is off by
