@@ -75,7 +75,7 @@ _CV_INTERP = {"bilinear": cv2.INTER_LINEAR, "bicubic": cv2.INTER_CUBIC}
 # the cells also checked at their first and last rows (indirect_map32): those whose
 # centre is off by more than EDGE_CENTRE of the tolerance, or whose along-track spline
 # errs by an estimated EDGE_SPLINE of it at their node rows (the mini and dpa strips:
-# a quarter of the cells, every cell whose row edges exceed the tolerance but 0.5 %
+# a quarter of the cells, every cell whose row edges exceed the tolerance but 1 %
 # of them, off by at most 0.015 px at 0.02, docs/rectify.md)
 EDGE_CENTRE = 0.05
 EDGE_SPLINE = 0.25
