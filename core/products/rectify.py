@@ -417,23 +417,23 @@ class ChannelGeometry:
         # are empty; the lattice extrapolates there) and would only stall the iteration
         hopeless = self.hopeless(guess)
         plain = np.flatnonzero(~fold & np.isfinite(guess) & ~hopeless)
-        if plain.size:
+        def newton(k, start):
             # Newton stops after a step below 1e-6 line: superlinear, the error left is far
-            # smaller (the maps are float32, ~1e-4 px)
-            l, s, f = ground_to_image(self.table, self.channel, X[plain], line_guess=guess[plain], search=False,
+            # smaller (the maps are float32, ~1e-4 px); returns the points not converged
+            l, s, f = ground_to_image(self.table, self.channel, X[k], line_guess=start, search=False,
                                       max_iter=15, tol_lines=1e-6)
             good = (f & ~1) == 0                  # OUTSIDE is fine: the mask comes later
-            lines[plain[good]], samples[plain[good]] = l[good], s[good]
+            lines[k[good]], samples[k[good]] = l[good], s[good]
+            return k[~good]
+
+        if plain.size:
             # a caller's guess far off (an interpolated map where the lines crowd without
             # folding: 8 lines off on the mini strip) can leave Newton unconverged where
             # the predictor's start converges: those again from the predictor
-            again = plain[~good & ~unknown[plain]]
+            again = newton(plain, guess[plain])
+            again = again[~unknown[again]]
             if again.size:
-                l, s, f = ground_to_image(self.table, self.channel, X[again],
-                                          line_guess=self.predict_lines(cols[again], rows[again]), search=False,
-                                          max_iter=15, tol_lines=1e-6)
-                good = (f & ~1) == 0
-                lines[again[good]], samples[again[good]] = l[good], s[good]
+                newton(again, self.predict_lines(cols[again], rows[again]))
                 _count(stats, points_guess_failed=int(again.size))
         for lo, hi, l0, l1 in self.fold_windows:
             k = np.flatnonzero(fold & (cols >= lo) & (cols <= hi))
