@@ -320,7 +320,7 @@ class MapStart:
     solved apart; ~0.002 px) over the pixels the points lie between, interpolated
     bilinearly at their sub-pixel positions (``scipy.ndimage.map_coordinates``). Not in
     the channel's fold intervals (``ChannelGeometry.folds``): the back-projection runs the
-    window search there whatever the start, and the map would solve every pixel of them
+    fold search there whatever the start, and the map would solve every pixel of them
     (most of its cost on the turbulent mini strip). NaN (the solver's predictor) there,
     where a neighbouring pixel of the map has no line and outside the points' window. On
     the bench's DPA window the start is ~1e-3 lines from the root, the predictor's 1.5
@@ -382,12 +382,12 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
         if guesses and ch in guesses:
             # from the map's line (~1e-3 off) one secant step of the along-track offset lands
             # within ~1e-5 line of the root (two evaluations instead of Newton's four); longer
-            # steps and points without a start by Newton, folds by the window search (solve;
-            # not solve(pixels=True): its vectorized fold search flags fewer double images,
-            # docs/dtm.md)
-            ln, sm, dbl = geom.check(cols[k], rows[k], guesses[ch](cols[k], rows[k]), max_step=st.secant_lines)
+            # steps and points without a start by Newton, folds by the vectorized fold search
+            # (solve(pixels=True): the window search's roots and double images, 6x faster)
+            ln, sm, dbl = geom.check(cols[k], rows[k], guesses[ch](cols[k], rows[k]), max_step=st.secant_lines,
+                                     pixels=True)
         else:
-            ln, sm, dbl = geom.solve(cols[k], rows[k])
+            ln, sm, dbl = geom.solve(cols[k], rows[k], pixels=True)
         good = geom.valid(ln, sm) & ~dbl
         ids.append(k[good])
         chans.append(np.full(int(good.sum()), ch, dtype=object))

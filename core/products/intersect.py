@@ -488,13 +488,16 @@ def _normal_equations(A, w, v, pidx, P):
     return N, g
 
 
-def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, passes=2, lazy=False):
+def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, passes=2, lazy=False,
+                  first_pass_steps=None):
     """Weighted Gauss-Newton (module docstring, step 2) for the points X (P,3 m; NaN rows:
     start from :func:`linear_intersection`) from the rays of ``lin`` (observations
     ``obs`` (n,2) original pixels, point index ``pidx`` (n,) in [0, P)), weights ``w``
     (W = C^-1 per ray (n,2,2), or a scalar: W = w I). Linearized in the line about the
     lines of ``lin`` (the observed ones), then ``passes`` - 1 times about the lines
-    computed from the last pass's points (the first passes to ``FIRST_PASS_TOL_M``);
+    computed from the last pass's points (the first passes to ``FIRST_PASS_TOL_M``, or
+    ``first_pass_steps`` steps each without a check: a step from the linear intersection
+    lands within ~1e-4 m of that pass's point, whose lines are all the next pass needs);
     analytic Jacobian (:meth:`LinearizedImage.jacobian`); the 3 x 3 normal equations
     solved and inverted in closed form (:func:`_inverse3`, condition bound 1e12).
     ``lazy``: a point whose step fell below the tolerance is not evaluated again (its v,
@@ -542,7 +545,10 @@ def _gauss_newton(lin: "LinearizedImage", obs, pidx, X, w, max_iter, tol_m, pass
         # the first pass only brings the lines close to the solution's
         tol = tol_m if pss == passes - 1 else max(tol_m, FIRST_PASS_TOL_M)
         active, moved, converged = ok.copy(), ok.copy(), False
-        for _ in range(max_iter):
+        steps = first_pass_steps if first_pass_steps and pss < passes - 1 else max_iter
+        for it in range(max_iter):
+            if it == steps:
+                break                            # a first pass cut short: its lines are close enough
             evaluate(moved)
             act = np.flatnonzero(active & ok)
             N, g = normals(np.flatnonzero((active & ok)[pidx]))
@@ -597,14 +603,16 @@ def _inverse3(M, max_cond):
 
 
 def intersect_dense(models, strip, channel, line, sample, pidx, n_points, sigma_px, mission_crs, max_iter=5,
-                    tol_m=1e-3, passes=2):
+                    tol_m=1e-3, passes=2, first_pass_steps=1):
     """The intersection of :func:`intersect_points` without blunder test for many points
     of one strip with equal isotropic weights (the DTM's matches): rays (N,) of
     ``channel`` (str per ray; rays of one channel best contiguous: their poses are then
     views, not copies), original pixels (``line``, ``sample``), point index ``pidx`` (N,)
     int in [0, ``n_points``), every point with 2+ rays; ``sigma_px`` per image
     coordinate (W = I / sigma_px^2). The same Gauss-Newton (:func:`_gauss_newton`, its
-    ``passes``, from the point nearest the rays), with integer point indices and no object
+    ``passes``, from the point nearest the rays; the first pass ``first_pass_steps``
+    steps without a convergence check: one evaluation per ray fewer, the points the
+    same within 1e-4 m at p99.9 on the DTM bench, docs/dtm.md), with integer point indices and no object
     arrays in the loop, lazy (a point whose step fell below the tolerance is not evaluated
     again; the next pass linearized about the lines of the last image and Jacobian
     updated by that step instead of a new image evaluation). The residuals are those of
@@ -621,7 +629,7 @@ def intersect_dense(models, strip, channel, line, sample, pidx, n_points, sigma_
     lin = LinearizedImage(models, np.full(n, strip, dtype=object), np.asarray(channel, dtype=object), obs[:, 0])
     w = 1.0 / float(sigma_px) ** 2
     X, Qxx, v, A, ok, _, X_eval = _gauss_newton(lin, obs, pidx, np.full((P, 3), np.nan), w, max_iter, tol_m, passes,
-                                                lazy=True)
+                                                lazy=True, first_pass_steps=first_pass_steps)
     v = v + np.einsum("nij,nj->ni", A, X[pidx] - X_eval[pidx])
     rmse = np.sqrt(np.bincount(pidx, np.sum(v ** 2, axis=1), P) / np.maximum(2 * np.bincount(pidx, None, P), 1))
     xyz, sigma = np.full((P, 3), np.nan), np.full((P, 3), np.nan)

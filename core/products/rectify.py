@@ -452,7 +452,7 @@ class ChannelGeometry:
             _count(stats, points_search=k.size)
         return lines, samples, double
 
-    def check(self, cols, rows, lines, stats=None, h=0.01, max_step=0.25):
+    def check(self, cols, rows, lines, stats=None, h=0.01, max_step=0.25, pixels=False):
         """(lines, samples, double) of pixel centres (cols, rows) (flattened) near their
         interpolated ``lines``, for the checks of an interpolation (only the error of the
         interpolation is taken from them): away from folds one secant step of the
@@ -462,7 +462,8 @@ class ChannelGeometry:
         in the line to a few percent over a line (the pose table's slope changes at each
         tabulated line), so the error found is the interpolation's to a few percent of
         it (dpa: 5e-4 px at 0.02 px). The others (folds, where the first root in time is
-        needed; longer steps; no value) by :meth:`solve`."""
+        needed; longer steps; no value) by :meth:`solve` (``pixels``: its vectorized fold
+        search, for many points of a fold)."""
         cols, rows = np.ravel(cols).astype(float), np.ravel(rows).astype(float)
         g = np.ravel(lines).astype(float)
         out_l, out_s, out_d = np.full(cols.size, np.nan), np.full(cols.size, np.nan), np.zeros(cols.size, bool)
@@ -480,7 +481,8 @@ class ChannelGeometry:
             done[k[ok]] = True
         rest = np.flatnonzero(~done)
         if rest.size:
-            out_l[rest], out_s[rest], out_d[rest] = self.solve(cols[rest], rows[rest], guess=g[rest], stats=stats)
+            out_l[rest], out_s[rest], out_d[rest] = self.solve(cols[rest], rows[rest], guess=g[rest], stats=stats,
+                                                               pixels=pixels)
         return out_l, out_s, out_d
 
     def window_search(self, X, l0, l1, cols=None, rows=None, group_lines=64):
@@ -625,6 +627,20 @@ class ChannelGeometry:
         need = np.zeros((cell.shape[0], L.size), bool)
         need[:, :-1] |= cand
         need[:, 1:] |= cand
+        # and the lines where the window search may find a touch (:func:`..geometry.
+        # projection._bracket`: |dx| at a local minimum below half a pixel), with their
+        # neighbours: |dx| may come below half a pixel there, and the offset is not
+        # monotonic at all four nodes alike (a bilinear mix of offsets that all rise or
+        # all fall from line j - 1 to j + 1 has no extremum at j)
+        half = 0.5 * self.model.camera.pixel_size_mm
+        rise = np.diff(Dc, axis=2) > 0                                 # (cells, 4, lines - 1)
+        up, down = rise.all(axis=1), (~rise).all(axis=1)
+        band = (lo[:, 1:-1] <= half + eps) & (hi[:, 1:-1] >= -(half + eps)) \
+            & ~((up[:, :-1] & up[:, 1:]) | (down[:, :-1] & down[:, 1:]))
+        need[:, 1:-1] |= band
+        need[:, :-2] |= band
+        need[:, 2:] |= band
+        touch_cell = band.any(axis=1)
         todo = np.flatnonzero(ok_cell[cell_of])
         done[todo] = True
         per_cell = need.sum(axis=1)
@@ -660,6 +676,9 @@ class ChannelGeometry:
             change &= np.isfinite(F[:, :-1]) & np.isfinite(F[:, 1:])
             nroot = change.sum(axis=1)
             double[p] = nroot > 1
+            t = np.flatnonzero((nroot == 1) & touch_cell[cell_of[p]])
+            if t.size:
+                double[p[t]] = self._touches(X[p[t]], F[t], sg[t], jl[t], nk[inv[t]], eps, half, X0, Rm)
             h = np.flatnonzero(nroot > 0)
             first = np.argmax(change[h], axis=1)                          # first in time
             q = p[h]
@@ -673,6 +692,36 @@ class ChannelGeometry:
             lines[left], samples[left], double[left], done[left] = self.fold_pixels(
                 cols[left], rows[left], X[left], l0, l1, (max(8, gc // 4), max(8, gr // 4)), eps_px, chunk)
         return lines, samples, double, done
+
+    def _touches(self, X, F, sg, jl, real, eps, half, X0, Rm):
+        """True (pixels,) where the along-track offset of a pixel has a touch at one of
+        its lines ``jl`` (pixels, k; values F interpolated, exact where |F| < eps; signs
+        ``sg`` exact): a local minimum of |dx| below ``half`` (half a pixel, mm) with no
+        sign change on either side, the close double image that
+        :func:`..geometry.projection._bracket` flags for the window search (the point
+        comes back into a line's pixel footprint without crossing it). Candidates from
+        the interpolated values (error below eps / 2, the cells' check), decided on the
+        exact offsets at the three lines."""
+        n = F.shape[0]
+        out = np.zeros(n, bool)
+        if F.shape[1] < 3:
+            return out
+        a = np.abs(F)
+        err = 0.5 * eps
+        # three consecutive lines, all of them this pixel's, no sign change between them
+        tri = real[:, :-2] & real[:, 1:-1] & real[:, 2:] & (jl[:, 1:-1] == jl[:, :-2] + 1) \
+            & (jl[:, 2:] == jl[:, 1:-1] + 1) & (sg[:, :-2] == sg[:, 1:-1]) & (sg[:, 2:] == sg[:, 1:-1]) \
+            & (sg[:, 1:-1] != 0)
+        maybe = tri & (a[:, 1:-1] < half + err) & (a[:, 1:-1] < a[:, :-2] + 2 * err) & (a[:, 1:-1] < a[:, 2:] + 2 * err)
+        q, k = np.nonzero(maybe)
+        if not q.size:
+            return out
+        j = np.concatenate([jl[q, k], jl[q, k + 1], jl[q, k + 2]])
+        ex, _ = along_track_offset(self.table, self.channel, None, np.tile(X[q], (3, 1)), pose=(X0[j], Rm[j]))
+        e0, e1, e2 = np.abs(ex.reshape(3, q.size))
+        hit = (e1 < e0) & (e1 < e2) & (e1 < half)
+        out[q[hit]] = True
+        return out
 
     def _dx_all_lines(self, X, X0, Rm, chunk=250_000):
         """Along-track offsets (N, M) of the points X (N,3) from the M poses (X0, Rm)."""
@@ -878,7 +927,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     C, R = np.meshgrid(ncol, nrow)
     with _phase(stats, "nodes"):
         pl = geom.predict_lines(C, R).reshape(C.shape)
-        nl, ns, nd = geom.solve(C, R, guess=pl, stats=stats)
+        nl, ns, nd = geom.solve(C, R, guess=pl, stats=stats, pixels=True)
     nl, ns, nd = nl.reshape(C.shape), ns.reshape(C.shape), nd.reshape(C.shape)
     # nodes predicted far before the strip's first or after its last line (the grid
     # covers the footprint of all channels): a cell with four of them holds no pixel
@@ -919,7 +968,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     il = lines[(RR - r0).astype(int), (CC - c0).astype(int)] + l_off
     is_ = samples[(RR - r0).astype(int), (CC - c0).astype(int)] + s_off
     with _phase(stats, "check"):
-        el, es, ed = geom.check(CC, RR, il, stats=stats)
+        el, es, ed = geom.check(CC, RR, il, stats=stats, pixels=True)
     el, es, ed = el.reshape(CC.shape), es.reshape(CC.shape), ed.reshape(CC.shape)
     # cells wholly outside the image need no check (the map scale is ~1 px/px)
     reach = 0.6 * max(sc, sr) + 2.0
@@ -944,7 +993,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         at = ((pr - r0).astype(int), (pc - c0).astype(int))
         il_e, is_e = lines[at] + l_off, samples[at] + s_off
         with _phase(stats, "check"):
-            el_e, es_e, ed_e = geom.check(pc, pr, il_e, stats=stats)
+            el_e, es_e, ed_e = geom.check(pc, pr, il_e, stats=stats, pixels=True)
         err_e = np.maximum(np.abs(el_e - il_e), np.abs(es_e - is_e)).reshape(2, -1)
         fail = (~(err_e <= tol[i, j]) | ed_e.reshape(2, -1)).any(axis=0)
         redo[i[fail], j[fail]] = True

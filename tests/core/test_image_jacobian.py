@@ -120,3 +120,36 @@ def test_dense_and_point_intersection_share_one_loop(mini):
     np.testing.assert_allclose(sigma, res.sigma[k], rtol=1e-3)
     np.testing.assert_allclose(rmse, res.rmse_px[k], rtol=0, atol=1e-5)
     assert 0.05 < np.median(rmse) < 0.35
+
+
+def test_dense_intersection_takes_one_step_in_its_first_pass(mini, monkeypatch):
+    """The DTM's intersection (:func:`intersect_dense`) steps once from the linear
+    intersection in its first pass (no convergence check there) and then converges in
+    the second: one image evaluation per ray fewer (the mini rays with 0.3 px noise: 2.9
+    per ray instead of 3.9; the DTM bench's 2.0 instead of 3.0), and every point
+    within 1e-4 m of the point the full first pass gives."""
+    m = noisy_measurements(mini["meas"], 0.3, np.random.default_rng(5))
+    ids, pidx, count = np.unique(m.ids.astype(str), return_inverse=True, return_counts=True)
+    two = count[pidx] >= 2
+    ids, pidx = np.unique(m.ids.astype(str)[two], return_inverse=True)
+    order = np.argsort(pidx, kind="stable")
+    ch, ln, sm = m.channel[two][order], m.line[two][order], m.sample[two][order]
+    evaluated = []
+    jacobian = LinearizedImage.jacobian
+
+    def counting(self, X, rays=None):
+        evaluated.append(self.n if rays is None else rays.size)
+        return jacobian(self, X, rays)
+
+    monkeypatch.setattr(LinearizedImage, "jacobian", counting)
+    args = (mini["models"], "strip01", ch, ln, sm, pidx[order], ids.size, 0.3, mini["crs"])
+    xyz, sigma, rmse, ok = intersect_dense(*args)
+    per_ray = sum(evaluated) / ln.size
+    evaluated.clear()
+    xyz_full, sigma_full, rmse_full, ok_full = intersect_dense(*args, first_pass_steps=None)
+    per_ray_full = sum(evaluated) / ln.size
+    assert ok.all() and ok_full.all() and ids.size > 100
+    assert per_ray_full - per_ray > 0.9, (per_ray, per_ray_full)
+    assert np.max(np.abs(xyz - xyz_full)) < 1e-4
+    np.testing.assert_allclose(sigma, sigma_full, rtol=1e-4)
+    np.testing.assert_allclose(rmse, rmse_full, rtol=0, atol=1e-5)
