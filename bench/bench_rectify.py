@@ -530,17 +530,25 @@ def repeat_table(pairs):
     and their median and minimum (the host's speed drifts between runs; the ratio of a
     pair run back to back carries over)."""
     out = ["Ours and gdalwarp's own output run alternately (run 1: the runs above; the others "
-           "time the products only):", "",
-           "| run | ours wall s | ours CPU s | gdalwarp wall s | gdalwarp CPU s | load | wall ratio | CPU ratio |",
-           "|---|---|---|---|---|---|---|---|"]
-    rw, rc = [], []
+           "time the products only). gdalwarp + overviews: the same run with its AVERAGE overviews "
+           "built after the warp, the lightest product SPEC section 5 allows (nodata, overviews):", "",
+           "| run | ours wall s | ours CPU s | gdalwarp wall s | gdalwarp CPU s | + overviews wall s "
+           "| + overviews CPU s | load | wall ratio | CPU ratio | + overviews wall ratio | + overviews CPU ratio |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    rw, rc, ow, oc = [], [], [], []
     for i, (o, g) in enumerate(pairs, 1):
         rw.append(g["wall_s"] / o["wall_s"])
         rc.append(g["cpu_s"] / o["cpu_s"])
+        ow.append(g["with_overviews_wall_s"] / o["wall_s"])
+        oc.append(g["with_overviews_cpu_s"] / o["cpu_s"])
         out.append(f"| {i} | {o['wall_s']:.1f} | {o['cpu_s']:.1f} | {g['wall_s']:.1f} | {g['cpu_s']:.1f} "
-                   f"| {0.5 * (o['load'] + g['load']):.1f} | {rw[-1]:.2f}x | {rc[-1]:.2f}x |")
+                   f"| {g['with_overviews_wall_s']:.1f} | {g['with_overviews_cpu_s']:.1f} "
+                   f"| {0.5 * (o['load'] + g['load']):.1f} | {rw[-1]:.2f}x | {rc[-1]:.2f}x | {ow[-1]:.2f}x "
+                   f"| {oc[-1]:.2f}x |")
     out += ["", f"Ours / gdalwarp over the {len(pairs)} pairs: wall median {np.median(rw):.2f}x, minimum "
-            f"{min(rw):.2f}x; CPU median {np.median(rc):.2f}x, minimum {min(rc):.2f}x.", ""]
+            f"{min(rw):.2f}x; CPU median {np.median(rc):.2f}x, minimum {min(rc):.2f}x. Ours / gdalwarp + "
+            f"overviews: wall median {np.median(ow):.2f}x, minimum {min(ow):.2f}x; CPU median "
+            f"{np.median(oc):.2f}x, minimum {min(oc):.2f}x.", ""]
     return out
 
 
