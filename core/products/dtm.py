@@ -359,14 +359,33 @@ class MapStart:
         return out
 
 
+def fold_rays(geom, cols, rows):
+    """The rays of one channel (plane points (cols, rows), NaN: none) whose points lie in
+    the channel's fold intervals, solved for a whole tile at once by the vectorized fold
+    search (:meth:`.rectify.ChannelGeometry.solve` with ``pixels``: its offsets at every
+    line of the fold window, at the nodes of the cells the points fill, shared by the
+    tile's points instead of a piece's). Returns {"fold": (N,) bool, "lines", "samples"
+    (N,) NaN outside it or without a root, "double" (N,) bool}, the ``folds`` of
+    :func:`intersect_matches`."""
+    cols, rows = np.asarray(cols, float), np.asarray(rows, float)
+    fold = np.isfinite(cols) & geom.in_fold(cols)
+    out = {"fold": fold, "lines": np.full(cols.size, np.nan), "samples": np.full(cols.size, np.nan),
+           "double": np.zeros(cols.size, bool)}
+    k = np.flatnonzero(fold)
+    if k.size:
+        out["lines"][k], out["samples"][k], out["double"][k] = geom.solve(cols[k], rows[k], pixels=True)
+    return out
+
+
 def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSettings, crs, cpu=None,
-                      guesses=None):
+                      guesses=None, folds=None):
     """Mission-CRS points (P,3), sigma_z (P,) and ray residual RMS (P,) of the matches
     (forward pixel (fcols, rows), backward (bcols, rows), nadir (ncols, rows) or NaN):
     each pixel brought back into its original strip (``guesses``: {channel:
     :class:`MapStart`}, the start lines: one secant step, :meth:`.rectify.ChannelGeometry.check`,
     where it moves at most ``st.secant_lines``, else Newton to 1e-6 line; without: Newton
-    from the line predictor), the rays of a match intersected
+    from the line predictor; ``folds``: {channel: :func:`fold_rays` of these points},
+    the rays in its fold intervals already solved), the rays of a match intersected
     by least squares (:func:`.intersect.intersect_dense`: the Gauss-Newton of
     :func:`.intersect.intersect_points` for equal weights ``sigma_px``, no blunder test).
     ``cpu``: a dict that gets this thread's CPU seconds of the back-projection and of the
@@ -379,15 +398,24 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
         if not k.size:
             continue
         geom = geoms[ch]
-        if guesses and ch in guesses:
+        ln, sm, dbl = np.full(k.size, np.nan), np.full(k.size, np.nan), np.zeros(k.size, bool)
+        if folds and ch in folds:
+            f = folds[ch]["fold"][k]
+            kf = k[f]
+            ln[f], sm[f], dbl[f] = folds[ch]["lines"][kf], folds[ch]["samples"][kf], folds[ch]["double"][kf]
+        else:
+            f = np.zeros(k.size, bool)
+        r = ~f
+        kr = k[r]
+        if kr.size and guesses and ch in guesses:
             # from the map's line (~1e-3 off) one secant step of the along-track offset lands
             # within ~1e-5 line of the root (two evaluations instead of Newton's four); longer
             # steps and points without a start by Newton, folds by the vectorized fold search
             # (solve(pixels=True): the window search's roots and double images, 6x faster)
-            ln, sm, dbl = geom.check(cols[k], rows[k], guesses[ch](cols[k], rows[k]), max_step=st.secant_lines,
-                                     pixels=True)
-        else:
-            ln, sm, dbl = geom.solve(cols[k], rows[k], pixels=True)
+            ln[r], sm[r], dbl[r] = geom.check(cols[kr], rows[kr], guesses[ch](cols[kr], rows[kr]),
+                                              max_step=st.secant_lines, pixels=True)
+        elif kr.size:
+            ln[r], sm[r], dbl[r] = geom.solve(cols[kr], rows[kr], pixels=True)
         good = geom.valid(ln, sm) & ~dbl
         ids.append(k[good])
         chans.append(np.full(int(good.sum()), ch, dtype=object))
@@ -647,12 +675,23 @@ def tile_points(ctx: _TileContext, tile, bounds, st: DtmSettings, stride=1, chec
     made = thread_map(start, chan_cols)
     guesses = {ch: g for (ch, _), (g, _) in zip(chan_cols, made)}
     c_g = sum(c for _, c in made)
+
+    def fold(item):
+        t = time.thread_time()
+        return fold_rays(ctx.geoms[item[0]], item[1], rows), time.thread_time() - t
+
+    # the rays in folds for the whole tile at once (per piece the fold search's offsets
+    # at every line of the window would be computed again for a few of its points)
+    made = thread_map(fold, chan_cols)
+    folds = {ch: f for (ch, _), (f, _) in zip(chan_cols, made)}
+    c_g += sum(c for _, c in made)
     # pieces of at most st.chunk matches on the threads
     pieces = slices(fcols.size, max(workers(), -(-fcols.size // st.chunk)), minimum=1000)
     cpu = [{} for _ in pieces]
-    parts = thread_map(lambda i: intersect_matches(ctx.models, ctx.model.name, ctx.geoms, fcols[pieces[i]],
-                                                   rows[pieces[i]], bcols[pieces[i]], ncols[pieces[i]], st, ctx.crs,
-                                                   cpu[i], guesses), range(len(pieces)))
+    parts = thread_map(lambda i: intersect_matches(
+        ctx.models, ctx.model.name, ctx.geoms, fcols[pieces[i]], rows[pieces[i]], bcols[pieces[i]], ncols[pieces[i]],
+        st, ctx.crs, cpu[i], guesses, {ch: {key: v[pieces[i]] for key, v in f.items()} for ch, f in folds.items()}),
+        range(len(pieces)))
     xyz, sz, rmse = (np.concatenate(v) for v in zip(*parts))
     counts["seconds_intersection"] = time.perf_counter() - t_i
     for k in ("back_projection", "intersection"):

@@ -378,7 +378,8 @@ def test_intersection_from_the_map_starts_gives_the_newton_points(tmp_path_facto
     plane points seen by all three channels (the same pixel in each rectified image) give
     the same points to 0.1 mm (the secant step's 1e-5 line on the 3 m pixels of the turbulent
     mini strip; the intersection's own tolerance is 1 mm) and the plane point itself to 1 mm,
-    on a smooth flight and on the mini strip (folds: Newton and the window search)."""
+    on a smooth flight and on the mini strip (folds: Newton and the fold search), and the
+    same again with the fold rays solved beforehand (:func:`dtm.fold_rays`)."""
     folder, _ = make_mission(tmp_path_factory, "smooth_geometry", n_lines=1100, n_points=60, turbulence=SMOOTH,
                              render_images=False)
     rng = np.random.default_rng(11)
@@ -398,6 +399,12 @@ def test_intersection_from_the_map_starts_gives_the_newton_points(tmp_path_facto
         ref, sz_ref, _ = D.intersect_matches(*args)
         assert np.isfinite(sz).all() and np.isfinite(sz_ref).all(), name
         assert np.abs(xyz - ref).max() < 1e-4 and np.abs(sz - sz_ref).max() < 1e-4, name
+        # the rays in folds solved beforehand for all the points (tile_points' way): the same
+        folds = {ch: D.fold_rays(ctx.geoms[ch], cols, rows) for ch in D.CHANNELS}
+        assert (name == "mini") == any(f["fold"].any() for f in folds.values()), name
+        xyz_f, sz_f, _ = D.intersect_matches(*args, guesses=starts, folds=folds)
+        np.testing.assert_array_equal(xyz_f, xyz)
+        np.testing.assert_array_equal(sz_f, sz)
         truth = ctx.crs.m_to_crs(ctx.geoms["nadir"].lattice.points(cols, rows))
         assert np.abs(xyz - truth).max() < 1e-3 and rmse.max() < 0.01, name
 
