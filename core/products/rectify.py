@@ -1037,15 +1037,12 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
                                                 c0, c1, r0, r1, sc, sr, st, stats)
         redo = still | (redo & direct)
     if redo.any() or seg_r.size:
-        pix_c, pix_r = [seg_c + c0], [seg_r + r0]
-        for i, j in zip(*np.nonzero(redo)):
-            ca = int(max(c0, cc[ci[j]] - sc // 2))
-            cb = int(min(c1, cc[ci[j]] - sc // 2 + sc))
-            ra = int(max(r0, rc[ri[i]] - sr // 2))
-            rb = int(min(r1, rc[ri[i]] - sr // 2 + sr))
-            pc, pr = np.meshgrid(np.arange(ca, cb), np.arange(ra, rb))
-            pix_c.append(pc.ravel()), pix_r.append(pr.ravel())
-        pc, pr = np.concatenate(pix_c), np.concatenate(pix_r)
+        # the pixels of the cells to redo: cell (i, j) holds the window's pixels
+        # [ncol[ci[j]], + sc) x [nrow[ri[i]], + sr)
+        j_of = (np.arange(c0, c1) - int(ncol[0])) // sc - ci[0]
+        i_of = (np.arange(r0, r1) - int(nrow[0])) // sr - ri[0]
+        pr, pc = np.nonzero(redo[np.ix_(i_of, j_of)])
+        pc, pr = np.concatenate([seg_c + c0, pc + c0]), np.concatenate([seg_r + r0, pr + r0])
         ir, ic = pr - r0, pc - c0
         g = lines[ir, ic] + l_off
         with _phase(stats, "pixels"):

@@ -284,11 +284,17 @@ def test_a_mission_crs_not_in_metres_is_refused(mini_mission, tmp_path):
 
 
 class _Feedback:
-    def __init__(self, after):
-        self.t0, self.after, self.canceled_at = time.monotonic(), after, None
+    """Cancels once the progress has passed ``at_percent`` (the rectification's windows
+    under way, whatever the machine's speed)."""
+
+    def __init__(self, at_percent):
+        self.at, self.percent, self.canceled_at = at_percent, 0.0, None
+
+    def setProgress(self, percent):  # noqa: N802
+        self.percent = percent
 
     def isCanceled(self):  # noqa: N802
-        if time.monotonic() - self.t0 > self.after:
+        if self.percent > self.at:
             self.canceled_at = self.canceled_at or time.monotonic()
             return True
         return False
@@ -296,7 +302,7 @@ class _Feedback:
 
 def test_cancel_stops_quickly_and_leaves_no_file(mini_mission, tmp_path):
     folder, _ = mini_mission
-    fb = _Feedback(after=3.0)
+    fb = _Feedback(at_percent=30.0)
     with pytest.raises(Canceled):
         R.rectify(folder, tmp_path / "c.tif", channel="nadir", progress=fb,
                   settings=R.RectifySettings(band_cols=512, window_rows=512))
