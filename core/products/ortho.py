@@ -100,7 +100,8 @@ BAD_REACH = 8.0
 class OrthoSettings:
     node_step: int | None = None  # lattice spacing in x and y (px); None: from the motion and the track
     tolerance_px: float = 0.01   # max interpolation error accepted at a lattice cell's centre
-    layer_m: float = 10.0        # largest spacing of the height layers (m; at least three layers)
+    layer_m: float = 10.0        # spacing of the height layers (m; at least three layers), up to 4x
+    #                              wider where the channel's images follow the height smoothly
     tile: int = 512              # output tile (px), a multiple of the writer's 512 block
     idw_radius_px: float = 1.5
     idw_neighbours: int = 8
@@ -426,9 +427,51 @@ class OrthoGeometry:
         # (cols step, rows step): settings.node_step in both, else from the motion and the track
         self.steps = (settings.node_step,) * 2 if settings.node_step else self._motion_steps()
         self.node_step = min(self.steps)
+        self.layer_m = self._layer_spacing()
         self.slopes = SlopeBound(surface)
         self.pieces = self._joint_pieces()     # (last: copies of this geometry)
         self._piece_hint = 0                   # the piece of the last window (a hint, shared by the threads)
+
+    def _layer_spacing(self, n=300, factors=(4, 2), share=0.2):
+        """The spacing (m) of the height layers: ``layer_m`` times the largest of
+        ``factors`` for which the quadratic through three layers reproduces the exact
+        (line, sample) between them within ``share`` of ``tolerance_px`` (99.9th
+        percentile) at ``n`` random cells of the grid, heights around the terrain's; else
+        ``layer_m``. A nadir channel's image moves with the height by the relief
+        displacement, smooth in h (the turbulent mini strip's nadir: 0.0005 / 0.0008 /
+        0.0026 px at 10 / 20 / 40 m): 20 m there, half the nodes; a channel looking along
+        track maps the height into lines through the attitude's turbulence (its forward
+        channel: 0.25 px at 10 m, the cells' checks and finer lattices take it) and keeps
+        ``layer_m``."""
+        st = self.st
+        rng = np.random.default_rng(0)
+        cols, rows = rng.uniform(0, self.grid.cols, n), rng.uniform(0, self.grid.rows, n)
+        step = 0.25 * st.layer_m
+        reach = 2 * max(factors) * st.layer_m
+        hs = self.terrain_h + np.arange(-reach, reach + 0.5 * step, step)
+        L, S = np.full((hs.size, n), np.nan), np.full((hs.size, n), np.nan)
+        for j, h in enumerate(hs):
+            # each height from the one below (a fraction of a line away), the first from the predictor
+            L[j], S[j] = self.solve(self.points_m(cols, rows, np.full(n, h)), None if j == 0 else L[j - 1],
+                                    cols=cols, rows=rows)
+        ok = np.isfinite(L).all(axis=0) & np.isfinite(S).all(axis=0)
+        if ok.sum() < 50:
+            return float(st.layer_m)
+        L, S = L[:, ok], S[:, ok]
+        for f in sorted(factors, reverse=True):
+            k = 4 * f                                   # ladder steps per layer interval
+            worst = []
+            for a in range(0, hs.size - 2 * k, k):
+                for j in range(a + 1, a + 2 * k):
+                    if j == a + k:
+                        continue
+                    t = (j - a - k) / k
+                    w = (0.5 * t * (t - 1), 1.0 - t * t, 0.5 * t * (t + 1))
+                    e = [np.abs(w[0] * V[a] + w[1] * V[a + k] + w[2] * V[a + 2 * k] - V[j]) for V in (L, S)]
+                    worst.append(np.maximum(*e))
+            if worst and np.percentile(np.concatenate(worst), 99.9) <= share * st.tolerance_px:
+                return float(f * st.layer_m)
+        return float(st.layer_m)
 
     def _motion_steps(self):
         """Node spacings (cols, rows) in px from the motion and the track.
@@ -685,7 +728,7 @@ class OrthoGeometry:
 
     def interpolated_map(self, c0, c1, r0, r1, H, stats=None, steps=None, refine=True):
         """(lines, samples, slope) of the cells of the window with DTM heights H, from
-        nodes every node_step px at height layers (spacing <= ``layer_m``, at least
+        nodes every node_step px at height layers (spacing <= ``self.layer_m``, at least
         three) spanning the window's heights: bicubic in x, y (the not-a-knot spline
         evaluated separably as a float32 matmul) and in h by the polynomial of degree
         n - 1 through the n layers: for a sample s px from the principal point at
@@ -703,7 +746,7 @@ class OrthoGeometry:
         nrow = np.arange(r0 - sy, r1 + 2 * sy, sy, dtype=float)
         ok = np.isfinite(H)
         lo, hi = float(H[ok].min()), float(H[ok].max())
-        n_layers = max(3, int(np.ceil((hi - lo + 1.0) / st.layer_m)) + 1)
+        n_layers = max(3, int(np.ceil((hi - lo + 1.0) / self.layer_m)) + 1)
         layers = np.linspace(lo - 0.5, hi + 0.5, n_layers)
         C, R = np.meshgrid(ncol, nrow)
         # the nodes' m-frame points are linear in h: base + h * up, interpolated once

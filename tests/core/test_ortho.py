@@ -100,6 +100,29 @@ def test_indirect_map_every_cell_between_the_height_layers(mini_mission):
     assert err.max() <= 0.025, err.max()
 
 
+def test_height_layers_widen_where_the_image_follows_the_height_smoothly(mini_mission):
+    """The nadir channel's image moves with the height only by the relief displacement:
+    its layers are set wider than ``layer_m`` (fewer nodes), and every cell of a 256 x 256
+    nadir tile of the turbulent mini flight still meets the exact solution to 0.025 px;
+    the forward channel (height into lines through the attitude's turbulence) keeps
+    ``layer_m``."""
+    from threeline.core.geometry.projection import ground_to_image
+    folder, _ = mini_mission
+    model, crs, surface, grid, geom = _mini_geometry(folder, "nadir")
+    assert geom.layer_m >= 2 * O.OrthoSettings().layer_m
+    assert _mini_geometry(folder, "forward")[-1].layer_m == O.OrthoSettings().layer_m
+    c0, r0 = grid.cols // 2 - 128, grid.rows // 2 - 128
+    with tempfile.TemporaryDirectory() as d:
+        H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
+            c0, r0, 256, 256).astype(float)
+    lines, samples = geom.indirect_map(c0, c0 + 256, r0, r0 + 256, H)
+    i, j = (a.ravel() for a in np.mgrid[0:256, 0:256])
+    el, es, _ = ground_to_image(model, "nadir", geom.points_m(c0 + j, r0 + i, H[i, j]))
+    err = np.hypot(lines[i, j] - el, samples[i, j] - es)
+    assert np.isfinite(err).all() and H.max() - H.min() > 2 * geom.layer_m    # three layers or more
+    assert err.max() <= 0.025, err.max()
+
+
 @pytest.mark.parametrize("channel", ["nadir", "backward"])
 def test_cells_at_the_butt_joint_take_the_map_of_their_own_array(mini_mission, channel):
     """The mini camera's detector table has a butt joint: its map jumps there and a
