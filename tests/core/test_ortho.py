@@ -80,22 +80,28 @@ def _mini_geometry(folder, channel):
     return model, crs, surface, grid, O.OrthoGeometry(model, channel, grid, crs, surface, O.OrthoSettings())
 
 
-def test_indirect_map_every_cell_between_the_height_layers(mini_mission):
-    """Every cell of a 256 x 256 forward tile of the turbulent mini flight (relief > 50 m,
-    7 height layers) against the exact solution: max <= 0.025 px (0.018 with the
-    piecewise quadratic in height; the polynomial through all 7 layers there rang by
-    0.041 px between them, which 1500 random cells of the test above let through)."""
+def _tile_against_exact(folder, channel):
+    """(error px of every cell of the 256 x 256 tile in the middle of ``channel``'s mini
+    ortho grid against the exact solution, the tile's heights, the geometry)."""
     from threeline.core.geometry.projection import ground_to_image
-    folder, _ = mini_mission
-    model, crs, surface, grid, geom = _mini_geometry(folder, "forward")
+    model, crs, surface, grid, geom = _mini_geometry(folder, channel)
     c0, r0 = grid.cols // 2 - 128, grid.rows // 2 - 128
     with tempfile.TemporaryDirectory() as d:
         H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
             c0, r0, 256, 256).astype(float)
     lines, samples = geom.indirect_map(c0, c0 + 256, r0, r0 + 256, H)
     i, j = (a.ravel() for a in np.mgrid[0:256, 0:256])
-    el, es, _ = ground_to_image(model, "forward", geom.points_m(c0 + j, r0 + i, H[i, j]))
-    err = np.hypot(lines[i, j] - el, samples[i, j] - es)
+    el, es, _ = ground_to_image(model, channel, geom.points_m(c0 + j, r0 + i, H[i, j]))
+    return np.hypot(lines[i, j] - el, samples[i, j] - es), H, geom
+
+
+def test_indirect_map_every_cell_between_the_height_layers(mini_mission):
+    """Every cell of a 256 x 256 forward tile of the turbulent mini flight (relief > 50 m,
+    7 height layers) against the exact solution: max <= 0.025 px (0.018 with the
+    piecewise quadratic in height; the polynomial through all 7 layers there rang by
+    0.041 px between them, which 1500 random cells of the test above let through)."""
+    folder, _ = mini_mission
+    err, H, _ = _tile_against_exact(folder, "forward")
     assert np.isfinite(err).all() and H.max() - H.min() > 50
     assert err.max() <= 0.025, err.max()
 
@@ -106,19 +112,10 @@ def test_height_layers_widen_where_the_image_follows_the_height_smoothly(mini_mi
     nadir tile of the turbulent mini flight still meets the exact solution to 0.025 px;
     the forward channel (height into lines through the attitude's turbulence) keeps
     ``layer_m``."""
-    from threeline.core.geometry.projection import ground_to_image
     folder, _ = mini_mission
-    model, crs, surface, grid, geom = _mini_geometry(folder, "nadir")
+    err, H, geom = _tile_against_exact(folder, "nadir")
     assert geom.layer_m >= 2 * O.OrthoSettings().layer_m
     assert _mini_geometry(folder, "forward")[-1].layer_m == O.OrthoSettings().layer_m
-    c0, r0 = grid.cols // 2 - 128, grid.rows // 2 - 128
-    with tempfile.TemporaryDirectory() as d:
-        H = gdal.Open(O.warp_dtm(folder / "truth" / "dem.tif", grid, crs.wkt(), d)).ReadAsArray(
-            c0, r0, 256, 256).astype(float)
-    lines, samples = geom.indirect_map(c0, c0 + 256, r0, r0 + 256, H)
-    i, j = (a.ravel() for a in np.mgrid[0:256, 0:256])
-    el, es, _ = ground_to_image(model, "nadir", geom.points_m(c0 + j, r0 + i, H[i, j]))
-    err = np.hypot(lines[i, j] - el, samples[i, j] - es)
     assert np.isfinite(err).all() and H.max() - H.min() > 2 * geom.layer_m    # three layers or more
     assert err.max() <= 0.025, err.max()
 
