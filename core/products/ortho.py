@@ -438,8 +438,9 @@ class OrthoGeometry:
         (line, sample) between them within ``share`` of ``tolerance_px`` (99.9th
         percentile) at ``n`` random cells of the grid, heights around the terrain's; else
         ``layer_m``. A nadir channel's image moves with the height by the relief
-        displacement, smooth in h (the turbulent mini strip's nadir: 0.0005 / 0.0008 /
-        0.0026 px at 10 / 20 / 40 m): 20 m there, half the nodes; a channel looking along
+        displacement, smooth in h (the turbulent mini strip's nadir over 100..420 m:
+        0.0005 / 0.0008 / 0.0026 px at 10 / 20 / 40 m; around its terrain's height 40 m
+        passes, a third of the nodes); a channel looking along
         track maps the height into lines through the attitude's turbulence (its forward
         channel: 0.25 px at 10 m, the cells' checks and finer lattices take it) and keeps
         ``layer_m``."""

@@ -585,7 +585,8 @@ class ChannelGeometry:
         in those intervals the pixel's own signs are taken from the interpolation, or
         from the exact offset where |dx| < ``eps_px``, so every sign change of the
         window search is found: the first in time is the root taken (the others set
-        DOUBLE), refined on the exact offset inside its bracket (:meth:`_root_in`).
+        DOUBLE, as does a touch, :meth:`_touches`), refined on the exact offset inside its
+        bracket (:meth:`_root_in`).
         Cells whose centre check is off by more than eps_px / 2 are done again in
         cells a quarter as wide and high (down to 8 x 8 px); not done (the window search's):
         those that still fail, roots not converged to 1e-5 line inside their bracket."""
@@ -1039,8 +1040,8 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     if redo.any() or seg_r.size:
         # the pixels of the cells to redo: cell (i, j) holds the window's pixels
         # [ncol[ci[j]], + sc) x [nrow[ri[i]], + sr)
-        j_of = (np.arange(c0, c1) - int(ncol[0])) // sc - ci[0]
-        i_of = (np.arange(r0, r1) - int(nrow[0])) // sr - ri[0]
+        j_of = (np.arange(c0, c1) - int(ncol[0])) // int(sc) - ci[0]
+        i_of = (np.arange(r0, r1) - int(nrow[0])) // int(sr) - ri[0]
         pr, pc = np.nonzero(redo[np.ix_(i_of, j_of)])
         pc, pr = np.concatenate([seg_c + c0, pc + c0]), np.concatenate([seg_r + r0, pr + r0])
         ir, ic = pr - r0, pc - c0
