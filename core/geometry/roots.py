@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def illinois(f, a, fa, b, fb, tol, max_iter, subset=False):
+def illinois(f, a, fa, b, fb, tol, max_iter, subset=False, step_tol=False):
     """Roots of ``f`` inside the brackets [a, b] (arrays, f(a) and f(b) of opposite signs)
     by the Illinois variant of regula falsi (Dowell and Jarratt 1971): the secant
     point replaces the end whose value has its sign, and the value of an end kept
@@ -23,6 +23,9 @@ def illinois(f, a, fa, b, fb, tol, max_iter, subset=False):
     iterated, each until its own width is below ``tol`` or it hits an exact zero: far
     fewer evaluations where a few brackets converge slowly (a fold's pixels in
     rectify: 3 per bracket instead of 8).
+    ``step_tol``: a bracket is also done when the secant step from its new point,
+    |f(c)| (b - a) / |f(b) - f(a)|, is below ``tol`` (a nearly linear ``f``: regula falsi
+    lands on the root from one side while the bracket's far end stays put).
     Returns the end with the smaller |f| per bracket (NaN where a bracket is NaN).
     """
     a, fa, b, fb = (np.array(x, float) for x in (a, fa, b, fb))
@@ -45,6 +48,9 @@ def illinois(f, a, fa, b, fb, tol, max_iter, subset=False):
         fa_n = np.where(~same_a & (S == -1), fa_n * 0.5, fa_n)
         a[k], fa[k], b[k], fb[k], side[k] = a_n, fa_n, b_n, fb_n, np.where(same_a, 1, -1)
         done = (np.abs(b_n - a_n) < tol[k]) | (fc == 0)
+        if step_tol:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                done |= np.abs(fc) * np.abs(B - A) < tol[k] * np.abs(denom)
         if not subset:
             if np.all(done):
                 break

@@ -743,7 +743,7 @@ class ChannelGeometry:
         layer's bracketing solver (:func:`..geometry.roots.illinois`). (lines, samples,
         converged: the offset there within ``tol`` line of zero by the bracket's slope)."""
         t = illinois(lambda c, k: along_track_offset(self.table, self.channel, c, X[k])[0], a, fa, a + 1.0, fb,
-                     tol, max_iter, subset=True)
+                     tol, max_iter, subset=True, step_tol=True)
         f, smp = along_track_offset(self.table, self.channel, t, X)
         with np.errstate(divide="ignore", invalid="ignore"):
             conv = np.abs(f / (fb - fa)) <= tol

@@ -222,3 +222,26 @@ def test_the_root_solver_on_the_brackets_not_done_finds_the_same_roots():
     np.testing.assert_allclose(got, want, atol=1e-10)
     np.testing.assert_allclose(got, full, atol=1e-10)
     assert evaluated[0] == k.size and sum(evaluated) < 0.7 * len(evaluated) * k.size, evaluated
+
+
+def test_illinois_stops_on_the_secant_step_when_asked():
+    """``step_tol``: a bracket of a nearly linear function is done once the secant step
+    from its new point is below the tolerance, though its far end never moved: fewer
+    evaluations, the root as close."""
+    from threeline.core.geometry.roots import illinois
+    c = np.linspace(0.1, 0.9, 50)
+
+    def run(step_tol):
+        calls = []
+
+        def f(x, k):
+            calls.append(k.size)
+            return x - c[k] + 1e-3 * x ** 2
+        r = illinois(f, np.zeros(50), -c, np.ones(50), 1 - c + 1e-3, 1e-9, 30, subset=True, step_tol=step_tol)
+        return r, sum(calls)
+
+    root = (-1 + np.sqrt(1 + 4e-3 * c)) / 2e-3
+    r0, n0 = run(False)
+    r1, n1 = run(True)
+    assert np.abs(r0 - root).max() < 1e-9 and np.abs(r1 - root).max() < 1e-9
+    assert n1 < n0, (n1, n0)
