@@ -162,6 +162,13 @@ def _offsets_on_grid(model, channel, X, X0g, Rg):
     return dx
 
 
+def is_touch(a0, a1, a2, limit):
+    """|dx| at three consecutive lines (a0, a1, a2) with a local minimum a1 below
+    ``limit`` (half a pixel, mm): with no sign change on either side (the caller's part)
+    a touch, the close double image the bracketing cannot resolve (:func:`_bracket`)."""
+    return (a1 < a0) & (a1 < a2) & (a1 < limit)
+
+
 def _bracket(model, channel, X, grid, X0g, Rg, guess=None):
     """Coarse-grid brackets [lo, hi] of the first root, or of the root nearest ``guess``."""
     dx = _offsets_on_grid(model, channel, X, X0g, Rg)
@@ -181,8 +188,8 @@ def _bracket(model, channel, X, grid, X0g, Rg, guess=None):
     # a touch without a sign change (local minimum of |dx| near zero) is a close
     # double image the grid cannot resolve: flag it too
     a = np.abs(dx)
-    touch = (a[:, 1:-1] < a[:, :-2]) & (a[:, 1:-1] < a[:, 2:]) & ~change[:, :-1] & ~change[:, 1:] \
-        & (a[:, 1:-1] < 0.5 * model.camera.pixel_size_mm)
+    touch = is_touch(a[:, :-2], a[:, 1:-1], a[:, 2:], 0.5 * model.camera.pixel_size_mm) & ~change[:, :-1] \
+        & ~change[:, 1:]
     flags = np.where((count > 1) | ((count > 0) & touch.any(axis=1)), DOUBLE, 0)
     return lo, hi, flags
 

@@ -362,7 +362,7 @@ class MapStart:
 def fold_rays(geom, cols, rows):
     """The rays of one channel (plane points (cols, rows), NaN: none) whose points lie in
     the channel's fold intervals, solved for a whole tile at once by the vectorized fold
-    search (:meth:`.rectify.ChannelGeometry.solve` with ``pixels``: its offsets at every
+    search (:meth:`.rectify.ChannelGeometry.solve`: its offsets at every
     line of the fold window, at the nodes of the cells the points fill, shared by the
     tile's points instead of a piece's). Returns {"fold": (N,) bool, "lines", "samples"
     (N,) NaN outside it or without a root, "double" (N,) bool}, the ``folds`` of
@@ -373,7 +373,7 @@ def fold_rays(geom, cols, rows):
            "double": np.zeros(cols.size, bool)}
     k = np.flatnonzero(fold)
     if k.size:
-        out["lines"][k], out["samples"][k], out["double"][k] = geom.solve(cols[k], rows[k], pixels=True)
+        out["lines"][k], out["samples"][k], out["double"][k] = geom.solve(cols[k], rows[k])
     return out
 
 
@@ -410,12 +410,11 @@ def intersect_matches(models, strip, geoms, fcols, rows, bcols, ncols, st: DtmSe
         if kr.size and guesses and ch in guesses:
             # from the map's line (~1e-3 off) one secant step of the along-track offset lands
             # within ~1e-5 line of the root (two evaluations instead of Newton's four); longer
-            # steps and points without a start by Newton, folds by the vectorized fold search
-            # (solve(pixels=True): the window search's roots and double images, 6x faster)
+            # steps and points without a start by Newton, folds by the fold search
             ln[r], sm[r], dbl[r] = geom.check(cols[kr], rows[kr], guesses[ch](cols[kr], rows[kr]),
-                                              max_step=st.secant_lines, pixels=True)
+                                              max_step=st.secant_lines)
         elif kr.size:
-            ln[r], sm[r], dbl[r] = geom.solve(cols[kr], rows[kr], pixels=True)
+            ln[r], sm[r], dbl[r] = geom.solve(cols[kr], rows[kr])
         good = geom.valid(ln, sm) & ~dbl
         ids.append(k[good])
         chans.append(np.full(int(good.sum()), ch, dtype=object))

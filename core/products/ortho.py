@@ -466,8 +466,7 @@ class OrthoGeometry:
                 for j in range(a + 1, a + 2 * k):
                     if j == a + k:
                         continue
-                    t = (j - a - k) / k
-                    w = (0.5 * t * (t - 1), 1.0 - t * t, 0.5 * t * (t + 1))
+                    w = _lagrange3((j - a - k) / k)
                     e = [np.abs(w[0] * V[a] + w[1] * V[a + k] + w[2] * V[a + 2 * k] - V[j]) for V in (L, S)]
                     worst.append(np.maximum(*e))
             if worst and np.percentile(np.concatenate(worst), 99.9) <= share * st.tolerance_px:
@@ -793,7 +792,8 @@ class OrthoGeometry:
             with np.errstate(invalid="ignore"):
                 for q, v in zip(poly, (nl, ns)):
                     for u, k, t in zip(um, km, tm):
-                        pw = 0.5 * t * (t - 1) * v[k - 1] + (1 - t) * (1 + t) * v[k] + 0.5 * t * (t + 1) * v[k + 1]
+                        w0, w1, w2 = _lagrange3(t)
+                        pw = w0 * v[k - 1] + w1 * v[k] + w2 * v[k + 1]
                         err = max(err, np.nanmax(np.abs(_horner(q, tj[0] + u * (tj[1] - tj[0])) - pw),
                                                  initial=0.0))
             one = err <= 0.1 * st.tolerance_px
@@ -823,7 +823,7 @@ class OrthoGeometry:
             u = (Hc - layers[0]) / (layers[1] - layers[0])
             k = np.clip(np.rint(u).astype(np.intp), 1, n_layers - 2)
             t = (u - k).astype(np.float32)
-            weights = (0.5 * t * (t - 1), (1 - t) * (1 + t), 0.5 * t * (t + 1))
+            weights = _lagrange3(t)
             at = (np.arange(r1 - r0, dtype=np.intp)[:, None] * (len(F) * w) + k * w
                   + np.arange(w, dtype=np.intp)[None, :]).ravel()      # the cell's middle layer, lines
             V = V.ravel()
@@ -1003,6 +1003,11 @@ def _finer(steps):
     """The lattice 4x finer in both axes (at least 2 px) on which the cells a lattice of
     ``steps`` spoils or fails are mapped again."""
     return tuple(max(2, s // 4) for s in steps)
+
+
+def _lagrange3(t):
+    """Weights of the quadratic through three layers at -1, 0, +1 (layer spacings) at t."""
+    return 0.5 * t * (t - 1), (1 - t) * (1 + t), 0.5 * t * (t + 1)
 
 
 def _horner(coef, t):

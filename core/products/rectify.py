@@ -59,7 +59,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import InputError, OutputError
 from ..geometry.pose_table import PoseTable
-from ..geometry.projection import DOUBLE, along_track_offset, ground_to_image, image_to_ground
+from ..geometry.projection import DOUBLE, along_track_offset, ground_to_image, image_to_ground, is_touch
 from ..geometry.roots import illinois
 from ..geometry.terrain import EllipsoidalHeightSurface
 from ..io.raster_io import GeoTiffWriter
@@ -396,11 +396,12 @@ class ChannelGeometry:
             m |= (cols >= lo - pad) & (cols <= hi + pad)
         return m
 
-    def solve(self, cols, rows, guess=None, pixels=False, stats=None):
+    def solve(self, cols, rows, guess=None, pixels=True, stats=None):
         """Exact (lines, samples, double) of pixel centres (cols, rows) (flattened):
-        Newton from ``guess`` (default the predictor), the window search in folds
-        (``pixels``: many neighbouring pixels, the fold ones by :meth:`fold_pixels`,
-        same roots; ``stats``: counts them as pixels_fold, those left to the window
+        Newton from ``guess`` (default the predictor), in folds the vectorized fold
+        search (:meth:`fold_pixels`: the window search's roots and double images) and
+        the window search for what it leaves (``pixels`` False: the window search for
+        all of them; ``stats``: counts them as pixels_fold, those left to the window
         search as pixels_fold_search, all points of the window search as points_search; CPU
         of the searches as cpu_fold, cpu_search). NaN where there is no solution."""
         cols, rows = np.ravel(cols), np.ravel(rows)
@@ -452,7 +453,7 @@ class ChannelGeometry:
             _count(stats, points_search=k.size)
         return lines, samples, double
 
-    def check(self, cols, rows, lines, stats=None, h=0.01, max_step=0.25, pixels=False):
+    def check(self, cols, rows, lines, stats=None, h=0.01, max_step=0.25):
         """(lines, samples, double) of pixel centres (cols, rows) (flattened) near their
         interpolated ``lines``, for the checks of an interpolation (only the error of the
         interpolation is taken from them): away from folds one secant step of the
@@ -462,8 +463,7 @@ class ChannelGeometry:
         in the line to a few percent over a line (the pose table's slope changes at each
         tabulated line), so the error found is the interpolation's to a few percent of
         it (dpa: 5e-4 px at 0.02 px). The others (folds, where the first root in time is
-        needed; longer steps; no value) by :meth:`solve` (``pixels``: its vectorized fold
-        search, for many points of a fold)."""
+        needed; longer steps; no value) by :meth:`solve`."""
         cols, rows = np.ravel(cols).astype(float), np.ravel(rows).astype(float)
         g = np.ravel(lines).astype(float)
         out_l, out_s, out_d = np.full(cols.size, np.nan), np.full(cols.size, np.nan), np.zeros(cols.size, bool)
@@ -481,8 +481,7 @@ class ChannelGeometry:
             done[k[ok]] = True
         rest = np.flatnonzero(~done)
         if rest.size:
-            out_l[rest], out_s[rest], out_d[rest] = self.solve(cols[rest], rows[rest], guess=g[rest], stats=stats,
-                                                               pixels=pixels)
+            out_l[rest], out_s[rest], out_d[rest] = self.solve(cols[rest], rows[rest], guess=g[rest], stats=stats)
         return out_l, out_s, out_d
 
     def window_search(self, X, l0, l1, cols=None, rows=None, group_lines=64):
@@ -719,9 +718,7 @@ class ChannelGeometry:
             return out
         j = np.concatenate([jl[q, k], jl[q, k + 1], jl[q, k + 2]])
         ex, _ = along_track_offset(self.table, self.channel, None, np.tile(X[q], (3, 1)), pose=(X0[j], Rm[j]))
-        e0, e1, e2 = np.abs(ex.reshape(3, q.size))
-        hit = (e1 < e0) & (e1 < e2) & (e1 < half)
-        out[q[hit]] = True
+        out[q[is_touch(*np.abs(ex.reshape(3, q.size)), half)]] = True
         return out
 
     def _dx_all_lines(self, X, X0, Rm, chunk=250_000):
@@ -928,7 +925,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     C, R = np.meshgrid(ncol, nrow)
     with _phase(stats, "nodes"):
         pl = geom.predict_lines(C, R).reshape(C.shape)
-        nl, ns, nd = geom.solve(C, R, guess=pl, stats=stats, pixels=True)
+        nl, ns, nd = geom.solve(C, R, guess=pl, stats=stats)
     nl, ns, nd = nl.reshape(C.shape), ns.reshape(C.shape), nd.reshape(C.shape)
     # nodes predicted far before the strip's first or after its last line (the grid
     # covers the footprint of all channels): a cell with four of them holds no pixel
@@ -969,7 +966,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
     il = lines[(RR - r0).astype(int), (CC - c0).astype(int)] + l_off
     is_ = samples[(RR - r0).astype(int), (CC - c0).astype(int)] + s_off
     with _phase(stats, "check"):
-        el, es, ed = geom.check(CC, RR, il, stats=stats, pixels=True)
+        el, es, ed = geom.check(CC, RR, il, stats=stats)
     el, es, ed = el.reshape(CC.shape), es.reshape(CC.shape), ed.reshape(CC.shape)
     # cells wholly outside the image need no check (the map scale is ~1 px/px)
     reach = 0.6 * max(sc, sr) + 2.0
@@ -994,7 +991,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         at = ((pr - r0).astype(int), (pc - c0).astype(int))
         il_e, is_e = lines[at] + l_off, samples[at] + s_off
         with _phase(stats, "check"):
-            el_e, es_e, ed_e = geom.check(pc, pr, il_e, stats=stats, pixels=True)
+            el_e, es_e, ed_e = geom.check(pc, pr, il_e, stats=stats)
         err_e = np.maximum(np.abs(el_e - il_e), np.abs(es_e - is_e)).reshape(2, -1)
         fail = (~(err_e <= tol[i, j]) | ed_e.reshape(2, -1)).any(axis=0)
         redo[i[fail], j[fail]] = True
@@ -1048,7 +1045,7 @@ def indirect_map32(geom: ChannelGeometry, c0, c1, r0, r1, st: RectifySettings | 
         g = lines[ir, ic] + l_off
         with _phase(stats, "pixels"):
             xl, xs, _ = geom.solve(pc.astype(float), pr.astype(float), guess=np.where(np.isfinite(g), g, np.nan),
-                                   pixels=True, stats=stats)
+                                   stats=stats)
         lines[ir, ic], samples[ir, ic] = xl - l_off, xs - s_off
         _count(stats, pixels_exact=pc.size, pixels_rows=int(seg_r.size))
     return lines, samples, l_off, s_off
